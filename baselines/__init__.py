@@ -1,0 +1,1 @@
+"""baselines — OMPL's sampling planners on the shared scenarios (PyPI package ``ompl``)."""

@@ -1,0 +1,189 @@
+"""The path judge and the path metrics of DESIGN.md, applied to every planner alike.
+
+A path is a sequence of configuration waypoints; the motion between consecutive waypoints is
+linear in q (wrapping angles the short way round) and is checked at states so close that no
+key point moves more than delta = width / 4 (:meth:`PlanarChain.densify`).  Nothing a planner
+says about its own path is trusted: ``validate_path`` decides.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from .geometry import disc_roadmap
+from .model import Scenario, ScenarioError, atomic_write_text
+from .robot import wrap_angle
+from .world import World
+
+ENDPOINT_TOL = 1e-6
+PATH_FORMAT = "wsplan-path/1"
+
+
+@dataclass
+class Verdict:
+    valid: bool
+    reason: str
+    first_bad_index: int | None  # waypoint index that starts the first invalid motion (or bad waypoint)
+    dense_states: int
+
+    def to_json(self) -> dict[str, Any]:
+        return {"valid": self.valid, "reason": self.reason, "first_bad_index": self.first_bad_index,
+                "dense_states": self.dense_states}
+
+
+def same_state(world: World, qa: np.ndarray, qb: np.ndarray, tol: float = ENDPOINT_TOL) -> bool:
+    """Equal configurations, angles that wrap compared modulo 2 pi."""
+    return bool(np.max(np.abs(world.chain.motion_delta(qa, qb))) <= tol)
+
+
+def validate_path(scenario: Scenario, waypoints, world: World | None = None) -> Verdict:
+    """Judge a path: shape, endpoints (start first, goal last), fixed base, every dense state valid."""
+    world = world or World(scenario)
+    try:
+        W = np.asarray(waypoints, dtype=float)
+    except (TypeError, ValueError):
+        return Verdict(False, "waypoints are not a numeric array", None, 0)
+    dof = scenario.robot.dof
+    if W.ndim != 2 or W.shape[1] != dof or len(W) < 1:
+        return Verdict(False, f"waypoints must be an N x {dof} array, got shape {W.shape}", None, 0)
+    if not np.all(np.isfinite(W)):
+        return Verdict(False, "waypoints contain non-finite values", int(np.flatnonzero(~np.isfinite(W).all(1))[0]), 0)
+    if not same_state(world, W[0], scenario.start):
+        return Verdict(False, "first waypoint is not the start", 0, 0)
+    if not same_state(world, W[-1], scenario.goal):
+        return Verdict(False, "last waypoint is not the goal", len(W) - 1, 0)
+    if scenario.robot.base == "fixed":
+        moved = np.flatnonzero(np.max(np.abs(W[:, :2] - scenario.start[:2]), axis=1) > ENDPOINT_TOL)
+        if len(moved):
+            return Verdict(False, "the fixed base moves", int(moved[0]), 0)
+    chain = world.chain
+    counts = chain.steps_for(W[:-1], W[1:]) if len(W) > 1 else np.zeros(0, dtype=int)
+    dense = chain.densify(W)
+    ok = world.is_valid_batch(dense)
+    if not ok.all():
+        first = int(np.flatnonzero(~ok)[0])
+        seg = int(np.searchsorted(np.cumsum(counts), first, side="right")) if len(counts) else 0
+        seg = min(seg, max(len(W) - 2, 0))
+        reason = world.invalid_reason(dense[first]) or "invalid state"
+        return Verdict(False, f"state {first} of {len(dense)} (motion {seg} -> {seg + 1}): {reason}", seg, len(dense))
+    return Verdict(True, "ok", None, len(dense))
+
+
+# ----------------------------------------------------------------------------- metrics
+
+
+def sweep_length(scenario: Scenario, waypoints, world: World | None = None) -> float:
+    """Sum over key points of the distance each travels along the densely interpolated path."""
+    world = world or World(scenario)
+    P = world.chain.keypoints(world.chain.densify(waypoints))
+    return float(np.linalg.norm(np.diff(P, axis=0), axis=2).sum())
+
+
+def keypoint_lower_bounds(scenario: Scenario) -> np.ndarray:
+    """Per key point, the shortest path length of its disc (radius width/2) from start to goal."""
+    chain = World(scenario).chain
+    ps = chain.keypoints(scenario.start)[0]
+    pg = chain.keypoints(scenario.goal)[0]
+    roadmap = disc_roadmap(scenario, conservative=False)
+    return np.array([roadmap.shortest_path(a, b)[0] for a, b in zip(ps, pg)])
+
+
+def lower_bound(scenario: Scenario) -> float:
+    """A true lower bound on ``sweep_length`` of any valid path (inf when some disc cannot reach)."""
+    return float(keypoint_lower_bounds(scenario).sum())
+
+
+def cspace_length(scenario: Scenario, waypoints, world: World | None = None) -> float:
+    """Euclidean length in configuration space (wrapping angles the short way round)."""
+    world = world or World(scenario)
+    W = np.atleast_2d(np.asarray(waypoints, dtype=float))
+    if len(W) < 2:
+        return 0.0
+    return float(np.linalg.norm(world.chain.motion_delta(W[:-1], W[1:]), axis=1).sum())
+
+
+def min_clearance(scenario: Scenario, waypoints, world: World | None = None) -> float:
+    world = world or World(scenario)
+    return float(np.min(world.clearance_batch(world.chain.densify(waypoints))))
+
+
+def path_metrics(scenario: Scenario, waypoints, world: World | None = None) -> dict[str, float]:
+    """The per-path metrics of DESIGN.md for a judged-valid path."""
+    world = world or World(scenario)
+    sweep = sweep_length(scenario, waypoints, world)
+    lb = lower_bound(scenario)
+    return {
+        "sweep_length": sweep,
+        "lower_bound": lb,
+        "quality": sweep / lb if lb > 0 and math.isfinite(lb) else math.nan,
+        "cspace_length": cspace_length(scenario, waypoints, world),
+        "min_clearance": min_clearance(scenario, waypoints, world),
+        "waypoints": int(len(np.atleast_2d(waypoints))),
+    }
+
+
+# ----------------------------------------------------------------------------- path files
+
+
+@dataclass
+class PathFile:
+    scenario: str
+    planner: str
+    solved: bool
+    waypoints: np.ndarray
+    stats: dict[str, Any] = field(default_factory=dict)
+
+    def to_json(self) -> dict[str, Any]:
+        return {"format": PATH_FORMAT, "scenario": self.scenario, "planner": self.planner, "solved": self.solved,
+                "waypoints": np.asarray(self.waypoints, dtype=float).tolist(), "stats": self.stats}
+
+
+def save_path(path_file: PathFile, path: str | os.PathLike) -> None:
+    atomic_write_text(path, json.dumps(path_file.to_json(), default=_json_default) + "\n")
+
+
+def _json_default(o):
+    if isinstance(o, np.generic):
+        return o.item()
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    return str(o)
+
+
+def load_path(path: str | os.PathLike) -> PathFile:
+    """Load a ``wsplan-path/1`` file; raises :class:`ScenarioError` naming file and field."""
+    try:
+        text = open(path, "rb").read().decode("utf-8")
+        data = json.loads(text)
+    except OSError as exc:
+        raise ScenarioError(path, "", f"cannot read file ({exc.strerror})") from None
+    except UnicodeDecodeError:
+        raise ScenarioError(path, "", "not UTF-8 text") from None
+    except json.JSONDecodeError as exc:
+        raise ScenarioError(path, "", f"not valid JSON (line {exc.lineno}: {exc.msg})") from None
+    if not isinstance(data, dict):
+        raise ScenarioError(path, "", "top level must be a JSON object")
+    if data.get("format") != PATH_FORMAT:
+        raise ScenarioError(path, "format", f"expected {json.dumps(PATH_FORMAT)}, got {json.dumps(data.get('format'))}")
+    wp = data.get("waypoints")
+    if not isinstance(wp, list) or not wp or not all(isinstance(r, list) for r in wp):
+        raise ScenarioError(path, "waypoints", "expected a non-empty list of configurations")
+    try:
+        W = np.asarray(wp, dtype=float)
+    except (TypeError, ValueError):
+        raise ScenarioError(path, "waypoints", "configurations must be lists of numbers of equal length") from None
+    if W.ndim != 2:
+        raise ScenarioError(path, "waypoints", "configurations must have equal length")
+    stats = data.get("stats", {})
+    return PathFile(str(data.get("scenario", "")), str(data.get("planner", "")), bool(data.get("solved", False)), W,
+                    stats if isinstance(stats, dict) else {})
+
+
+__all__ = ["Verdict", "validate_path", "sweep_length", "lower_bound", "keypoint_lower_bounds", "cspace_length",
+           "min_clearance", "path_metrics", "PathFile", "save_path", "load_path", "same_state", "wrap_angle"]

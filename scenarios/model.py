@@ -1,0 +1,328 @@
+"""The scenario file format ``wsplan-scenario/1``: data model, validation, load and save.
+
+Every problem with a file is reported as one :class:`ScenarioError` whose message names
+the file, the field (``obstacles[2].polygon``) and the problem, so that a CLI can print it
+on one line and exit with status 2.  Geometric checks of the start and goal (collision,
+self-collision, joint limits) are done here too, with the same :class:`~scenarios.world.World`
+that judges paths, so a file that loads is a problem some planner can be asked to solve.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import shapely
+
+FORMAT = "wsplan-scenario/1"
+ROBOT_KINDS = ("planar_chain",)
+BASE_KINDS = ("mobile", "fixed")
+
+
+class ScenarioError(ValueError):
+    """A scenario (or path) file is invalid.  ``str(err)`` is ``"<file>: <field>: <problem>"``."""
+
+    def __init__(self, source: str | os.PathLike | None, field: str, problem: str):
+        self.source = str(source) if source is not None else "<scenario>"
+        self.field = field
+        self.problem = problem
+        super().__init__(f"{self.source}: {field}: {problem}" if field else f"{self.source}: {problem}")
+
+
+@dataclass(frozen=True)
+class Robot:
+    """A planar chain of capsule links; key points are the ``n + 1`` link end points."""
+
+    links: tuple[float, ...]
+    width: float
+    base: str = "mobile"
+    joint_limits: tuple[tuple[float, float], ...] | None = None
+    self_collision: bool = True
+    kind: str = "planar_chain"
+
+    @property
+    def n_links(self) -> int:
+        return len(self.links)
+
+    @property
+    def dof(self) -> int:
+        """Length of a configuration ``[x, y, a1, ..., an]`` (the base stays in q when fixed)."""
+        return 2 + len(self.links)
+
+    @property
+    def radius(self) -> float:
+        """Radius of every capsule and key-point disc."""
+        return self.width / 2.0
+
+    @property
+    def delta(self) -> float:
+        """The motion-check resolution: no key point moves more than this between checked states."""
+        return self.width / 4.0
+
+    def to_json(self) -> dict[str, Any]:
+        return {
+            "kind": self.kind,
+            "links": list(self.links),
+            "width": self.width,
+            "base": self.base,
+            "joint_limits": None if self.joint_limits is None else [list(p) for p in self.joint_limits],
+            "self_collision": self.self_collision,
+        }
+
+
+@dataclass
+class Scenario:
+    """One planning problem: workspace box, polygonal obstacles, a robot, start and goal."""
+
+    name: str
+    bounds: tuple[float, float, float, float]
+    obstacles: list[np.ndarray]  # each (k, 2), float64, as given in the file
+    robot: Robot
+    start: np.ndarray  # configuration q = [x, y, a1, ..., an]
+    goal: np.ndarray
+    tags: list[str] = field(default_factory=list)
+    description: str = ""
+    provenance: dict[str, Any] = field(default_factory=dict)
+    source: str | None = None  # the file it was loaded from, for messages
+
+    def to_json(self) -> dict[str, Any]:
+        n = self.robot.n_links
+        return {
+            "format": FORMAT,
+            "name": self.name,
+            "tags": list(self.tags),
+            "description": self.description,
+            "bounds": [float(v) for v in self.bounds],
+            "obstacles": [{"polygon": [[float(x), float(y)] for x, y in poly]} for poly in self.obstacles],
+            "robot": self.robot.to_json(),
+            "start": {"base": [float(v) for v in self.start[:2]], "angles": [float(v) for v in self.start[2 : 2 + n]]},
+            "goal": {"base": [float(v) for v in self.goal[:2]], "angles": [float(v) for v in self.goal[2 : 2 + n]]},
+            "provenance": self.provenance,
+        }
+
+    def obstacle_polygons(self) -> list[shapely.Polygon]:
+        return [shapely.Polygon(p) for p in self.obstacles]
+
+
+# ----------------------------------------------------------------------------- parsing
+
+
+def _finite_number(value: Any, src, fld: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ScenarioError(src, fld, f"expected a number, got {json.dumps(value)[:40]}")
+    v = float(value)
+    if not math.isfinite(v):
+        raise ScenarioError(src, fld, f"must be finite, got {value}")
+    return v
+
+
+def _number_list(value: Any, src, fld: str, length: int | None = None) -> list[float]:
+    if not isinstance(value, list):
+        raise ScenarioError(src, fld, "expected a list of numbers")
+    if length is not None and len(value) != length:
+        raise ScenarioError(src, fld, f"expected {length} numbers, got {len(value)}")
+    return [_finite_number(v, src, f"{fld}[{i}]") for i, v in enumerate(value)]
+
+
+def _parse_polygon(value: Any, src, fld: str) -> np.ndarray:
+    if not isinstance(value, list):
+        raise ScenarioError(src, fld, "expected a list of [x, y] points")
+    if len(value) < 3:
+        raise ScenarioError(src, fld, f"a polygon needs at least 3 vertices, got {len(value)}")
+    pts = []
+    for i, p in enumerate(value):
+        if not isinstance(p, list) or len(p) != 2:
+            raise ScenarioError(src, f"{fld}[{i}]", "expected a 2-D point [x, y]")
+        pts.append(_number_list(p, src, f"{fld}[{i}]", 2))
+    arr = np.asarray(pts, dtype=float)
+    poly = shapely.Polygon(arr)
+    if poly.area <= 1e-12:
+        raise ScenarioError(src, fld, "polygon has zero area")
+    if not poly.is_valid:
+        raise ScenarioError(src, fld, f"polygon is not simple ({shapely.is_valid_reason(poly)})")
+    return arr
+
+
+def _parse_robot(value: Any, src) -> Robot:
+    if not isinstance(value, dict):
+        raise ScenarioError(src, "robot", "missing or not an object")
+    kind = value.get("kind")
+    if kind not in ROBOT_KINDS:
+        raise ScenarioError(src, "robot.kind", f"unknown robot kind {json.dumps(kind)}; known: {', '.join(ROBOT_KINDS)}")
+    links = value.get("links")
+    if not isinstance(links, list) or not links:
+        raise ScenarioError(src, "robot.links", "expected a non-empty list of link lengths")
+    lengths = _number_list(links, src, "robot.links")
+    for i, length in enumerate(lengths):
+        if length <= 0:
+            raise ScenarioError(src, f"robot.links[{i}]", f"link length must be positive, got {length}")
+    if "width" not in value:
+        raise ScenarioError(src, "robot.width", "missing")
+    width = _finite_number(value["width"], src, "robot.width")
+    if width <= 0:
+        raise ScenarioError(src, "robot.width", f"must be positive, got {width}")
+    base = value.get("base", "mobile")
+    if base not in BASE_KINDS:
+        raise ScenarioError(src, "robot.base", f"unknown base {json.dumps(base)}; known: {', '.join(BASE_KINDS)}")
+    limits = value.get("joint_limits")
+    parsed_limits = None
+    if limits is not None:
+        if not isinstance(limits, list) or len(limits) != len(lengths) - 1:
+            raise ScenarioError(
+                src, "robot.joint_limits", f"expected null or {len(lengths) - 1} [lo, hi] pairs (one per joint a2..an)"
+            )
+        pairs = []
+        for i, pair in enumerate(limits):
+            lo, hi = _number_list(pair, src, f"robot.joint_limits[{i}]", 2)
+            if lo > hi:
+                raise ScenarioError(src, f"robot.joint_limits[{i}]", f"lo {lo} > hi {hi}")
+            pairs.append((lo, hi))
+        parsed_limits = tuple(pairs)
+    self_collision = value.get("self_collision", True)
+    if not isinstance(self_collision, bool):
+        raise ScenarioError(src, "robot.self_collision", "expected true or false")
+    return Robot(tuple(lengths), width, base, parsed_limits, self_collision, kind)
+
+
+def _parse_state(value: Any, src, fld: str, n: int) -> np.ndarray:
+    if not isinstance(value, dict):
+        raise ScenarioError(src, fld, "missing or not an object with 'base' and 'angles'")
+    if "base" not in value:
+        raise ScenarioError(src, f"{fld}.base", "missing")
+    base = _number_list(value["base"], src, f"{fld}.base", 2)
+    if "angles" not in value:
+        raise ScenarioError(src, f"{fld}.angles", "missing")
+    angles = value["angles"]
+    if not isinstance(angles, list) or len(angles) != n:
+        got = len(angles) if isinstance(angles, list) else "not a list"
+        raise ScenarioError(src, f"{fld}.angles", f"expected {n} angles (one per link), got {got}")
+    return np.asarray(base + _number_list(angles, src, f"{fld}.angles"), dtype=float)
+
+
+def from_json(data: Any, source: str | os.PathLike | None = None, check_states: bool = True) -> Scenario:
+    """Build and validate a scenario from parsed JSON.  Raises :class:`ScenarioError`."""
+    src = source
+    if not isinstance(data, dict):
+        raise ScenarioError(src, "", "top level must be a JSON object")
+    fmt = data.get("format")
+    if fmt is None:
+        raise ScenarioError(src, "format", f"missing (expected {json.dumps(FORMAT)})")
+    if fmt != FORMAT:
+        raise ScenarioError(src, "format", f"unknown format {json.dumps(fmt)} (expected {json.dumps(FORMAT)})")
+    name = data.get("name", Path(str(source)).stem if source else "scenario")
+    if not isinstance(name, str) or not name:
+        raise ScenarioError(src, "name", "expected a non-empty string")
+    if "bounds" not in data:
+        raise ScenarioError(src, "bounds", "missing")
+    bounds = _number_list(data["bounds"], src, "bounds", 4)
+    if bounds[0] >= bounds[2] or bounds[1] >= bounds[3]:
+        raise ScenarioError(src, "bounds", "expected [xmin, ymin, xmax, ymax] with xmin < xmax and ymin < ymax")
+    obstacles_raw = data.get("obstacles", [])
+    if not isinstance(obstacles_raw, list):
+        raise ScenarioError(src, "obstacles", "expected a list")
+    obstacles = []
+    for i, ob in enumerate(obstacles_raw):
+        if not isinstance(ob, dict) or "polygon" not in ob:
+            raise ScenarioError(src, f"obstacles[{i}]", "expected an object with a 'polygon'")
+        obstacles.append(_parse_polygon(ob["polygon"], src, f"obstacles[{i}].polygon"))
+    robot = _parse_robot(data.get("robot"), src)
+    start = _parse_state(data.get("start"), src, "start", robot.n_links)
+    goal = _parse_state(data.get("goal"), src, "goal", robot.n_links)
+    tags = data.get("tags", [])
+    if not isinstance(tags, list) or not all(isinstance(t, str) for t in tags):
+        raise ScenarioError(src, "tags", "expected a list of strings")
+    description = data.get("description", "")
+    if not isinstance(description, str):
+        raise ScenarioError(src, "description", "expected a string")
+    provenance = data.get("provenance", {})
+    if not isinstance(provenance, dict):
+        raise ScenarioError(src, "provenance", "expected an object")
+    scenario = Scenario(name, tuple(bounds), obstacles, robot, start, goal, tags, description, provenance,
+                        None if source is None else str(source))
+    if robot.base == "fixed" and not np.allclose(start[:2], goal[:2]):
+        raise ScenarioError(src, "goal.base", "a fixed base must have the same base position in start and goal")
+    if check_states:
+        check_endpoints(scenario)
+    return scenario
+
+
+def check_endpoints(scenario: Scenario) -> None:
+    """Raise :class:`ScenarioError` if the start or the goal is not a valid state (and say why)."""
+    from .world import World  # the judge's own checker; imported here to keep module import light
+
+    world = World(scenario)
+    for which, q in (("start", scenario.start), ("goal", scenario.goal)):
+        reason = world.invalid_reason(q)
+        if reason is not None:
+            raise ScenarioError(scenario.source, which, f"invalid {which} state: {reason}")
+
+
+def loads(text: str | bytes, source: str | os.PathLike | None = None) -> Scenario:
+    if isinstance(text, bytes):
+        try:
+            text = text.decode("utf-8")
+        except UnicodeDecodeError as exc:
+            raise ScenarioError(source, "", f"not UTF-8 text ({exc.reason} at byte {exc.start})") from None
+    if not text.strip():
+        raise ScenarioError(source, "", "file is empty")
+    try:
+        data = json.loads(text)  # NaN/Infinity parse to floats and are rejected field by field
+    except json.JSONDecodeError as exc:
+        raise ScenarioError(source, "", f"not valid JSON (line {exc.lineno}, column {exc.colno}: {exc.msg})") from None
+    return from_json(data, source)
+
+
+def load(path: str | os.PathLike) -> Scenario:
+    """Load and validate a scenario file; raises :class:`ScenarioError` for any problem."""
+    try:
+        raw = Path(path).read_bytes()
+    except OSError as exc:
+        raise ScenarioError(path, "", f"cannot read file ({exc.strerror})") from None
+    return loads(raw, path)
+
+
+def dumps(scenario: Scenario) -> str:
+    # repr-exact floats: json writes the shortest representation that round-trips exactly.
+    return json.dumps(scenario.to_json(), indent=1) + "\n"
+
+
+def atomic_write_text(path: str | os.PathLike, text: str) -> None:
+    """Write to a temp file in the same folder, then rename: readers never see half a file."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as fh:
+            fh.write(text)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> None:
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            fh.write(data)
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+def save(scenario: Scenario, path: str | os.PathLike) -> None:
+    """Write a scenario file atomically; ``load(save(s))`` reproduces ``s`` exactly."""
+    atomic_write_text(path, dumps(scenario))

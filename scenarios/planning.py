@@ -1,0 +1,98 @@
+"""The one planner interface of the project and the registry that finds planners by name.
+
+A planner is a callable ``plan(scenario, budget_s, seed, **options) -> PlanResult``.  Planners
+register as entry points in the group ``wsplan.planners`` (see pyproject.toml), so ``scenarios``
+never imports a planner package and third-party planners plug in the same way.  A planner can
+also be named directly as ``"package.module:function"`` (test doubles, experiments).
+
+:func:`finalize` is what every planner calls last: it turns the planner's claim into the
+judge's verdict, so a path ``validate_path`` rejects is reported as ``invalid_path``.
+"""
+
+from __future__ import annotations
+
+import importlib
+from dataclasses import dataclass, field
+from importlib.metadata import entry_points
+from typing import Any, Protocol
+
+import numpy as np
+
+from .judge import validate_path
+from .model import Scenario
+from .world import World
+
+STATUSES = ("ok", "no_solution", "invalid_path", "timeout", "crash", "error")
+
+
+@dataclass
+class PlanResult:
+    """What a planner returns.  ``solved`` is True only when the judge accepted ``waypoints``."""
+
+    solved: bool
+    waypoints: np.ndarray  # (N, 2+n); first = start, last = goal when solved; may be empty
+    time_s: float  # wall time of the planning call
+    cpu_s: float = 0.0
+    collision_checks: int = 0
+    status: str = "ok"  # one of STATUSES
+    reason: str = ""
+    stats: dict[str, Any] = field(default_factory=dict)
+
+    def to_json(self) -> dict[str, Any]:
+        return {"solved": self.solved, "status": self.status, "reason": self.reason, "time_s": self.time_s,
+                "cpu_s": self.cpu_s, "collision_checks": self.collision_checks,
+                "waypoints": np.asarray(self.waypoints, dtype=float).tolist(), "stats": self.stats}
+
+
+class Planner(Protocol):
+    def __call__(self, scenario: Scenario, budget_s: float, seed: int, **options: Any) -> PlanResult: ...
+
+
+def finalize(scenario: Scenario, claimed: bool, waypoints, time_s: float, cpu_s: float, collision_checks: int,
+             stats: dict[str, Any] | None = None, reason: str = "", world: World | None = None) -> PlanResult:
+    """Judge a planner's claimed path and build its :class:`PlanResult`.
+
+    The judge's own checks do not count toward ``collision_checks`` (they are the referee's,
+    the same for every planner).
+    """
+    stats = dict(stats or {})
+    W = np.asarray(waypoints, dtype=float) if waypoints is not None and len(waypoints) else np.zeros((0, scenario.robot.dof))
+    if not claimed:
+        return PlanResult(False, W, time_s, cpu_s, collision_checks, "no_solution", reason or "no solution", stats)
+    judge_world = World(scenario)
+    verdict = validate_path(scenario, W, judge_world)
+    stats["judge_dense_states"] = verdict.dense_states
+    if not verdict.valid:
+        return PlanResult(False, W, time_s, cpu_s, collision_checks, "invalid_path", verdict.reason, stats)
+    return PlanResult(True, W, time_s, cpu_s, collision_checks, "ok", "", stats)
+
+
+# ----------------------------------------------------------------------------- registry
+
+_EXTRA: dict[str, Planner] = {}
+
+
+def register(name: str, planner: Planner) -> None:
+    """Register a planner in this process (entry points are the persistent way)."""
+    _EXTRA[name] = planner
+
+
+def planner_names() -> list[str]:
+    names = {ep.name for ep in entry_points(group="wsplan.planners")} | set(_EXTRA)
+    return sorted(names)
+
+
+def get_planner(name: str) -> Planner:
+    """Look a planner up by registered name, or load ``module:function``.  KeyError if unknown."""
+    if name in _EXTRA:
+        return _EXTRA[name]
+    for ep in entry_points(group="wsplan.planners"):
+        if ep.name == name:
+            return ep.load()
+    if ":" in name:
+        mod, _, fn = name.partition(":")
+        try:
+            return getattr(importlib.import_module(mod), fn)
+        except (ImportError, AttributeError) as exc:
+            raise KeyError(f"cannot load planner {name!r}: {exc}") from None
+    raise KeyError(f"unknown planner {name!r}; known: {', '.join(planner_names())}")

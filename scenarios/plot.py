@@ -1,0 +1,97 @@
+"""Drawing of scenarios, robots and paths with matplotlib (shared by every figure of the project).
+
+Import cost matters for worker processes, so matplotlib is imported inside the functions.
+"""
+
+from __future__ import annotations
+
+import io
+from typing import Any
+
+import numpy as np
+
+from .model import Scenario, atomic_write_bytes
+from .robot import PlanarChain
+
+START_COLOR = "tab:green"
+GOAL_COLOR = "tab:red"
+OBSTACLE_COLOR = "0.35"
+
+
+def new_axes(scenario: Scenario, width_in: float = 7.0):
+    import matplotlib
+
+    matplotlib.use("Agg", force=False)
+    import matplotlib.pyplot as plt
+
+    xmin, ymin, xmax, ymax = scenario.bounds
+    aspect = (ymax - ymin) / (xmax - xmin)
+    fig, ax = plt.subplots(figsize=(width_in, max(2.5, width_in * aspect) + 0.4))
+    return fig, ax
+
+
+def draw_scenario(ax, scenario: Scenario, title: bool = True) -> None:
+    """Bounds, obstacles, start (green) and goal (red) robots."""
+    from matplotlib.patches import Polygon as MplPolygon
+    from matplotlib.patches import Rectangle
+
+    xmin, ymin, xmax, ymax = scenario.bounds
+    ax.add_patch(Rectangle((xmin, ymin), xmax - xmin, ymax - ymin, fill=False, lw=2, ec="k"))
+    for poly in scenario.obstacles:
+        ax.add_patch(MplPolygon(poly, closed=True, fc=OBSTACLE_COLOR, ec="k", lw=0.6, alpha=0.9))
+    pad = 0.02 * max(xmax - xmin, ymax - ymin)
+    ax.set_xlim(xmin - pad, xmax + pad)
+    ax.set_ylim(ymin - pad, ymax + pad)
+    ax.set_aspect("equal")
+    chain = PlanarChain(scenario.robot)
+    draw_robot(ax, chain, scenario.start, START_COLOR, label="start")
+    draw_robot(ax, chain, scenario.goal, GOAL_COLOR, label="goal")
+    if title:
+        ax.set_title(scenario.name)
+
+
+def draw_robot(ax, chain: PlanarChain, q, color: Any, alpha: float = 1.0, label: str | None = None, lw_scale: float = 1.0) -> None:
+    """One robot state: links as thick lines of the true width (in data units), joints as dots."""
+    P = chain.keypoints(q)[0]
+    width_pts = _data_to_points(ax, chain.robot.width) * lw_scale
+    ax.plot(P[:, 0], P[:, 1], "-", color=color, lw=max(width_pts, 1.0), alpha=alpha * 0.6, solid_capstyle="round",
+            label=label)
+    ax.plot(P[:, 0], P[:, 1], "o", color=color, ms=2.5, alpha=alpha)
+    ax.plot(P[0, 0], P[0, 1], "s", color=color, ms=4, alpha=alpha)
+
+
+def draw_path(ax, scenario: Scenario, waypoints, poses: int = 6, keypoint_trails: bool = True, color="tab:blue") -> None:
+    """Trails of every key point along the densely interpolated path, plus a few robot poses."""
+    import matplotlib.pyplot as plt
+
+    W = np.atleast_2d(np.asarray(waypoints, dtype=float))
+    if W.size == 0:
+        return
+    chain = PlanarChain(scenario.robot)
+    dense = chain.densify(W)
+    P = chain.keypoints(dense)
+    if keypoint_trails:
+        cmap = plt.get_cmap("viridis")
+        for k in range(P.shape[1]):
+            ax.plot(P[:, k, 0], P[:, k, 1], "-", lw=1.0, color=cmap(k / max(1, P.shape[1] - 1)), alpha=0.9)
+    for i in np.linspace(0, len(dense) - 1, poses + 2)[1:-1].astype(int):
+        draw_robot(ax, chain, dense[i], color, alpha=0.35)
+
+
+def _data_to_points(ax, length: float) -> float:
+    fig = ax.figure
+    x0, x1 = ax.get_xlim()
+    if x1 - x0 <= 1.0 + 1e-9 and x0 == 0.0:  # limits not set yet: assume a typical scene
+        return 3.0
+    bbox = ax.get_window_extent().transformed(fig.dpi_scale_trans.inverted())
+    return length / (x1 - x0) * bbox.width * 72.0
+
+
+def save_figure(fig, path, dpi: int = 130) -> None:
+    """Save a figure atomically (PNG by the file's suffix)."""
+    import matplotlib.pyplot as plt
+
+    buf = io.BytesIO()
+    fig.savefig(buf, dpi=dpi, bbox_inches="tight", format=str(path).rsplit(".", 1)[-1] if "." in str(path) else "png")
+    plt.close(fig)
+    atomic_write_bytes(path, buf.getvalue())
