@@ -4,25 +4,34 @@ Validity (DESIGN.md): every capsule lies strictly inside the bounds, touches no 
 non-adjacent capsules do not touch (when ``self_collision``), and the joint limits hold.
 
 Two backends compute the same predicate and are tested against each other and against an
-independent brute-force geometric reference:
+independent geometric reference (tests/reference_geometry.py):
 
-* ``"shapely"`` (default, batched): link axes become shapely line strings, one
-  ``STRtree.query(..., predicate="dwithin", distance=r)`` answers all capsule/obstacle pairs of
-  a whole batch; walls and self-collision are closed-form numpy.  This is what OMPL calls per
-  state and what the judge calls on dense paths.
+* ``"shapely"`` (default).  One state (:meth:`World.is_valid`, :meth:`World.check_motion`, what
+  OMPL calls millions of times) takes a plain-float fast path: math-module kinematics, joint
+  limits and walls first, self-collision only for non-adjacent links whose boxes come within 2r
+  (exact segment distance), then obstacles: a summed-area table of grid cells that meet an
+  obstacle clears most chains in free space in four look-ups, else one prepared GEOS
+  ``dwithin`` of the chain polyline against the union of all obstacles.  Batches
+  (:meth:`World.is_valid_batch`, the judge) use numpy kinematics, a vectorized ``dwithin`` per
+  state and closed-form segment distances, each test only on the states that passed the
+  cheaper ones.
 * ``"fcl"``: python-fcl capsules against ``fcl.Convex`` prisms (obstacles split into convex
-  pieces, built with trimesh).  fcl also supplies signed distance and penetration depth /
-  push-out direction (:meth:`World.penetration`, :meth:`World.keypoint_penetration`), which is
-  what wsplan's FindNextState uses to push key points out of collision.  As measured,
-  ``manager.distance`` stops at the first contact, so candidate pairs are gathered per object
-  and ``fcl.distance`` is called per pair.
+  pieces, built with trimesh), one ``collide`` per link; the cross-check backend.
+
+Signed clearance, penetration depth and push-out direction (:meth:`World.clearance`,
+:meth:`World.penetration`, :meth:`World.keypoint_penetration`, used by wsplan to push key points
+out of collision) are exact and computed with GEOS/numpy: fcl's penetration depth is only
+defined per convex piece (and along z for deep contacts), which is wrong for non-convex
+obstacles.
 
 Every state checked, single or batched, counts toward :attr:`World.checks`.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
+from math import ceil, cos, hypot, pi, sin, tau
 
 import fcl
 import numpy as np
@@ -32,7 +41,7 @@ import trimesh
 from .model import Scenario
 from .robot import PlanarChain
 
-_PRISM_HALF_HEIGHT = 1.0  # obstacles are prisms z in [-1, 1]; the robot lives in z = 0
+_WALL_DIRS = np.array([[1.0, 0.0], [0.0, 1.0], [-1.0, 0.0], [0.0, -1.0]])  # push-out of walls xmin, ymin, xmax, ymax
 
 
 def segment_distances(a0: np.ndarray, a1: np.ndarray, b0: np.ndarray, b1: np.ndarray) -> np.ndarray:
@@ -54,6 +63,8 @@ def segment_distances(a0: np.ndarray, a1: np.ndarray, b0: np.ndarray, b1: np.nda
     with np.errstate(divide="ignore", invalid="ignore"):
         s = np.where(denom > eps, np.clip((b * f - c * e) / np.where(denom > eps, denom, 1), 0, 1), 0.0)
         s = np.where(a <= eps, 0.0, s)
+        # b is a point: the closest point of a to it (the clamping below never fires for t = 0)
+        s = np.where((e <= eps) & (a > eps), np.clip(-c / np.where(a > eps, a, 1), 0, 1), s)
         t = np.where(e > eps, (b * s + f) / np.where(e > eps, e, 1), 0.0)
         # t outside [0, 1]: clamp it and recompute s for the clamped t
         t_c = np.clip(t, 0, 1)
@@ -65,6 +76,31 @@ def segment_distances(a0: np.ndarray, a1: np.ndarray, b0: np.ndarray, b1: np.nda
     return np.linalg.norm(p - q, axis=-1)
 
 
+def _point_segment_d2(px: float, py: float, ax: float, ay: float, bx: float, by: float) -> float:
+    """Squared distance from point p to segment ab (ab of non-zero length)."""
+    ux, uy = bx - ax, by - ay
+    t = ((px - ax) * ux + (py - ay) * uy) / (ux * ux + uy * uy)
+    t = 0.0 if t < 0.0 else (1.0 if t > 1.0 else t)
+    ex, ey = ax + t * ux - px, ay + t * uy - py
+    return ex * ex + ey * ey
+
+
+def _segments_within(ax, ay, bx, by, cx, cy, dx, dy, d2: float) -> bool:
+    """Whether segments ab and cd come within distance sqrt(d2) (exact, plain floats).
+
+    Two segments that do not cross are closest at an end point of one of them, so the distance
+    is 0 for a proper crossing and otherwise the least of four point-segment distances.
+    """
+    o1 = (bx - ax) * (cy - ay) - (by - ay) * (cx - ax)
+    o2 = (bx - ax) * (dy - ay) - (by - ay) * (dx - ax)
+    o3 = (dx - cx) * (ay - cy) - (dy - cy) * (ax - cx)
+    o4 = (dx - cx) * (by - cy) - (dy - cy) * (bx - cx)
+    if ((o1 > 0 > o2) or (o1 < 0 < o2)) and ((o3 > 0 > o4) or (o3 < 0 < o4)):
+        return True
+    return (_point_segment_d2(ax, ay, cx, cy, dx, dy) <= d2 or _point_segment_d2(bx, by, cx, cy, dx, dy) <= d2
+            or _point_segment_d2(cx, cy, ax, ay, bx, by) <= d2 or _point_segment_d2(dx, dy, ax, ay, bx, by) <= d2)
+
+
 def _convex_pieces(poly: shapely.Polygon) -> list[np.ndarray]:
     """Split a simple polygon into convex pieces (itself when convex, else CDT triangles)."""
     poly = shapely.orient_polygons(poly)
@@ -74,9 +110,11 @@ def _convex_pieces(poly: shapely.Polygon) -> list[np.ndarray]:
     return [np.asarray(t.exterior.coords)[:-1] for t in shapely.get_parts(tris)]
 
 
-def _prism(points2d: np.ndarray) -> fcl.Convex:
+def _prism(points2d: np.ndarray, half_height: float) -> fcl.Convex:
+    """A prism z in [-h, h] over a convex polygon; the robot lives in z = 0.  (h must exceed any
+    in-plane penetration, else fcl would report the way out along z.)"""
     k = len(points2d)
-    v3 = np.vstack([np.c_[points2d, -_PRISM_HALF_HEIGHT * np.ones(k)], np.c_[points2d, _PRISM_HALF_HEIGHT * np.ones(k)]])
+    v3 = np.vstack([np.c_[points2d, -half_height * np.ones(k)], np.c_[points2d, half_height * np.ones(k)]])
     mesh = trimesh.convex.convex_hull(v3)
     faces = np.hstack([np.full((len(mesh.faces), 1), 3), mesh.faces]).ravel()
     return fcl.Convex(np.asarray(mesh.vertices, dtype=float), len(mesh.faces), faces)
@@ -90,6 +128,50 @@ def _capsule_transform(p0: np.ndarray, p1: np.ndarray) -> fcl.Transform:
     rot = np.array([[-s, 0.0, c], [c, 0.0, s], [0.0, 1.0, 0.0]])
     mid = 0.5 * (p0 + p1)
     return fcl.Transform(rot, np.array([mid[0], mid[1], 0.0]))
+
+
+class _BlockedGrid:
+    """A conservative obstacle prefilter for the single-state check.
+
+    The bounds are cut into at most ``max_cells`` square cells; a cell is *blocked* when its
+    closed box meets an obstacle.  A summed-area table over the blocked cells tells in four
+    look-ups whether the box of the chain grown by r (plus a rounding margin) meets any blocked
+    cell; when it does not, no capsule can touch an obstacle and the exact GEOS test is
+    skipped.  A chain whose box does meet a blocked cell is tested exactly, so the prefilter
+    never changes an answer.
+    """
+
+    def __init__(self, union: shapely.Geometry, bounds: np.ndarray, r: float, max_cells: int = 4096):
+        xmin, ymin, xmax, ymax = (float(v) for v in bounds)
+        w, h = xmax - xmin, ymax - ymin
+        c = max(math.sqrt(w * h / max_cells), 1e-9)
+        # Callers have checked that every key point is inside the bounds, so a grown box reaches
+        # at most ``grow`` past them: pad the grid by that much and no index needs clamping.
+        self.grow = r + 1e-9 * (1.0 + max(abs(xmin), abs(ymin), abs(xmax), abs(ymax)))
+        pad = math.ceil(self.grow / c) + 1
+        nx, ny = math.ceil(w / c) + 2 * pad, math.ceil(h / c) + 2 * pad
+        self.x0, self.y0 = xmin - pad * c, ymin - pad * c
+        self.inv_c = 1.0 / c
+        ix, iy = np.meshgrid(np.arange(nx), np.arange(ny))
+        boxes = shapely.box(self.x0 + ix * c, self.y0 + iy * c, self.x0 + (ix + 1) * c, self.y0 + (iy + 1) * c)
+        blocked = shapely.intersects(union, boxes).astype(np.int64)  # (ny, nx)
+        sat = np.zeros((ny + 1, nx + 1), dtype=np.int64)
+        sat[1:, 1:] = blocked.cumsum(0).cumsum(1)
+        self.sat = sat.tolist()
+
+    def box_clear(self, ax: float, ay: float, bx: float, by: float) -> bool:
+        """Whether the box [ax, bx] x [ay, by] (inside the bounds) grown by r meets no blocked cell."""
+        g, x0, y0, k, sat = self.grow, self.x0, self.y0, self.inv_c, self.sat
+        i0, i1 = int((ax - g - x0) * k), int((bx + g - x0) * k) + 1
+        j0, j1 = int((ay - g - y0) * k), int((by + g - y0) * k) + 1
+        return not (sat[j1][i1] - sat[j0][i1] - sat[j1][i0] + sat[j0][i0])
+
+    def chain_clear(self, xs: list[float], ys: list[float]) -> bool:
+        """Whether the box of the whole chain grown by r meets no blocked cell.
+
+        (Testing link by link prunes more but costs more in Python than the GEOS call it saves.)
+        """
+        return self.box_clear(min(xs), min(ys), max(xs), max(ys))
 
 
 @dataclass
@@ -128,59 +210,134 @@ class World:
         self._self_pairs = (ii, jj) if scenario.robot.self_collision else (ii[:0], jj[:0])
         self.checks = 0
         self._fcl_ready = False
+        # --- the single-state fast path (shapely backend): plain floats, no numpy per call
+        self._links = [float(v) for v in self.chain.lengths]
+        self._limits = None if self.chain.limits is None else [(float(lo) - 1e-9, float(hi) + 1e-9)
+                                                               for lo, hi in self.chain.limits]
+        xmin, ymin, xmax, ymax = (float(v) for v in self.bounds)
+        self._wrapping = [2 + k for k in np.flatnonzero(self.chain.wraps).tolist()]
+        self._box = (xmin + self.r, ymin + self.r, xmax - self.r, ymax - self.r)
+        self._pairs = list(zip(ii.tolist(), jj.tolist())) if scenario.robot.self_collision else []
+        # One valid geometry for all obstacles: overlapping polygons are merged, so a prepared
+        # dwithin of the whole chain polyline (the union of the link axes) answers every
+        # capsule/obstacle pair in one GEOS call.  A MultiPolygon of overlapping parts would be
+        # invalid and its point-in-area test wrong inside the overlaps.
+        self._union = shapely.union_all(self.polygons) if self.polygons else None
+        if self._union is not None:
+            shapely.prepare(self._union)
+        self._grid: _BlockedGrid | None = None  # built on the first single-state check
+        # per obstacle, ccw edges (A, B) and their outward unit normals, for exact disc contacts
+        self._edges = []
+        for poly in self.polygons:
+            V = np.asarray(shapely.orient_polygons(poly).exterior.coords)
+            A, B = V[:-1], V[1:]
+            u = B - A
+            self._edges.append((A, B, np.c_[u[:, 1], -u[:, 0]] / np.hypot(u[:, 0], u[:, 1])[:, None]))
 
     # ------------------------------------------------------------------ validity, batched
     def _collisions(self, Q: np.ndarray, early_exit: bool = False) -> dict[str, np.ndarray]:
         """Per-state boolean arrays of each kind of violation (no counting).
 
-        With ``early_exit`` (single states, what OMPL calls) the cheap tests run first and the
-        rest is skipped once one fails; the arrays then only say "invalid somewhere".
+        With ``early_exit`` the kinds are tested cheapest first (limits, walls, obstacles, self)
+        and each later test only runs on the states that passed the earlier ones, so an array
+        then only says "invalid for this reason or an earlier one".
         """
         Q = np.atleast_2d(np.asarray(Q, dtype=float))
-        N, n, r = len(Q), self.chain.n, self.r
+        N, r = len(Q), self.r
         none = np.zeros(N, dtype=bool)
         out = {"walls": none, "obstacle": none, "self": none, "limits": ~self.chain.within_limits(Q)}
-        if early_exit and out["limits"].all():
+        todo = ~out["limits"] if early_exit else np.ones(N, dtype=bool)
+        if not todo.any():
             return out
-        P = self.chain.keypoints(Q)
+        P = self.chain.keypoints(Q[todo])
         xmin, ymin, xmax, ymax = self.bounds
         x, y = P[..., 0], P[..., 1]
-        out["walls"] = np.any((x <= xmin + r) | (x >= xmax - r) | (y <= ymin + r) | (y >= ymax - r), axis=1)
-        if early_exit and out["walls"].all():
-            return out
-        lines = None
-        if self.polygons:
+
+        def put(kind: str, hit: np.ndarray) -> None:
+            nonlocal P, todo
+            full = np.zeros(N, dtype=bool)
+            full[todo] = hit
+            out[kind] = full
+            if early_exit and hit.any():
+                P = P[~hit]
+                todo = todo & ~full
+
+        put("walls", np.any((x <= xmin + r) | (x >= xmax - r) | (y <= ymin + r) | (y >= ymax - r), axis=1))
+        if self.polygons and len(P):
             if self.backend == "shapely":
-                lines = shapely.linestrings(np.stack([P[:, :-1], P[:, 1:]], axis=2).reshape(N * n, 2, 2))
-                hit = self.tree.query(lines, predicate="dwithin", distance=r)[0]
-                obstacle = np.zeros(N, dtype=bool)
-                obstacle[hit // n] = True
-                out["obstacle"] = obstacle
+                # the chain polyline is the union of the link axes: one prepared dwithin per state
+                put("obstacle", shapely.dwithin(self._union, shapely.linestrings(P), r))
             else:
-                out["obstacle"] = self._fcl_obstacle_hits(P)
-            if early_exit and out["obstacle"].all():
-                return out
+                put("obstacle", self._fcl_obstacle_hits(P))
         ii, jj = self._self_pairs
-        if len(ii):
-            if self.backend == "shapely":
-                if lines is None:
-                    lines = shapely.linestrings(np.stack([P[:, :-1], P[:, 1:]], axis=2).reshape(N * n, 2, 2))
-                L = lines.reshape(N, n)
-                out["self"] = np.any(shapely.dwithin(L[:, ii], L[:, jj], 2 * r), axis=1)
-            else:  # an independent closed-form path for the cross-check backend
-                d = segment_distances(P[:, ii], P[:, ii + 1], P[:, jj], P[:, jj + 1])
-                out["self"] = np.any(d <= 2 * r, axis=1)
+        if len(ii) and len(P):
+            d = segment_distances(P[:, ii], P[:, ii + 1], P[:, jj], P[:, jj + 1])
+            put("self", np.any(d <= 2 * r, axis=1))
         return out
 
     def is_valid_batch(self, Q: np.ndarray) -> np.ndarray:
         """Validity of every configuration in ``Q`` ``(N, 2+n)`` -> bool ``(N,)``."""
         Q = np.atleast_2d(np.asarray(Q, dtype=float))
         self.checks += len(Q)
-        c = self._collisions(Q, early_exit=len(Q) == 1)
+        c = self._collisions(Q, early_exit=True)
         return ~(c["walls"] | c["obstacle"] | c["self"] | c["limits"])
 
     def is_valid(self, q: np.ndarray) -> bool:
-        return bool(self.is_valid_batch(q)[0])
+        """Validity of one configuration: the call OMPL makes per sample (fast path, no batching)."""
+        if self.backend != "shapely":
+            return bool(self.is_valid_batch(q)[0])
+        self.checks += 1
+        q = q.tolist() if isinstance(q, np.ndarray) else [float(v) for v in q]
+        if q and isinstance(q[0], list):  # a (1, dof) array
+            q = q[0]
+        return self._valid_one(q)
+
+    def _valid_one(self, q: list[float]) -> bool:
+        """The validity rule for one state in plain Python floats (no counting).
+
+        Cheapest tests first; math-module kinematics; self-collision only for non-adjacent
+        pairs whose boxes come within 2r; obstacles with one prepared ``dwithin``.
+        """
+        if len(q) != 2 + len(self._links):
+            raise ValueError(f"expected a configuration of length {2 + len(self._links)}, got {len(q)}")
+        if self._limits is not None:
+            for (lo, hi), a in zip(self._limits, q[3:]):
+                if not lo <= a <= hi:  # also rejects NaN
+                    return False
+        x, y = q[0], q[1]
+        bx0, by0, bx1, by1 = self._box
+        if not (bx0 < x < bx1 and by0 < y < by1):
+            return False
+        xs, ys = [x], [y]
+        th = 0.0
+        for length, a in zip(self._links, q[2:]):
+            th += a
+            x += length * cos(th)
+            y += length * sin(th)
+            if not (bx0 < x < bx1 and by0 < y < by1):
+                return False
+            xs.append(x)
+            ys.append(y)
+        if self._pairs:
+            d2 = 4.0 * self.r * self.r
+            r2 = 2.0 * self.r
+            # link boxes once; pairs whose boxes are farther apart than 2r cannot touch
+            x0 = [min(a, b) for a, b in zip(xs, xs[1:])]
+            x1 = [max(a, b) for a, b in zip(xs, xs[1:])]
+            y0 = [min(a, b) for a, b in zip(ys, ys[1:])]
+            y1 = [max(a, b) for a, b in zip(ys, ys[1:])]
+            for i, j in self._pairs:
+                if x0[i] - x1[j] > r2 or x0[j] - x1[i] > r2 or y0[i] - y1[j] > r2 or y0[j] - y1[i] > r2:
+                    continue
+                if _segments_within(xs[i], ys[i], xs[i + 1], ys[i + 1], xs[j], ys[j], xs[j + 1], ys[j + 1], d2):
+                    return False
+        if self._union is not None:
+            if self._grid is None:
+                self._grid = _BlockedGrid(self._union, self.bounds, self.r)
+            if not self._grid.chain_clear(xs, ys):  # exact test unless the prefilter clears it
+                if self._union.dwithin(shapely.linestrings(np.array((xs, ys)).T), self.r):
+                    return False
+        return True
 
     def invalid_reason(self, q: np.ndarray) -> str | None:
         """None for a valid state, else a short human-readable reason (used in messages)."""
@@ -207,8 +364,31 @@ class World:
 
     # ------------------------------------------------------------------ motions
     def check_motion(self, qa: np.ndarray, qb: np.ndarray) -> bool:
-        """True when every state of the linear motion qa -> qb, sampled at resolution delta, is valid."""
-        return bool(np.all(self.is_valid_batch(self.chain.interpolate(qa, qb))))
+        """True when every state of the linear motion qa -> qb, sampled at resolution delta, is valid.
+
+        The states are those of :meth:`PlanarChain.interpolate` (both ends included); the shapely
+        backend checks them one by one with the single-state path, end points first, and stops at
+        the first invalid one (only the states checked are counted).
+        """
+        if self.backend != "shapely":
+            return bool(np.all(self.is_valid_batch(self.chain.interpolate(qa, qb))))
+        a = qa.ravel().tolist() if isinstance(qa, np.ndarray) else [float(v) for v in qa]
+        b = qb.ravel().tolist() if isinstance(qb, np.ndarray) else [float(v) for v in qb]
+        # PlanarChain.motion_delta / steps_for in plain floats (same formulas, same results)
+        d = [y - x for x, y in zip(a, b)]
+        for k in self._wrapping:
+            d[k] = (d[k] + pi) % tau - pi
+        sweep, heading = hypot(d[0], d[1]), 0.0
+        for length, dth in zip(self._links, d[2:]):
+            heading += dth
+            sweep += length * abs(heading)
+        m = max(1, ceil(sweep / self.delta - 1e-12))
+        for i in (m, 0, *range(1, m)):
+            t = i / m
+            self.checks += 1
+            if not self._valid_one([x + t * dx for x, dx in zip(a, d)]):
+                return False
+        return True
 
     def first_invalid(self, Q: np.ndarray) -> int | None:
         """Index of the first invalid state of ``Q``, or None."""
@@ -260,25 +440,16 @@ class World:
             return
         # (obstacle index, geometry, object); contacts report geometries, so keep them to map back
         self._fcl_obstacles: list[tuple[int, fcl.Convex, fcl.CollisionObject]] = []
+        half = 1.0 + 2.0 * self.r  # only collide() is asked of fcl, so any height above the capsule will do
         for i, poly in enumerate(self.polygons):
             for piece in _convex_pieces(poly):
-                geom = _prism(piece)
+                geom = _prism(piece, half)
                 self._fcl_obstacles.append((i, geom, fcl.CollisionObject(geom, fcl.Transform())))
         self._fcl_manager = fcl.DynamicAABBTreeCollisionManager()
         self._fcl_manager.registerObjects([o for _, _, o in self._fcl_obstacles])
         self._fcl_manager.setup()
-        self._fcl_by_geom = {id(g): (i, o) for i, g, o in self._fcl_obstacles}
         self._link_objects = [fcl.CollisionObject(fcl.Capsule(self.r, float(l)), fcl.Transform()) for l in self.chain.lengths]
-        self._disc = fcl.CollisionObject(fcl.Sphere(self.r), fcl.Transform())
         self._fcl_ready = True
-
-    def _fcl_candidates(self, obj: fcl.CollisionObject) -> list[tuple[int, fcl.CollisionObject]]:
-        """Obstacle pieces in contact with ``obj`` (collide with every contact collected)."""
-        req = fcl.CollisionRequest(num_max_contacts=10_000, enable_contact=True)
-        data = fcl.CollisionData(request=req)
-        self._fcl_manager.collide(obj, data, fcl.defaultCollisionCallback)
-        hit = {id(g) for c in data.result.contacts for g in (c.o1, c.o2) if id(g) in self._fcl_by_geom}
-        return [self._fcl_by_geom[h] for h in hit]
 
     def _fcl_obstacle_hits(self, P: np.ndarray) -> np.ndarray:
         self._ensure_fcl()
@@ -293,17 +464,6 @@ class World:
                     break
         return out
 
-    def _signed(self, obj: fcl.CollisionObject, piece: fcl.CollisionObject) -> tuple[float, np.ndarray]:
-        """Signed distance and the push-out direction (from obstacle witness to robot witness)."""
-        req = fcl.DistanceRequest(enable_nearest_points=True, enable_signed_distance=True)
-        res = fcl.DistanceResult()
-        d = fcl.distance(piece, obj, req, res)
-        p_obst, p_robot = (np.asarray(p)[:2] for p in res.nearest_points)
-        v = p_robot - p_obst if d >= 0 else p_obst - p_robot
-        # penetrating: the robot witness lies inside the obstacle, so obstacle->robot flips sign
-        norm = np.linalg.norm(v)
-        return float(d), (v / norm if norm > 1e-12 else np.zeros(2))
-
     def _wall_contacts(self, points: np.ndarray, part: int) -> list[Contact]:
         out = []
         xmin, ymin, xmax, ymax = self.bounds
@@ -316,36 +476,83 @@ class World:
         return out
 
     def penetration(self, q: np.ndarray, count: bool = True) -> list[Contact]:
-        """Every link/obstacle and link/wall contact of state ``q`` with its depth and direction."""
-        self._ensure_fcl()
+        """Every link/obstacle and link/wall contact of state ``q`` with its depth and direction.
+
+        Exact (closed-form walls, GEOS for obstacles): a capsule whose axis stays outside the
+        polygon is pushed along the line between the nearest points by ``r - distance``; one whose
+        axis meets the polygon by the smallest translation that clears it, which is the nearest
+        boundary point of the Minkowski sum ``polygon (+) (-axis)`` to the origin, plus r.
+        """
         if count:
             self.checks += 1
         P = self.chain.keypoints(q)[0]
         out: list[Contact] = []
-        for k, obj in enumerate(self._link_objects):
-            obj.setTransform(_capsule_transform(P[k], P[k + 1]))
-            for i, piece in self._fcl_candidates(obj):
-                d, v = self._signed(obj, piece)
-                out.append(Contact(k, i, max(-d, 0.0), v))
+        for k in range(self.chain.n):
+            a, b = P[k], P[k + 1]
+            seg = shapely.LineString([a, b])
+            for i in self.tree.query(seg, predicate="dwithin", distance=self.r).tolist():
+                depth, direction = self._capsule_contact(self.polygons[i], a, b, seg)
+                out.append(Contact(k, i, depth, direction))
             out.extend(self._wall_contacts(P[k : k + 2], k))
         return out
+
+    def _capsule_contact(self, poly: shapely.Polygon, a: np.ndarray, b: np.ndarray,
+                         seg: shapely.LineString) -> tuple[float, np.ndarray]:
+        r = self.r
+        d = float(shapely.distance(seg, poly))
+        if d > 0:
+            p_obst, p_robot = np.asarray(shapely.shortest_line(poly, seg).coords)
+            return max(r - d, 0.0), (p_robot - p_obst) / d
+        # S + t misses P  <=>  t lies outside P (+) (-S) = (P - a) swept along a - b: the union of
+        # both end copies and every edge swept (an exact polygon, no approximation).
+        V = np.asarray(poly.exterior.coords)
+        v = b - a
+        quads = [shapely.Polygon([e0 - a, e1 - a, e1 - b, e0 - b]) for e0, e1 in zip(V[:-1], V[1:])
+                 if abs((e1 - e0)[0] * v[1] - (e1 - e0)[1] * v[0]) > 1e-15]
+        M = shapely.union_all([shapely.Polygon(V - a), shapely.Polygon(V - b), *quads])
+        t = np.asarray(shapely.shortest_line(M.boundary, shapely.Point(0.0, 0.0)).coords)[0]
+        norm = float(np.hypot(*t))
+        if norm <= 1e-15:  # only touching: push away from the polygon's centre
+            c = np.asarray(poly.centroid.coords[0])
+            t, norm = (a + b) / 2 - c, float(np.hypot(*((a + b) / 2 - c)))
+            return r, t / norm if norm > 0 else np.array([1.0, 0.0])
+        return r + norm, t / norm
 
     def keypoint_penetration(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """For discs of radius r at ``points`` ``(m, 2)``: deepest penetration depth (0 when free)
         and the unit direction that pushes each disc out, both per point.
 
-        Overlapping obstacles: the deepest contact wins; walls count as obstacles.
+        Exact per obstacle: a centre outside the polygon at distance d gives depth ``r - d``
+        along (centre - nearest point); a centre inside gives ``r + d`` towards the nearest
+        boundary point.  Overlapping obstacles: the deepest contact wins; walls count as
+        obstacles (depth ``r - distance to the wall``, pushing inwards).
         """
-        self._ensure_fcl()
         pts = np.atleast_2d(np.asarray(points, dtype=float))
-        depth = np.zeros(len(pts))
-        direction = np.zeros((len(pts), 2))
-        for m, p in enumerate(pts):
-            self._disc.setTranslation(np.array([p[0], p[1], 0.0]))
-            contacts = [Contact(m, i, max(-d, 0.0), v) for i, piece in self._fcl_candidates(self._disc)
-                        for d, v in [self._signed(self._disc, piece)]]
-            contacts += self._wall_contacts(p[None], m)
-            if contacts:
-                best = max(contacts, key=lambda c: c.depth)
-                depth[m], direction[m] = best.depth, best.direction
+        r = self.r
+        xmin, ymin, xmax, ymax = self.bounds
+        walls = r - np.stack([pts[:, 0] - xmin, pts[:, 1] - ymin, xmax - pts[:, 0], ymax - pts[:, 1]], axis=1)
+        w = np.argmax(walls, axis=1)
+        depth = np.maximum(walls[np.arange(len(pts)), w], 0.0)
+        direction = np.where((walls[np.arange(len(pts)), w] >= 0)[:, None], _WALL_DIRS[w], 0.0)
+        if self.polygons and len(pts):
+            pi_, oi = self.tree.query(shapely.points(pts), predicate="dwithin", distance=r)
+            for m, i in zip(pi_.tolist(), oi.tolist()):
+                dd, v = self._disc_contact(i, pts[m])
+                if dd > depth[m] or (dd == depth[m] and not direction[m].any()):
+                    depth[m], direction[m] = dd, v
         return depth, direction
+
+    def _disc_contact(self, i: int, p: np.ndarray) -> tuple[float, np.ndarray]:
+        A, B, normals = self._edges[i]
+        u = B - A
+        t = np.clip(np.einsum("ij,ij->i", p - A, u) / np.einsum("ij,ij->i", u, u), 0.0, 1.0)
+        near = A + t[:, None] * u
+        dist = np.hypot(*(p - near).T)
+        e = int(np.argmin(dist))
+        d = float(dist[e])
+        inside = bool(shapely.contains_xy(self.polygons[i], p[0], p[1]))
+        if d <= 1e-15:  # on the boundary: out along the edge normal
+            return self.r, normals[e]
+        if inside:
+            return self.r + d, (near[e] - p) / d
+        return max(self.r - d, 0.0), (p - near[e]) / d

@@ -1,0 +1,318 @@
+"""OMPL's geometric planners behind the project's one interface ``plan(scenario, budget_s, seed, **options)``.
+
+Run the way OMPL's own benchmark runs them:
+
+* **Seeding.** ``ompl.util.RNG.setSeed`` is process-global and takes effect only once, before
+  any RNG exists; so a reproducible run is one ``plan()`` call in a fresh process (the bench
+  runner and ``wsplan plan`` do that).  A second call in the same process still plans, with
+  ``stats["seed_applied"] = False``.  OMPL rejects seed 0, so OMPL gets ``seed + 1``.
+  PRM and PRM* build their roadmap while a second thread searches it, so only the
+  single-threaded planners (RRT, RRTConnect, RRT*, ...) are bit-for-bit reproducible.
+* **Termination.** Non-optimizing planners (PRM, RRT, RRTConnect, KPIECE1, FMT) stop at
+  their first exact solution (PRM via an objective whose cost threshold any path meets);
+  optimizing ones (PRM*, RRT*, Informed RRT*, BIT*) use the whole budget and the time and cost
+  of their first solution are recorded (polling ``bestCost()``; PRM* has no such binding and
+  runs in two phases: until its first solution, then on with the same roadmap).
+  Approximate solutions never count.
+* **Simplification.** The raw path and OMPL's ``PathSimplifier.simplify`` result are both
+  kept; ``time_s``/``collision_checks`` cover ``solve()`` only (as OMPL's "time"), the
+  simplifier's time and checks are ``stats["simplify_time_s"]``/``["simplify_checks"]``.
+  The returned waypoints are the simplified path (``simplify=False`` returns the raw one).
+
+Every result goes through :func:`scenarios.finalize`, the judge: a path it rejects is
+``invalid_path``.  BIT* and Informed RRT*: ompl 2.0.1's direct informed sampler refuses compound
+spaces, so they get a one-term ``MultiOptimizationObjective`` (same path-length cost, rejection
+informed sampling).  The bindings accept no Python cost-to-go heuristic
+(``setCostToGoHeuristic`` has no caster for the callable), so their heuristics are zero:
+informed sampling and BIT*'s queue ordering degrade to uninformed -- a handicap of the
+Python bindings on compound spaces, stated in baselines/README.md.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import asdict, dataclass, fields
+from typing import Any, Callable
+
+import numpy as np
+import ompl.base as ob
+import ompl.geometric as og
+import ompl.util as ou
+
+from scenarios import PlanResult, Scenario, finalize, validate_path
+
+from .ompl_problem import OmplProblem
+
+_LOG_LEVELS = {"none": ou.LogLevel.LOG_NONE, "error": ou.LogLevel.LOG_ERROR, "warn": ou.LogLevel.LOG_WARN,
+               "info": ou.LogLevel.LOG_INFO, "debug": ou.LogLevel.LOG_DEBUG}
+
+_seed_state: dict[str, int | None] = {"ompl_seed": None}
+
+
+@dataclass
+class OmplOptions:
+    """Options of every OMPL planner (pass as keyword arguments to ``plan_*``).
+
+    range: extension length of tree planners in the planner's metric (None: OMPL's default,
+        0.2 x the space's maximum extent).
+    goal_bias: goal-sampling probability of RRT-family planners (None: OMPL's default 0.05).
+    simplify: return OMPL's simplified path (True) or the raw one (False); both are measured.
+    simplify_max_s: time cap of the simplifier (None: the planning budget).
+    max_samples: PRM/PRM* only: stop once the roadmap holds this many milestones (valid
+        samples, start and goal included), or at the first solution, or at the budget.
+    fmt_samples: FMT only: number of samples of its single batch (OMPL default 1000).
+    weights: metric weight of each angle a1..an (None: mean key-point lever, see ompl_problem).
+    log_level: OMPL console output: none|error|warn|info|debug.
+    test_coarse_steps: TEST ONLY -- check each motion at this many sub-steps instead of the δ
+        rule, to prove the judge catches a loose checker.
+    """
+
+    range: float | None = None
+    goal_bias: float | None = None
+    simplify: bool = True
+    simplify_max_s: float | None = None
+    max_samples: int | None = None
+    fmt_samples: int | None = None
+    weights: tuple[float, ...] | None = None
+    log_level: str = "none"
+    test_coarse_steps: int | None = None
+
+    @classmethod
+    def from_kwargs(cls, options: dict[str, Any]) -> "OmplOptions":
+        known = {f.name for f in fields(cls)}
+        unknown = sorted(set(options) - known)
+        if unknown:
+            raise TypeError(f"unexpected option(s) {', '.join(unknown)}; known: {', '.join(sorted(known))}")
+        opts = cls(**options)
+        if opts.log_level not in _LOG_LEVELS:
+            raise TypeError(f"log_level must be one of {', '.join(_LOG_LEVELS)}")
+        return opts
+
+
+@dataclass(frozen=True)
+class PlannerSpec:
+    name: str
+    factory: Callable[[ob.SpaceInformation], Any]
+    optimizing: bool
+
+
+SPECS: dict[str, PlannerSpec] = {
+    "prm": PlannerSpec("prm", og.PRM, False),
+    "prmstar": PlannerSpec("prmstar", og.PRMstar, True),
+    "rrt": PlannerSpec("rrt", og.RRT, False),
+    "rrtconnect": PlannerSpec("rrtconnect", og.RRTConnect, False),
+    "rrtstar": PlannerSpec("rrtstar", og.RRTstar, True),
+    "informedrrtstar": PlannerSpec("informedrrtstar", og.InformedRRTstar, True),
+    "bitstar": PlannerSpec("bitstar", og.BITstar, True),
+    "kpiece1": PlannerSpec("kpiece1", og.KPIECE1, False),
+    "fmt": PlannerSpec("fmt", og.FMT, False),
+}
+
+_NEEDS_REJECTION_SAMPLING = ("bitstar", "informedrrtstar")
+
+
+def _seed(seed: int) -> tuple[int, bool]:
+    """Seed OMPL once per process; returns (OMPL seed, whether this call's seed is in effect)."""
+    ompl_seed = int(seed) % (2**31 - 2) + 1
+    if _seed_state["ompl_seed"] is None:
+        ou.RNG.setSeed(ompl_seed)
+        _seed_state["ompl_seed"] = ompl_seed
+        return ompl_seed, True
+    return ompl_seed, False  # the RNG of this process was seeded by an earlier call
+
+
+def _status_name(status) -> str:
+    try:
+        return str(status.asString())
+    except Exception:  # noqa: BLE001
+        return str(status)
+
+
+def _configure(spec: PlannerSpec, planner, problem: OmplProblem, opts: OmplOptions) -> None:
+    if opts.range is not None and hasattr(planner, "setRange"):
+        planner.setRange(float(opts.range))
+    if opts.goal_bias is not None and hasattr(planner, "setGoalBias"):
+        planner.setGoalBias(float(opts.goal_bias))
+    if spec.name == "kpiece1":
+        problem.projection_evaluator = problem.projection()
+        planner.setProjectionEvaluator(problem.projection_evaluator)
+    if spec.name == "fmt" and opts.fmt_samples is not None:
+        planner.setNumSamples(int(opts.fmt_samples))
+
+
+def _objective(spec: PlannerSpec, problem: OmplProblem):
+    si = problem.si
+    length = ob.PathLengthOptimizationObjective(si)
+    if spec.name in _NEEDS_REJECTION_SAMPLING:
+        obj = ob.MultiOptimizationObjective(si)
+        obj.addObjective(length, 1.0)
+        problem.length_objective = length
+    else:
+        obj = length
+    # Non-optimizing: any path satisfies the objective, so PRM stops at its first solution.
+    # Optimizing: nothing beats cost 0, so they run to the budget.
+    obj.setCostThreshold(obj.infiniteCost() if not spec.optimizing else ob.Cost(0.0))
+    return obj
+
+
+def plan_with(name: str, scenario: Scenario, budget_s: float, seed: int, **options: Any) -> PlanResult:
+    """Plan with the OMPL planner ``name`` (a key of :data:`SPECS`)."""
+    spec = SPECS[name]
+    opts = OmplOptions.from_kwargs(options)
+    if opts.max_samples is not None and name not in ("prm", "prmstar"):
+        raise TypeError(f"max_samples applies to prm and prmstar only, not {name}")
+    ou.setLogLevel(_LOG_LEVELS[opts.log_level])
+    ompl_seed, seed_applied = _seed(seed)
+    stats: dict[str, Any] = {"ompl_planner": name, "seed": int(seed), "ompl_seed": ompl_seed,
+                             "seed_applied": seed_applied, "budget_s": float(budget_s), "approximate": False,
+                             "optimizing": spec.optimizing, "options": {k: v for k, v in asdict(opts).items() if v is not None}}
+    wall0, cpu0 = time.perf_counter(), time.process_time()
+    try:
+        problem = OmplProblem(scenario, coarse_steps=opts.test_coarse_steps, weights=opts.weights)
+        obj = _objective(spec, problem)
+        problem.pdef.setOptimizationObjective(obj)
+        planner = spec.factory(problem.si)
+        _configure(spec, planner, problem, opts)
+        planner.setProblemDefinition(problem.pdef)
+        planner.setup()
+    except Exception as exc:  # noqa: BLE001 -- a setup failure is this planner's error, not the caller's
+        return PlanResult(False, np.zeros((0, scenario.robot.dof)), time.perf_counter() - wall0,
+                          time.process_time() - cpu0, 0, "error", f"OMPL setup failed: {exc}", stats)
+    world = problem.world
+    stats["valid_segment_length"] = problem.valid_segment_length
+    stats["max_extent"] = float(problem.space.getMaximumExtent())
+
+    first: dict[str, float] = {}
+    deadline = [0.0]
+    t_start = [0.0]
+    polls_best_cost = spec.optimizing and hasattr(planner, "bestCost")
+    max_samples = opts.max_samples
+    stopped_by_samples = [False]
+
+    def should_stop() -> bool:
+        try:
+            now = time.perf_counter()
+            if polls_best_cost and "time" not in first:
+                c = planner.bestCost().value()
+                if math.isfinite(c):
+                    first["time"], first["cost"] = now - t_start[0], c
+            if max_samples is not None and planner.milestoneCount() >= max_samples:
+                stopped_by_samples[0] = True
+                return True
+            return now >= deadline[0]
+        except Exception:  # noqa: BLE001 -- an exception escaping into C++ can kill the process
+            problem.counters.errors += 1
+            return True
+
+    ptc = ob.PlannerTerminationCondition(should_stop)
+    t_start[0] = time.perf_counter()
+    deadline[0] = t_start[0] + float(budget_s)
+    status = None
+    try:
+        if name == "prmstar":
+            # Phase 1 to the first solution (any path satisfies), phase 2 on with the same roadmap.
+            obj.setCostThreshold(obj.infiniteCost())
+            status = planner.solve(ptc)
+            if problem.pdef.hasExactSolution():
+                first["time"] = time.perf_counter() - t_start[0]
+                first["cost"] = problem.path_cost(problem.pdef.getSolutionPath())
+                obj.setCostThreshold(ob.Cost(0.0))
+                if not should_stop():
+                    status = planner.solve(ptc)
+        else:
+            status = planner.solve(ptc)
+    except Exception as exc:  # noqa: BLE001
+        stats["solve_exception"] = f"{type(exc).__name__}: {exc}"
+    solve_time = time.perf_counter() - t_start[0]
+    time_s = time.perf_counter() - wall0
+    cpu_s = time.process_time() - cpu0
+    checks = world.checks
+
+    status_name = _status_name(status) if status is not None else "exception"
+    exact = status is not None and problem.pdef.hasExactSolution()
+    stats.update({
+        "ompl_status": status_name, "solve_time_s": solve_time, "checker_errors": problem.counters.errors,
+        "motion_checks": problem.counters.motions, "invalid_motions": problem.counters.invalid_motions,
+        "stopped_by_max_samples": stopped_by_samples[0],
+    })
+    stats["approximate"] = bool(status is not None and not exact and problem.pdef.hasApproximateSolution())
+    try:
+        stats["graph_vertices"], stats["graph_edges"] = problem.graph_size(planner)
+    except Exception as exc:  # noqa: BLE001
+        stats["graph_error"] = str(exc)
+    if hasattr(planner, "milestoneCount"):
+        stats["milestones"] = int(planner.milestoneCount())
+    if hasattr(planner, "numIterations"):
+        stats["iterations"] = int(planner.numIterations())
+
+    if not exact:
+        reason = "approximate solution only" if stats["approximate"] else f"no exact solution ({status_name})"
+        if stats["checker_errors"]:
+            reason += f"; {stats['checker_errors']} checker errors"
+        return finalize(scenario, False, None, time_s, cpu_s, checks, stats, reason=reason)
+
+    path = problem.pdef.getSolutionPath()
+    raw = problem.path_to_waypoints(path)
+    stats["first_solution_time_s"] = first.get("time", solve_time)
+    stats["first_solution_cost"] = first.get("cost", problem.path_cost(path))
+    stats["raw_cost"] = problem.path_cost(path)
+    stats["raw_waypoints"] = int(len(raw))
+    stats["raw_path"] = raw.tolist()
+    raw_verdict = validate_path(scenario, raw)
+    stats["raw_valid"] = raw_verdict.valid
+    if not raw_verdict.valid:
+        stats["raw_reason"] = raw_verdict.reason
+
+    waypoints = raw
+    simplify_cap = float(opts.simplify_max_s) if opts.simplify_max_s is not None else float(budget_s)
+    checks_before = world.checks
+    t0 = time.perf_counter()
+    try:
+        simplifier = og.PathSimplifier(problem.si, problem.pdef.getGoal(), obj)
+        simplifier.simplify(path, simplify_cap)
+        simplified = problem.path_to_waypoints(path)
+        stats["simplified_cost"] = problem.path_cost(path)
+        stats["simplified_waypoints"] = int(len(simplified))
+        if opts.simplify:
+            waypoints = simplified
+    except Exception as exc:  # noqa: BLE001 -- keep the raw path when the simplifier fails
+        stats["simplify_error"] = f"{type(exc).__name__}: {exc}"
+    stats["simplify_time_s"] = time.perf_counter() - t0
+    stats["simplify_checks"] = world.checks - checks_before
+    stats["simplified"] = bool(opts.simplify and "simplify_error" not in stats)
+    stats["checker_errors"] = problem.counters.errors
+    return finalize(scenario, True, waypoints, time_s, cpu_s, checks, stats)
+
+
+def _entry(name: str):
+    def plan(scenario: Scenario, budget_s: float, seed: int, **options: Any) -> PlanResult:
+        return plan_with(name, scenario, budget_s, seed, **options)
+
+    plan.__name__ = plan.__qualname__ = f"plan_{name}"
+    plan.__doc__ = f"OMPL {name} on a scenario (see :mod:`baselines.ompl_planners` and :class:`OmplOptions`)."
+    return plan
+
+
+plan_prm = _entry("prm")
+plan_prmstar = _entry("prmstar")
+plan_rrt = _entry("rrt")
+plan_rrtconnect = _entry("rrtconnect")
+plan_rrtstar = _entry("rrtstar")
+plan_informedrrtstar = _entry("informedrrtstar")
+plan_bitstar = _entry("bitstar")
+plan_kpiece1 = _entry("kpiece1")
+plan_fmt = _entry("fmt")
+
+
+def plot_extras(ax, scenario: Scenario, result: PlanResult) -> None:
+    """``wsplan plan --plot`` layer: the raw (unsimplified) OMPL path of key point 0 and of the tip, dashed."""
+    raw = result.stats.get("raw_path")
+    if not raw or not result.stats.get("simplified"):
+        return
+    from scenarios import PlanarChain
+
+    chain = PlanarChain(scenario.robot)
+    P = chain.keypoints(chain.densify(np.asarray(raw, dtype=float)))
+    for k, label in ((0, "raw path (base)"), (-1, "raw path (tip)")):
+        ax.plot(P[:, k, 0], P[:, k, 1], "--", color="0.4", lw=0.8, alpha=0.8, label=label if k == 0 else None)

@@ -1,0 +1,212 @@
+"""``wsplan bench``, ``wsplan report`` and ``wsplan compare``.
+
+A suite is a bundled suite name (``scenarios/suites/<name>/``) or any folder of scenario files.
+The scenario files are copied into ``DIR/scenarios/`` so a results folder is self-contained;
+a resumed benchmark refuses a scenario whose file changed since.  Without ``--resume`` an
+existing ``runs.jsonl`` is moved aside to ``runs.jsonl.old`` and the benchmark starts afresh.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import shutil
+import sys
+from pathlib import Path
+
+from .cli import UsageError
+from .runner import ROOT, RUNS_FILE, Job, RunnerOptions, run_benchmark
+
+NARROW_TAG = "narrow_passage"
+DERIVED_DIRS = ("paths", "gallery", "ompl", "scenarios")
+
+
+def suite_paths(name_or_dir: str) -> list[Path]:
+    """Scenario files of a suite (``scenarios.suites.suite_paths`` when that module exists)."""
+    try:
+        from scenarios.suites import suite_paths as shared
+    except ImportError:
+        shared = None
+    if shared is not None:
+        try:
+            return [Path(p) for p in shared(name_or_dir)]
+        except (KeyError, FileNotFoundError, ValueError) as exc:
+            raise UsageError(f"--suite: {exc}") from None
+    p = Path(name_or_dir)
+    bundled = ROOT / "scenarios" / "suites" / name_or_dir
+    folder = p if p.is_dir() else bundled if bundled.is_dir() else None
+    if folder is None:
+        known = sorted(d.name for d in (ROOT / "scenarios" / "suites").glob("*") if d.is_dir())
+        raise UsageError(f"--suite: {name_or_dir!r} is neither a folder nor a bundled suite (known: {', '.join(known) or 'none'})")
+    files = sorted(folder.glob("*.json"))
+    if not files:
+        raise UsageError(f"--suite: {folder} holds no *.json scenario files")
+    return files
+
+
+def resolve_planners(spec: str) -> tuple[list[str], dict[str, str]]:
+    """Planner names to run, and those of ``all`` that failed to load (name -> reason)."""
+    from scenarios import get_planner, planner_names
+
+    if str(ROOT) not in sys.path:  # the workers run with the repository root on PYTHONPATH: look names up alike
+        sys.path.append(str(ROOT))
+    if spec.strip() == "all":
+        names, failed = [], {}
+        for name in planner_names():
+            try:
+                get_planner(name)
+                names.append(name)
+            except Exception as exc:  # noqa: BLE001 - a planner that cannot load is reported, not fatal
+                failed[name] = f"{type(exc).__name__}: {exc}"
+        if not names:
+            raise UsageError("--planners all: no planner could be loaded (" + "; ".join(f"{k}: {v}" for k, v in failed.items()) + ")")
+        return names, failed
+    names = [n.strip() for n in spec.split(",") if n.strip()]
+    if not names:
+        raise UsageError("--planners: empty list")
+    for name in names:
+        try:
+            get_planner(name)
+        except Exception as exc:  # noqa: BLE001
+            raise UsageError(f"--planners: cannot load planner {name!r}: {exc}") from None
+    return list(dict.fromkeys(names)), {}
+
+
+def _positive(kind, what: str):
+    def parse(text: str):
+        try:
+            v = kind(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{what} must be a {kind.__name__}, got {text!r}") from None
+        if v <= 0:
+            raise argparse.ArgumentTypeError(f"{what} must be positive, got {text}")
+        return v
+
+    return parse
+
+
+def _copy_scenarios(files: list[Path], out: Path, resume: bool):
+    """Load (validate) every scenario and copy it into DIR/scenarios/<name>.json; returns (scenario, copy) pairs."""
+    import scenarios
+
+    loaded, seen = [], {}
+    for f in files:
+        s = scenarios.load(f)
+        if s.name in seen:
+            raise UsageError(f"{f}: name: scenario name {s.name!r} is also used by {seen[s.name]}")
+        seen[s.name] = f
+        copy = out / "scenarios" / f"{s.name}.json"
+        data = f.read_bytes()
+        if copy.exists() and copy.read_bytes() != data:
+            if resume:
+                raise UsageError(f"{f}: scenario {s.name!r} differs from the one the runs in {out} used; "
+                                 "use another --out or drop --resume")
+        scenarios.model.atomic_write_bytes(copy, data)
+        loaded.append((s, copy.resolve()))
+    return loaded
+
+
+def cmd_bench(args) -> int:
+    from .report import write_environment, write_report
+
+    files = suite_paths(args.suite)
+    suite_name = Path(args.suite).name if Path(args.suite).is_dir() else args.suite
+    out = Path(args.out or Path("results") / suite_name)
+    planners, unavailable = resolve_planners(args.planners)
+    for name, why in unavailable.items():
+        print(f"wsplan bench: planner {name} not run: {why}", file=sys.stderr)
+    if not args.resume:
+        if (out / RUNS_FILE).exists():
+            (out / RUNS_FILE).replace(out / (RUNS_FILE + ".old"))
+            print(f"wsplan bench: previous {out / RUNS_FILE} moved to {RUNS_FILE}.old (use --resume to continue it)",
+                  file=sys.stderr)
+        for d in DERIVED_DIRS:
+            shutil.rmtree(out / d, ignore_errors=True)
+    out.mkdir(parents=True, exist_ok=True)
+    loaded = _copy_scenarios(files, out, args.resume)
+    seeds = list(range(1, args.seeds + 1))
+
+    def budget_for(s) -> float:
+        return args.narrow_budget if args.narrow_budget and NARROW_TAG in s.tags else args.budget
+
+    jobs = [Job(s.name, str(copy), p, seed, budget_for(s)) for s, copy in loaded for p in planners for seed in seeds]
+    opts = RunnerOptions(jobs=args.jobs, grace_s=args.grace, shuffle_seed=args.shuffle_seed,
+                         progress=False if args.quiet else None)
+    write_environment(out, {"suite": suite_name, "suite_files": [str(f) for f in files], "planners": planners,
+                            "unavailable_planners": unavailable, "seeds": seeds, "budget_s": args.budget,
+                            "narrow_budget_s": args.narrow_budget, "jobs": args.jobs, "grace_s": args.grace,
+                            "shuffle_seed": args.shuffle_seed, "resume": args.resume,
+                            "pinned": opts.pin and hasattr(os, "sched_setaffinity")})
+    stats = run_benchmark(jobs, out, opts)
+    write_report(out, reference=args.reference, plots=not args.no_plots)
+    msg = (f"wsplan bench: {stats.finished} runs done ({stats.failed} failed), {stats.skipped} already in "
+           f"{out / RUNS_FILE}; report: {out / 'report.md'}")
+    print(msg, file=sys.stderr)
+    if stats.interrupted:
+        left = stats.total - stats.skipped - stats.finished
+        print(f"wsplan bench: interrupted with {left} runs left; finished runs are kept, continue with --resume",
+              file=sys.stderr)
+        return 130
+    return 0
+
+
+def cmd_report(args) -> int:
+    from .report import write_report
+
+    out = Path(args.dir)
+    if not (out / RUNS_FILE).exists():
+        raise UsageError(f"{out}: no {RUNS_FILE} here (is it a `wsplan bench` output folder?)")
+    res = write_report(out, reference=args.reference, plots=not args.no_plots)
+    print(f"wsplan report: {res['runs']} runs -> {out / 'report.md'}", file=sys.stderr)
+    return 0
+
+
+def cmd_compare(args) -> int:
+    from .compare import Thresholds, compare_dirs
+
+    for d in (args.old, args.new):
+        if not (Path(d) / RUNS_FILE).exists():
+            raise UsageError(f"{d}: no {RUNS_FILE} here (is it a `wsplan bench` output folder?)")
+    th = Thresholds(args.max_success_drop, args.max_quality_increase, args.max_time_ratio_increase, args.check_all)
+    res = compare_dirs(args.old, args.new, args.reference, th)
+    sys.stdout.write(res.markdown)
+    return 1 if res.regressions else 0
+
+
+def add_commands(sub) -> None:
+    b = sub.add_parser("bench", help="run planners on a suite of scenarios and write tables, plots and logs",
+                       description="Run every planner on every scenario of a suite, one fresh pinned process per run.")
+    b.add_argument("--suite", required=True, help="bundled suite name (smoke, quick, paper) or a folder of scenario files")
+    b.add_argument("--planners", default="all", help="comma-separated planner names, or 'all' (default)")
+    b.add_argument("--seeds", type=_positive(int, "--seeds"), default=10, help="runs per planner and scenario, seeds 1..K (default 10)")
+    b.add_argument("--budget", type=_positive(float, "--budget"), default=10.0, help="time budget per run in seconds (default 10)")
+    b.add_argument("--narrow-budget", type=_positive(float, "--narrow-budget"), default=None,
+                   help=f"budget for scenarios tagged {NARROW_TAG} (default: --budget)")
+    b.add_argument("--jobs", type=_positive(int, "--jobs"), default=2, help="runs at once, each pinned to its own core (default 2)")
+    b.add_argument("--out", default=None, help="output folder (default results/<suite>)")
+    b.add_argument("--resume", action="store_true", help="keep the runs already in DIR/runs.jsonl and do only the rest")
+    b.add_argument("--grace", type=_positive(float, "--grace"), default=RunnerOptions.grace_s,
+                   help="seconds beyond 1.5 x budget before a run is killed as a timeout (default %(default)s)")
+    b.add_argument("--shuffle-seed", type=int, default=0, help="seed of the shuffled run order (default 0)")
+    b.add_argument("--reference", default="wsplan", help="planner the time ratios are relative to (default wsplan)")
+    b.add_argument("--no-plots", action="store_true", help="tables and logs only")
+    b.add_argument("--quiet", action="store_true", help="no progress bar (it is off anyway when stderr is not a terminal)")
+    b.set_defaults(func=cmd_bench)
+
+    r = sub.add_parser("report", help="regenerate tables, plots and logs of a benchmark folder from its runs.jsonl")
+    r.add_argument("dir")
+    r.add_argument("--reference", default="wsplan", help="planner the time ratios are relative to (default wsplan)")
+    r.add_argument("--no-plots", action="store_true")
+    r.set_defaults(func=cmd_report)
+
+    c = sub.add_parser("compare", help="what changed between two benchmark folders; exit 1 on a regression")
+    c.add_argument("old")
+    c.add_argument("new")
+    c.add_argument("--reference", default="wsplan", help="planner whose regressions are checked (default wsplan)")
+    c.add_argument("--max-success-drop", type=float, default=0.2, help="allowed absolute drop of success rate (default 0.2)")
+    c.add_argument("--max-quality-increase", type=float, default=0.10,
+                   help="allowed relative increase of median quality (default 0.10)")
+    c.add_argument("--max-time-ratio-increase", type=float, default=2.0,
+                   help="allowed growth factor of the reference/planner median-time ratio (default 2)")
+    c.add_argument("--check-all", action="store_true", help="flag regressions of every planner, not only the reference")
+    c.set_defaults(func=cmd_compare)

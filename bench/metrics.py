@@ -1,0 +1,144 @@
+"""One benchmark run -> one metrics row, computed by the shared judge for every planner alike.
+
+The row holds exactly the DESIGN.md "Metrics" columns (:data:`METRIC_COLUMNS`) plus the
+planner's scalar stats flattened as ``stat_<name>``.  A planner's claim of success is never
+trusted: the returned waypoints are judged again with :func:`scenarios.validate_path`, and the
+path metrics come from :func:`scenarios.path_metrics`.
+
+Optimizing planners (PRM*, RRT*, BIT*, or any planner whose stats carry
+``first_solution_time_s``) keep planning after their first solution, so their wall time is the
+budget.  To compare like with like, ``time_s`` of a solved run of such a planner is the time to
+its first solution *as seen from outside*: the measured wall time of the call minus the time the
+planner says it spent after its first solution (``result.time_s - first_solution_time_s``), so
+setup costs count the same for every planner.  The whole call is kept as ``stat_call_time_s``.
+``quality`` is the quality of the final path (end of the budget);
+``stat_first_solution_quality`` is that of the first solution, computed by the judge from the
+stats ``first_solution_waypoints`` (judged; NaN when invalid) or, failing that, from
+``first_solution_sweep_length`` divided by the same lower bound.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from typing import Any
+
+import numpy as np
+
+from scenarios import PlanResult, Scenario, World, lower_bound, path_metrics, sweep_length, validate_path
+
+METRIC_COLUMNS: tuple[str, ...] = (
+    "scenario", "planner", "seed", "budget_s", "solved", "valid", "status", "time_s", "cpu_s", "collision_checks",
+    "waypoints", "sweep_length", "lower_bound", "quality", "cspace_length", "min_clearance", "peak_rss_mb",
+)
+PATH_COLUMNS = ("sweep_length", "cspace_length", "min_clearance")
+FAILURE_STATUSES = ("timeout", "crash", "error")
+MAX_STAT_STRING = 64  # longer strings are not "scalars" worth a column
+
+
+def _finite_or_none(v: Any) -> Any:
+    if isinstance(v, float) and not math.isfinite(v):
+        return None
+    return v
+
+
+def stat_name(name: str) -> str:
+    """``stat_<name>`` with the name lower-cased to ``[a-z0-9_]`` (safe as a CSV and SQL column)."""
+    return "stat_" + re.sub(r"[^a-z0-9_]+", "_", str(name).lower()).strip("_")
+
+
+def flatten_stats(stats: dict[str, Any], prefix: str = "") -> dict[str, Any]:
+    """Scalars of a (nested) stats dict as ``{"stat_a_b": value}``; lists, arrays and long strings are dropped."""
+    out: dict[str, Any] = {}
+    for key, value in stats.items():
+        name = f"{prefix}_{key}" if prefix else str(key)
+        if isinstance(value, dict):
+            out.update(flatten_stats(value, name))
+            continue
+        if isinstance(value, np.generic):
+            value = value.item()
+        if isinstance(value, bool) or isinstance(value, int):
+            out[stat_name(name)] = value
+        elif isinstance(value, float):
+            out[stat_name(name)] = _finite_or_none(value)
+        elif isinstance(value, str) and len(value) <= MAX_STAT_STRING:
+            out[stat_name(name)] = value
+    return out
+
+
+def base_row(scenario_name: str, planner: str, seed: int, budget_s: float) -> dict[str, Any]:
+    """A row with every metric column present (NaN/None where nothing was measured)."""
+    row: dict[str, Any] = {c: None for c in METRIC_COLUMNS}
+    row.update(scenario=scenario_name, planner=planner, seed=int(seed), budget_s=float(budget_s), solved=False,
+               valid=False)
+    return row
+
+
+def failure_row(scenario_name: str, planner: str, seed: int, budget_s: float, status: str, reason: str,
+                time_s: float | None = None) -> dict[str, Any]:
+    """The row of a run that produced no result (timeout, crash, or an error before planning)."""
+    assert status in FAILURE_STATUSES, status
+    row = base_row(scenario_name, planner, seed, budget_s)
+    row.update(status=status, time_s=time_s, reason=reason)
+    return row
+
+
+def _number(v: Any) -> float | None:
+    if isinstance(v, bool) or not isinstance(v, (int, float, np.number)):
+        return None
+    f = float(v)
+    return f if math.isfinite(f) else None
+
+
+def first_solution_quality(scenario: Scenario, stats: dict[str, Any], lb: float, world: World) -> float | None:
+    """Quality of an optimizing planner's first solution, judged like any path (None if unknown or invalid)."""
+    if not (lb > 0 and math.isfinite(lb)):
+        return None
+    wp = stats.get("first_solution_waypoints")
+    if wp is not None:
+        if not validate_path(scenario, wp, world).valid:
+            return None
+        return sweep_length(scenario, wp, world) / lb
+    sweep = _number(stats.get("first_solution_sweep_length"))
+    return None if sweep is None else sweep / lb
+
+
+def measure(scenario: Scenario, planner: str, seed: int, budget_s: float, result: PlanResult, call_wall_s: float,
+            call_cpu_s: float, peak_rss_mb: float) -> dict[str, Any]:
+    """The metrics row of a run whose planner returned ``result`` (judged here, not trusted)."""
+    row = base_row(scenario.name, planner, seed, budget_s)
+    world = World(scenario)
+    stats = dict(result.stats or {})
+    W = np.asarray(result.waypoints, dtype=float) if result.waypoints is not None else np.zeros((0, scenario.robot.dof))
+    # "invalid_path" from finalize is a claim too: the judge here decides (the same one, but re-run).
+    claimed = bool(result.solved) or result.status in ("ok", "invalid_path")
+    lb = lower_bound(scenario)
+    row.update(time_s=call_wall_s, cpu_s=call_cpu_s, collision_checks=int(result.collision_checks),
+               waypoints=int(len(W)) if W.ndim == 2 else 0, lower_bound=_finite_or_none(lb),
+               peak_rss_mb=peak_rss_mb, reason=result.reason or "")
+    if claimed:
+        verdict = validate_path(scenario, W, world) if W.size else None
+        if verdict is not None and verdict.valid:
+            m = path_metrics(scenario, W, world)
+            row.update(solved=True, valid=True, status="ok", reason="")
+            row.update({k: _finite_or_none(m[k]) for k in PATH_COLUMNS})
+            row["quality"] = _finite_or_none(m["quality"])
+        else:
+            row.update(status="invalid_path", reason=verdict.reason if verdict else "no waypoints")
+    else:
+        row["status"] = result.status if result.status in ("no_solution",) + FAILURE_STATUSES else "no_solution"
+
+    fst = _number(stats.get("first_solution_time_s"))
+    row["stat_call_time_s"] = call_wall_s
+    if fst is not None and row["solved"]:
+        after_first = max(0.0, float(result.time_s) - fst)
+        row["time_s"] = max(0.0, call_wall_s - after_first)
+        row["stat_first_solution_quality"] = first_solution_quality(scenario, stats, lb, world)
+    stats.pop("first_solution_waypoints", None)
+    for k, v in flatten_stats(stats).items():
+        row.setdefault(k, v)
+    return row
+
+
+__all__ = ["METRIC_COLUMNS", "FAILURE_STATUSES", "measure", "failure_row", "base_row", "flatten_stats", "stat_name",
+           "first_solution_quality"]

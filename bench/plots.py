@@ -1,0 +1,175 @@
+"""The benchmark figures (PNG, matplotlib), drawn from the runs table of :mod:`bench.report`.
+
+* ``time_boxplots.png`` — time per planner, one panel per scenario, log scale; an unsolved run
+  counts at its budget (dashed line) and is drawn as a cross.
+* ``success_vs_time.png`` — the share of runs solved by time t, per scenario and over all scenarios.
+* ``quality_boxplots.png`` — quality (sweep length / lower bound) of solved runs.
+* ``gallery/<scenario>.png`` — the scenario with the best (lowest-quality) valid path of each
+  planner drawn on it, with :mod:`scenarios.plot`.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from scenarios import load, load_path
+from scenarios.plot import draw_path, draw_scenario, new_axes, save_figure
+
+
+def _plt():
+    import matplotlib
+
+    matplotlib.use("Agg", force=False)
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def label(planner: str) -> str:
+    """Short display name (``module:function`` test doubles show their function)."""
+    return str(planner).split(":")[-1]
+
+
+def _colors(planners: list[str]) -> dict[str, Any]:
+    cmap = _plt().get_cmap("tab10")
+    return {p: cmap(i % 10) for i, p in enumerate(planners)}
+
+
+def _grid(n: int, ncols: int = 3, w: float = 4.2, h: float = 3.2):
+    plt = _plt()
+    ncols = max(1, min(ncols, n))
+    nrows = math.ceil(n / ncols)
+    fig, axes = plt.subplots(nrows, ncols, figsize=(w * ncols, h * nrows), squeeze=False)
+    for ax in axes.flat[n:]:
+        ax.set_visible(False)
+    return fig, list(axes.flat[:n])
+
+
+def time_boxplots(df: pd.DataFrame, path: Path) -> None:
+    scen = sorted(df["scenario"].unique())
+    planners = sorted(df["planner"].unique())
+    fig, axes = _grid(len(scen))
+    for ax, s in zip(axes, scen):
+        g = df[df["scenario"] == s]
+        data = [g.loc[g["planner"] == p, "time_eff"].dropna().clip(lower=1e-4).to_numpy() for p in planners]
+        ax.boxplot([d if len(d) else [np.nan] for d in data], tick_labels=[label(p) for p in planners], showfliers=False)
+        rng = np.random.default_rng(0)
+        for i, p in enumerate(planners, start=1):
+            gp = g[g["planner"] == p]
+            x = i + rng.uniform(-0.15, 0.15, len(gp))
+            solved = gp["solved"].to_numpy()
+            t = gp["time_eff"].clip(lower=1e-4).to_numpy()
+            ax.plot(x[solved], t[solved], ".", color="tab:blue", ms=4, alpha=0.7)
+            ax.plot(x[~solved], t[~solved], "x", color="tab:red", ms=5, alpha=0.8)
+        for b in g["budget_s"].unique():
+            ax.axhline(b, ls="--", lw=0.8, color="0.5")
+        ax.set_yscale("log")
+        t_all = g["time_eff"].dropna().clip(lower=1e-4)
+        if len(t_all):  # a decade of room even when every run sits at the budget
+            ax.set_ylim(min(t_all.min(), g["budget_s"].max() / 10) / 1.5, max(t_all.max(), g["budget_s"].max()) * 1.5)
+        ax.set_title(s)
+        ax.set_ylabel("time [s]")
+        ax.tick_params(axis="x", rotation=45)
+    fig.tight_layout()
+    save_figure(fig, path)
+
+
+def success_vs_time(df: pd.DataFrame, path: Path) -> None:
+    scen = ["all scenarios"] + sorted(df["scenario"].unique())
+    planners = sorted(df["planner"].unique())
+    colors = _colors(planners)
+    fig, axes = _grid(len(scen))
+    tmin = max(1e-4, float(df.loc[df["solved"], "time_s"].min()) if df["solved"].any() else 1e-3)
+    tmax = float(df["budget_s"].max())
+    for ax, s in zip(axes, scen):
+        g = df if s == "all scenarios" else df[df["scenario"] == s]
+        for p in planners:
+            gp = g[g["planner"] == p]
+            if not len(gp):
+                continue
+            t = np.sort(gp.loc[gp["solved"], "time_s"].clip(lower=tmin).to_numpy())
+            share = np.arange(1, len(t) + 1) / len(gp)
+            ax.step(np.r_[tmin, t, tmax], np.r_[0.0, share, share[-1] if len(share) else 0.0], where="post",
+                    color=colors[p], label=label(p))
+        ax.set_xscale("log")
+        ax.set_ylim(-0.02, 1.02)
+        ax.set_xlabel("time t [s]")
+        ax.set_ylabel("share solved by t")
+        ax.set_title(s)
+    axes[0].legend(fontsize=7, loc="upper left")
+    fig.tight_layout()
+    save_figure(fig, path)
+
+
+def quality_boxplots(df: pd.DataFrame, path: Path) -> None:
+    scen = sorted(df["scenario"].unique())
+    planners = sorted(df["planner"].unique())
+    fig, axes = _grid(len(scen))
+    for ax, s in zip(axes, scen):
+        g = df[(df["scenario"] == s) & df["solved"]]
+        data = [g.loc[g["planner"] == p, "quality"].dropna().to_numpy() for p in planners]
+        ax.boxplot([d if len(d) else [np.nan] for d in data], tick_labels=[label(p) for p in planners])
+        ax.axhline(1.0, ls="--", lw=0.8, color="0.5")
+        ax.set_title(s)
+        ax.set_ylabel("quality (sweep / lower bound)")
+        ax.tick_params(axis="x", rotation=45)
+    fig.tight_layout()
+    save_figure(fig, path)
+
+
+def gallery(df: pd.DataFrame, out: Path) -> dict[str, str]:
+    """One PNG per scenario: a panel per planner with its best valid path.  Needs DIR/scenarios and DIR/paths."""
+    plt = _plt()
+    written = {}
+    planners = sorted(df["planner"].unique())
+    for s in sorted(df["scenario"].unique()):
+        try:
+            scenario = load(out / "scenarios" / f"{s}.json")
+        except Exception:  # noqa: BLE001 - no scenario copy (hand-made runs.jsonl): no gallery for it
+            continue
+        g = df[(df["scenario"] == s) & df["valid"]]
+        fig0, ax0 = new_axes(scenario, 4.2)  # for the aspect ratio of one panel
+        w, h = fig0.get_size_inches()
+        plt.close(fig0)
+        ncols = min(3, len(planners))
+        nrows = math.ceil(len(planners) / ncols)
+        fig, axes = plt.subplots(nrows, ncols, figsize=(w * ncols, h * nrows), squeeze=False)
+        for ax in axes.flat[len(planners):]:
+            ax.set_visible(False)
+        for ax, p in zip(axes.flat, planners):
+            draw_scenario(ax, scenario, title=False)
+            gp = g[g["planner"] == p]
+            best = gp.sort_values("quality", na_position="last").head(1)
+            title = f"{label(p)}: no valid path"
+            if len(best) and isinstance(best.iloc[0].get("path_file"), str):
+                r = best.iloc[0]
+                try:
+                    draw_path(ax, scenario, load_path(out / r["path_file"]).waypoints)
+                    title = f"{label(p)}: quality {r['quality']:.3g} (seed {int(r['seed'])})"
+                except Exception:  # noqa: BLE001 - a missing path file only loses a drawing
+                    title = f"{label(p)}: path file missing"
+            ax.set_title(title, fontsize=9)
+            ax.set_xticks([])
+            ax.set_yticks([])
+        fig.suptitle(s)
+        rel = f"gallery/{s}.png"
+        save_figure(fig, out / rel, dpi=100)
+        written[s] = rel
+    return written
+
+
+def make_plots(df: pd.DataFrame, out_dir: str | Path) -> dict[str, Any]:
+    out = Path(out_dir)
+    plots = {"time": "time_boxplots.png", "success vs time": "success_vs_time.png", "quality": "quality_boxplots.png"}
+    time_boxplots(df, out / plots["time"])
+    success_vs_time(df, out / plots["success vs time"])
+    quality_boxplots(df, out / plots["quality"])
+    return {"plots": plots, "gallery": gallery(df, out)}
+
+
+__all__ = ["make_plots", "time_boxplots", "success_vs_time", "quality_boxplots", "gallery", "label"]

@@ -1,0 +1,305 @@
+"""Tables and the written report of a benchmark folder, regenerated from ``runs.jsonl`` alone.
+
+Writes (atomically) ``runs.csv`` (one row per run: the DESIGN.md metric columns, then the
+planners' ``stat_*`` columns), ``summary.csv`` (per scenario and planner, plus ``scenario = ALL``
+rows), ``report.md``, the plots (:mod:`bench.plots`) and the Planner Arena logs
+(:mod:`bench.ompl_log`).  ``environment.json`` (machine, software, invocations) is written by
+``wsplan bench`` through :func:`write_environment`.
+
+Statistics: time of an unsolved run counts as its budget (so a planner cannot look fast by
+failing); quality medians are over solved runs only; the time ratio of a planner is its median
+time divided by the reference planner's (``wsplan``) on the same scenario in the same benchmark,
+and its overall value is the geometric mean of those per-scenario ratios (> 1: the reference is faster).
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import math
+import os
+import platform
+import socket
+import subprocess
+import sys
+import time
+from importlib import metadata
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from scenarios import atomic_write_text
+
+from .metrics import METRIC_COLUMNS
+from .runner import ROOT, RUNS_FILE, THREAD_ENV, available_cores, load_runs
+
+ALL = "ALL"
+FAIL_COLUMNS = ("invalid_path", "timeout", "crash", "error")
+DEFAULT_REFERENCE = "wsplan"
+PACKAGES = ("wsplan", "ompl", "numpy", "scipy", "shapely", "python-fcl", "trimesh", "pandas", "matplotlib", "tqdm")
+
+
+def load_frame(out_dir: str | os.PathLike) -> pd.DataFrame:
+    rows = load_runs(Path(out_dir) / RUNS_FILE)
+    df = pd.DataFrame(rows)
+    for col in METRIC_COLUMNS:
+        if col not in df:
+            df[col] = None
+    if len(df):
+        df["solved"] = df["solved"].fillna(False).astype(bool)
+        df["valid"] = df["valid"].fillna(False).astype(bool)
+        for col in ("budget_s", "time_s", "cpu_s", "collision_checks", "sweep_length", "lower_bound", "quality",
+                    "cspace_length", "min_clearance", "peak_rss_mb", "waypoints"):
+            df[col] = pd.to_numeric(df[col], errors="coerce")
+        df["time_eff"] = np.where(df["solved"], df["time_s"], df["budget_s"])  # unsolved counts at the budget
+        df = df.sort_values(["scenario", "planner", "seed", "budget_s"], kind="stable").reset_index(drop=True)
+    return df
+
+
+def runs_table(df: pd.DataFrame) -> pd.DataFrame:
+    stats = sorted(c for c in df.columns if c.startswith("stat_"))
+    return df.reindex(columns=list(METRIC_COLUMNS) + stats)
+
+
+def _group_summary(g: pd.DataFrame) -> dict[str, Any]:
+    t = g["time_eff"].astype(float)
+    solved = g[g["solved"]]
+    first_q = solved["stat_first_solution_quality"] if "stat_first_solution_quality" in g else pd.Series(dtype=float)
+    late = int((solved["time_s"] > solved["budget_s"]).sum())
+    out = {
+        "runs": int(len(g)),
+        "solved": int(g["solved"].sum()),
+        "success_rate": float(g["solved"].mean()) if len(g) else math.nan,
+        "time_median_s": float(t.median()),
+        "time_q1_s": float(t.quantile(0.25)),
+        "time_q3_s": float(t.quantile(0.75)),
+        "quality_median": float(solved["quality"].median()) if len(solved) else math.nan,
+        "first_quality_median": float(pd.to_numeric(first_q, errors="coerce").median()) if len(first_q) else math.nan,
+        "checks_median": float(g["collision_checks"].median()),
+        "peak_rss_mb_median": float(g["peak_rss_mb"].median()),
+        "late": late,
+    }
+    out["time_iqr_s"] = out["time_q3_s"] - out["time_q1_s"]
+    for status in FAIL_COLUMNS:
+        out[status] = int((g["status"] == status).sum())
+    return out
+
+
+def summarize(df: pd.DataFrame, reference: str = DEFAULT_REFERENCE) -> pd.DataFrame:
+    """Per (scenario, planner) rows, then ``scenario == ALL`` rows per planner; with ``time_ratio`` to ``reference``."""
+    if df.empty:
+        return pd.DataFrame()
+    rows = [{"scenario": s, "planner": p, **_group_summary(g)} for (s, p), g in df.groupby(["scenario", "planner"])]
+    per = pd.DataFrame(rows)
+    ref = per[per["planner"] == reference].set_index("scenario")["time_median_s"]
+    per["time_ratio"] = [
+        max(t, 1e-9) / max(ref[s], 1e-9) if s in ref.index else math.nan for s, t in zip(per["scenario"], per["time_median_s"])
+    ]
+    overall = []
+    for p, g in df.groupby("planner"):
+        row = {"scenario": ALL, "planner": p, **_group_summary(g)}
+        ratios = per.loc[(per["planner"] == p) & per["time_ratio"].notna(), "time_ratio"]
+        row["time_ratio"] = float(np.exp(np.log(ratios).mean())) if len(ratios) else math.nan
+        overall.append(row)
+    return pd.concat([per, pd.DataFrame(overall)], ignore_index=True)
+
+
+# ----------------------------------------------------------------------------- markdown
+
+
+def _fmt(v: Any, digits: int = 3) -> str:
+    if v is None or (isinstance(v, float) and not math.isfinite(v)):
+        return "–"
+    if isinstance(v, (int, np.integer)):
+        return str(int(v))
+    return f"{float(v):.{digits}g}"
+
+
+def _md_table(header: list[str], rows: list[list[str]]) -> str:
+    lines = ["| " + " | ".join(header) + " |", "|" + "|".join("---" for _ in header) + "|"]
+    lines += ["| " + " | ".join(r) + " |" for r in rows]
+    return "\n".join(lines)
+
+
+def _fail_text(r) -> str:
+    parts = [f"{int(r[s])} {s}" for s in FAIL_COLUMNS if int(r[s])]
+    return ", ".join(parts) if parts else "0"
+
+
+def overall_table(summary: pd.DataFrame, reference: str = DEFAULT_REFERENCE) -> str:
+    rows = []
+    for _, r in summary[summary["scenario"] == ALL].iterrows():
+        ratio = "1 (reference)" if r["planner"] == reference else _fmt(r["time_ratio"])
+        rows.append([str(r["planner"]), str(r["runs"]), f"{100 * r['success_rate']:.0f}%", _fmt(r["time_median_s"]),
+                     f"{_fmt(r['time_q1_s'])}–{_fmt(r['time_q3_s'])}", _fmt(r["quality_median"]),
+                     _fmt(r["first_quality_median"]), _fmt(r["checks_median"]), _fmt(r["peak_rss_mb_median"]),
+                     ratio, _fail_text(r)])
+    header = ["planner", "runs", "success", "median time s", "IQR time s", "median quality", "first-sol. quality",
+              "median checks", "median RSS MB", f"time ratio to {reference}", "failures"]
+    return _md_table(header, rows)
+
+
+def scenario_table(summary: pd.DataFrame, scenario: str) -> str:
+    rows = []
+    for _, r in summary[summary["scenario"] == scenario].iterrows():
+        rows.append([str(r["planner"]), f"{r['solved']}/{r['runs']}", _fmt(r["time_median_s"]),
+                     f"{_fmt(r['time_q1_s'])}–{_fmt(r['time_q3_s'])}", _fmt(r["quality_median"]),
+                     _fmt(r["first_quality_median"]), _fmt(r["checks_median"]), _fmt(r["peak_rss_mb_median"]),
+                     _fmt(r["time_ratio"]), _fail_text(r)])
+    header = ["planner", "solved", "median time s", "IQR time s", "median quality", "first-sol. quality",
+              "median checks", "median RSS MB", "time ratio", "failures"]
+    return _md_table(header, rows)
+
+
+def ratio_table(summary: pd.DataFrame, reference: str) -> str:
+    per = summary[summary["scenario"] != ALL]
+    others = sorted(p for p in per["planner"].unique() if p != reference)
+    if reference not in set(per["planner"]) or not others:
+        return ""
+    rows = []
+    for s, g in per.groupby("scenario"):
+        by = g.set_index("planner")["time_ratio"]
+        rows.append([str(s)] + [_fmt(by.get(p, math.nan)) for p in others])
+    allrow = summary[summary["scenario"] == ALL].set_index("planner")["time_ratio"]
+    rows.append(["**geometric mean**"] + [_fmt(allrow.get(p, math.nan)) for p in others])
+    return _md_table(["scenario"] + others, rows)
+
+
+def render_markdown(df: pd.DataFrame, summary: pd.DataFrame, env: dict[str, Any], reference: str,
+                    figures: dict[str, Any], arena: dict[str, Any]) -> str:
+    inv = (env.get("invocations") or [{}])[-1]
+    machine = env.get("machine", {})
+    title = inv.get("suite") or Path(str(env.get("out_dir", "benchmark"))).name
+    lines = [f"# Benchmark: {title}", ""]
+    budgets = ", ".join(f"{b:g}" for b in sorted(df["budget_s"].unique())) if len(df) else "–"
+    lines.append(f"{len(df)} runs: {df['scenario'].nunique() if len(df) else 0} scenarios × "
+                 f"{df['planner'].nunique() if len(df) else 0} planners × "
+                 f"{df['seed'].nunique() if len(df) else 0} seeds; budget {budgets} s.")
+    if machine:
+        lines.append(f"Machine: {machine.get('cpu_model', '?')}, {machine.get('cores_available', '?')} cores available; "
+                     f"{inv.get('jobs', '?')} workers pinned to their own core: {inv.get('pinned', '?')}; "
+                     f"commit {str(env.get('software', {}).get('git_commit', '?'))[:12]}.")
+    lines += ["", "Time counts an unsolved run at its budget; time of optimizing planners is to their first solution. "
+              "Quality = sweep length / lower bound (1 is optimal), median over solved runs. "
+              f"Time ratio = the planner's median time / {reference}'s on the same scenario (> 1: {reference} is faster); "
+              "overall, the geometric mean over scenarios.", ""]
+    missing = inv.get("unavailable_planners") or {}
+    if missing:
+        lines += ["Not run (failed to load): " + "; ".join(f"`{k}` ({v})" for k, v in missing.items()), ""]
+    if summary.empty:
+        return "\n".join(lines + ["No runs yet.", ""])
+    lines += ["## Overall", "", overall_table(summary, reference), ""]
+    rt = ratio_table(summary, reference)
+    if rt:
+        lines += [f"## Time ratio to {reference} per scenario", "", rt, ""]
+    lines += ["## Per scenario", ""]
+    for s in sorted(df["scenario"].unique()):
+        lines += [f"### {s}", "", scenario_table(summary, s), ""]
+        if s in figures.get("gallery", {}):
+            lines += [f"![{s}]({figures['gallery'][s]})", ""]
+    bad = df[df["status"].isin(FAIL_COLUMNS)]
+    if len(bad):
+        lines += ["## Failures", ""]
+        for _, r in bad.head(40).iterrows():
+            reason = str(r.get("reason") or "").replace("|", "/").replace("\n", " ")[:200]
+            lines.append(f"- {r['scenario']} / {r['planner']} / seed {r['seed']}: **{r['status']}** {reason}")
+        if len(bad) > 40:
+            lines.append(f"- … and {len(bad) - 40} more (see runs.jsonl)")
+        lines.append("")
+    if figures.get("plots"):
+        lines += ["## Plots", ""] + [f"![{name}]({path})" for name, path in figures["plots"].items()] + [""]
+    if arena:
+        lines += ["## Planner Arena", "", f"OMPL benchmark logs, one experiment per scenario: `{arena['logs_dir']}/`. ",
+                  f"SQLite database for plannerarena.org: `{arena.get('db') or 'not built (' + arena.get('db_error', '') + ')'}` "
+                  f"(rebuild with `ompl_benchmark_statistics {arena['logs_dir']}/*.log -d bench.db`).", ""]
+    return "\n".join(lines) + "\n"
+
+
+def write_report(out_dir: str | os.PathLike, reference: str = DEFAULT_REFERENCE, plots: bool = True,
+                 arena: bool = True) -> dict[str, Any]:
+    """Regenerate every table, plot and log of ``out_dir`` from its runs.jsonl; returns what was written."""
+    from . import ompl_log
+    from . import plots as plotting
+
+    out = Path(out_dir)
+    df = load_frame(out)
+    env = read_environment(out)
+    summary = summarize(df, reference)
+    _write_csv(out / "runs.csv", runs_table(df))
+    _write_csv(out / "summary.csv", summary)
+    figures: dict[str, Any] = {}
+    if plots and len(df):
+        figures = plotting.make_plots(df, out)
+    arena_info: dict[str, Any] = {}
+    if arena and len(df):
+        arena_info = ompl_log.write_logs(df, out, env)
+    atomic_write_text(out / "report.md", render_markdown(df, summary, env, reference, figures, arena_info))
+    return {"runs": len(df), "summary": summary, "figures": figures, "arena": arena_info}
+
+
+def _write_csv(path: Path, frame: pd.DataFrame) -> None:
+    buf = io.StringIO()
+    frame.to_csv(buf, index=False)
+    atomic_write_text(path, buf.getvalue())
+
+
+# ----------------------------------------------------------------------------- environment.json
+
+
+def _cpu_model() -> str:
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.lower().startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or platform.machine()
+
+
+def _git(*args: str) -> str | None:
+    try:
+        res = subprocess.run(["git", "-C", str(ROOT), *args], capture_output=True, text=True, timeout=10)
+    except (OSError, subprocess.TimeoutExpired):
+        return None
+    return res.stdout.strip() if res.returncode == 0 else None
+
+
+def environment_info() -> dict[str, Any]:
+    versions = {}
+    for pkg in PACKAGES:
+        try:
+            versions[pkg] = metadata.version(pkg)
+        except metadata.PackageNotFoundError:
+            versions[pkg] = None
+    status = _git("status", "--porcelain", "--untracked-files=no")
+    return {
+        "machine": {"cpu_model": _cpu_model(), "cpu_count": os.cpu_count(), "cores_available": len(available_cores()),
+                    "hostname": socket.gethostname(), "platform": platform.platform()},
+        "software": {"python": sys.version.split()[0], "implementation": platform.python_implementation(),
+                     "packages": versions, "git_commit": _git("rev-parse", "HEAD"),
+                     "git_dirty": None if status is None else bool(status), "worker_env": THREAD_ENV},
+    }
+
+
+def read_environment(out_dir: str | os.PathLike) -> dict[str, Any]:
+    try:
+        return json.loads((Path(out_dir) / "environment.json").read_text(encoding="utf-8"))
+    except (OSError, json.JSONDecodeError):
+        return {}
+
+
+def write_environment(out_dir: str | os.PathLike, invocation: dict[str, Any]) -> dict[str, Any]:
+    """Refresh machine/software info and append this invocation (a resumed benchmark keeps its history)."""
+    out = Path(out_dir)
+    env = read_environment(out)
+    env.update(environment_info())
+    invocation = {"started_at": time.strftime("%Y-%m-%dT%H:%M:%S%z"), "command_line": list(sys.argv), **invocation}
+    env["invocations"] = list(env.get("invocations", [])) + [invocation]
+    atomic_write_text(out / "environment.json", json.dumps(env, indent=1, default=str) + "\n")
+    return env
+
+
+__all__ = ["load_frame", "runs_table", "summarize", "overall_table", "write_report", "environment_info",
+           "write_environment", "read_environment", "ALL", "DEFAULT_REFERENCE"]

@@ -1,0 +1,172 @@
+"""``wsplan scenario ...``: check, show, generate, list and judge scenario files.
+
+Bad input never produces a traceback: file problems are :class:`ScenarioError` (one line naming
+file, field and problem), command-line problems ``bench.cli.UsageError``-like messages; both
+exit with status 2 (``check`` prints one line per file and reports its own status).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+
+from .model import ScenarioError
+
+EXIT_BAD_INPUT = 2
+
+
+class _Usage(ScenarioError):
+    """A bad command-line value, reported like a file problem (``wsplan: <what>: <problem>``)."""
+
+    def __init__(self, what: str, problem: str):
+        super().__init__(what, "", problem)
+
+
+def add_commands(subparsers) -> None:
+    p = subparsers.add_parser("scenario", help="check, show, generate, list and judge scenarios")
+    sub = p.add_subparsers(dest="scenario_command", required=True, metavar="SUBCOMMAND")
+
+    c = sub.add_parser("check", help="validate scenario files: FILE: ok, or FILE: <field>: <problem>")
+    c.add_argument("files", nargs="+", metavar="FILE")
+    c.set_defaults(func=cmd_check)
+
+    s = sub.add_parser("show", help="draw a scenario (obstacles, bounds, start green, goal red)")
+    s.add_argument("file", metavar="FILE")
+    s.add_argument("-o", "--output", required=True, metavar="OUT.png")
+    s.add_argument("--path", metavar="PATH.json", help="also draw a wsplan-path/1 file")
+    s.set_defaults(func=cmd_show)
+
+    from .generators import GENERATORS
+
+    n = sub.add_parser("new", help="write a generated scenario",
+                       description="Generators: " + "; ".join(
+                           f"{k}({', '.join(_gen_params(k))})" for k in GENERATORS))
+    n.add_argument("kind", choices=sorted(GENERATORS), metavar="KIND", help=", ".join(sorted(GENERATORS)))
+    n.add_argument("--seed", type=int, required=True)
+    n.add_argument("--links", type=int, default=4, help="1 = rigid rod, 4 = 4R, 6 = 6R (default 4)")
+    n.add_argument("--width", type=float, default=0.2, help="link width (default 0.2)")
+    n.add_argument("--base", choices=("mobile", "fixed"), default="mobile")
+    n.add_argument("--name", help="scenario name (default <kind>_<links>_s<seed>)")
+    n.add_argument("--param", action="append", default=[], metavar="KEY=VALUE",
+                   help="generator parameter; VALUE is JSON (e.g. count=12, size=[14,14]) or a string")
+    n.add_argument("-o", "--output", required=True, metavar="FILE")
+    n.set_defaults(func=cmd_new)
+
+    ls = sub.add_parser("list", help="bundled suites and their scenarios with tags")
+    ls.add_argument("suites", nargs="*", metavar="SUITE", help="suite names or folders (default: all bundled)")
+    ls.set_defaults(func=cmd_list)
+
+    j = sub.add_parser("judge", help="judge a path file: verdict and metrics as JSON (exit 0 valid, 1 invalid)")
+    j.add_argument("scenario", metavar="SCENARIO")
+    j.add_argument("path", metavar="PATH")
+    j.set_defaults(func=cmd_judge)
+
+
+def _gen_params(kind: str) -> list[str]:
+    import inspect
+
+    from .generators import GENERATORS
+
+    return [p for p in inspect.signature(GENERATORS[kind]).parameters if p != "seed"]
+
+
+def cmd_check(args) -> int:
+    from .model import load
+
+    bad = 0
+    for f in args.files:
+        try:
+            load(f)
+            print(f"{f}: ok")
+        except ScenarioError as exc:
+            bad += 1
+            print(str(exc))  # "<file>: <field>: <problem>"
+    sys.stdout.flush()
+    return EXIT_BAD_INPUT if bad else 0
+
+
+def cmd_show(args) -> int:
+    from .model import load
+    from .plot import draw_path, draw_scenario, new_axes, save_figure
+
+    scenario = load(args.file)
+    if not args.output.lower().endswith((".png", ".pdf", ".svg")):
+        raise _Usage(args.output, "output must end in .png, .pdf or .svg")
+    fig, ax = new_axes(scenario)
+    draw_scenario(ax, scenario)
+    if args.path:
+        from .judge import load_path
+
+        pf = load_path(args.path)
+        if pf.waypoints.shape[1] != scenario.robot.dof:
+            raise ScenarioError(args.path, "waypoints", f"expected {scenario.robot.dof} values per configuration")
+        draw_path(ax, scenario, pf.waypoints)
+    save_figure(fig, args.output)
+    print(f"wrote {args.output}")
+    return 0
+
+
+def _parse_value(text: str):
+    try:
+        return json.loads(text)
+    except json.JSONDecodeError:
+        return text
+
+
+def cmd_new(args) -> int:
+    from .generators import GeneratorError, generate
+    from .model import save
+
+    params = {"links": args.links, "width": args.width, "base": args.base}
+    for item in args.param:
+        key, sep, value = item.partition("=")
+        if not sep or not key:
+            raise _Usage(f"--param {item}", "expected KEY=VALUE")
+        params[key.strip()] = _parse_value(value)
+    if args.name:
+        params["name"] = args.name
+    try:
+        scenario = generate(args.kind, args.seed, **params)
+    except GeneratorError as exc:
+        raise _Usage(f"scenario new {args.kind}", str(exc)) from None
+    save(scenario, args.output)
+    print(f"wrote {args.output}: {scenario.name} [{', '.join(scenario.tags)}]")
+    return 0
+
+
+def cmd_list(args) -> int:
+    from .model import load
+    from .suites import suite_names, suite_paths
+
+    names = args.suites or suite_names()
+    for suite in names:
+        paths = suite_paths(suite)
+        print(f"{suite} ({len(paths)} scenarios)")
+        for p in paths:
+            try:
+                s = load(p)
+                print(f"  {s.name:24s} {s.robot.n_links} links {s.robot.base:6s} [{', '.join(s.tags)}]")
+            except ScenarioError as exc:
+                print(f"  {p.name:24s} INVALID: {exc.field}: {exc.problem}")
+    return 0
+
+
+def _finite(x):
+    return x if not isinstance(x, float) or math.isfinite(x) else str(x)
+
+
+def cmd_judge(args) -> int:
+    from .judge import load_path, path_metrics, validate_path
+    from .model import load
+
+    scenario = load(args.scenario)
+    pf = load_path(args.path)
+    verdict = validate_path(scenario, pf.waypoints)
+    out = {"scenario": scenario.name, "path": args.path, "planner": pf.planner, "verdict": verdict.to_json(),
+           "metrics": None}
+    if verdict.valid:
+        out["metrics"] = {k: _finite(v) for k, v in path_metrics(scenario, pf.waypoints).items()}
+    print(json.dumps(out, indent=1))
+    return 0 if verdict.valid else 1

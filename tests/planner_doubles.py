@@ -1,0 +1,70 @@
+"""Test doubles for the benchmark runner, loadable as ``tests.planner_doubles:<name>``.
+
+Each follows the planner interface ``plan(scenario, budget_s, seed) -> PlanResult``; the
+misbehaving ones exercise the runner's isolation (abort, hang, raise) and the metrics' refusal
+to trust a planner's own claim (``liar_planner``).
+"""
+
+from __future__ import annotations
+
+import os
+import time
+
+import numpy as np
+
+from scenarios import PlanResult, Scenario, finalize
+
+
+def _straight(scenario: Scenario) -> np.ndarray:
+    return np.vstack([scenario.start, scenario.goal])
+
+
+def straight_planner(scenario: Scenario, budget_s: float, seed: int) -> PlanResult:
+    """Straight-line motion start -> goal: valid in an open scenario, judged invalid otherwise."""
+    t0, c0 = time.perf_counter(), time.process_time()
+    W = _straight(scenario)
+    return finalize(scenario, True, W, time.perf_counter() - t0, time.process_time() - c0, 2,
+                    {"iterations": 1, "nested": {"depth": 2}, "label": "line", "ignored_list": [1, 2]})
+
+
+def slow_straight_planner(scenario: Scenario, budget_s: float, seed: int) -> PlanResult:
+    """The straight line after sleeping 0.4 s (gives a test time to interrupt the runner)."""
+    time.sleep(0.4)
+    return straight_planner(scenario, budget_s, seed)
+
+
+def optimizing_planner(scenario: Scenario, budget_s: float, seed: int) -> PlanResult:
+    """Reports a detour as its first solution (at 0.01 s) and the straight line as its final one."""
+    t0 = time.perf_counter()
+    mid = (scenario.start + scenario.goal) / 2.0
+    xmin, ymin, xmax, ymax = scenario.bounds
+    mid[1] = min(mid[1] + 0.25 * (ymax - ymin), ymax - 1.0)
+    first = np.vstack([scenario.start, mid, scenario.goal])
+    time.sleep(0.05)
+    return finalize(scenario, True, _straight(scenario), time.perf_counter() - t0, 0.0, 10,
+                    {"first_solution_time_s": 0.01, "first_solution_waypoints": first.tolist()})
+
+
+def abort_planner(scenario: Scenario, budget_s: float, seed: int) -> PlanResult:
+    """Dies by SIGABRT, as a segfaulting native planner would."""
+    os.abort()
+
+
+def hang_planner(scenario: Scenario, budget_s: float, seed: int) -> PlanResult:
+    """Ignores its budget forever."""
+    while True:
+        time.sleep(1.0)
+
+
+def raise_planner(scenario: Scenario, budget_s: float, seed: int) -> PlanResult:
+    raise RuntimeError("double raised on purpose")
+
+
+def liar_planner(scenario: Scenario, budget_s: float, seed: int) -> PlanResult:
+    """Claims success with a path that does not reach the goal, bypassing ``finalize``."""
+    W = np.vstack([scenario.start, scenario.start])
+    return PlanResult(True, W, 0.001, 0.001, 1, "ok", "", {})
+
+
+def nosolution_planner(scenario: Scenario, budget_s: float, seed: int) -> PlanResult:
+    return finalize(scenario, False, None, 0.001, 0.001, 0, {}, reason="gave up")

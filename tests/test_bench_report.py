@@ -1,0 +1,122 @@
+"""Metrics, runs.jsonl bookkeeping, OMPL log text and `wsplan compare` without worker processes."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from bench.cli import main
+from bench.compare import Thresholds, compare_dirs
+from bench.metrics import failure_row, flatten_stats, measure
+from bench.ompl_log import experiment_log
+from bench.report import load_frame, summarize
+from bench.runner import RunLog, load_runs
+from scenarios import PlanResult, from_json
+from tests import planner_doubles as doubles
+from tests.test_bench_runner import OPEN
+
+SCEN = from_json(OPEN)
+
+
+def test_measure_rejects_a_lying_planner():
+    res = doubles.liar_planner(SCEN, 1.0, 1)
+    row = measure(SCEN, "liar", 1, 1.0, res, 0.01, 0.01, 90.0)
+    assert row["status"] == "invalid_path" and not row["solved"] and not row["valid"]
+    assert row["quality"] is None and row["lower_bound"] > 0
+
+
+def test_measure_of_a_valid_path_and_first_solution():
+    res = doubles.straight_planner(SCEN, 1.0, 1)
+    row = measure(SCEN, "line", 1, 1.0, res, 0.02, 0.02, 90.0)
+    assert row["status"] == "ok" and row["solved"] and row["valid"]
+    assert row["quality"] == pytest.approx(1.0, abs=1e-6)  # straight line in an open box meets the bound
+    opt = PlanResult(True, np.vstack([SCEN.start, SCEN.goal]), 1.0, 1.0, 5, "ok", "",
+                     {"first_solution_time_s": 0.25, "first_solution_sweep_length": 2 * row["lower_bound"]})
+    r2 = measure(SCEN, "opt", 1, 1.0, opt, 1.1, 1.0, 90.0)
+    assert r2["time_s"] == pytest.approx(0.35)  # wall 1.1 minus 0.75 s spent improving after the first solution
+    assert r2["stat_first_solution_quality"] == pytest.approx(2.0, rel=1e-6)
+    assert r2["stat_call_time_s"] == 1.1
+
+
+def test_flatten_stats_keeps_scalars_only():
+    flat = flatten_stats({"a": 1, "B c": 2.5, "n": {"x": True}, "l": [1], "s": "x" * 100, "t": "ok",
+                          "inf": float("inf"), "np": np.float64(3.0)})
+    assert flat == {"stat_a": 1, "stat_b_c": 2.5, "stat_n_x": True, "stat_t": "ok", "stat_inf": None, "stat_np": 3.0}
+
+
+def test_runlog_skips_torn_line_and_never_duplicates(tmp_path):
+    path = tmp_path / "runs.jsonl"
+    row = failure_row("s", "p", 1, 1.0, "crash", "x")
+    path.write_text(json.dumps(row) + "\n" + '{"scenario": "s", "plan')  # killed mid-write
+    log = RunLog(path)
+    assert not log.append(row)
+    assert log.append(failure_row("s", "p", 2, 1.0, "crash", "x"))
+    log.close()
+    assert [r["seed"] for r in load_runs(path)] == [1, 2]
+
+
+def _row(scenario, planner, seed, solved, time_s, quality, budget=1.0):
+    r = failure_row(scenario, planner, seed, budget, "timeout", "")
+    r.update(status="ok" if solved else "no_solution", solved=solved, valid=solved, time_s=time_s,
+             quality=quality if solved else None, collision_checks=10, peak_rss_mb=100.0)
+    return r
+
+
+def _write(folder, rows):
+    folder.mkdir()
+    log = RunLog(folder / "runs.jsonl")
+    for r in rows:
+        log.append(r)
+    log.close()
+    return folder
+
+
+def _runs(ws_solved, ws_time, ws_quality):
+    rows = []
+    for seed in range(1, 6):
+        rows.append(_row("a", "wsplan", seed, seed <= ws_solved, ws_time, ws_quality))
+        rows.append(_row("a", "rrt", seed, True, 0.5, 2.0))
+    return rows
+
+
+def test_summary_counts_unsolved_at_budget_and_ratio():
+    import pandas as pd
+
+    df = pd.DataFrame(_runs(3, 0.1, 1.2))
+    df["time_eff"] = np.where(df["solved"], df["time_s"], df["budget_s"])
+    s = summarize(df).set_index(["scenario", "planner"])
+    assert s.loc[("a", "wsplan"), "success_rate"] == pytest.approx(0.6)
+    assert s.loc[("a", "wsplan"), "time_median_s"] == pytest.approx(0.1)  # 3 of 5 at 0.1, 2 at budget 1.0
+    assert s.loc[("a", "wsplan"), "time_q3_s"] == pytest.approx(1.0)
+    assert s.loc[("a", "rrt"), "time_ratio"] == pytest.approx(5.0)
+    assert s.loc[("ALL", "rrt"), "time_ratio"] == pytest.approx(5.0)
+
+
+def test_compare_flags_an_injected_regression(tmp_path, capsys):
+    old = _write(tmp_path / "old", _runs(5, 0.1, 1.2))
+    same = _write(tmp_path / "same", _runs(5, 0.1, 1.2))
+    worse = _write(tmp_path / "worse", _runs(3, 0.1, 1.5))  # success 100% -> 60%, quality +25%
+    slower = _write(tmp_path / "slower", _runs(5, 0.4, 1.2))  # wsplan/rrt time ratio 0.2 -> 0.8
+    assert main(["compare", str(old), str(same)]) == 0
+    assert "No regression" in capsys.readouterr().out
+    assert main(["compare", str(old), str(worse)]) == 1
+    out = capsys.readouterr().out
+    assert "REGRESSION" in out and "success 100% -> 60%" in out and "quality 1.2 -> 1.5" in out
+    assert main(["compare", str(old), str(slower)]) == 1
+    assert "time ratio 0.2 -> 0.8" in capsys.readouterr().out
+    assert main(["compare", str(old), str(slower), "--max-time-ratio-increase", "5"]) == 0
+    res = compare_dirs(old, worse, thresholds=Thresholds(max_success_drop=0.5, max_quality_increase=0.3))
+    assert res.regressions == []
+
+
+def test_experiment_log_lines_end_with_separator(tmp_path):
+    rows = _runs(3, 0.1, 1.2)
+    _write(tmp_path / "d", rows)
+    df = load_frame(tmp_path / "d")
+    text = experiment_log("a", df, {})
+    lines = text.splitlines()
+    assert lines[1] == "Experiment a" and "2 planners" in lines and lines[-1] == "."
+    run_lines = [ln for ln in lines if ln.count("; ") >= 10]
+    assert len(run_lines) == len(rows) and all(ln.endswith("; ") for ln in run_lines)

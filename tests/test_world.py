@@ -1,0 +1,324 @@
+"""The collision world against an independent exact reference (tests/reference_geometry.py).
+
+Over 10,000 random states in several worlds (a door, random overlapping non-convex polygons, a
+fixed-base arm, joint limits, a rigid rod) plus states bisected to within 1e-3 .. 1e-8 of
+contact, every backend and code path (single-state fast path, batch, fcl) must agree with the
+reference except within 1e-6 of contact (fcl: within 1e-5, its GJK is approximate).
+"""
+
+from __future__ import annotations
+
+import math
+from functools import lru_cache
+
+import numpy as np
+import pytest
+import shapely
+
+from reference_geometry import (door, random_polygons, ref_disc_penetration, ref_margin, robot_json, scenario_json,
+                                star_polygons)
+from scenarios import World, from_json, segment_distances
+
+EXACT_TOL = 1e-6
+FCL_TOL = 1e-5
+
+
+def _fixed_arm():
+    sc = from_json(scenario_json(star_polygons(8, 7, rmin=0.3, rmax=0.8), robot_json([0.8] * 5, base="fixed"),
+                                 [6.0, 4.0, 0, 0, 0, 0, 0], [6.0, 4.0, 0, 0, 0, 0, 0]), check_states=False)
+    return sc
+
+
+SCENARIOS = {
+    "door_4r": lambda: door(4),
+    "random_nonconvex_6r": lambda: random_polygons(6, 10, seed=1),
+    "fixed_base_5r": _fixed_arm,
+    "limits_4r": lambda: random_polygons(4, 6, seed=2, joint_limits=[[-1.0, 1.5], [-0.5, 0.5], [-2.0, 0.3]]),
+    "rod_1": lambda: random_polygons(1, 12, seed=3),
+}
+UNIFORM, NEAR = 2200, 300  # per scenario: 5 x 2500 = 12,500 states
+
+
+def _uniform_states(sc, N, rng):
+    n = sc.robot.n_links
+    xmin, ymin, xmax, ymax = sc.bounds
+    Q = np.c_[rng.uniform(xmin - 0.2, xmax + 0.2, N), rng.uniform(ymin - 0.2, ymax + 0.2, N),
+              rng.uniform(-7, 7, N), rng.uniform(-3.3, 3.3, (N, n - 1))]
+    if sc.robot.base == "fixed":
+        Q[:, :2] = sc.start[:2]
+    return Q
+
+
+def _near_contact_states(sc, Q, ok, count, rng):
+    """Bisect between valid and invalid states (a state generator only: classification is the
+    reference's job) and stop after 10..26 halvings, i.e. at 1e-3 .. 1e-8 from contact."""
+    world = World(sc)
+    good, bad = Q[ok], Q[~ok]
+    a = good[rng.integers(0, len(good), count)]
+    b = bad[rng.integers(0, len(bad), count)]
+    out = []
+    for qa, qb, iters in zip(a, b, rng.integers(10, 27, count)):
+        short = qa + (qb - qa) * 0.05  # a short segment lands near a nearby surface, when invalid
+        if not world.is_valid(short):
+            qb = short
+        for _ in range(iters):
+            mid = 0.5 * (qa + qb)
+            if world.is_valid(mid):
+                qa = mid
+            else:
+                qb = mid
+        out.append(qa if rng.random() < 0.5 else qb)
+    return np.array(out)
+
+
+@lru_cache(maxsize=None)
+def _case(name):
+    rng = np.random.default_rng(abs(hash(name)) % 2**32)
+    sc = SCENARIOS[name]()
+    Q = _uniform_states(sc, UNIFORM, rng)
+    ok = World(sc).is_valid_batch(Q)
+    Q = np.vstack([Q, _near_contact_states(sc, Q, ok, NEAR, rng)])
+    margin = np.array([ref_margin(sc, q) for q in Q])
+    return sc, Q, margin
+
+
+def _assert_agrees(valid, margin, tol, what):
+    truth = margin > 0
+    bad = np.flatnonzero(valid != truth)
+    worst = float(np.max(np.abs(margin[bad]))) if len(bad) else 0.0
+    assert worst < tol, f"{what}: {len(bad)} disagreements, one {worst:.3g} from contact"
+
+
+def test_enough_states_and_both_classes():
+    total = 0
+    for name in SCENARIOS:
+        _, Q, margin = _case(name)
+        total += len(Q)
+        assert (margin > 0).sum() > 100 and (margin <= 0).sum() > 100, name
+        assert (np.abs(margin) < 1e-3).sum() > 100, f"{name}: too few near-contact states"
+    assert total >= 10_000
+
+
+@pytest.mark.parametrize("name", list(SCENARIOS))
+def test_shapely_single_state_path_matches_reference(name):
+    sc, Q, margin = _case(name)
+    world = World(sc)
+    valid = np.array([world.is_valid(q) for q in Q])
+    _assert_agrees(valid, margin, EXACT_TOL, "is_valid")
+    # the other input types OMPL-side code may pass: lists and (1, dof) arrays
+    assert [world.is_valid(list(q)) for q in Q[:50]] == valid[:50].tolist()
+    assert [world.is_valid(q[None]) for q in Q[:50]] == valid[:50].tolist()
+
+
+@pytest.mark.parametrize("name", list(SCENARIOS))
+def test_shapely_batch_matches_reference(name):
+    sc, Q, margin = _case(name)
+    _assert_agrees(World(sc).is_valid_batch(Q), margin, EXACT_TOL, "is_valid_batch")
+
+
+@pytest.mark.parametrize("name", list(SCENARIOS))
+def test_fcl_backend_matches_reference(name):
+    sc, Q, margin = _case(name)
+    world = World(sc, backend="fcl")
+    _assert_agrees(world.is_valid_batch(Q), margin, FCL_TOL, "fcl is_valid_batch")
+    single = np.array([world.is_valid(q) for q in Q[:300]])
+    _assert_agrees(single, margin[:300], FCL_TOL, "fcl is_valid")
+
+
+@pytest.mark.parametrize("name", ["door_4r", "random_nonconvex_6r", "limits_4r"])
+def test_invalid_reason_agrees_with_validity(name):
+    sc, Q, margin = _case(name)
+    world = World(sc)
+    for q, m in zip(Q[:400], margin[:400]):
+        if abs(m) > EXACT_TOL:
+            assert (world.invalid_reason(q) is None) == (m > 0)
+
+
+@pytest.mark.parametrize("name", ["door_4r", "random_nonconvex_6r", "limits_4r"])
+def test_check_motion_matches_reference_on_its_states(name):
+    """check_motion == all reference-valid over the very states PlanarChain.interpolate gives."""
+    sc, Q, margin = _case(name)
+    rng = np.random.default_rng(5)
+    world, fworld = World(sc), World(sc, backend="fcl")
+    valid = Q[margin > 1e-3]
+    n_checked = 0
+    for _ in range(60):
+        qa = valid[rng.integers(len(valid))]
+        qb = qa + rng.normal(0, 1, qa.shape) * np.r_[0.3, 0.3, np.full(sc.robot.n_links, 0.3)]
+        if sc.robot.base == "fixed":
+            qb[:2] = qa[:2]
+        states = world.chain.interpolate(qa, qb)
+        m = np.array([ref_margin(sc, q) for q in states])
+        if np.min(np.abs(m)) < EXACT_TOL:
+            continue
+        n_checked += 1
+        assert world.check_motion(qa, qb) == bool(np.all(m > 0))
+        if np.min(np.abs(m)) > FCL_TOL:
+            assert fworld.check_motion(qa, qb) == bool(np.all(m > 0))
+    assert n_checked > 40
+
+
+# ----------------------------------------------------------------------------- hand-made cases
+
+SQUARE = [[4, 2], [8, 2], [8, 6], [4, 6]]
+L_SHAPE = [[9, 1], [11, 1], [11, 2], [10, 2], [10, 4], [9, 4]]  # non-convex
+
+
+@pytest.fixture(scope="module")
+def hand_world():
+    sc = from_json(scenario_json([SQUARE, L_SHAPE], robot_json([0.9, 0.9], width=0.2), [1, 1, 0, 0], [1, 1, 0, 0]))
+    return World(sc)
+
+
+@pytest.mark.parametrize("p, depth, direction", [
+    ([3.95, 4.0], 0.05, [-1, 0]),  # centre outside, disc overlaps by r - dist = 0.05
+    ([4.05, 4.0], 0.15, [-1, 0]),  # centre inside: r + dist to the boundary
+    ([6.0, 2.07], 0.17, [0, -1]),
+    ([5.5, 4.0], 1.6, [-1, 0]),  # deep inside (deeper than fcl's prism half-height used to be)
+    ([8.0 + 0.072, 6.0 + 0.096], 0.0, [0, 0]),  # off a corner at distance 0.12: free
+    ([8.0 + 0.03, 6.0 + 0.04], 0.05, [0.6, 0.8]),  # off a corner: direction from the corner
+    ([9.5, 1.95], 0.6, [-1, 0]),  # inside the non-convex L: the true nearest boundary, not a triangle's
+    ([9.55, 2.0], 0.55, [1, 0]),
+    ([0.05, 3.0], 0.05, [1, 0]),  # walls
+    ([3.0, 7.96], 0.06, [0, -1]),
+    ([11.97, 0.5], 0.07, [-1, 0]),
+    ([1.0, 1.0], 0.0, [0, 0]),  # free
+])
+def test_keypoint_penetration_hand_cases(hand_world, p, depth, direction):
+    d, v = hand_world.keypoint_penetration(np.array([p]))
+    assert d[0] == pytest.approx(depth, abs=1e-12)
+    if depth > 0 or np.any(direction):
+        assert v[0] == pytest.approx(direction, abs=1e-12)
+
+
+def test_keypoint_penetration_matches_exact_reference(hand_world):
+    rng = np.random.default_rng(3)
+    r = hand_world.r
+    checked = 0
+    for poly in (SQUARE, L_SHAPE):
+        P = shapely.Polygon(poly)
+        pts = rng.uniform(np.min(poly, 0) - 0.15, np.max(poly, 0) + 0.15, (400, 2))
+        depth, direction = hand_world.keypoint_penetration(pts)
+        for p, d, v in zip(pts, depth, direction):
+            if P.distance(shapely.Point(p)) > r or P.exterior.distance(shapely.Point(p)) < 1e-9:
+                continue
+            if min(p[0], p[1], 12 - p[0], 8 - p[1]) < r + 0.3:
+                continue  # near a wall, the wall may be deeper
+            ref_d, ref_v = ref_disc_penetration(poly, p, r)
+            assert d == pytest.approx(ref_d, abs=1e-9)
+            assert v == pytest.approx(ref_v, abs=1e-6)
+            checked += 1
+    assert checked > 300
+    # batched call gives the same as one by one
+    d1 = np.array([hand_world.keypoint_penetration(p[None])[0][0] for p in pts[:20]])
+    assert np.allclose(d1, hand_world.keypoint_penetration(pts[:20])[0])
+
+
+def _contacts(world, q):
+    return {(c.part, c.obstacle): c for c in world.penetration(np.array(q, dtype=float))}
+
+
+def test_capsule_penetration_hand_cases(hand_world):
+    # link 0 lies flat 0.03 above the square's top edge: axis outside, depth r - 0.03, push up
+    c = _contacts(hand_world, [4.5, 6.03, 0.0, math.pi])
+    assert set(c) == {(0, 0), (1, 0)}
+    assert c[(0, 0)].depth == pytest.approx(0.07, abs=1e-12)
+    assert c[(0, 0)].direction == pytest.approx([0, 1], abs=1e-12)
+    # a horizontal link crossing the square's left edge by 0.3: the cheapest way out is left by 0.3 + r
+    c = _contacts(hand_world, [3.4, 4.0, 0.0, math.pi])
+    assert c[(0, 0)].depth == pytest.approx(0.4, abs=1e-12)
+    assert c[(0, 0)].direction == pytest.approx([-1, 0], abs=1e-12)
+    # a vertical link sticking 0.1 up into the square through its bottom edge: down by 0.1 + r
+    c = _contacts(hand_world, [6.0, 0.3, math.pi / 2, 0.0])
+    assert set(c) == {(1, 0)}
+    assert c[(1, 0)].depth == pytest.approx(0.2, abs=1e-9)
+    assert c[(1, 0)].direction == pytest.approx([0, -1], abs=1e-9)
+    # link in the L's inner corner region: axis inside the thin vertical arm (x 9..10), out left or right by 0.5 + r
+    c = _contacts(hand_world, [9.5, 2.5, math.pi / 2, 0.0])
+    assert c[(0, 1)].depth == pytest.approx(0.6, abs=1e-9)
+    assert abs(c[(0, 1)].direction[1]) == pytest.approx(0.0, abs=1e-9)
+    # walls: both end discs count, the deeper wins
+    c = _contacts(hand_world, [0.05, 3.0, 0.0, 0.0])
+    assert c[(0, -1)].depth == pytest.approx(0.05, abs=1e-12)
+    assert c[(0, -1)].direction == pytest.approx([1, 0])
+    assert _contacts(hand_world, [1.0, 1.0, 0.0, 0.0]) == {}
+
+
+def test_clearance_sign_and_value(hand_world):
+    w = hand_world
+    # free: nearest is the square's left edge at x = 4 from key point (3.3, 4): 0.7 - r
+    assert w.clearance(np.array([1.5, 4.0, 0.0, 0.0])) == pytest.approx(4.0 - 3.3 - 0.1, abs=1e-12)
+    # nearest is a wall: key point at y = 0.5 -> 0.4
+    assert w.clearance(np.array([1.0, 0.5, 0.0, 0.0])) == pytest.approx(0.4, abs=1e-12)
+    # penetrating: minus the deepest penetration
+    assert w.clearance(np.array([3.4, 4.0, 0.0, math.pi])) == pytest.approx(-0.4, abs=1e-9)
+    assert w.clearance(np.array([4.5, 6.03, 0.0, math.pi])) == pytest.approx(-0.07, abs=1e-12)
+
+
+@pytest.mark.parametrize("name", ["door_4r", "random_nonconvex_6r", "rod_1"])
+def test_clearance_equals_reference_margin_on_free_states(name):
+    sc, Q, margin = _case(name)
+    free = Q[margin > 1e-3][:300]
+    clear = World(sc).clearance_batch(free)
+    ref = np.array([ref_margin(sc, q) for q in free])
+    assert clear == pytest.approx(ref, abs=1e-9)
+
+
+def test_self_collision_hand_cases():
+    sc = from_json(scenario_json([], robot_json([1.0, 0.3, 1.0], width=0.2), [5, 4, 0, 0, 0], [5, 4, 0, 0, 0]))
+    w = World(sc)
+    # folded back on itself: links 1 and 3 parallel at distance 0.3 (> 2r = 0.2): valid
+    assert w.is_valid(np.array([5, 4, 0.0, math.pi / 2, math.pi / 2]))
+    assert w.is_valid_batch(np.array([[5, 4, 0.0, math.pi / 2, math.pi / 2]]))[0]
+    # (even straight, links 1 and 3 are only 0.15 apart here, so the file's start is invalid too)
+    sc2 = from_json(scenario_json([], robot_json([1.0, 0.15, 1.0], width=0.2), [5, 4, 0, 0, 0], [5, 4, 0, 0, 0]),
+                    check_states=False)
+    w2 = World(sc2)
+    q = np.array([5, 4, 0.0, math.pi / 2, math.pi / 2])  # now 0.15 apart: collides
+    assert not w2.is_valid(q) and not w2.is_valid_batch(q)[0]
+    assert "self-collision between links 1 and 3" in w2.invalid_reason(q)
+    # adjacent links may fold completely onto each other (only non-adjacent pairs count)
+    sc3 = from_json(scenario_json([], robot_json([1.0, 1.0], width=0.2), [5, 4, 0, 0], [5, 4, 0, 0]))
+    assert World(sc3).is_valid(np.array([5, 4, 0.0, math.pi]))
+    # self_collision false switches the test off
+    sc4 = from_json(scenario_json([], robot_json([1.0, 0.15, 1.0], width=0.2, self_collision=False),
+                                  [5, 4, 0, 0, 0], [5, 4, 0, 0, 0]))  # valid: no self-collision test
+    assert World(sc4).is_valid(q)
+
+
+def test_segment_distances_against_shapely():
+    rng = np.random.default_rng(11)
+    a0, a1, b0, b1 = (rng.uniform(0, 3, (3000, 2)) for _ in range(4))
+    # parallel, collinear and degenerate cases
+    b0[:500], b1[:500] = a0[:500] + [0.0, 0.3], a1[:500] + [0.0, 0.3]
+    b0[500:800] = a0[500:800] + 1.5 * (a1[500:800] - a0[500:800])
+    b1[500:800] = a0[500:800] + 2.5 * (a1[500:800] - a0[500:800])
+    b1[800:900] = b0[800:900]
+    d = segment_distances(a0, a1, b0, b1)
+    ref = [shapely.LineString([p, q]).distance(shapely.LineString([s, t]) if np.any(s != t) else shapely.Point(s))
+           for p, q, s, t in zip(a0, a1, b0, b1)]
+    assert d == pytest.approx(ref, abs=1e-12)
+
+
+def test_checks_counter_counts_every_state():
+    sc = door(4)
+    for backend in ("shapely", "fcl"):
+        w = World(sc, backend=backend)
+        assert w.checks == 0
+        w.is_valid(sc.start)
+        assert w.checks == 1
+        w.is_valid_batch(np.vstack([sc.start] * 7))
+        assert w.checks == 8
+        qb = sc.start + np.r_[0.5, 0.0, 0.0, 0.2, 0.0, 0.0]
+        n = len(w.chain.interpolate(sc.start, qb))
+        assert w.check_motion(sc.start, qb)
+        assert w.checks == 8 + n
+        w.invalid_reason(sc.start)
+        w.clearance_batch(np.vstack([sc.start] * 3))
+        w.penetration(sc.start)
+        assert w.checks == 8 + n + 1 + 3 + 1
+    # an invalid motion stops early on the fast path but counts each state it checked
+    w = World(sc)
+    into_wall = np.array([4.5, 2.0, 0.0, 0.0, 0.0, 0.0])
+    ok = w.check_motion(sc.start, into_wall)
+    assert not ok and 1 <= w.checks <= len(w.chain.interpolate(sc.start, into_wall))

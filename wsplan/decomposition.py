@@ -1,0 +1,210 @@
+"""Workspace decomposition: convex hulls, merged hulls and a constrained Delaunay triangulation
+of the free space, each triangle classified by the obstacles its vertices touch.
+
+Paper: Section 3 ("Workspace Initial Paths"), the paragraph "The categorization process can be
+described as follows": triangulate the free space on the obstacle vertices, after taking the
+convex hull of every obstacle and merging intersecting hulls, and label every triangle by the
+(one, two, three) obstacles its vertices come from; the box boundary counts as an obstacle.
+
+How it is done here, and where it departs from the paper:
+
+* The triangulation is the exact constrained Delaunay triangulation (GEOS, via
+  ``shapely.constrained_delaunay_triangles``) of the free polygon ``box - union(hulls)``.  Its
+  vertices are the hull vertices, the box corners and the points where hulls cross the box edge;
+  every hull edge and every box edge is a triangle edge.
+* Merging: hulls that intersect (touching counts) form one *merged obstacle* whose shape is the
+  **union** of their hulls, not the hull of the union.  The paper does not say which; the hull of
+  the union swallows free space (the inside of a ring of touching walls, a start position between
+  two walls that meet at a corner) and would need iterating to a fixpoint.  The price: a merged
+  obstacle can be concave, and the triangles in its pockets have all three vertices on it
+  (class 1); :mod:`wsplan.regions` folds those into the neighbouring region.
+* A merged obstacle's id is the smallest scenario obstacle index in it, so unmerged obstacles
+  keep the index they have in the file.  The boundary is ``-1``.  A vertex that lies on a hull
+  *and* on the box edge belongs to the hull (the obstacle is what makes the passage narrow).
+* Key points can sit inside a hull but outside the obstacle (a pocket of a concave obstacle); the
+  triangulation does not cover pockets, so :meth:`Decomposition.locate` answers ``-1`` there and
+  :meth:`Decomposition.locate_nearest` maps a pocket to the triangle across its mouth.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import shapely
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
+
+BOUNDARY = -1
+
+
+@dataclass
+class Decomposition:
+    """The triangulated free space of a scenario (independent of the robot)."""
+
+    bounds: tuple[float, float, float, float]
+    obstacles: list[shapely.Polygon]  # the scenario's obstacles as given
+    hulls: list[shapely.Geometry]  # merged obstacle shapes (union of intersecting hulls), clipped to the box
+    hull_ids: np.ndarray  # (M,) id of each merged obstacle = smallest scenario index in it
+    groups: list[tuple[int, ...]]  # scenario obstacle indices of each merged obstacle
+    obstacle_hull: np.ndarray  # (n_obstacles,) merged obstacle (index into hulls) of each scenario obstacle
+    free: shapely.Geometry  # box minus the merged hulls (Polygon or MultiPolygon)
+    vertices: np.ndarray  # (V, 2)
+    triangles: np.ndarray  # (T, 3) int, counter-clockwise
+    vertex_obstacle: np.ndarray  # (V,) obstacle id of each vertex, -1 = boundary
+    triangle_obstacles: np.ndarray  # (T, 3) obstacle id of each triangle's vertices
+    triangle_class: np.ndarray  # (T,) number of distinct obstacles among the vertices: 1, 2 or 3
+    neighbors: np.ndarray  # (T, 3) triangle across the edge opposite vertex i, -1 = hull or box edge
+    _tree: shapely.STRtree = field(repr=False)
+    _tri_geoms: np.ndarray = field(repr=False)
+
+    @property
+    def n_triangles(self) -> int:
+        return len(self.triangles)
+
+    def edge(self, t: int, i: int) -> tuple[int, int]:
+        """Vertex indices of the edge of triangle t opposite its vertex i."""
+        tri = self.triangles[t]
+        return int(tri[(i + 1) % 3]), int(tri[(i + 2) % 3])
+
+    def triangle_areas(self) -> np.ndarray:
+        P = self.vertices[self.triangles]
+        d1, d2 = P[:, 1] - P[:, 0], P[:, 2] - P[:, 0]
+        return 0.5 * np.abs(d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0])
+
+    def locate(self, xy) -> np.ndarray | int:
+        """Triangle containing each point (closed triangles; the lowest index on shared edges),
+        ``-1`` outside the triangulated free space.  One point -> int, (m, 2) -> (m,) array."""
+        P = np.asarray(xy, dtype=float)
+        single = P.ndim == 1
+        P = np.atleast_2d(P)
+        out = np.full(len(P), -1, dtype=int)
+        if len(self.triangles):
+            qi, ti = self._tree.query(shapely.points(P), predicate="intersects")
+            # several triangles share an edge point: keep the lowest index for a deterministic answer
+            order = np.lexsort((ti, qi))
+            qi, ti = qi[order], ti[order]
+            first = np.r_[True, qi[1:] != qi[:-1]] if len(qi) else np.zeros(0, bool)
+            out[qi[first]] = ti[first]
+        return int(out[0]) if single else out
+
+    def locate_nearest(self, xy) -> int:
+        """Like :meth:`locate` for one point, but a point in a hull pocket maps to the triangle across
+        the pocket's mouth, and any other point off the free space to the nearest triangle."""
+        p = np.asarray(xy, dtype=float)
+        t = self.locate(p)
+        if t >= 0 or not len(self.triangles):
+            return t
+        pt = shapely.Point(p)
+        for hull, members in zip(self.hulls, self.groups):
+            if not hull.covers(pt):
+                continue
+            pocket_space = hull.difference(shapely.union_all([self.obstacles[i] for i in members]))
+            for pocket in shapely.get_parts(pocket_space):
+                if not pocket.covers(pt):
+                    continue
+                mouth = pocket.boundary.intersection(hull.boundary)
+                pieces = [g for g in shapely.get_parts(shapely.line_merge(mouth) if mouth.length > 0 else mouth)
+                          if g.length > 0]
+                if pieces:
+                    best = max(pieces, key=lambda g: g.length)
+                    t = self.locate(np.asarray(best.interpolate(0.5, normalized=True).coords[0]))
+                    if t >= 0:
+                        return t
+        return int(self._tree.nearest(pt))
+
+
+def merge_hulls(polygons: list[shapely.Polygon], box: shapely.Polygon) -> tuple[list[shapely.Geometry], list[tuple[int, ...]]]:
+    """Convex hull of every obstacle, intersecting hulls merged into their union (clipped to the box).
+    Returns the merged shapes and, for each, the scenario obstacle indices it holds (sorted)."""
+    if not polygons:
+        return [], []
+    hulls = shapely.convex_hull(np.asarray(polygons, dtype=object))
+    tree = shapely.STRtree(hulls)
+    ii, jj = tree.query(hulls, predicate="intersects")
+    n = len(hulls)
+    graph = coo_matrix((np.ones(len(ii)), (ii, jj)), shape=(n, n))
+    n_comp, comp = connected_components(graph, directed=False)
+    merged, groups = [], []
+    for c in range(n_comp):
+        members = np.flatnonzero(comp == c)
+        shape = hulls[members[0]] if len(members) == 1 else shapely.union_all(hulls[members])
+        merged.append(shapely.intersection(shape, box))
+        groups.append(tuple(int(m) for m in members))
+    order = np.argsort([g[0] for g in groups], kind="stable")  # ids increase with the merged index
+    return [merged[k] for k in order], [groups[k] for k in order]
+
+
+def decompose(scenario) -> Decomposition:
+    """Triangulate the free space of a scenario (box minus merged obstacle hulls)."""
+    return decompose_polygons([np.asarray(p, dtype=float) for p in scenario.obstacles], tuple(scenario.bounds))
+
+
+def decompose_polygons(polygons: list[np.ndarray], bounds) -> Decomposition:
+    xmin, ymin, xmax, ymax = (float(v) for v in bounds)
+    box = shapely.box(xmin, ymin, xmax, ymax)
+    obstacles = [shapely.Polygon(p) for p in polygons]
+    hulls, groups = merge_hulls(obstacles, box)
+    hull_ids = np.array([g[0] for g in groups], dtype=int)
+    obstacle_hull = np.empty(len(obstacles), dtype=int)
+    for m, g in enumerate(groups):
+        obstacle_hull[list(g)] = m
+    blocked = shapely.union_all(hulls) if hulls else shapely.Polygon()
+    free = shapely.difference(box, blocked) if hulls else box
+    free = shapely.normalize(free)
+
+    tri_geoms = np.asarray(shapely.get_parts(shapely.constrained_delaunay_triangles(free)), dtype=object)
+    tri_geoms = tri_geoms[shapely.area(tri_geoms) > 0] if len(tri_geoms) else tri_geoms
+    if len(tri_geoms):
+        rings = shapely.get_coordinates(shapely.get_exterior_ring(tri_geoms)).reshape(len(tri_geoms), 4, 2)[:, :3]
+        # CDT vertices are the input vertices bit for bit, so exact row matching finds the shared ones
+        vertices, inverse = np.unique(rings.reshape(-1, 2), axis=0, return_inverse=True)
+        triangles = inverse.reshape(-1, 3).astype(int)
+        P = vertices[triangles]
+        cross = (P[:, 1, 0] - P[:, 0, 0]) * (P[:, 2, 1] - P[:, 0, 1]) - (P[:, 1, 1] - P[:, 0, 1]) * (P[:, 2, 0] - P[:, 0, 0])
+        triangles[cross < 0] = triangles[cross < 0][:, ::-1]
+        tri_geoms = shapely.polygons(vertices[triangles])
+    else:
+        vertices = np.zeros((0, 2))
+        triangles = np.zeros((0, 3), dtype=int)
+
+    vertex_obstacle = _vertex_obstacles(vertices, hulls, hull_ids, (xmin, ymin, xmax, ymax))
+    tri_obs = vertex_obstacle[triangles] if len(triangles) else np.zeros((0, 3), dtype=int)
+    s = np.sort(tri_obs, axis=1)
+    tri_class = (1 + (s[:, 1] != s[:, 0]) + (s[:, 2] != s[:, 1])).astype(int)
+    neighbors = _triangle_neighbors(triangles)
+    tree = shapely.STRtree(tri_geoms)
+    return Decomposition((xmin, ymin, xmax, ymax), obstacles, hulls, hull_ids, groups, obstacle_hull, free,
+                         vertices, triangles, vertex_obstacle, tri_obs, tri_class, neighbors, tree, tri_geoms)
+
+
+def _vertex_obstacles(vertices: np.ndarray, hulls, hull_ids: np.ndarray, bounds) -> np.ndarray:
+    """Obstacle id of every triangulation vertex: the hull it lies on, else the boundary."""
+    out = np.full(len(vertices), BOUNDARY, dtype=int)
+    if not len(vertices) or not hulls:
+        return out
+    scale = max(bounds[2] - bounds[0], bounds[3] - bounds[1])
+    tol = 1e-9 * scale  # vertices made by clipping/union are within rounding of the hull boundary
+    tree = shapely.STRtree(hulls)
+    qi, hi = tree.query(shapely.points(vertices), predicate="dwithin", distance=tol)
+    out[qi] = hull_ids[hi]  # a vertex on two hulls cannot happen: touching hulls are merged
+    return out
+
+
+def _triangle_neighbors(triangles: np.ndarray) -> np.ndarray:
+    """(T, 3): the triangle sharing the edge opposite vertex i, or -1 (a hull or box edge)."""
+    T = len(triangles)
+    nb = np.full((T, 3), -1, dtype=int)
+    if not T:
+        return nb
+    e = np.stack([triangles[:, [1, 2]], triangles[:, [2, 0]], triangles[:, [0, 1]]], axis=1).reshape(-1, 2)
+    e.sort(axis=1)
+    _, inv, counts = np.unique(e, axis=0, return_inverse=True, return_counts=True)
+    inv = inv.ravel()
+    order = np.argsort(inv, kind="stable")
+    shared = counts[inv[order]] == 2
+    pairs = order[shared].reshape(-1, 2)  # the two half-edges of every interior edge, adjacent after sorting
+    a, b = pairs[:, 0], pairs[:, 1]
+    nb[a // 3, a % 3] = b // 3
+    nb[b // 3, b % 3] = a // 3
+    return nb

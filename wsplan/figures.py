@@ -1,0 +1,103 @@
+"""wsplan's plot layers: the primary's disc paths, the intermediate states drawn as in the paper's
+Fig. env1 (a faint robot per state, darker towards the goal), the final key-point trajectories
+in colour (one colour per key point, as in Fig. x-r-path), and a GIF of the arm moving.
+
+The planner internals come from ``PlanResult.stats["trace"]``, recorded when ``plan`` is called
+with ``record_trace=True``; without a trace only the path is drawn.
+"""
+
+from __future__ import annotations
+
+import io
+from pathlib import Path
+
+import numpy as np
+
+from scenarios import PlanarChain, PlanResult, Scenario
+from scenarios.model import atomic_write_bytes
+from scenarios.plot import draw_robot, draw_scenario, new_axes, save_figure
+
+
+def draw_disc_paths(ax, trace: dict) -> None:
+    for i, poly in enumerate(trace.get("disc_paths", [])):
+        poly = np.asarray(poly)
+        if len(poly):
+            ax.plot(poly[:, 0], poly[:, 1], "--", color="tab:orange", lw=1.2, alpha=0.9,
+                    label="primary disc path" if i == 0 else None)
+
+
+def draw_intermediate_states(ax, chain: PlanarChain, trace: dict, max_states: int = 40) -> None:
+    S = np.asarray(trace.get("intermediate_states", []))
+    if not len(S):
+        return
+    idx = np.unique(np.linspace(0, len(S) - 1, min(max_states, len(S))).astype(int))
+    for n, i in enumerate(idx):
+        q = chain.from_keypoints(S[i])
+        draw_robot(ax, chain, q, "tab:purple", alpha=0.15 + 0.5 * n / max(1, len(idx) - 1), lw_scale=0.6,
+                   label="intermediate states" if n == 0 else None)
+
+
+def draw_keypoint_trajectories(ax, scenario: Scenario, waypoints: np.ndarray) -> None:
+    import matplotlib.pyplot as plt
+
+    chain = PlanarChain(scenario.robot)
+    W = np.atleast_2d(np.asarray(waypoints, dtype=float))
+    if W.size == 0:
+        return
+    P = chain.keypoints(chain.densify(W))
+    cmap = plt.get_cmap("turbo")
+    for k in range(P.shape[1]):
+        ax.plot(P[:, k, 0], P[:, k, 1], "-", lw=1.3, color=cmap(0.05 + 0.9 * k / max(1, P.shape[1] - 1)),
+                label=f"key point {k}")
+
+
+def plot_plan(scenario: Scenario, result: PlanResult, path: str | Path | None = None, ax=None):
+    """Scenario, disc paths, intermediate states and key-point trajectories; saved if ``path``."""
+    fig = None
+    if ax is None:
+        fig, ax = new_axes(scenario)
+    draw_scenario(ax, scenario)
+    chain = PlanarChain(scenario.robot)
+    trace = result.stats.get("trace") or {}
+    draw_disc_paths(ax, trace)
+    draw_intermediate_states(ax, chain, trace)
+    if len(result.waypoints):
+        draw_keypoint_trajectories(ax, scenario, result.waypoints)
+    q = result.stats.get("quality")
+    ax.set_title(f"{scenario.name}: wsplan {result.status}, {result.time_s:.3f} s"
+                 + (f", quality {q:.3f}" if q else "") + (f"\n{result.reason[:90]}" if result.reason else ""),
+                 fontsize=9)
+    ax.legend(fontsize=6, loc="best", framealpha=0.6)
+    if path is not None and fig is not None:
+        save_figure(fig, path)
+    return ax
+
+
+def animate_path(scenario: Scenario, waypoints: np.ndarray, path: str | Path, frames: int = 80,
+                 fps: int = 20, width_in: float = 5.0) -> None:
+    """Write a GIF of the robot moving along ``waypoints`` (uniform in the judge's dense states)."""
+    import matplotlib.pyplot as plt
+    from PIL import Image
+
+    chain = PlanarChain(scenario.robot)
+    W = np.atleast_2d(np.asarray(waypoints, dtype=float))
+    if W.size == 0:
+        raise ValueError("no waypoints to animate")
+    dense = chain.densify(W)
+    P = chain.keypoints(dense)
+    idx = np.unique(np.linspace(0, len(dense) - 1, min(frames, len(dense))).astype(int))
+    images = []
+    for i in idx:
+        fig, ax = new_axes(scenario, width_in)
+        draw_scenario(ax, scenario, title=False)
+        for k in range(P.shape[1]):
+            ax.plot(P[: i + 1, k, 0], P[: i + 1, k, 1], "-", lw=0.8, color="0.5", alpha=0.6)
+        draw_robot(ax, chain, dense[i], "tab:blue")
+        buf = io.BytesIO()
+        fig.savefig(buf, dpi=72, format="png")
+        plt.close(fig)
+        buf.seek(0)
+        images.append(Image.open(buf).convert("P", palette=Image.ADAPTIVE))
+    out = io.BytesIO()
+    images[0].save(out, format="GIF", save_all=True, append_images=images[1:], duration=int(1000 / fps), loop=0)
+    atomic_write_bytes(path, out.getvalue())

@@ -1,0 +1,239 @@
+"""FindNextState (paper Section 3, Algorithm 1): intermediate states along the primary key point's
+disc shortest path.
+
+One call moves the primary key point to the next point ``q`` of its disc shortest path, makes it
+collision-free, then visits the other key points breadth-first; each is placed at its link
+length from its already placed neighbour ``p_c`` along the direction towards its own previous
+position, ``p_hat = p_c + l * (P(p) - p_c) / ||P(p) - p_c||`` (a FABRIK / follow-the-leader
+drag), and is then "adjusted to avoid collision".  Link lengths are exact by construction.
+
+Departures from the paper, and why:
+
+* Algorithm 1 writes the direction as "from P(p) to p_c" and adds it to p_c, which would place
+  p on the far side of its neighbour; we use the direction from p_c towards p's previous
+  position, the only reading under which the chain trails behind the leader.
+* The collision adjustment keeps the link length: the point is pushed out along the penetration
+  direction by depth + margin (``World.keypoint_penetration``), re-projected onto the circle of
+  radius l around p_c, a few times; if that does not free both the disc and the link capsule,
+  the link is rotated about p_c to the nearest free direction (the paper's "rotate all other
+  key points to stay clear of the obstacle").  Points are kept ``margin`` clear so that the
+  straight stretches between states are not born touching.
+* "Next point on the shortest point path": the paper jumps vertex to vertex.  Long jumps drag
+  the whole chain straight along the jump and leave the coordination long, corner-cutting
+  stretches, so by default the path is resampled at ``leader_step`` (vertices kept);
+  ``leader_step=inf`` is the paper's vertex-to-vertex rule.  Measured in bench/wsplan_targets.py.
+* A fixed base (key point 0 pinned) is handled FABRIK-style: after the breadth-first pass from
+  the primary, a pass from the pinned base re-places the chain outwards (repeated ``fixed_passes``
+  times), so the leader only approximately reaches ``q``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import shapely
+
+from scenarios import World
+
+from .keypoints import KeypointTree
+
+
+@dataclass
+class FNSOptions:
+    """Options of FindNextState.
+
+    leader_step: spacing (world units) at which the primary's disc path is resampled; ``None``
+        means half the shortest link, ``inf`` the paper's vertex-to-vertex jumps.
+    margin_frac: clearance kept by placed key points and links, as a fraction of the radius.
+    push_iters: push-out / re-projection rounds before falling back to the rotation search.
+    rotation_samples: directions tried (each side) by the rotation search, over a half turn.
+    fixed_passes: FABRIK passes from a pinned base (fixed-base robots only).
+    """
+
+    leader_step: float | None = None
+    margin_frac: float = 0.1
+    push_iters: int = 3
+    rotation_samples: int = 36
+    fixed_passes: int = 3
+
+
+class KeypointSpace:
+    """Batched free-space tests for key-point discs and link capsules, with a safety margin.
+
+    Built on the shared :class:`~scenarios.World` (its obstacles, bounds, radius and its
+    ``keypoint_penetration``) so nothing here is a looser notion of "free" than the judge's.
+    """
+
+    def __init__(self, world: World, margin: float):
+        self.world = world
+        self.r = world.r
+        self.margin = float(margin)
+        self.clear = self.r + self.margin
+        xmin, ymin, xmax, ymax = world.bounds
+        self.lo = np.array([xmin, ymin]) + self.clear
+        self.hi = np.array([xmax, ymax]) - self.clear
+        self.obstacles = shapely.union_all(world.polygons) if world.polygons else None
+        if self.obstacles is not None:
+            shapely.prepare(self.obstacles)
+        self.queries = 0  # point and link tests answered (collision checks of this module)
+
+    def _in_box(self, pts: np.ndarray) -> np.ndarray:
+        return np.all((pts > self.lo) & (pts < self.hi), axis=-1)
+
+    def free_points(self, pts: np.ndarray) -> np.ndarray:
+        pts = np.atleast_2d(pts)
+        self.queries += len(pts)
+        ok = self._in_box(pts)
+        if self.obstacles is not None and ok.any():
+            idx = np.flatnonzero(ok)
+            ok[idx] = ~shapely.dwithin(self.obstacles, shapely.points(pts[idx]), self.clear)
+        return ok
+
+    def free_links(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        a, b = np.atleast_2d(a), np.atleast_2d(b)
+        self.queries += len(a)
+        ok = self._in_box(a) & self._in_box(b)  # a box is convex: both ends inside => segment inside
+        if self.obstacles is not None and ok.any():
+            idx = np.flatnonzero(ok)
+            lines = shapely.linestrings(np.stack([a[idx], b[idx]], axis=1))
+            ok[idx] = ~shapely.dwithin(self.obstacles, lines, self.clear)
+        return ok
+
+    def push(self, pts: np.ndarray) -> np.ndarray:
+        """Push discs out of collision: along the World's penetration direction by depth + margin.
+
+        Discs that do not penetrate but sit inside the margin are moved straight away from the
+        nearest obstacle point (shapely), since fcl reports no direction for them.
+        """
+        pts = np.array(np.atleast_2d(pts), dtype=float)
+        bad = ~self.free_points(pts)
+        if not bad.any():
+            return pts
+        idx = np.flatnonzero(bad)
+        depth, direction = self.world.keypoint_penetration(pts[idx])
+        for j, m in enumerate(idx):
+            if depth[j] > 0 and np.any(direction[j]):
+                pts[m] = pts[m] + (depth[j] + self.margin * 1.01) * direction[j]
+            else:
+                pts[m] = self._nudge(pts[m])
+        return pts
+
+    def _nudge(self, p: np.ndarray) -> np.ndarray:
+        """Move a disc that is inside the margin (not penetrating) until it is margin-clear."""
+        p = np.clip(p, self.lo + 1e-9, self.hi - 1e-9)
+        if self.obstacles is None:
+            return p
+        pt = shapely.Point(p)
+        d = float(shapely.distance(self.obstacles, pt))
+        if d >= self.clear or d <= 0:
+            return p
+        near = np.asarray(shapely.shortest_line(self.obstacles, pt).coords)[0]
+        v = p - near
+        return p + (self.clear * 1.01 - d) * v / max(np.linalg.norm(v), 1e-12)
+
+
+def _place_child(pc: np.ndarray, p_prev: np.ndarray, fallback_dir: np.ndarray, l: float,
+                 space: KeypointSpace, opts: FNSOptions) -> tuple[np.ndarray, bool]:
+    """Place a key point at distance l from its placed neighbour pc, collision-free if possible."""
+    d = p_prev - pc
+    if np.linalg.norm(d) < 1e-9 * max(l, 1.0):
+        d = fallback_dir
+    p = pc + l * d / np.linalg.norm(d)
+    for _ in range(opts.push_iters + 1):
+        if space.free_points(p)[0] and space.free_links(pc, p)[0]:
+            return p, True
+        p2 = space.push(p)[0]
+        v = p2 - pc
+        if np.linalg.norm(v) < 1e-12:
+            break
+        p = pc + l * v / np.linalg.norm(v)
+    # rotation search about pc: nearest free direction on either side of the wanted one
+    base = np.arctan2(d[1], d[0])
+    k = opts.rotation_samples
+    steps = np.arange(1, k + 1) * (np.pi / k)
+    ang = base + np.stack([steps, -steps], axis=1).ravel()
+    cand = pc + l * np.stack([np.cos(ang), np.sin(ang)], axis=1)
+    ok = space.free_points(cand)
+    if ok.any():
+        idx = np.flatnonzero(ok)
+        ok2 = space.free_links(np.repeat(pc[None], len(idx), 0), cand[idx])
+        if ok2.any():
+            return cand[idx[int(np.argmax(ok2))]], True
+    return p, False
+
+
+def find_next_state(tree: KeypointTree, P: np.ndarray, q: np.ndarray, space: KeypointSpace,
+                    opts: FNSOptions, pinned: dict[int, np.ndarray] | None = None) -> tuple[np.ndarray, bool]:
+    """Algorithm 1: the state after moving the primary (``tree.root``) of state ``P`` to ``q``.
+
+    Returns the new key points ``(K, 2)`` (link lengths exact) and whether every key point and
+    link ended up clear of obstacles (self-collision is left to the planner's checks).
+    """
+    P = np.asarray(P, dtype=float)
+    new = P.copy()
+    root = tree.root
+    new[root] = space.push(np.asarray(q, dtype=float))[0]
+    ok = bool(space.free_points(new[root])[0])
+    ok &= _bfs_place(tree, P, new, space, opts, skip=(root,))
+    if pinned:
+        # FABRIK: alternate a pass from the pinned base and a pass from the leader; end on the base
+        base_tree = tree.with_root(next(iter(pinned)))
+        target = new[root].copy()
+        for i in range(opts.fixed_passes):
+            if i:
+                new[root] = target
+                _bfs_place(tree, new.copy(), new, space, opts, skip=(root,))
+            for k, v in pinned.items():
+                new[k] = v
+            ok = _bfs_place(base_tree, new.copy(), new, space, opts, skip=tuple(pinned))
+    return new, ok
+
+
+def _bfs_place(tree: KeypointTree, prev: np.ndarray, new: np.ndarray, space: KeypointSpace,
+               opts: FNSOptions, skip: tuple[int, ...]) -> bool:
+    ok = True
+    for p in tree.order:
+        if p in skip:
+            continue
+        c = tree.parent[p]
+        # fallback direction when p's old position coincides with c's new one: keep the old link direction
+        fb = prev[p] - prev[c]
+        if np.linalg.norm(fb) < 1e-12:
+            fb = np.array([1.0, 0.0])
+        new[p], placed = _place_child(new[c], prev[p], fb, float(tree.parent_length[p]), space, opts)
+        ok &= placed
+    return ok
+
+
+def resample_polyline(poly: np.ndarray, step: float) -> np.ndarray:
+    """Points along ``poly`` after its first vertex, spaced <= step, keeping every vertex."""
+    poly = np.asarray(poly, dtype=float)
+    out = []
+    for a, b in zip(poly[:-1], poly[1:]):
+        L = float(np.linalg.norm(b - a))
+        m = 1 if not np.isfinite(step) else max(1, int(np.ceil(L / step - 1e-9)))
+        t = np.arange(1, m + 1)[:, None] / m
+        out.append(a + t * (b - a))
+    return np.vstack(out) if out else np.zeros((0, 2))
+
+
+@dataclass
+class StateSequence:
+    states: np.ndarray  # (M, K, 2) intermediate states, the given start state first
+    ok: np.ndarray  # (M,) FindNextState reported every key point and link clear
+    leader_points: np.ndarray  # (M-1, 2) where the primary was sent
+
+
+def intermediate_states(tree: KeypointTree, P0: np.ndarray, leader_path: np.ndarray, space: KeypointSpace,
+                        opts: FNSOptions, step: float, pinned: dict[int, np.ndarray] | None = None) -> StateSequence:
+    """Repeated FindNextState along the primary's disc path ``leader_path`` (first vertex = its
+    position in ``P0``), one state per resampled path point."""
+    pts = resample_polyline(leader_path, step)
+    states = [np.asarray(P0, dtype=float)]
+    oks = [True]
+    for q in pts:
+        s, ok = find_next_state(tree, states[-1], q, space, opts, pinned)
+        states.append(s)
+        oks.append(ok)
+    return StateSequence(np.stack(states), np.asarray(oks), pts)

@@ -1,0 +1,259 @@
+"""The wsplan planner: the paper's whole pipeline behind the shared ``plan()`` interface.
+
+Pipeline (paper Sections 3-5), with the time of each stage in ``stats["stage_s"]``:
+
+1. decomposition -- free-region graph of the workspace (``wsplan.decomposition`` /
+   ``wsplan.regions``; until those exist, or with ``paths="roadmap"``, the shared conservative
+   disc visibility roadmap of ``scenarios`` stands in and offers a single topological path);
+2. topological search -- region sequences cheapest first (``wsplan.topology``), and the disc
+   shortest path of the primary key point inside each (``wsplan.disc_paths``);
+3. intermediate states -- FindNextState along that path (``wsplan.find_next_state``), then the
+   reversal / final approach into the goal (``wsplan.reversal``);
+4. coordination -- the optimizer between consecutive states (``wsplan.coordination``);
+5. checking -- configurations checked at the judge's resolution, subdivision and self-crossing
+   repair (``wsplan.subdivision``, ``wsplan.self_collision``).
+
+If a corridor / primary key point fails, the next primary candidate, then the next topological
+path is tried (``max_topological_paths``, ``max_primaries``).  The result always goes through
+``scenarios.finalize``: the judge decides, a rejected path is ``invalid_path``.
+
+wsplan is deterministic; ``seed`` is accepted for the interface and recorded (no randomness is
+used anywhere in the pipeline, so every seed gives the same path).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import asdict, dataclass, field, fields
+from typing import Any, Iterator
+
+import numpy as np
+
+from scenarios import PlanResult, Scenario, World, disc_roadmap, finalize
+
+from .coordination import CoordinationOptions
+from .find_next_state import FNSOptions, KeypointSpace, intermediate_states
+from .keypoints import KeypointTree, primary_candidates
+from .reversal import ReversalOptions, reversal_states
+from .subdivision import Realizer, SubdivisionOptions
+
+STAGES = ("decomposition", "topological_search", "intermediate_states", "coordination", "checking")
+
+
+@dataclass
+class PlannerOptions:
+    """Options of :func:`plan` (all keyword options of ``plan`` land here).
+
+    primary: which key point leads (``leading`` | ``middle`` | ``base`` | ``tip``; see
+        :mod:`wsplan.keypoints`).
+    paths: where disc paths come from: ``auto`` (the decomposition modules when present, else the
+        roadmap), ``decomposition``, ``roadmap``.
+    max_topological_paths: region sequences tried before giving up.
+    max_primaries: primary key points tried per region sequence.
+    record_trace: keep disc paths, intermediate states and key-point paths in
+        ``stats["trace"]`` (for :mod:`wsplan.figures`; off by default, it is bulky).
+    fns, coordination, subdivision, reversal: the stage options (dataclasses; dicts accepted).
+    """
+
+    primary: str = "leading"
+    paths: str = "auto"
+    max_topological_paths: int = 4
+    max_primaries: int = 3
+    record_trace: bool = False
+    fns: FNSOptions = field(default_factory=FNSOptions)
+    coordination: CoordinationOptions = field(default_factory=CoordinationOptions)
+    subdivision: SubdivisionOptions = field(default_factory=SubdivisionOptions)
+    reversal: ReversalOptions = field(default_factory=ReversalOptions)
+
+    @classmethod
+    def from_kwargs(cls, **kw: Any) -> "PlannerOptions":
+        known = {f.name: f for f in fields(cls)}
+        sub_types = {"fns": FNSOptions, "coordination": CoordinationOptions, "subdivision": SubdivisionOptions,
+                     "reversal": ReversalOptions}
+        args = {}
+        for k, v in kw.items():
+            if k not in known:
+                raise ValueError(f"unknown wsplan option {k!r}; known: {', '.join(known)}")
+            if k in sub_types and isinstance(v, dict):
+                v = sub_types[k](**v)
+            args[k] = v
+        return cls(**args)
+
+
+# ----------------------------------------------------------------------------- path source adapter
+
+
+class PathSource:
+    """Disc shortest paths and topological corridors for the planner.
+
+    Codes against the decomposition API of issue 4 (``decompose``, ``build_region_graph``,
+    ``topological_paths``, ``DiscPathFinder``); falls back to ``scenarios.disc_roadmap(...,
+    conservative=True)`` (clearance >= r) with one corridor (``None``) when those modules are
+    missing or ``mode="roadmap"``.
+    """
+
+    def __init__(self, scenario: Scenario, mode: str = "auto"):
+        if mode not in ("auto", "decomposition", "roadmap"):
+            raise ValueError(f"unknown paths mode {mode!r}; known: auto, decomposition, roadmap")
+        self.scenario = scenario
+        self.width = scenario.robot.width
+        self.mode = "roadmap"
+        if mode != "roadmap":
+            try:
+                from .decomposition import decompose
+                from .disc_paths import DiscPathFinder
+                from .regions import build_region_graph
+                from .topology import topological_paths
+            except ModuleNotFoundError as exc:
+                if mode == "decomposition" or not (exc.name or "").startswith("wsplan."):
+                    raise
+            else:
+                self.graph = build_region_graph(decompose(scenario))
+                self.finder = DiscPathFinder(scenario, graph=self.graph)
+                self._topological_paths = topological_paths
+                self.mode = "decomposition"
+        if self.mode == "roadmap":
+            self.roadmap = disc_roadmap(scenario, conservative=True)
+
+    def corridors(self, a: np.ndarray, b: np.ndarray) -> Iterator[list[int] | None]:
+        if self.mode == "roadmap":
+            yield None
+            return
+        yield from self._topological_paths(self.graph, a, b, self.width)
+
+    def path(self, a: np.ndarray, b: np.ndarray, corridor: list[int] | None = None) -> tuple[float, np.ndarray]:
+        if self.mode == "roadmap":
+            return self.roadmap.shortest_path(a, b)
+        return self.finder.path(a, b, corridor)
+
+    def free_path(self, a: np.ndarray, b: np.ndarray) -> tuple[float, np.ndarray]:
+        """A disc path ignoring corridors (subdivision's via points)."""
+        return self.path(a, b, None)
+
+
+# ----------------------------------------------------------------------------- plan
+
+
+class _Timers(dict):
+    def add(self, stage: str, t0: float) -> None:
+        self[stage] = self.get(stage, 0.0) + time.perf_counter() - t0
+
+
+def plan(scenario: Scenario, budget_s: float = 10.0, seed: int = 0, **options: Any) -> PlanResult:
+    """Plan a path for ``scenario`` with the paper's workspace pipeline (see the module docstring)."""
+    t_start, c_start = time.perf_counter(), time.process_time()
+    opts = PlannerOptions.from_kwargs(**options)
+    deadline = t_start + float(budget_s)
+    timers = _Timers()
+    world = World(scenario)
+    chain = world.chain
+    robot = scenario.robot
+    r = robot.radius
+    space = KeypointSpace(world, opts.fns.margin_frac * r)
+    P_start = chain.keypoints(scenario.start)[0]
+    P_goal = chain.keypoints(scenario.goal)[0]
+    tree0 = KeypointTree.chain(robot)
+    fixed_base = robot.base == "fixed"
+    pinned = {0: P_start[0].copy()} if fixed_base else None
+    leader_step = opts.fns.leader_step if opts.fns.leader_step is not None else 0.5 * float(min(robot.links))
+    stats: dict[str, Any] = {"seed": int(seed), "options": _jsonable(asdict(opts)), "topological_paths_tried": 0,
+                             "primaries_tried": [], "intermediate_states": 0, "optimizer_iterations": [],
+                             "subdivisions": 0, "self_collision_fixes": 0, "reversal": None}
+    trace: dict[str, Any] = {"disc_paths": [], "intermediate_states": [], "keypoint_paths": None}
+
+    t0 = time.perf_counter()
+    source = PathSource(scenario, opts.paths)
+    timers.add("decomposition", t0)
+    stats["path_source"] = source.mode
+
+    t0 = time.perf_counter()
+    ends = sorted({int(e) for e in tree0.ends()} | {tree0.most_neighbours()})
+    plain = {k: source.path(P_start[k], P_goal[k])[1] for k in ends}
+    candidates = primary_candidates(tree0, P_start, P_goal, opts.primary, plain, fixed_base)[: opts.max_primaries]
+    timers.add("topological_search", t0)
+
+    result = None
+    reason = "no topological path"
+    for primary in candidates:
+        tree = tree0.with_root(primary)
+        t0 = time.perf_counter()
+        corridors = source.corridors(P_start[primary], P_goal[primary])
+        timers.add("topological_search", t0)
+        for n_corr in range(opts.max_topological_paths):
+            if time.perf_counter() > deadline:
+                reason = "time budget exhausted"
+                break
+            t0 = time.perf_counter()
+            corridor = next(corridors, StopIteration)
+            if corridor is StopIteration:
+                timers.add("topological_search", t0)
+                break
+            length, leader = source.path(P_start[primary], P_goal[primary], corridor)
+            timers.add("topological_search", t0)
+            stats["topological_paths_tried"] += 1
+            stats["primaries_tried"].append(int(primary))
+            if not math.isfinite(length):
+                reason = f"key point {primary} has no disc path in corridor {n_corr}"
+                continue
+            t0 = time.perf_counter()
+            seq = intermediate_states(tree, P_start, leader, space, opts.fns, leader_step, pinned)
+            states = list(seq.states)
+            rev, rinfo = reversal_states(world, states[-1], P_goal, opts.reversal, fixed_base)
+            if rev is not None:
+                states.extend(rev)
+            states.append(P_goal)
+            states = np.stack(states)
+            timers.add("intermediate_states", t0)
+            if opts.record_trace:
+                trace["disc_paths"].append(np.asarray(leader).tolist())
+            realizer = Realizer(world, tree, space, source.free_path, opts.coordination, opts.fns, opts.subdivision,
+                                pinned, timers, deadline)
+            res = realizer.run(states, scenario.start, scenario.goal)
+            stats["intermediate_states"] = int(len(res.states))
+            stats["optimizer_iterations"] += res.iterations
+            stats["subdivisions"] += res.subdivisions
+            stats["self_collision_fixes"] += res.self_collision_fixes
+            stats["unconverged_coordinations"] = stats.get("unconverged_coordinations", 0) + res.unconverged
+            stats["reversal"] = {k: v for k, v in rinfo.items() if k != "pivot"} | {"planned": rev is not None}
+            if res.ok:
+                result = res
+                break
+            reason = f"primary {primary}, corridor {n_corr}: {res.reason}"
+        if result is not None or time.perf_counter() > deadline:
+            break
+
+    # stage accounting: subdivision work is part of "checking"; conversion part of "coordination"
+    stage_s = {s: timers.get(s, 0.0) for s in STAGES}
+    stage_s["checking"] += timers.get("subdivision", 0.0)
+    stage_s["coordination"] += timers.get("conversion", 0.0)
+    stats["stage_s"] = stage_s
+    stats["dominant_stage"] = max(stage_s, key=stage_s.get)
+    stats["fns_collision_queries"] = space.queries
+    its = stats["optimizer_iterations"]
+    stats["optimizer_iterations_max"] = int(max(its)) if its else 0
+    time_s = time.perf_counter() - t_start
+    cpu_s = time.process_time() - c_start
+    checks = world.checks + space.queries
+    if result is None:
+        if opts.record_trace:
+            stats["trace"] = trace
+        out = finalize(scenario, False, None, time_s, cpu_s, checks, stats, reason=reason)
+        if "time budget" in reason:
+            out.status = "timeout"
+        return out
+    W = result.waypoints
+    if opts.record_trace:
+        trace["intermediate_states"] = result.states.tolist()
+        trace["keypoint_paths"] = result.keypoint_paths.tolist()
+        stats["trace"] = trace
+    stats["waypoints"] = int(len(W))
+    return finalize(scenario, True, W, time_s, cpu_s, checks, stats)
+
+
+def _jsonable(d: Any) -> Any:
+    if isinstance(d, dict):
+        return {k: _jsonable(v) for k, v in d.items()}
+    if isinstance(d, float) and not math.isfinite(d):
+        return str(d)
+    return d

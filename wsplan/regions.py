@@ -1,0 +1,357 @@
+"""Free regions, their Gödel-numbered labels and the region adjacency graph G_A.
+
+Paper: Section 3, "The categorization process ..." and the next paragraph ("Based on the
+categorization, we can assign a label to each free region ... construct an adjacency graph
+G_A among the free regions"), steps 1 and 2 of the list that follows.
+
+Regions.  Every triangle of :mod:`wsplan.decomposition` is adjacent to the set of obstacles of
+its three vertices (the boundary is obstacle ``-1``).
+
+* Triangles adjacent to the same one or two obstacles that share an edge form one region (a
+  corridor between two obstacles, or along one obstacle and the wall).
+* Triangles adjacent to three obstacles that share an edge form one region, adjacent to the union
+  of their obstacles ("merge these free regions if they share common boundaries"): a junction.
+* Departure: a connected group of one-obstacle triangles (a pocket of a merged, concave obstacle,
+  or a box corner) is folded into the neighbouring region it shares the longest edge with; it is a
+  dead end that says nothing about topology.  Only a world without any other triangle (an empty
+  box) keeps a one-obstacle region.
+* Regions are not cut further: a corridor that closes around an obstacle (one obstacle in a box
+  gives a single ring-shaped region) stays one region.  The paper's "approximately convex"
+  claim does not hold for such rings; the disc paths of :mod:`wsplan.disc_paths` do not need it.
+
+Labels (Gödel numbering).  A region adjacent to the obstacles ``o_1 < ... < o_k`` (ids as in
+:mod:`wsplan.decomposition`: ``-1`` boundary, else the smallest scenario index of the merged
+obstacle) gets ``label = 2**k * prod_j P[o_j + 2]`` with ``P = (2, 3, 5, 7, 11, ...)``: the count of
+adjacent obstacles in the exponent of 2 and one distinct odd prime per obstacle (boundary -> 3,
+obstacle 0 -> 5, obstacle 1 -> 7, ...).  Unique factorisation makes it decodable (see
+:func:`decode_label`).  Two regions can share a label (two separate corridors between the same
+two obstacles); the region id is the unique key.  Labels are Python ints of any size.
+
+Portals and clearance.  Two regions are adjacent when a triangle of one shares an edge with a
+triangle of the other; the portal is the set of those edges (``segments``, (k, 2, 2)).  Each
+portal edge joins two triangulation vertices, which are obstacle or boundary points, so a disc
+crossing the portal crosses exactly one edge, and crossing edge ``uv`` needs a centre ``c`` on
+``uv`` with ``dist(c, obstacles and walls) >= r``.  The clearance of an edge is therefore the
+width ``2 * max_{c in uv} dist(c, ...)`` (<= ``|uv|``, equal to it when the end points are the
+nearest obstacle points); the clearance of a chain of edges is the **max** over its edges (the
+openings are side by side, not in series).  The max is found on 9 samples plus a golden-section
+refinement (relative error < 3e-6 of the edge length, never an over-estimate).  Clearance is a
+necessary condition for passing, not a sufficient one: the inside of a region can be narrower
+than its portals (the corridor disc path finds that out).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from functools import lru_cache
+
+import numpy as np
+import shapely
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
+
+from .decomposition import Decomposition, decompose_polygons
+
+GOLDEN_STEPS = 24
+SAMPLES = 9
+
+
+@dataclass
+class Region:
+    id: int
+    label: int  # Gödel number of the adjacent obstacles (module docstring)
+    triangles: np.ndarray  # triangle indices into the decomposition
+    obstacles: tuple[int, ...]  # adjacent obstacle ids, sorted; -1 = boundary
+    point: np.ndarray  # (2,) representative point for cost estimates: mean of its portal crossings
+
+    @property
+    def junction(self) -> bool:
+        """Adjacent to three or more obstacles."""
+        return len(self.obstacles) >= 3
+
+
+@dataclass
+class Portal:
+    a: int  # region ids, a < b
+    b: int
+    segments: np.ndarray  # (k, 2, 2) shared triangle edges
+    segment_clearance: np.ndarray  # (k,) widest disc diameter through each edge
+    crossing: np.ndarray  # (2,) centre of the widest disc on the portal
+    clearance: float  # widest disc diameter through the portal = max of segment_clearance
+
+    def other(self, region: int) -> int:
+        return self.b if region == self.a else self.a
+
+
+@dataclass
+class RegionGraph:
+    decomposition: Decomposition
+    regions: list[Region]
+    edges: list[Portal]
+    triangle_region: np.ndarray  # (T,) region of every triangle
+    _adjacency: dict[int, dict[int, int]] = field(repr=False)  # region -> {neighbour: edge index}
+    _polygons: dict[int, shapely.Geometry] = field(default_factory=dict, repr=False)
+
+    def neighbors(self, region: int) -> list[int]:
+        return sorted(self._adjacency.get(region, {}))
+
+    def portal(self, a: int, b: int) -> Portal | None:
+        k = self._adjacency.get(a, {}).get(b)
+        return None if k is None else self.edges[k]
+
+    def locate(self, xy) -> int | None:
+        """Region containing the point, None off the triangulated free space (inside a hull)."""
+        t = self.decomposition.locate(np.asarray(xy, dtype=float))
+        return None if t < 0 else int(self.triangle_region[t])
+
+    def locate_nearest(self, xy) -> int | None:
+        """Region containing the point; a point in a hull pocket maps to the region across the pocket's
+        mouth, any other point to the region of the nearest triangle.  None only without triangles."""
+        t = self.decomposition.locate_nearest(np.asarray(xy, dtype=float))
+        return None if t < 0 else int(self.triangle_region[t])
+
+    def polygon(self, region: int) -> shapely.Geometry:
+        """Union of the region's triangles (cached)."""
+        poly = self._polygons.get(region)
+        if poly is None:
+            geoms = self.decomposition._tri_geoms[self.regions[region].triangles]
+            poly = shapely.union_all(geoms).buffer(0)
+            self._polygons[region] = poly
+        return poly
+
+
+def godel_label(obstacles) -> int:
+    """``2**k * prod P[o + 2]`` for the k adjacent obstacle ids (module docstring)."""
+    obstacles = sorted(set(int(o) for o in obstacles))
+    label = 2 ** len(obstacles)
+    for o in obstacles:
+        label *= nth_prime(o + 2)
+    return label
+
+
+def decode_label(label: int) -> tuple[int, ...]:
+    """Inverse of :func:`godel_label`: the sorted obstacle ids."""
+    k = 0
+    while label % 2 == 0:
+        label //= 2
+        k += 1
+    out = []
+    i = 1
+    while label > 1:
+        p = nth_prime(i)
+        if label % p == 0:
+            label //= p
+            out.append(i - 2)
+        i += 1
+    if len(out) != k:
+        raise ValueError("not a region label")
+    return tuple(out)
+
+
+_PRIMES: list[int] = [2, 3, 5, 7, 11, 13]
+
+
+def nth_prime(i: int) -> int:
+    """P[i] with P = (2, 3, 5, ...), 0-based."""
+    if i >= len(_PRIMES):
+        n = i + 1
+        bound = max(20, int(n * (math.log(n) + math.log(math.log(n)))) + 10)
+        sieve = np.ones(bound + 1, dtype=bool)
+        sieve[:2] = False
+        for p in range(2, int(bound**0.5) + 1):
+            if sieve[p]:
+                sieve[p * p :: p] = False
+        _PRIMES[:] = np.flatnonzero(sieve).tolist()
+    return _PRIMES[i]
+
+
+def build_region_graph(decomposition: Decomposition) -> RegionGraph:
+    d = decomposition
+    T = d.n_triangles
+    tri_obs = np.sort(d.triangle_obstacles, axis=1)
+    cls = d.triangle_class
+    # interior edges, each once
+    t_idx = np.repeat(np.arange(T), 3)
+    nb = d.neighbors.ravel()
+    half = nb > t_idx
+    ta, tb, side = t_idx[half], nb[half], np.tile(np.arange(3), T)[half]
+    same_pair = (cls[ta] <= 2) & (cls[tb] <= 2) & (tri_obs[ta, 0] == tri_obs[tb, 0]) & (tri_obs[ta, 2] == tri_obs[tb, 2])
+    junction = (cls[ta] == 3) & (cls[tb] == 3)
+    join = same_pair | junction
+    comp = _components(T, ta[join], tb[join])
+    comp = _absorb_single_obstacle(d, comp, ta, tb, side)
+
+    # regions numbered by their smallest triangle, so ids are stable for a given triangulation
+    _, first = np.unique(comp, return_index=True)
+    order = np.argsort(first)
+    relabel = np.empty(comp.max() + 1 if T else 0, dtype=int)
+    relabel[np.unique(comp)[order]] = np.arange(len(order))
+    triangle_region = relabel[comp] if T else np.zeros(0, dtype=int)
+
+    # portals: interior edges between different regions
+    ra, rb = triangle_region[ta], triangle_region[tb]
+    cut = ra != rb
+    lo, hi = np.minimum(ra[cut], rb[cut]), np.maximum(ra[cut], rb[cut])
+    eu = d.triangles[ta[cut], (side[cut] + 1) % 3]
+    ev = d.triangles[ta[cut], (side[cut] + 2) % 3]
+    segs = np.stack([d.vertices[eu], d.vertices[ev]], axis=1)  # (E, 2, 2)
+    seg_clear, seg_centre = _segment_clearance(d, segs)
+    edges: list[Portal] = []
+    adjacency: dict[int, dict[int, int]] = {}
+    n_regions = len(order)
+    if len(lo):
+        key = lo * (n_regions + 1) + hi
+        korder = np.argsort(key, kind="stable")
+        ukeys, kstart = np.unique(key[korder], return_index=True)
+        for k, members in enumerate(np.split(korder, kstart[1:])):
+            a, b = int(lo[members[0]]), int(hi[members[0]])
+            best = members[np.argmax(seg_clear[members])]
+            edges.append(Portal(a, b, segs[members], seg_clear[members], seg_centre[best], float(seg_clear[best])))
+            adjacency.setdefault(a, {})[b] = k
+            adjacency.setdefault(b, {})[a] = k
+
+    # per region: triangles, adjacent obstacles, representative point (mean of portal crossings)
+    torder = np.argsort(triangle_region, kind="stable")
+    tri_split = np.split(torder, np.searchsorted(triangle_region[torder], np.arange(1, n_regions)))
+    pairs = np.unique(np.stack([np.repeat(triangle_region, 3), d.triangle_obstacles.ravel()], axis=1), axis=0) \
+        if T else np.zeros((0, 2), dtype=int)
+    obs_split = np.split(pairs[:, 1], np.searchsorted(pairs[:, 0], np.arange(1, n_regions)))
+    psum = np.zeros((n_regions, 2))
+    pcount = np.zeros(n_regions)
+    if edges:
+        ea = np.array([e.a for e in edges])
+        eb = np.array([e.b for e in edges])
+        ec = np.array([e.crossing for e in edges])
+        for ends in (ea, eb):
+            np.add.at(psum, ends, ec)
+            np.add.at(pcount, ends, 1)
+    cent = d.vertices[d.triangles].mean(axis=1) if T else np.zeros((0, 2))
+    areas = d.triangle_areas()
+    regions = []
+    for rid in range(n_regions):
+        tris = tri_split[rid]
+        obs = tuple(int(o) for o in obs_split[rid])
+        point = psum[rid] / pcount[rid] if pcount[rid] else np.average(cent[tris], axis=0, weights=areas[tris])
+        regions.append(Region(rid, godel_label(obs), tris, obs, point))
+    return RegionGraph(d, regions, edges, triangle_region, adjacency)
+
+
+def _components(n: int, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    if n == 0:
+        return np.zeros(0, dtype=int)
+    g = coo_matrix((np.ones(len(a)), (a, b)), shape=(n, n))
+    return connected_components(g, directed=False)[1]
+
+
+def _absorb_single_obstacle(d: Decomposition, comp: np.ndarray, ta, tb, side) -> np.ndarray:
+    """Fold every component made only of one-obstacle triangles into the neighbouring component it
+    shares the longest edge length with."""
+    if not len(comp):
+        return comp
+    single = np.zeros(comp.max() + 1, dtype=bool)
+    single[np.unique(comp)] = True
+    np.logical_and.at(single, comp, d.triangle_class == 1)
+    cross = comp[ta] != comp[tb]
+    if not single.any() or not cross.any():
+        return comp
+    u = d.vertices[d.triangles[ta, (side + 1) % 3]]
+    v = d.vertices[d.triangles[ta, (side + 2) % 3]]
+    length = np.linalg.norm(u - v, axis=1)
+    target = np.arange(len(single))
+    best = np.zeros(len(single))
+    for ca, cb, w in ((comp[ta], comp[tb], length), (comp[tb], comp[ta], length)):
+        m = cross & single[ca] & ~single[cb]
+        # accumulate shared length per (single component, neighbour) pair, keep the longest
+        pair = np.stack([ca[m], cb[m]], axis=1)
+        if not len(pair):
+            continue
+        up, inv = np.unique(pair, axis=0, return_inverse=True)
+        tot = np.bincount(inv.ravel(), weights=w[m])
+        for (s, t), wt in zip(up, tot):
+            if wt > best[s]:
+                best[s], target[s] = wt, t
+    return target[comp]
+
+
+def _segment_clearance(d: Decomposition, segs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Widest disc diameter whose centre lies on each segment, and that centre (module docstring)."""
+    E = len(segs)
+    if E == 0:
+        return np.zeros(0), np.zeros((0, 2))
+    xmin, ymin, xmax, ymax = d.bounds
+    # Only obstacle edges within |uv| / 2 of a portal edge uv can be nearest to one of its points
+    # (every point is within |uv| / 2 of u or v, which are obstacle or boundary points).
+    e0, e1 = _obstacle_edges(d)
+    if len(e0):
+        tree = shapely.STRtree(shapely.linestrings(np.stack([e0, e1], axis=1)))
+        half = 0.5 * np.linalg.norm(segs[:, 1] - segs[:, 0], axis=1)
+        pi, ej = tree.query(shapely.linestrings(segs), predicate="dwithin", distance=half * (1 + 1e-9) + 1e-12)
+    else:
+        pi = ej = np.zeros(0, dtype=int)
+    order = np.argsort(pi, kind="stable")
+    pi, ej = pi[order], ej[order]
+    upi, starts = np.unique(pi, return_index=True)
+    a0, ab = e0[ej], e1[ej] - e0[ej]
+    ab2 = np.maximum(np.einsum("ij,ij->i", ab, ab), 1e-300)
+
+    def dist(t: np.ndarray) -> np.ndarray:  # t: (E, m) parameters -> (E, m) distances
+        P = segs[:, None, 0] + t[..., None] * (segs[:, None, 1] - segs[:, None, 0])  # (E, m, 2)
+        out = np.minimum.reduce([P[..., 0] - xmin, xmax - P[..., 0], P[..., 1] - ymin, ymax - P[..., 1]])
+        if len(pi):
+            Q = P[pi] - a0[:, None]  # (K, m, 2)
+            s = np.clip((Q[..., 0] * ab[:, None, 0] + Q[..., 1] * ab[:, None, 1]) / ab2[:, None], 0.0, 1.0)
+            dx, dy = Q[..., 0] - s * ab[:, None, 0], Q[..., 1] - s * ab[:, None, 1]
+            dd = np.sqrt(dx * dx + dy * dy)
+            out[upi] = np.minimum(out[upi], np.minimum.reduceat(dd, starts, axis=0))
+        return np.maximum(out, 0.0)
+
+    ts = np.linspace(0.0, 1.0, SAMPLES)
+    dv = dist(np.broadcast_to(ts, (E, SAMPLES)).copy())
+    i = np.argmax(dv, axis=1)
+    lo = ts[np.maximum(i - 1, 0)]
+    hi = ts[np.minimum(i + 1, SAMPLES - 1)]
+    best_t, best_d = ts[i], dv[np.arange(E), i]
+    g = (math.sqrt(5) - 1) / 2
+    x1, x2 = hi - g * (hi - lo), lo + g * (hi - lo)
+    f = dist(np.stack([x1, x2], axis=1))
+    f1, f2 = f[:, 0], f[:, 1]
+    for _ in range(GOLDEN_STEPS):
+        left = f1 > f2  # the max is in [lo, x2]
+        hi = np.where(left, x2, hi)
+        lo = np.where(left, lo, x1)
+        nx1 = np.where(left, hi - g * (hi - lo), x2)
+        nx2 = np.where(left, x1, lo + g * (hi - lo))
+        fn = dist(np.where(left, nx1, nx2)[:, None])[:, 0]
+        f1, f2 = np.where(left, fn, f2), np.where(left, f1, fn)
+        x1, x2 = nx1, nx2
+        for x, fx in ((x1, f1), (x2, f2)):
+            better = fx > best_d
+            best_t, best_d = np.where(better, x, best_t), np.where(better, fx, best_d)
+    centre = segs[:, 0] + best_t[:, None] * (segs[:, 1] - segs[:, 0])
+    return 2.0 * best_d, centre
+
+
+def _obstacle_edges(d: Decomposition) -> tuple[np.ndarray, np.ndarray]:
+    """Start and end points (m, 2) of every edge of every (true) obstacle."""
+    starts, ends = [], []
+    for poly in d.obstacles:
+        ring = np.asarray(poly.exterior.coords)
+        starts.append(ring[:-1])
+        ends.append(ring[1:])
+    if not starts:
+        return np.zeros((0, 2)), np.zeros((0, 2))
+    return np.vstack(starts), np.vstack(ends)
+
+
+@lru_cache(maxsize=32)
+def _cached_graph(key) -> RegionGraph:
+    polys, bounds = key
+    return build_region_graph(decompose_polygons([np.asarray(p) for p in polys], bounds))
+
+
+def region_graph(scenario) -> RegionGraph:
+    """The region graph of a scenario, built once and shared by every caller (cached by geometry)."""
+    key = (tuple(tuple(map(tuple, np.asarray(p, dtype=float))) for p in scenario.obstacles),
+           tuple(float(v) for v in scenario.bounds))
+    return _cached_graph(key)

@@ -1,0 +1,75 @@
+"""Reaching the exact goal configuration, including the in-place reversal of Fig. env1.
+
+After FindNextState has brought the primary key point to its goal, the last intermediate state
+may have "the links almost parallel to the goal state, but the entire orientation for the
+serial arm inverted" (paper Section 5, Fig. env1); a straight-line stretch into the goal would
+then pull every link through zero length.  The paper shows an optimized reversing trajectory
+but not how it is found.
+
+What we do: the rotation that best aligns the last state's key points with the goal's (2-D
+Kabsch about the centroids) measures how far the chain must turn; beyond ``min_angle`` we
+insert a rigid rotation in place — states every ``step_angle`` — about a pivot (the last
+state's centroid, the goal's centroid, their midpoint), in the aligning direction or the other
+way round, and keep the first candidate whose whole swept motion the World accepts.  Every
+stretch, reversal or not, then ends in a coordinated stretch into the exact goal.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from scenarios import World
+
+
+@dataclass
+class ReversalOptions:
+    """min_angle: rotation (rad) beyond which a reversal is planned; step_angle: spacing of the
+    inserted rotation states (rad)."""
+
+    min_angle: float = np.pi / 2
+    step_angle: float = np.pi / 6
+
+
+def alignment_angle(L: np.ndarray, G: np.ndarray) -> float:
+    """Rotation angle (rad, in (-pi, pi]) that best maps key points L onto G about their centroids."""
+    a = L - L.mean(axis=0)
+    b = G - G.mean(axis=0)
+    s = np.sum(a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0])
+    c = np.sum(a[:, 0] * b[:, 0] + a[:, 1] * b[:, 1])
+    return float(np.arctan2(s, c))
+
+
+def rotated(P: np.ndarray, pivot: np.ndarray, angles: np.ndarray) -> np.ndarray:
+    """Key points P ``(K, 2)`` rotated rigidly about ``pivot`` by each angle -> ``(A, K, 2)``."""
+    c, s = np.cos(angles), np.sin(angles)
+    R = np.stack([np.stack([c, -s], -1), np.stack([s, c], -1)], -2)  # (A, 2, 2)
+    return pivot + np.einsum("aij,kj->aki", R, P - pivot)
+
+
+def reversal_states(world: World, L: np.ndarray, G: np.ndarray, opts: ReversalOptions,
+                    pinned_base: bool = False) -> tuple[np.ndarray | None, dict]:
+    """Rotation states (excluding L itself) that turn L in place towards G, or None.
+
+    ``None`` with ``info["needed"] = False`` means no reversal is needed; with True that no
+    candidate rotation is collision-free (the caller then tries the direct stretch anyway).
+    """
+    theta = alignment_angle(L, G)
+    info = {"angle": theta, "needed": abs(theta) > opts.min_angle}
+    if not info["needed"] or pinned_base:
+        return None, info
+    chain = world.chain
+    pivots = [L.mean(axis=0), G.mean(axis=0), 0.5 * (L.mean(axis=0) + G.mean(axis=0))]
+    for total in (theta, theta - 2 * np.pi * np.sign(theta)):
+        m = int(np.ceil(abs(total) / opts.step_angle))
+        for pivot in pivots:
+            # the swept motion checked at the judge's resolution: rigid rotation is linear in q
+            states = rotated(L, pivot, total * np.arange(1, m + 1) / m)
+            Q = chain.from_keypoints(np.concatenate([L[None], states]))
+            Q = chain.unwrap_path(Q)
+            dense = chain.densify(Q)
+            if world.is_valid_batch(dense).all():
+                info.update(pivot=pivot.tolist(), turn=float(total))
+                return states, info
+    return None, info

@@ -1,0 +1,242 @@
+"""Collision check of the coordinated stretches and their subdivision (paper Sections 3 and 5:
+"the paths are then checked for collisions and further sub-divided if collisions were detected";
+Fig. env1: "another intermediate state is introduced ... find the visibility path between two
+endpoints and add the intermediate collision-free state as a transition").
+
+Coordinated key-point samples become configurations with ``PlanarChain.from_keypoints`` (link
+directions; lengths are the robot's, exactly) and every stretch is checked, batched, with the
+shared World at the judge's resolution (``PlanarChain.densify``), so what is checked here is
+exactly what the judge will check.  A stretch that fails gets an intermediate state at its first
+invalid sample:
+
+* self-collision: the unfolded state of :mod:`wsplan.self_collision`;
+* obstacle or wall: candidates are tried in order and the first valid one is kept --
+  (1) the paper's via point: the disc shortest path between the stretch's end positions of the
+  colliding link's key points (and of the primary); where it bends, FindNextState from the
+  colliding sample with that key point sent to the bend vertex nearest to it; (2) the colliding
+  sample with the colliding link pushed out by its penetration depth and direction (a link that
+  cuts a corner while both its key points stay clear has a straight disc path and needs this);
+  (3) the colliding sample re-placed by FindNextState from the primary.
+
+The stretch is replaced by the two stretches through the new state, which are re-coordinated.
+Recursion depth and the total number of subdivisions are bounded; a stretch that cannot be made
+free makes :meth:`Realizer.run` fail, and the planner asks for the next topological path.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from typing import Callable
+
+import numpy as np
+
+from scenarios import World
+
+from .coordination import CoordinationOptions, coordinate_stretches
+from .find_next_state import FNSOptions, KeypointSpace, find_next_state
+from .keypoints import KeypointTree
+from .self_collision import crossing_pairs, unfolded_state
+
+
+@dataclass
+class SubdivisionOptions:
+    """max_depth: subdivisions of one original stretch, nested; max_subdivisions: in total."""
+
+    max_depth: int = 6
+    max_subdivisions: int = 80
+
+
+@dataclass
+class _Stretch:
+    A: np.ndarray  # (K, 2)
+    B: np.ndarray
+    qA: np.ndarray
+    qB: np.ndarray
+    depth: int = 0
+    P: np.ndarray | None = None  # coordinated samples (S+1, K, 2)
+    Q: np.ndarray | None = None  # configurations (S+1, dof)
+    bad: int | None = None  # index into Q of the first invalid sample's motion start (or state)
+    bad_q: np.ndarray | None = None
+
+
+@dataclass
+class Realized:
+    ok: bool
+    waypoints: np.ndarray  # (N, dof), first = start, last = goal when ok
+    keypoint_paths: np.ndarray  # (N, K, 2) coordinated key points matching waypoints
+    states: np.ndarray  # (M, K, 2) final intermediate states (after subdivision)
+    reason: str = ""
+    subdivisions: int = 0
+    self_collision_fixes: int = 0
+    coordinations: int = 0
+    iterations: list[int] = field(default_factory=list)  # optimizer iterations per coordination call
+    unconverged: int = 0
+
+
+class Realizer:
+    """Coordinate, check and subdivide a sequence of intermediate states into a valid path."""
+
+    def __init__(self, world: World, tree: KeypointTree, space: KeypointSpace,
+                 disc_path: Callable[[np.ndarray, np.ndarray], tuple[float, np.ndarray]],
+                 coord: CoordinationOptions, fns: FNSOptions, sub: SubdivisionOptions,
+                 pinned: dict[int, np.ndarray] | None, timers: dict[str, float], deadline: float):
+        self.world, self.tree, self.space, self.disc_path = world, tree, space, disc_path
+        self.coord, self.fns, self.sub = coord, fns, sub
+        self.pinned = pinned
+        self.pinned_idx = np.array(list(pinned), dtype=int) if pinned else None
+        self.timers = timers
+        self.deadline = deadline
+        self.chain = world.chain
+
+    def _timed(self, stage: str, t0: float) -> None:
+        self.timers[stage] = self.timers.get(stage, 0.0) + time.perf_counter() - t0
+
+    def _q(self, P: np.ndarray) -> np.ndarray:
+        return self.chain.from_keypoints(P)
+
+    def run(self, states: np.ndarray, q_first: np.ndarray, q_last: np.ndarray) -> Realized:
+        """``states`` ``(M, K, 2)``: consecutive intermediate states, the first being the key points
+        of ``q_first`` and the last those of ``q_last`` (used exactly as the path's ends)."""
+        qs = self._q(states)
+        qs[0], qs[-1] = q_first, q_last
+        stretches = [_Stretch(states[i], states[i + 1], qs[i], qs[i + 1]) for i in range(len(states) - 1)]
+        out = Realized(False, np.zeros((0, len(q_first))), np.zeros((0,) + states.shape[1:]), states)
+        while True:
+            todo = [s for s in stretches if s.P is None]
+            if todo:
+                self._coordinate(todo, out)
+                self._check(todo)
+            bad = [i for i, s in enumerate(stretches) if s.bad is not None]
+            if not bad:
+                break
+            if time.perf_counter() > self.deadline:
+                out.reason = "time budget exhausted during subdivision"
+                return self._assemble(stretches, out, ok=False)
+            new: list[_Stretch] = []
+            for i, s in enumerate(stretches):
+                if s.bad is None:
+                    new.append(s)
+                    continue
+                if s.depth >= self.sub.max_depth or out.subdivisions >= self.sub.max_subdivisions:
+                    out.reason = (f"stretch {i} still collides after {s.depth} nested subdivisions "
+                                  f"({self.world.invalid_reason(s.bad_q)})")
+                    return self._assemble(stretches, out, ok=False)
+                t0 = time.perf_counter()
+                M, kind = self._intermediate(s)
+                self._timed("subdivision", t0)
+                if M is None:
+                    out.reason = f"no collision-free intermediate state for stretch {i} ({kind})"
+                    return self._assemble(stretches, out, ok=False)
+                out.subdivisions += 1
+                out.self_collision_fixes += kind == "self"
+                qM = self._q(M[None])[0]
+                new.append(_Stretch(s.A, M, s.qA, qM, s.depth + 1))
+                new.append(_Stretch(M, s.B, qM, s.qB, s.depth + 1))
+            stretches = new
+        return self._assemble(stretches, out, ok=True)
+
+    # ------------------------------------------------------------------ steps
+    def _coordinate(self, todo: list[_Stretch], out: Realized) -> None:
+        t0 = time.perf_counter()
+        A = np.stack([s.A for s in todo])
+        B = np.stack([s.B for s in todo])
+        S = coordinate_stretches(A, B, self.tree, self.world.delta, self.coord, self.pinned_idx)
+        out.coordinations += 1
+        out.iterations.append(S.iterations)
+        out.unconverged += int(not S.converged)
+        self._timed("coordination", t0)
+        t0 = time.perf_counter()
+        for b, s in enumerate(todo):
+            s.P = S.stretch(b).copy()
+            Q = self._q(s.P)
+            Q[0], Q[-1] = s.qA, s.qB
+            s.Q = Q
+        self._timed("conversion", t0)
+
+    def _check(self, todo: list[_Stretch]) -> None:
+        """Batched check of every new stretch at the judge's resolution."""
+        t0 = time.perf_counter()
+        chain = self.chain
+        dense, owner, wp_of = [], [], []
+        for b, s in enumerate(todo):
+            counts = chain.steps_for(s.Q[:-1], s.Q[1:])
+            D = chain.densify(s.Q)
+            dense.append(D)
+            owner.append(np.full(len(D), b))
+            # waypoint index (motion start) of every dense state; the last state belongs to the last motion
+            wp = np.repeat(np.arange(len(counts)), counts)
+            wp_of.append(np.r_[wp, len(counts) - 1])
+        D = np.concatenate(dense)
+        ok = self.world.is_valid_batch(D)
+        owner_a = np.concatenate(owner)
+        wp_a = np.concatenate(wp_of)
+        for b, s in enumerate(todo):
+            m = np.flatnonzero((owner_a == b) & ~ok)
+            s.bad = int(wp_a[m[0]]) if len(m) else None
+            s.bad_q = D[m[0]] if len(m) else None
+        self._timed("checking", t0)
+
+    def _intermediate(self, s: _Stretch) -> tuple[np.ndarray | None, str]:
+        """A valid intermediate state for the failing stretch ``s``, and what kind of failure it was."""
+        q_bad = s.bad_q
+        P_bad = self.chain.keypoints(q_bad)[0]
+        hit, ii, jj = crossing_pairs(P_bad[None], self.world.r)
+        if hit[0] and not self._collides_obstacle(q_bad):
+            M = unfolded_state(self.world, q_bad, int(ii[0]), int(jj[0]), self.pinned is not None)
+            if M is not None:
+                return M, "self"
+        cands = self._via_candidates(s, q_bad, P_bad)
+        if not cands:
+            return None, "obstacle"
+        C = np.stack(cands)
+        ok = self.world.is_valid_batch(self._q(C))
+        # the state must also differ from the stretch ends, or the recursion makes no progress
+        far = np.minimum(np.abs(C - s.A).max(axis=(1, 2)), np.abs(C - s.B).max(axis=(1, 2))) > 1e-6
+        good = np.flatnonzero(ok & far)
+        if not len(good):
+            return None, "obstacle" if not hit[0] else "self"
+        return C[good[0]], "obstacle"
+
+    def _collides_obstacle(self, q: np.ndarray) -> bool:
+        return len(self.world.penetration(q, count=False)) > 0
+
+    def _via_candidates(self, s: _Stretch, q_bad: np.ndarray, P_bad: np.ndarray) -> list[np.ndarray]:
+        tree, space, fns = self.tree, self.space, self.fns
+        contacts = self.world.penetration(q_bad)
+        link = max(contacts, key=lambda c: c.depth) if contacts else None
+        cands = []
+        kps = [tree.root] if link is None else [link.part, link.part + 1, tree.root]
+        seen = set()
+        for k in kps:
+            if k in seen or (self.pinned and k in self.pinned):
+                continue
+            seen.add(k)
+            _, poly = self.disc_path(s.A[k], s.B[k])
+            if len(poly) > 2:
+                inner = poly[1:-1]
+                via = inner[int(np.argmin(np.linalg.norm(inner - P_bad[k], axis=1)))]
+                cands.append(find_next_state(tree.with_root(k), P_bad, via, space, fns, self.pinned)[0])
+        if link is not None:
+            push = (link.depth + space.margin * 2) * link.direction
+            P = P_bad.copy()
+            P[link.part] += push
+            P[link.part + 1] += push
+            root = tree.root if tree.root in (link.part, link.part + 1) else link.part + (tree.root > link.part)
+            cands.append(find_next_state(tree.with_root(root), P, P[root], space, fns, self.pinned)[0])
+        cands.append(find_next_state(tree, P_bad, P_bad[tree.root], space, fns, self.pinned)[0])
+        return cands
+
+    def _assemble(self, stretches: list[_Stretch], out: Realized, ok: bool) -> Realized:
+        Ws, Ps = [], []
+        for i, s in enumerate(stretches):
+            if s.Q is None:
+                continue
+            Ws.append(s.Q if i == 0 else s.Q[1:])
+            Ps.append(s.P if i == 0 else s.P[1:])
+        out.ok = ok
+        if Ws:
+            out.waypoints = np.concatenate(Ws)
+            out.keypoint_paths = np.concatenate(Ps)
+        out.states = np.stack([stretches[0].A] + [s.B for s in stretches]) if stretches else out.states
+        return out

@@ -1,0 +1,116 @@
+"""Topological paths: region sequences from the start's region to the goal's, cheapest first.
+
+Paper: Section 3, steps 3 and 4 of the list "we can find workspace paths as follows": select a
+path on the adjacency graph G_A with a low estimated cost; if the sequence of free regions does
+not allow a path for the robot, return to step 3 for the next one.
+
+* Portals narrower than the robot's width (``Portal.clearance < width``) are removed first, so no
+  candidate ever crosses one.  The regions' insides are not checked here (see
+  :mod:`wsplan.regions`); the next stage rejects a candidate whose corridor admits no disc path.
+* Estimated cost (the paper leaves it open): a region sequence ``R_0 .. R_m`` is the polyline
+  ``start -> x_01 -> x_12 -> ... -> goal`` through the portal crossings (centres of the widest
+  discs); written as a sum over graph edges it is ``|p(R_i) - x_i,i+1| + |x_i,i+1 - p(R_i+1)|`` with
+  ``p`` the start / goal for the end regions and, for the others, the mean of the region's portal
+  crossings (the exact length through a two-portal corridor, a Steiner-like centre for a
+  junction).  Additive weights keep Yen's algorithm exact for this cost.
+* Candidates are Yen's k shortest loopless paths, produced lazily: the caller pulls the next one
+  only when the previous failed.  Departure: when start and goal lie in the same region the only
+  loopless sequence is that region.
+* A point in a hull pocket (a concave obstacle's bay) is mapped to the region across the pocket's
+  mouth (:meth:`~wsplan.regions.RegionGraph.locate_nearest`).
+"""
+
+from __future__ import annotations
+
+import heapq
+import itertools
+from collections.abc import Iterator
+
+import numpy as np
+
+from .regions import RegionGraph
+
+
+def topological_paths(graph: RegionGraph, start_xy, goal_xy, width: float) -> Iterator[list[int]]:
+    """Region-id sequences start region -> goal region in increasing estimated cost (lazy)."""
+    s = graph.locate_nearest(start_xy)
+    t = graph.locate_nearest(goal_xy)
+    if s is None or t is None:
+        return
+    if s == t:
+        yield [s]
+        return
+    pos = {r.id: r.point for r in graph.regions}
+    pos[s] = np.asarray(start_xy, dtype=float)
+    pos[t] = np.asarray(goal_xy, dtype=float)
+    adj: dict[int, dict[int, float]] = {}
+    for e in graph.edges:
+        if e.clearance < width:
+            continue
+        w = float(np.linalg.norm(pos[e.a] - e.crossing) + np.linalg.norm(e.crossing - pos[e.b]))
+        adj.setdefault(e.a, {})[e.b] = w
+        adj.setdefault(e.b, {})[e.a] = w
+    yield from yen(adj, s, t)
+
+
+def path_cost(adj: dict[int, dict[int, float]], path: list[int]) -> float:
+    return float(sum(adj[a][b] for a, b in zip(path, path[1:])))
+
+
+def dijkstra(adj: dict[int, dict[int, float]], source: int, target: int,
+             banned_nodes: set[int] = frozenset(), banned_edges: set[tuple[int, int]] = frozenset()
+             ) -> tuple[float, list[int]] | None:
+    """Shortest path source -> target avoiding the banned nodes and (directed) edges."""
+    dist = {source: 0.0}
+    prev: dict[int, int] = {}
+    heap = [(0.0, source)]
+    done: set[int] = set()
+    while heap:
+        d, u = heapq.heappop(heap)
+        if u in done:
+            continue
+        if u == target:
+            path = [u]
+            while path[-1] != source:
+                path.append(prev[path[-1]])
+            return d, path[::-1]
+        done.add(u)
+        for v, w in adj.get(u, {}).items():
+            if v in banned_nodes or v in done or (u, v) in banned_edges:
+                continue
+            nd = d + w
+            if nd < dist.get(v, np.inf):
+                dist[v] = nd
+                prev[v] = u
+                heapq.heappush(heap, (nd, v))
+    return None
+
+
+def yen(adj: dict[int, dict[int, float]], source: int, target: int) -> Iterator[list[int]]:
+    """Yen's k shortest loopless paths, lazily, in non-decreasing cost (ties: fewer regions first)."""
+    first = dijkstra(adj, source, target)
+    if first is None:
+        return
+    accepted: list[list[int]] = [first[1]]
+    yield first[1]
+    tie = itertools.count()
+    candidates: list[tuple[float, int, int, list[int]]] = []
+    seen = {tuple(first[1])}
+    while True:
+        last = accepted[-1]
+        for i in range(len(last) - 1):
+            spur, root = last[i], last[: i + 1]
+            banned_edges = {(p[i], p[i + 1]) for p in accepted if len(p) > i + 1 and p[: i + 1] == root}
+            found = dijkstra(adj, spur, target, set(root[:-1]), banned_edges)
+            if found is None:
+                continue
+            path = root[:-1] + found[1]
+            if tuple(path) in seen:
+                continue
+            seen.add(tuple(path))
+            heapq.heappush(candidates, (path_cost(adj, path), len(path), next(tie), path))
+        if not candidates:
+            return
+        path = heapq.heappop(candidates)[3]
+        accepted.append(path)
+        yield path
