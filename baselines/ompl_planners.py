@@ -147,7 +147,6 @@ def _objective(spec: PlannerSpec, problem: OmplProblem):
     if spec.name in _NEEDS_REJECTION_SAMPLING:
         obj = ob.MultiOptimizationObjective(si)
         obj.addObjective(length, 1.0)
-        problem.length_objective = length
     else:
         obj = length
     # Non-optimizing: any path satisfies the objective, so PRM stops at its first solution.
@@ -156,8 +155,75 @@ def _objective(spec: PlannerSpec, problem: OmplProblem):
     return obj
 
 
+# PRM and PRM* search their roadmap in a second thread that also evaluates the termination
+# condition.  solve() does not release the GIL, so a Python condition deadlocks at the final
+# join (measured: 5 of 6 runs hung).  They get OMPL's C++ timed condition instead, in slices
+# when a sample budget has to be watched between slices.
+_ROADMAP_PLANNERS = ("prm", "prmstar")
+_SLICE_S = 0.02
+
+
+def _solve_roadmap(planner, problem: OmplProblem, obj, spec: PlannerSpec, deadline: float, max_samples: int | None,
+                   first: dict[str, float], t_start: float):
+    """Run PRM/PRM* to the deadline (roadmap kept across solve calls); returns (status, stopped_by_samples)."""
+    status = None
+    if spec.optimizing:  # phase 1 runs to the first solution: any path satisfies the threshold
+        obj.setCostThreshold(obj.infiniteCost())
+    while True:
+        remaining = deadline - time.perf_counter()
+        if remaining <= 0:
+            break
+        if max_samples is not None and planner.milestoneCount() >= max_samples:
+            return status, True
+        step = min(remaining, _SLICE_S) if max_samples is not None else remaining
+        status = planner.solve(ob.timedPlannerTerminationCondition(step))
+        if problem.pdef.hasExactSolution():
+            if "time" not in first:
+                first["time"] = time.perf_counter() - t_start
+                first["cost"] = problem.path_cost(problem.pdef.getSolutionPath())
+            if not spec.optimizing:
+                break
+            obj.setCostThreshold(ob.Cost(0.0))  # phase 2: improve until the deadline
+    return status, False
+
+
+def _python_ptc(planner, problem: OmplProblem, spec: PlannerSpec, deadline: float, first: dict[str, float],
+                t_start: float) -> ob.PlannerTerminationCondition:
+    """Termination at the deadline; optimizing planners' first solution is noted by polling bestCost()."""
+    polls_best_cost = spec.optimizing and hasattr(planner, "bestCost")
+
+    def should_stop() -> bool:
+        try:
+            now = time.perf_counter()
+            if polls_best_cost and "time" not in first:
+                c = planner.bestCost().value()
+                if math.isfinite(c):
+                    first["time"], first["cost"] = now - t_start, c
+            return now >= deadline
+        except Exception:  # noqa: BLE001 -- an exception escaping into C++ can kill the process
+            problem.counters.errors += 1
+            return True
+
+    return ob.PlannerTerminationCondition(should_stop)
+
+
 def plan_with(name: str, scenario: Scenario, budget_s: float, seed: int, **options: Any) -> PlanResult:
     """Plan with the OMPL planner ``name`` (a key of :data:`SPECS`)."""
+    keep: dict[str, Any] = {}
+    try:
+        return _plan_with(name, scenario, budget_s, seed, keep, **options)
+    finally:
+        # BIT* keeps shared_ptr cycles through its graph; clearing the planner frees the
+        # SpaceInformation (else nanobind reports "leaked instances" at interpreter exit).
+        if "planner" in keep:
+            try:
+                keep["planner"].clear()
+            except Exception:  # noqa: BLE001
+                pass
+
+
+def _plan_with(name: str, scenario: Scenario, budget_s: float, seed: int, keep: dict[str, Any],
+               **options: Any) -> PlanResult:
     spec = SPECS[name]
     opts = OmplOptions.from_kwargs(options)
     if opts.max_samples is not None and name not in ("prm", "prmstar"):
@@ -172,7 +238,7 @@ def plan_with(name: str, scenario: Scenario, budget_s: float, seed: int, **optio
         problem = OmplProblem(scenario, coarse_steps=opts.test_coarse_steps, weights=opts.weights)
         obj = _objective(spec, problem)
         problem.pdef.setOptimizationObjective(obj)
-        planner = spec.factory(problem.si)
+        planner = keep["planner"] = spec.factory(problem.si)
         _configure(spec, planner, problem, opts)
         planner.setProblemDefinition(problem.pdef)
         planner.setup()
@@ -184,47 +250,19 @@ def plan_with(name: str, scenario: Scenario, budget_s: float, seed: int, **optio
     stats["max_extent"] = float(problem.space.getMaximumExtent())
 
     first: dict[str, float] = {}
-    deadline = [0.0]
-    t_start = [0.0]
-    polls_best_cost = spec.optimizing and hasattr(planner, "bestCost")
-    max_samples = opts.max_samples
-    stopped_by_samples = [False]
-
-    def should_stop() -> bool:
-        try:
-            now = time.perf_counter()
-            if polls_best_cost and "time" not in first:
-                c = planner.bestCost().value()
-                if math.isfinite(c):
-                    first["time"], first["cost"] = now - t_start[0], c
-            if max_samples is not None and planner.milestoneCount() >= max_samples:
-                stopped_by_samples[0] = True
-                return True
-            return now >= deadline[0]
-        except Exception:  # noqa: BLE001 -- an exception escaping into C++ can kill the process
-            problem.counters.errors += 1
-            return True
-
-    ptc = ob.PlannerTerminationCondition(should_stop)
-    t_start[0] = time.perf_counter()
-    deadline[0] = t_start[0] + float(budget_s)
+    t_start = time.perf_counter()
+    deadline = t_start + float(budget_s)
     status = None
+    stopped_by_samples = False
     try:
-        if name == "prmstar":
-            # Phase 1 to the first solution (any path satisfies), phase 2 on with the same roadmap.
-            obj.setCostThreshold(obj.infiniteCost())
-            status = planner.solve(ptc)
-            if problem.pdef.hasExactSolution():
-                first["time"] = time.perf_counter() - t_start[0]
-                first["cost"] = problem.path_cost(problem.pdef.getSolutionPath())
-                obj.setCostThreshold(ob.Cost(0.0))
-                if not should_stop():
-                    status = planner.solve(ptc)
+        if name in _ROADMAP_PLANNERS:
+            status, stopped_by_samples = _solve_roadmap(planner, problem, obj, spec, deadline, opts.max_samples, first,
+                                                        t_start)
         else:
-            status = planner.solve(ptc)
+            status = planner.solve(_python_ptc(planner, problem, spec, deadline, first, t_start))
     except Exception as exc:  # noqa: BLE001
         stats["solve_exception"] = f"{type(exc).__name__}: {exc}"
-    solve_time = time.perf_counter() - t_start[0]
+    solve_time = time.perf_counter() - t_start
     time_s = time.perf_counter() - wall0
     cpu_s = time.process_time() - cpu0
     checks = world.checks
@@ -234,7 +272,7 @@ def plan_with(name: str, scenario: Scenario, budget_s: float, seed: int, **optio
     stats.update({
         "ompl_status": status_name, "solve_time_s": solve_time, "checker_errors": problem.counters.errors,
         "motion_checks": problem.counters.motions, "invalid_motions": problem.counters.invalid_motions,
-        "stopped_by_max_samples": stopped_by_samples[0],
+        "stopped_by_max_samples": stopped_by_samples,
     })
     stats["approximate"] = bool(status is not None and not exact and problem.pdef.hasApproximateSolution())
     try:
@@ -248,6 +286,8 @@ def plan_with(name: str, scenario: Scenario, budget_s: float, seed: int, **optio
 
     if not exact:
         reason = "approximate solution only" if stats["approximate"] else f"no exact solution ({status_name})"
+        if stopped_by_samples:
+            reason += f"; stopped at {stats.get('milestones')} milestones (max_samples={opts.max_samples})"
         if stats["checker_errors"]:
             reason += f"; {stats['checker_errors']} checker errors"
         return finalize(scenario, False, None, time_s, cpu_s, checks, stats, reason=reason)

@@ -186,7 +186,7 @@ def add_commands(sub) -> None:
     b.add_argument("--out", default=None, help="output folder (default results/<suite>)")
     b.add_argument("--resume", action="store_true", help="keep the runs already in DIR/runs.jsonl and do only the rest")
     b.add_argument("--grace", type=_positive(float, "--grace"), default=RunnerOptions.grace_s,
-                   help="seconds beyond 1.5 x budget before a run is killed as a timeout (default %(default)s)")
+                   help="seconds beyond 1.2 x budget before a run is killed as a timeout (default %(default)s)")
     b.add_argument("--shuffle-seed", type=int, default=0, help="seed of the shuffled run order (default 0)")
     b.add_argument("--reference", default="wsplan", help="planner the time ratios are relative to (default wsplan)")
     b.add_argument("--no-plots", action="store_true", help="tables and logs only")

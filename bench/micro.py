@@ -7,7 +7,9 @@ on valid and on invalid states separately:
 * ``batch``           — ``is_valid_batch`` per state, in batches of 1000 (the judge, wsplan);
 * ``fcl``             — ``is_valid`` of the fcl backend, one state per call;
 * ``motion``          — ``check_motion`` per checked (interpolated) state, short motions
-                        between valid states (valid column) or into invalid ones.
+                        (about 10 states) between valid states (valid column) or into invalid
+                        ones (which stop at the first invalid state checked);
+* ``motion/call``     — the same motions, microseconds per ``check_motion`` call.
 
 Each figure is the median over ``--repeats`` timed passes of microseconds per state.
 ``python bench/micro.py`` runs in well under a minute.
@@ -30,7 +32,7 @@ from scenarios import World, from_json
 @dataclass
 class MicroOptions:
     states: int = 300  # valid (and invalid) states per cell
-    repeats: int = 5  # timed passes; the median is reported
+    repeats: int = 7  # timed passes; the median is reported
     batch: int = 1000  # batch size of the batch column
     seed: int = 0
 
@@ -117,20 +119,23 @@ def measure(scenario, opts: MicroOptions) -> dict[str, tuple[float, float]]:
     qa = np.repeat(valid, 4, axis=0)
     qb = qa + rng.normal(0, 1, qa.shape) * np.r_[0.15, 0.15, np.full(n, 0.08)]
     free = np.array([world.check_motion(a, b) for a, b in zip(qa, qb)])
-    cells = []
+    per_state, per_call = [], []
     for sel in (free, ~free):
         A, B = qa[sel][:200], qb[sel][:200]
         if len(A) == 0:
-            cells.append(math.nan)
+            per_state.append(math.nan)
+            per_call.append(math.nan)
             continue
-        # a colliding motion stops at its first invalid state in every backend; count states checked
+        # a colliding motion stops at its first invalid state (or batch); count the states checked
         before = world.checks
         for a, b in zip(A, B):
             world.check_motion(a, b)
         checked = world.checks - before
-        cells.append(_median_us(lambda A=A, B=B: [world.check_motion(a, b) for a, b in zip(A, B)], checked,
-                                opts.repeats))
-    out["motion"] = tuple(cells)
+        run = lambda A=A, B=B: [world.check_motion(a, b) for a, b in zip(A, B)]
+        per_state.append(_median_us(run, checked, opts.repeats))
+        per_call.append(_median_us(run, len(A), opts.repeats))
+    out["motion"] = tuple(per_state)
+    out["motion/call"] = tuple(per_call)
     return out
 
 
@@ -141,8 +146,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--seed", type=int, default=MicroOptions.seed)
     args = ap.parse_args(argv)
     opts = MicroOptions(states=args.states, repeats=args.repeats, seed=args.seed)
-    cols = ["is_valid", "batch", "fcl", "motion"]
-    print(f"us per state (median of {opts.repeats}); each cell valid / invalid")
+    cols = ["is_valid", "batch", "fcl", "motion", "motion/call"]
+    print(f"us per state (motion/call: per check_motion call; median of {opts.repeats}); each cell valid / invalid")
     print(f"{'scenario':<14}" + "".join(f"{c:>18}" for c in cols))
     for build in (door_scenario, random_world):
         for n in (4, 6):

@@ -66,8 +66,8 @@ class RunnerOptions:
     """How runs are executed.  The hard wall-clock limit of a run is ``budget_s * (1 + grace_frac) + grace_s``."""
 
     jobs: int = 2  # workers at once
-    grace_s: float = 10.0  # covers interpreter start-up, imports and the judge after planning
-    grace_frac: float = 0.5
+    grace_s: float = 5.0  # covers interpreter start-up, imports and the judge after planning
+    grace_frac: float = 0.2  # OMPL overshoots its budget a little on big problems
     shuffle_seed: int = 0
     pin: bool = True  # pin each worker to its own core
     progress: bool | None = None  # tqdm bar; None = only when stderr is a terminal

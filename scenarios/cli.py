@@ -96,6 +96,8 @@ def cmd_show(args) -> int:
         raise _Usage(args.output, "output must end in .png, .pdf or .svg")
     fig, ax = new_axes(scenario)
     draw_scenario(ax, scenario)
+    ax.set_title(f"{scenario.name}  [{', '.join(scenario.tags)}]" if scenario.tags else scenario.name, fontsize=10)
+    ax.legend(loc="upper right", fontsize=8, framealpha=0.9)  # start (green) / goal (red); square = key point 0
     if args.path:
         from .judge import load_path
 

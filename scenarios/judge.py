@@ -167,6 +167,8 @@ def load_path(path: str | os.PathLike) -> PathFile:
         raise ScenarioError(path, "", "not UTF-8 text") from None
     except json.JSONDecodeError as exc:
         raise ScenarioError(path, "", f"not valid JSON (line {exc.lineno}: {exc.msg})") from None
+    except (RecursionError, OverflowError):
+        raise ScenarioError(path, "", "not valid JSON (nested too deeply or a number out of range)") from None
     if not isinstance(data, dict):
         raise ScenarioError(path, "", "top level must be a JSON object")
     if data.get("format") != PATH_FORMAT:
@@ -174,14 +176,25 @@ def load_path(path: str | os.PathLike) -> PathFile:
     wp = data.get("waypoints")
     if not isinstance(wp, list) or not wp or not all(isinstance(r, list) for r in wp):
         raise ScenarioError(path, "waypoints", "expected a non-empty list of configurations")
-    try:
-        W = np.asarray(wp, dtype=float)
-    except (TypeError, ValueError):
-        raise ScenarioError(path, "waypoints", "configurations must be lists of numbers of equal length") from None
-    if W.ndim != 2:
-        raise ScenarioError(path, "waypoints", "configurations must have equal length")
+    width = len(wp[0])
+    for i, row in enumerate(wp):
+        if len(row) != width or not row:
+            raise ScenarioError(path, f"waypoints[{i}]", f"expected {width} numbers like waypoints[0], got {len(row)}")
+        for j, v in enumerate(row):
+            if isinstance(v, bool) or not isinstance(v, (int, float)):
+                raise ScenarioError(path, f"waypoints[{i}][{j}]", f"expected a number, got {json.dumps(v)[:40]}")
+            try:
+                finite = math.isfinite(float(v))
+            except OverflowError:  # an integer beyond float range
+                finite = False
+            if not finite:
+                raise ScenarioError(path, f"waypoints[{i}][{j}]", f"must be finite, got {v}")
+    W = np.asarray(wp, dtype=float)
+    solved = data.get("solved", False)
+    if not isinstance(solved, bool):
+        raise ScenarioError(path, "solved", "expected true or false")
     stats = data.get("stats", {})
-    return PathFile(str(data.get("scenario", "")), str(data.get("planner", "")), bool(data.get("solved", False)), W,
+    return PathFile(str(data.get("scenario", "")), str(data.get("planner", "")), solved, W,
                     stats if isinstance(stats, dict) else {})
 
 

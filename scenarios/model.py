@@ -116,7 +116,10 @@ class Scenario:
 def _finite_number(value: Any, src, fld: str) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise ScenarioError(src, fld, f"expected a number, got {json.dumps(value)[:40]}")
-    v = float(value)
+    try:
+        v = float(value)
+    except OverflowError:  # an integer literal beyond float range
+        v = math.inf
     if not math.isfinite(v):
         raise ScenarioError(src, fld, f"must be finite, got {value}")
     return v
@@ -141,11 +144,17 @@ def _parse_polygon(value: Any, src, fld: str) -> np.ndarray:
             raise ScenarioError(src, f"{fld}[{i}]", "expected a 2-D point [x, y]")
         pts.append(_number_list(p, src, f"{fld}[{i}]", 2))
     arr = np.asarray(pts, dtype=float)
+    # all vertices on one line: zero area (tested first: GEOS calls that a self-intersection)
+    rel = arr - arr[0]
+    far = rel[int(np.argmax(np.hypot(rel[:, 0], rel[:, 1])))]
+    span2 = float(far @ far)
+    if span2 == 0.0 or float(np.max(np.abs(rel[:, 0] * far[1] - rel[:, 1] * far[0]))) <= 1e-12 * span2:
+        raise ScenarioError(src, fld, "polygon has zero area (all vertices on one line)")
     poly = shapely.Polygon(arr)
-    if poly.area <= 1e-12:
-        raise ScenarioError(src, fld, "polygon has zero area")
     if not poly.is_valid:
         raise ScenarioError(src, fld, f"polygon is not simple ({shapely.is_valid_reason(poly)})")
+    if poly.area <= 1e-12:
+        raise ScenarioError(src, fld, "polygon has zero area")
     return arr
 
 
@@ -275,6 +284,8 @@ def loads(text: str | bytes, source: str | os.PathLike | None = None) -> Scenari
         data = json.loads(text)  # NaN/Infinity parse to floats and are rejected field by field
     except json.JSONDecodeError as exc:
         raise ScenarioError(source, "", f"not valid JSON (line {exc.lineno}, column {exc.colno}: {exc.msg})") from None
+    except RecursionError:
+        raise ScenarioError(source, "", "not valid JSON (nested too deeply)") from None
     return from_json(data, source)
 
 

@@ -46,7 +46,8 @@ class PlanarChain:
         """Forward kinematics: ``(N, 2+n)`` configurations -> ``(N, n+1, 2)`` key points."""
         Q = np.atleast_2d(np.asarray(Q, dtype=float))
         th = self.headings(Q)
-        steps = np.stack([np.cos(th), np.sin(th)], axis=-1) * self.lengths[None, :, None]
+        with np.errstate(invalid="ignore"):  # an infinite angle gives NaN key points, judged invalid
+            steps = np.stack([np.cos(th), np.sin(th)], axis=-1) * self.lengths[None, :, None]
         pts = np.empty((Q.shape[0], self.n + 1, 2))
         pts[:, 0] = Q[:, :2]
         pts[:, 1:] = Q[:, None, :2] + np.cumsum(steps, axis=1)

@@ -41,6 +41,10 @@ import trimesh
 from .model import Scenario
 from .robot import PlanarChain
 
+# check_motion: motions of more than this many steps check their interior in numpy batches
+# (a batch costs ~30 us of overhead plus 1-5 us per state, one state alone 4-15 us)
+_MOTION_BATCH_FROM = 24
+_MOTION_CHUNK = 64
 _WALL_DIRS = np.array([[1.0, 0.0], [0.0, 1.0], [-1.0, 0.0], [0.0, -1.0]])  # push-out of walls xmin, ymin, xmax, ymax
 
 
@@ -233,6 +237,7 @@ class World:
             A, B = V[:-1], V[1:]
             u = B - A
             self._edges.append((A, B, np.c_[u[:, 1], -u[:, 0]] / np.hypot(u[:, 0], u[:, 1])[:, None]))
+        self._convex = [abs(p.convex_hull.area - p.area) <= 1e-12 * max(1.0, p.area) for p in self.polygons]
 
     # ------------------------------------------------------------------ validity, batched
     def _collisions(self, Q: np.ndarray, early_exit: bool = False) -> dict[str, np.ndarray]:
@@ -262,7 +267,8 @@ class World:
                 P = P[~hit]
                 todo = todo & ~full
 
-        put("walls", np.any((x <= xmin + r) | (x >= xmax - r) | (y <= ymin + r) | (y >= ymax - r), axis=1))
+        # written as "not strictly inside" so that NaN coordinates count as leaving the bounds
+        put("walls", ~np.all((x > xmin + r) & (x < xmax - r) & (y > ymin + r) & (y < ymax - r), axis=1))
         if self.polygons and len(P):
             if self.backend == "shapely":
                 # the chain polyline is the union of the link axes: one prepared dwithin per state
@@ -310,14 +316,17 @@ class World:
             return False
         xs, ys = [x], [y]
         th = 0.0
-        for length, a in zip(self._links, q[2:]):
-            th += a
-            x += length * cos(th)
-            y += length * sin(th)
-            if not (bx0 < x < bx1 and by0 < y < by1):
-                return False
-            xs.append(x)
-            ys.append(y)
+        try:
+            for length, a in zip(self._links, q[2:]):
+                th += a
+                x += length * cos(th)
+                y += length * sin(th)
+                if not (bx0 < x < bx1 and by0 < y < by1):  # NaN fails here too
+                    return False
+                xs.append(x)
+                ys.append(y)
+        except ValueError:  # cos/sin of an infinite angle
+            return False
         if self._pairs:
             d2 = 4.0 * self.r * self.r
             r2 = 2.0 * self.r
@@ -366,9 +375,10 @@ class World:
     def check_motion(self, qa: np.ndarray, qb: np.ndarray) -> bool:
         """True when every state of the linear motion qa -> qb, sampled at resolution delta, is valid.
 
-        The states are those of :meth:`PlanarChain.interpolate` (both ends included); the shapely
-        backend checks them one by one with the single-state path, end points first, and stops at
-        the first invalid one (only the states checked are counted).
+        The states are those of :meth:`PlanarChain.interpolate` (both ends included, same step
+        count).  The shapely backend checks the end points first with the single-state path, then
+        the interior (one by one for short motions, in numpy batches for long ones) and stops at
+        the first invalid state or batch; only the states checked are counted.
         """
         if self.backend != "shapely":
             return bool(np.all(self.is_valid_batch(self.chain.interpolate(qa, qb))))
@@ -383,10 +393,19 @@ class World:
             heading += dth
             sweep += length * abs(heading)
         m = max(1, ceil(sweep / self.delta - 1e-12))
-        for i in (m, 0, *range(1, m)):
+        # end points first, one by one (a motion towards an invalid state fails at once) ...
+        for i in (m, 0, *range(1, m)) if m <= _MOTION_BATCH_FROM else (m, 0):
             t = i / m
             self.checks += 1
             if not self._valid_one([x + t * dx for x, dx in zip(a, d)]):
+                return False
+        if m <= _MOTION_BATCH_FROM:
+            return True
+        # ... long motions: the interior in numpy batches, which cost less per state
+        t = np.arange(1, m) / m
+        interior = np.asarray(a)[None, :] + t[:, None] * np.asarray(d)[None, :]
+        for lo in range(0, len(interior), _MOTION_CHUNK):
+            if not self.is_valid_batch(interior[lo : lo + _MOTION_CHUNK]).all():
                 return False
         return True
 
@@ -400,8 +419,9 @@ class World:
     def clearance_batch(self, Q: np.ndarray) -> np.ndarray:
         """Distance from the robot's surface to the nearest obstacle, wall or non-adjacent link.
 
-        Positive when free; zero or negative when touching or penetrating (obstacle penetration
-        depth from fcl, wall and self penetration in closed form).
+        Positive when free; zero or negative when touching or penetrating: minus the deepest
+        exact penetration (:meth:`penetration`) when a link axis meets an obstacle, else the
+        closed-form wall and link distances.  Joint limits are not part of it.
         """
         Q = np.atleast_2d(np.asarray(Q, dtype=float))
         self.checks += len(Q)
@@ -420,7 +440,7 @@ class World:
             dist[li] = d
             link_clear = dist.reshape(N, n).min(axis=1) - r
             inside = link_clear <= -r + 1e-15
-            if np.any(inside):  # shapely cannot tell depth inside a polygon: ask fcl
+            if np.any(inside):  # a distance of 0 says nothing about the depth: compute it
                 for s in np.flatnonzero(inside):
                     cs = self.penetration(Q[s], count=False)
                     link_clear[s] = -max(c.depth for c in cs) if cs else -r
@@ -465,51 +485,62 @@ class World:
         return out
 
     def _wall_contacts(self, points: np.ndarray, part: int) -> list[Contact]:
-        out = []
-        xmin, ymin, xmax, ymax = self.bounds
+        """Contacts of the discs at ``points`` (a capsule's two ends, or one disc) with the walls."""
+        xs, ys = points[:, 0].tolist(), points[:, 1].tolist()
+        xmin, ymin, xmax, ymax = self.bounds.tolist()
         r = self.r
-        dirs = [np.array([1.0, 0]), np.array([0, 1.0]), np.array([-1.0, 0]), np.array([0, -1.0])]
-        for w, (coord, lim, sgn) in enumerate(((0, xmin, 1), (1, ymin, 1), (0, xmax, -1), (1, ymax, -1))):
-            depth = np.max(r - sgn * (points[:, coord] - lim))
-            if depth >= 0:
-                out.append(Contact(part, -(w + 1), float(depth), dirs[w]))
-        return out
+        depths = (r - (min(xs) - xmin), r - (min(ys) - ymin), r - (xmax - max(xs)), r - (ymax - max(ys)))
+        return [Contact(part, -(w + 1), float(d), _WALL_DIRS[w].copy()) for w, d in enumerate(depths) if d >= 0]
 
     def penetration(self, q: np.ndarray, count: bool = True) -> list[Contact]:
-        """Every link/obstacle and link/wall contact of state ``q`` with its depth and direction.
+        """Every link/obstacle and link/wall contact of state ``q`` with its depth and direction
+        (link by link; obstacles in index order, then walls).  Empty when no capsule touches an
+        obstacle or a wall.
 
-        Exact (closed-form walls, GEOS for obstacles): a capsule whose axis stays outside the
-        polygon is pushed along the line between the nearest points by ``r - distance``; one whose
-        axis meets the polygon by the smallest translation that clears it, which is the nearest
-        boundary point of the Minkowski sum ``polygon (+) (-axis)`` to the origin, plus r.
+        Closed-form walls, exact GEOS geometry for obstacles: a capsule whose axis stays outside
+        the polygon is pushed along the line between the nearest points by ``r - distance``; one
+        whose axis meets the polygon by ``r`` plus the distance from the origin to the boundary of
+        the Minkowski sum ``polygon (+) (-axis)`` (the shortest translation that gets the axis out),
+        towards that boundary point.  For a convex obstacle that is the minimal translation that
+        leaves the capsule touching only; for a non-convex one it is a lower bound on it (equal
+        unless the capsule sits in a pocket of the obstacle, where the push can meet another
+        edge).  fcl is not used: its depths are per convex piece.
         """
         if count:
             self.checks += 1
         P = self.chain.keypoints(q)[0]
+        n = self.chain.n
+        by_link: list[list[Contact]] = [[] for _ in range(n)]
+        if self.polygons:
+            segs = shapely.linestrings(np.stack([P[:-1], P[1:]], axis=1))
+            li, oi = self.tree.query(segs, predicate="dwithin", distance=self.r)
+            for k, i in sorted(zip(li.tolist(), oi.tolist())):
+                depth, direction = self._capsule_contact(i, P[k], P[k + 1], segs[k])
+                by_link[k].append(Contact(k, i, depth, direction))
         out: list[Contact] = []
-        for k in range(self.chain.n):
-            a, b = P[k], P[k + 1]
-            seg = shapely.LineString([a, b])
-            for i in self.tree.query(seg, predicate="dwithin", distance=self.r).tolist():
-                depth, direction = self._capsule_contact(self.polygons[i], a, b, seg)
-                out.append(Contact(k, i, depth, direction))
+        for k in range(n):
+            out.extend(by_link[k])
             out.extend(self._wall_contacts(P[k : k + 2], k))
         return out
 
-    def _capsule_contact(self, poly: shapely.Polygon, a: np.ndarray, b: np.ndarray,
+    def _capsule_contact(self, i: int, a: np.ndarray, b: np.ndarray,
                          seg: shapely.LineString) -> tuple[float, np.ndarray]:
         r = self.r
+        poly = self.polygons[i]
         d = float(shapely.distance(seg, poly))
         if d > 0:
             p_obst, p_robot = np.asarray(shapely.shortest_line(poly, seg).coords)
             return max(r - d, 0.0), (p_robot - p_obst) / d
-        # S + t misses P  <=>  t lies outside P (+) (-S) = (P - a) swept along a - b: the union of
-        # both end copies and every edge swept (an exact polygon, no approximation).
-        V = np.asarray(poly.exterior.coords)
-        v = b - a
-        quads = [shapely.Polygon([e0 - a, e1 - a, e1 - b, e0 - b]) for e0, e1 in zip(V[:-1], V[1:])
-                 if abs((e1 - e0)[0] * v[1] - (e1 - e0)[1] * v[0]) > 1e-15]
-        M = shapely.union_all([shapely.Polygon(V - a), shapely.Polygon(V - b), *quads])
+        # S + t misses P  <=>  t lies outside M = P (+) (-S), i.e. (P - a) swept along a - b: for a
+        # convex P the hull of both end copies, else their union with every edge swept (exact).
+        V = self._edges[i][0]
+        if self._convex[i]:
+            M = shapely.convex_hull(shapely.multipoints(np.vstack([V - a, V - b])))
+        else:
+            v = b - a
+            quads = [shapely.Polygon([e0 - a, e1 - a, e1 - b, e0 - b]) for e0, e1 in zip(V, np.roll(V, -1, axis=0))
+                     if abs((e1 - e0)[0] * v[1] - (e1 - e0)[1] * v[0]) > 1e-15]
+            M = shapely.union_all([shapely.Polygon(V - a), shapely.Polygon(V - b), *quads])
         t = np.asarray(shapely.shortest_line(M.boundary, shapely.Point(0.0, 0.0)).coords)[0]
         norm = float(np.hypot(*t))
         if norm <= 1e-15:  # only touching: push away from the polygon's centre
@@ -524,8 +555,9 @@ class World:
 
         Exact per obstacle: a centre outside the polygon at distance d gives depth ``r - d``
         along (centre - nearest point); a centre inside gives ``r + d`` towards the nearest
-        boundary point.  Overlapping obstacles: the deepest contact wins; walls count as
-        obstacles (depth ``r - distance to the wall``, pushing inwards).
+        boundary point (the minimal translation for a convex obstacle; for a non-convex one, a
+        lower bound on it, as in :meth:`penetration`).  Overlapping obstacles: the deepest
+        contact wins; walls count as obstacles (depth ``r - distance to the wall``, inwards).
         """
         pts = np.atleast_2d(np.asarray(points, dtype=float))
         r = self.r

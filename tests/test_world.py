@@ -3,7 +3,8 @@
 Over 10,000 random states in several worlds (a door, random overlapping non-convex polygons, a
 fixed-base arm, joint limits, a rigid rod) plus states bisected to within 1e-3 .. 1e-8 of
 contact, every backend and code path (single-state fast path, batch, fcl) must agree with the
-reference except within 1e-6 of contact (fcl: within 1e-5, its GJK is approximate).
+reference except within 1e-6 of contact.  (fcl's GJK is approximate, yet its disagreements
+measured here all lie within 4e-7 of contact; a World whose radius is off by 1e-5 fails.)
 """
 
 from __future__ import annotations
@@ -20,7 +21,7 @@ from reference_geometry import (door, random_polygons, ref_disc_penetration, ref
 from scenarios import World, from_json, segment_distances
 
 EXACT_TOL = 1e-6
-FCL_TOL = 1e-5
+FCL_TOL = 1e-6  # measured worst: 3.3e-7
 
 
 def _fixed_arm():
@@ -322,3 +323,72 @@ def test_checks_counter_counts_every_state():
     into_wall = np.array([4.5, 2.0, 0.0, 0.0, 0.0, 0.0])
     ok = w.check_motion(sc.start, into_wall)
     assert not ok and 1 <= w.checks <= len(w.chain.interpolate(sc.start, into_wall))
+
+
+@pytest.mark.parametrize("name", ["random_nonconvex_6r", "door_4r"])
+def test_capsule_penetration_is_the_minimal_translation(name):
+    """No translation 0.1 % shorter than ``depth``, in any of 360 directions, clears the link (a
+    lower bound on the way out, for any obstacle); for a convex obstacle, moving by depth along
+    ``direction`` leaves the link exactly touching, so it is the minimal translation."""
+    sc, Q, margin = _case(name)
+    world = World(sc)
+    r = world.r
+    polys = [shapely.Polygon(p) for p in sc.obstacles]
+    convex = [abs(p.convex_hull.area - p.area) < 1e-12 for p in polys]
+    dirs = np.c_[np.cos(np.linspace(0, 2 * np.pi, 360, endpoint=False)),
+                 np.sin(np.linspace(0, 2 * np.pi, 360, endpoint=False))]
+    crossing = tested = exact = 0
+    for q in Q[margin < -1e-3][:300]:
+        P = world.chain.keypoints(q)[0]
+        for c in world.penetration(q):
+            if c.obstacle < 0 or c.depth < 1e-3:
+                continue
+            a, b = P[c.part], P[c.part + 1]
+            poly = polys[c.obstacle]
+            crossing += shapely.LineString([a, b]).intersects(poly)
+            assert np.linalg.norm(c.direction) == pytest.approx(1.0)
+            shorter = shapely.linestrings(np.stack([a + 0.999 * c.depth * dirs, b + 0.999 * c.depth * dirs], axis=1))
+            assert np.all(shapely.distance(shorter, poly) < r)
+            moved = shapely.LineString([a + c.depth * c.direction, b + c.depth * c.direction]).distance(poly)
+            if convex[c.obstacle]:
+                assert moved == pytest.approx(r, abs=1e-9)
+                exact += 1
+            else:  # pushed clear of the nearest feature; another part of a pocket may still be near
+                assert moved <= r + 1e-9
+            tested += 1
+    assert tested >= 30 and crossing >= 10 and exact >= 10
+
+
+def test_non_finite_states_are_invalid_not_errors():
+    sc = door(4)
+    for backend in ("shapely", "fcl"):
+        w = World(sc, backend=backend)
+        for bad in (math.nan, math.inf, -math.inf):
+            for k in range(6):
+                q = sc.start.copy()
+                q[k] = bad
+                assert not w.is_valid(q) and not w.is_valid_batch(q)[0]
+
+
+def _bundled():
+    try:
+        from scenarios.suites import suite_names, suite_paths
+    except ImportError:  # the suites module is another helper's; nothing to check without it
+        return []
+    return [p for name in suite_names() for p in suite_paths(name)]
+
+
+@pytest.mark.parametrize("path", _bundled(), ids=lambda p: p.stem)
+def test_bundled_scenarios_agree_with_reference(path):
+    """Every bundled scenario: start and goal valid by the reference too, and the world agrees
+    with the reference on 200 random states of it."""
+    from scenarios import load
+
+    sc = load(path)
+    assert ref_margin(sc, sc.start) > 0 and ref_margin(sc, sc.goal) > 0
+    rng = np.random.default_rng(0)
+    Q = _uniform_states(sc, 200, rng)
+    margin = np.array([ref_margin(sc, q) for q in Q])
+    world = World(sc)
+    _assert_agrees(np.array([world.is_valid(q) for q in Q]), margin, EXACT_TOL, "is_valid")
+    _assert_agrees(world.is_valid_batch(Q), margin, EXACT_TOL, "is_valid_batch")

@@ -29,7 +29,7 @@ SUITES: list[tuple[str, str, str, int, dict]] = [
     # smoke: tiny and easy, for tests (each solved by RRTConnect in well under a second)
     ("smoke", "smoke_open_rod", "random_polygons", 1, dict(links=1, size=(8.0, 8.0), count=3, gap=1.0)),
     ("smoke", "smoke_open_4r", "random_polygons", 1, dict(W4, size=(10.0, 10.0), count=4, gap=1.0)),
-    ("smoke", "smoke_door_4r", "door", 1, dict(W4, gap=1.2, thickness=0.2)),
+    ("smoke", "smoke_door_4r", "door", 1, dict(W4, gap=1.6, thickness=0.2, size=(9.0, 6.0))),
     # quick: the benchmark's everyday suite
     ("quick", "quick_rp_4r_a", "random_polygons", 11, dict(W4, count=10)),
     ("quick", "quick_rp_4r_b", "random_polygons", 12, dict(W4, size=(14.0, 14.0), count=16, gap=0.7)),

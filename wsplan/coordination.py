@@ -36,6 +36,7 @@ Choices the paper leaves open, and what we chose (measured in tests and bench/ws
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Callable
 
 import numpy as np
 
@@ -55,6 +56,9 @@ class CoordinationOptions:
     v_factor: velocity limit relative to the largest straight-line step of the stretch.
     tol_frac: stopping tolerance on the largest violation, relative to delta.
     max_iter: iteration cap.
+    push_keypoints: push key points out of obstacles after every projection (the planner passes
+        FindNextState's push-out); off by default: measured on the quick suite it costs more time
+        (per-point penetration queries) than the subdivisions it saves.
     """
 
     step: float | None = None
@@ -64,6 +68,7 @@ class CoordinationOptions:
     v_factor: float = 3.0
     tol_frac: float = 0.05
     max_iter: int = 50
+    push_keypoints: bool = False
 
 
 @dataclass
@@ -171,8 +176,15 @@ def _project_links(P: np.ndarray, w: np.ndarray, tree: KeypointTree, rows: np.nd
     P[rows] = Pr + scale[:, None, None] * step
 
 
-def coordinate(S: Stretches, tree: KeypointTree, delta: float, opts: CoordinationOptions) -> Stretches:
-    """Run the optimizer on the flattened stretches ``S`` in place; returns ``S``."""
+def coordinate(S: Stretches, tree: KeypointTree, delta: float, opts: CoordinationOptions,
+               push_out: Callable[[np.ndarray], np.ndarray] | None = None) -> Stretches:
+    """Run the optimizer on the flattened stretches ``S`` in place; returns ``S``.
+
+    ``push_out`` (optional, points ``(m, 2)`` -> pushed points) is applied to the free samples
+    after each link projection: the key-point collision constraint the paper says is "easy to
+    integrate" but leaves out.  Without it the symmetric link projection can push a key point
+    that slides along a wall into the wall.
+    """
     P = S.P
     T, K, _ = P.shape
     w = (~S.fixed).astype(float)  # inverse "mass": 0 for fixed samples
@@ -233,6 +245,9 @@ def coordinate(S: Stretches, tree: KeypointTree, delta: float, opts: Coordinatio
         # 3. link-length constraints: one constraint-Jacobian projection per sample, all samples at once
         if len(ea):
             _project_links(P, w, tree, solve_rows)
+        if push_out is not None:
+            free = ~S.fixed
+            P[free] = push_out(P[free])
         S.violations.append(violation())
         S.iterations = it + 1
         if S.violations[-1] < tol:
@@ -242,8 +257,9 @@ def coordinate(S: Stretches, tree: KeypointTree, delta: float, opts: Coordinatio
 
 
 def coordinate_stretches(A: np.ndarray, B: np.ndarray, tree: KeypointTree, delta: float, opts: CoordinationOptions,
-                         pinned: np.ndarray | None = None) -> Stretches:
+                         pinned: np.ndarray | None = None,
+                         push_out: Callable[[np.ndarray], np.ndarray] | None = None) -> Stretches:
     """Straight-line initial paths A[b] -> B[b] and the optimizer, in one call."""
     step = opts.step if opts.step is not None else 4.0 * delta
     S = initial_paths(A, B, steps_for(np.asarray(A), np.asarray(B), step, opts.min_steps), pinned)
-    return coordinate(S, tree, delta, opts)
+    return coordinate(S, tree, delta, opts, push_out)

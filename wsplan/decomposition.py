@@ -49,6 +49,7 @@ class Decomposition:
     groups: list[tuple[int, ...]]  # scenario obstacle indices of each merged obstacle
     obstacle_hull: np.ndarray  # (n_obstacles,) merged obstacle (index into hulls) of each scenario obstacle
     free: shapely.Geometry  # box minus the merged hulls (Polygon or MultiPolygon)
+    pockets: list[shapely.Geometry]  # free parts of the hulls (bays of concave obstacles), non-empty ones
     vertices: np.ndarray  # (V, 2)
     triangles: np.ndarray  # (T, 3) int, counter-clockwise
     vertex_obstacle: np.ndarray  # (V,) obstacle id of each vertex, -1 = boundary
@@ -114,23 +115,44 @@ class Decomposition:
         return int(self._tree.nearest(pt))
 
 
+def clusters(geoms: np.ndarray) -> list[np.ndarray]:
+    """Groups of geometries (indices) connected by intersection (touching counts)."""
+    n = len(geoms)
+    if n == 0:
+        return []
+    ii, jj = shapely.STRtree(geoms).query(geoms, predicate="intersects")
+    _, comp = connected_components(coo_matrix((np.ones(len(ii)), (ii, jj)), shape=(n, n)), directed=False)
+    order = np.argsort(comp, kind="stable")
+    return np.split(order, np.flatnonzero(np.diff(comp[order])) + 1)
+
+
+def disjoint_union(geoms: np.ndarray) -> tuple[list[shapely.Geometry], list[np.ndarray]]:
+    """Union of polygons computed cluster by cluster: only geometries that intersect are overlaid
+    (overlay is the expensive part).  Returns the pairwise disjoint cluster shapes and members."""
+    geoms = np.asarray(geoms, dtype=object)
+    groups = clusters(geoms)
+    return [geoms[g[0]] if len(g) == 1 else shapely.union_all(geoms[g]) for g in groups], groups
+
+
+def as_multipolygon(shapes) -> shapely.Geometry:
+    """Pairwise disjoint (polygonal) shapes as one MultiPolygon, without an overlay."""
+    if not len(shapes):
+        return shapely.Polygon()
+    return shapely.multipolygons(shapely.get_parts(np.asarray(shapes, dtype=object)))
+
+
 def merge_hulls(polygons: list[shapely.Polygon], box: shapely.Polygon) -> tuple[list[shapely.Geometry], list[tuple[int, ...]]]:
     """Convex hull of every obstacle, intersecting hulls merged into their union (clipped to the box).
     Returns the merged shapes and, for each, the scenario obstacle indices it holds (sorted)."""
     if not polygons:
         return [], []
     hulls = shapely.convex_hull(np.asarray(polygons, dtype=object))
-    tree = shapely.STRtree(hulls)
-    ii, jj = tree.query(hulls, predicate="intersects")
-    n = len(hulls)
-    graph = coo_matrix((np.ones(len(ii)), (ii, jj)), shape=(n, n))
-    n_comp, comp = connected_components(graph, directed=False)
-    merged, groups = [], []
-    for c in range(n_comp):
-        members = np.flatnonzero(comp == c)
-        shape = hulls[members[0]] if len(members) == 1 else shapely.union_all(hulls[members])
-        merged.append(shapely.intersection(shape, box))
-        groups.append(tuple(int(m) for m in members))
+    merged, members = disjoint_union(hulls)
+    groups = [tuple(int(m) for m in np.sort(g)) for g in members]
+    merged = np.asarray(merged, dtype=object)
+    out = ~shapely.within(merged, box)  # only obstacles that stick out of the box need clipping
+    if out.any():
+        merged[out] = shapely.intersection(merged[out], box)
     order = np.argsort([g[0] for g in groups], kind="stable")  # ids increase with the merged index
     return [merged[k] for k in order], [groups[k] for k in order]
 
@@ -149,7 +171,24 @@ def decompose_polygons(polygons: list[np.ndarray], bounds) -> Decomposition:
     obstacle_hull = np.empty(len(obstacles), dtype=int)
     for m, g in enumerate(groups):
         obstacle_hull[list(g)] = m
-    blocked = shapely.union_all(hulls) if hulls else shapely.Polygon()
+    # Pockets: the free parts of a hull.  A bay (one mouth) stays blocked, as the paper wants; a
+    # channel (two or more mouths, e.g. between two interlocking obstacles) is given back to the
+    # free space, or the hulls would cut the world in two.
+    pockets = []
+    for m, members in enumerate(groups):
+        # a single convex obstacle equals its hull; everything else may leave free space inside the hull
+        if len(members) == 1 and hulls[m].area <= obstacles[members[0]].area * (1 + 1e-9):
+            continue
+        solid = obstacles[members[0]] if len(members) == 1 else shapely.union_all([obstacles[i] for i in members])
+        channels = []
+        for part in shapely.get_parts(shapely.difference(hulls[m], solid)):
+            if part.area <= 1e-12 * box.area:
+                continue
+            (channels if _mouths(part, hulls[m], box) >= 2 else pockets).append(part)
+        if channels:
+            hulls[m] = shapely.difference(hulls[m], shapely.union_all(channels))
+    # merged hulls are pairwise disjoint (not even touching), so their parts form a valid MultiPolygon
+    blocked = as_multipolygon(hulls)
     free = shapely.difference(box, blocked) if hulls else box
     free = shapely.normalize(free)
 
@@ -158,7 +197,9 @@ def decompose_polygons(polygons: list[np.ndarray], bounds) -> Decomposition:
     if len(tri_geoms):
         rings = shapely.get_coordinates(shapely.get_exterior_ring(tri_geoms)).reshape(len(tri_geoms), 4, 2)[:, :3]
         # CDT vertices are the input vertices bit for bit, so exact row matching finds the shared ones
-        vertices, inverse = np.unique(rings.reshape(-1, 2), axis=0, return_inverse=True)
+        flat = np.ascontiguousarray(rings.reshape(-1, 2))
+        _, first, inverse = np.unique(flat.view(np.dtype((np.void, 16))).ravel(), return_index=True, return_inverse=True)
+        vertices = flat[first]
         triangles = inverse.reshape(-1, 3).astype(int)
         P = vertices[triangles]
         cross = (P[:, 1, 0] - P[:, 0, 0]) * (P[:, 2, 1] - P[:, 0, 1]) - (P[:, 1, 1] - P[:, 0, 1]) * (P[:, 2, 0] - P[:, 0, 0])
@@ -168,26 +209,40 @@ def decompose_polygons(polygons: list[np.ndarray], bounds) -> Decomposition:
         vertices = np.zeros((0, 2))
         triangles = np.zeros((0, 3), dtype=int)
 
-    vertex_obstacle = _vertex_obstacles(vertices, hulls, hull_ids, (xmin, ymin, xmax, ymax))
+    vertex_obstacle = _vertex_obstacles(vertices, obstacles, hulls, hull_ids, (xmin, ymin, xmax, ymax))
     tri_obs = vertex_obstacle[triangles] if len(triangles) else np.zeros((0, 3), dtype=int)
     s = np.sort(tri_obs, axis=1)
     tri_class = (1 + (s[:, 1] != s[:, 0]) + (s[:, 2] != s[:, 1])).astype(int)
     neighbors = _triangle_neighbors(triangles)
     tree = shapely.STRtree(tri_geoms)
-    return Decomposition((xmin, ymin, xmax, ymax), obstacles, hulls, hull_ids, groups, obstacle_hull, free,
+    return Decomposition((xmin, ymin, xmax, ymax), obstacles, hulls, hull_ids, groups, obstacle_hull, free, pockets,
                          vertices, triangles, vertex_obstacle, tri_obs, tri_class, neighbors, tree, tri_geoms)
 
 
-def _vertex_obstacles(vertices: np.ndarray, hulls, hull_ids: np.ndarray, bounds) -> np.ndarray:
-    """Obstacle id of every triangulation vertex: the hull it lies on, else the boundary."""
+def _mouths(pocket: shapely.Geometry, hull: shapely.Geometry, box: shapely.Polygon) -> int:
+    """Number of separate openings of a pocket onto the free space outside its hull (openings onto
+    the box edge lead nowhere and do not count)."""
+    mouth = shapely.intersection(pocket.boundary, hull.boundary)
+    mouth = shapely.difference(mouth, box.exterior.buffer(1e-9 * max(box.bounds[2] - box.bounds[0], 1.0)))
+    pieces = [g for g in shapely.get_parts(shapely.line_merge(shapely.union_all(
+        [g for g in shapely.get_parts(mouth) if g.length > 0]))) if g.length > 0] if mouth.length > 0 else []
+    return len(pieces)
+
+
+def _vertex_obstacles(vertices: np.ndarray, obstacles, hulls, hull_ids: np.ndarray, bounds) -> np.ndarray:
+    """Obstacle id of every triangulation vertex: the (scenario) obstacle it lies on; a point made
+    by the union of merged hulls gets the merged id; anything else is the boundary."""
     out = np.full(len(vertices), BOUNDARY, dtype=int)
     if not len(vertices) or not hulls:
         return out
     scale = max(bounds[2] - bounds[0], bounds[3] - bounds[1])
     tol = 1e-9 * scale  # vertices made by clipping/union are within rounding of the hull boundary
-    tree = shapely.STRtree(hulls)
-    qi, hi = tree.query(shapely.points(vertices), predicate="dwithin", distance=tol)
-    out[qi] = hull_ids[hi]  # a vertex on two hulls cannot happen: touching hulls are merged
+    pts = shapely.points(vertices)
+    qi, hi = shapely.STRtree(hulls).query(pts, predicate="dwithin", distance=tol)
+    out[qi] = hull_ids[hi]
+    qi, oi = shapely.STRtree(obstacles).query(pts, predicate="dwithin", distance=tol)
+    order = np.lexsort((-oi, qi))  # on two touching obstacles: the lower index wins (written last)
+    out[qi[order]] = oi[order]
     return out
 
 
@@ -199,7 +254,8 @@ def _triangle_neighbors(triangles: np.ndarray) -> np.ndarray:
         return nb
     e = np.stack([triangles[:, [1, 2]], triangles[:, [2, 0]], triangles[:, [0, 1]]], axis=1).reshape(-1, 2)
     e.sort(axis=1)
-    _, inv, counts = np.unique(e, axis=0, return_inverse=True, return_counts=True)
+    _, inv, counts = np.unique(np.ascontiguousarray(e).view(np.dtype((np.void, e.itemsize * 2))).ravel(),
+                               return_inverse=True, return_counts=True)
     inv = inv.ravel()
     order = np.argsort(inv, kind="stable")
     shared = counts[inv[order]] == 2

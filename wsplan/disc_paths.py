@@ -42,6 +42,7 @@ import shapely
 
 from scenarios.geometry import QUAD_SEGS, disc_roadmap, grow_radius
 
+from .decomposition import as_multipolygon, disjoint_union
 from .regions import RegionGraph, region_graph
 
 EMPTY = np.zeros((0, 2))
@@ -53,6 +54,9 @@ class DiscPathOptions:
     extend_corridor: bool = True  # add the regions of a and b to the corridor (module docstring)
     batch: int = 16  # visibility tests done together when the search first needs an edge of a node
     cache_size: int = 64  # corridors kept (free space polygon and its nodes)
+    # corridor=None: "roadmap" = scenarios' DiscRoadmap (O(V^2) build, then fast queries);
+    # "lazy" = the corridor search over every region (same lengths, no V^2 build; big worlds)
+    global_search: str = "roadmap"
 
 
 @dataclass
@@ -60,6 +64,8 @@ class _Corridor:
     space: shapely.Geometry  # A: corridor ∩ box_r − grown obstacles (prepared)
     outer: shapely.Geometry  # corridor ∩ box_r, for the exact end point edges (prepared)
     nodes: np.ndarray  # (n, 2) reflex vertices of A
+    prev: np.ndarray  # (n, 2) unit vectors to their ring neighbours (the arms)
+    next: np.ndarray
 
 
 class DiscPathFinder:
@@ -74,12 +80,13 @@ class DiscPathFinder:
         xmin, ymin, xmax, ymax = (float(v) for v in scenario.bounds)
         self.box_r = (xmin + self.r, ymin + self.r, xmax - self.r, ymax - self.r)
         self._box_geom = shapely.box(*self.box_r) if self.box_r[0] <= self.box_r[2] and self.box_r[1] <= self.box_r[3] else shapely.Polygon()
-        polys = [shapely.Polygon(p) for p in scenario.obstacles]
-        self._obstacles = shapely.union_all(polys) if polys else shapely.Polygon()
+        polys = np.asarray([shapely.Polygon(p) for p in scenario.obstacles], dtype=object)
+        self._obstacles = as_multipolygon(disjoint_union(polys)[0])
         shapely.prepare(self._obstacles)
         R = grow_radius(self.r, True)
-        self._grown = np.asarray(shapely.buffer(np.asarray(polys, dtype=object), R, quad_segs=QUAD_SEGS), dtype=object) \
-            if polys else np.zeros(0, dtype=object)
+        grown = shapely.buffer(polys, R, quad_segs=QUAD_SEGS) if len(polys) else polys
+        # grown obstacles that overlap are merged once here, so a corridor only assembles disjoint pieces
+        self._grown = np.asarray(disjoint_union(grown)[0], dtype=object)
         self._grown_tree = shapely.STRtree(self._grown)
         self._roadmap = None
         self._corridors: OrderedDict[tuple[int, ...], _Corridor] = OrderedDict()
@@ -116,6 +123,8 @@ class DiscPathFinder:
         if np.array_equal(a, b):
             return 0.0, np.vstack([a, b])
         if corridor is None:
+            if self.options.global_search == "lazy":
+                return self._corridor_path(a, b, range(len(self.graph.regions)))
             return self._global(a, b)
         return self._corridor_path(a, b, corridor)
 
@@ -177,19 +186,20 @@ class DiscPathFinder:
             return hit
         g = self.graph
         d = g.decomposition
-        C = shapely.union_all([g.polygon(i) for i in key]) if key else shapely.Polygon()
-        if d.hulls and not C.is_empty:
-            hulls = np.asarray(d.hulls, dtype=object)
-            near = shapely.STRtree(hulls).query(C, predicate="intersects")
-            if len(near):
-                C = shapely.union_all([C, *hulls[near]])
+        C = g.corridor_polygon(key) if key else shapely.Polygon()
+        if d.pockets and not C.is_empty:
+            pockets = np.asarray(d.pockets, dtype=object)
+            touching = pockets[shapely.intersects(pockets, C)]
+            if len(touching):
+                C = shapely.union_all([C, *touching])
         outer = shapely.intersection(C, self._box_geom)
         near = self._grown_tree.query(outer, predicate="intersects") if len(self._grown) else []
-        space = shapely.difference(outer, shapely.union_all(self._grown[near])) if len(near) else outer
-        nodes = _reflex_vertices(space)
+        space = shapely.difference(outer, as_multipolygon(self._grown[near])) if len(near) else outer
+        nodes, prev, nxt = _reflex_vertices(space)
+        prev, nxt = _unit(prev - nodes), _unit(nxt - nodes)
         shapely.prepare(space)
         shapely.prepare(outer)
-        entry = _Corridor(space, outer, nodes)
+        entry = _Corridor(space, outer, nodes, prev, nxt)
         self._corridors[key] = entry
         if len(self._corridors) > self.options.cache_size:
             self._corridors.popitem(last=False)
@@ -215,6 +225,8 @@ class DiscPathFinder:
                 return math.inf, EMPTY.copy()
         pts = np.vstack([cor.nodes, a, b])
         n = len(cor.nodes)
+        zero = np.zeros((2, 2))  # the end points bend nowhere: no tangency condition
+        arms = (np.vstack([cor.prev, zero]), np.vstack([cor.next, zero]))
         ia, ib = n, n + 1
 
         def visible(u: int, ws: np.ndarray) -> np.ndarray:
@@ -236,11 +248,20 @@ class DiscPathFinder:
 
         if visible(ia, np.array([ib]))[0]:
             return float(np.linalg.norm(b - a)), np.vstack([a, b])
-        return _lazy_astar(pts, ia, ib, visible, self.options.batch)
+        loose = np.zeros(n + 2, dtype=bool)
+        loose[ia], loose[ib] = bool(mode[0]), bool(mode[1])
+        return _lazy_astar(pts, arms, loose, ia, ib, visible, self.options.batch)
 
 
-def _lazy_astar(pts: np.ndarray, start: int, goal: int, visible, batch: int) -> tuple[float, np.ndarray]:
-    """A* on the complete visibility graph of ``pts`` with lazily tested edges.
+def _lazy_astar(pts: np.ndarray, arms: tuple[np.ndarray, np.ndarray], loose: np.ndarray, start: int, goal: int,
+                visible, batch: int) -> tuple[float, np.ndarray]:
+    """A* on the reduced visibility graph of ``pts`` with lazily tested edges.
+
+    Reduced: a shortest path leaves (and reaches) a bend vertex along a line that has both ring
+    neighbours of the vertex (``arms``: the vectors to them) on one side; other edges are dropped
+    before any geometric test (the end points have zero arms: no condition).  Edges at a ``loose``
+    point (an end point inside the conservative margin, reached from inside A's obstacles) are
+    exempt at both ends: the argument needs both segments to lie in A near the vertex.
 
     Every closed node u offers its edges to all open nodes in increasing f = g(u) + |u w| + h(w),
     as a stream merged through one heap; an edge is tested only when it is the best offer left,
@@ -258,9 +279,15 @@ def _lazy_astar(pts: np.ndarray, start: int, goal: int, visible, batch: int) -> 
         closed[u] = True
         g[u], parent[u] = gu, pu
         cand = np.flatnonzero(~closed)
+        dvec = pts[cand] - pts[u]
+        if loose[u]:
+            keep = np.ones(len(cand), dtype=bool)
+        else:
+            keep = (_tangent(dvec, arms[0][u], arms[1][u]) & _tangent(dvec, arms[0][cand], arms[1][cand])) | loose[cand]
+        cand, dvec = cand[keep], dvec[keep]
         if not len(cand):
             return
-        f = gu + np.linalg.norm(pts[cand] - pts[u], axis=1) + h[cand]
+        f = gu + np.sqrt(dvec[:, 0] ** 2 + dvec[:, 1] ** 2) + h[cand]
         order = np.argsort(f, kind="stable")
         offers[u] = (cand[order], f[order], np.full(len(cand), -1, dtype=np.int8))
         heapq.heappush(heap, (float(f[order[0]]), u, 0))
@@ -288,10 +315,24 @@ def _lazy_astar(pts: np.ndarray, start: int, goal: int, visible, batch: int) -> 
     return math.inf, EMPTY.copy()
 
 
-def _reflex_vertices(space: shapely.Geometry) -> np.ndarray:
+def _tangent(d: np.ndarray, p: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """Whether the lines along directions d (m, 2) through a vertex keep its unit arms p and q on
+    one side (collinear counts, up to a relative 1e-9)."""
+    c1 = d[:, 0] * p[..., 1] - d[:, 1] * p[..., 0]
+    c2 = d[:, 0] * q[..., 1] - d[:, 1] * q[..., 0]
+    return c1 * c2 >= -1e-12 * (d[:, 0] ** 2 + d[:, 1] ** 2)
+
+
+def _unit(v: np.ndarray) -> np.ndarray:
+    n = np.sqrt((v**2).sum(1))[:, None]
+    return v / np.where(n > 0, n, 1.0)
+
+
+def _reflex_vertices(space: shapely.Geometry) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Vertices where the free space ``space`` turns by more than 180 degrees (the only places a
-    shortest path bends): right turns when the interior is kept on the left."""
-    out = []
+    shortest path bends: right turns when the interior is kept on the left), with the previous
+    and next vertex of their ring (for the tangency filter)."""
+    out, before, after = [], [], []
     for poly in shapely.get_parts(space):
         if poly.is_empty or poly.geom_type != "Polygon":
             continue
@@ -302,5 +343,10 @@ def _reflex_vertices(space: shapely.Geometry) -> np.ndarray:
                 continue
             prev, nxt = np.roll(pts, 1, axis=0), np.roll(pts, -1, axis=0)
             cross = (pts[:, 0] - prev[:, 0]) * (nxt[:, 1] - pts[:, 1]) - (pts[:, 1] - prev[:, 1]) * (nxt[:, 0] - pts[:, 0])
-            out.append(pts[cross < -1e-12])
-    return np.vstack(out) if out else np.zeros((0, 2))
+            keep = cross < -1e-12
+            out.append(pts[keep])
+            before.append(prev[keep])
+            after.append(nxt[keep])
+    if not out:
+        return np.zeros((0, 2)), np.zeros((0, 2)), np.zeros((0, 2))
+    return np.vstack(out), np.vstack(before), np.vstack(after)

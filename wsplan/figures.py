@@ -63,6 +63,8 @@ def plot_plan(scenario: Scenario, result: PlanResult, path: str | Path | None = 
     draw_intermediate_states(ax, chain, trace)
     if len(result.waypoints):
         draw_keypoint_trajectories(ax, scenario, result.waypoints)
+    elif trace.get("waypoints"):  # a failed attempt: what it got to
+        draw_keypoint_trajectories(ax, scenario, np.asarray(trace["waypoints"]))
     q = result.stats.get("quality")
     ax.set_title(f"{scenario.name}: wsplan {result.status}, {result.time_s:.3f} s"
                  + (f", quality {q:.3f}" if q else "") + (f"\n{result.reason[:90]}" if result.reason else ""),

@@ -35,7 +35,7 @@ from scenarios import PlanResult, Scenario, World, disc_roadmap, finalize
 from .coordination import CoordinationOptions
 from .find_next_state import FNSOptions, KeypointSpace, intermediate_states
 from .keypoints import KeypointTree, primary_candidates
-from .reversal import ReversalOptions, reversal_states
+from .reversal import ReversalOptions, reversal_states, rotation_states, turn_spot
 from .subdivision import Realizer, SubdivisionOptions
 
 STAGES = ("decomposition", "topological_search", "intermediate_states", "coordination", "checking")
@@ -120,7 +120,12 @@ class PathSource:
         if self.mode == "roadmap":
             yield None
             return
-        yield from self._topological_paths(self.graph, a, b, self.width)
+        any_path = False
+        for corridor in self._topological_paths(self.graph, a, b, self.width):
+            any_path = True
+            yield corridor
+        if not any_path:  # the region graph found no sequence: still try the unrestricted disc path
+            yield None
 
     def path(self, a: np.ndarray, b: np.ndarray, corridor: list[int] | None = None) -> tuple[float, np.ndarray]:
         if self.mode == "roadmap":
@@ -170,15 +175,21 @@ def plan(scenario: Scenario, budget_s: float = 10.0, seed: int = 0, **options: A
     t0 = time.perf_counter()
     ends = sorted({int(e) for e in tree0.ends()} | {tree0.most_neighbours()})
     plain = {k: source.path(P_start[k], P_goal[k])[1] for k in ends}
-    candidates = primary_candidates(tree0, P_start, P_goal, opts.primary, plain, fixed_base)[: opts.max_primaries]
+    attempts = _attempts(tree0, P_start, P_goal, opts, plain, fixed_base)
+    stats["attempts"] = [f"{kind}:{e}{':reversed' if rev else ''}" for kind, e, rev in attempts]
     timers.add("topological_search", t0)
 
     result = None
     reason = "no topological path"
-    for primary in candidates:
-        tree = tree0.with_root(primary)
+    ctx = _Context(world, space, source, opts, tree0, pinned, leader_step, timers)
+    for kind, primary, reverse in attempts:
+        if time.perf_counter() > deadline:
+            reason = "time budget exhausted"
+            break
+        Ps, Pg = (P_goal, P_start) if reverse else (P_start, P_goal)
+        qs, qg = (scenario.goal, scenario.start) if reverse else (scenario.start, scenario.goal)
         t0 = time.perf_counter()
-        corridors = source.corridors(P_start[primary], P_goal[primary])
+        corridors = source.corridors(Ps[primary], Pg[primary]) if kind == "direct" else iter([None])
         timers.add("topological_search", t0)
         for n_corr in range(opts.max_topological_paths):
             if time.perf_counter() > deadline:
@@ -186,41 +197,49 @@ def plan(scenario: Scenario, budget_s: float = 10.0, seed: int = 0, **options: A
                 break
             t0 = time.perf_counter()
             corridor = next(corridors, StopIteration)
-            if corridor is StopIteration:
-                timers.add("topological_search", t0)
-                break
-            length, leader = source.path(P_start[primary], P_goal[primary], corridor)
             timers.add("topological_search", t0)
+            if corridor is StopIteration:
+                break
             stats["topological_paths_tried"] += 1
             stats["primaries_tried"].append(int(primary))
-            if not math.isfinite(length):
-                reason = f"key point {primary} has no disc path in corridor {n_corr}"
-                continue
             t0 = time.perf_counter()
-            seq = intermediate_states(tree, P_start, leader, space, opts.fns, leader_step, pinned)
-            states = list(seq.states)
-            rev, rinfo = reversal_states(world, states[-1], P_goal, opts.reversal, fixed_base)
-            if rev is not None:
-                states.extend(rev)
-            states.append(P_goal)
-            states = np.stack(states)
+            states, why, disc = ctx.states(kind, primary, Ps, Pg, corridor)
             timers.add("intermediate_states", t0)
             if opts.record_trace:
-                trace["disc_paths"].append(np.asarray(leader).tolist())
+                trace["disc_paths"] = [np.asarray(d).tolist() for d in disc]
+            if states is None:
+                reason = f"{kind} {primary}: {why}"
+                continue
+            # states FindNextState could not make valid are dropped: the stretch between their valid
+            # neighbours is coordinated and, where needed, subdivided instead
+            valid = world.is_valid_batch(chain.from_keypoints(states))
+            valid[0] = valid[-1] = True
+            states = states[valid]
+            stats["dropped_states"] = stats.get("dropped_states", 0) + int((~valid).sum())
+            tree = tree0.with_root(primary)
             realizer = Realizer(world, tree, space, source.free_path, opts.coordination, opts.fns, opts.subdivision,
                                 pinned, timers, deadline)
-            res = realizer.run(states, scenario.start, scenario.goal)
+            res = realizer.run(states, qs, qg)
             stats["intermediate_states"] = int(len(res.states))
             stats["optimizer_iterations"] += res.iterations
             stats["subdivisions"] += res.subdivisions
             stats["self_collision_fixes"] += res.self_collision_fixes
             stats["unconverged_coordinations"] = stats.get("unconverged_coordinations", 0) + res.unconverged
-            stats["reversal"] = {k: v for k, v in rinfo.items() if k != "pivot"} | {"planned": rev is not None}
+            if reverse:
+                res.waypoints = res.waypoints[::-1].copy()
+                res.keypoint_paths = res.keypoint_paths[::-1].copy()
+                res.states = res.states[::-1].copy()
+            if opts.record_trace:  # the last attempt's internals, failed or not
+                trace["intermediate_states"] = res.states.tolist()
+                trace["keypoint_paths"] = res.keypoint_paths.tolist()
+                trace["waypoints"] = res.waypoints.tolist()
             if res.ok:
                 result = res
+                stats["solved_by"] = f"{kind}:{primary}{':reversed' if reverse else ''}"
+                stats["reversal"] = ctx.last_turn
                 break
-            reason = f"primary {primary}, corridor {n_corr}: {res.reason}"
-        if result is not None or time.perf_counter() > deadline:
+            reason = f"{kind} {primary}{' reversed' if reverse else ''}, corridor {n_corr}: {res.reason}"
+        if result is not None:
             break
 
     # stage accounting: subdivision work is part of "checking"; conversion part of "coordination"
@@ -244,11 +263,103 @@ def plan(scenario: Scenario, budget_s: float = 10.0, seed: int = 0, **options: A
         return out
     W = result.waypoints
     if opts.record_trace:
-        trace["intermediate_states"] = result.states.tolist()
-        trace["keypoint_paths"] = result.keypoint_paths.tolist()
         stats["trace"] = trace
     stats["waypoints"] = int(len(W))
     return finalize(scenario, True, W, time_s, cpu_s, checks, stats)
+
+
+def _unit(v: np.ndarray) -> np.ndarray:
+    n = float(np.linalg.norm(v))
+    return v / n if n > 1e-12 else np.zeros_like(v)
+
+
+def _attempts(tree: KeypointTree, Ps: np.ndarray, Pg: np.ndarray, opts: PlannerOptions,
+              plain: dict[int, np.ndarray], fixed_base: bool) -> list[tuple[str, int, bool]]:
+    """(kind, primary, reversed) in the order they are tried.
+
+    ``direct``: the primary leads from start to goal (reversal in place at the goal if needed).
+    ``turn``: the end that leads out of the start drags the chain to a turning spot near the goal,
+    the chain turns in place, and the other end leads into the goal.  ``reversed`` plans the
+    problem backwards (goal to start) and reverses the path, so the turn happens near the start.
+    """
+    ends = [int(e) for e in tree.ends()]
+    cands = primary_candidates(tree, Ps, Pg, opts.primary, plain, fixed_base)[: opts.max_primaries]
+    out: list[tuple[str, int, bool]] = []
+    if len(ends) == 2 and not fixed_base and opts.primary == "leading":
+        def dep(e):
+            o = ends[1] if e == ends[0] else ends[0]
+            p = plain.get(e)
+            return -2.0 if p is None or len(p) < 2 else float(_unit(Ps[e] - Ps[o]) @ _unit(p[1] - p[0]))
+
+        def arr(e):
+            o = ends[1] if e == ends[0] else ends[0]
+            p = plain.get(e)
+            return -2.0 if p is None or len(p) < 2 else float(_unit(Pg[e] - Pg[o]) @ _unit(p[-1] - p[-2]))
+
+        best = cands[0]
+        e_dep, e_arr = max(ends, key=dep), max(ends, key=arr)
+        if e_dep == e_arr or (dep(best) > 0 and arr(best) > 0):
+            out.append(("direct", best, False))
+        else:
+            out += [("turn", e_dep, False), ("turn", e_arr, True)]
+    for e in cands:
+        if ("direct", e, False) not in out:
+            out.append(("direct", e, False))
+    return out
+
+
+class _Context:
+    """What building the intermediate states of one attempt needs."""
+
+    def __init__(self, world, space, source, opts, tree0, pinned, leader_step, timers):
+        self.world, self.space, self.source, self.opts = world, space, source, opts
+        self.tree0, self.pinned, self.leader_step, self.timers = tree0, pinned, leader_step, timers
+        self.last_turn: dict[str, Any] | None = None
+
+    def _seq(self, root: int, P0: np.ndarray, path: np.ndarray) -> np.ndarray:
+        return intermediate_states(self.tree0.with_root(root), P0, path, self.space, self.opts.fns,
+                                   self.leader_step, self.pinned).states
+
+    def states(self, kind: str, e: int, Ps: np.ndarray, Pg: np.ndarray, corridor):
+        """(states (M, K, 2) ending at Pg, or None; why not; the disc paths used)."""
+        if kind == "direct":
+            length, leader = self.source.path(Ps[e], Pg[e], corridor)
+            if not math.isfinite(length):
+                return None, "no disc path", []
+            states = list(self._seq(e, Ps, leader))
+            rev, info = reversal_states(self.world, states[-1], Pg, self.opts.reversal, self.pinned is not None)
+            if rev is not None:
+                states.extend(rev)
+            self.last_turn = {"kind": "in_place_at_goal" if rev is not None else "none",
+                              "angle": float(info["angle"]), "needed": bool(info["needed"])}
+            states.append(Pg)
+            return np.stack(states), "", [leader]
+        # turn: lead out with e, turn in place at a spot near the goal, lead in with the other end
+        ends = [int(x) for x in self.tree0.ends()]
+        e2 = ends[1] if e == ends[0] else ends[0]
+        half = 0.5 * float(self.tree0.lengths.sum())
+        radius = half + 2 * self.world.r
+        spots = turn_spot(self.world, Pg.mean(axis=0), radius, max(self.world.r * 2, radius / 8))
+        for c in spots[:4]:
+            l1, p1 = self.source.path(Ps[e], c)
+            if not math.isfinite(l1) or len(p1) < 2:
+                continue
+            T = c + half * _unit(p1[-1] - p1[-2])  # go past c so the trailing chain straddles it
+            l2, p2 = self.source.path(Ps[e], T)
+            if not math.isfinite(l2):
+                continue
+            s1 = self._seq(e, Ps, p2)
+            L = s1[-1]
+            rot = rotation_states(self.world, L, np.pi, [L.mean(axis=0), c], self.opts.reversal)
+            if rot is None:
+                continue
+            l3, p3 = self.source.path(rot[-1][e2], Pg[e2])
+            if not math.isfinite(l3):
+                continue
+            s2 = self._seq(e2, rot[-1], p3)
+            self.last_turn = {"kind": "turn", "spot": [float(v) for v in c]}
+            return np.concatenate([s1, rot, s2[1:], Pg[None]]), "", [p2, p3]
+        return None, f"no turning spot with clearance {radius:.2f} reachable near the goal", []
 
 
 def _jsonable(d: Any) -> Any:

@@ -34,8 +34,9 @@ crossing the portal crosses exactly one edge, and crossing edge ``uv`` needs a c
 ``uv`` with ``dist(c, obstacles and walls) >= r``.  The clearance of an edge is therefore the
 width ``2 * max_{c in uv} dist(c, ...)`` (<= ``|uv|``, equal to it when the end points are the
 nearest obstacle points); the clearance of a chain of edges is the **max** over its edges (the
-openings are side by side, not in series).  The max is found on 9 samples plus a golden-section
-refinement (relative error < 3e-6 of the edge length, never an over-estimate).  Clearance is a
+openings are side by side, not in series).  The max is found on 17 samples plus a golden-section
+refinement around every sampled local maximum (never an over-estimate; it can miss a peak
+narrower than 1/16 of the edge, which only makes the clearance conservative).  Clearance is a
 necessary condition for passing, not a sufficient one: the inside of a region can be narrower
 than its portals (the corridor disc path finds that out).
 """
@@ -53,8 +54,8 @@ from scipy.sparse.csgraph import connected_components
 
 from .decomposition import Decomposition, decompose_polygons
 
-GOLDEN_STEPS = 24
-SAMPLES = 9
+GOLDEN_STEPS = 16
+SAMPLES = 17
 
 
 @dataclass
@@ -92,6 +93,7 @@ class RegionGraph:
     triangle_region: np.ndarray  # (T,) region of every triangle
     _adjacency: dict[int, dict[int, int]] = field(repr=False)  # region -> {neighbour: edge index}
     _polygons: dict[int, shapely.Geometry] = field(default_factory=dict, repr=False)
+    _edge_arrays: tuple | None = field(default=None, repr=False)
 
     def neighbors(self, region: int) -> list[int]:
         return sorted(self._adjacency.get(region, {}))
@@ -115,15 +117,39 @@ class RegionGraph:
         """Union of the region's triangles (cached)."""
         poly = self._polygons.get(region)
         if poly is None:
-            geoms = self.decomposition._tri_geoms[self.regions[region].triangles]
-            poly = shapely.union_all(geoms).buffer(0)
+            poly = self.union(self.regions[region].triangles)
             self._polygons[region] = poly
         return poly
 
 
+    def union(self, triangles: np.ndarray) -> shapely.Geometry:
+        """Union of the given triangles (a coverage: edge-matched, so the fast coverage union applies)."""
+        return shapely.coverage_union_all(self.decomposition._tri_geoms[triangles])
+
+    def corridor_polygon(self, regions) -> shapely.Geometry:
+        """Union of the triangles of the given regions."""
+        mask = np.isin(self.triangle_region, np.fromiter(regions, dtype=int))
+        return self.union(np.flatnonzero(mask))
+
+    @property
+    def edge_arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Portal end regions a, b (E,), crossings (E, 2) and clearances (E,) as arrays."""
+        if self._edge_arrays is None:
+            E = len(self.edges)
+            self._edge_arrays = (np.array([e.a for e in self.edges], dtype=int).reshape(E),
+                                 np.array([e.b for e in self.edges], dtype=int).reshape(E),
+                                 np.array([e.crossing for e in self.edges], dtype=float).reshape(E, 2),
+                                 np.array([e.clearance for e in self.edges], dtype=float).reshape(E))
+        return self._edge_arrays
+
+
 def godel_label(obstacles) -> int:
     """``2**k * prod P[o + 2]`` for the k adjacent obstacle ids (module docstring)."""
-    obstacles = sorted(set(int(o) for o in obstacles))
+    return _godel(tuple(sorted(set(int(o) for o in obstacles))))
+
+
+@lru_cache(maxsize=4096)
+def _godel(obstacles: tuple[int, ...]) -> int:
     label = 2 ** len(obstacles)
     for o in obstacles:
         label *= nth_prime(o + 2)
@@ -201,22 +227,26 @@ def build_region_graph(decomposition: Decomposition) -> RegionGraph:
     adjacency: dict[int, dict[int, int]] = {}
     n_regions = len(order)
     if len(lo):
-        key = lo * (n_regions + 1) + hi
-        korder = np.argsort(key, kind="stable")
-        ukeys, kstart = np.unique(key[korder], return_index=True)
-        for k, members in enumerate(np.split(korder, kstart[1:])):
-            a, b = int(lo[members[0]]), int(hi[members[0]])
-            best = members[np.argmax(seg_clear[members])]
-            edges.append(Portal(a, b, segs[members], seg_clear[members], seg_centre[best], float(seg_clear[best])))
+        # group portal edges by region pair; within a group, widest edge first
+        korder = np.lexsort((-seg_clear, lo * (n_regions + 1) + hi))
+        key = (lo * (n_regions + 1) + hi)[korder]
+        bounds = np.r_[0, np.flatnonzero(np.diff(key)) + 1, len(key)].tolist()
+        lo_l, hi_l = lo[korder].tolist(), hi[korder].tolist()
+        for k in range(len(bounds) - 1):
+            i, j = bounds[k], bounds[k + 1]
+            members = korder[i:j]
+            a, b = lo_l[i], hi_l[i]
+            edges.append(Portal(a, b, segs[members], seg_clear[members], seg_centre[members[0]], float(seg_clear[members[0]])))
             adjacency.setdefault(a, {})[b] = k
             adjacency.setdefault(b, {})[a] = k
 
     # per region: triangles, adjacent obstacles, representative point (mean of portal crossings)
     torder = np.argsort(triangle_region, kind="stable")
-    tri_split = np.split(torder, np.searchsorted(triangle_region[torder], np.arange(1, n_regions)))
+    tb_ = np.r_[0, np.searchsorted(triangle_region[torder], np.arange(1, n_regions)), T].tolist()
     pairs = np.unique(np.stack([np.repeat(triangle_region, 3), d.triangle_obstacles.ravel()], axis=1), axis=0) \
         if T else np.zeros((0, 2), dtype=int)
-    obs_split = np.split(pairs[:, 1], np.searchsorted(pairs[:, 0], np.arange(1, n_regions)))
+    ob_ = np.r_[0, np.searchsorted(pairs[:, 0], np.arange(1, n_regions)), len(pairs)].tolist()
+    pair_obs = pairs[:, 1].tolist()
     psum = np.zeros((n_regions, 2))
     pcount = np.zeros(n_regions)
     if edges:
@@ -228,12 +258,15 @@ def build_region_graph(decomposition: Decomposition) -> RegionGraph:
             np.add.at(pcount, ends, 1)
     cent = d.vertices[d.triangles].mean(axis=1) if T else np.zeros((0, 2))
     areas = d.triangle_areas()
+    lonely = pcount == 0
+    point = psum / np.where(lonely, 1.0, pcount)[:, None]
+    for rid in np.flatnonzero(lonely):
+        tris = torder[tb_[rid]:tb_[rid + 1]]
+        point[rid] = np.average(cent[tris], axis=0, weights=areas[tris])
     regions = []
     for rid in range(n_regions):
-        tris = tri_split[rid]
-        obs = tuple(int(o) for o in obs_split[rid])
-        point = psum[rid] / pcount[rid] if pcount[rid] else np.average(cent[tris], axis=0, weights=areas[tris])
-        regions.append(Region(rid, godel_label(obs), tris, obs, point))
+        obs = tuple(pair_obs[ob_[rid]:ob_[rid + 1]])
+        regions.append(Region(rid, godel_label(obs), torder[tb_[rid]:tb_[rid + 1]], obs, point[rid]))
     return RegionGraph(d, regions, edges, triangle_region, adjacency)
 
 
@@ -279,57 +312,117 @@ def _segment_clearance(d: Decomposition, segs: np.ndarray) -> tuple[np.ndarray, 
     E = len(segs)
     if E == 0:
         return np.zeros(0), np.zeros((0, 2))
-    xmin, ymin, xmax, ymax = d.bounds
-    # Only obstacle edges within |uv| / 2 of a portal edge uv can be nearest to one of its points
-    # (every point is within |uv| / 2 of u or v, which are obstacle or boundary points).
-    e0, e1 = _obstacle_edges(d)
-    if len(e0):
-        tree = shapely.STRtree(shapely.linestrings(np.stack([e0, e1], axis=1)))
-        half = 0.5 * np.linalg.norm(segs[:, 1] - segs[:, 0], axis=1)
-        pi, ej = tree.query(shapely.linestrings(segs), predicate="dwithin", distance=half * (1 + 1e-9) + 1e-12)
-    else:
-        pi = ej = np.zeros(0, dtype=int)
-    order = np.argsort(pi, kind="stable")
-    pi, ej = pi[order], ej[order]
-    upi, starts = np.unique(pi, return_index=True)
-    a0, ab = e0[ej], e1[ej] - e0[ej]
-    ab2 = np.maximum(np.einsum("ij,ij->i", ab, ab), 1e-300)
+    dist = _DistanceAlong(d, segs)
+    rows = np.arange(E)
+    ts = np.linspace(0.0, 1.0, SAMPLES)  # SAMPLES is odd: the midpoint is a sample
+    dv = dist(np.broadcast_to(ts, (E, SAMPLES)))
+    i = np.argmax(dv, axis=1)
+    best_t, best_d = ts[i], dv[rows, i]
+    # The usual case: the end points are the nearest obstacle points, the midpoint is the best
+    # centre and the width is |uv| exactly.  Refine only the others.
+    length = np.linalg.norm(segs[:, 1] - segs[:, 0], axis=1)
+    todo = best_d < 0.5 * length * (1 - 1e-12)
+    # The envelope can have several peaks (a long edge along a wall passes several obstacles):
+    # refine around every sampled local maximum of the segments that need it.
+    peak = np.zeros_like(dv, dtype=bool)
+    peak[:, 1:-1] = (dv[:, 1:-1] >= dv[:, :-2]) & (dv[:, 1:-1] >= dv[:, 2:]) & (dv[:, 1:-1] > 0)
+    # f is 1-Lipschitz in arc length, so between samples a and b it stays below (f_a + f_b + h) / 2:
+    # refine only the peaks that can beat the best sample of their segment.
+    h = (length / (SAMPLES - 1))[:, None]
+    bound = np.zeros_like(dv)
+    bound[:, 1:-1] = 0.5 * (np.maximum(dv[:, :-2], dv[:, 2:]) + dv[:, 1:-1] + h)
+    rows, j = np.nonzero(peak & todo[:, None] & (bound > best_d[:, None] * (1 + 1e-12)))
+    if len(rows):
+        sub = dist.subset(rows)
+        t_ref, d_ref = _golden_max(lambda x: sub(x[:, None])[:, 0], ts[j - 1], ts[j + 1])
+        for r, t_r, d_r in zip(rows.tolist(), t_ref.tolist(), d_ref.tolist()):
+            if d_r > best_d[r]:
+                best_t[r], best_d[r] = t_r, d_r
+    centre = segs[:, 0] + best_t[:, None] * (segs[:, 1] - segs[:, 0])
+    return 2.0 * best_d, centre
 
-    def dist(t: np.ndarray) -> np.ndarray:  # t: (E, m) parameters -> (E, m) distances
-        P = segs[:, None, 0] + t[..., None] * (segs[:, None, 1] - segs[:, None, 0])  # (E, m, 2)
-        out = np.minimum.reduce([P[..., 0] - xmin, xmax - P[..., 0], P[..., 1] - ymin, ymax - P[..., 1]])
-        if len(pi):
-            Q = P[pi] - a0[:, None]  # (K, m, 2)
-            s = np.clip((Q[..., 0] * ab[:, None, 0] + Q[..., 1] * ab[:, None, 1]) / ab2[:, None], 0.0, 1.0)
-            dx, dy = Q[..., 0] - s * ab[:, None, 0], Q[..., 1] - s * ab[:, None, 1]
-            dd = np.sqrt(dx * dx + dy * dy)
-            out[upi] = np.minimum(out[upi], np.minimum.reduceat(dd, starts, axis=0))
+
+class _DistanceAlong:
+    """Distance to the obstacles and walls of points ``u + t (v - u)`` on given segments uv.
+
+    Only obstacle edges within |uv| / 2 of a segment can be nearest to one of its points (every
+    point is within |uv| / 2 of u or v, which are obstacle or boundary points), so each segment
+    is paired once with the edges in its bounding box grown by |uv| / 2."""
+
+    def __init__(self, d: Decomposition, segs: np.ndarray):
+        self.segs = segs
+        self.bounds = d.bounds
+        e0, e1 = _obstacle_edges(d)
+        if len(e0) and len(segs):
+            tree = shapely.STRtree(shapely.linestrings(np.stack([e0, e1], axis=1)))
+            half = 0.5 * np.linalg.norm(segs[:, 1] - segs[:, 0], axis=1) * (1 + 1e-9) + 1e-12
+            lo, hi = segs.min(axis=1) - half[:, None], segs.max(axis=1) + half[:, None]
+            pi, ej = tree.query(shapely.box(lo[:, 0], lo[:, 1], hi[:, 0], hi[:, 1]))
+            order = np.argsort(pi, kind="stable")
+            pi, ej = pi[order], ej[order]
+        else:
+            pi = ej = np.zeros(0, dtype=int)
+        # per pair: P(t) - a = alpha + t w, projected on the edge a + s ab at s = c0 + t c1
+        ab = e1[ej] - e0[ej]
+        ab2 = np.maximum(ab[:, 0] ** 2 + ab[:, 1] ** 2, 1e-300)
+        alpha = segs[pi, 0] - e0[ej]
+        w = segs[pi, 1] - segs[pi, 0]
+        self._set_pairs(pi, alpha, w, ab, (alpha * ab).sum(1) / ab2, (w * ab).sum(1) / ab2)
+
+    def _set_pairs(self, pi, alpha, w, ab, c0, c1) -> None:
+        self.pi, self.alpha, self.w, self.ab, self.c0, self.c1 = pi, alpha, w, ab, c0, c1
+        self.upi, self.starts, self.counts = np.unique(pi, return_index=True, return_counts=True)
+
+    def subset(self, rows: np.ndarray) -> "_DistanceAlong":
+        """The same function on segments ``segs[rows]`` (rows may repeat), without a new search."""
+        sub = object.__new__(_DistanceAlong)
+        sub.segs, sub.bounds = self.segs[rows], self.bounds
+        first = np.zeros(len(self.segs), dtype=int)
+        count = np.zeros(len(self.segs), dtype=int)
+        first[self.upi], count[self.upi] = self.starts, self.counts
+        c = count[rows]
+        new_pi = np.repeat(np.arange(len(rows)), c)
+        take = np.repeat(first[rows] - np.cumsum(c) + c, c) + np.arange(c.sum())
+        sub._set_pairs(new_pi, self.alpha[take], self.w[take], self.ab[take], self.c0[take], self.c1[take])
+        return sub
+
+    def __call__(self, t: np.ndarray) -> np.ndarray:
+        """t: (E, m) parameters, one row per segment -> (E, m) distances."""
+        segs = self.segs
+        xmin, ymin, xmax, ymax = self.bounds
+        px = segs[:, None, 0, 0] + t * (segs[:, None, 1, 0] - segs[:, None, 0, 0])
+        py = segs[:, None, 0, 1] + t * (segs[:, None, 1, 1] - segs[:, None, 0, 1])
+        out = np.minimum(np.minimum(px - xmin, xmax - px), np.minimum(py - ymin, ymax - py))
+        if len(self.pi):
+            tp = t[self.pi]
+            s = np.clip(self.c0[:, None] + tp * self.c1[:, None], 0.0, 1.0)
+            dx = self.alpha[:, 0:1] + tp * self.w[:, 0:1] - s * self.ab[:, 0:1]
+            dy = self.alpha[:, 1:2] + tp * self.w[:, 1:2] - s * self.ab[:, 1:2]
+            d2 = np.minimum.reduceat(dx * dx + dy * dy, self.starts, axis=0)
+            out[self.upi] = np.minimum(out[self.upi], np.sqrt(d2))
         return np.maximum(out, 0.0)
 
-    ts = np.linspace(0.0, 1.0, SAMPLES)
-    dv = dist(np.broadcast_to(ts, (E, SAMPLES)).copy())
-    i = np.argmax(dv, axis=1)
-    lo = ts[np.maximum(i - 1, 0)]
-    hi = ts[np.minimum(i + 1, SAMPLES - 1)]
-    best_t, best_d = ts[i], dv[np.arange(E), i]
+
+def _golden_max(f, lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Golden-section search for the max of the vectorized ``f`` on each [lo, hi]; returns the best
+    point seen and its value."""
+    best_t, best_d = lo.copy(), np.full(len(lo), -np.inf)
     g = (math.sqrt(5) - 1) / 2
     x1, x2 = hi - g * (hi - lo), lo + g * (hi - lo)
-    f = dist(np.stack([x1, x2], axis=1))
-    f1, f2 = f[:, 0], f[:, 1]
+    f1, f2 = f(x1), f(x2)
     for _ in range(GOLDEN_STEPS):
         left = f1 > f2  # the max is in [lo, x2]
         hi = np.where(left, x2, hi)
         lo = np.where(left, lo, x1)
         nx1 = np.where(left, hi - g * (hi - lo), x2)
         nx2 = np.where(left, x1, lo + g * (hi - lo))
-        fn = dist(np.where(left, nx1, nx2)[:, None])[:, 0]
+        fn = f(np.where(left, nx1, nx2))
         f1, f2 = np.where(left, fn, f2), np.where(left, f1, fn)
         x1, x2 = nx1, nx2
         for x, fx in ((x1, f1), (x2, f2)):
             better = fx > best_d
             best_t, best_d = np.where(better, x, best_t), np.where(better, fx, best_d)
-    centre = segs[:, 0] + best_t[:, None] * (segs[:, 1] - segs[:, 0])
-    return 2.0 * best_d, centre
+    return best_t, best_d
 
 
 def _obstacle_edges(d: Decomposition) -> tuple[np.ndarray, np.ndarray]:

@@ -73,3 +73,40 @@ def reversal_states(world: World, L: np.ndarray, G: np.ndarray, opts: ReversalOp
                 info.update(pivot=pivot.tolist(), turn=float(total))
                 return states, info
     return None, info
+
+
+def rotation_states(world: World, L: np.ndarray, total: float, pivots: list[np.ndarray],
+                    opts: ReversalOptions) -> np.ndarray | None:
+    """Rigid in-place rotation of L by ``total`` (or the other way round) about the first pivot
+    whose whole swept motion is valid; states every ``step_angle`` (L excluded) or None."""
+    chain = world.chain
+    other = total - 2 * np.pi * np.sign(total) if total else 0.0
+    for tot in (total, other):
+        m = max(1, int(np.ceil(abs(tot) / opts.step_angle)))
+        for pivot in pivots:
+            states = rotated(L, pivot, tot * np.arange(1, m + 1) / m)
+            Q = chain.unwrap_path(chain.from_keypoints(np.concatenate([L[None], states])))
+            # densify the rotation finely (rigid rotation is linear in q up to the base's chord)
+            if world.is_valid_batch(chain.densify(Q)).all():
+                return states
+    return None
+
+
+def turn_spot(world: World, near: np.ndarray, radius: float, spacing: float) -> list[np.ndarray]:
+    """Points with clearance >= ``radius`` to every obstacle and wall, nearest to ``near`` first
+    (at most 8): where a straight chain of half-length ~radius can turn in place."""
+    import shapely
+
+    xmin, ymin, xmax, ymax = world.bounds
+    if xmax - xmin < 2 * radius or ymax - ymin < 2 * radius:
+        return []
+    xs = np.arange(xmin + radius, xmax - radius + 1e-9, spacing)
+    ys = np.arange(ymin + radius, ymax - radius + 1e-9, spacing)
+    G = np.stack(np.meshgrid(xs, ys), -1).reshape(-1, 2)
+    if not len(G):
+        return []
+    if world.polygons:
+        obst = shapely.union_all(world.polygons)
+        G = G[shapely.distance(obst, shapely.points(G)) >= radius]
+    order = np.argsort(np.linalg.norm(G - near, axis=1))
+    return [G[i] for i in order[:8]]

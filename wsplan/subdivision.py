@@ -141,7 +141,8 @@ class Realizer:
         t0 = time.perf_counter()
         A = np.stack([s.A for s in todo])
         B = np.stack([s.B for s in todo])
-        S = coordinate_stretches(A, B, self.tree, self.world.delta, self.coord, self.pinned_idx)
+        S = coordinate_stretches(A, B, self.tree, self.world.delta, self.coord, self.pinned_idx,
+                                 self.space.push if self.coord.push_keypoints else None)
         out.coordinations += 1
         out.iterations.append(S.iterations)
         out.unconverged += int(not S.converged)
@@ -196,7 +197,33 @@ class Realizer:
         good = np.flatnonzero(ok & far)
         if not len(good):
             return None, "obstacle" if not hit[0] else "self"
-        return C[good[0]], "obstacle"
+        return C[self._best_split(s, C[good])], "obstacle"
+
+    def _best_split(self, s: _Stretch, C: np.ndarray) -> int:
+        """Look one step ahead: coordinate A -> M -> B for every candidate M at once and keep the one
+        whose two stretches have the fewest invalid states (the first fully valid one wins).
+        Without this, a candidate close to an end state makes no progress and the recursion
+        runs out of depth (measured on the corner test: 6 nested subdivisions, still colliding)."""
+        if len(C) == 1:
+            return 0
+        m = len(C)
+        A = np.concatenate([np.repeat(s.A[None], m, 0), C])
+        B = np.concatenate([C, np.repeat(s.B[None], m, 0)])
+        S = coordinate_stretches(A, B, self.tree, self.world.delta, self.coord, self.pinned_idx,
+                                 self.space.push if self.coord.push_keypoints else None)
+        qM = self._q(C)
+        bad = np.zeros(m)
+        dense, owner = [], []
+        for b in range(2 * m):
+            Q = self._q(S.stretch(b))
+            Q[0] = s.qA if b < m else qM[b - m]
+            Q[-1] = qM[b] if b < m else s.qB
+            D = self.chain.densify(Q)
+            dense.append(D)
+            owner.append(np.full(len(D), b % m))
+        ok = self.world.is_valid_batch(np.concatenate(dense))
+        np.add.at(bad, np.concatenate(owner), ~ok)
+        return int(np.argmin(bad))
 
     def _collides_obstacle(self, q: np.ndarray) -> bool:
         return len(self.world.penetration(q, count=False)) > 0

@@ -40,16 +40,17 @@ def topological_paths(graph: RegionGraph, start_xy, goal_xy, width: float) -> It
     if s == t:
         yield [s]
         return
-    pos = {r.id: r.point for r in graph.regions}
-    pos[s] = np.asarray(start_xy, dtype=float)
-    pos[t] = np.asarray(goal_xy, dtype=float)
+    pos = np.array([r.point for r in graph.regions], dtype=float).reshape(-1, 2)
+    pos[s] = start_xy
+    pos[t] = goal_xy
+    ea, eb, crossing, clearance = graph.edge_arrays
+    ok = clearance >= width
+    ea, eb, crossing = ea[ok], eb[ok], crossing[ok]
+    w = np.linalg.norm(pos[ea] - crossing, axis=1) + np.linalg.norm(crossing - pos[eb], axis=1)
     adj: dict[int, dict[int, float]] = {}
-    for e in graph.edges:
-        if e.clearance < width:
-            continue
-        w = float(np.linalg.norm(pos[e.a] - e.crossing) + np.linalg.norm(e.crossing - pos[e.b]))
-        adj.setdefault(e.a, {})[e.b] = w
-        adj.setdefault(e.b, {})[e.a] = w
+    for u, v, wt in zip(ea.tolist(), eb.tolist(), w.tolist()):
+        adj.setdefault(u, {})[v] = wt
+        adj.setdefault(v, {})[u] = wt
     yield from yen(adj, s, t)
 
 

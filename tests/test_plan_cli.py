@@ -1,0 +1,76 @@
+"""``wsplan plan``: exit codes, the path file, the summary line, --plot and --animate."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+import scenarios
+from scenarios import load_path, validate_path
+
+ROOT = Path(__file__).resolve().parents[1]
+DOOR = ROOT / "tests" / "door_4r.json"
+
+
+def smoke_door() -> Path:
+    p = ROOT / "scenarios" / "suites" / "smoke" / "smoke_door_4r.json"
+    return p if p.exists() else DOOR
+
+
+def wsplan(*args: str, timeout: float = 120) -> subprocess.CompletedProcess:
+    env = dict(os.environ, MPLBACKEND="Agg")
+    return subprocess.run([sys.executable, "-m", "bench", *args], capture_output=True, text=True, cwd=ROOT,
+                          timeout=timeout, env=env)
+
+
+def test_solved_run_writes_a_judged_path_file_plot_and_animation(tmp_path):
+    out, png, gif = tmp_path / "p.json", tmp_path / "p.png", tmp_path / "p.gif"
+    r = wsplan("plan", str(smoke_door()), "--planner", "rrtconnect", "--budget", "5", "--seed", "3",
+               "--out", str(out), "--plot", str(png), "--animate", str(gif))
+    assert r.returncode == 0, r.stderr
+    line = r.stdout.strip().splitlines()[-1]
+    assert line.startswith("rrtconnect on ") and ": ok" in line and "sweep_length" in line and "checks" in line
+    pf = load_path(out)
+    sc = scenarios.load(smoke_door())
+    assert pf.solved and pf.planner == "rrtconnect" and validate_path(sc, pf.waypoints).valid
+    assert pf.stats["status"] == "ok" and pf.stats["metrics"]["quality"] >= 1.0 - 1e-9
+    assert pf.stats["stats"]["raw_waypoints"] >= 2
+    assert png.stat().st_size > 1000 and gif.read_bytes()[:3] == b"GIF"
+
+
+def test_unsolved_run_exits_1_and_still_writes_a_loadable_file(tmp_path):
+    data = json.loads(DOOR.read_text())
+    data["obstacles"] = [{"polygon": [[5.8, 0], [6.2, 0], [6.2, 8], [5.8, 8]]}]  # the door is walled up
+    sc_file = tmp_path / "closed.json"
+    sc_file.write_text(json.dumps(data))
+    out = tmp_path / "p.json"
+    r = wsplan("plan", str(sc_file), "--planner", "rrtconnect", "--budget", "0.5", "--out", str(out))
+    assert r.returncode == 1, r.stderr
+    assert "no_solution" in r.stdout
+    pf = load_path(out)
+    assert not pf.solved and pf.stats["status"] == "no_solution"
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--planner", "no_such_planner"], "unknown planner"),
+    (["--planner", "rrt", "--budget", "0"], "--budget"),
+    (["--planner", "rrt", "-o", "bogus=1"], "bogus"),
+    (["--planner", "rrt", "-o", "novalue"], "KEY=VALUE"),
+])
+def test_bad_input_exits_2_without_traceback(args, message):
+    r = wsplan("plan", str(DOOR), *args)
+    assert r.returncode == 2 and message in r.stderr and "Traceback" not in r.stderr
+
+
+def test_bad_scenario_file_exits_2_without_traceback(tmp_path):
+    bad = tmp_path / "bad.json"
+    bad.write_text('{"format": "wsplan-scenario/1", "name": "x"}')
+    r = wsplan("plan", str(bad), "--planner", "rrt")
+    assert r.returncode == 2 and "bad.json" in r.stderr and "Traceback" not in r.stderr
+    r = wsplan("plan", str(tmp_path / "missing.json"), "--planner", "rrt")
+    assert r.returncode == 2 and "Traceback" not in r.stderr

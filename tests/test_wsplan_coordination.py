@@ -1,0 +1,57 @@
+"""The coordination optimizer (paper Section 4.1): monotone violation, fast convergence."""
+
+import numpy as np
+import pytest
+
+import scenarios as sc
+from wsplan.coordination import CoordinationOptions, coordinate_stretches
+from wsplan.keypoints import KeypointTree
+
+
+def _chain(n):
+    robot = sc.Robot(tuple([1.0] * n), 0.2)
+    return robot, sc.PlanarChain(robot), KeypointTree.chain(robot)
+
+
+@pytest.mark.parametrize("alpha", [0.0, 0.25])
+def test_two_link_violation_decreases_monotonically(alpha):
+    robot, chain, tree = _chain(2)
+    # a half-turn-ish swing: straight lines pull both links far off their length in the middle
+    A = chain.keypoints(np.r_[0.0, 0.0, 0.0, 0.0])
+    B = chain.keypoints(np.r_[0.5, 0.3, 0.9 * np.pi, 0.0])
+    S = coordinate_stretches(A, B, tree, robot.delta, CoordinationOptions(alpha=alpha))
+    v = [S.initial_violation] + S.violations
+    assert S.initial_violation > 0.5
+    assert S.converged
+    assert all(b <= a + 1e-12 for a, b in zip(v, v[1:])), v
+    assert tree.violation(S.P).max() < 0.05 * robot.delta
+
+
+@pytest.mark.parametrize("n", [4, 6])
+def test_open_space_converges_in_fewer_than_10_iterations(n):
+    robot, chain, tree = _chain(n)
+    rng = np.random.default_rng(7)
+    iters = []
+    for _ in range(10):
+        qa = np.r_[rng.uniform(0, 5, 2), rng.uniform(-np.pi, np.pi), rng.uniform(-0.6, 0.6, n - 1)]
+        qb = np.r_[qa[:2] + rng.uniform(-3, 3, 2), qa[2] + rng.uniform(-1.5, 1.5), rng.uniform(-0.6, 0.6, n - 1)]
+        S = coordinate_stretches(chain.keypoints(qa), chain.keypoints(qb), tree, robot.delta, CoordinationOptions())
+        assert S.converged
+        iters.append(S.iterations)
+        # exact ends, link lengths within tolerance everywhere
+        assert np.allclose(S.P[0], chain.keypoints(qa)[0]) and np.allclose(S.P[-1], chain.keypoints(qb)[0])
+        assert tree.violation(S.P).max() < 0.05 * robot.delta
+    assert max(iters) < 10, iters
+
+
+def test_batched_stretches_match_single_ones():
+    robot, chain, tree = _chain(4)
+    qa = np.r_[1.0, 1.0, 0.0, 0.2, 0.2, 0.2]
+    qb = np.r_[3.0, 2.0, 1.0, -0.2, 0.1, 0.3]
+    qc = np.r_[4.0, 4.0, 2.0, 0.0, 0.0, 0.0]
+    A = chain.keypoints(np.stack([qa, qb]))
+    B = chain.keypoints(np.stack([qb, qc]))
+    S = coordinate_stretches(A, B, tree, robot.delta, CoordinationOptions())
+    S1 = coordinate_stretches(A[:1], B[:1], tree, robot.delta, CoordinationOptions())
+    assert S.stretch(0).shape == S1.stretch(0).shape
+    assert tree.violation(S.P).max() < 0.05 * robot.delta

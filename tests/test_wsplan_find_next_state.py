@@ -1,0 +1,65 @@
+"""FindNextState (Algorithm 1) on hand-made cases: exact link lengths, key points out of collision."""
+
+import numpy as np
+
+import scenarios as sc
+from wsplan.find_next_state import FNSOptions, KeypointSpace, find_next_state, intermediate_states, widen_corners
+from wsplan.keypoints import KeypointTree
+
+
+def _scenario(obstacles, start, goal, links=(0.9, 0.9, 0.9, 0.9), bounds=(0, 0, 12, 8)):
+    return sc.from_json({
+        "format": "wsplan-scenario/1", "name": "hand", "bounds": list(bounds),
+        "obstacles": [{"polygon": p} for p in obstacles],
+        "robot": {"kind": "planar_chain", "links": list(links), "width": 0.2, "base": "mobile"},
+        "start": {"base": start[:2], "angles": start[2:]}, "goal": {"base": goal[:2], "angles": goal[2:]}})
+
+
+def test_drag_through_a_door_keeps_lengths_and_clearance():
+    s = sc.load("tests/door_4r.json")
+    world = sc.World(s)
+    chain = world.chain
+    space = KeypointSpace(world, 0.01)
+    P0 = chain.keypoints(s.start)[0]
+    tree = KeypointTree.chain(s.robot).with_root(4)
+    leader = sc.disc_roadmap(s, conservative=True).shortest_path(P0[4], chain.keypoints(s.goal)[0][4])[1]
+    seq = intermediate_states(tree, P0, leader, space, FNSOptions(), 0.45)
+    assert len(seq.states) > 5
+    assert np.abs(tree.violation(seq.states)).max() < 1e-9
+    for P in seq.states[1:]:
+        assert space.free_points(P).all()
+    assert world.is_valid_batch(chain.from_keypoints(seq.states)).all()
+
+
+def test_push_out_of_an_obstacle_in_the_way():
+    # a block right where the direction rule would put key point 1: it must be rotated out of it
+    s = _scenario([[[3.0, 3.6], [3.6, 3.6], [3.6, 4.4], [3.0, 4.4]]], [4.0, 4.0, 0.0, 0.0, 0.0, 0.0],
+                  [7.0, 4.0, 0.0, 0.0, 0.0, 0.0])
+    world = sc.World(s)
+    space = KeypointSpace(world, 0.01)
+    tree = KeypointTree.chain(s.robot).with_root(0)
+    P = np.array([[2.2, 4.0], [1.3, 4.0], [0.4, 4.0], [0.4, 4.9], [0.4, 5.8]])  # kp1 behind the block
+    new, ok = find_next_state(tree, P, np.array([4.2, 4.0]), space, FNSOptions())
+    assert ok
+    assert np.allclose(new[0], [4.2, 4.0])
+    assert np.abs(tree.violation(new)).max() < 1e-12
+    depth, _ = world.keypoint_penetration(new)
+    assert np.all(depth == 0) and space.free_points(new).all()
+    assert space.free_links(new[:-1], new[1:]).all()
+
+
+def test_widen_corners_moves_bends_off_the_corner():
+    s = sc.load("tests/door_4r.json")
+    space = KeypointSpace(sc.World(s), 0.01)
+    rm = sc.disc_roadmap(s, conservative=True)
+    _, poly = rm.shortest_path(np.array([3.0, 1.0]), np.array([9.0, 1.0]))
+    assert len(poly) > 2
+    wide = widen_corners(poly, space, 0.45)
+    # still a clear path, and its bends are farther from the wall than the disc path's
+    tight = KeypointSpace(sc.World(s), -1e-9)
+    assert tight.free_points(wide).all() and tight.free_links(wide[:-1], wide[1:]).all()
+    import shapely
+    obst = shapely.union_all([shapely.Polygon(p) for p in s.obstacles])
+    d_tight = shapely.distance(obst, shapely.points(poly[1:-1])).min()
+    d_wide = shapely.distance(obst, shapely.points(wide[1:-1])).min()
+    assert d_wide > d_tight + 0.05

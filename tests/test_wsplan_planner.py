@@ -1,0 +1,56 @@
+"""The wsplan planner behind the shared interface; every path it reports as solved passes the judge."""
+
+import numpy as np
+import pytest
+
+import scenarios as sc
+from scenarios.suites import suite_names, suite_paths
+from wsplan.planner import PlannerOptions, plan
+
+
+def test_door_is_solved_and_judged():
+    s = sc.load("tests/door_4r.json")
+    res = plan(s, 10.0, 0)
+    assert res.solved and res.status == "ok", res.reason
+    assert np.array_equal(res.waypoints[0], s.start) and np.array_equal(res.waypoints[-1], s.goal)
+    assert sc.validate_path(s, res.waypoints).valid
+    st = res.stats
+    for key in ("stage_s", "intermediate_states", "optimizer_iterations", "subdivisions", "topological_paths_tried"):
+        assert key in st
+    assert set(st["stage_s"]) == {"decomposition", "topological_search", "intermediate_states", "coordination",
+                                  "checking"}
+    assert res.collision_checks > 0
+    assert sc.get_planner("wsplan") is plan
+
+
+def test_deterministic_for_any_seed():
+    s = sc.load("tests/door_4r.json")
+    a, b = plan(s, 10.0, 0), plan(s, 10.0, 5)
+    assert np.array_equal(a.waypoints, b.waypoints)
+
+
+def test_unknown_option_is_rejected():
+    with pytest.raises(ValueError, match="unknown wsplan option"):
+        PlannerOptions.from_kwargs(bogus=1)
+
+
+def test_tiny_budget_is_not_solved_silently():
+    s = sc.load("tests/door_4r.json")
+    res = plan(s, 0.0, 0)
+    assert not res.solved and res.status in ("timeout", "no_solution")
+
+
+def _suite(name):
+    if name not in suite_names():
+        return []
+    return suite_paths(name)
+
+
+@pytest.mark.parametrize("path", _suite("smoke") + _suite("quick"), ids=lambda p: p.stem)
+def test_every_solved_path_on_smoke_and_quick_passes_the_judge(path):
+    s = sc.load(path)
+    res = plan(s, 10.0, 0)
+    if res.solved:
+        assert sc.validate_path(s, res.waypoints).valid
+    else:
+        assert res.status in ("no_solution", "timeout", "invalid_path")
