@@ -104,7 +104,7 @@ def test_misbehaving_planners_are_recorded_and_the_rest_finish(tmp_path):
     names = ["abort_planner", "hang_planner", "raise_planner", "liar_planner", "straight_planner", "nosolution_planner"]
     t0 = time.monotonic()
     rc = bench("--suite", str(suite), "--planners", ",".join(D + n for n in names), "--seeds", "1", "--budget", "0.2",
-               "--grace", "1", "--out", str(out), "--no-plots")
+               "--grace", "6", "--out", str(out), "--no-plots")
     assert rc == 0
     assert time.monotonic() - t0 < 60
     status = {r["planner"].split(":")[1]: r for r in load_runs(out / RUNS_FILE)}

@@ -18,9 +18,13 @@ How it is done here, and where it departs from the paper:
   two walls that meet at a corner) and would need iterating to a fixpoint.  The price: a merged
   obstacle can be concave, and the triangles in its pockets have all three vertices on it
   (class 1); :mod:`wsplan.regions` folds those into the neighbouring region.
-* A merged obstacle's id is the smallest scenario obstacle index in it, so unmerged obstacles
-  keep the index they have in the file.  The boundary is ``-1``.  A vertex that lies on a hull
-  *and* on the box edge belongs to the hull (the obstacle is what makes the passage narrow).
+* Departure: a free part of a hull that opens onto the outside at two or more places (a channel
+  between interlocking obstacles, ``paper_zigzag_4r``) is given back to the free space; only bays
+  (one opening) stay blocked.  Blocking channels would cut the world in two.
+* Ids: a vertex keeps the index of the scenario obstacle it lies on (the lower one where two
+  touch), so a channel between two merged obstacles is a two-obstacle corridor; a vertex made by
+  the union of merged hulls gets the merged obstacle's id (its smallest scenario index).  The
+  boundary is ``-1``; a vertex on an obstacle *and* the box edge belongs to the obstacle.
 * Key points can sit inside a hull but outside the obstacle (a pocket of a concave obstacle); the
   triangulation does not cover pockets, so :meth:`Decomposition.locate` answers ``-1`` there and
   :meth:`Decomposition.locate_nearest` maps a pocket to the triangle across its mouth.
@@ -44,12 +48,12 @@ class Decomposition:
 
     bounds: tuple[float, float, float, float]
     obstacles: list[shapely.Polygon]  # the scenario's obstacles as given
-    hulls: list[shapely.Geometry]  # merged obstacle shapes (union of intersecting hulls), clipped to the box
+    hulls: list[shapely.Geometry]  # blocked shapes: union of intersecting hulls minus channels, clipped to the box
     hull_ids: np.ndarray  # (M,) id of each merged obstacle = smallest scenario index in it
     groups: list[tuple[int, ...]]  # scenario obstacle indices of each merged obstacle
     obstacle_hull: np.ndarray  # (n_obstacles,) merged obstacle (index into hulls) of each scenario obstacle
     free: shapely.Geometry  # box minus the merged hulls (Polygon or MultiPolygon)
-    pockets: list[shapely.Geometry]  # free parts of the hulls (bays of concave obstacles), non-empty ones
+    pockets: list[shapely.Geometry]  # free but blocked parts of the hulls (bays: one opening)
     vertices: np.ndarray  # (V, 2)
     triangles: np.ndarray  # (T, 3) int, counter-clockwise
     vertex_obstacle: np.ndarray  # (V,) obstacle id of each vertex, -1 = boundary
