@@ -22,26 +22,14 @@ DERIVED_DIRS = ("paths", "gallery", "ompl", "scenarios")
 
 
 def suite_paths(name_or_dir: str) -> list[Path]:
-    """Scenario files of a suite (``scenarios.suites.suite_paths`` when that module exists)."""
+    """Scenario files of a suite: a bundled suite name or any folder of scenario files."""
+    from scenarios import ScenarioError
+    from scenarios import suite_paths as shared
+
     try:
-        from scenarios.suites import suite_paths as shared
-    except ImportError:
-        shared = None
-    if shared is not None:
-        try:
-            return [Path(p) for p in shared(name_or_dir)]
-        except (KeyError, FileNotFoundError, ValueError) as exc:
-            raise UsageError(f"--suite: {exc}") from None
-    p = Path(name_or_dir)
-    bundled = ROOT / "scenarios" / "suites" / name_or_dir
-    folder = p if p.is_dir() else bundled if bundled.is_dir() else None
-    if folder is None:
-        known = sorted(d.name for d in (ROOT / "scenarios" / "suites").glob("*") if d.is_dir())
-        raise UsageError(f"--suite: {name_or_dir!r} is neither a folder nor a bundled suite (known: {', '.join(known) or 'none'})")
-    files = sorted(folder.glob("*.json"))
-    if not files:
-        raise UsageError(f"--suite: {folder} holds no *.json scenario files")
-    return files
+        return [Path(p) for p in shared(name_or_dir)]
+    except ScenarioError as exc:
+        raise UsageError(f"--suite: {exc}") from None
 
 
 def resolve_planners(spec: str) -> tuple[list[str], dict[str, str]]:

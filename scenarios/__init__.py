@@ -11,6 +11,8 @@ from .model import FORMAT, Robot, Scenario, ScenarioError, atomic_write_text, du
 from .planning import STATUSES, Planner, PlanResult, finalize, get_planner, planner_names, register
 from .robot import PlanarChain, wrap_angle
 from .world import Contact, World, segment_distances
+from .generators import GENERATORS, GeneratorError, generate
+from .suites import load_suite, suite_names, suite_paths
 
 __all__ = [
     "FORMAT", "Robot", "Scenario", "ScenarioError", "load", "loads", "save", "dumps", "from_json", "atomic_write_text",
@@ -18,4 +20,5 @@ __all__ = [
     "Verdict", "validate_path", "sweep_length", "lower_bound", "keypoint_lower_bounds", "cspace_length",
     "min_clearance", "path_metrics", "PathFile", "save_path", "load_path",
     "PlanResult", "Planner", "finalize", "get_planner", "planner_names", "register", "STATUSES",
+    "GENERATORS", "GeneratorError", "generate", "load_suite", "suite_names", "suite_paths",
 ]

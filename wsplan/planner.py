@@ -37,6 +37,7 @@ from .find_next_state import FNSOptions, KeypointSpace, intermediate_states
 from .keypoints import KeypointTree, primary_candidates
 from .reversal import ReversalOptions, reversal_states, rotation_states, turn_spot
 from .subdivision import Realizer, SubdivisionOptions
+from .trail import TrailOptions, TrailRelaxer, leg_states, motions_ok
 
 STAGES = ("decomposition", "topological_search", "intermediate_states", "coordination", "checking")
 
@@ -58,9 +59,11 @@ class PlannerOptions:
 
     primary: str = "leading"
     paths: str = "auto"
+    use_trails: bool = True
     max_topological_paths: int = 4
     max_primaries: int = 3
     record_trace: bool = False
+    trail: TrailOptions = field(default_factory=TrailOptions)
     fns: FNSOptions = field(default_factory=FNSOptions)
     coordination: CoordinationOptions = field(default_factory=CoordinationOptions)
     subdivision: SubdivisionOptions = field(default_factory=SubdivisionOptions)
@@ -69,7 +72,7 @@ class PlannerOptions:
     @classmethod
     def from_kwargs(cls, **kw: Any) -> "PlannerOptions":
         known = {f.name: f for f in fields(cls)}
-        sub_types = {"fns": FNSOptions, "coordination": CoordinationOptions, "subdivision": SubdivisionOptions,
+        sub_types = {"trail": TrailOptions, "fns": FNSOptions, "coordination": CoordinationOptions, "subdivision": SubdivisionOptions,
                      "reversal": ReversalOptions}
         args = {}
         for k, v in kw.items():
@@ -99,6 +102,7 @@ class PathSource:
         self.scenario = scenario
         self.width = scenario.robot.width
         self.mode = "roadmap"
+        self._finders: dict[float, Any] = {}
         if mode != "roadmap":
             try:
                 from .decomposition import decompose
@@ -127,10 +131,20 @@ class PathSource:
         if not any_path:  # the region graph found no sequence: still try the unrestricted disc path
             yield None
 
-    def path(self, a: np.ndarray, b: np.ndarray, corridor: list[int] | None = None) -> tuple[float, np.ndarray]:
+    def path(self, a: np.ndarray, b: np.ndarray, corridor: list[int] | None = None,
+             radius: float | None = None) -> tuple[float, np.ndarray]:
+        """Shortest disc path (clearance ``radius``, default the robot's r) a -> b in ``corridor``."""
+        r = self.width / 2 if radius is None else float(radius)
         if self.mode == "roadmap":
-            return self.roadmap.shortest_path(a, b)
-        return self.finder.path(a, b, corridor)
+            rm = self.roadmap if radius is None else disc_roadmap(self.scenario, r, conservative=True)
+            return rm.shortest_path(a, b)
+        if radius is None:
+            return self.finder.path(a, b, corridor)
+        if r not in self._finders:
+            from .disc_paths import DiscPathFinder
+
+            self._finders[r] = DiscPathFinder(self.scenario, r=r, graph=self.graph)
+        return self._finders[r].path(a, b, corridor)
 
     def free_path(self, a: np.ndarray, b: np.ndarray) -> tuple[float, np.ndarray]:
         """A disc path ignoring corridors (subdivision's via points)."""
@@ -181,8 +195,31 @@ def plan(scenario: Scenario, budget_s: float = 10.0, seed: int = 0, **options: A
 
     result = None
     reason = "no topological path"
+    if not fixed_base and opts.use_trails:
+        trails = _Trails(scenario, world, source, opts.trail)
+        realizer = Realizer(world, tree0.with_root(0), space, source.free_path, opts.coordination, opts.fns,
+                            opts.subdivision, None, timers, deadline)
+        res = _trail_solution(trails, scenario, P_start, P_goal, realizer, stats, timers, deadline)
+        if res is not None:
+            stats["intermediate_states"] = int(len(res.states))
+            stats["optimizer_iterations"] += res.iterations
+            stats["subdivisions"] += res.subdivisions
+            stats["self_collision_fixes"] += res.self_collision_fixes
+            if opts.record_trace:
+                trace["disc_paths"] = stats.get("disc_paths", [])
+                trace["intermediate_states"] = res.states.tolist()
+                trace["keypoint_paths"] = res.keypoint_paths.tolist()
+                trace["waypoints"] = res.waypoints.tolist()
+            if res.ok:
+                result = res
+                stats["solved_by"] = res.how
+            else:
+                reason = f"{res.how}: {res.reason}"
+        stats.pop("disc_paths", None)
     ctx = _Context(world, space, source, opts, tree0, pinned, leader_step, timers)
     for kind, primary, reverse in attempts:
+        if result is not None:
+            break
         if time.perf_counter() > deadline:
             reason = "time budget exhausted"
             break
@@ -368,3 +405,117 @@ def _jsonable(d: Any) -> Any:
     if isinstance(d, float) and not math.isfinite(d):
         return str(d)
     return d
+
+
+class _Trails:
+    """Trail-following legs (:mod:`wsplan.trail`) for a mobile-base chain: pools of states whose
+    motions are checked in one batch, tried leader by leader and clearance by clearance."""
+
+    def __init__(self, scenario: Scenario, world: World, source: PathSource, opts: TrailOptions):
+        import shapely
+
+        self.world, self.source, self.opts = world, source, opts
+        self.chain = world.chain
+        self.r = world.r
+        self.n = self.chain.n
+        self.step = opts.step_frac * scenario.robot.width
+        obst = shapely.union_all(world.polygons) if world.polygons else None
+        self.relaxer = TrailRelaxer(obst, scenario.bounds, opts.clear_frac * self.r, self.step)
+        self.legs = 0
+
+    def _corridor(self, a: np.ndarray, b: np.ndarray):
+        return next(iter(self.source.corridors(a, b)), None)
+
+    def legs_for(self, P_from: np.ndarray, e: int, P_to: np.ndarray | None, target: np.ndarray | None = None):
+        """Pools of one leg led by end ``e`` from P_from to P_to (or its leader to ``target``),
+        one per clearance of :attr:`TrailOptions.radii`, each ``(M, K, 2)``."""
+        tail = self.n - e
+        order = np.arange(self.n + 1)[::-1] if e == self.n else np.arange(self.n + 1)  # leader first
+        goal_pt = P_to[tail] if P_to is not None else target
+        corridor = self._corridor(P_from[e], goal_pt)
+        for k in self.opts.radii:
+            length, path = self.source.path(P_from[e], goal_pt, corridor, radius=k * self.r)
+            if not math.isfinite(length) or len(path) < 2:
+                continue
+            self.legs += 1
+            tail_pts = P_to[order[::-1]] if P_to is not None else np.zeros((0, 2))
+            body = self.relaxer.relax(P_from[order[::-1]], path, tail_pts, self.chain.lengths)
+            yield leg_states(P_from, e, body, P_to, self.step), body
+
+    def configs(self, pool: np.ndarray, q_first: np.ndarray, q_last: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        Q = self.chain.unwrap_path(self.chain.from_keypoints(pool))
+        Q[0], Q[-1] = q_first, q_last
+        return Q, motions_ok(self.world, Q)
+
+
+def _trail_solution(trails: _Trails, scenario: Scenario, P_start: np.ndarray, P_goal: np.ndarray,
+                    realizer: Realizer, stats: dict[str, Any], timers: "_Timers", deadline: float):
+    """The trail pipeline: direct legs led by either end, then a turn in place (Fig. env1); the
+    pool with the fewest invalid motions is realized (sparse coordination, bridged gaps)."""
+    n = trails.n
+    qs, qg = scenario.start, scenario.goal
+
+    def toward(e: int) -> float:  # how well end e leads: start and goal chains pointing along the way
+        nb = 1 if e == 0 else n - 1
+        way = _unit(P_goal.mean(axis=0) - P_start.mean(axis=0))
+        return float(_unit(P_start[e] - P_start[nb]) @ way + _unit(P_goal[e] - P_goal[nb]) @ way)
+
+    ends = sorted([0, n], key=toward, reverse=True)
+    best = None
+    t0 = time.perf_counter()
+    for e in ends:
+        for pool, body in trails.legs_for(P_start, e, P_goal):
+            Q, mo = trails.configs(pool, qs, qg)
+            bad = int((~mo).sum())
+            if best is None or bad < best[0]:
+                best = (bad, pool, Q, mo, f"trail:{e}", [body])
+            if not bad:
+                break
+        if best is not None and best[0] == 0:
+            break
+        if time.perf_counter() > deadline:
+            break
+    if best is None or best[0] > 0:
+        turned = _turn_pool(trails, P_start, P_goal, qs, qg, ends, deadline)
+        if turned is not None and (best is None or turned[0] < best[0]):
+            best = turned
+    timers.add("intermediate_states", t0)
+    if best is None:
+        return None
+    bad, pool, Q, mo, how, bodies = best
+    stats["trail"] = {"solved_by": how, "pool_states": int(len(pool)), "pool_bad_motions": bad,
+                      "legs": trails.legs, "relax_rounds": trails.relaxer.rounds}
+    stats["disc_paths"] = [b.tolist() for b in bodies]
+    res = realizer.run_pool(pool, Q, mo)
+    res.how = how
+    return res
+
+
+def _turn_pool(trails: _Trails, P_start, P_goal, qs, qg, ends, deadline):
+    """Lead out with one end to a spot with room, turn the chain rigidly in place by pi, lead into
+    the goal with the other end (the reversal of Fig. env1, done where there is room)."""
+    world = trails.world
+    half = 0.5 * float(trails.chain.lengths.sum())
+    radius = half + 2 * world.r
+    best = None
+    for near in (P_goal.mean(axis=0), P_start.mean(axis=0)):
+        for c in turn_spot(world, near, radius, max(2 * world.r, radius / 8))[:2]:
+            for e in ends:
+                if time.perf_counter() > deadline:
+                    return best
+                e2 = trails.n - e
+                for pool1, body1 in trails.legs_for(P_start, e, None, target=c):
+                    L = pool1[-1]
+                    rot = rotation_states(world, L, np.pi, [L.mean(axis=0), c], ReversalOptions(step_angle=0.1))
+                    if rot is None:
+                        continue
+                    for pool2, body2 in trails.legs_for(rot[-1], e2, P_goal):
+                        pool = np.concatenate([pool1, rot, pool2[1:]])
+                        Q, mo = trails.configs(pool, qs, qg)
+                        bad = int((~mo).sum())
+                        if best is None or bad < best[0]:
+                            best = (bad, pool, Q, mo, f"turn:{e}", [body1, body2])
+                        if not bad:
+                            return best
+                    break
+    return best

@@ -58,6 +58,7 @@ class _Stretch:
     Q: np.ndarray | None = None  # configurations (S+1, dof)
     bad: int | None = None  # index into Q of the first invalid sample's motion start (or state)
     bad_q: np.ndarray | None = None
+    pool: tuple[int, int] | None = None  # pool indices of A and B when the pool's motions join them
 
 
 @dataclass
@@ -101,7 +102,33 @@ class Realizer:
         qs = self._q(states)
         qs[0], qs[-1] = q_first, q_last
         stretches = [_Stretch(states[i], states[i + 1], qs[i], qs[i + 1]) for i in range(len(states) - 1)]
-        out = Realized(False, np.zeros((0, len(q_first))), np.zeros((0,) + states.shape[1:]), states)
+        return self._run(stretches, states, len(q_first))
+
+    def run_pool(self, P: np.ndarray, Q: np.ndarray, motion_ok: np.ndarray) -> Realized:
+        """Realize a pool of trail states ``P`` ``(M, K, 2)`` / ``Q`` ``(M, dof)`` (first = start, last =
+        goal) whose linear motions ``Q[i] -> Q[i+1]`` are valid where ``motion_ok[i]``.
+
+        Runs of valid motions are realized sparsely: one coordinated stretch from a run's first to
+        its last state, split at the middle pool state wherever it collides, down to single pool
+        motions (valid by construction), so the result is never worse than the pool.  A gap
+        between runs (a follower folding at a cusp of the trail) is bridged by a coordinated
+        stretch with the paper's subdivision.
+        """
+        M = len(P)
+        stretches = []
+        i = 0
+        while i < M - 1:
+            j = i + 1
+            while j < M - 1 and motion_ok[j] == motion_ok[i]:
+                j += 1
+            # a run i..j of valid motions, or a gap from a valid state i to the next run's start j
+            stretches.append(_Stretch(P[i], P[j], Q[i], Q[j], pool=(i, j) if motion_ok[i] else None))
+            i = j
+        self._pool = (P, Q)
+        return self._run(stretches, P, Q.shape[1])
+
+    def _run(self, stretches: list[_Stretch], states: np.ndarray, dof: int) -> Realized:
+        out = Realized(False, np.zeros((0, dof)), np.zeros((0,) + states.shape[1:]), states)
         while True:
             todo = [s for s in stretches if s.P is None]
             if todo:
@@ -117,6 +144,18 @@ class Realizer:
             for i, s in enumerate(stretches):
                 if s.bad is None:
                     new.append(s)
+                    continue
+                if s.pool is not None:  # split at the middle pool state, or fall back to the pool motion
+                    a, b = s.pool
+                    Pp, Qp = self._pool
+                    if b - a == 1:
+                        s.P, s.Q, s.bad, s.bad_q = np.stack([s.A, s.B]), np.stack([s.qA, s.qB]), None, None
+                        new.append(s)
+                        continue
+                    m = (a + b) // 2
+                    new.append(_Stretch(s.A, Pp[m], s.qA, Qp[m], s.depth, pool=(a, m)))
+                    new.append(_Stretch(Pp[m], s.B, Qp[m], s.qB, s.depth, pool=(m, b)))
+                    out.subdivisions += 1
                     continue
                 if s.depth >= self.sub.max_depth or out.subdivisions >= self.sub.max_subdivisions:
                     out.reason = (f"stretch {i} still collides after {s.depth} nested subdivisions "

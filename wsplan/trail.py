@@ -37,10 +37,12 @@ class TrailOptions:
         largest first; the first leg whose states and motions are valid is used.
     step_frac: leader advance between consecutive trail states, as a fraction of the robot width
         (the pool of states the subdivision draws from; the motions between them are checked).
+    clear_frac: clearance (multiple of r) the trail relaxation asks of every follower chord.
     """
 
     radii: tuple[float, ...] = (2.0, 1.6, 1.3, 1.0)
     step_frac: float = 0.5
+    clear_frac: float = 1.3
 
 
 def clean_polyline(T: np.ndarray, eps: float = 1e-12) -> np.ndarray:
@@ -129,3 +131,123 @@ def leg_states(P_from: np.ndarray, leader: int, path: np.ndarray, P_to: np.ndarr
     if P_to is not None:
         out[-1] = P_to
     return out
+
+
+def resample(T: np.ndarray, h: float) -> np.ndarray:
+    """Polyline T resampled at (about) spacing h, both ends kept."""
+    c = arclength(T)
+    n = max(1, int(np.ceil(c[-1] / h)))
+    return point_at(T, c, np.linspace(0.0, c[-1], n + 1))
+
+
+class TrailRelaxer:
+    """Bends the leader's path so that the chords the followers occupy keep clear of obstacles.
+
+    A follower link is the chord between two trail points at link-length distance; where the
+    trail bends, the chord cuts the inside of the bend by its sagitta.  A disc path bends at its
+    clearance right at the corner it goes round (a door's jamb, a channel's inner wall), so the
+    link behind the leader hits that corner.  Each round, for every trail point i, the chord from
+    the point just behind at each link length is measured against the obstacles and walls; a
+    chord closer than ``clear`` moves the trail points it spans away from the obstacle (along the
+    chord's outward normal) by the shortfall, averaged over the chords covering a point; trail
+    points closer than ``clear`` are then pushed out, and the moved part is resampled.  It stops
+    when every chord is clear (or after ``iters`` rounds).  The effect, measured on the doors: the
+    trail lines up with the passage's axis a link length before it enters.
+    """
+
+    def __init__(self, obstacles, bounds, clear: float, h: float, iters: int = 30):
+        import shapely
+
+        self.sh = shapely
+        xmin, ymin, xmax, ymax = (float(v) for v in bounds)
+        # obstacle boundaries (and the walls) give nearest points with a direction even for a point
+        # inside an obstacle; ``solid`` tells inside from outside
+        parts = [shapely.box(xmin, ymin, xmax, ymax).exterior]
+        self.solid = None
+        if obstacles is not None and not obstacles.is_empty:
+            parts += list(shapely.get_parts(shapely.boundary(obstacles)))
+            self.solid = obstacles
+            shapely.prepare(self.solid)
+        self.tree = shapely.STRtree(parts)
+        self.parts = np.asarray(parts, dtype=object)
+        self.clear, self.h, self.iters = float(clear), float(h), int(iters)
+        self.rounds = 0
+
+    def _closest(self, geoms) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Distance to the nearest obstacle or wall, and the nearest points (on geom, on obstacle)."""
+        sh = self.sh
+        idx = self.tree.query_nearest(geoms, all_matches=False)  # (2, m): geom index, part index
+        order = np.argsort(idx[0])
+        gi, pi = idx[0][order], idx[1][order]
+        d = sh.distance(geoms[gi], self.parts[pi])
+        lines = sh.shortest_line(geoms[gi], self.parts[pi])
+        xy = sh.get_coordinates(lines).reshape(-1, 2, 2)
+        return d, xy[:, 0], xy[:, 1]
+
+    def relax(self, head: np.ndarray, body: np.ndarray, tail: np.ndarray, lengths: np.ndarray) -> np.ndarray:
+        """The body (the leader's path; its two ends stay) bent until every chord is clear."""
+        sh = self.sh
+        B = resample(body, self.h)
+        lens = np.unique(np.round(np.asarray(lengths, dtype=float), 12))
+        for self.rounds in range(1, self.iters + 1):
+            T = np.vstack([head[:-1], B, tail[1:]]) if len(tail) else np.vstack([head[:-1], B])
+            nh = len(head) - 1
+            c = arclength(T)
+            lead = np.arange(nh + 1, len(T))
+            move = np.zeros_like(B)
+            weight = np.zeros(len(B))
+            for l in lens:
+                sj = behind(T, c, T[lead], c[lead], float(l))
+                pj = point_at(T, c, sj)
+                chords = sh.linestrings(np.stack([pj, T[lead]], axis=1))
+                d, on_chord, on_obst = self._closest(chords)
+                bad = np.flatnonzero(d < self.clear)
+                if not len(bad):
+                    continue
+                n = on_chord[bad] - on_obst[bad]
+                nn = np.linalg.norm(n, axis=1)
+                # a chord through an obstacle has no nearest-point direction: push towards the trail's bend
+                mid = point_at(T, c, 0.5 * (sj[bad] + c[lead[bad]]))
+                alt = mid - 0.5 * (pj[bad] + T[lead[bad]])
+                n = np.where(nn[:, None] > 1e-9, n / np.maximum(nn, 1e-12)[:, None],
+                             alt / np.maximum(np.linalg.norm(alt, axis=1), 1e-12)[:, None])
+                short = (self.clear - d[bad])[:, None] * n
+                # body points spanned by each bad chord (body index = trail index - nh)
+                lo = np.maximum(np.searchsorted(c, sj[bad], side="left") - nh, 1)
+                hi = np.minimum(lead[bad] - nh, len(B) - 2)
+                ok = lo <= hi
+                lo, hi, short = lo[ok], hi[ok], short[ok]
+                # interval sums by difference arrays: + at lo, - after hi, then cumulative sums
+                dm = np.zeros((len(B) + 1, 2))
+                dw = np.zeros(len(B) + 1)
+                np.add.at(dm, lo, short)
+                np.add.at(dm, hi + 1, -short)
+                np.add.at(dw, lo, 1.0)
+                np.add.at(dw, hi + 1, -1.0)
+                move += np.cumsum(dm, axis=0)[:-1]
+                weight += np.cumsum(dw)[:-1]
+            if not weight.any():
+                break
+            inner = weight > 0
+            B = B.copy()
+            B[inner] += move[inner] / weight[inner, None]
+            # points pushed into an obstacle or the clearance band go back out
+            pts = sh.points(B[1:-1])
+            d, on_pt, on_obst = self._closest(pts)
+            inside = sh.contains(self.solid, pts) if self.solid is not None else np.zeros(len(pts), bool)
+            near = np.flatnonzero((d < self.clear) | inside)
+            if len(near):
+                n = (on_pt[near] - on_obst[near]) * np.where(inside[near], -1.0, 1.0)[:, None]
+                nn = np.maximum(np.linalg.norm(n, axis=1), 1e-12)[:, None]
+                B[1 + near] = on_obst[near] + self.clear * n / nn
+            B = resample(B, self.h)
+        return B
+
+
+def motions_ok(world, Q: np.ndarray) -> np.ndarray:
+    """Validity of each linear motion ``Q[i] -> Q[i+1]`` at the judge's resolution (one batch)."""
+    chain = world.chain
+    counts = chain.steps_for(Q[:-1], Q[1:])
+    ok = world.is_valid_batch(chain.densify(Q))
+    starts = np.cumsum(counts) - counts
+    return np.minimum.reduceat(ok.astype(np.int8), starts).astype(bool) & ok[starts + counts]
