@@ -16,7 +16,7 @@ test: $(STAMP)
 	OPENBLAS_NUM_THREADS=1 OMP_NUM_THREADS=1 MPLBACKEND=Agg $(PY) -m pytest -q
 
 bench: $(STAMP)
-	MPLBACKEND=Agg $(VENV)/bin/wsplan bench --suite quick --out results/quick
+	MPLBACKEND=Agg $(VENV)/bin/wsplan bench --suite quick --seeds 2 --budget 1 --grace 3 --out results/quick
 
 clean:
 	rm -rf $(VENV) build *.egg-info

@@ -11,7 +11,9 @@ judge's verdict, so a path ``validate_path`` rejects is reported as ``invalid_pa
 
 from __future__ import annotations
 
+import functools
 import importlib
+import json
 from dataclasses import dataclass, field
 from importlib.metadata import entry_points
 from typing import Any, Protocol
@@ -82,8 +84,29 @@ def planner_names() -> list[str]:
     return sorted(names)
 
 
+def _option_value(text: str) -> Any:
+    try:
+        return json.loads(text)
+    except json.JSONDecodeError:
+        return text
+
+
 def get_planner(name: str) -> Planner:
-    """Look a planner up by registered name, or load ``module:function``.  KeyError if unknown."""
+    """Look a planner up by registered name, or load ``module:function``.  KeyError if unknown.
+
+    A *variant* fixes options in the name: ``"prm+max_samples=4000"`` is ``prm`` called with
+    ``max_samples=4000`` (values parsed as JSON when they can be), so a benchmark can run and
+    label several settings of one planner side by side.
+    """
+    base, *settings = name.split("+")
+    if settings:
+        options = {}
+        for item in settings:
+            key, sep, value = item.partition("=")
+            if not sep or not key:
+                raise KeyError(f"planner variant {name!r}: expected NAME+key=value[+key=value...]")
+            options[key] = _option_value(value)
+        return functools.partial(get_planner(base), **options)
     if name in _EXTRA:
         return _EXTRA[name]
     for ep in entry_points(group="wsplan.planners"):

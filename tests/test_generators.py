@@ -119,7 +119,7 @@ def test_bad_parameters_are_reported():
 def test_bundled_suites_load_with_expected_content():
     assert {"smoke", "quick", "paper"} <= set(suite_names())
     sizes = {name: len(suite_paths(name)) for name in ("smoke", "quick", "paper")}
-    assert sizes["smoke"] == 3 and 8 <= sizes["quick"] <= 12 and 7 <= sizes["paper"] <= 10
+    assert sizes["smoke"] == 3 and 8 <= sizes["quick"] <= 12 and 5 <= sizes["paper"] <= 10
     for name in suite_names():
         for path, s in zip(suite_paths(name), load_suite(name)):
             assert path.stem == s.name

@@ -54,3 +54,16 @@ def test_every_solved_path_on_smoke_and_quick_passes_the_judge(path):
         assert sc.validate_path(s, res.waypoints).valid
     else:
         assert res.status in ("no_solution", "timeout", "invalid_path")
+
+
+def _narrow(name):
+    return [p for p in _suite(name) if "narrow_passage" in sc.load(p).tags]
+
+
+@pytest.mark.parametrize("path", _narrow("quick"), ids=lambda p: p.stem)
+def test_narrow_passages_of_quick_are_solved(path):
+    s = sc.load(path)
+    res = plan(s, 10.0, 0)
+    assert res.solved and res.status == "ok", res.reason
+    assert np.array_equal(res.waypoints[0], s.start) and np.array_equal(res.waypoints[-1], s.goal)
+    assert sc.validate_path(s, res.waypoints).valid

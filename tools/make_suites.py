@@ -42,14 +42,13 @@ SUITES: list[tuple[str, str, str, int, dict]] = [
     ("quick", "quick_corridor_4r", "corridor", 19, dict(W4)),
     ("quick", "quick_zigzag_4r", "zigzag", 20, dict(W4)),
     # paper: the paper's experiment -- random polygon worlds and narrow passages for a 4R arm
-    # with a moving base, the Fig. env1-like corridor with a reversal, plus 6R
+    # with a moving base, the Fig. env1-like corridor with a reversal, plus 6R.  Sized for the
+    # reproduction run (20 seeds, 10 s / 30 s budgets, 5 planners) to take about 80 minutes on
+    # 2 cores: failing sampling runs spend their whole 30 s in each narrow passage, so there are
+    # three of those.  The zigzag and narrow random worlds are in `quick`.
     ("paper", "paper_rp_4r_1", "random_polygons", 101, dict(W4, size=(14.0, 14.0), count=16, gap=0.6)),
     ("paper", "paper_rp_4r_2", "random_polygons", 102, dict(W4, size=(14.0, 14.0), count=18, gap=0.6)),
-    ("paper", "paper_rp_4r_3", "random_polygons", 103, dict(W4, size=(14.0, 14.0), count=20, gap=0.5,
-                                                             radius=(0.5, 1.3))),
-    ("paper", "paper_rp_narrow_4r", "random_polygons", 104, dict(W4, size=(14.0, 14.0), count=18, gap=0.45)),
     ("paper", "paper_door_4r", "door", 105, dict(W4)),
-    ("paper", "paper_zigzag_4r", "zigzag", 106, dict(W4)),
     ("paper", "paper_env1_4r", "corridor", 107, dict(W4, clutter=3, tags=["env1"])),
     ("paper", "paper_rp_6r", "random_polygons", 108, dict(W6, size=(14.0, 14.0), count=14, gap=0.6)),
     ("paper", "paper_corridor_6r", "corridor", 109, dict(W6)),

@@ -19,7 +19,7 @@ How it is done here, and where it departs from the paper:
   obstacle can be concave, and the triangles in its pockets have all three vertices on it
   (class 1); :mod:`wsplan.regions` folds those into the neighbouring region.
 * Departure: a free part of a hull that opens onto the outside at two or more places (a channel
-  between interlocking obstacles, ``paper_zigzag_4r``) is given back to the free space; only bays
+  between interlocking obstacles, ``quick_zigzag_4r``) is given back to the free space; only bays
   (one opening) stay blocked.  Blocking channels would cut the world in two.
 * Ids: a vertex keeps the index of the scenario obstacle it lies on (the lower one where two
   touch), so a channel between two merged obstacles is a two-obstacle corridor; a vertex made by

@@ -186,13 +186,6 @@ def plan(scenario: Scenario, budget_s: float = 10.0, seed: int = 0, **options: A
     timers.add("decomposition", t0)
     stats["path_source"] = source.mode
 
-    t0 = time.perf_counter()
-    ends = sorted({int(e) for e in tree0.ends()} | {tree0.most_neighbours()})
-    plain = {k: source.path(P_start[k], P_goal[k])[1] for k in ends}
-    attempts = _attempts(tree0, P_start, P_goal, opts, plain, fixed_base)
-    stats["attempts"] = [f"{kind}:{e}{':reversed' if rev else ''}" for kind, e, rev in attempts]
-    timers.add("topological_search", t0)
-
     result = None
     reason = "no topological path"
     if not fixed_base and opts.use_trails:
@@ -216,6 +209,14 @@ def plan(scenario: Scenario, budget_s: float = 10.0, seed: int = 0, **options: A
             else:
                 reason = f"{res.how}: {res.reason}"
         stats.pop("disc_paths", None)
+    attempts = []
+    if result is None:  # the FindNextState pipeline: fixed bases, and what the trails did not solve
+        t0 = time.perf_counter()
+        ends = sorted({int(e) for e in tree0.ends()} | {tree0.most_neighbours()})
+        plain = {k: source.path(P_start[k], P_goal[k])[1] for k in ends}
+        attempts = _attempts(tree0, P_start, P_goal, opts, plain, fixed_base)
+        stats["attempts"] = [f"{kind}:{e}{':reversed' if rev else ''}" for kind, e, rev in attempts]
+        timers.add("topological_search", t0)
     ctx = _Context(world, space, source, opts, tree0, pinned, leader_step, timers)
     for kind, primary, reverse in attempts:
         if result is not None:
@@ -420,8 +421,18 @@ class _Trails:
         self.n = self.chain.n
         self.step = opts.step_frac * scenario.robot.width
         obst = shapely.union_all(world.polygons) if world.polygons else None
-        self.relaxer = TrailRelaxer(obst, scenario.bounds, opts.clear_frac * self.r, self.step)
+        self.relaxer = TrailRelaxer(obst, scenario.bounds, opts.clear_frac * self.r, self.step, opts.relax_rounds)
         self.legs = 0
+
+    def clearance(self, pts: np.ndarray) -> np.ndarray:
+        """Distance of points to the nearest obstacle or wall."""
+        import shapely
+
+        xmin, ymin, xmax, ymax = self.world.bounds
+        d = np.minimum.reduce([pts[:, 0] - xmin, xmax - pts[:, 0], pts[:, 1] - ymin, ymax - pts[:, 1]])
+        if self.world.polygons:
+            d = np.minimum(d, shapely.distance(self.relaxer.solid, shapely.points(pts)))
+        return d
 
     def _corridor(self, a: np.ndarray, b: np.ndarray):
         return next(iter(self.source.corridors(a, b)), None)
@@ -442,9 +453,15 @@ class _Trails:
             body = self.relaxer.relax(P_from[order[::-1]], path, tail_pts, self.chain.lengths)
             yield leg_states(P_from, e, body, P_to, self.step), body
 
-    def configs(self, pool: np.ndarray, q_first: np.ndarray, q_last: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def configs(self, pool: np.ndarray, q_first: np.ndarray | None = None,
+                q_last: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """Configurations of a pool (ends replaced by the exact ones when given) and the validity
+        of each motion between consecutive ones."""
         Q = self.chain.unwrap_path(self.chain.from_keypoints(pool))
-        Q[0], Q[-1] = q_first, q_last
+        if q_first is not None:
+            Q[0] = q_first
+        if q_last is not None:
+            Q[-1] = q_last
         return Q, motions_ok(self.world, Q)
 
 
@@ -455,14 +472,30 @@ def _trail_solution(trails: _Trails, scenario: Scenario, P_start: np.ndarray, P_
     n = trails.n
     qs, qg = scenario.start, scenario.goal
 
-    def toward(e: int) -> float:  # how well end e leads: start and goal chains pointing along the way
-        nb = 1 if e == 0 else n - 1
-        way = _unit(P_goal.mean(axis=0) - P_start.mean(axis=0))
-        return float(_unit(P_start[e] - P_start[nb]) @ way + _unit(P_goal[e] - P_goal[nb]) @ way)
+    def lead(e: int) -> tuple[float, bool]:
+        """How well end e leads: the smaller cosine where the leader's disc path leaves the start
+        chain and where it joins the goal chain (a smooth trail near 1, a cusp near -1), and
+        whether a cusp lies in a narrow place (clearance < 3 r), where no bridge can fold the chain."""
+        nb, tail = (1, n) if e == 0 else (n - 1, 0)
+        length, p = trails.source.path(P_start[e], P_goal[tail], trails._corridor(P_start[e], P_goal[tail]))
+        if not math.isfinite(length) or len(p) < 2:
+            return -2.0, True
+        goal_dir = P_goal[tail + (1 if tail == 0 else -1)] - P_goal[tail]
+        cos = np.array([_unit(P_start[e] - P_start[nb]) @ _unit(p[1] - p[0]), _unit(p[-1] - p[-2]) @ _unit(goal_dir)])
+        cusp = cos < trails.opts.turn_below
+        narrow = trails.clearance(np.stack([P_start[e], P_goal[tail]])) < 3 * trails.r
+        return float(cos.min()), bool((cusp & narrow).any())
 
-    ends = sorted([0, n], key=toward, reverse=True)
-    best = None
     t0 = time.perf_counter()
+    score = {e: lead(e) for e in (0, n)}
+    ends = sorted(score, key=lambda e: score[e][0], reverse=True)
+    turn_first = all(score[e][1] for e in ends)
+    best = None
+    if turn_first:
+        best = _turn_pool(trails, P_start, P_goal, qs, qg, ends, deadline)
+        if best is not None and best[0] == 0:
+            timers.add("intermediate_states", t0)
+            return _realize(best, realizer, stats, trails)
     for e in ends:
         for pool, body in trails.legs_for(P_start, e, P_goal):
             Q, mo = trails.configs(pool, qs, qg)
@@ -475,16 +508,24 @@ def _trail_solution(trails: _Trails, scenario: Scenario, P_start: np.ndarray, P_
             break
         if time.perf_counter() > deadline:
             break
-    if best is None or best[0] > 0:
-        turned = _turn_pool(trails, P_start, P_goal, qs, qg, ends, deadline)
-        if turned is not None and (best is None or turned[0] < best[0]):
-            best = turned
     timers.add("intermediate_states", t0)
-    if best is None:
-        return None
+    res = _realize(best, realizer, stats, trails) if best is not None else None
+    if res is not None and res.ok:
+        return res
+    if turn_first:
+        return res  # the turn was tried first
+    t0 = time.perf_counter()
+    turned = _turn_pool(trails, P_start, P_goal, qs, qg, ends, deadline)
+    timers.add("intermediate_states", t0)
+    if turned is None:
+        return res
+    return _realize(turned, realizer, stats, trails)
+
+
+def _realize(best, realizer: Realizer, stats: dict[str, Any], trails: _Trails):
     bad, pool, Q, mo, how, bodies = best
     stats["trail"] = {"solved_by": how, "pool_states": int(len(pool)), "pool_bad_motions": bad,
-                      "legs": trails.legs, "relax_rounds": trails.relaxer.rounds}
+                      "legs": trails.legs}
     stats["disc_paths"] = [b.tolist() for b in bodies]
     res = realizer.run_pool(pool, Q, mo)
     res.how = how

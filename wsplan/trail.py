@@ -38,11 +38,17 @@ class TrailOptions:
     step_frac: leader advance between consecutive trail states, as a fraction of the robot width
         (the pool of states the subdivision draws from; the motions between them are checked).
     clear_frac: clearance (multiple of r) the trail relaxation asks of every follower chord.
+    relax_rounds: most rounds of :class:`TrailRelaxer` per leg.
+    turn_below: a cosine below this where the leader's path leaves the start chain or joins the
+        goal chain is a cusp; when both ends have a cusp in a narrow place (a dead-end corridor),
+        the turn in place is tried before the direct legs.
     """
 
     radii: tuple[float, ...] = (2.0, 1.6, 1.3, 1.0)
-    step_frac: float = 0.5
+    step_frac: float = 1.0
     clear_frac: float = 1.3
+    relax_rounds: int = 8
+    turn_below: float = -0.3
 
 
 def clean_polyline(T: np.ndarray, eps: float = 1e-12) -> np.ndarray:

@@ -1,0 +1,32 @@
+"""The planner registry: names from entry points, module:function names, and option variants."""
+
+import functools
+
+import pytest
+
+import scenarios
+from scenarios import get_planner, planner_names
+
+
+def test_registered_planners_are_listed_and_load():
+    names = planner_names()
+    for name in ("wsplan", "prm", "prmstar", "rrt", "rrtconnect", "rrtstar", "bitstar"):
+        assert name in names
+        assert callable(get_planner(name))
+
+
+def test_module_function_names_load():
+    assert get_planner("scenarios.planning:finalize") is scenarios.finalize
+
+
+def test_variant_fixes_options_and_parses_json_values():
+    p = get_planner("prm+max_samples=4000+simplify=false+note=abc")
+    assert isinstance(p, functools.partial)
+    assert p.func is get_planner("prm")
+    assert p.keywords == {"max_samples": 4000, "simplify": False, "note": "abc"}
+
+
+@pytest.mark.parametrize("name", ["nosuch", "prm+max_samples", "prm+=3", "nosuch+a=1", "no.such.module:fn"])
+def test_unknown_or_malformed_names_raise_keyerror(name):
+    with pytest.raises(KeyError):
+        get_planner(name)
