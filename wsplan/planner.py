@@ -199,7 +199,7 @@ def plan(scenario: Scenario, budget_s: float = 10.0, seed: int = 0, **options: A
             stats["subdivisions"] += res.subdivisions
             stats["self_collision_fixes"] += res.self_collision_fixes
             if opts.record_trace:
-                trace["disc_paths"] = stats.get("disc_paths", [])
+                trace["disc_paths"] = res.disc_paths
                 trace["intermediate_states"] = res.states.tolist()
                 trace["keypoint_paths"] = res.keypoint_paths.tolist()
                 trace["waypoints"] = res.waypoints.tolist()
@@ -208,7 +208,6 @@ def plan(scenario: Scenario, budget_s: float = 10.0, seed: int = 0, **options: A
                 stats["solved_by"] = res.how
             else:
                 reason = f"{res.how}: {res.reason}"
-        stats.pop("disc_paths", None)
     attempts = []
     if result is None:  # the FindNextState pipeline: fixed bases, and what the trails did not solve
         t0 = time.perf_counter()
@@ -437,21 +436,44 @@ class _Trails:
     def _corridor(self, a: np.ndarray, b: np.ndarray):
         return next(iter(self.source.corridors(a, b)), None)
 
-    def legs_for(self, P_from: np.ndarray, e: int, P_to: np.ndarray | None, target: np.ndarray | None = None):
+    def legs_for(self, P_from: np.ndarray, e: int, P_to: np.ndarray | None, target: np.ndarray | None = None,
+                 from_chain: bool = True, into_chain: bool = True):
         """Pools of one leg led by end ``e`` from P_from to P_to (or its leader to ``target``),
-        one per clearance of :attr:`TrailOptions.radii`, each ``(M, K, 2)``."""
+        one per clearance of :attr:`TrailOptions.radii`, each ``(M, K, 2)`` and starting with
+        P_from, ending with P_to when given (see :func:`wsplan.trail.leg_states` for the modes).
+        Where a mode leaves a cusp out, the first / last motion is left to the bridge."""
         tail = self.n - e
         order = np.arange(self.n + 1)[::-1] if e == self.n else np.arange(self.n + 1)  # leader first
-        goal_pt = P_to[tail] if P_to is not None else target
+        into_chain = into_chain and P_to is not None
+        goal_pt = (P_to[tail] if into_chain else P_to[e]) if P_to is not None else target
         corridor = self._corridor(P_from[e], goal_pt)
         for k in self.opts.radii:
             length, path = self.source.path(P_from[e], goal_pt, corridor, radius=k * self.r)
             if not math.isfinite(length) or len(path) < 2:
                 continue
             self.legs += 1
-            tail_pts = P_to[order[::-1]] if P_to is not None else np.zeros((0, 2))
-            body = self.relaxer.relax(P_from[order[::-1]], path, tail_pts, self.chain.lengths)
-            yield leg_states(P_from, e, body, P_to, self.step), body
+            head = P_from[order[::-1]] if from_chain else path[:1]
+            tail_pts = P_to[order[::-1]] if into_chain else np.zeros((0, 2))
+            body = self.relaxer.relax(head, path, tail_pts, self.chain.lengths)
+            pool = leg_states(P_from, e, body, P_to, self.step, from_chain, into_chain)
+            if not from_chain:
+                pool = np.concatenate([P_from[None], pool])
+            if P_to is not None and not into_chain:
+                pool = np.concatenate([pool, P_to[None]])
+            yield pool, body
+
+    def sweep(self, W: np.ndarray) -> float:
+        """The paper's objective: summed key-point path length along the dense path."""
+        P = self.chain.keypoints(self.chain.densify(W))
+        return float(np.linalg.norm(np.diff(P, axis=0), axis=2).sum())
+
+    def candidate(self, pool: np.ndarray, q_first: np.ndarray, q_last: np.ndarray, how: str, bodies: list) -> tuple:
+        """(invalid motions, pool, Q, motion validity, how, disc paths, estimated sweep): the sweep
+        of the pool's key points, motions to be bridged counted pi/2 times (a swing, not a chord)."""
+        Q, mo = self.configs(pool, q_first, q_last)
+        step = np.linalg.norm(np.diff(pool, axis=0), axis=2).sum(axis=1)
+        cost = float(step[mo].sum() + 0.5 * np.pi * step[~mo].sum())
+        return (int((~mo).sum()), pool, Q, mo, how, bodies, cost)
 
     def configs(self, pool: np.ndarray, q_first: np.ndarray | None = None,
                 q_last: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
@@ -472,63 +494,60 @@ def _trail_solution(trails: _Trails, scenario: Scenario, P_start: np.ndarray, P_
     n = trails.n
     qs, qg = scenario.start, scenario.goal
 
-    def lead(e: int) -> tuple[float, bool]:
-        """How well end e leads: the smaller cosine where the leader's disc path leaves the start
-        chain and where it joins the goal chain (a smooth trail near 1, a cusp near -1), and
-        whether a cusp lies in a narrow place (clearance < 3 r), where no bridge can fold the chain."""
+    def lead(e: int) -> tuple[np.ndarray, bool]:
+        """How well end e leads: the cosines where the leader's disc path leaves the start chain
+        and where it joins the goal chain (a smooth trail near 1, a cusp near -1), and whether a
+        cusp lies in a narrow place (clearance < 3 r), where no bridge can turn the chain."""
         nb, tail = (1, n) if e == 0 else (n - 1, 0)
         length, p = trails.source.path(P_start[e], P_goal[tail], trails._corridor(P_start[e], P_goal[tail]))
         if not math.isfinite(length) or len(p) < 2:
-            return -2.0, True
+            return np.array([-2.0, -2.0]), True
         goal_dir = P_goal[tail + (1 if tail == 0 else -1)] - P_goal[tail]
         cos = np.array([_unit(P_start[e] - P_start[nb]) @ _unit(p[1] - p[0]), _unit(p[-1] - p[-2]) @ _unit(goal_dir)])
         cusp = cos < trails.opts.turn_below
         narrow = trails.clearance(np.stack([P_start[e], P_goal[tail]])) < 3 * trails.r
-        return float(cos.min()), bool((cusp & narrow).any())
+        return cos, bool((cusp & narrow).any())
 
     t0 = time.perf_counter()
     score = {e: lead(e) for e in (0, n)}
-    ends = sorted(score, key=lambda e: score[e][0], reverse=True)
-    turn_first = all(score[e][1] for e in ends)
-    best = None
+    turn_first = all(score[e][1] for e in score)
+    cands: list[tuple] = []
     if turn_first:
-        best = _turn_pool(trails, P_start, P_goal, qs, qg, ends, deadline)
-        if best is not None and best[0] == 0:
-            timers.add("intermediate_states", t0)
-            return _realize(best, realizer, stats, trails)
-    for e in ends:
-        for pool, body in trails.legs_for(P_start, e, P_goal):
-            Q, mo = trails.configs(pool, qs, qg)
-            bad = int((~mo).sum())
-            if best is None or bad < best[0]:
-                best = (bad, pool, Q, mo, f"trail:{e}", [body])
-            if not bad:
-                break
-        if best is not None and best[0] == 0:
-            break
+        cands += _turn_pool(trails, P_start, P_goal, qs, qg, sorted(score), deadline)
+    if not any(c[0] == 0 for c in cands):
+        for e in (0, n):  # each end's first clearance whose pool is valid throughout (else its best)
+            smooth = score[e][0] >= trails.opts.turn_below
+            mine = []
+            for pool, body in trails.legs_for(P_start, e, P_goal, bool(smooth[0]), bool(smooth[1])):
+                mine.append(trails.candidate(pool, qs, qg, f"trail:{e}", [body]))
+                if mine[-1][0] == 0:
+                    break
+            if mine:
+                cands.append(min(mine, key=lambda c: c[0]))
+    if not turn_first and not any(c[0] == 0 for c in cands) and time.perf_counter() < deadline:
+        cands += _turn_pool(trails, P_start, P_goal, qs, qg, sorted(score), deadline)
+    timers.add("intermediate_states", t0)
+    # realize the two cheapest by estimate (the estimate misjudges bridges) and keep the shorter
+    res, best_len = None, math.inf
+    for cand in sorted(cands, key=lambda c: c[-1])[: trails.opts.realize]:
+        r = _realize(cand, realizer, stats, trails)
+        length = trails.sweep(r.waypoints) if r.ok else math.inf
+        if res is None or length < best_len:
+            res, best_len, kept = r, length, dict(stats["trail"])
         if time.perf_counter() > deadline:
             break
-    timers.add("intermediate_states", t0)
-    res = _realize(best, realizer, stats, trails) if best is not None else None
-    if res is not None and res.ok:
-        return res
-    if turn_first:
-        return res  # the turn was tried first
-    t0 = time.perf_counter()
-    turned = _turn_pool(trails, P_start, P_goal, qs, qg, ends, deadline)
-    timers.add("intermediate_states", t0)
-    if turned is None:
-        return res
-    return _realize(turned, realizer, stats, trails)
+    if res is not None:
+        stats["trail"] = kept
+    return res
 
 
 def _realize(best, realizer: Realizer, stats: dict[str, Any], trails: _Trails):
-    bad, pool, Q, mo, how, bodies = best
+    bad, pool, Q, mo, how, bodies, _ = best
     stats["trail"] = {"solved_by": how, "pool_states": int(len(pool)), "pool_bad_motions": bad,
                       "legs": trails.legs}
-    stats["disc_paths"] = [b.tolist() for b in bodies]
     res = realizer.run_pool(pool, Q, mo)
     res.how = how
+    res.disc_paths = [b.tolist() for b in bodies]
     return res
 
 
@@ -538,12 +557,12 @@ def _turn_pool(trails: _Trails, P_start, P_goal, qs, qg, ends, deadline):
     world = trails.world
     half = 0.5 * float(trails.chain.lengths.sum())
     radius = half + 2 * world.r
-    best = None
+    out: list[tuple] = []
     for near in (P_goal.mean(axis=0), P_start.mean(axis=0)):
         for c in turn_spot(world, near, radius, max(2 * world.r, radius / 8))[:2]:
             for e in ends:
                 if time.perf_counter() > deadline:
-                    return best
+                    return out
                 e2 = trails.n - e
                 for pool1, body1 in trails.legs_for(P_start, e, None, target=c):
                     L = pool1[-1]
@@ -552,11 +571,8 @@ def _turn_pool(trails: _Trails, P_start, P_goal, qs, qg, ends, deadline):
                         continue
                     for pool2, body2 in trails.legs_for(rot[-1], e2, P_goal):
                         pool = np.concatenate([pool1, rot, pool2[1:]])
-                        Q, mo = trails.configs(pool, qs, qg)
-                        bad = int((~mo).sum())
-                        if best is None or bad < best[0]:
-                            best = (bad, pool, Q, mo, f"turn:{e}", [body1, body2])
-                        if not bad:
-                            return best
+                        out.append(trails.candidate(pool, qs, qg, f"turn:{e}", [body1, body2]))
+                        if not out[-1][0]:
+                            return out
                     break
-    return best
+    return out

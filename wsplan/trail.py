@@ -42,6 +42,7 @@ class TrailOptions:
     turn_below: a cosine below this where the leader's path leaves the start chain or joins the
         goal chain is a cusp; when both ends have a cusp in a narrow place (a dead-end corridor),
         the turn in place is tried before the direct legs.
+    realize: candidate pools realized (cheapest estimated sweep first); the shortest result wins.
     """
 
     radii: tuple[float, ...] = (2.0, 1.6, 1.3, 1.0)
@@ -49,6 +50,7 @@ class TrailOptions:
     clear_frac: float = 1.3
     relax_rounds: int = 8
     turn_below: float = -0.3
+    realize: int = 2
 
 
 def clean_polyline(T: np.ndarray, eps: float = 1e-12) -> np.ndarray:
@@ -112,29 +114,39 @@ def follow(T: np.ndarray, lengths: np.ndarray, s_leader: np.ndarray) -> np.ndarr
 
 
 def leg_states(P_from: np.ndarray, leader: int, path: np.ndarray, P_to: np.ndarray | None,
-               step: float) -> np.ndarray:
+               step: float, from_chain: bool = True, into_chain: bool = True) -> np.ndarray:
     """Trail states of one leg of a chain (key points ``(K, 2)``, ``leader`` one of its ends).
 
-    ``path``: the leader's disc path from ``P_from[leader]`` to ``P_to[tail]`` (or, with
-    ``P_to=None``, to wherever the leg ends).  Returns ``(M, K, 2)`` in key-point order, the first
-    state equal to ``P_from``, the last to ``P_to`` when given.
+    ``path``: the leader's disc path from ``P_from[leader]`` to ``P_to[tail]`` (``into_chain``;
+    the trail then ends with the goal chain ``P_to``) or to wherever the leg ends.  With
+    ``from_chain`` the trail begins with the chain ``P_from`` and the first state is ``P_from``;
+    without (the path leaves the leader backwards over its own chain: a cusp) it begins with a
+    straight line behind the leader along the path's first direction, and the first state is that
+    straightened chain -- the caller bridges ``P_from`` to it.  Returns ``(M, K, 2)`` in key-point
+    order; the last state is ``P_to`` when ``into_chain``.
     """
     K = len(P_from)
     order = np.arange(K) if leader == 0 else np.arange(K)[::-1]  # leader first
     lengths = np.linalg.norm(np.diff(P_from[order], axis=0), axis=1)
-    parts = [P_from[order[::-1]], path]
-    if P_to is not None:
+    if from_chain:
+        head = clean_polyline(P_from[order[::-1]])
+    else:
+        d = path[1] - path[0]
+        head = np.stack([path[0] - lengths.sum() * d / max(np.linalg.norm(d), 1e-12), path[0]])
+    parts = [head, path]
+    if P_to is not None and into_chain:
         parts.append(P_to[order[::-1]])
     T = clean_polyline(np.vstack(parts))
     c = arclength(T)
-    s0 = float(arclength(clean_polyline(P_from[order[::-1]]))[-1])
+    s0 = float(arclength(head)[-1])
     n = max(1, int(np.ceil((c[-1] - s0) / step)))
     s = np.linspace(s0, c[-1], n + 1)
     S = follow(T, lengths, s)
     out = np.empty_like(S)
     out[:, order] = S
-    out[0] = P_from
-    if P_to is not None:
+    if from_chain:
+        out[0] = P_from
+    if P_to is not None and into_chain:
         out[-1] = P_to
     return out
 

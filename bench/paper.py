@@ -1,0 +1,294 @@
+"""The paper reproduction: the claims of Wang & Li beside what ``results/paper/runs.csv`` measured.
+
+``python -m bench.paper DIR`` (after ``wsplan bench --suite paper ... --out DIR``; ``make paper``
+does both) writes ``DIR/README.md`` and the figures ``DIR/fig_*.png``.  Every number in the
+README is computed here from ``DIR/runs.csv``; the figures re-run wsplan on the suite's own
+scenario files (deterministic) to draw what the paper draws.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+import scenarios as sc
+from scenarios.plot import draw_robot, draw_scenario, new_axes, save_figure
+
+PRM_SAMPLES = "prm+max_samples=4000"
+SAMPLING = ("prm", "prmstar", "rrt", "rrtconnect")
+
+
+# ----------------------------------------------------------------------------- helpers
+
+
+def _fmt(x, digits: int = 3) -> str:
+    if x is None or (isinstance(x, float) and not math.isfinite(x)):
+        return "–"
+    if isinstance(x, (int, np.integer)):
+        return str(int(x))
+    return f"{x:.{digits}g}"
+
+
+def _pct(x) -> str:
+    return "–" if x is None or not math.isfinite(x) else f"{100 * x:.0f}%"
+
+
+def _col(df: pd.DataFrame, name: str) -> pd.Series:
+    return df[name] if name in df.columns else pd.Series(np.nan, index=df.index)
+
+
+def _time_at_budget(df: pd.DataFrame) -> pd.Series:
+    """Time of a run, counting an unsolved run at its budget (as the report does)."""
+    return np.where(df["solved"], df["time_s"], df["budget_s"])
+
+
+def load(dirpath: Path) -> tuple[pd.DataFrame, dict[str, sc.Scenario]]:
+    runs = pd.read_csv(dirpath / "runs.csv")
+    runs["solved"] = runs["solved"].astype(str).str.lower().eq("true")
+    scen = {}
+    for f in sorted((dirpath / "scenarios").glob("*.json")):
+        s = sc.load(f)
+        scen[s.name] = s
+    runs["links"] = runs["scenario"].map(lambda n: scen[n].robot.n_links if n in scen else np.nan)
+    runs["narrow"] = runs["scenario"].map(lambda n: "narrow_passage" in scen[n].tags if n in scen else False)
+    return runs, scen
+
+
+def summary(df: pd.DataFrame) -> dict[str, float]:
+    return {
+        "runs": len(df),
+        "success": float(df["solved"].mean()) if len(df) else math.nan,
+        "time": float(np.median(_time_at_budget(df))) if len(df) else math.nan,
+        "quality": float(df.loc[df["solved"], "quality"].median()) if df["solved"].any() else math.nan,
+    }
+
+
+# ----------------------------------------------------------------------------- the claims
+
+
+def claims(runs: pd.DataFrame, scen: dict[str, sc.Scenario]) -> list[str]:
+    out: list[str] = []
+    ws = runs[runs["planner"] == "wsplan"]
+    env1 = [n for n, s in scen.items() if "env1" in s.tags]
+    # 1. narrow passage, env1
+    out.append("### 1. Narrow passage (Fig. env1): PRM with 4000 samples finds no path; the workspace method takes a fraction of a second\n")
+    for name in env1:
+        prm = runs[(runs["planner"] == PRM_SAMPLES) & (runs["scenario"] == name)]
+        w = ws[ws["scenario"] == name]
+        ps, wsum = summary(prm), summary(w)
+        milestones = _col(prm, "stat_graph_vertices")
+        out.append(f"* `{name}`, PRM stopped at 4000 milestones or its {prm['budget_s'].max() if len(prm) else '–'} s budget: "
+                   f"solved {_pct(ps['success'])} of {ps['runs']} runs, median milestones {_fmt(milestones.median())}, "
+                   f"median time {_fmt(ps['time'])} s.")
+        out.append(f"* wsplan on `{name}`: solved {_pct(wsum['success'])} of {wsum['runs']} runs, median time "
+                   f"{_fmt(wsum['time'])} s, median quality {_fmt(wsum['quality'])}.")
+        for p in SAMPLING:
+            d = summary(runs[(runs["planner"] == p) & (runs["scenario"] == name)])
+            out.append(f"  * {p}: solved {_pct(d['success'])} of {d['runs']}, median time {_fmt(d['time'])} s")
+        agree = (ps["success"] < 0.5) and (wsum["success"] >= 0.5) and (wsum["time"] < 1.0)
+        out.append(f"* **Verdict:** {'agrees' if agree else 'does not agree'} — see `time_boxplots.png`, `fig_env1.png`. "
+                   "Note the paper's 'many minutes' for 4000 samples: with our batched checker PRM places them in "
+                   f"{_fmt(_col(prm, 'time_s').median())} s (median).\n")
+    # 2. open space
+    openw = runs[~runs["narrow"]]
+    out.append("### 2. Open space: sampling planners find a solution fast; PRM* needs time to reach the workspace method's quality\n")
+    out.append("| planner | runs | success | median time s | median quality (end of budget) |")
+    out.append("|---|---|---|---|---|")
+    for p in ("wsplan",) + SAMPLING:
+        d = summary(openw[openw["planner"] == p])
+        out.append(f"| {p} | {d['runs']} | {_pct(d['success'])} | {_fmt(d['time'])} | {_fmt(d['quality'])} |")
+    pstar = openw[openw["planner"] == "prmstar"]
+    first_t = _col(pstar, "stat_first_solution_time_s").median()
+    wq, pq = summary(openw[openw["planner"] == "wsplan"])["quality"], summary(pstar)["quality"]
+    out.append(f"\nPRM*'s median first solution comes after {_fmt(first_t)} s; after its full budget its median quality is "
+               f"{_fmt(pq)} against wsplan's {_fmt(wq)} (lower is better, 1 = the per-key-point disc lower bound). "
+               f"**Verdict:** {'agrees' if (math.isfinite(pq) and math.isfinite(wq) and pq >= wq * 0.97) else 'partly: PRM* reaches a better quality than wsplan' if math.isfinite(pq) else 'not measured'}"
+               " — see `quality_boxplots.png`.\n")
+    # 3. convergence
+    out.append("### 3. The coordination converges in fewer than 10 iterations for 4R and 6R arms (Fig. x-r-path)\n")
+    its = _col(ws, "stat_optimizer_iterations_max")
+    for n in sorted(ws["links"].dropna().unique()):
+        sel = its[ws["links"] == n].dropna()
+        if len(sel):
+            out.append(f"* {int(n)} links: the slowest stretch of each run needed median {_fmt(sel.median())}, "
+                       f"max {_fmt(sel.max())} iterations over {len(sel)} runs.")
+    conv = _col(ws, "stat_unconverged_coordinations")
+    out.append(f"* Stretches left unconverged (then subdivided): median {_fmt(conv.median())}, max {_fmt(conv.max())} per run.")
+    ok = len(its.dropna()) and its.max() < 10
+    out.append(f"* **Verdict:** {'agrees' if ok else 'agrees for most stretches; the slowest ones need more' if len(its.dropna()) else 'not measured'}"
+               " — `fig_convergence.png` plots the violation per iteration on 4R and 6R open-space stretches.\n")
+    # 4. intermediate states vs samples
+    out.append("### 4. The workspace method needs far fewer intermediate states than PRM/RRT need samples\n")
+    out.append("| scenario | wsplan intermediate states (median) | " + " | ".join(f"{p} graph vertices" for p in ("prm", "rrt", "rrtconnect")) + " |")
+    out.append("|---|---|" + "---|" * 3)
+    for name in sorted(runs["scenario"].unique()):
+        row = [_fmt(_col(ws[ws["scenario"] == name], "stat_intermediate_states").median())]
+        for p in ("prm", "rrt", "rrtconnect"):
+            row.append(_fmt(_col(runs[(runs["planner"] == p) & (runs["scenario"] == name)], "stat_graph_vertices").median()))
+        out.append(f"| {name} | " + " | ".join(row) + " |")
+    out.append("")
+    # 5. reversal
+    out.append("### 5. The corridor case needs an in-place reversal near the goal\n")
+    for name in [n for n, s in scen.items() if "reversal" in s.tags]:
+        w = ws[ws["scenario"] == name]
+        kinds = _col(w, "stat_reversal_kind").dropna().astype(str).value_counts().to_dict()
+        out.append(f"* `{name}`: wsplan solved {_pct(summary(w)['success'])}; reversal used: "
+                   + (", ".join(f"{k} × {v}" for k, v in kinds.items()) or "not recorded"))
+    out.append("* The path and its intermediate states: `fig_env1.png` (the turn is where the key-point colours swap ends).\n")
+    return out
+
+
+def headline(runs: pd.DataFrame) -> list[str]:
+    planners = [p for p in ("wsplan",) + SAMPLING + (PRM_SAMPLES,) if p in set(runs["planner"])]
+    lines = ["| scenario | " + " | ".join(planners) + " |", "|---|" + "---|" * len(planners)]
+    for name in sorted(runs["scenario"].unique()):
+        cells = []
+        for p in planners:
+            d = summary(runs[(runs["scenario"] == name) & (runs["planner"] == p)])
+            cells.append(f"{_pct(d['success'])} · {_fmt(d['time'])} s · q {_fmt(d['quality'])}")
+        lines.append(f"| {name} | " + " | ".join(cells) + " |")
+    return lines
+
+
+# ----------------------------------------------------------------------------- figures
+
+
+def fig_env1(scen: dict[str, sc.Scenario], out: Path) -> None:
+    from wsplan.figures import plot_plan
+    from wsplan.planner import plan
+
+    for name, s in scen.items():
+        if "env1" in s.tags:
+            result = plan(s, 10.0, 1, record_trace=True)
+            plot_plan(s, result, out / "fig_env1.png")
+            return
+
+
+def fig_convergence(out: Path) -> None:
+    """4R and 6R optimized paths from straight-line initial paths, and the violation per iteration."""
+    from wsplan.coordination import CoordinationOptions, coordinate_stretches
+    from wsplan.keypoints import KeypointTree
+
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, 3, figsize=(15, 4.6))
+    for ax, n in zip(axes[:2], (4, 6)):
+        robot = sc.Robot(tuple([1.0] * n), 0.2)
+        chain = sc.PlanarChain(robot)
+        qa = np.r_[1.0, 1.0, 0.3, [0.4] * (n - 1)]
+        qb = np.r_[5.0, 3.5, 2.4, [-0.3] * (n - 1)]
+        S = coordinate_stretches(chain.keypoints(qa), chain.keypoints(qb), KeypointTree.chain(robot), robot.delta,
+                                 CoordinationOptions())
+        P = S.P
+        cmap = plt.get_cmap("viridis")
+        for k in range(n + 1):
+            straight = np.stack([P[0, k], P[-1, k]])
+            ax.plot(straight[:, 0], straight[:, 1], ":", color="0.6", lw=0.8)
+            ax.plot(P[:, k, 0], P[:, k, 1], "-", color=cmap(k / n), lw=1.4)
+        ax.set_aspect("equal")
+        lo, hi = P.reshape(-1, 2).min(axis=0) - 0.5, P.reshape(-1, 2).max(axis=0) + 0.5
+        ax.set_xlim(lo[0], hi[0])
+        ax.set_ylim(lo[1], hi[1])
+        for i in np.linspace(0, len(P) - 1, 6).astype(int):
+            q = chain.from_keypoints(P[i])[0]
+            draw_robot(ax, chain, q, "tab:blue", alpha=0.4, lw_scale=0.4)
+        ax.set_title(f"{n}R: straight lines (dotted) → optimized\n{S.iterations} iterations, {len(P)} samples", fontsize=10)
+        axes[2].semilogy(range(len(S.violations) + 1), [S.initial_violation] + S.violations, "o-", label=f"{n}R")
+    axes[2].axhline(CoordinationOptions().tol_frac * 0.05, color="0.5", ls="--", lw=0.8, label="tolerance")
+    axes[2].set_xlabel("iteration")
+    axes[2].set_ylabel("largest constraint violation")
+    axes[2].legend()
+    axes[2].set_title("violation per iteration")
+    save_figure(fig, out / "fig_convergence.png")
+
+
+def fig_self_crossing(out: Path) -> None:
+    """A folded 3-link arm: straight-line coordination crosses links; wsplan's unfolded state avoids it."""
+    from wsplan.coordination import CoordinationOptions, coordinate_stretches
+    from wsplan.keypoints import KeypointTree
+
+    import matplotlib.pyplot as plt
+
+    s = sc.from_json({
+        "format": "wsplan-scenario/1", "name": "folded", "bounds": [0, 0, 8, 8], "obstacles": [],
+        "robot": {"kind": "planar_chain", "links": [1.0, 1.0, 1.0], "width": 0.2, "base": "mobile"},
+        "start": {"base": [3.5, 4.0], "angles": [0.0, 2.8, -2.8]},
+        "goal": {"base": [3.5, 4.0], "angles": [0.0, -2.8, 2.8]}})
+    chain = sc.PlanarChain(s.robot)
+    world = sc.World(s)
+    S = coordinate_stretches(chain.keypoints(s.start), chain.keypoints(s.goal), KeypointTree.chain(s.robot),
+                             s.robot.delta, CoordinationOptions())
+    before = chain.from_keypoints(S.P, reference=s.start)
+    bad = ~world.is_valid_batch(before)
+    from wsplan.find_next_state import FNSOptions, KeypointSpace
+    from wsplan.subdivision import Realizer, SubdivisionOptions
+    import time
+
+    # the subdivision stage on this one stretch, as the planner runs it: it detects the crossing
+    # and inserts an unfolded intermediate state (carpenter's-rule style)
+    tree = KeypointTree.chain(s.robot).with_root(0)
+    realizer = Realizer(world, tree, KeypointSpace(world, 0.01), sc.disc_roadmap(s, conservative=True).shortest_path,
+                        CoordinationOptions(), FNSOptions(), SubdivisionOptions(), None, {}, time.perf_counter() + 10)
+    res = realizer.run(chain.keypoints(np.stack([s.start, s.goal])), s.start, s.goal)
+    result = sc.finalize(s, res.ok, res.waypoints, 0.0, 0.0, 0, {"self_collision_fixes": res.self_collision_fixes})
+    fig, axes = plt.subplots(1, 2, figsize=(11, 5))
+    for ax, (Q, title) in zip(axes, ((before, f"straight-line coordination: {int(bad.sum())} self-crossing states"),
+                                     (sc.PlanarChain(s.robot).densify(result.waypoints) if result.solved else before,
+                                      f"wsplan: {result.status}, {result.stats.get('self_collision_fixes', 0)} unfolded state(s) added"))):
+        draw_scenario(ax, s, title=False)
+        for i in np.linspace(0, len(Q) - 1, 9).astype(int):
+            color = "tab:red" if not world.is_valid(Q[i]) else "tab:blue"
+            draw_robot(ax, chain, Q[i], color, alpha=0.45)
+        ax.set_xlim(1.0, 7.0)
+        ax.set_ylim(1.5, 6.5)
+        ax.set_title(title, fontsize=9)
+    save_figure(fig, out / "fig_self_crossing.png")
+
+
+# ----------------------------------------------------------------------------- main
+
+
+def write(dirpath: Path, figures: bool = True) -> Path:
+    runs, scen = load(dirpath)
+    lines = ["# Reproducing the paper's comparison", "",
+             "Wang & Li, *Planning through Workspace Constraint Satisfaction and Optimization*: each claim of the paper "
+             "beside what this benchmark measured. Every number below is computed by `bench/paper.py` from `runs.csv` "
+             "in this folder; the full tables are in `report.md`.", "",
+             f"{len(runs)} runs: {runs['scenario'].nunique()} scenarios × {runs['planner'].nunique()} planners × up to "
+             f"{runs['seed'].nunique()} seeds; budgets {sorted(runs['budget_s'].unique().tolist())} s "
+             "(30 s for scenarios tagged `narrow_passage`).", "",
+             "Regenerate: `make paper` (runs `wsplan bench --suite paper ... --resume`, then `python -m bench.paper results/paper`).",
+             "", "## Headline (success · median time, unsolved counted at the budget · median quality)", ""]
+    lines += headline(runs)
+    lines += ["", "## The claims", ""]
+    lines += claims(runs, scen)
+    if figures:
+        fig_env1(scen, dirpath)
+        fig_convergence(dirpath)
+        fig_self_crossing(dirpath)
+        lines += ["## Figures", "", "![env1](fig_env1.png)", "", "![convergence](fig_convergence.png)", "",
+                  "![self-crossing](fig_self_crossing.png)", ""]
+    path = dirpath / "README.md"
+    sc.atomic_write_text(path, "\n".join(lines) + "\n")
+    return path
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m bench.paper", description=__doc__.splitlines()[0])
+    ap.add_argument("dir", type=Path, help="benchmark folder of the paper suite (holds runs.csv)")
+    ap.add_argument("--no-figures", action="store_true")
+    args = ap.parse_args(argv)
+    if not (args.dir / "runs.csv").is_file():
+        print(f"python -m bench.paper: {args.dir / 'runs.csv'}: missing (run wsplan bench --suite paper first)", file=sys.stderr)
+        return 2
+    print(f"wrote {write(args.dir, not args.no_figures)}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
