@@ -180,7 +180,10 @@ def _solve_roadmap(planner, problem: OmplProblem, obj, spec: PlannerSpec, deadli
         if problem.pdef.hasExactSolution():
             if "time" not in first:
                 first["time"] = time.perf_counter() - t_start
-                first["cost"] = problem.path_cost(problem.pdef.getSolutionPath())
+                first_path = problem.pdef.getSolutionPath()
+                first["cost"] = problem.path_cost(first_path)
+                if spec.optimizing:  # the runner judges it for the first-solution quality
+                    first["waypoints"] = problem.path_to_waypoints(first_path).tolist()
             if not spec.optimizing:
                 break
             obj.setCostThreshold(ob.Cost(0.0))  # phase 2: improve until the deadline
@@ -296,6 +299,8 @@ def _plan_with(name: str, scenario: Scenario, budget_s: float, seed: int, keep: 
     raw = problem.path_to_waypoints(path)
     stats["first_solution_time_s"] = first.get("time", solve_time)
     stats["first_solution_cost"] = first.get("cost", problem.path_cost(path))
+    if "waypoints" in first:  # PRM* only: RRT*/BIT* hand their paths to OMPL only when solve() returns
+        stats["first_solution_waypoints"] = first["waypoints"]
     stats["raw_cost"] = problem.path_cost(path)
     stats["raw_waypoints"] = int(len(raw))
     stats["raw_path"] = raw.tolist()
