@@ -4,8 +4,9 @@ stage that dominates the time.
     .venv/bin/python -m bench.wsplan_targets quick            # a bundled suite, or a folder
     .venv/bin/python -m bench.wsplan_targets quick --seeds 3 --option primary=middle
 
-Runs in this process, one scenario after the other (one core; the timings are wall time of the
-``plan()`` call, judge excluded).  wsplan is deterministic, so extra seeds only measure timing
+Runs in this process, one scenario after the other (one core; the timings are wall time and
+process CPU time of the ``plan()`` call, judge included as ``plan`` returns through it; on a
+shared machine the CPU time is the steadier number).  wsplan is deterministic, so extra seeds only measure timing
 noise.  Success counts only judge-accepted paths; quality = sweep_length / lower_bound.
 Targets: narrow-passage success >= 95 %, median time <= 0.25 s, median quality <= 1.15.
 """
@@ -58,6 +59,7 @@ def run(paths: list[Path], seeds: int, budget: float, options: dict) -> list[dic
             "scenario": scenario.name, "tags": scenario.tags, "links": scenario.robot.n_links,
             "success": len(ok) / len(runs),
             "median_time_s": statistics.median(r.time_s for r, _ in runs),
+            "median_cpu_s": statistics.median(r.cpu_s for r, _ in runs),
             "median_quality": statistics.median(q for _, q in runs) if ok else float("nan"),
             "dominant_stage": max(stage, key=stage.get) if stage else "",
             "subdivisions": statistics.median(r.stats.get("subdivisions", 0) for r, _ in runs),
@@ -69,9 +71,11 @@ def run(paths: list[Path], seeds: int, budget: float, options: dict) -> list[dic
 
 
 def print_table(rows: list[dict], out=sys.stdout) -> None:
-    print(f"{'scenario':34s} {'n':>2s} {'succ':>5s} {'t_med':>7s} {'qual':>6s} {'subd':>4s} {'it':>3s}  dominant", file=out)
+    print(f"{'scenario':34s} {'n':>2s} {'succ':>5s} {'t_med':>7s} {'cpu_med':>7s} {'qual':>6s} {'subd':>4s} {'it':>3s}"
+          "  dominant", file=out)
     for r in rows:
         print(f"{r['scenario'][:34]:34s} {r['links']:2d} {r['success']:5.0%} {r['median_time_s']:7.3f} "
+              f"{r['median_cpu_s']:7.3f} "
               f"{r['median_quality']:6.3f} {r['subdivisions']:4.0f} {r['iters_max']:3d}  {r['dominant_stage']}"
               + (f"  [{r['status']}: {r['reason'][:70]}]" if r["success"] < 1 else ""), file=out)
     groups = {"narrow_passage": [r for r in rows if "narrow_passage" in r["tags"]],
@@ -81,7 +85,8 @@ def print_table(rows: list[dict], out=sys.stdout) -> None:
             continue
         q = [r["median_quality"] for r in g if r["success"] > 0]
         print(f"-- {name}: {len(g)} scenarios, success {np.mean([r['success'] for r in g]):.1%}, "
-              f"median time {statistics.median(r['median_time_s'] for r in g):.3f} s, "
+              f"median time {statistics.median(r['median_time_s'] for r in g):.3f} s "
+              f"(cpu {statistics.median(r['median_cpu_s'] for r in g):.3f} s), "
               f"median quality {statistics.median(q) if q else float('nan'):.3f}", file=out)
 
 

@@ -3,7 +3,7 @@
 import numpy as np
 
 import scenarios as sc
-from wsplan.find_next_state import FNSOptions, KeypointSpace, find_next_state, intermediate_states, widen_corners
+from wsplan.find_next_state import FNSOptions, KeypointSpace, find_next_state, intermediate_states
 from wsplan.keypoints import KeypointTree
 
 
@@ -47,19 +47,3 @@ def test_push_out_of_an_obstacle_in_the_way():
     assert np.all(depth == 0) and space.free_points(new).all()
     assert space.free_links(new[:-1], new[1:]).all()
 
-
-def test_widen_corners_moves_bends_off_the_corner():
-    s = sc.load("tests/door_4r.json")
-    space = KeypointSpace(sc.World(s), 0.01)
-    rm = sc.disc_roadmap(s, conservative=True)
-    _, poly = rm.shortest_path(np.array([3.0, 1.0]), np.array([9.0, 1.0]))
-    assert len(poly) > 2
-    wide = widen_corners(poly, space, 0.45)
-    # still a clear path, and its bends are farther from the wall than the disc path's
-    tight = KeypointSpace(sc.World(s), -1e-9)
-    assert tight.free_points(wide).all() and tight.free_links(wide[:-1], wide[1:]).all()
-    import shapely
-    obst = shapely.union_all([shapely.Polygon(p) for p in s.obstacles])
-    d_tight = shapely.distance(obst, shapely.points(poly[1:-1])).min()
-    d_wide = shapely.distance(obst, shapely.points(wide[1:-1])).min()
-    assert d_wide > d_tight + 0.05

@@ -22,14 +22,11 @@ Departures from the paper, and why:
   the whole chain straight along the jump and leave the coordination long, corner-cutting
   stretches, so by default the path is resampled at ``leader_step`` (vertices kept);
   ``leader_step=inf`` is the paper's vertex-to-vertex rule.  Measured in bench/wsplan_targets.py.
-* The disc path's bends are widened away from the corners they hug (``widen``), where the free
-  space allows: a chain dragged along a path that turns at exactly its clearance cuts the
-  corner with the link behind the leader.
-* Follow the leader: when the direction placement collides (a follower link cutting the corner
-  the leader's disc path turns around), the follower is first put on the leader's trail (the
-  start chain, then the leader's path so far) at its link length, where that is clear, before
-  the push-out and rotation search: a rotation to the nearest free direction can swing a link
-  over the top of the corner and fold the chain.
+* With the previous positions on the leader's own trail the same placement rule slides every
+  follower along that trail; :mod:`wsplan.trail` applies it exactly and is what the planner uses
+  for mobile bases (this module's drag lets followers cut the corners of narrow passages:
+  measured, 30-290 subdivisions and failures on the doors, corridors and zigzag).  This module
+  serves fixed bases, the planner's fallback and the subdivision's via states.
 * A fixed base (key point 0 pinned) is handled FABRIK-style: after the breadth-first pass from
   the primary, a pass from the pinned base re-places the chain outwards (repeated ``fixed_passes``
   times), so the leader only approximately reaches ``q``.
@@ -60,9 +57,6 @@ class FNSOptions:
         beyond ~2 pi / 3 it would fold the chain back onto itself (measured: such states make the
         stretches around them self-collide), so the state is reported not clear instead.
     fixed_passes: FABRIK passes from a pinned base (fixed-base robots only).
-    widen: move the disc path's bend vertices up to this many (shortest) link lengths away from
-        the corner they hug, where free (:func:`widen_corners`); None keeps the paper's path.
-    follow_trail: when the direction placement collides, try the leader's trail first.
     """
 
     leader_step: float | None = None
@@ -71,8 +65,6 @@ class FNSOptions:
     rotation_samples: int = 24
     max_rotation: float = np.pi
     fixed_passes: int = 3
-    widen: float | None = None
-    follow_trail: bool = False
 
 
 class KeypointSpace:
@@ -150,29 +142,8 @@ class KeypointSpace:
         return p + (self.clear * 1.01 - d) * v / max(np.linalg.norm(v), 1e-12)
 
 
-def circle_polyline(c: np.ndarray, l: float, poly: np.ndarray) -> np.ndarray:
-    """Intersections of the circle (c, l) with a polyline ``(m, 2)`` -> ``(k, 2)`` (vectorized)."""
-    if len(poly) < 2:
-        return np.zeros((0, 2))
-    a, b = poly[:-1], poly[1:]
-    d = b - a
-    f = a - c
-    A = np.einsum("ij,ij->i", d, d)
-    B = 2 * np.einsum("ij,ij->i", f, d)
-    C = np.einsum("ij,ij->i", f, f) - l * l
-    disc = B * B - 4 * A * C
-    ok = (disc >= 0) & (A > 1e-18)
-    sq = np.sqrt(np.where(ok, disc, 0))
-    out = []
-    for sgn in (-1.0, 1.0):
-        t = (-B + sgn * sq) / (2 * np.where(A > 1e-18, A, 1))
-        m = ok & (t >= 0) & (t <= 1)
-        out.append(a[m] + t[m, None] * d[m])
-    return np.vstack(out)
-
-
 def _place_child(pc: np.ndarray, p_prev: np.ndarray, fallback_dir: np.ndarray, l: float,
-                 space: KeypointSpace, opts: FNSOptions, trail: np.ndarray | None = None) -> tuple[np.ndarray, bool]:
+                 space: KeypointSpace, opts: FNSOptions) -> tuple[np.ndarray, bool]:
     """Place a key point at distance l from its placed neighbour pc, collision-free if possible."""
     d = p_prev - pc
     if np.linalg.norm(d) < 1e-9 * max(l, 1.0):
@@ -180,17 +151,6 @@ def _place_child(pc: np.ndarray, p_prev: np.ndarray, fallback_dir: np.ndarray, l
     p = pc + l * d / np.linalg.norm(d)
     if space.free_points(p)[0] and space.free_links(pc, p)[0]:
         return p, True
-    if trail is not None:
-        # follow the leader: the point of the leader's trail at distance l from pc, nearest the old position
-        cand = circle_polyline(pc, l, trail)
-        if len(cand):
-            cand = cand[np.argsort(np.linalg.norm(cand - p_prev, axis=1))][:4]
-            ok = space.free_points(cand)
-            if ok.any():
-                idx = np.flatnonzero(ok)
-                ok2 = space.free_links(np.repeat(pc[None], len(idx), 0), cand[idx])
-                if ok2.any():
-                    return cand[idx[int(np.argmax(ok2))]], True
     for _ in range(opts.push_iters + 1):
         if space.free_points(p)[0] and space.free_links(pc, p)[0]:
             return p, True
@@ -215,8 +175,7 @@ def _place_child(pc: np.ndarray, p_prev: np.ndarray, fallback_dir: np.ndarray, l
 
 
 def find_next_state(tree: KeypointTree, P: np.ndarray, q: np.ndarray, space: KeypointSpace,
-                    opts: FNSOptions, pinned: dict[int, np.ndarray] | None = None,
-                    trail: np.ndarray | None = None) -> tuple[np.ndarray, bool]:
+                    opts: FNSOptions, pinned: dict[int, np.ndarray] | None = None) -> tuple[np.ndarray, bool]:
     """Algorithm 1: the state after moving the primary (``tree.root``) of state ``P`` to ``q``.
 
     Returns the new key points ``(K, 2)`` (link lengths exact) and whether every key point and
@@ -227,7 +186,7 @@ def find_next_state(tree: KeypointTree, P: np.ndarray, q: np.ndarray, space: Key
     root = tree.root
     new[root] = space.push(np.asarray(q, dtype=float))[0]
     ok = bool(space.free_points(new[root])[0])
-    ok &= _bfs_place(tree, P, new, space, opts, skip=(root,), trail=trail)
+    ok &= _bfs_place(tree, P, new, space, opts, skip=(root,))
     if pinned:
         # FABRIK: alternate a pass from the pinned base and a pass from the leader; end on the base
         base_tree = tree.with_root(next(iter(pinned)))
@@ -243,7 +202,7 @@ def find_next_state(tree: KeypointTree, P: np.ndarray, q: np.ndarray, space: Key
 
 
 def _bfs_place(tree: KeypointTree, prev: np.ndarray, new: np.ndarray, space: KeypointSpace,
-               opts: FNSOptions, skip: tuple[int, ...], trail: np.ndarray | None = None) -> bool:
+               opts: FNSOptions, skip: tuple[int, ...]) -> bool:
     ok = True
     for p in tree.order:
         if p in skip:
@@ -253,7 +212,7 @@ def _bfs_place(tree: KeypointTree, prev: np.ndarray, new: np.ndarray, space: Key
         fb = prev[p] - prev[c]
         if np.linalg.norm(fb) < 1e-12:
             fb = np.array([1.0, 0.0])
-        new[p], placed = _place_child(new[c], prev[p], fb, float(tree.parent_length[p]), space, opts, trail)
+        new[p], placed = _place_child(new[c], prev[p], fb, float(tree.parent_length[p]), space, opts)
         ok &= placed
     return ok
 
@@ -281,63 +240,12 @@ def intermediate_states(tree: KeypointTree, P0: np.ndarray, leader_path: np.ndar
                         opts: FNSOptions, step: float, pinned: dict[int, np.ndarray] | None = None) -> StateSequence:
     """Repeated FindNextState along the primary's disc path ``leader_path`` (first vertex = its
     position in ``P0``), one state per resampled path point."""
-    if opts.widen is not None and len(leader_path) > 2:
-        leader_path = widen_corners(leader_path, space, opts.widen * float(tree.lengths.min()))
     pts = resample_polyline(leader_path, step)
     states = [np.asarray(P0, dtype=float)]
     oks = [True]
-    # the trail a follower may fall back on: the chain itself (far end -> primary), then the leader's path
-    ends = [k for k in range(tree.n_points) if len(tree.neighbours[k]) == 1]
-    trail0 = None
-    if opts.follow_trail and tree.root in ends and len(ends) == 2:
-        far = ends[1] if ends[0] == tree.root else ends[0]
-        trail0 = P0[np.arange(tree.n_points)[:: 1 if far == 0 else -1]]
-    for m, q in enumerate(pts):
-        trail = None if trail0 is None else np.vstack([trail0, pts[: m + 1]])
-        s, ok = find_next_state(tree, states[-1], q, space, opts, pinned, trail)
+    for q in pts:
+        s, ok = find_next_state(tree, states[-1], q, space, opts, pinned)
         states.append(s)
         oks.append(ok)
     return StateSequence(np.stack(states), np.asarray(oks), pts)
 
-
-def widen_corners(poly: np.ndarray, space: KeypointSpace, offset: float, tries: int = 4) -> np.ndarray:
-    """Move each bend of a disc path away from the corner it hugs (along the outer bisector) by up
-    to ``offset``, halving the move until the new vertex and both adjacent segments are clear.
-
-    A disc path bends at exactly its clearance around convex corners; a chain of rigid links
-    dragged along it cuts the corner with the link behind the leader.  One bend around one corner
-    comes as a run of close vertices (the grown obstacle's arc); a run is replaced by a single
-    widened vertex, or kept as it is when no widened vertex is clear.
-    """
-    P = np.array(poly, dtype=float)
-    if len(P) < 3:
-        return P
-    space = KeypointSpace(space.world, -1e-9)  # the disc path itself is only r clear: test at r
-    runs: list[list[int]] = []
-    for i in range(1, len(P) - 1):
-        if runs and np.linalg.norm(P[i] - P[runs[-1][-1]]) <= 2 * space.r:
-            runs[-1].append(i)
-        else:
-            runs.append([i])
-    out = [P[0]]
-    for j, run in enumerate(runs):
-        a = out[-1]
-        b = P[run[-1] + 1]
-        v = P[run].mean(axis=0)
-        u1, u2 = v - a, b - v
-        n1, n2 = np.linalg.norm(u1), np.linalg.norm(u2)
-        bis = (u1 / n1 - u2 / n2) if n1 > 1e-9 and n2 > 1e-9 else np.zeros(2)
-        nb = np.linalg.norm(bis)
-        placed = False
-        if nb > 1e-6:
-            bis /= nb
-            for k in range(tries):
-                w = v + offset * 0.5**k * bis
-                if space.free_points(w)[0] and space.free_links(a, w)[0] and space.free_links(w, b)[0]:
-                    out.append(w)
-                    placed = True
-                    break
-        if not placed:
-            out.extend(P[run])
-    out.append(P[-1])
-    return np.asarray(out)

@@ -3,18 +3,28 @@
 Pipeline (paper Sections 3-5), with the time of each stage in ``stats["stage_s"]``:
 
 1. decomposition -- free-region graph of the workspace (``wsplan.decomposition`` /
-   ``wsplan.regions``; until those exist, or with ``paths="roadmap"``, the shared conservative
-   disc visibility roadmap of ``scenarios`` stands in and offers a single topological path);
+   ``wsplan.regions``; with ``paths="roadmap"`` the shared conservative disc visibility roadmap
+   of ``scenarios`` stands in and offers a single topological path);
 2. topological search -- region sequences cheapest first (``wsplan.topology``), and the disc
-   shortest path of the primary key point inside each (``wsplan.disc_paths``);
-3. intermediate states -- FindNextState along that path (``wsplan.find_next_state``), then the
-   reversal / final approach into the goal (``wsplan.reversal``);
-4. coordination -- the optimizer between consecutive states (``wsplan.coordination``);
+   shortest path of the leading key point inside the first (``wsplan.disc_paths``);
+3. intermediate states -- for a mobile base, FindNextState's placement along the leader's trail
+   (``wsplan.trail``): the leader's disc path with clearance 2r, 1.6r, ... (first valid wins),
+   bent by the trail relaxation until the followers' chords clear the corners, led by either
+   chain end; with the start and goal chains as the trail's ends (exact ends) or, where the
+   trail would have a cusp there, without them.  When both ends would have a cusp in a narrow
+   place (dead-end corridors, Fig. env1) the chain leads out with one end to a spot with room,
+   turns in place (``wsplan.reversal``) and leads in with the other.  Every candidate's pool of
+   states is checked in one batch at the judge's resolution; the cheapest candidate of each kind
+   (by estimated sweep) is realized and the shortest result kept;
+4. coordination -- the optimizer between the states kept (``wsplan.coordination``): the pool is
+   realized sparsely (one coordinated stretch per run of valid motions, split at the middle
+   state where it collides), gaps between runs are bridged with the paper's subdivision;
 5. checking -- configurations checked at the judge's resolution, subdivision and self-crossing
    repair (``wsplan.subdivision``, ``wsplan.self_collision``).
 
-If a corridor / primary key point fails, the next primary candidate, then the next topological
-path is tried (``max_topological_paths``, ``max_primaries``).  The result always goes through
+Fixed bases, and mobile ones the trails do not solve, go through the FindNextState drag
+(``wsplan.find_next_state``) with the next primary candidate, then the next topological path
+(``max_topological_paths``, ``max_primaries``).  The result always goes through
 ``scenarios.finalize``: the judge decides, a rejected path is ``invalid_path``.
 
 wsplan is deterministic; ``seed`` is accepted for the interface and recorded (no randomness is
@@ -46,15 +56,16 @@ STAGES = ("decomposition", "topological_search", "intermediate_states", "coordin
 class PlannerOptions:
     """Options of :func:`plan` (all keyword options of ``plan`` land here).
 
-    primary: which key point leads (``leading`` | ``middle`` | ``base`` | ``tip``; see
-        :mod:`wsplan.keypoints`).
+    primary: which key point leads the FindNextState fallback (``leading`` | ``middle`` | ``base``
+        | ``tip``; see :mod:`wsplan.keypoints`).
+    use_trails: solve mobile bases with the trail pipeline first (:mod:`wsplan.trail`).
     paths: where disc paths come from: ``auto`` (the decomposition modules when present, else the
         roadmap), ``decomposition``, ``roadmap``.
     max_topological_paths: region sequences tried before giving up.
     max_primaries: primary key points tried per region sequence.
     record_trace: keep disc paths, intermediate states and key-point paths in
         ``stats["trace"]`` (for :mod:`wsplan.figures`; off by default, it is bulky).
-    fns, coordination, subdivision, reversal: the stage options (dataclasses; dicts accepted).
+    trail, fns, coordination, subdivision, reversal: the stage options (dataclasses; dicts accepted).
     """
 
     primary: str = "leading"
@@ -193,7 +204,11 @@ def plan(scenario: Scenario, budget_s: float = 10.0, seed: int = 0, **options: A
         realizer = Realizer(world, tree0.with_root(0), space, source.free_path, opts.coordination, opts.fns,
                             opts.subdivision, None, timers, deadline)
         res = _trail_solution(trails, scenario, P_start, P_goal, realizer, stats, timers, deadline)
+        timers["topological_search"] = timers.get("topological_search", 0.0) + trails.search_s
+        timers["intermediate_states"] = timers.get("intermediate_states", 0.0) - trails.search_s
+        stats["topological_paths_tried"] += len(trails.corridors)
         if res is not None:
+            stats["pruned_states"] = res.pruned
             stats["intermediate_states"] = int(len(res.states))
             stats["optimizer_iterations"] += res.iterations
             stats["subdivisions"] += res.subdivisions
@@ -407,6 +422,19 @@ def _jsonable(d: Any) -> Any:
     return d
 
 
+@dataclass
+class _Candidate:
+    """A pool of trail states, ready to be realized."""
+
+    bad: int  # invalid motions (bridged when realized)
+    pool: np.ndarray  # (M, K, 2) states, first = start, last = goal
+    Q: np.ndarray  # (M, dof) their configurations
+    motion_ok: np.ndarray  # (M - 1,) validity of each linear motion
+    how: str  # kind: trail:<leader>[:cut] | turn
+    bodies: list  # the leaders' relaxed disc paths (for the figures)
+    cost: float  # estimated sweep (the paper's objective)
+
+
 class _Trails:
     """Trail-following legs (:mod:`wsplan.trail`) for a mobile-base chain: pools of states whose
     motions are checked in one batch, tried leader by leader and clearance by clearance."""
@@ -422,6 +450,20 @@ class _Trails:
         obst = shapely.union_all(world.polygons) if world.polygons else None
         self.relaxer = TrailRelaxer(obst, scenario.bounds, opts.clear_frac * self.r, self.step, opts.relax_rounds)
         self.legs = 0
+        self._paths: dict[tuple, tuple[float, np.ndarray]] = {}
+        self.corridors: set = set()  # topological paths used (first corridor of each query)
+        self.search_s = 0.0  # time of corridor and disc path queries (the topological search stage)
+
+    def path(self, a: np.ndarray, b: np.ndarray, k: float) -> tuple[float, np.ndarray]:
+        """The disc path a -> b with clearance k r in the first topological corridor (cached)."""
+        key = (tuple(np.round(a, 12)), tuple(np.round(b, 12)), float(k))
+        if key not in self._paths:
+            t0 = time.perf_counter()
+            corridor = self._corridor(a, b)
+            self.corridors.add(tuple(corridor) if corridor is not None else None)
+            self._paths[key] = self.source.path(a, b, corridor, radius=k * self.r)
+            self.search_s += time.perf_counter() - t0
+        return self._paths[key]
 
     def clearance(self, pts: np.ndarray) -> np.ndarray:
         """Distance of points to the nearest obstacle or wall."""
@@ -446,9 +488,8 @@ class _Trails:
         order = np.arange(self.n + 1)[::-1] if e == self.n else np.arange(self.n + 1)  # leader first
         into_chain = into_chain and P_to is not None
         goal_pt = (P_to[tail] if into_chain else P_to[e]) if P_to is not None else target
-        corridor = self._corridor(P_from[e], goal_pt)
         for k in self.opts.radii:
-            length, path = self.source.path(P_from[e], goal_pt, corridor, radius=k * self.r)
+            length, path = self.path(P_from[e], goal_pt, k)
             if not math.isfinite(length) or len(path) < 2:
                 continue
             self.legs += 1
@@ -467,30 +508,32 @@ class _Trails:
         P = self.chain.keypoints(self.chain.densify(W))
         return float(np.linalg.norm(np.diff(P, axis=0), axis=2).sum())
 
-    def candidate(self, pool: np.ndarray, q_first: np.ndarray, q_last: np.ndarray, how: str, bodies: list) -> tuple:
-        """(invalid motions, pool, Q, motion validity, how, disc paths, estimated sweep): the sweep
-        of the pool's key points, motions to be bridged counted pi/2 times (a swing, not a chord)."""
-        Q, mo = self.configs(pool, q_first, q_last)
-        step = np.linalg.norm(np.diff(pool, axis=0), axis=2).sum(axis=1)
-        cost = float(step[mo].sum() + 0.5 * np.pi * step[~mo].sum())
-        return (int((~mo).sum()), pool, Q, mo, how, bodies, cost)
+    def candidate(self, pool: np.ndarray, q_first: np.ndarray, q_last: np.ndarray, how: str,
+                  bodies: list) -> _Candidate:
+        """The pool checked, with its estimated sweep: that of its linear motions, the invalid
+        ones (to be bridged) counted pi/2 times their key points' straight moves (a swing)."""
+        Q, mo, sweep = self.configs(pool, q_first, q_last)
+        chord = np.linalg.norm(np.diff(pool, axis=0), axis=2).sum(axis=1)
+        cost = float(sweep[mo].sum() + 0.5 * np.pi * chord[~mo].sum())
+        return _Candidate(int((~mo).sum()), pool, Q, mo, how, bodies, cost)
 
     def configs(self, pool: np.ndarray, q_first: np.ndarray | None = None,
-                q_last: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
-        """Configurations of a pool (ends replaced by the exact ones when given) and the validity
-        of each motion between consecutive ones."""
+                q_last: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Configurations of a pool (ends replaced by the exact ones when given), the validity of
+        each motion between consecutive ones and its key-point sweep."""
         Q = self.chain.unwrap_path(self.chain.from_keypoints(pool))
         if q_first is not None:
             Q[0] = q_first
         if q_last is not None:
             Q[-1] = q_last
-        return Q, motions_ok(self.world, Q)
+        return (Q, *motions_ok(self.world, Q))
 
 
 def _trail_solution(trails: _Trails, scenario: Scenario, P_start: np.ndarray, P_goal: np.ndarray,
                     realizer: Realizer, stats: dict[str, Any], timers: "_Timers", deadline: float):
-    """The trail pipeline: direct legs led by either end, then a turn in place (Fig. env1); the
-    pool with the fewest invalid motions is realized (sparse coordination, bridged gaps)."""
+    """The trail pipeline (module docstring, stage 3): legs led by either end, through the start
+    and goal chains or leaving out their cusps, and the turn in place (Fig. env1) first when both
+    ends have a cusp in a narrow place, else when nothing else could be realized."""
     n = trails.n
     qs, qg = scenario.start, scenario.goal
 
@@ -499,8 +542,11 @@ def _trail_solution(trails: _Trails, scenario: Scenario, P_start: np.ndarray, P_
         and where it joins the goal chain (a smooth trail near 1, a cusp near -1), and whether a
         cusp lies in a narrow place (clearance < 3 r), where no bridge can turn the chain."""
         nb, tail = (1, n) if e == 0 else (n - 1, 0)
-        length, p = trails.source.path(P_start[e], P_goal[tail], trails._corridor(P_start[e], P_goal[tail]))
-        if not math.isfinite(length) or len(p) < 2:
+        for k in trails.opts.radii:  # the path the first leg will take
+            length, p = trails.path(P_start[e], P_goal[tail], k)
+            if math.isfinite(length) and len(p) >= 2:
+                break
+        else:
             return np.array([-2.0, -2.0]), True
         goal_dir = P_goal[tail + (1 if tail == 0 else -1)] - P_goal[tail]
         cos = np.array([_unit(P_start[e] - P_start[nb]) @ _unit(p[1] - p[0]), _unit(p[-1] - p[-2]) @ _unit(goal_dir)])
@@ -511,68 +557,94 @@ def _trail_solution(trails: _Trails, scenario: Scenario, P_start: np.ndarray, P_
     t0 = time.perf_counter()
     score = {e: lead(e) for e in (0, n)}
     turn_first = all(score[e][1] for e in score)
-    cands: list[tuple] = []
+    out_ends = sorted(score, key=lambda e: -score[e][0][0])  # best departure first
+    cands: list[_Candidate] = []
     if turn_first:
-        cands += _turn_pool(trails, P_start, P_goal, qs, qg, sorted(score), deadline)
-    if not any(c[0] == 0 for c in cands):
-        for e in (0, n):  # each end's first clearance whose pool is valid throughout (else its best)
-            smooth = score[e][0] >= trails.opts.turn_below
-            mine = []
-            for pool, body in trails.legs_for(P_start, e, P_goal, bool(smooth[0]), bool(smooth[1])):
-                mine.append(trails.candidate(pool, qs, qg, f"trail:{e}", [body]))
-                if mine[-1][0] == 0:
-                    break
-            if mine:
-                cands.append(min(mine, key=lambda c: c[0]))
-    if not turn_first and not any(c[0] == 0 for c in cands) and time.perf_counter() < deadline:
-        cands += _turn_pool(trails, P_start, P_goal, qs, qg, sorted(score), deadline)
+        cands += _turn_pool(trails, P_start, P_goal, qs, qg, out_ends, deadline)
+    if not any(c.bad == 0 for c in cands):
+        for e in sorted(score, key=lambda e: -score[e][0].min()):
+            if any(c.bad == 0 and c.how == f"trail:{n - e}" and score[n - e][0].min() >= 0 for c in cands):
+                break  # the other end leads smoothly through both chains and its pool is valid
+            # the trail through the start and goal chains, and the one that leaves out their cusps;
+            # each with its first clearance whose pool is valid throughout (else its best, trying
+            # smaller clearances while they reduce the invalid motions)
+            smooth = tuple(bool(v) for v in score[e][0] >= trails.opts.turn_below)
+            for mode in dict.fromkeys([(True, True), smooth]):
+                mine = []
+                for pool, body in trails.legs_for(P_start, e, P_goal, from_chain=mode[0], into_chain=mode[1]):
+                    mine.append(trails.candidate(pool, qs, qg, f"trail:{e}" + ("" if all(mode) else ":cut"), [body]))
+                    if mine[-1].bad == 0 or (len(mine) > 1 and mine[-1].bad >= mine[-2].bad):
+                        break  # valid, or a smaller clearance does not help
+                if mine:
+                    cands.append(min(mine, key=lambda c: c.bad))
     timers.add("intermediate_states", t0)
-    # realize the two cheapest by estimate (the estimate misjudges bridges) and keep the shorter
-    res, best_len = None, math.inf
-    for cand in sorted(cands, key=lambda c: c[-1])[: trails.opts.realize]:
+    res = _realize_best(cands, realizer, stats, trails, deadline)
+    if (res is None or not res.ok) and not turn_first and time.perf_counter() < deadline:
+        t0 = time.perf_counter()
+        turned = _turn_pool(trails, P_start, P_goal, qs, qg, out_ends, deadline)
+        timers.add("intermediate_states", t0)
+        res = _realize_best(turned, realizer, stats, trails, deadline) or res
+    return res
+
+
+def _realize_best(cands: list[_Candidate], realizer: Realizer, stats: dict[str, Any], trails: _Trails, deadline: float):
+    """Realize the cheapest candidate (by estimate) of each kind -- led by either end, with or
+    without the chains' cusps, turned -- cheapest first, and keep the shortest valid result; stop
+    once a result is shorter than the next candidate's pool as it stands.  (Realizing shortens a
+    pool a lot, so that stop is greedy: realizing every kind was measured, paper_door_4r 1.24 ->
+    1.20, at 1.5-2x the time.)"""
+    kinds: dict[str, _Candidate] = {}
+    for c in cands:
+        if c.how not in kinds or c.cost < kinds[c.how].cost:
+            kinds[c.how] = c
+    res, best_len, kept = None, math.inf, None
+    for cand in sorted(kinds.values(), key=lambda c: c.cost)[: trails.opts.realize]:
+        if best_len <= cand.cost:  # already shorter than this pool as it stands
+            break
         r = _realize(cand, realizer, stats, trails)
         length = trails.sweep(r.waypoints) if r.ok else math.inf
         if res is None or length < best_len:
             res, best_len, kept = r, length, dict(stats["trail"])
         if time.perf_counter() > deadline:
             break
-    if res is not None:
+    if kept is not None:
         stats["trail"] = kept
     return res
 
 
-def _realize(best, realizer: Realizer, stats: dict[str, Any], trails: _Trails):
-    bad, pool, Q, mo, how, bodies, _ = best
-    stats["trail"] = {"solved_by": how, "pool_states": int(len(pool)), "pool_bad_motions": bad,
+def _realize(c: _Candidate, realizer: Realizer, stats: dict[str, Any], trails: _Trails):
+    stats["trail"] = {"solved_by": c.how, "pool_states": int(len(c.pool)), "pool_bad_motions": c.bad,
                       "legs": trails.legs}
-    res = realizer.run_pool(pool, Q, mo)
-    res.how = how
-    res.disc_paths = [b.tolist() for b in bodies]
+    res = realizer.run_pool(c.pool, c.Q, c.motion_ok)
+    if trails.opts.prune_rounds:
+        res = realizer.prune(res, trails.opts.prune_rounds)
+    res.how = c.how
+    res.disc_paths = [np.asarray(b).tolist() for b in c.bodies]
     return res
 
 
-def _turn_pool(trails: _Trails, P_start, P_goal, qs, qg, ends, deadline):
+def _turn_pool(trails: _Trails, P_start, P_goal, qs, qg, ends, deadline) -> list[_Candidate]:
     """Lead out with one end to a spot with room, turn the chain rigidly in place by pi, lead into
     the goal with the other end (the reversal of Fig. env1, done where there is room)."""
     world = trails.world
     half = 0.5 * float(trails.chain.lengths.sum())
     radius = half + 2 * world.r
-    out: list[tuple] = []
-    for near in (P_goal.mean(axis=0), P_start.mean(axis=0)):
-        for c in turn_spot(world, near, radius, max(2 * world.r, radius / 8))[:2]:
-            for e in ends:
-                if time.perf_counter() > deadline:
-                    return out
-                e2 = trails.n - e
-                for pool1, body1 in trails.legs_for(P_start, e, None, target=c):
-                    L = pool1[-1]
-                    rot = rotation_states(world, L, np.pi, [L.mean(axis=0), c], ReversalOptions(step_angle=0.1))
-                    if rot is None:
-                        continue
-                    for pool2, body2 in trails.legs_for(rot[-1], e2, P_goal):
-                        pool = np.concatenate([pool1, rot, pool2[1:]])
-                        out.append(trails.candidate(pool, qs, qg, f"turn:{e}", [body1, body2]))
-                        if not out[-1][0]:
-                            return out
-                    break
+    out: list[_Candidate] = []
+    spots = [c for near in (P_goal.mean(axis=0), P_start.mean(axis=0))
+             for c in turn_spot(world, near, radius, max(2 * world.r, radius / 8))[:2]]
+    for e in ends:  # the end that leaves the start best first
+        for c in spots:
+            if time.perf_counter() > deadline:
+                return out
+            for pool1, body1 in trails.legs_for(P_start, e, None, target=c):
+                L = pool1[-1]
+                rot = rotation_states(world, L, np.pi, [L.mean(axis=0), c], ReversalOptions(step_angle=0.1))
+                if rot is None:
+                    continue
+                for pool2, body2 in trails.legs_for(rot[-1], trails.n - e, P_goal):
+                    pool = np.concatenate([pool1, rot, pool2[1:]])
+                    out.append(trails.candidate(pool, qs, qg, "turn", [body1, body2]))
+                    if not out[-1].bad:
+                        return out
+                break
     return out

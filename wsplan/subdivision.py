@@ -73,6 +73,10 @@ class Realized:
     coordinations: int = 0
     iterations: list[int] = field(default_factory=list)  # optimizer iterations per coordination call
     unconverged: int = 0
+    pruned: int = 0  # intermediate states dropped by :meth:`Realizer.prune`
+    how: str = ""  # what produced the states (the planner's attempt kind)
+    disc_paths: list = field(default_factory=list, repr=False)  # the leaders' paths (figures)
+    stretches: list = field(default_factory=list, repr=False)  # the realized stretches, in order
 
 
 class Realizer:
@@ -112,18 +116,26 @@ class Realizer:
         its last state, split at the middle pool state wherever it collides, down to single pool
         motions (valid by construction), so the result is never worse than the pool.  A gap
         between runs (a follower folding at a cusp of the trail) is bridged by a coordinated
-        stretch with the paper's subdivision.
+        stretch with the paper's subdivision, from the last valid state before the gap to the
+        first one after it.  (Starting a failed bridge a chain length earlier was tried: it did not
+        rescue paper_rp_6r and cost time elsewhere.)
         """
         M = len(P)
-        stretches = []
-        i = 0
-        while i < M - 1:
-            j = i + 1
-            while j < M - 1 and motion_ok[j] == motion_ok[i]:
-                j += 1
-            # a run i..j of valid motions, or a gap from a valid state i to the next run's start j
-            stretches.append(_Stretch(P[i], P[j], Q[i], Q[j], pool=(i, j) if motion_ok[i] else None))
-            i = j
+        bad = np.flatnonzero(~np.asarray(motion_ok, dtype=bool))
+        gaps: list[list[int]] = []
+        for i in bad:  # motion i spans states i..i+1; merge gaps that touch
+            a, b = int(i), int(i) + 1
+            if gaps and a <= gaps[-1][1]:
+                gaps[-1][1] = max(gaps[-1][1], b)
+            else:
+                gaps.append([a, b])
+        stretches, i = [], 0
+        for a, b in gaps + [[M - 1, M - 1]]:
+            if a > i:
+                stretches.append(_Stretch(P[i], P[a], Q[i], Q[a], pool=(i, a)))
+            if b > a:
+                stretches.append(_Stretch(P[a], P[b], Q[a], Q[b]))
+            i = max(i, b)
         self._pool = (P, Q)
         return self._run(stretches, P, Q.shape[1])
 
@@ -305,4 +317,45 @@ class Realizer:
             out.waypoints = np.concatenate(Ws)
             out.keypoint_paths = np.concatenate(Ps)
         out.states = np.stack([stretches[0].A] + [s.B for s in stretches]) if stretches else out.states
+        out.stretches = stretches
         return out
+
+    def _sweep(self, Q: np.ndarray) -> float:
+        P = self.chain.keypoints(self.chain.densify(Q))
+        return float(np.linalg.norm(np.diff(P, axis=0), axis=2).sum())
+
+    def prune(self, res: Realized, rounds: int = 3) -> Realized:
+        """Drop intermediate states whose neighbours are joined by a valid and shorter coordinated
+        stretch (the paper's objective, the sum of key-point path lengths); each round
+        coordinates and checks every skip-one candidate in one batch and applies the best
+        non-overlapping ones (skipping two as well was measured: no shorter paths, more time).  Bridges and pool motions leave detours that a longer stretch
+        across them straightens."""
+        if not res.ok:
+            return res
+        st = list(res.stretches)
+        for _ in range(rounds):
+            if len(st) < 2 or time.perf_counter() > self.deadline:
+                break
+            sweep = np.array([self._sweep(s.Q) for s in st])
+            cand = [_Stretch(a.A, b.B, a.qA, b.qB) for a, b in zip(st[:-1], st[1:])]
+            self._coordinate(cand, res)
+            self._check(cand)
+            gain = np.array([sweep[k] + sweep[k + 1] - self._sweep(c.Q) if c.bad is None else -np.inf
+                             for k, c in enumerate(cand)])
+            merge: dict[int, _Stretch] = {}
+            used: set[int] = set()
+            for k in np.argsort(-gain):
+                if gain[k] <= 1e-9:
+                    break
+                if k not in used and k + 1 not in used:
+                    merge[int(k)] = cand[k]
+                    used |= {int(k), int(k) + 1}
+            if not merge:
+                break
+            new, k = [], 0
+            while k < len(st):
+                new.append(merge.get(k, st[k]))
+                k += 2 if k in merge else 1
+            res.pruned += len(merge)
+            st = new
+        return self._assemble(st, res, ok=True)

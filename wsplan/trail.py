@@ -42,7 +42,9 @@ class TrailOptions:
     turn_below: a cosine below this where the leader's path leaves the start chain or joins the
         goal chain is a cusp; when both ends have a cusp in a narrow place (a dead-end corridor),
         the turn in place is tried before the direct legs.
-    realize: candidate pools realized (cheapest estimated sweep first); the shortest result wins.
+    realize: candidate pools realized (the cheapest by estimated sweep of each kind: led by end 0,
+        by end n, turned); the shortest result wins.
+    prune_rounds: rounds of :meth:`wsplan.subdivision.Realizer.prune` on each realized path.
     """
 
     radii: tuple[float, ...] = (2.0, 1.6, 1.3, 1.0)
@@ -50,7 +52,8 @@ class TrailOptions:
     clear_frac: float = 1.3
     relax_rounds: int = 8
     turn_below: float = -0.3
-    realize: int = 2
+    realize: int = 3
+    prune_rounds: int = 3
 
 
 def clean_polyline(T: np.ndarray, eps: float = 1e-12) -> np.ndarray:
@@ -262,10 +265,14 @@ class TrailRelaxer:
         return B
 
 
-def motions_ok(world, Q: np.ndarray) -> np.ndarray:
-    """Validity of each linear motion ``Q[i] -> Q[i+1]`` at the judge's resolution (one batch)."""
+def motions_ok(world, Q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Validity of each linear motion ``Q[i] -> Q[i+1]`` at the judge's resolution (one batch),
+    and the key points' summed path length along each."""
     chain = world.chain
     counts = chain.steps_for(Q[:-1], Q[1:])
-    ok = world.is_valid_batch(chain.densify(Q))
+    D = chain.densify(Q)
+    ok = world.is_valid_batch(D)
     starts = np.cumsum(counts) - counts
-    return np.minimum.reduceat(ok.astype(np.int8), starts).astype(bool) & ok[starts + counts]
+    valid = np.minimum.reduceat(ok.astype(np.int8), starts).astype(bool) & ok[starts + counts]
+    step = np.linalg.norm(np.diff(chain.keypoints(D), axis=0), axis=2).sum(axis=1)
+    return valid, np.add.reduceat(step, starts)

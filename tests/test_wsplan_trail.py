@@ -1,0 +1,95 @@
+"""Follow the leader along a trail (wsplan.trail): exact ends and link lengths, followers on the
+trail, the relaxation clears the chords that cut a door's jambs, and the pool realization."""
+
+import time
+
+import numpy as np
+import shapely
+
+import scenarios as sc
+from wsplan.coordination import CoordinationOptions
+from wsplan.find_next_state import FNSOptions, KeypointSpace
+from wsplan.keypoints import KeypointTree
+from wsplan.subdivision import Realizer, SubdivisionOptions
+from wsplan.trail import TrailRelaxer, arclength, behind, leg_states, motions_ok, point_at
+
+
+def _door():
+    s = sc.load("tests/door_4r.json")
+    world = sc.World(s)
+    chain = world.chain
+    return s, world, chain, chain.keypoints(s.start)[0], chain.keypoints(s.goal)[0]
+
+
+def _on_polyline(P, T):
+    d = shapely.distance(shapely.LineString(T), shapely.points(P))
+    return np.max(d)
+
+
+def test_leg_starts_and_ends_exactly_with_exact_links_on_the_trail():
+    s, world, chain, Ps, Pg = _door()
+    path = sc.disc_roadmap(s, 2 * s.robot.radius, conservative=True).shortest_path(Ps[4], Pg[0])[1]
+    S = leg_states(Ps, 4, path, Pg, 0.2)
+    assert np.array_equal(S[0], Ps) and np.allclose(S[-1], Pg, atol=1e-9)
+    assert np.abs(np.linalg.norm(np.diff(S, axis=1), axis=2) - chain.lengths).max() < 1e-9
+    trail = np.vstack([Ps[::-1], path, Pg[::-1]])  # tail (kp 0) ... leader (kp 4)
+    assert max(_on_polyline(P, trail) for P in S) < 1e-9
+
+
+def test_behind_is_the_nearest_point_back_along_the_trail():
+    T = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]])  # a U: the start is also 1 away
+    c = arclength(T)
+    p = point_at(T, c, np.array([3.0]))
+    s = behind(T, c, p, np.array([3.0]), 1.0)
+    assert np.isclose(s[0], 2.0)  # (1, 1), not (0, 0) on the first leg
+
+
+def diagonal_door():
+    # a straight chain heads for a door at 40 degrees and leaves it at 40 degrees the other way
+    return sc.from_json({
+        "format": "wsplan-scenario/1", "name": "diagonal_door", "bounds": [0, 0, 12, 8],
+        "obstacles": [{"polygon": [[5.85, 0], [6.15, 0], [6.15, 3.78], [5.85, 3.78]]},
+                      {"polygon": [[5.85, 4.22], [6.15, 4.22], [6.15, 8], [5.85, 8]]}],
+        "robot": {"kind": "planar_chain", "links": [0.9] * 4, "width": 0.2, "base": "mobile"},
+        "start": {"base": [1.0, 7.0], "angles": [-0.7, 0, 0, 0]},
+        "goal": {"base": [7.5, 1.5], "angles": [0.7, 0, 0, 0]}})
+
+
+def test_relaxation_clears_the_chords_at_a_door():
+    # the disc path (clearance 2r) bends right at the jambs: the link behind the leader cuts them
+    s = diagonal_door()
+    world = sc.World(s)
+    chain = world.chain
+    Ps, Pg = chain.keypoints(s.start)[0], chain.keypoints(s.goal)[0]
+    r = s.robot.radius
+    path = sc.disc_roadmap(s, 2 * r, conservative=True).shortest_path(Ps[4], Pg[0])[1]
+    relaxer = TrailRelaxer(shapely.union_all(world.polygons), s.bounds, 1.3 * r, 0.2, iters=30)
+
+    def bad_motions(body):
+        pool = leg_states(Ps, 4, body, Pg, 0.2)
+        Q = chain.from_keypoints(pool)
+        Q[0], Q[-1] = s.start, s.goal
+        return int((~motions_ok(world, Q)[0]).sum()), pool, Q
+
+    before = bad_motions(path)[0]
+    after, pool, Q = bad_motions(relaxer.relax(Ps[::-1], path, Pg[::-1], chain.lengths))
+    assert before > 10 and after == 0
+
+
+def test_pool_realization_is_valid_and_no_longer_than_the_pool():
+    s, world, chain, Ps, Pg = _door()
+    r = s.robot.radius
+    path = sc.disc_roadmap(s, 2 * r, conservative=True).shortest_path(Ps[4], Pg[0])[1]
+    relaxer = TrailRelaxer(shapely.union_all(world.polygons), s.bounds, 1.3 * r, 0.2, iters=30)
+    pool = leg_states(Ps, 4, relaxer.relax(Ps[::-1], path, Pg[::-1], chain.lengths), Pg, 0.2)
+    Q = chain.unwrap_path(chain.from_keypoints(pool))
+    Q[0], Q[-1] = s.start, s.goal
+    ok, sweep = motions_ok(world, Q)
+    assert ok.all()
+    realizer = Realizer(world, KeypointTree.chain(s.robot), KeypointSpace(world, 0.01), lambda a, b: (0.0, None),
+                        CoordinationOptions(), FNSOptions(), SubdivisionOptions(), None, {}, time.perf_counter() + 10)
+    res = realizer.run_pool(pool, Q, ok)
+    assert res.ok
+    assert sc.validate_path(s, res.waypoints).valid
+    assert sc.sweep_length(s, res.waypoints) <= sweep.sum() * (1 + 1e-9)
+    assert len(res.waypoints) < len(Q) * 4
