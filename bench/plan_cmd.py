@@ -16,8 +16,6 @@ import importlib
 import json
 import math
 import os
-import tempfile
-from pathlib import Path
 from typing import Any, Callable
 
 import numpy as np
@@ -89,6 +87,8 @@ def run(args: argparse.Namespace) -> int:
         raise UsageError(str(exc.args[0]) if exc.args else f"unknown planner {args.planner!r}") from None
     except ImportError as exc:
         raise UsageError(f"planner {args.planner!r} cannot be loaded: {exc}") from None
+    if args.plot:  # a planner may ask for what its plot layer needs (wsplan: its trace)
+        options = {**getattr(_planner_module(planner), "PLOT_OPTIONS", {}), **options}
     try:
         result = planner(scenario, args.budget, args.seed, **options)
     except TypeError as exc:
@@ -107,7 +107,9 @@ def run(args: argparse.Namespace) -> int:
     if args.plot:
         plot(scenario, result, args.plot, planner)
     if args.animate and len(result.waypoints):
-        animate(scenario, result.waypoints, args.animate)
+        from scenarios.plot import animate_path
+
+        animate_path(scenario, result.waypoints, args.animate)
     print(summary_line(args.planner, scenario, result, metrics))
     return EXIT_SOLVED if result.solved else EXIT_UNSOLVED
 
@@ -127,40 +129,3 @@ def plot(scenario: Scenario, result: PlanResult, out: str | os.PathLike, planner
     save_figure(fig, out)
 
 
-def animate(scenario: Scenario, waypoints, out: str | os.PathLike, frames: int = 80, fps: int = 15) -> None:
-    """A GIF of the robot along the densely interpolated path (Pillow writer), written atomically."""
-    import matplotlib
-
-    matplotlib.use("Agg", force=False)
-    import matplotlib.pyplot as plt
-    from matplotlib.animation import FuncAnimation, PillowWriter
-
-    from scenarios.plot import draw_path, draw_scenario, new_axes
-
-    chain = scenarios.PlanarChain(scenario.robot)
-    dense = chain.densify(np.asarray(waypoints, dtype=float))
-    idx = np.unique(np.linspace(0, len(dense) - 1, min(frames, len(dense))).astype(int))
-    P = chain.keypoints(dense[idx])
-    fig, ax = new_axes(scenario, width_in=6.0)
-    draw_scenario(ax, scenario, title=False)
-    draw_path(ax, scenario, waypoints, poses=0)
-    (line,) = ax.plot([], [], "-o", color="tab:blue", lw=3, ms=3, solid_capstyle="round")
-
-    def update(i):
-        line.set_data(P[i, :, 0], P[i, :, 1])
-        return (line,)
-
-    anim = FuncAnimation(fig, update, frames=len(idx), blit=True)
-    out = Path(out)
-    fd, tmp = tempfile.mkstemp(suffix=".gif", dir=out.parent if str(out.parent) else ".")
-    os.close(fd)
-    try:
-        anim.save(tmp, writer=PillowWriter(fps=fps))
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)  # mkstemp creates 0600
-        os.replace(tmp, out)
-    finally:
-        plt.close(fig)
-        if os.path.exists(tmp):
-            os.unlink(tmp)

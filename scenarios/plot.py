@@ -78,6 +78,42 @@ def draw_path(ax, scenario: Scenario, waypoints, poses: int = 6, keypoint_trails
         draw_robot(ax, chain, dense[i], color, alpha=0.35)
 
 
+def animate_path(scenario: Scenario, waypoints, out, frames: int = 80, fps: int = 15) -> None:
+    """A GIF of the robot moving along the densely interpolated path (Pillow writer), written atomically."""
+    import os
+    import tempfile
+
+    import matplotlib.pyplot as plt
+    from matplotlib.animation import FuncAnimation, PillowWriter
+
+    W = np.atleast_2d(np.asarray(waypoints, dtype=float))
+    if W.size == 0:
+        raise ValueError("no waypoints to animate")
+    chain = PlanarChain(scenario.robot)
+    dense = chain.densify(W)
+    idx = np.unique(np.linspace(0, len(dense) - 1, min(frames, len(dense))).astype(int))
+    P = chain.keypoints(dense[idx])
+    fig, ax = new_axes(scenario, width_in=6.0)
+    draw_scenario(ax, scenario, title=False)
+    draw_path(ax, scenario, W, poses=0)
+    (line,) = ax.plot([], [], "-o", color="tab:blue", lw=3, ms=3, solid_capstyle="round")
+
+    def update(i):
+        line.set_data(P[i, :, 0], P[i, :, 1])
+        return (line,)
+
+    anim = FuncAnimation(fig, update, frames=len(idx), blit=True)
+    fd, tmp = tempfile.mkstemp(suffix=".gif")  # the writer wants a file name
+    os.close(fd)
+    try:
+        anim.save(tmp, writer=PillowWriter(fps=fps))
+        with open(tmp, "rb") as fh:
+            atomic_write_bytes(out, fh.read())
+    finally:
+        plt.close(fig)
+        os.unlink(tmp)
+
+
 def _data_to_points(ax, length: float) -> float:
     fig = ax.figure
     x0, x1 = ax.get_xlim()

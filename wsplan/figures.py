@@ -1,6 +1,7 @@
 """wsplan's plot layers: the primary's disc paths, the intermediate states drawn as in the paper's
 Fig. env1 (a faint robot per state, darker towards the goal), the final key-point trajectories
-in colour (one colour per key point, as in Fig. x-r-path), and a GIF of the arm moving.
+in colour (one colour per key point, as in Fig. x-r-path).  The GIF of the arm moving is the
+shared ``scenarios.plot.animate_path``.
 
 The planner internals come from ``PlanResult.stats["trace"]``, recorded when ``plan`` is called
 with ``record_trace=True``; without a trace only the path is drawn.
@@ -8,13 +9,11 @@ with ``record_trace=True``; without a trace only the path is drawn.
 
 from __future__ import annotations
 
-import io
 from pathlib import Path
 
 import numpy as np
 
 from scenarios import PlanarChain, PlanResult, Scenario
-from scenarios.model import atomic_write_bytes
 from scenarios.plot import draw_robot, draw_scenario, new_axes, save_figure
 
 
@@ -73,33 +72,3 @@ def plot_plan(scenario: Scenario, result: PlanResult, path: str | Path | None = 
     if path is not None and fig is not None:
         save_figure(fig, path)
     return ax
-
-
-def animate_path(scenario: Scenario, waypoints: np.ndarray, path: str | Path, frames: int = 80,
-                 fps: int = 20, width_in: float = 5.0) -> None:
-    """Write a GIF of the robot moving along ``waypoints`` (uniform in the judge's dense states)."""
-    import matplotlib.pyplot as plt
-    from PIL import Image
-
-    chain = PlanarChain(scenario.robot)
-    W = np.atleast_2d(np.asarray(waypoints, dtype=float))
-    if W.size == 0:
-        raise ValueError("no waypoints to animate")
-    dense = chain.densify(W)
-    P = chain.keypoints(dense)
-    idx = np.unique(np.linspace(0, len(dense) - 1, min(frames, len(dense))).astype(int))
-    images = []
-    for i in idx:
-        fig, ax = new_axes(scenario, width_in)
-        draw_scenario(ax, scenario, title=False)
-        for k in range(P.shape[1]):
-            ax.plot(P[: i + 1, k, 0], P[: i + 1, k, 1], "-", lw=0.8, color="0.5", alpha=0.6)
-        draw_robot(ax, chain, dense[i], "tab:blue")
-        buf = io.BytesIO()
-        fig.savefig(buf, dpi=72, format="png")
-        plt.close(fig)
-        buf.seek(0)
-        images.append(Image.open(buf).convert("P", palette=Image.ADAPTIVE))
-    out = io.BytesIO()
-    images[0].save(out, format="GIF", save_all=True, append_images=images[1:], duration=int(1000 / fps), loop=0)
-    atomic_write_bytes(path, out.getvalue())

@@ -648,3 +648,20 @@ def _turn_pool(trails: _Trails, P_start, P_goal, qs, qg, ends, deadline) -> list
                         return out
                 break
     return out
+
+
+# ----------------------------------------------------------------------------- plot hooks of `wsplan plan --plot`
+
+PLOT_OPTIONS = {"record_trace": True}  # what plot_extras needs from plan()
+
+
+def plot_extras(ax, scenario: Scenario, result: PlanResult) -> None:
+    """wsplan's own layers on the `wsplan plan --plot` figure: disc paths and intermediate states."""
+    from scenarios import PlanarChain
+
+    from .figures import draw_disc_paths, draw_intermediate_states
+
+    trace = result.stats.get("trace") or {}
+    draw_disc_paths(ax, trace)
+    draw_intermediate_states(ax, PlanarChain(scenario.robot), trace)
+    ax.legend(fontsize=6, loc="best", framealpha=0.6)
