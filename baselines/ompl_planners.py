@@ -40,7 +40,7 @@ import ompl.base as ob
 import ompl.geometric as og
 import ompl.util as ou
 
-from scenarios import PlanResult, Scenario, finalize, validate_path
+from scenarios import OptionError, PlanResult, Scenario, finalize, validate_path
 
 from .ompl_problem import OmplProblem
 
@@ -83,10 +83,10 @@ class OmplOptions:
         known = {f.name for f in fields(cls)}
         unknown = sorted(set(options) - known)
         if unknown:
-            raise TypeError(f"unexpected option(s) {', '.join(unknown)}; known: {', '.join(sorted(known))}")
+            raise OptionError(f"unexpected option(s) {', '.join(unknown)}; known: {', '.join(sorted(known))}")
         opts = cls(**options)
         if opts.log_level not in _LOG_LEVELS:
-            raise TypeError(f"log_level must be one of {', '.join(_LOG_LEVELS)}")
+            raise OptionError(f"log_level must be one of {', '.join(_LOG_LEVELS)}")
         return opts
 
 
@@ -229,8 +229,7 @@ def _plan_with(name: str, scenario: Scenario, budget_s: float, seed: int, keep: 
                **options: Any) -> PlanResult:
     spec = SPECS[name]
     opts = OmplOptions.from_kwargs(options)
-    if opts.max_samples is not None and name not in ("prm", "prmstar"):
-        raise TypeError(f"max_samples applies to prm and prmstar only, not {name}")
+    _check_planner_options(name, opts)
     ou.setLogLevel(_LOG_LEVELS[opts.log_level])
     ompl_seed, seed_applied = _seed(seed)
     stats: dict[str, Any] = {"ompl_planner": name, "seed": int(seed), "ompl_seed": ompl_seed,
@@ -330,9 +329,19 @@ def _plan_with(name: str, scenario: Scenario, budget_s: float, seed: int, keep: 
     return finalize(scenario, True, waypoints, time_s, cpu_s, checks, stats)
 
 
+def _check_planner_options(name: str, opts: OmplOptions) -> None:
+    if opts.max_samples is not None and name not in ("prm", "prmstar"):
+        raise OptionError(f"max_samples applies to prm and prmstar only, not {name}")
+
+
 def _entry(name: str):
     def plan(scenario: Scenario, budget_s: float, seed: int, **options: Any) -> PlanResult:
         return plan_with(name, scenario, budget_s, seed, **options)
+
+    def validate_options(**options: Any) -> None:  # scenarios.check_options: bad options before planning
+        _check_planner_options(name, OmplOptions.from_kwargs(options))
+
+    plan.validate_options = validate_options
 
     plan.__name__ = plan.__qualname__ = f"plan_{name}"
     plan.__doc__ = f"OMPL {name} on a scenario (see :mod:`baselines.ompl_planners` and :class:`OmplOptions`)."

@@ -73,8 +73,12 @@ def _positive(kind, what: str):
     return parse
 
 
-def _copy_scenarios(files: list[Path], out: Path, resume: bool):
-    """Load (validate) every scenario and copy it into DIR/scenarios/<name>.json; returns (scenario, copy) pairs."""
+def _load_scenarios(files: list[Path], out: Path, resume: bool) -> list[tuple]:
+    """Load (validate) every scenario before anything in ``out`` is touched.
+
+    Returns ``(scenario, file bytes, copy path)`` triples; the copies are written by
+    :func:`_write_copies` once every input has been found good.
+    """
     import scenarios
 
     loaded, seen = [], {}
@@ -85,13 +89,20 @@ def _copy_scenarios(files: list[Path], out: Path, resume: bool):
         seen[s.name] = f
         copy = out / "scenarios" / f"{s.name}.json"
         data = f.read_bytes()
-        if copy.exists() and copy.read_bytes() != data:
-            if resume:
-                raise UsageError(f"{f}: scenario {s.name!r} differs from the one the runs in {out} used; "
-                                 "use another --out or drop --resume")
-        scenarios.model.atomic_write_bytes(copy, data)
-        loaded.append((s, copy.resolve()))
+        if resume and copy.exists() and copy.read_bytes() != data:
+            raise UsageError(f"{f}: scenario {s.name!r} differs from the one the runs in {out} used; "
+                             "use another --out or drop --resume")
+        loaded.append((s, data, copy))
     return loaded
+
+
+def _write_copies(loaded: list[tuple]) -> list[tuple]:
+    """Copy every scenario into DIR/scenarios/<name>.json; returns (scenario, copy) pairs."""
+    import scenarios
+
+    for _, data, copy in loaded:
+        scenarios.model.atomic_write_bytes(copy, data)
+    return [(s, copy.resolve()) for s, _, copy in loaded]
 
 
 def cmd_bench(args) -> int:
@@ -101,6 +112,7 @@ def cmd_bench(args) -> int:
     suite_name = Path(args.suite).name if Path(args.suite).is_dir() else args.suite
     out = Path(args.out or Path("results") / suite_name)
     planners, unavailable = resolve_planners(args.planners)
+    checked = _load_scenarios(files, out, args.resume)  # bad input stops here, before out is touched
     for name, why in unavailable.items():
         print(f"wsplan bench: planner {name} not run: {why}", file=sys.stderr)
     if not args.resume:
@@ -111,7 +123,7 @@ def cmd_bench(args) -> int:
         for d in DERIVED_DIRS:
             shutil.rmtree(out / d, ignore_errors=True)
     out.mkdir(parents=True, exist_ok=True)
-    loaded = _copy_scenarios(files, out, args.resume)
+    loaded = _write_copies(checked)
     seeds = list(range(1, args.seeds + 1))
 
     def budget_for(s) -> float:

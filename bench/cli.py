@@ -7,6 +7,7 @@ this module only assembles them and turns bad input into one line on stderr and 
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 
 from scenarios import ScenarioError
@@ -18,9 +19,16 @@ class UsageError(Exception):
     """Bad command-line input that argparse cannot see (e.g. an unknown planner name)."""
 
 
+class OneLineParser(argparse.ArgumentParser):
+    """argparse, but a usage error is one line (``wsplan bench: error: ...``) and exit status 2."""
+
+    def error(self, message: str):
+        self.exit(EXIT_BAD_INPUT, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="wsplan", description="Workspace-based motion planning and its benchmark.")
-    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    parser = OneLineParser(prog="wsplan", description="Workspace-based motion planning and its benchmark.")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND", parser_class=OneLineParser)
     import importlib
 
     for module in ("scenarios.cli", "wsplan.cli", "bench.plan_cmd", "bench.bench_cmd"):
@@ -45,6 +53,9 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("wsplan: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:  # `wsplan ... | head`: the reader left; say nothing more
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 1
 
 
 if __name__ == "__main__":

@@ -9,12 +9,12 @@ Optimizing planners (PRM*, RRT*, BIT*, or any planner whose stats carry
 ``first_solution_time_s``) keep planning after their first solution, so their wall time is the
 budget.  To compare like with like, ``time_s`` of a solved run of such a planner is the time to
 its first solution *as seen from outside*: the measured wall time of the call minus the time the
-planner says it spent after its first solution (``result.time_s - first_solution_time_s``), so
-setup costs count the same for every planner.  The whole call is kept as ``stat_call_time_s``.
+planner says it spent in ``solve()`` after its first solution (``solve_time_s -
+first_solution_time_s``), so setup costs count the same for every planner.  The whole call is kept as ``stat_call_time_s``.
 ``quality`` is the quality of the final path (end of the budget);
 ``stat_first_solution_quality`` is that of the first solution, computed by the judge from the
-stats ``first_solution_waypoints`` (judged; NaN when invalid) or, failing that, from
-``first_solution_sweep_length`` divided by the same lower bound.
+stats ``first_solution_waypoints`` (judged; empty when invalid or not reported — OMPL's RRT* and
+BIT* hand their paths over only when ``solve()`` returns, so only PRM* reports it).
 """
 
 from __future__ import annotations
@@ -95,12 +95,9 @@ def first_solution_quality(scenario: Scenario, stats: dict[str, Any], lb: float,
     if not (lb > 0 and math.isfinite(lb)):
         return None
     wp = stats.get("first_solution_waypoints")
-    if wp is not None:
-        if not validate_path(scenario, wp, world).valid:
-            return None
-        return sweep_length(scenario, wp, world) / lb
-    sweep = _number(stats.get("first_solution_sweep_length"))
-    return None if sweep is None else sweep / lb
+    if wp is None or not validate_path(scenario, wp, world).valid:
+        return None
+    return sweep_length(scenario, wp, world) / lb
 
 
 def measure(scenario: Scenario, planner: str, seed: int, budget_s: float, result: PlanResult, call_wall_s: float,
@@ -131,7 +128,10 @@ def measure(scenario: Scenario, planner: str, seed: int, budget_s: float, result
     fst = _number(stats.get("first_solution_time_s"))
     row["stat_call_time_s"] = call_wall_s
     if fst is not None and row["solved"]:
-        after_first = max(0.0, float(result.time_s) - fst)
+        # first_solution_time_s counts from the start of solve(), like solve_time_s; subtracting
+        # only the solve time after the first solution keeps setup in time_s, as for every planner
+        solve_s = _number(stats.get("solve_time_s"))
+        after_first = max(0.0, (solve_s if solve_s is not None else float(result.time_s)) - fst)
         row["time_s"] = max(0.0, call_wall_s - after_first)
         row["stat_first_solution_quality"] = first_solution_quality(scenario, stats, lb, world)
     stats.pop("first_solution_waypoints", None)

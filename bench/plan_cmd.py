@@ -12,6 +12,7 @@ its ``plan`` function.  ``--animate`` writes a GIF of the robot moving along the
 from __future__ import annotations
 
 import argparse
+import functools
 import importlib
 import json
 import math
@@ -21,7 +22,8 @@ from typing import Any, Callable
 import numpy as np
 
 import scenarios
-from scenarios import PathFile, PlanResult, Scenario, get_planner, path_metrics, save_path
+from scenarios import (OptionError, PathFile, PlanResult, Scenario, check_options, get_planner, path_metrics,
+                       save_path, validate_path)
 
 from .cli import UsageError
 
@@ -57,6 +59,8 @@ def parse_options(items: list[str]) -> dict[str, Any]:
 
 
 def _planner_module(planner: Callable) -> Any:
+    while isinstance(planner, functools.partial):  # a variant NAME+key=value
+        planner = planner.func
     try:
         return importlib.import_module(planner.__module__)
     except (ImportError, AttributeError, TypeError):
@@ -83,18 +87,20 @@ def run(args: argparse.Namespace) -> int:
     options = parse_options(args.option)
     try:
         planner = get_planner(args.planner)
+        if args.plot:  # a planner may ask for what its plot layer needs (wsplan: its trace)
+            options = {**getattr(_planner_module(planner), "PLOT_OPTIONS", {}), **options}
+        check_options(planner, options)
     except KeyError as exc:
         raise UsageError(str(exc.args[0]) if exc.args else f"unknown planner {args.planner!r}") from None
+    except OptionError as exc:
+        raise UsageError(f"planner {args.planner!r}: {exc}") from None
     except ImportError as exc:
         raise UsageError(f"planner {args.planner!r} cannot be loaded: {exc}") from None
-    if args.plot:  # a planner may ask for what its plot layer needs (wsplan: its trace)
-        options = {**getattr(_planner_module(planner), "PLOT_OPTIONS", {}), **options}
-    try:
-        result = planner(scenario, args.budget, args.seed, **options)
-    except TypeError as exc:
-        if options:  # an option the planner does not take is bad input, not a crash
-            raise UsageError(f"planner {args.planner!r}: {exc}") from None
-        raise
+    result = planner(scenario, args.budget, args.seed, **options)
+    if result.solved:  # the judge decides, whatever the planner (maybe a third-party one) claims
+        verdict = validate_path(scenario, result.waypoints)
+        if not verdict.valid:
+            result.solved, result.status, result.reason = False, "invalid_path", verdict.reason
     metrics = path_metrics(scenario, result.waypoints) if result.solved else None
     if args.out:
         stats = {k: v for k, v in result.to_json().items() if k != "waypoints"}

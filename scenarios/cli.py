@@ -165,6 +165,9 @@ def cmd_judge(args) -> int:
 
     scenario = load(args.scenario)
     pf = load_path(args.path)
+    if pf.waypoints.shape[1] != scenario.robot.dof:  # a file for another robot is bad input, not a bad path
+        raise ScenarioError(args.path, "waypoints[0]", f"expected {scenario.robot.dof} numbers per configuration "
+                            f"(x, y and {scenario.robot.n_links} angles of {scenario.name}), got {pf.waypoints.shape[1]}")
     verdict = validate_path(scenario, pf.waypoints)
     out = {"scenario": scenario.name, "path": args.path, "planner": pf.planner, "verdict": verdict.to_json(),
            "metrics": None}

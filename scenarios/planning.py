@@ -27,6 +27,10 @@ from .world import World
 STATUSES = ("ok", "no_solution", "invalid_path", "timeout", "crash", "error")
 
 
+class OptionError(TypeError, ValueError):
+    """A planner was given an option it does not know, or a bad value (bad input, exit 2)."""
+
+
 @dataclass
 class PlanResult:
     """What a planner returns.  ``solved`` is True only when the judge accepted ``waypoints``."""
@@ -79,6 +83,21 @@ def register(name: str, planner: Planner) -> None:
     _EXTRA[name] = planner
 
 
+def check_options(planner: Planner, options: dict[str, Any]) -> None:
+    """Raise :class:`OptionError` if ``planner`` would reject ``options``, without planning.
+
+    A planner declares how by a ``validate_options(**options)`` attribute; one without it
+    accepts whatever it is given.
+    """
+    fixed = {}
+    while isinstance(planner, functools.partial):
+        fixed = {**planner.keywords, **fixed}
+        planner = planner.func
+    validate = getattr(planner, "validate_options", None)
+    if validate is not None:
+        validate(**{**fixed, **options})
+
+
 def planner_names() -> list[str]:
     names = {ep.name for ep in entry_points(group="wsplan.planners")} | set(_EXTRA)
     return sorted(names)
@@ -106,7 +125,9 @@ def get_planner(name: str) -> Planner:
             if not sep or not key:
                 raise KeyError(f"planner variant {name!r}: expected NAME+key=value[+key=value...]")
             options[key] = _option_value(value)
-        return functools.partial(get_planner(base), **options)
+        planner = get_planner(base)
+        check_options(planner, options)
+        return functools.partial(planner, **options)
     if name in _EXTRA:
         return _EXTRA[name]
     for ep in entry_points(group="wsplan.planners"):

@@ -5,6 +5,8 @@ from __future__ import annotations
 import json
 
 import numpy as np
+
+from scenarios import sweep_length
 import pytest
 
 from bench.cli import main
@@ -32,11 +34,14 @@ def test_measure_of_a_valid_path_and_first_solution():
     row = measure(SCEN, "line", 1, 1.0, res, 0.02, 0.02, 90.0)
     assert row["status"] == "ok" and row["solved"] and row["valid"]
     assert row["quality"] == pytest.approx(1.0, abs=1e-6)  # straight line in an open box meets the bound
+    detour = np.vstack([SCEN.start, 0.5 * (SCEN.start + SCEN.goal) + np.r_[0.0, 0.5, np.zeros(SCEN.robot.dof - 2)],
+                        SCEN.goal])
     opt = PlanResult(True, np.vstack([SCEN.start, SCEN.goal]), 1.0, 1.0, 5, "ok", "",
-                     {"first_solution_time_s": 0.25, "first_solution_sweep_length": 2 * row["lower_bound"]})
+                     {"first_solution_time_s": 0.25, "solve_time_s": 0.9, "first_solution_waypoints": detour.tolist()})
     r2 = measure(SCEN, "opt", 1, 1.0, opt, 1.1, 1.0, 90.0)
-    assert r2["time_s"] == pytest.approx(0.35)  # wall 1.1 minus 0.75 s spent improving after the first solution
-    assert r2["stat_first_solution_quality"] == pytest.approx(2.0, rel=1e-6)
+    assert r2["time_s"] == pytest.approx(0.45)  # wall 1.1 minus the 0.65 s solve() spent after the first solution
+    assert r2["stat_first_solution_quality"] == pytest.approx(sweep_length(SCEN, detour) / row["lower_bound"], rel=1e-9)
+    assert r2["stat_first_solution_quality"] > 1.005  # the detour is longer than the bound
     assert r2["stat_call_time_s"] == 1.1
 
 

@@ -20,10 +20,17 @@ def test_module_function_names_load():
 
 
 def test_variant_fixes_options_and_parses_json_values():
-    p = get_planner("prm+max_samples=4000+simplify=false+note=abc")
+    p = get_planner("prm+max_samples=4000+simplify=false+log_level=warn")
     assert isinstance(p, functools.partial)
     assert p.func is get_planner("prm")
-    assert p.keywords == {"max_samples": 4000, "simplify": False, "note": "abc"}
+    assert p.keywords == {"max_samples": 4000, "simplify": False, "log_level": "warn"}
+
+
+def test_variant_options_are_checked_before_planning():
+    with pytest.raises(scenarios.OptionError, match="nosuch"):
+        get_planner("rrt+nosuch=1")
+    with pytest.raises(scenarios.OptionError, match="max_samples"):
+        get_planner("rrt+max_samples=10")
 
 
 @pytest.mark.parametrize("name", ["nosuch", "prm+max_samples", "prm+=3", "nosuch+a=1", "no.such.module:fn"])

@@ -63,6 +63,10 @@ class PlannerOptions:
         roadmap), ``decomposition``, ``roadmap``.
     max_topological_paths: region sequences tried before giving up.
     max_primaries: primary key points tried per region sequence.
+    second_opinion_above: when a trail path sweeps more than this times the summed straight
+        key-point moves (followers forced onto the leader's way, e.g. a chain that must move
+        sideways), the first direct FindNextState attempt runs too, for at most as long as the
+        trails took, and the shorter path wins; 0 = never.  (Measured: paper_rp_4r_1 1.39 -> 1.06.)
     record_trace: keep disc paths, intermediate states and key-point paths in
         ``stats["trace"]`` (for :mod:`wsplan.figures`; off by default, it is bulky).
     trail, fns, coordination, subdivision, reversal: the stage options (dataclasses; dicts accepted).
@@ -73,6 +77,7 @@ class PlannerOptions:
     use_trails: bool = True
     max_topological_paths: int = 4
     max_primaries: int = 3
+    second_opinion_above: float = 1.35
     record_trace: bool = False
     trail: TrailOptions = field(default_factory=TrailOptions)
     fns: FNSOptions = field(default_factory=FNSOptions)
@@ -224,18 +229,32 @@ def plan(scenario: Scenario, budget_s: float = 10.0, seed: int = 0, **options: A
             else:
                 reason = f"{res.how}: {res.reason}"
     attempts = []
+    rival = None  # a trail path the FindNextState pipeline is asked to beat
+    fns_deadline = deadline
+    if result is not None and opts.second_opinion_above and time.perf_counter() < deadline:
+        # the key points' straight moves: what a chain that moves each of them on its own short
+        # way would about sweep in an open world (a trail makes the followers take the leader's)
+        est = float(np.linalg.norm(P_goal - P_start, axis=1).sum())
+        stats["trail_sweep_ratio"] = float(trails.sweep(result.waypoints) / est) if est > 0 else math.inf
+        if stats["trail_sweep_ratio"] > opts.second_opinion_above:
+            rival, result = result, None
+            # at most as long again as the trails took (at least 0.5 s): a second opinion, not a search
+            now = time.perf_counter()
+            fns_deadline = min(deadline, now + max(0.5, now - t_start))
     if result is None:  # the FindNextState pipeline: fixed bases, and what the trails did not solve
         t0 = time.perf_counter()
         ends = sorted({int(e) for e in tree0.ends()} | {tree0.most_neighbours()})
         plain = {k: source.path(P_start[k], P_goal[k])[1] for k in ends}
         attempts = _attempts(tree0, P_start, P_goal, opts, plain, fixed_base)
         stats["attempts"] = [f"{kind}:{e}{':reversed' if rev else ''}" for kind, e, rev in attempts]
+        if rival is not None:
+            attempts = [a for a in attempts if a[0] == "direct"][:1]  # a second opinion, not a search
         timers.add("topological_search", t0)
     ctx = _Context(world, space, source, opts, tree0, pinned, leader_step, timers)
     for kind, primary, reverse in attempts:
         if result is not None:
             break
-        if time.perf_counter() > deadline:
+        if time.perf_counter() > fns_deadline:
             reason = "time budget exhausted"
             break
         Ps, Pg = (P_goal, P_start) if reverse else (P_start, P_goal)
@@ -244,7 +263,7 @@ def plan(scenario: Scenario, budget_s: float = 10.0, seed: int = 0, **options: A
         corridors = source.corridors(Ps[primary], Pg[primary]) if kind == "direct" else iter([None])
         timers.add("topological_search", t0)
         for n_corr in range(opts.max_topological_paths):
-            if time.perf_counter() > deadline:
+            if time.perf_counter() > fns_deadline:
                 reason = "time budget exhausted"
                 break
             t0 = time.perf_counter()
@@ -270,8 +289,9 @@ def plan(scenario: Scenario, budget_s: float = 10.0, seed: int = 0, **options: A
             stats["dropped_states"] = stats.get("dropped_states", 0) + int((~valid).sum())
             tree = tree0.with_root(primary)
             realizer = Realizer(world, tree, space, source.free_path, opts.coordination, opts.fns, opts.subdivision,
-                                pinned, timers, deadline)
+                                pinned, timers, fns_deadline)
             res = realizer.run(states, qs, qg)
+            res = realizer.shortcut(realizer.prune(res, opts.trail.prune_rounds))
             stats["intermediate_states"] = int(len(res.states))
             stats["optimizer_iterations"] += res.iterations
             stats["subdivisions"] += res.subdivisions
@@ -293,6 +313,11 @@ def plan(scenario: Scenario, budget_s: float = 10.0, seed: int = 0, **options: A
             reason = f"{kind} {primary}{' reversed' if reverse else ''}, corridor {n_corr}: {res.reason}"
         if result is not None:
             break
+    if rival is not None:
+        if result is None or trails.sweep(rival.waypoints) <= trails.sweep(result.waypoints):
+            result = rival
+            stats["solved_by"] = rival.how
+        stats["second_opinion"] = stats["solved_by"]
 
     # stage accounting: subdivision work is part of "checking"; conversion part of "coordination"
     stage_s = {s: timers.get(s, 0.0) for s in STAGES}
@@ -618,6 +643,7 @@ def _realize(c: _Candidate, realizer: Realizer, stats: dict[str, Any], trails: _
     res = realizer.run_pool(c.pool, c.Q, c.motion_ok)
     if trails.opts.prune_rounds:
         res = realizer.prune(res, trails.opts.prune_rounds)
+    res = realizer.shortcut(res)
     res.how = c.how
     res.disc_paths = [np.asarray(b).tolist() for b in c.bodies]
     return res
@@ -638,15 +664,38 @@ def _turn_pool(trails: _Trails, P_start, P_goal, qs, qg, ends, deadline) -> list
                 return out
             for pool1, body1 in trails.legs_for(P_start, e, None, target=c):
                 L = pool1[-1]
-                rot = rotation_states(world, L, np.pi, [L.mean(axis=0), c], ReversalOptions(step_angle=0.1))
-                if rot is None:
-                    continue
-                for pool2, body2 in trails.legs_for(rot[-1], trails.n - e, P_goal):
-                    pool = np.concatenate([pool1, rot, pool2[1:]])
-                    out.append(trails.candidate(pool, qs, qg, "turn", [body1, body2]))
-                    if not out[-1].bad:
-                        return out
+                for total in _turn_angles(trails, L, e, P_goal):
+                    rot = rotation_states(world, L, total, [L.mean(axis=0), c], ReversalOptions(step_angle=0.1))
+                    if rot is None:
+                        continue
+                    for pool2, body2 in trails.legs_for(rot[-1], trails.n - e, P_goal):
+                        pool = np.concatenate([pool1, rot, pool2[1:]])
+                        out.append(trails.candidate(pool, qs, qg, "turn", [body1, body2]))
+                        if not out[-1].bad:
+                            return out
                 break
+    return out
+
+
+def _turn_angles(trails: _Trails, L: np.ndarray, e: int, P_goal: np.ndarray) -> list[float]:
+    """Rotations to try for the turn of chain L (led so far by end ``e``): the one that lines the
+    chain (e -> the other end, the new leader) up with the way its middle takes to the goal, so
+    the new leader sets off without a cusp; then the full pi.  Where the way on bends back (the
+    goal lies behind the spot) the first is much less than pi: a K-turn's reversing instead of a
+    full turn in place."""
+    e2 = trails.n - e
+    mid = L.mean(axis=0)
+    length, path = trails.path(mid, P_goal[e], trails.opts.radii[0])
+    out = [float(np.pi)]
+    if math.isfinite(length) and len(path) >= 2:
+        from .trail import arclength, point_at
+
+        c = arclength(path)
+        ahead = point_at(path, c, np.array([min(c[-1], 0.5 * float(trails.chain.lengths.sum()))]))[0]
+        w, v = _unit(L[e2] - L[e]), _unit(ahead - mid)
+        theta = float(np.arctan2(w[0] * v[1] - w[1] * v[0], w @ v))
+        if abs(theta) < np.pi - 0.3:
+            out.insert(0, theta)
     return out
 
 

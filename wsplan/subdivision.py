@@ -26,7 +26,7 @@ free makes :meth:`Realizer.run` fail, and the planner asks for the next topologi
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Callable
 
 import numpy as np
@@ -41,10 +41,25 @@ from .self_collision import crossing_pairs, unfolded_state
 
 @dataclass
 class SubdivisionOptions:
-    """max_depth: subdivisions of one original stretch, nested; max_subdivisions: in total."""
+    """Options of the subdivision and of the final shortening pass (:meth:`Realizer.shortcut`).
+
+    max_depth: subdivisions of one original stretch, nested; max_subdivisions: in total.
+    shortcut_rounds: rounds of the shortening pass (0 = off).
+    shortcut_min_gain: spans whose sweep exceeds their key points' straight moves by less than
+        this fraction of the whole path's sweep are not tried (they cannot gain more).
+    shortcut_max_turn: nor spans over which the chain turns by more than this (rad): straight
+        initial paths through a turn pull the links through zero length and do not converge.
+    shortcut_max_iter: optimizer iterations per shortening round; its configurations are rebuilt
+        from link directions and checked, so it needs no exact convergence (measured: spans that
+        are kept converge in 2-6 iterations; the turning ones made the pass 4x slower).
+    """
 
     max_depth: int = 6
     max_subdivisions: int = 80
+    shortcut_rounds: int = 4
+    shortcut_min_gain: float = 0.002
+    shortcut_max_turn: float = np.pi / 2
+    shortcut_max_iter: int = 15
 
 
 @dataclass
@@ -93,6 +108,7 @@ class Realizer:
         self.timers = timers
         self.deadline = deadline
         self.chain = world.chain
+        self._shortcut_coord = replace(coord, max_iter=min(coord.max_iter, sub.shortcut_max_iter))
 
     def _timed(self, stage: str, t0: float) -> None:
         self.timers[stage] = self.timers.get(stage, 0.0) + time.perf_counter() - t0
@@ -188,11 +204,11 @@ class Realizer:
         return self._assemble(stretches, out, ok=True)
 
     # ------------------------------------------------------------------ steps
-    def _coordinate(self, todo: list[_Stretch], out: Realized) -> None:
+    def _coordinate(self, todo: list[_Stretch], out: Realized, coord: CoordinationOptions | None = None) -> None:
         t0 = time.perf_counter()
         A = np.stack([s.A for s in todo])
         B = np.stack([s.B for s in todo])
-        S = coordinate_stretches(A, B, self.tree, self.world.delta, self.coord, self.pinned_idx,
+        S = coordinate_stretches(A, B, self.tree, self.world.delta, coord or self.coord, self.pinned_idx,
                                  self.space.push if self.coord.push_keypoints else None)
         out.coordinations += 1
         out.iterations.append(S.iterations)
@@ -359,3 +375,80 @@ class Realizer:
             res.pruned += len(merge)
             st = new
         return self._assemble(st, res, ok=True)
+
+    def _cum_sweep(self, W: np.ndarray) -> np.ndarray:
+        """Cumulative key-point sweep at each waypoint of W (the judge's dense path)."""
+        counts = self.chain.steps_for(W[:-1], W[1:])
+        D = self.chain.densify(W)
+        step = np.linalg.norm(np.diff(self.chain.keypoints(D), axis=0), axis=2).sum(axis=1)
+        return np.r_[0.0, np.cumsum(np.add.reduceat(step, np.cumsum(counts) - counts))]
+
+    def shortcut(self, res: Realized, rounds: int | None = None, min_span: int = 2) -> Realized:
+        """A final shortening pass over the whole path, at waypoint level (:meth:`prune` only joins
+        stretch ends): spans ``i .. j`` of waypoints on a dyadic ladder (the whole path, halves,
+        quarters, ... down to ``min_span`` motions, windows overlapping by half) are each replaced
+        by one coordinated stretch P[i] -> P[j] (the paper's length objective), all checked in one
+        batch at the judge's resolution; the non-overlapping valid spans with the largest gain in
+        sweep are applied.  ``rounds`` (default ``shortcut_rounds``) rounds, as a shorter path
+        offers new spans.  ``res.stretches`` is left as realized (before the pass)."""
+        rounds = self.sub.shortcut_rounds if rounds is None else rounds
+        if not res.ok or rounds <= 0:
+            return res
+        W, P = res.waypoints, res.keypoint_paths
+        unconverged = res.unconverged  # shortening spans need no convergence (see the options)
+        for _ in range(rounds):
+            N = len(W)
+            if N < min_span + 1 or time.perf_counter() > self.deadline:
+                break
+            cum = self._cum_sweep(W)
+            ladder: set[tuple[int, int]] = set()
+            L = N - 1
+            while L >= min_span:
+                ladder.update((i, i + L) for i in range(0, N - L, max(1, L // 2)))
+                ladder.add((N - 1 - L, N - 1))
+                L //= 2
+            ij = np.array(sorted(ladder))
+            # a span can gain at most its sweep minus its key points' straight moves
+            chord = np.linalg.norm(P[ij[:, 1]] - P[ij[:, 0]], axis=2).sum(axis=1)
+            keep = (cum[ij[:, 1]] - cum[ij[:, 0]] - chord > self.sub.shortcut_min_gain * cum[-1])
+            keep &= np.abs(_turn_angles(P[ij[:, 0]], P[ij[:, 1]])) < self.sub.shortcut_max_turn
+            ij = ij[keep]
+            if not len(ij):
+                break
+            cand = [_Stretch(P[i], P[j], W[i], W[j]) for i, j in ij]
+            self._coordinate(cand, res, self._shortcut_coord)
+            self._check(cand)
+            gain = np.array([cum[j] - cum[i] - self._sweep(c.Q) if c.bad is None else -np.inf
+                             for (i, j), c in zip(ij, cand)])
+            chosen: list[int] = []
+            taken = np.zeros(N, dtype=bool)  # motions already replaced
+            for k in np.argsort(-gain):
+                if gain[k] <= 1e-9:
+                    break
+                i, j = ij[k]
+                if not taken[i:j].any():
+                    taken[i:j] = True
+                    chosen.append(int(k))
+            if not chosen:
+                break
+            Ws, Ps, at = [], [], 0
+            for k in sorted(chosen, key=lambda k: ij[k][0]):
+                i, j = ij[k]
+                Ws += [W[at:i], cand[k].Q[:-1]]
+                Ps += [P[at:i], cand[k].P[:-1]]
+                at = j
+            W = np.concatenate(Ws + [W[at:]])
+            P = np.concatenate(Ps + [P[at:]])
+            res.pruned += len(chosen)
+        res.waypoints, res.keypoint_paths, res.unconverged = W, P, unconverged
+        return res
+
+
+def _turn_angles(A: np.ndarray, B: np.ndarray) -> np.ndarray:
+    """Rotation angles (rad) that best map each state A[m] onto B[m] ``(M, K, 2)`` about their
+    centroids (:func:`wsplan.reversal.alignment_angle`, vectorized)."""
+    a = A - A.mean(axis=1, keepdims=True)
+    b = B - B.mean(axis=1, keepdims=True)
+    s = np.sum(a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0], axis=1)
+    c = np.sum(a[..., 0] * b[..., 0] + a[..., 1] * b[..., 1], axis=1)
+    return np.arctan2(s, c)
