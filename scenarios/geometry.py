@@ -53,7 +53,7 @@ class DiscRoadmap:
             grown = shapely.union_all([shapely.Polygon(p).buffer(rr, quad_segs=quad_segs) for p in polygons])
         else:
             grown = shapely.Polygon()
-        nodes = _convex_corners(grown)
+        nodes = turning_vertices(grown, left=True)[0]
         grown = grown.buffer(-EPS, join_style="mitre") if not grown.is_empty else grown
         shapely.prepare(grown)
         shapely.prepare(box)
@@ -104,25 +104,32 @@ class DiscRoadmap:
         return best, np.vstack([a, self.nodes[chain[::-1]], b])
 
 
-def _convex_corners(geom: shapely.Geometry) -> np.ndarray:
-    """Vertices of the polygon rings where the free space (outside) is reflex: the only
-    vertices a shortest path can bend at."""
-    out = []
+def turning_vertices(geom: shapely.Geometry, left: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Ring vertices of the polygons of ``geom`` that turn left (``left=True``) or right, with the
+    interior kept on the left of every ring (exterior ccw, holes cw), and each one's previous and
+    next ring vertex.
+
+    Left turns of obstacle rings are their convex corners; right turns of a free-space polygon
+    are its reflex corners.  Either way they are the only places a shortest path bends.
+    """
+    out, before, after = [], [], []
     for poly in shapely.get_parts(geom):
-        if poly.is_empty:
+        if poly.is_empty or poly.geom_type != "Polygon":
             continue
-        poly = shapely.orient_polygons(poly)  # exterior ccw, holes cw
+        poly = shapely.orient_polygons(poly)
         for ring in [poly.exterior, *poly.interiors]:
             pts = np.asarray(ring.coords)[:-1]
             if len(pts) < 3:
                 continue
-            prev = np.roll(pts, 1, axis=0)
-            nxt = np.roll(pts, -1, axis=0)
+            prev, nxt = np.roll(pts, 1, axis=0), np.roll(pts, -1, axis=0)
             cross = (pts[:, 0] - prev[:, 0]) * (nxt[:, 1] - pts[:, 1]) - (pts[:, 1] - prev[:, 1]) * (nxt[:, 0] - pts[:, 0])
-            # exterior ccw: convex vertices turn left; holes are cw and their "convex towards the
-            # free space" vertices also turn left in that orientation
-            out.append(pts[cross > 1e-12])
-    return np.vstack(out) if out else np.zeros((0, 2))
+            keep = cross > 1e-12 if left else cross < -1e-12
+            out.append(pts[keep])
+            before.append(prev[keep])
+            after.append(nxt[keep])
+    if not out:
+        return np.zeros((0, 2)), np.zeros((0, 2)), np.zeros((0, 2))
+    return np.vstack(out), np.vstack(before), np.vstack(after)
 
 
 def visible(obstacles: shapely.Geometry, box: shapely.Polygon, a: np.ndarray, b: np.ndarray) -> np.ndarray:

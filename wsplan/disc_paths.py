@@ -40,7 +40,7 @@ from dataclasses import dataclass
 import numpy as np
 import shapely
 
-from scenarios.geometry import QUAD_SEGS, disc_roadmap, grow_radius
+from scenarios.geometry import QUAD_SEGS, disc_roadmap, grow_radius, turning_vertices
 
 from .decomposition import as_multipolygon, disjoint_union
 from .regions import RegionGraph, region_graph
@@ -195,7 +195,7 @@ class DiscPathFinder:
         outer = shapely.intersection(C, self._box_geom)
         near = self._grown_tree.query(outer, predicate="intersects") if len(self._grown) else []
         space = shapely.difference(outer, as_multipolygon(self._grown[near])) if len(near) else outer
-        nodes, prev, nxt = _reflex_vertices(space)
+        nodes, prev, nxt = turning_vertices(space, left=False)
         prev, nxt = _unit(prev - nodes), _unit(nxt - nodes)
         shapely.prepare(space)
         shapely.prepare(outer)
@@ -328,25 +328,3 @@ def _unit(v: np.ndarray) -> np.ndarray:
     return v / np.where(n > 0, n, 1.0)
 
 
-def _reflex_vertices(space: shapely.Geometry) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Vertices where the free space ``space`` turns by more than 180 degrees (the only places a
-    shortest path bends: right turns when the interior is kept on the left), with the previous
-    and next vertex of their ring (for the tangency filter)."""
-    out, before, after = [], [], []
-    for poly in shapely.get_parts(space):
-        if poly.is_empty or poly.geom_type != "Polygon":
-            continue
-        poly = shapely.orient_polygons(poly)  # exterior ccw, holes cw: interior on the left of both
-        for ring in [poly.exterior, *poly.interiors]:
-            pts = np.asarray(ring.coords)[:-1]
-            if len(pts) < 3:
-                continue
-            prev, nxt = np.roll(pts, 1, axis=0), np.roll(pts, -1, axis=0)
-            cross = (pts[:, 0] - prev[:, 0]) * (nxt[:, 1] - pts[:, 1]) - (pts[:, 1] - prev[:, 1]) * (nxt[:, 0] - pts[:, 0])
-            keep = cross < -1e-12
-            out.append(pts[keep])
-            before.append(prev[keep])
-            after.append(nxt[keep])
-    if not out:
-        return np.zeros((0, 2)), np.zeros((0, 2)), np.zeros((0, 2))
-    return np.vstack(out), np.vstack(before), np.vstack(after)

@@ -232,9 +232,10 @@ def plan(scenario: Scenario, budget_s: float = 10.0, seed: int = 0, **options: A
     rival = None  # a trail path the FindNextState pipeline is asked to beat
     fns_deadline = deadline
     if result is not None and opts.second_opinion_above and time.perf_counter() < deadline:
-        # the key points' straight moves: what a chain that moves each of them on its own short
-        # way would about sweep in an open world (a trail makes the followers take the leader's)
-        est = float(np.linalg.norm(P_goal - P_start, axis=1).sum())
+        # the key points' straight moves times the detour of the ends' disc paths: about what a
+        # chain that moves each key point on its own short way sweeps (a trail makes the
+        # followers take the leader's way)
+        est = float(np.linalg.norm(P_goal - P_start, axis=1).sum()) * trails.detour(P_start, P_goal)
         stats["trail_sweep_ratio"] = float(trails.sweep(result.waypoints) / est) if est > 0 else math.inf
         if stats["trail_sweep_ratio"] > opts.second_opinion_above:
             rival, result = result, None
@@ -489,6 +490,19 @@ class _Trails:
             self._paths[key] = self.source.path(a, b, corridor, radius=k * self.r)
             self.search_s += time.perf_counter() - t0
         return self._paths[key]
+
+    def detour(self, P_start: np.ndarray, P_goal: np.ndarray) -> float:
+        """The smaller ratio, over both chain ends e, of the first leg's disc path (end e to the
+        goal of the other end, as :func:`_trail_solution` asks for it: cached) to its straight
+        distance; 1 when there is none."""
+        ratios = []
+        for e in (0, self.n):
+            for k in self.opts.radii:
+                length, p = self.path(P_start[e], P_goal[self.n - e], k)
+                if math.isfinite(length) and len(p) >= 2:
+                    ratios.append(length / max(float(np.linalg.norm(p[-1] - p[0])), 1e-12))
+                    break
+        return min(ratios, default=1.0)
 
     def clearance(self, pts: np.ndarray) -> np.ndarray:
         """Distance of points to the nearest obstacle or wall."""
