@@ -60,8 +60,10 @@ def draw_robot(ax, chain: PlanarChain, q, color: Any, alpha: float = 1.0, label:
     ax.plot(P[0, 0], P[0, 1], "s", color=color, ms=4, alpha=alpha)
 
 
-def draw_path(ax, scenario: Scenario, waypoints, poses: int = 6, keypoint_trails: bool = True, color="tab:blue") -> None:
-    """Trails of every key point along the densely interpolated path, plus a few robot poses."""
+def draw_path(ax, scenario: Scenario, waypoints, poses: int = 6, keypoint_trails: bool = True, color="tab:blue",
+              cmap: str = "viridis", label_trails: bool = False) -> None:
+    """Trails of every key point along the densely interpolated path (one colour per key point,
+    labelled "key point k" with ``label_trails``), plus ``poses`` robot poses along it."""
     import matplotlib.pyplot as plt
 
     W = np.atleast_2d(np.asarray(waypoints, dtype=float))
@@ -71,9 +73,10 @@ def draw_path(ax, scenario: Scenario, waypoints, poses: int = 6, keypoint_trails
     dense = chain.densify(W)
     P = chain.keypoints(dense)
     if keypoint_trails:
-        cmap = plt.get_cmap("viridis")
+        colors = plt.get_cmap(cmap)
         for k in range(P.shape[1]):
-            ax.plot(P[:, k, 0], P[:, k, 1], "-", lw=1.0, color=cmap(k / max(1, P.shape[1] - 1)), alpha=0.9)
+            ax.plot(P[:, k, 0], P[:, k, 1], "-", lw=1.2, color=colors(0.05 + 0.9 * k / max(1, P.shape[1] - 1)),
+                    alpha=0.9, label=f"key point {k}" if label_trails else None)
     for i in np.linspace(0, len(dense) - 1, poses + 2)[1:-1].astype(int):
         draw_robot(ax, chain, dense[i], color, alpha=0.35)
 

@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from scenarios import PlanarChain, PlanResult, Scenario
-from scenarios.plot import draw_robot, draw_scenario, new_axes, save_figure
+from scenarios.plot import draw_path, draw_robot, draw_scenario, new_axes, save_figure
 
 
 def draw_disc_paths(ax, trace: dict) -> None:
@@ -36,20 +36,6 @@ def draw_intermediate_states(ax, chain: PlanarChain, trace: dict, max_states: in
                    label="intermediate states" if n == 0 else None)
 
 
-def draw_keypoint_trajectories(ax, scenario: Scenario, waypoints: np.ndarray) -> None:
-    import matplotlib.pyplot as plt
-
-    chain = PlanarChain(scenario.robot)
-    W = np.atleast_2d(np.asarray(waypoints, dtype=float))
-    if W.size == 0:
-        return
-    P = chain.keypoints(chain.densify(W))
-    cmap = plt.get_cmap("turbo")
-    for k in range(P.shape[1]):
-        ax.plot(P[:, k, 0], P[:, k, 1], "-", lw=1.3, color=cmap(0.05 + 0.9 * k / max(1, P.shape[1] - 1)),
-                label=f"key point {k}")
-
-
 def plot_plan(scenario: Scenario, result: PlanResult, path: str | Path | None = None, ax=None):
     """Scenario, disc paths, intermediate states and key-point trajectories; saved if ``path``."""
     fig = None
@@ -61,9 +47,9 @@ def plot_plan(scenario: Scenario, result: PlanResult, path: str | Path | None = 
     draw_disc_paths(ax, trace)
     draw_intermediate_states(ax, chain, trace)
     if len(result.waypoints):
-        draw_keypoint_trajectories(ax, scenario, result.waypoints)
+        draw_path(ax, scenario, result.waypoints, poses=0, cmap="turbo", label_trails=True)
     elif trace.get("waypoints"):  # a failed attempt: what it got to
-        draw_keypoint_trajectories(ax, scenario, np.asarray(trace["waypoints"]))
+        draw_path(ax, scenario, np.asarray(trace["waypoints"]), poses=0, cmap="turbo", label_trails=True)
     q = result.stats.get("quality")
     ax.set_title(f"{scenario.name}: wsplan {result.status}, {result.time_s:.3f} s"
                  + (f", quality {q:.3f}" if q else "") + (f"\n{result.reason[:90]}" if result.reason else ""),
