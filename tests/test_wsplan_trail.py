@@ -1,5 +1,6 @@
 """Follow the leader along a trail (wsplan.trail): exact ends and link lengths, followers on the
-trail, the relaxation clears the chords that cut a door's jambs, and the pool realization."""
+trail, the relaxation clears the chords that cut a door's jambs, the pool realization and the
+final shortening pass (wsplan.subdivision.Realizer.shortcut)."""
 
 import time
 
@@ -10,7 +11,7 @@ import scenarios as sc
 from wsplan.coordination import CoordinationOptions
 from wsplan.find_next_state import FNSOptions, KeypointSpace
 from wsplan.keypoints import KeypointTree
-from wsplan.subdivision import Realizer, SubdivisionOptions
+from wsplan.subdivision import Realized, Realizer, SubdivisionOptions
 from wsplan.trail import TrailRelaxer, arclength, behind, leg_states, motions_ok, point_at
 
 
@@ -93,3 +94,26 @@ def test_pool_realization_is_valid_and_no_longer_than_the_pool():
     assert sc.validate_path(s, res.waypoints).valid
     assert sc.sweep_length(s, res.waypoints) <= sweep.sum() * (1 + 1e-9)
     assert len(res.waypoints) < len(Q) * 4
+
+
+def test_shortening_pass_keeps_the_ends_and_validity_and_never_lengthens():
+    s, world, chain, Ps, Pg = _door()
+    r = s.robot.radius
+    path = sc.disc_roadmap(s, 2 * r, conservative=True).shortest_path(Ps[4], Pg[0])[1]
+    relaxer = TrailRelaxer(shapely.union_all(world.polygons), s.bounds, 1.3 * r, 0.2, iters=30)
+    pool = leg_states(Ps, 4, relaxer.relax(Ps[::-1], path, Pg[::-1], chain.lengths), Pg, 0.2)
+    Q = chain.unwrap_path(chain.from_keypoints(pool))
+    Q[0], Q[-1] = s.start, s.goal
+    ok, _ = motions_ok(world, Q)
+    realizer = Realizer(world, KeypointTree.chain(s.robot), KeypointSpace(world, 0.01), lambda a, b: (0.0, None),
+                        CoordinationOptions(), FNSOptions(), SubdivisionOptions(), None, {}, time.perf_counter() + 10)
+    assert ok.all()
+    # the pool's own motions as the path: plenty of room to shorten
+    res = Realized(True, Q, pool, pool)
+    before = sc.sweep_length(s, res.waypoints)
+    res = realizer.shortcut(res, rounds=4)
+    assert res.pruned > 0
+    assert np.array_equal(res.waypoints[0], s.start) and np.array_equal(res.waypoints[-1], s.goal)
+    assert len(res.keypoint_paths) == len(res.waypoints)
+    assert sc.validate_path(s, res.waypoints).valid
+    assert sc.sweep_length(s, res.waypoints) < before

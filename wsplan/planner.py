@@ -13,18 +13,26 @@ Pipeline (paper Sections 3-5), with the time of each stage in ``stats["stage_s"]
    chain end; with the start and goal chains as the trail's ends (exact ends) or, where the
    trail would have a cusp there, without them.  When both ends would have a cusp in a narrow
    place (dead-end corridors, Fig. env1) the chain leads out with one end to a spot with room,
-   turns in place (``wsplan.reversal``) and leads in with the other.  Every candidate's pool of
-   states is checked in one batch at the judge's resolution; the cheapest candidate of each kind
-   (by estimated sweep) is realized and the shortest result kept;
+   turns in place (``wsplan.reversal``) and leads in with the other; the turn first tries the
+   angle that lines the chain up with its middle's way on to the goal (less than pi where that
+   way bends back), then the full pi.  Every candidate's pool of states is checked in one batch
+   at the judge's resolution; the cheapest candidate of each kind (by estimated sweep) is
+   realized and the shortest result kept;
 4. coordination -- the optimizer between the states kept (``wsplan.coordination``): the pool is
    realized sparsely (one coordinated stretch per run of valid motions, split at the middle
-   state where it collides), gaps between runs are bridged with the paper's subdivision;
+   state where it collides), gaps between runs are bridged with the paper's subdivision; then
+   states are pruned and the whole path goes through the final shortening pass
+   (``Realizer.shortcut``: spans of waypoints replaced by one coordinated stretch where that is
+   valid and shorter -- the paper's length objective over longer spans);
 5. checking -- configurations checked at the judge's resolution, subdivision and self-crossing
    repair (``wsplan.subdivision``, ``wsplan.self_collision``).
 
 Fixed bases, and mobile ones the trails do not solve, go through the FindNextState drag
 (``wsplan.find_next_state``) with the next primary candidate, then the next topological path
-(``max_topological_paths``, ``max_primaries``).  The result always goes through
+(``max_topological_paths``, ``max_primaries``); its paths are pruned and shortened the same way.
+A trail path that sweeps much more than its key points' own short ways (``second_opinion_above``:
+followers forced onto the leader's way when the chain must move sideways) gets a second opinion
+from the first direct FindNextState attempt, time-capped; the shorter path wins.  The result always goes through
 ``scenarios.finalize``: the judge decides, a rejected path is ``invalid_path``.
 
 wsplan is deterministic; ``seed`` is accepted for the interface and recorded (no randomness is
@@ -238,7 +246,7 @@ def plan(scenario: Scenario, budget_s: float = 10.0, seed: int = 0, **options: A
         est = float(np.linalg.norm(P_goal - P_start, axis=1).sum()) * trails.detour(P_start, P_goal)
         stats["trail_sweep_ratio"] = float(trails.sweep(result.waypoints) / est) if est > 0 else math.inf
         if stats["trail_sweep_ratio"] > opts.second_opinion_above:
-            rival, result = result, None
+            rival, result, rival_trace = result, None, dict(trace)
             # at most as long again as the trails took (at least 0.5 s): a second opinion, not a search
             now = time.perf_counter()
             fns_deadline = min(deadline, now + max(0.5, now - t_start))
@@ -316,7 +324,7 @@ def plan(scenario: Scenario, budget_s: float = 10.0, seed: int = 0, **options: A
             break
     if rival is not None:
         if result is None or trails.sweep(rival.waypoints) <= trails.sweep(result.waypoints):
-            result = rival
+            result, trace = rival, rival_trace
             stats["solved_by"] = rival.how
         stats["second_opinion"] = stats["solved_by"]
 

@@ -21,6 +21,11 @@ invalid sample:
 The stretch is replaced by the two stretches through the new state, which are re-coordinated.
 Recursion depth and the total number of subdivisions are bounded; a stretch that cannot be made
 free makes :meth:`Realizer.run` fail, and the planner asks for the next topological path.
+
+A realized path is then shortened: :meth:`Realizer.prune` drops intermediate states whose
+neighbours a shorter valid stretch joins, and :meth:`Realizer.shortcut` replaces spans of
+waypoints anywhere on the path by one coordinated stretch (the paper's length objective over
+longer spans), keeping a span only if its dense check passes and it sweeps less.
 """
 
 from __future__ import annotations
