@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 import scenarios as sc
-from scenarios.suites import suite_names, suite_paths
+from scenarios.suites import suite_paths
 from wsplan.planner import PlannerOptions, plan
 
 
@@ -37,23 +37,19 @@ def test_unknown_option_is_rejected():
 def test_tiny_budget_is_not_solved_silently():
     s = sc.load("tests/door_4r.json")
     res = plan(s, 0.0, 0)
-    assert not res.solved and res.status in ("timeout", "no_solution")
+    assert not res.solved and res.status == "no_solution" and "time budget" in res.reason
 
 
 def _suite(name):
-    if name not in suite_names():
-        return []
-    return suite_paths(name)
+    return suite_paths(name)  # a missing bundled suite is an error, not an empty test
 
 
 @pytest.mark.parametrize("path", _suite("smoke") + _suite("quick"), ids=lambda p: p.stem)
 def test_every_solved_path_on_smoke_and_quick_passes_the_judge(path):
     s = sc.load(path)
     res = plan(s, 10.0, 0)
-    if res.solved:
-        assert sc.validate_path(s, res.waypoints).valid
-    else:
-        assert res.status in ("no_solution", "timeout", "invalid_path")
+    assert res.solved, res.reason  # every bundled smoke and quick scenario is solved ...
+    assert sc.validate_path(s, res.waypoints).valid  # ... and the judge agrees
 
 
 def _narrow(name):

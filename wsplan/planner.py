@@ -35,6 +35,18 @@ followers forced onto the leader's way when the chain must move sideways) gets a
 from the first direct FindNextState attempt, time-capped; the shorter path wins.  The result always goes through
 ``scenarios.finalize``: the judge decides, a rejected path is ``invalid_path``.
 
+Departures from the paper, and why (measured with ``bench/wsplan_targets.py``):
+
+* The primary key point is the chain end that leads along the path, not the point "with most
+  neighbors": dragging a chain by its middle folds both halves in a narrow passage.
+* Intermediate states follow the leader's trail (Algorithm 1's placement with the previous
+  positions on the trail) instead of the drag towards the previous positions alone: the drag cuts
+  corners in corridors, and repairing that took 30-290 subdivisions and failed in most of them.
+* The reversal of Fig. env1 is an in-place turn at a roomy spot on the way, not at the goal itself
+  (the goal of a dead-end corridor has no room to turn).
+* The length objective also runs over long spans of the finished path (the shortening pass), not
+  only between consecutive states; it is what brings the quality within ~10 % of the lower bound.
+
 wsplan is deterministic; ``seed`` is accepted for the interface and recorded (no randomness is
 used anywhere in the pipeline, so every seed gives the same path).
 """
@@ -48,7 +60,7 @@ from typing import Any, Iterator
 
 import numpy as np
 
-from scenarios import PlanResult, Scenario, World, disc_roadmap, finalize
+from scenarios import OptionError, PlanResult, Scenario, World, disc_roadmap, finalize
 
 from .coordination import CoordinationOptions
 from .find_next_state import FNSOptions, KeypointSpace, intermediate_states
@@ -101,7 +113,7 @@ class PlannerOptions:
         args = {}
         for k, v in kw.items():
             if k not in known:
-                raise ValueError(f"unknown wsplan option {k!r}; known: {', '.join(known)}")
+                raise OptionError(f"unknown wsplan option {k!r}; known: {', '.join(known)}")
             if k in sub_types and isinstance(v, dict):
                 v = sub_types[k](**v)
             args[k] = v
@@ -343,10 +355,9 @@ def plan(scenario: Scenario, budget_s: float = 10.0, seed: int = 0, **options: A
     if result is None:
         if opts.record_trace:
             stats["trace"] = trace
-        out = finalize(scenario, False, None, time_s, cpu_s, checks, stats, reason=reason)
-        if "time budget" in reason:
-            out.status = "timeout"
-        return out
+        # running out of budget is "no_solution", as for OMPL's planners; "timeout" is the
+        # runner's word for a run it had to kill
+        return finalize(scenario, False, None, time_s, cpu_s, checks, stats, reason=reason)
     W = result.waypoints
     if opts.record_trace:
         stats["trace"] = trace
@@ -719,6 +730,17 @@ def _turn_angles(trails: _Trails, L: np.ndarray, e: int, P_goal: np.ndarray) -> 
         if abs(theta) < np.pi - 0.3:
             out.insert(0, theta)
     return out
+
+
+def _validate_options(**options: Any) -> None:
+    """``scenarios.check_options``: reject a bad option before any planning (bad input, exit 2)."""
+    try:
+        PlannerOptions.from_kwargs(**options)
+    except TypeError as exc:  # a wrong field inside a stage's options dict
+        raise OptionError(str(exc)) from None
+
+
+plan.validate_options = _validate_options
 
 
 # ----------------------------------------------------------------------------- plot hooks of `wsplan plan --plot`
