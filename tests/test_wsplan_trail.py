@@ -117,3 +117,19 @@ def test_shortening_pass_keeps_the_ends_and_validity_and_never_lengthens():
     assert len(res.keypoint_paths) == len(res.waypoints)
     assert sc.validate_path(s, res.waypoints).valid
     assert sc.sweep_length(s, res.waypoints) < before
+
+
+def test_trails_take_the_chosen_corridor_and_none_past_the_last():
+    from wsplan.planner import PathSource, _Trails
+    from wsplan.trail import TrailOptions
+
+    s, world, chain, Ps, Pg = _door()  # the door: a single corridor
+    source = PathSource(s)
+    trails = _Trails(s, world, source, TrailOptions())
+    corridor = next(iter(source.corridors(Ps[0], Pg[-1])))
+    length, path = trails.path(Ps[0], Pg[-1], 1.0)
+    assert np.isfinite(length) and len(path) >= 2
+    assert length == source.path(Ps[0], Pg[-1], corridor, radius=s.robot.radius)[0]
+    trails.corridor = 1  # no second corridor: no path (not the first one again from the cache)
+    length, path = trails.path(Ps[0], Pg[-1], 1.0)
+    assert length == np.inf and len(path) == 0

@@ -149,10 +149,9 @@ def _place_child(pc: np.ndarray, p_prev: np.ndarray, fallback_dir: np.ndarray, l
     if np.linalg.norm(d) < 1e-9 * max(l, 1.0):
         d = fallback_dir
     p = pc + l * d / np.linalg.norm(d)
-    if space.free_points(p)[0] and space.free_links(pc, p)[0]:
-        return p, True
     for _ in range(opts.push_iters + 1):
-        if space.free_points(p)[0] and space.free_links(pc, p)[0]:
+        # a free link capsule (its end p included) implies a free disc at p: one test does both
+        if space.free_links(pc, p)[0]:
             return p, True
         p2 = space.push(p)[0]
         v = p2 - pc

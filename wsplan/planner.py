@@ -228,7 +228,12 @@ def plan(scenario: Scenario, budget_s: float = 10.0, seed: int = 0, **options: A
         trails = _Trails(scenario, world, source, opts.trail)
         realizer = Realizer(world, tree0.with_root(0), space, source.free_path, opts.coordination, opts.fns,
                             opts.subdivision, None, timers, deadline)
-        res = _trail_solution(trails, scenario, P_start, P_goal, realizer, stats, timers, deadline)
+        res = None
+        for k in range(opts.trail.corridors):  # a corridor too tight for the chain: try the next one
+            trails.corridor = k
+            res = _trail_solution(trails, scenario, P_start, P_goal, realizer, stats, timers, deadline) or res
+            if (res is not None and res.ok) or time.perf_counter() > deadline:
+                break
         timers["topological_search"] = timers.get("topological_search", 0.0) + trails.search_s
         timers["intermediate_states"] = timers.get("intermediate_states", 0.0) - trails.search_s
         stats["topological_paths_tried"] += len(trails.corridors)
@@ -496,17 +501,22 @@ class _Trails:
         self.relaxer = TrailRelaxer(obst, scenario.bounds, opts.clear_frac * self.r, self.step, opts.relax_rounds)
         self.legs = 0
         self._paths: dict[tuple, tuple[float, np.ndarray]] = {}
-        self.corridors: set = set()  # topological paths used (first corridor of each query)
+        self.corridors: set = set()  # topological paths used
+        self.corridor = 0  # which topological path of each query the legs take (0 = the cheapest)
         self.search_s = 0.0  # time of corridor and disc path queries (the topological search stage)
 
     def path(self, a: np.ndarray, b: np.ndarray, k: float) -> tuple[float, np.ndarray]:
-        """The disc path a -> b with clearance k r in the first topological corridor (cached)."""
-        key = (tuple(np.round(a, 12)), tuple(np.round(b, 12)), float(k))
+        """The disc path a -> b with clearance k r in topological corridor number :attr:`corridor`
+        of the query (cached); infinitely long when the query has no such corridor."""
+        key = (tuple(np.round(a, 12)), tuple(np.round(b, 12)), float(k), self.corridor)
         if key not in self._paths:
             t0 = time.perf_counter()
-            corridor = self._corridor(a, b)
-            self.corridors.add(tuple(corridor) if corridor is not None else None)
-            self._paths[key] = self.source.path(a, b, corridor, radius=k * self.r)
+            found, corridor = self._corridor(a, b)
+            if found:
+                self.corridors.add(tuple(corridor) if corridor is not None else None)
+                self._paths[key] = self.source.path(a, b, corridor, radius=k * self.r)
+            else:
+                self._paths[key] = (math.inf, np.zeros((0, 2)))
             self.search_s += time.perf_counter() - t0
         return self._paths[key]
 
@@ -533,8 +543,12 @@ class _Trails:
             d = np.minimum(d, shapely.distance(self.relaxer.solid, shapely.points(pts)))
         return d
 
-    def _corridor(self, a: np.ndarray, b: np.ndarray):
-        return next(iter(self.source.corridors(a, b)), None)
+    def _corridor(self, a: np.ndarray, b: np.ndarray) -> tuple[bool, list[int] | None]:
+        """(whether it exists, corridor number :attr:`corridor` of the query a -> b)."""
+        for i, corridor in enumerate(self.source.corridors(a, b)):
+            if i == self.corridor:
+                return True, corridor
+        return False, None
 
     def legs_for(self, P_from: np.ndarray, e: int, P_to: np.ndarray | None, target: np.ndarray | None = None,
                  from_chain: bool = True, into_chain: bool = True):
@@ -672,7 +686,7 @@ def _realize_best(cands: list[_Candidate], realizer: Realizer, stats: dict[str, 
 
 def _realize(c: _Candidate, realizer: Realizer, stats: dict[str, Any], trails: _Trails):
     stats["trail"] = {"solved_by": c.how, "pool_states": int(len(c.pool)), "pool_bad_motions": c.bad,
-                      "legs": trails.legs}
+                      "legs": trails.legs, "corridor": trails.corridor}
     res = realizer.run_pool(c.pool, c.Q, c.motion_ok)
     if trails.opts.prune_rounds:
         res = realizer.prune(res, trails.opts.prune_rounds)

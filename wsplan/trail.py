@@ -45,6 +45,11 @@ class TrailOptions:
     realize: candidate pools realized (the cheapest by estimated sweep of each kind: led by end 0,
         by end n, turned); the shortest result wins.
     prune_rounds: rounds of :meth:`wsplan.subdivision.Realizer.prune` on each realized path.
+    corridors: topological paths tried in turn (every leg in the k-th corridor of its query)
+        before the planner falls back to FindNextState, where the cheapest corridor can be too
+        tight for the chain.  Default 1 (measured on paper_rp_6r: the trails fail in corridor 0
+        and solve corridors 1-3 at quality 1.30-1.70, 0.96 -> 0.83 s CPU; FindNextState's
+        direct attempt solves corridor 3 at quality 1.11).
     """
 
     radii: tuple[float, ...] = (2.0, 1.6, 1.3, 1.0)
@@ -54,6 +59,7 @@ class TrailOptions:
     turn_below: float = -0.3
     realize: int = 3
     prune_rounds: int = 3
+    corridors: int = 1
 
 
 def clean_polyline(T: np.ndarray, eps: float = 1e-12) -> np.ndarray:
