@@ -90,14 +90,14 @@ def _number(v: Any) -> float | None:
     return f if math.isfinite(f) else None
 
 
-def first_solution_quality(scenario: Scenario, stats: dict[str, Any], lb: float, world: World) -> float | None:
-    """Quality of an optimizing planner's first solution, judged like any path (None if unknown or invalid)."""
-    if not (lb > 0 and math.isfinite(lb)):
+def judged_quality(scenario: Scenario, waypoints, lb: float, world: World) -> float | None:
+    """Quality of a further path a planner reports (its first solution, its raw unsimplified path),
+    judged like any path: None if absent or invalid."""
+    if waypoints is None or not (lb > 0 and math.isfinite(lb)):
         return None
-    wp = stats.get("first_solution_waypoints")
-    if wp is None or not validate_path(scenario, wp, world).valid:
+    if not validate_path(scenario, waypoints, world).valid:
         return None
-    return sweep_length(scenario, wp, world) / lb
+    return sweep_length(scenario, waypoints, world) / lb
 
 
 def measure(scenario: Scenario, planner: str, seed: int, budget_s: float, result: PlanResult, call_wall_s: float,
@@ -133,7 +133,9 @@ def measure(scenario: Scenario, planner: str, seed: int, budget_s: float, result
         solve_s = _number(stats.get("solve_time_s"))
         after_first = max(0.0, (solve_s if solve_s is not None else float(result.time_s)) - fst)
         row["time_s"] = max(0.0, call_wall_s - after_first)
-        row["stat_first_solution_quality"] = first_solution_quality(scenario, stats, lb, world)
+        row["stat_first_solution_quality"] = judged_quality(scenario, stats.get("first_solution_waypoints"), lb, world)
+    if row["solved"] and stats.get("raw_path") is not None:  # OMPL: the path before simplification
+        row["stat_raw_quality"] = judged_quality(scenario, stats["raw_path"], lb, world)
     stats.pop("first_solution_waypoints", None)
     for k, v in flatten_stats(stats).items():
         row.setdefault(k, v)
@@ -141,4 +143,4 @@ def measure(scenario: Scenario, planner: str, seed: int, budget_s: float, result
 
 
 __all__ = ["METRIC_COLUMNS", "FAILURE_STATUSES", "measure", "failure_row", "base_row", "flatten_stats", "stat_name",
-           "first_solution_quality"]
+           "judged_quality"]

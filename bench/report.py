@@ -66,7 +66,9 @@ def runs_table(df: pd.DataFrame) -> pd.DataFrame:
 def _group_summary(g: pd.DataFrame) -> dict[str, Any]:
     t = g["time_eff"].astype(float)
     solved = g[g["solved"]]
-    first_q = solved["stat_first_solution_quality"] if "stat_first_solution_quality" in g else pd.Series(dtype=float)
+    def optional_median(col: str) -> float:
+        return float(pd.to_numeric(solved[col], errors="coerce").median()) if col in g and len(solved) else math.nan
+
     late = int((solved["time_s"] > solved["budget_s"]).sum())
     out = {
         "runs": int(len(g)),
@@ -76,7 +78,8 @@ def _group_summary(g: pd.DataFrame) -> dict[str, Any]:
         "time_q1_s": float(t.quantile(0.25)),
         "time_q3_s": float(t.quantile(0.75)),
         "quality_median": float(solved["quality"].median()) if len(solved) else math.nan,
-        "first_quality_median": float(pd.to_numeric(first_q, errors="coerce").median()) if len(first_q) else math.nan,
+        "first_quality_median": optional_median("stat_first_solution_quality"),
+        "raw_quality_median": optional_median("stat_raw_quality"),  # OMPL's path before simplification
         "checks_median": float(g["collision_checks"].median()),
         "peak_rss_mb_median": float(g["peak_rss_mb"].median()),
         "late": late,
@@ -134,9 +137,10 @@ def overall_table(summary: pd.DataFrame, reference: str = DEFAULT_REFERENCE) -> 
         ratio = "1 (reference)" if r["planner"] == reference else _fmt(r["time_ratio"])
         rows.append([str(r["planner"]), str(r["runs"]), f"{100 * r['success_rate']:.0f}%", _fmt(r["time_median_s"]),
                      f"{_fmt(r['time_q1_s'])}–{_fmt(r['time_q3_s'])}", _fmt(r["quality_median"]),
-                     _fmt(r["first_quality_median"]), _fmt(r["checks_median"]), _fmt(r["peak_rss_mb_median"]),
-                     ratio, _fail_text(r)])
-    header = ["planner", "runs", "success", "median time s", "IQR time s", "median quality", "first-sol. quality",
+                     _fmt(r["raw_quality_median"]), _fmt(r["first_quality_median"]), _fmt(r["checks_median"]),
+                     _fmt(r["peak_rss_mb_median"]), ratio, _fail_text(r)])
+    header = ["planner", "runs", "success", "median time s", "IQR time s", "median quality", "raw quality",
+              "first-sol. quality",
               "median checks", "median RSS MB", f"time ratio to {reference}", "failures"]
     return _md_table(header, rows)
 
@@ -146,9 +150,9 @@ def scenario_table(summary: pd.DataFrame, scenario: str) -> str:
     for _, r in summary[summary["scenario"] == scenario].iterrows():
         rows.append([str(r["planner"]), f"{r['solved']}/{r['runs']}", _fmt(r["time_median_s"]),
                      f"{_fmt(r['time_q1_s'])}–{_fmt(r['time_q3_s'])}", _fmt(r["quality_median"]),
-                     _fmt(r["first_quality_median"]), _fmt(r["checks_median"]), _fmt(r["peak_rss_mb_median"]),
-                     _fmt(r["time_ratio"]), _fail_text(r)])
-    header = ["planner", "solved", "median time s", "IQR time s", "median quality", "first-sol. quality",
+                     _fmt(r["raw_quality_median"]), _fmt(r["first_quality_median"]), _fmt(r["checks_median"]),
+                     _fmt(r["peak_rss_mb_median"]), _fmt(r["time_ratio"]), _fail_text(r)])
+    header = ["planner", "solved", "median time s", "IQR time s", "median quality", "raw quality", "first-sol. quality",
               "median checks", "median RSS MB", "time ratio", "failures"]
     return _md_table(header, rows)
 
@@ -182,7 +186,8 @@ def render_markdown(df: pd.DataFrame, summary: pd.DataFrame, env: dict[str, Any]
                      f"{inv.get('jobs', '?')} workers pinned to their own core: {inv.get('pinned', '?')}; "
                      f"commit {str(env.get('software', {}).get('git_commit', '?'))[:12]}.")
     lines += ["", "Time counts an unsolved run at its budget; time of optimizing planners is to their first solution. "
-              "Quality = sweep length / lower bound (1 is optimal), median over solved runs. "
+              "Quality = sweep length / lower bound (1 is optimal), median over solved runs, of the path the planner "
+              "returns (OMPL's: simplified); raw quality = OMPL's path before simplification. "
               f"Time ratio = the planner's median time / {reference}'s on the same scenario (> 1: {reference} is faster); "
               "overall, the geometric mean over scenarios.", ""]
     missing = inv.get("unavailable_planners") or {}
