@@ -48,7 +48,7 @@ def _time_at_budget(df: pd.DataFrame) -> pd.Series:
 
 
 def load(dirpath: Path) -> tuple[pd.DataFrame, dict[str, sc.Scenario]]:
-    runs = pd.read_csv(dirpath / "runs.csv")
+    runs = pd.read_csv(dirpath / "runs.csv").copy()  # copy: one block, so added columns are cheap
     runs["solved"] = runs["solved"].astype(str).str.lower().eq("true")
     scen = {}
     for f in sorted((dirpath / "scenarios").glob("*.json")):
@@ -120,8 +120,13 @@ def claims(runs: pd.DataFrame, scen: dict[str, sc.Scenario]) -> list[str]:
     conv = _col(ws, "stat_unconverged_coordinations")
     out.append(f"* Stretches left unconverged (then subdivided): median {_fmt(conv.median())}, max {_fmt(conv.max())} per run.")
     ok = len(its.dropna()) and its.max() < 10
-    out.append(f"* **Verdict:** {'agrees' if ok else 'agrees for most stretches; the slowest ones need more' if len(its.dropna()) else 'not measured'}"
-               " — `fig_convergence.png` plots the violation per iteration on 4R and 6R open-space stretches.\n")
+    verdict = ("agrees" if ok else
+               "agrees for the straight-line stretches between close intermediate states (the paper's setting, "
+               "`fig_convergence.png`: open-space 4R and 6R stretches converge in a few iterations), but not for every "
+               "stretch the planner coordinates: the slowest one of a run — usually an attempt of the final shortening "
+               "pass over a long span, which is discarded when it does not converge — needs more, up to the cap "
+               "(`CoordinationOptions.max_iter`)") if len(its.dropna()) else "not measured"
+    out.append(f"* **Verdict:** {verdict}.\n")
     # 4. intermediate states vs samples
     out.append("### 4. The workspace method needs far fewer intermediate states than PRM/RRT need samples\n")
     out.append("| scenario | wsplan intermediate states (median) | " + " | ".join(f"{p} graph vertices" for p in ("prm", "rrt", "rrtconnect")) + " |")
@@ -131,15 +136,19 @@ def claims(runs: pd.DataFrame, scen: dict[str, sc.Scenario]) -> list[str]:
         for p in ("prm", "rrt", "rrtconnect"):
             row.append(_fmt(_col(runs[(runs["planner"] == p) & (runs["scenario"] == name)], "stat_graph_vertices").median()))
         out.append(f"| {name} | " + " | ".join(row) + " |")
-    out.append("")
+    out.append("\nA tree of 1 or 2 vertices after the whole budget means that no motion out of the start (or goal) was "
+               "ever valid: the chain sits in a corridor where only motions along the corridor axis are free.\n")
     # 5. reversal
     out.append("### 5. The corridor case needs an in-place reversal near the goal\n")
     for name in [n for n, s in scen.items() if "reversal" in s.tags]:
         w = ws[ws["scenario"] == name]
-        kinds = _col(w, "stat_reversal_kind").dropna().astype(str).value_counts().to_dict()
-        out.append(f"* `{name}`: wsplan solved {_pct(summary(w)['success'])}; reversal used: "
-                   + (", ".join(f"{k} × {v}" for k, v in kinds.items()) or "not recorded"))
-    out.append("* The path and its intermediate states: `fig_env1.png` (the turn is where the key-point colours swap ends).\n")
+        how = _col(w, "stat_solved_by").dropna().astype(str).value_counts().to_dict()
+        turns = sum(v for k, v in how.items() if k.startswith("turn"))
+        out.append(f"* `{name}`: wsplan solved {_pct(summary(w)['success'])}; solved with an in-place turn in "
+                   f"{turns} of {len(w)} runs (`stat_solved_by`: " + ", ".join(f"{k} × {v}" for k, v in how.items()) + ")")
+    out.append("* The paper turns the chain in place at the goal; ours turns at a roomy spot on the way, because the "
+               "goal of a dead-end corridor has no room to turn (the env1-like goal slot here is closed at its far end). "
+               "The path and its intermediate states: `fig_env1.png`.\n")
     return out
 
 
@@ -253,7 +262,24 @@ def fig_self_crossing(out: Path) -> None:
 # ----------------------------------------------------------------------------- main
 
 
-def write(dirpath: Path, figures: bool = True) -> Path:
+def invocations(dirpath: Path) -> list[str]:
+    """How the runs were made, from environment.json: one line per ``wsplan bench`` invocation."""
+    import json
+
+    try:
+        env = json.loads((dirpath / "environment.json").read_text())
+    except (OSError, ValueError):
+        return []
+    out = [f"* {inv.get('started_at', '?')}: `wsplan bench` with {', '.join(inv.get('planners', []))} "
+           f"({inv.get('jobs', '?')} pinned workers)" for inv in env.get("invocations", [])]
+    if len(out) > 1:
+        out.append("* Runs of different invocations were not interleaved, so machine drift between them is not "
+                   "shuffled away as DESIGN.md's fairness rule asks; `make paper` into an empty folder runs them all "
+                   "in one shuffled run.")
+    return out
+
+
+def write(dirpath: Path, figures: bool = True, note: str = "") -> Path:
     runs, scen = load(dirpath)
     lines = ["# Reproducing the paper's comparison", "",
              "Wang & Li, *Planning through Workspace Constraint Satisfaction and Optimization*: each claim of the paper "
@@ -263,7 +289,11 @@ def write(dirpath: Path, figures: bool = True) -> Path:
              f"{runs['seed'].nunique()} seeds; budgets {sorted(runs['budget_s'].unique().tolist())} s "
              "(30 s for scenarios tagged `narrow_passage`).", "",
              "Regenerate: `make paper` (runs `wsplan bench --suite paper ... --resume`, then `python -m bench.paper results/paper`).",
-             "", "## Headline (success · median time, unsolved counted at the budget · median quality)", ""]
+             ""]
+    how = invocations(dirpath)
+    if how or note:
+        lines += ["## How these runs were made", ""] + how + ([f"* {note}"] if note else []) + [""]
+    lines += ["## Headline (success · median time, unsolved counted at the budget · median quality)", ""]
     lines += headline(runs)
     lines += ["", "## The claims", ""]
     lines += claims(runs, scen)
@@ -282,11 +312,12 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m bench.paper", description=__doc__.splitlines()[0])
     ap.add_argument("dir", type=Path, help="benchmark folder of the paper suite (holds runs.csv)")
     ap.add_argument("--no-figures", action="store_true")
+    ap.add_argument("--note", default="", help="a caveat about how the runs were made, printed with them")
     args = ap.parse_args(argv)
     if not (args.dir / "runs.csv").is_file():
         print(f"python -m bench.paper: {args.dir / 'runs.csv'}: missing (run wsplan bench --suite paper first)", file=sys.stderr)
         return 2
-    print(f"wrote {write(args.dir, not args.no_figures)}")
+    print(f"wrote {write(args.dir, not args.no_figures, args.note)}")
     return 0
 
 
