@@ -77,7 +77,9 @@ def test_relaxation_clears_the_chords_at_a_door():
     assert before > 10 and after == 0
 
 
-def test_pool_realization_is_valid_and_no_longer_than_the_pool():
+def _door_pool():
+    """The relaxed trail's pool of states through the door, its configurations, their motions' validity and
+    sweep, and a Realizer for it."""
     s, world, chain, Ps, Pg = _door()
     r = s.robot.radius
     path = sc.disc_roadmap(s, 2 * r, conservative=True).shortest_path(Ps[4], Pg[0])[1]
@@ -86,9 +88,14 @@ def test_pool_realization_is_valid_and_no_longer_than_the_pool():
     Q = chain.unwrap_path(chain.from_keypoints(pool))
     Q[0], Q[-1] = s.start, s.goal
     ok, sweep = motions_ok(world, Q)
-    assert ok.all()
     realizer = Realizer(world, KeypointTree.chain(s.robot), KeypointSpace(world, 0.01), lambda a, b: (0.0, None),
                         CoordinationOptions(), FNSOptions(), SubdivisionOptions(), None, {}, time.perf_counter() + 10)
+    return s, pool, Q, ok, sweep, realizer
+
+
+def test_pool_realization_is_valid_and_no_longer_than_the_pool():
+    s, pool, Q, ok, sweep, realizer = _door_pool()
+    assert ok.all()
     res = realizer.run_pool(pool, Q, ok)
     assert res.ok
     assert sc.validate_path(s, res.waypoints).valid
@@ -97,16 +104,7 @@ def test_pool_realization_is_valid_and_no_longer_than_the_pool():
 
 
 def test_shortening_pass_keeps_the_ends_and_validity_and_never_lengthens():
-    s, world, chain, Ps, Pg = _door()
-    r = s.robot.radius
-    path = sc.disc_roadmap(s, 2 * r, conservative=True).shortest_path(Ps[4], Pg[0])[1]
-    relaxer = TrailRelaxer(shapely.union_all(world.polygons), s.bounds, 1.3 * r, 0.2, iters=30)
-    pool = leg_states(Ps, 4, relaxer.relax(Ps[::-1], path, Pg[::-1], chain.lengths), Pg, 0.2)
-    Q = chain.unwrap_path(chain.from_keypoints(pool))
-    Q[0], Q[-1] = s.start, s.goal
-    ok, _ = motions_ok(world, Q)
-    realizer = Realizer(world, KeypointTree.chain(s.robot), KeypointSpace(world, 0.01), lambda a, b: (0.0, None),
-                        CoordinationOptions(), FNSOptions(), SubdivisionOptions(), None, {}, time.perf_counter() + 10)
+    s, pool, Q, ok, _, realizer = _door_pool()
     assert ok.all()
     # the pool's own motions as the path: plenty of room to shorten
     res = Realized(True, Q, pool, pool)
