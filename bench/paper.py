@@ -291,8 +291,12 @@ def write(dirpath: Path, figures: bool = True, note: str = "") -> Path:
              "Regenerate: `make paper` (runs `wsplan bench --suite paper ... --resume`, then `python -m bench.paper results/paper`).",
              ""]
     how = invocations(dirpath)
-    if how or note:
-        lines += ["## How these runs were made", ""] + how + ([f"* {note}"] if note else []) + [""]
+    caveats = dirpath / "caveats.md"  # what the runs cannot tell about themselves, kept with them
+    if note:
+        sc.atomic_write_text(caveats, note.strip() + "\n")
+    notes = [f"* {line.strip()}" for line in caveats.read_text().splitlines() if line.strip()] if caveats.is_file() else []
+    if how or notes:
+        lines += ["## How these runs were made", ""] + how + notes + [""]
     lines += ["## Headline (success · median time, unsolved counted at the budget · median quality)", ""]
     lines += headline(runs)
     lines += ["", "## The claims", ""]
@@ -301,8 +305,9 @@ def write(dirpath: Path, figures: bool = True, note: str = "") -> Path:
         fig_env1(scen, dirpath)
         fig_convergence(dirpath)
         fig_self_crossing(dirpath)
-        lines += ["## Figures", "", "![env1](fig_env1.png)", "", "![convergence](fig_convergence.png)", "",
-                  "![self-crossing](fig_self_crossing.png)", ""]
+    shown = [f for f in ("fig_env1.png", "fig_convergence.png", "fig_self_crossing.png") if (dirpath / f).is_file()]
+    if shown:
+        lines += ["## Figures", ""] + [f"![{f[4:-4]}]({f})\n" for f in shown]
     path = dirpath / "README.md"
     sc.atomic_write_text(path, "\n".join(lines) + "\n")
     return path
@@ -312,7 +317,7 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m bench.paper", description=__doc__.splitlines()[0])
     ap.add_argument("dir", type=Path, help="benchmark folder of the paper suite (holds runs.csv)")
     ap.add_argument("--no-figures", action="store_true")
-    ap.add_argument("--note", default="", help="a caveat about how the runs were made, printed with them")
+    ap.add_argument("--note", default="", help="a caveat about how the runs were made; kept in DIR/caveats.md")
     args = ap.parse_args(argv)
     if not (args.dir / "runs.csv").is_file():
         print(f"python -m bench.paper: {args.dir / 'runs.csv'}: missing (run wsplan bench --suite paper first)", file=sys.stderr)
