@@ -1,0 +1,24 @@
+"""The paper README generator: every number it prints comes from runs.csv."""
+
+import shutil
+from pathlib import Path
+
+import pandas as pd
+
+from bench import paper
+
+RESULTS = Path(__file__).resolve().parents[1] / "results" / "paper"
+
+
+def test_claims_readme_numbers_come_from_runs_csv(tmp_path):
+    d = tmp_path / "paper"
+    shutil.copytree(RESULTS, d, ignore=shutil.ignore_patterns("gallery", "*.png", "ompl"))
+    text = paper.write(d, figures=False).read_text()
+    runs = pd.read_csv(d / "runs.csv")
+    env1 = runs[(runs["scenario"] == "paper_env1_4r")]
+    for planner in ("wsplan", "prm+max_samples=4000"):
+        r = env1[env1["planner"] == planner]
+        share = f"{100 * r['solved'].astype(str).str.lower().eq('true').mean():.0f}% of {len(r)} runs"
+        assert share in text, (planner, share)
+    assert "### 5. The corridor case" in text and "## Headline" in text
+    assert (d / "caveats.md").read_text().strip().split()[0] in text  # the kept caveat is printed
