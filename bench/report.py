@@ -128,6 +128,9 @@ def _md_table(header: list[str], rows: list[list[str]]) -> str:
 
 def _fail_text(r) -> str:
     parts = [f"{int(r[s])} {s}" for s in FAIL_COLUMNS if int(r[s])]
+    late = int(r.get("late", 0) or 0)
+    if late:  # counted as solved, but past the budget (the runner's grace): the reader should see it
+        parts.append(f"{late} solved late")
     return ", ".join(parts) if parts else "0"
 
 
@@ -189,7 +192,8 @@ def render_markdown(df: pd.DataFrame, summary: pd.DataFrame, env: dict[str, Any]
               "Quality = sweep length / lower bound (1 is optimal), median over solved runs, of the path the planner "
               "returns (OMPL's: simplified); raw quality = OMPL's path before simplification. "
               f"Time ratio = the planner's median time / {reference}'s on the same scenario (> 1: {reference} is faster); "
-              "overall, the geometric mean over scenarios.", ""]
+              "overall, the geometric mean over scenarios. Failures lists the runs that did not solve, by status, and "
+              "the successes that came after the budget (within the runner's grace: \"solved late\").", ""]
     missing = inv.get("unavailable_planners") or {}
     if missing:
         lines += ["Not run (failed to load): " + "; ".join(f"`{k}` ({v})" for k, v in missing.items()), ""]

@@ -99,6 +99,21 @@ def test_summary_counts_unsolved_at_budget_and_ratio():
     assert s.loc[("ALL", "rrt"), "time_ratio"] == pytest.approx(5.0)
 
 
+def test_report_shows_successes_past_the_budget(tmp_path):
+    from bench.report import render_markdown
+
+    rows = _runs(5, 0.1, 1.2)
+    rows[0]["time_s"] = 1.3  # wsplan seed 1: solved, but after its 1 s budget
+    df = load_frame(_write(tmp_path / "r", rows))
+    summary = summarize(df)
+    assert summary.set_index(["scenario", "planner"]).loc[("a", "wsplan"), "late"] == 1
+    text = render_markdown(df, summary, {}, "wsplan", {}, {})
+    wsplan_rows = [line for line in text.splitlines() if line.startswith("| wsplan |")]
+    assert wsplan_rows and all(line.rstrip(" |").endswith("1 solved late") for line in wsplan_rows)
+    rrt_rows = [line for line in text.splitlines() if line.startswith("| rrt |")]
+    assert rrt_rows and all("late" not in line for line in rrt_rows)
+
+
 def test_compare_flags_an_injected_regression(tmp_path, capsys):
     old = _write(tmp_path / "old", _runs(5, 0.1, 1.2))
     same = _write(tmp_path / "same", _runs(5, 0.1, 1.2))

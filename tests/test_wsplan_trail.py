@@ -131,3 +131,58 @@ def test_trails_take_the_chosen_corridor_and_none_past_the_last():
     trails.corridor = 1  # no second corridor: no path (not the first one again from the cache)
     length, path = trails.path(Ps[0], Pg[-1], 1.0)
     assert length == np.inf and len(path) == 0
+
+
+def test_loop_encloses_tells_a_loop_round_an_obstacle_from_one_beside_it():
+    from wsplan.trail import loop_encloses
+
+    solid = shapely.box(4, 4, 6, 6)
+    around = np.array([[3, 3], [7, 3], [7, 7], [3, 7]], dtype=float)
+    beside = np.array([[0, 0], [3, 0], [3, 3], [0, 3]], dtype=float)
+    bow_tie = np.array([[3, 3], [7, 7], [7, 3], [3, 7]], dtype=float)  # self-intersecting, lobes cover it
+    assert loop_encloses(solid, around, 0.1)
+    assert not loop_encloses(solid, beside, 0.1)
+    assert loop_encloses(solid, bow_tie, 0.1)
+    assert not loop_encloses(solid, around[:2], 0.1)  # no loop
+    assert not loop_encloses(None, around, 0.1)  # no obstacles
+    # a loop that only grazes the obstacle (less than (r/2)^2 of it inside) is not blocked
+    assert not loop_encloses(solid, np.array([[5.998, 3], [7, 3], [7, 7], [5.998, 7]]), 0.2)
+
+
+def test_motion_gaps_merge_runs_of_invalid_motions():
+    from wsplan.subdivision import motion_gaps
+
+    ok = np.array([True, False, False, True, False, True, True, False])
+    assert motion_gaps(ok) == [(1, 3), (4, 5), (7, 8)]
+    assert motion_gaps(np.ones(4, bool)) == []
+
+
+def test_findnextstate_corridors_whose_end_loops_sweep_an_obstacle_go_last():
+    """paper_rp_6r: the tip's cheapest corridors arrive above the obstacle the goal chain hangs
+    below; dragged along them the chain must swing through it at the end (measured: 6 nested
+    subdivisions, then failure); the first corridor arriving from below goes first."""
+    import math
+
+    from scenarios.suites import suite_paths
+    from wsplan.planner import _Context, PathSource, PlannerOptions, _Timers
+
+    s = sc.load(next(p for p in suite_paths("paper") if p.stem == "paper_rp_6r"))
+    world = sc.World(s)
+    chain = world.chain
+    Ps, Pg = chain.keypoints(s.start)[0], chain.keypoints(s.goal)[0]
+    opts = PlannerOptions()
+    source = PathSource(s)
+    ctx = _Context(world, KeypointSpace(world, 0.1 * world.r), source, opts, KeypointTree.chain(s.robot), None,
+                   0.4, _Timers())
+    e = chain.n  # the tip leads
+    plain = list(source.corridors(Ps[e], Pg[e]))[: opts.max_topological_paths]
+    ranked = ctx.ranked_corridors(e, Ps, Pg)
+    assert sorted(map(tuple, ranked)) == sorted(map(tuple, plain))  # the same corridors, reordered
+
+    def blocked(corridor):
+        return ctx._end_loops_blocked(e, source.path(Ps[e], Pg[e], corridor)[1], Ps, Pg)
+
+    assert blocked(plain[0]) and not blocked(ranked[0])
+    flags = [blocked(c) for c in ranked]
+    assert flags == sorted(flags)  # unblocked first
+    assert math.isfinite(source.path(Ps[e], Pg[e], ranked[0])[0])

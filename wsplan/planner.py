@@ -53,6 +53,7 @@ used anywhere in the pipeline, so every seed gives the same path).
 
 from __future__ import annotations
 
+import itertools
 import math
 import time
 from dataclasses import asdict, dataclass, field, fields
@@ -66,8 +67,8 @@ from .coordination import CoordinationOptions
 from .find_next_state import FNSOptions, KeypointSpace, intermediate_states
 from .keypoints import KeypointTree, primary_candidates
 from .reversal import ReversalOptions, reversal_states, rotation_states, turn_spot
-from .subdivision import Realizer, SubdivisionOptions
-from .trail import TrailOptions, TrailRelaxer, leg_states, motions_ok
+from .subdivision import Realizer, SubdivisionOptions, motion_gaps
+from .trail import TrailOptions, TrailRelaxer, leg_states, loop_encloses, motions_ok
 
 STAGES = ("decomposition", "topological_search", "intermediate_states", "coordination", "checking")
 
@@ -286,7 +287,10 @@ def plan(scenario: Scenario, budget_s: float = 10.0, seed: int = 0, **options: A
         Ps, Pg = (P_goal, P_start) if reverse else (P_start, P_goal)
         qs, qg = (scenario.goal, scenario.start) if reverse else (scenario.start, scenario.goal)
         t0 = time.perf_counter()
-        corridors = source.corridors(Ps[primary], Pg[primary]) if kind == "direct" else iter([None])
+        if kind == "direct":
+            corridors = iter(ctx.ranked_corridors(primary, Ps, Pg))
+        else:
+            corridors = iter([None])
         timers.add("topological_search", t0)
         for n_corr in range(opts.max_topological_paths):
             if time.perf_counter() > fns_deadline:
@@ -417,6 +421,41 @@ class _Context:
         self.world, self.space, self.source, self.opts = world, space, source, opts
         self.tree0, self.pinned, self.leader_step, self.timers = tree0, pinned, leader_step, timers
         self.last_turn: dict[str, Any] | None = None
+        self._solid = None  # union of the obstacles, when first needed
+
+    def ranked_corridors(self, e: int, Ps: np.ndarray, Pg: np.ndarray) -> list:
+        """The first ``max_topological_paths`` corridors of end ``e``'s query, those whose leader
+        path the chain can join and leave without sweeping an obstacle first (stable, so cheapest
+        first within each class).  Dragged by its end, the chain lies along the last chain length
+        of the leader's path before it straightens into the goal chain (and leaves the start chain
+        along the first): where the loop between the two encloses an obstacle -- the path comes
+        round the wrong side of it -- the final stretch must cross it and subdivision cannot
+        help (measured on paper_rp_6r: corridors 0-2 fail after 6 nested subdivisions each,
+        0.27 s; corridor 3, the first without such a loop, is solved in 0.04 s)."""
+        out = list(itertools.islice(self.source.corridors(Ps[e], Pg[e]), self.opts.max_topological_paths))
+        if len(out) < 2 or not self.world.polygons:
+            return out
+        blocked = []
+        for corridor in out:
+            length, path = self.source.path(Ps[e], Pg[e], corridor)
+            blocked.append(math.isfinite(length) and len(path) >= 2 and self._end_loops_blocked(e, path, Ps, Pg))
+        return [c for c, b in sorted(zip(out, blocked), key=lambda cb: cb[1])]
+
+    def _end_loops_blocked(self, e: int, path: np.ndarray, Ps: np.ndarray, Pg: np.ndarray) -> bool:
+        import shapely
+
+        from .trail import arclength, point_at
+
+        if self._solid is None:
+            self._solid = shapely.union_all(self.world.polygons)
+        L = float(self.tree0.lengths.sum())
+        c = arclength(path)
+        order = np.arange(len(Ps)) if e == 0 else np.arange(len(Ps))[::-1]  # e first
+        x_in = point_at(path, c, np.array([max(0.0, c[-1] - L)]))[0]
+        x_out = point_at(path, c, np.array([min(c[-1], L)]))[0]
+        loops = [np.vstack([x_in, path[c > c[-1] - L], Pg[order][1:]]),  # into the goal chain
+                 np.vstack([x_out, path[c < L][::-1], Ps[order][1:]])]  # out of the start chain
+        return any(loop_encloses(self._solid, ring, self.world.r) for ring in loops)
 
     def _seq(self, root: int, P0: np.ndarray, path: np.ndarray) -> np.ndarray:
         return intermediate_states(self.tree0.with_root(root), P0, path, self.space, self.opts.fns,
@@ -483,6 +522,7 @@ class _Candidate:
     how: str  # kind: trail:<leader>[:cut] | turn
     bodies: list  # the leaders' relaxed disc paths (for the figures)
     cost: float  # estimated sweep (the paper's objective)
+    blocked: bool = False  # a gap whose bridge must sweep an obstacle (not realized)
 
 
 class _Trails:
@@ -587,7 +627,10 @@ class _Trails:
         Q, mo, sweep = self.configs(pool, q_first, q_last)
         chord = np.linalg.norm(np.diff(pool, axis=0), axis=2).sum(axis=1)
         cost = float(sweep[mo].sum() + 0.5 * np.pi * chord[~mo].sum())
-        return _Candidate(int((~mo).sum()), pool, Q, mo, how, bodies, cost)
+        # a gap's bridge moves the chain from one side of the loop its end chains make to the other
+        blocked = any(loop_encloses(self.relaxer.solid, np.vstack([pool[a], pool[b][::-1]]), self.r)
+                      for a, b in motion_gaps(mo))
+        return _Candidate(int((~mo).sum()), pool, Q, mo, how, bodies, cost, blocked)
 
     def configs(self, pool: np.ndarray, q_first: np.ndarray | None = None,
                 q_last: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -667,6 +710,8 @@ def _realize_best(cands: list[_Candidate], realizer: Realizer, stats: dict[str, 
     1.20, at 1.5-2x the time.)"""
     kinds: dict[str, _Candidate] = {}
     for c in cands:
+        if c.blocked:  # measured on paper_rp_6r: such a bridge fails after 6 nested subdivisions (0.16 s)
+            continue
         if c.how not in kinds or c.cost < kinds[c.how].cost:
             kinds[c.how] = c
     res, best_len, kept = None, math.inf, None

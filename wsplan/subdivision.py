@@ -44,6 +44,18 @@ from .keypoints import KeypointTree
 from .self_collision import crossing_pairs, unfolded_state
 
 
+def motion_gaps(motion_ok: np.ndarray) -> list[tuple[int, int]]:
+    """The runs of invalid motions of a pool, as (first state, last state) pairs: motion i spans
+    states i..i+1, and runs that touch are merged (each is bridged as one stretch)."""
+    gaps: list[list[int]] = []
+    for i in np.flatnonzero(~np.asarray(motion_ok, dtype=bool)).tolist():
+        if gaps and i <= gaps[-1][1]:
+            gaps[-1][1] = i + 1
+        else:
+            gaps.append([i, i + 1])
+    return [(a, b) for a, b in gaps]
+
+
 @dataclass
 class SubdivisionOptions:
     """Options of the subdivision and of the final shortening pass (:meth:`Realizer.shortcut`).
@@ -142,16 +154,8 @@ class Realizer:
         rescue paper_rp_6r and cost time elsewhere.)
         """
         M = len(P)
-        bad = np.flatnonzero(~np.asarray(motion_ok, dtype=bool))
-        gaps: list[list[int]] = []
-        for i in bad:  # motion i spans states i..i+1; merge gaps that touch
-            a, b = int(i), int(i) + 1
-            if gaps and a <= gaps[-1][1]:
-                gaps[-1][1] = max(gaps[-1][1], b)
-            else:
-                gaps.append([a, b])
         stretches, i = [], 0
-        for a, b in gaps + [[M - 1, M - 1]]:
+        for a, b in motion_gaps(motion_ok) + [(M - 1, M - 1)]:
             if a > i:
                 stretches.append(_Stretch(P[i], P[a], Q[i], Q[a], pool=(i, a)))
             if b > a:

@@ -71,6 +71,18 @@ def clean_polyline(T: np.ndarray, eps: float = 1e-12) -> np.ndarray:
     return T[keep]
 
 
+def loop_encloses(solid, ring: np.ndarray, r: float) -> bool:
+    """Whether the closed polyline ``ring`` (m, 2) encloses obstacle area (``solid``: their union)
+    of more than (r/2)^2: a chain that must get from one side of the loop to the other without
+    leaving it sweeps that obstacle (self-intersecting loops count each lobe)."""
+    import shapely
+
+    if solid is None or len(ring) < 3:
+        return False
+    area = shapely.make_valid(shapely.Polygon(ring))
+    return bool(shapely.intersection(area, solid).area > (0.5 * r) ** 2)
+
+
 def arclength(T: np.ndarray) -> np.ndarray:
     """Cumulative arclength at each vertex of polyline ``T`` ``(m, 2)`` -> ``(m,)``."""
     return np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(T, axis=0), axis=1))]
