@@ -161,6 +161,7 @@ def test_findnextstate_corridors_whose_end_loops_sweep_an_obstacle_go_last():
     """paper_rp_6r: the tip's cheapest corridors arrive above the obstacle the goal chain hangs
     below; dragged along them the chain must swing through it at the end (measured: 6 nested
     subdivisions, then failure); the first corridor arriving from below goes first."""
+    import itertools
     import math
 
     from scenarios.suites import suite_paths
@@ -175,8 +176,8 @@ def test_findnextstate_corridors_whose_end_loops_sweep_an_obstacle_go_last():
     ctx = _Context(world, KeypointSpace(world, 0.1 * world.r), source, opts, KeypointTree.chain(s.robot), None,
                    0.4, _Timers())
     e = chain.n  # the tip leads
-    plain = list(source.corridors(Ps[e], Pg[e]))[: opts.max_topological_paths]
-    ranked = ctx.ranked_corridors(e, Ps, Pg)
+    plain = list(itertools.islice(source.corridors(Ps[e], Pg[e]), opts.max_topological_paths))
+    ranked = list(ctx.ranked_corridors(e, Ps, Pg))
     assert sorted(map(tuple, ranked)) == sorted(map(tuple, plain))  # the same corridors, reordered
 
     def blocked(corridor):

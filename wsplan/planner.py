@@ -271,7 +271,8 @@ def plan(scenario: Scenario, budget_s: float = 10.0, seed: int = 0, **options: A
     if result is None:  # the FindNextState pipeline: fixed bases, and what the trails did not solve
         t0 = time.perf_counter()
         ends = sorted({int(e) for e in tree0.ends()} | {tree0.most_neighbours()})
-        plain = {k: source.path(P_start[k], P_goal[k])[1] for k in ends}
+        # the ends' unrestricted disc paths decide which end leads; a fixed base has one candidate end
+        plain = {} if fixed_base else {k: source.path(P_start[k], P_goal[k])[1] for k in ends}
         attempts = _attempts(tree0, P_start, P_goal, opts, plain, fixed_base)
         stats["attempts"] = [f"{kind}:{e}{':reversed' if rev else ''}" for kind, e, rev in attempts]
         if rival is not None:
@@ -287,10 +288,7 @@ def plan(scenario: Scenario, budget_s: float = 10.0, seed: int = 0, **options: A
         Ps, Pg = (P_goal, P_start) if reverse else (P_start, P_goal)
         qs, qg = (scenario.goal, scenario.start) if reverse else (scenario.start, scenario.goal)
         t0 = time.perf_counter()
-        if kind == "direct":
-            corridors = iter(ctx.ranked_corridors(primary, Ps, Pg))
-        else:
-            corridors = iter([None])
+        corridors = ctx.ranked_corridors(primary, Ps, Pg) if kind == "direct" else iter([None])
         timers.add("topological_search", t0)
         for n_corr in range(opts.max_topological_paths):
             if time.perf_counter() > fns_deadline:
@@ -422,24 +420,34 @@ class _Context:
         self.tree0, self.pinned, self.leader_step, self.timers = tree0, pinned, leader_step, timers
         self.last_turn: dict[str, Any] | None = None
         self._solid = None  # union of the obstacles, when first needed
+        self._leader_paths: dict[tuple, tuple[float, np.ndarray]] = {}
 
-    def ranked_corridors(self, e: int, Ps: np.ndarray, Pg: np.ndarray) -> list:
-        """The first ``max_topological_paths`` corridors of end ``e``'s query, those whose leader
-        path the chain can join and leave without sweeping an obstacle first (stable, so cheapest
-        first within each class).  Dragged by its end, the chain lies along the last chain length
-        of the leader's path before it straightens into the goal chain (and leaves the start chain
-        along the first): where the loop between the two encloses an obstacle -- the path comes
-        round the wrong side of it -- the final stretch must cross it and subdivision cannot
-        help (measured on paper_rp_6r: corridors 0-2 fail after 6 nested subdivisions each,
-        0.27 s; corridor 3, the first without such a loop, is solved in 0.04 s)."""
-        out = list(itertools.islice(self.source.corridors(Ps[e], Pg[e]), self.opts.max_topological_paths))
-        if len(out) < 2 or not self.world.polygons:
-            return out
-        blocked = []
-        for corridor in out:
-            length, path = self.source.path(Ps[e], Pg[e], corridor)
-            blocked.append(math.isfinite(length) and len(path) >= 2 and self._end_loops_blocked(e, path, Ps, Pg))
-        return [c for c, b in sorted(zip(out, blocked), key=lambda cb: cb[1])]
+    def ranked_corridors(self, e: int, Ps: np.ndarray, Pg: np.ndarray) -> Iterator[list[int] | None]:
+        """End ``e``'s corridors, cheapest first, but those whose leader path the chain cannot join
+        and leave without sweeping an obstacle deferred (lazily: only corridors up to the first
+        good one are looked at).  Dragged by its end, a mobile chain lies along the last chain
+        length of the leader's path before it straightens into the goal chain (and leaves the
+        start chain along the first): where the loop between the two encloses an obstacle -- the
+        path comes round the wrong side of it -- the final stretch must cross it and subdivision
+        cannot help (measured on paper_rp_6r: corridors 0-2 fail after 6 nested subdivisions
+        each, 0.27 s; corridor 3, the first without such a loop, is solved in 0.04 s).  A fixed
+        base is not dragged along the path: its corridors keep their order."""
+        deferred = []
+        for corridor in itertools.islice(self.source.corridors(Ps[e], Pg[e]), self.opts.max_topological_paths):
+            length, path = self.leader_path(e, Ps, Pg, corridor)
+            if (self.pinned is None and self.world.polygons and math.isfinite(length) and len(path) >= 2
+                    and self._end_loops_blocked(e, path, Ps, Pg)):
+                deferred.append(corridor)
+            else:
+                yield corridor
+        yield from deferred
+
+    def leader_path(self, e: int, Ps: np.ndarray, Pg: np.ndarray, corridor) -> tuple[float, np.ndarray]:
+        """End e's disc path Ps[e] -> Pg[e] in ``corridor`` (cached: ranking and placing both ask)."""
+        key = (e, Ps[e].tobytes(), Pg[e].tobytes(), None if corridor is None else tuple(corridor))
+        if key not in self._leader_paths:
+            self._leader_paths[key] = self.source.path(Ps[e], Pg[e], corridor)
+        return self._leader_paths[key]
 
     def _end_loops_blocked(self, e: int, path: np.ndarray, Ps: np.ndarray, Pg: np.ndarray) -> bool:
         import shapely
@@ -464,7 +472,7 @@ class _Context:
     def states(self, kind: str, e: int, Ps: np.ndarray, Pg: np.ndarray, corridor):
         """(states (M, K, 2) ending at Pg, or None; why not; the disc paths used)."""
         if kind == "direct":
-            length, leader = self.source.path(Ps[e], Pg[e], corridor)
+            length, leader = self.leader_path(e, Ps, Pg, corridor)
             if not math.isfinite(length):
                 return None, "no disc path", []
             states = list(self._seq(e, Ps, leader))
