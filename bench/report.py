@@ -97,14 +97,18 @@ def summarize(df: pd.DataFrame, reference: str = DEFAULT_REFERENCE) -> pd.DataFr
     rows = [{"scenario": s, "planner": p, **_group_summary(g)} for (s, p), g in df.groupby(["scenario", "planner"])]
     per = pd.DataFrame(rows)
     ref = per[per["planner"] == reference].set_index("scenario")["time_median_s"]
+    # the median run did not solve: its time is the budget, so the ratio is only a lower bound
+    per["time_ratio_at_least"] = per["success_rate"] < 0.5
     per["time_ratio"] = [
         max(t, 1e-9) / max(ref[s], 1e-9) if s in ref.index else math.nan for s, t in zip(per["scenario"], per["time_median_s"])
     ]
     overall = []
     for p, g in df.groupby("planner"):
         row = {"scenario": ALL, "planner": p, **_group_summary(g)}
-        ratios = per.loc[(per["planner"] == p) & per["time_ratio"].notna(), "time_ratio"]
+        mine = per[(per["planner"] == p) & per["time_ratio"].notna()]
+        ratios = mine["time_ratio"]
         row["time_ratio"] = float(np.exp(np.log(ratios).mean())) if len(ratios) else math.nan
+        row["time_ratio_at_least"] = bool(mine["time_ratio_at_least"].any())
         overall.append(row)
     return pd.concat([per, pd.DataFrame(overall)], ignore_index=True)
 
@@ -126,6 +130,11 @@ def _md_table(header: list[str], rows: list[list[str]]) -> str:
     return "\n".join(lines)
 
 
+def _ratio_text(r) -> str:
+    bound = bool(r.get("time_ratio_at_least", False)) and math.isfinite(float(r.get("time_ratio", math.nan)))
+    return ("≥ " if bound else "") + _fmt(r.get("time_ratio", math.nan))
+
+
 def _fail_text(r) -> str:
     parts = [f"{int(r[s])} {s}" for s in FAIL_COLUMNS if int(r[s])]
     late = int(r.get("late", 0) or 0)
@@ -137,7 +146,7 @@ def _fail_text(r) -> str:
 def overall_table(summary: pd.DataFrame, reference: str = DEFAULT_REFERENCE) -> str:
     rows = []
     for _, r in summary[summary["scenario"] == ALL].iterrows():
-        ratio = "1 (reference)" if r["planner"] == reference else _fmt(r["time_ratio"])
+        ratio = "1 (reference)" if r["planner"] == reference else _ratio_text(r)
         rows.append([str(r["planner"]), str(r["runs"]), f"{100 * r['success_rate']:.0f}%", _fmt(r["time_median_s"]),
                      f"{_fmt(r['time_q1_s'])}–{_fmt(r['time_q3_s'])}", _fmt(r["quality_median"]),
                      _fmt(r["raw_quality_median"]), _fmt(r["first_quality_median"]), _fmt(r["checks_median"]),
@@ -154,7 +163,7 @@ def scenario_table(summary: pd.DataFrame, scenario: str) -> str:
         rows.append([str(r["planner"]), f"{r['solved']}/{r['runs']}", _fmt(r["time_median_s"]),
                      f"{_fmt(r['time_q1_s'])}–{_fmt(r['time_q3_s'])}", _fmt(r["quality_median"]),
                      _fmt(r["raw_quality_median"]), _fmt(r["first_quality_median"]), _fmt(r["checks_median"]),
-                     _fmt(r["peak_rss_mb_median"]), _fmt(r["time_ratio"]), _fail_text(r)])
+                     _fmt(r["peak_rss_mb_median"]), _ratio_text(r), _fail_text(r)])
     header = ["planner", "solved", "median time s", "IQR time s", "median quality", "raw quality", "first-sol. quality",
               "median checks", "median RSS MB", "time ratio", "failures"]
     return _md_table(header, rows)
@@ -166,11 +175,12 @@ def ratio_table(summary: pd.DataFrame, reference: str) -> str:
     if reference not in set(per["planner"]) or not others:
         return ""
     rows = []
+    none = {"time_ratio": math.nan}
     for s, g in per.groupby("scenario"):
-        by = g.set_index("planner")["time_ratio"]
-        rows.append([str(s)] + [_fmt(by.get(p, math.nan)) for p in others])
-    allrow = summary[summary["scenario"] == ALL].set_index("planner")["time_ratio"]
-    rows.append(["**geometric mean**"] + [_fmt(allrow.get(p, math.nan)) for p in others])
+        by = g.set_index("planner")
+        rows.append([str(s)] + [_ratio_text(by.loc[p] if p in by.index else none) for p in others])
+    allrow = summary[summary["scenario"] == ALL].set_index("planner")
+    rows.append(["**geometric mean**"] + [_ratio_text(allrow.loc[p] if p in allrow.index else none) for p in others])
     return _md_table(["scenario"] + others, rows)
 
 
@@ -192,7 +202,8 @@ def render_markdown(df: pd.DataFrame, summary: pd.DataFrame, env: dict[str, Any]
               "Quality = sweep length / lower bound (1 is optimal), median over solved runs, of the path the planner "
               "returns (OMPL's: simplified); raw quality = OMPL's path before simplification. "
               f"Time ratio = the planner's median time / {reference}'s on the same scenario (> 1: {reference} is faster); "
-              "overall, the geometric mean over scenarios. Failures lists the runs that did not solve, by status, and "
+              "overall, the geometric mean over scenarios; \"≥\" where the planner's median run did not solve "
+              "(its time is the budget, so the true ratio is larger). Failures lists the runs that did not solve, by status, and "
               "the successes that came after the budget (within the runner's grace: \"solved late\").", ""]
     missing = inv.get("unavailable_planners") or {}
     if missing:

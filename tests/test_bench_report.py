@@ -114,6 +114,23 @@ def test_report_shows_successes_past_the_budget(tmp_path):
     assert rrt_rows and all("late" not in line for line in rrt_rows)
 
 
+def test_ratio_of_a_planner_whose_median_run_failed_is_a_lower_bound(tmp_path):
+    from bench.report import ratio_table
+
+    rows = _runs(5, 0.1, 1.2)
+    for r in rows:
+        if r["planner"] == "rrt" and r["seed"] <= 3:  # 3 of 5 unsolved: the median time is the budget
+            r.update(status="no_solution", solved=False, valid=False, time_s=1.0, quality=None)
+    summary = summarize(load_frame(_write(tmp_path / "r", rows)))
+    s = summary.set_index(["scenario", "planner"])
+    assert s.loc[("a", "rrt"), "time_ratio"] == pytest.approx(10.0)
+    assert s.loc[("a", "rrt"), "time_ratio_at_least"] and not s.loc[("a", "wsplan"), "time_ratio_at_least"]
+    table = ratio_table(summary, "wsplan")
+    assert "| a | ≥ 10 |" in table and "| **geometric mean** | ≥ 10 |" in table
+    rows_ok = summarize(load_frame(_write(tmp_path / "ok", _runs(5, 0.1, 1.2))))
+    assert "≥" not in ratio_table(rows_ok, "wsplan")
+
+
 def test_compare_flags_an_injected_regression(tmp_path, capsys):
     old = _write(tmp_path / "old", _runs(5, 0.1, 1.2))
     same = _write(tmp_path / "same", _runs(5, 0.1, 1.2))

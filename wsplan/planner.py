@@ -42,6 +42,11 @@ Departures from the paper, and why (measured with ``bench/wsplan_targets.py``):
 * Intermediate states follow the leader's trail (Algorithm 1's placement with the previous
   positions on the trail) instead of the drag towards the previous positions alone: the drag cuts
   corners in corridors, and repairing that took 30-290 subdivisions and failed in most of them.
+* Topological paths are not taken strictly cheapest first: for FindNextState, a corridor along
+  which the dragged chain would meet its goal (or leave its start) round the wrong side of an
+  obstacle goes after the others (``_Context.ranked_corridors``), and a trail pool whose bridge
+  would have to sweep an obstacle is not realized (``wsplan.trail.loop_encloses``).  Both are
+  cheap polygon tests that replace failed subdivisions (paper_rp_6r: 0.96 -> 0.68 s).
 * The reversal of Fig. env1 is an in-place turn at a roomy spot on the way, not at the goal itself
   (the goal of a dead-end corridor has no room to turn).
 * The length objective also runs over long spans of the finished path (the shortening pass), not
