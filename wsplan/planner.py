@@ -15,8 +15,10 @@ Pipeline (paper Sections 3-5), with the time of each stage in ``stats["stage_s"]
    place (dead-end corridors, Fig. env1) the chain leads out with one end to a spot with room,
    turns in place (``wsplan.reversal``) and leads in with the other; the turn first tries the
    angle that lines the chain up with its middle's way on to the goal (less than pi where that
-   way bends back), then the full pi.  Every candidate's pool of states is checked in one batch
-   at the judge's resolution; the cheapest candidate of each kind (by estimated sweep) is
+   way bends back), then the full pi.  When no trail pool is valid throughout, FindNextState's
+   own states (Algorithm 1's drag, led by either end through its first ranked corridor) join
+   the candidates as pools of the same kind.  Every candidate's pool of states is checked in one
+   batch at the judge's resolution; the cheapest candidate of each kind (by estimated sweep) is
    realized and the shortest result kept;
 4. coordination -- the optimizer between the states kept (``wsplan.coordination``): the pool is
    realized sparsely (one coordinated stretch per run of valid motions, split at the middle
@@ -230,6 +232,7 @@ def plan(scenario: Scenario, budget_s: float = 10.0, seed: int = 0, **options: A
 
     result = None
     reason = "no topological path"
+    ctx = _Context(world, space, source, opts, tree0, pinned, leader_step, timers)
     if not fixed_base and opts.use_trails:
         trails = _Trails(scenario, world, source, opts.trail)
         realizer = Realizer(world, tree0.with_root(0), space, source.free_path, opts.coordination, opts.fns,
@@ -237,7 +240,8 @@ def plan(scenario: Scenario, budget_s: float = 10.0, seed: int = 0, **options: A
         res = None
         for k in range(opts.trail.corridors):  # a corridor too tight for the chain: try the next one
             trails.corridor = k
-            res = _trail_solution(trails, scenario, P_start, P_goal, realizer, stats, timers, deadline) or res
+            pools = (lambda: _fns_pools(ctx, trails, P_start, P_goal, scenario)) if k == 0 else None
+            res = _trail_solution(trails, scenario, P_start, P_goal, realizer, stats, timers, deadline, pools) or res
             if (res is not None and res.ok) or time.perf_counter() > deadline:
                 break
         timers["topological_search"] = timers.get("topological_search", 0.0) + trails.search_s
@@ -283,7 +287,6 @@ def plan(scenario: Scenario, budget_s: float = 10.0, seed: int = 0, **options: A
         if rival is not None:
             attempts = [a for a in attempts if a[0] == "direct"][:1]  # a second opinion, not a search
         timers.add("topological_search", t0)
-    ctx = _Context(world, space, source, opts, tree0, pinned, leader_step, timers)
     for kind, primary, reverse in attempts:
         if result is not None:
             break
@@ -658,7 +661,8 @@ class _Trails:
 
 
 def _trail_solution(trails: _Trails, scenario: Scenario, P_start: np.ndarray, P_goal: np.ndarray,
-                    realizer: Realizer, stats: dict[str, Any], timers: "_Timers", deadline: float):
+                    realizer: Realizer, stats: dict[str, Any], timers: "_Timers", deadline: float,
+                    fns_pools=None):
     """The trail pipeline (module docstring, stage 3): legs led by either end, through the start
     and goal chains or leaving out their cusps, and the turn in place (Fig. env1) first when both
     ends have a cusp in a narrow place, else when nothing else could be realized."""
@@ -705,6 +709,8 @@ def _trail_solution(trails: _Trails, scenario: Scenario, P_start: np.ndarray, P_
                         break  # valid, or a smaller clearance does not help
                 if mine:
                     cands.append(min(mine, key=lambda c: c.bad))
+    if fns_pools is not None and not any(c.bad == 0 for c in cands):
+        cands += fns_pools()  # no trail pool is valid throughout: FindNextState's states compete
     timers.add("intermediate_states", t0)
     res = _realize_best(cands, realizer, stats, trails, deadline)
     if (res is None or not res.ok) and not turn_first and time.perf_counter() < deadline:
@@ -713,6 +719,21 @@ def _trail_solution(trails: _Trails, scenario: Scenario, P_start: np.ndarray, P_
         timers.add("intermediate_states", t0)
         res = _realize_best(turned, realizer, stats, trails, deadline) or res
     return res
+
+
+def _fns_pools(ctx: "_Context", trails: _Trails, P_start: np.ndarray, P_goal: np.ndarray,
+               scenario: Scenario) -> list[_Candidate]:
+    """FindNextState's states led by either chain end through its first ranked corridor, as pools
+    of the same kind as the trails' (their linear motions checked, their sweep estimated)."""
+    out = []
+    for e in (0, trails.n):
+        corridor = next(ctx.ranked_corridors(e, P_start, P_goal), StopIteration)
+        if corridor is StopIteration:
+            continue
+        states, _, disc = ctx.states("direct", e, P_start, P_goal, corridor)
+        if states is not None:
+            out.append(trails.candidate(states, scenario.start, scenario.goal, f"fns:{e}", disc))
+    return out
 
 
 def _realize_best(cands: list[_Candidate], realizer: Realizer, stats: dict[str, Any], trails: _Trails, deadline: float):
