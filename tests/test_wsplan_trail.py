@@ -187,3 +187,28 @@ def test_findnextstate_corridors_whose_end_loops_sweep_an_obstacle_go_last():
     flags = [blocked(c) for c in ranked]
     assert flags == sorted(flags)  # unblocked first
     assert math.isfinite(source.path(Ps[e], Pg[e], ranked[0])[0])
+
+
+def test_findnextstate_states_compete_as_pools_when_no_trail_pool_is_valid():
+    """paper_rp_6r: every trail pool has invalid motions (a cusp where the chain meets its goal);
+    FindNextState's drag, as a pool, is the cheapest estimate and is realized first."""
+    from scenarios.suites import suite_paths
+    from wsplan.planner import PathSource, PlannerOptions, _Context, _fns_pools, _Timers, _Trails, plan
+
+    s = sc.load(next(p for p in suite_paths("paper") if p.stem == "paper_rp_6r"))
+    world = sc.World(s)
+    chain = world.chain
+    Ps, Pg = chain.keypoints(s.start)[0], chain.keypoints(s.goal)[0]
+    opts = PlannerOptions()
+    source = PathSource(s)
+    ctx = _Context(world, KeypointSpace(world, 0.1 * world.r), source, opts, KeypointTree.chain(s.robot), None,
+                   0.4, _Timers())
+    pools = _fns_pools(ctx, _Trails(s, world, source, opts.trail), Ps, Pg, s)
+    assert sorted(c.how for c in pools) == ["fns:0", f"fns:{chain.n}"]
+    for c in pools:
+        assert np.allclose(c.pool[0], Ps) and np.allclose(c.pool[-1], Pg)
+        assert np.array_equal(c.Q[0], s.start) and np.array_equal(c.Q[-1], s.goal)
+        assert c.motion_ok.shape == (len(c.pool) - 1,) and c.bad == int((~c.motion_ok).sum())
+    res = plan(s, 10.0, 0)
+    assert res.solved and sc.validate_path(s, res.waypoints).valid
+    assert res.stats["solved_by"].startswith("fns:")
