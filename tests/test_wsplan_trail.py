@@ -133,20 +133,21 @@ def test_trails_take_the_chosen_corridor_and_none_past_the_last():
     assert length == np.inf and len(path) == 0
 
 
-def test_loop_encloses_tells_a_loop_round_an_obstacle_from_one_beside_it():
+def test_loop_encloses_tells_a_loop_round_an_obstacle_from_one_that_clips_a_corner():
     from wsplan.trail import loop_encloses
 
-    solid = shapely.box(4, 4, 6, 6)
+    obstacles = [shapely.box(4, 4, 6, 6), shapely.box(20, 20, 21, 21)]
     around = np.array([[3, 3], [7, 3], [7, 7], [3, 7]], dtype=float)
     beside = np.array([[0, 0], [3, 0], [3, 3], [0, 3]], dtype=float)
-    bow_tie = np.array([[3, 3], [7, 7], [7, 3], [3, 7]], dtype=float)  # self-intersecting, lobes cover it
-    assert loop_encloses(solid, around, 0.1)
-    assert not loop_encloses(solid, beside, 0.1)
-    assert loop_encloses(solid, bow_tie, 0.1)
-    assert not loop_encloses(solid, around[:2], 0.1)  # no loop
-    assert not loop_encloses(None, around, 0.1)  # no obstacles
-    # a loop that only grazes the obstacle (less than (r/2)^2 of it inside) is not blocked
-    assert not loop_encloses(solid, np.array([[5.998, 3], [7, 3], [7, 7], [5.998, 7]]), 0.2)
+    corner = np.array([[5.5, 5.5], [8, 5.5], [8, 8], [5.5, 8]], dtype=float)  # a quarter of the box
+    most = np.array([[3, 3], [5.5, 3], [5.5, 7], [3, 7]], dtype=float)  # three quarters
+    assert loop_encloses(obstacles, around)
+    assert loop_encloses(obstacles, around[::-1])  # orientation does not matter
+    assert not loop_encloses(obstacles, beside)
+    assert not loop_encloses(obstacles, corner)
+    assert loop_encloses(obstacles, most)
+    assert not loop_encloses(obstacles, around[:2])  # no loop
+    assert not loop_encloses([], around)  # no obstacles
 
 
 def test_motion_gaps_merge_runs_of_invalid_motions():

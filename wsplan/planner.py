@@ -427,7 +427,6 @@ class _Context:
         self.world, self.space, self.source, self.opts = world, space, source, opts
         self.tree0, self.pinned, self.leader_step, self.timers = tree0, pinned, leader_step, timers
         self.last_turn: dict[str, Any] | None = None
-        self._solid = None  # union of the obstacles, when first needed
         self._leader_paths: dict[tuple, tuple[float, np.ndarray]] = {}
 
     def ranked_corridors(self, e: int, Ps: np.ndarray, Pg: np.ndarray) -> Iterator[list[int] | None]:
@@ -458,12 +457,8 @@ class _Context:
         return self._leader_paths[key]
 
     def _end_loops_blocked(self, e: int, path: np.ndarray, Ps: np.ndarray, Pg: np.ndarray) -> bool:
-        import shapely
-
         from .trail import arclength, point_at
 
-        if self._solid is None:
-            self._solid = shapely.union_all(self.world.polygons)
         L = float(self.tree0.lengths.sum())
         c = arclength(path)
         order = np.arange(len(Ps)) if e == 0 else np.arange(len(Ps))[::-1]  # e first
@@ -471,7 +466,7 @@ class _Context:
         x_out = point_at(path, c, np.array([min(c[-1], L)]))[0]
         loops = [np.vstack([x_in, path[c > c[-1] - L], Pg[order][1:]]),  # into the goal chain
                  np.vstack([x_out, path[c < L][::-1], Ps[order][1:]])]  # out of the start chain
-        return any(loop_encloses(self._solid, ring, self.world.r) for ring in loops)
+        return any(loop_encloses(self.world.polygons, ring) for ring in loops)
 
     def _seq(self, root: int, P0: np.ndarray, path: np.ndarray) -> np.ndarray:
         return intermediate_states(self.tree0.with_root(root), P0, path, self.space, self.opts.fns,
@@ -644,7 +639,7 @@ class _Trails:
         chord = np.linalg.norm(np.diff(pool, axis=0), axis=2).sum(axis=1)
         cost = float(sweep[mo].sum() + 0.5 * np.pi * chord[~mo].sum())
         # a gap's bridge moves the chain from one side of the loop its end chains make to the other
-        blocked = any(loop_encloses(self.relaxer.solid, np.vstack([pool[a], pool[b][::-1]]), self.r)
+        blocked = any(loop_encloses(self.world.polygons, np.vstack([pool[a], pool[b][::-1]]))
                       for a, b in motion_gaps(mo))
         return _Candidate(int((~mo).sum()), pool, Q, mo, how, bodies, cost, blocked)
 

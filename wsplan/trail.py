@@ -71,16 +71,18 @@ def clean_polyline(T: np.ndarray, eps: float = 1e-12) -> np.ndarray:
     return T[keep]
 
 
-def loop_encloses(solid, ring: np.ndarray, r: float) -> bool:
-    """Whether the closed polyline ``ring`` (m, 2) encloses obstacle area (``solid``: their union)
-    of more than (r/2)^2: a chain that must get from one side of the loop to the other without
-    leaving it sweeps that obstacle (self-intersecting loops count each lobe)."""
+def loop_encloses(obstacles, ring: np.ndarray, min_fraction: float = 0.5) -> bool:
+    """Whether the closed polyline ``ring`` (m, 2) encloses an obstacle (at least ``min_fraction``
+    of one of the polygons ``obstacles``): a chain that must get from one side of the loop to the
+    other sweeps it.  A loop that only clips an obstacle's corner does not count -- a motion can
+    go round a corner, not through an obstacle (self-intersecting loops count each lobe)."""
     import shapely
 
-    if solid is None or len(ring) < 3:
+    if obstacles is None or len(obstacles) == 0 or len(ring) < 3:
         return False
+    polys = np.asarray(obstacles, dtype=object)
     area = shapely.make_valid(shapely.Polygon(ring))
-    return bool(shapely.intersection(area, solid).area > (0.5 * r) ** 2)
+    return bool((shapely.area(shapely.intersection(area, polys)) >= min_fraction * shapely.area(polys)).any())
 
 
 def arclength(T: np.ndarray) -> np.ndarray:
