@@ -158,6 +158,21 @@ def test_motion_gaps_merge_runs_of_invalid_motions():
     assert motion_gaps(np.ones(4, bool)) == []
 
 
+def _rp_6r_context():
+    """paper_rp_6r with the planner's path source and FindNextState context."""
+    from scenarios.suites import suite_paths
+    from wsplan.planner import PathSource, PlannerOptions, _Context, _Timers
+
+    s = sc.load(next(p for p in suite_paths("paper") if p.stem == "paper_rp_6r"))
+    world = sc.World(s)
+    chain = world.chain
+    opts = PlannerOptions()
+    source = PathSource(s)
+    ctx = _Context(world, KeypointSpace(world, 0.1 * world.r), source, opts, KeypointTree.chain(s.robot), None,
+                   0.4, _Timers())
+    return s, chain, chain.keypoints(s.start)[0], chain.keypoints(s.goal)[0], opts, source, ctx
+
+
 def test_findnextstate_corridors_whose_end_loops_sweep_an_obstacle_go_last():
     """paper_rp_6r: the tip's cheapest corridors arrive above the obstacle the goal chain hangs
     below; dragged along them the chain must swing through it at the end (measured: 6 nested
@@ -165,17 +180,7 @@ def test_findnextstate_corridors_whose_end_loops_sweep_an_obstacle_go_last():
     import itertools
     import math
 
-    from scenarios.suites import suite_paths
-    from wsplan.planner import _Context, PathSource, PlannerOptions, _Timers
-
-    s = sc.load(next(p for p in suite_paths("paper") if p.stem == "paper_rp_6r"))
-    world = sc.World(s)
-    chain = world.chain
-    Ps, Pg = chain.keypoints(s.start)[0], chain.keypoints(s.goal)[0]
-    opts = PlannerOptions()
-    source = PathSource(s)
-    ctx = _Context(world, KeypointSpace(world, 0.1 * world.r), source, opts, KeypointTree.chain(s.robot), None,
-                   0.4, _Timers())
+    s, chain, Ps, Pg, opts, source, ctx = _rp_6r_context()
     e = chain.n  # the tip leads
     plain = list(itertools.islice(source.corridors(Ps[e], Pg[e]), opts.max_topological_paths))
     ranked = list(ctx.ranked_corridors(e, Ps, Pg))
@@ -193,18 +198,10 @@ def test_findnextstate_corridors_whose_end_loops_sweep_an_obstacle_go_last():
 def test_findnextstate_states_compete_as_pools_when_no_trail_pool_is_valid():
     """paper_rp_6r: every trail pool has invalid motions (a cusp where the chain meets its goal);
     FindNextState's drag, as a pool, is the cheapest estimate and is realized first."""
-    from scenarios.suites import suite_paths
-    from wsplan.planner import PathSource, PlannerOptions, _Context, _fns_pools, _Timers, _Trails, plan
+    from wsplan.planner import _fns_pools, _Trails, plan
 
-    s = sc.load(next(p for p in suite_paths("paper") if p.stem == "paper_rp_6r"))
-    world = sc.World(s)
-    chain = world.chain
-    Ps, Pg = chain.keypoints(s.start)[0], chain.keypoints(s.goal)[0]
-    opts = PlannerOptions()
-    source = PathSource(s)
-    ctx = _Context(world, KeypointSpace(world, 0.1 * world.r), source, opts, KeypointTree.chain(s.robot), None,
-                   0.4, _Timers())
-    pools = _fns_pools(ctx, _Trails(s, world, source, opts.trail), Ps, Pg, s)
+    s, chain, Ps, Pg, opts, source, ctx = _rp_6r_context()
+    pools = _fns_pools(ctx, _Trails(s, ctx.world, source, opts.trail), Ps, Pg, s)
     assert sorted(c.how for c in pools) == ["fns:0", f"fns:{chain.n}"]
     for c in pools:
         assert np.allclose(c.pool[0], Ps) and np.allclose(c.pool[-1], Pg)
