@@ -48,8 +48,8 @@ class TrailOptions:
     corridors: topological paths tried in turn (every leg in the k-th corridor of its query)
         before the planner falls back to FindNextState, where the cheapest corridor can be too
         tight for the chain.  Default 1 (measured on paper_rp_6r: the trails fail in corridor 0
-        and solve corridors 1-3 at quality 1.30-1.70, 0.96 -> 0.83 s CPU; FindNextState's
-        direct attempt solves corridor 3 at quality 1.11).
+        and solve corridors 1-3 at quality 1.30-1.70; FindNextState's pool in its first ranked
+        corridor solves it at quality 1.11 in the same candidate round).
     """
 
     radii: tuple[float, ...] = (2.0, 1.6, 1.3, 1.0)
