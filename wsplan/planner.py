@@ -44,11 +44,14 @@ Departures from the paper, and why (measured with ``bench/wsplan_targets.py``):
 * Intermediate states follow the leader's trail (Algorithm 1's placement with the previous
   positions on the trail) instead of the drag towards the previous positions alone: the drag cuts
   corners in corridors, and repairing that took 30-290 subdivisions and failed in most of them.
-* Topological paths are not taken strictly cheapest first: for FindNextState, a corridor along
-  which the dragged chain would meet its goal (or leave its start) round the wrong side of an
-  obstacle goes after the others (``_Context.ranked_corridors``), and a trail pool whose bridge
-  would have to sweep an obstacle is not realized (``wsplan.trail.loop_encloses``).  Both are
-  cheap polygon tests that replace failed subdivisions (paper_rp_6r: 0.96 -> 0.68 s).
+* Topological paths are not always taken cheapest first: FindNextState's pool among the trail
+  candidates takes the first corridor along which the dragged chain does not meet its goal (or
+  leave its start) round the wrong side of an obstacle (``_Context.ranked_corridors``), and a
+  trail pool whose bridge would have to sweep an obstacle is not realized
+  (``wsplan.trail.loop_encloses``): cheap polygon tests in place of failed subdivisions
+  (paper_rp_6r: 1.1-1.3 s -> 0.3-0.45 s).  The test is a heuristic -- on paper_rp_4r_1 it flags a
+  corridor FindNextState does solve -- so the FindNextState attempts themselves (second opinion
+  and fallback) keep the cheapest-first order.
 * The reversal of Fig. env1 is an in-place turn at a roomy spot on the way, not at the goal itself
   (the goal of a dead-end corridor has no room to turn).
 * The length objective also runs over long spans of the finished path (the shortening pass), not
@@ -296,7 +299,7 @@ def plan(scenario: Scenario, budget_s: float = 10.0, seed: int = 0, **options: A
         Ps, Pg = (P_goal, P_start) if reverse else (P_start, P_goal)
         qs, qg = (scenario.goal, scenario.start) if reverse else (scenario.start, scenario.goal)
         t0 = time.perf_counter()
-        corridors = ctx.ranked_corridors(primary, Ps, Pg) if kind == "direct" else iter([None])
+        corridors = source.corridors(Ps[primary], Pg[primary]) if kind == "direct" else iter([None])
         timers.add("topological_search", t0)
         for n_corr in range(opts.max_topological_paths):
             if time.perf_counter() > fns_deadline:
