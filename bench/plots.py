@@ -133,6 +133,11 @@ def gallery(df: pd.DataFrame, out: Path) -> dict[str, str]:
         except Exception:  # noqa: BLE001 - no scenario copy (hand-made runs.jsonl): no gallery for it
             continue
         g = df[(df["scenario"] == s) & df["valid"]]
+        rel = f"gallery/{s}.png"
+        files = [out / f for f in g.get("path_file", pd.Series(dtype=object)) if isinstance(f, str)]
+        if (out / rel).is_file() and files and not any(f.is_file() for f in files):
+            written[s] = rel  # the path dumps are not kept (committed results): keep the figure made with them
+            continue
         fig0, ax0 = new_axes(scenario, 4.2)  # for the aspect ratio of one panel
         w, h = fig0.get_size_inches()
         plt.close(fig0)
@@ -157,7 +162,6 @@ def gallery(df: pd.DataFrame, out: Path) -> dict[str, str]:
             ax.set_xticks([])
             ax.set_yticks([])
         fig.suptitle(s)
-        rel = f"gallery/{s}.png"
         save_figure(fig, out / rel, dpi=100)
         written[s] = rel
     return written

@@ -148,3 +148,21 @@ def test_bad_input_is_one_line_and_status_2(tmp_path, capsys):
     assert main(["report", str(tmp_path)]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 3 and all(line.startswith("wsplan: ") for line in err)
+
+
+def test_report_keeps_the_gallery_when_the_path_dumps_are_gone(tiny, tmp_path):
+    """Committed results keep no per-run path files; regenerating their report must not replace the
+    gallery drawn from them by empty panels."""
+    import shutil
+
+    from bench.cli import main
+
+    out = tmp_path / "copy"
+    shutil.copytree(tiny, out)
+    before = (out / "gallery" / "open.png").read_bytes()
+    shutil.rmtree(out / "paths")
+    assert main(["report", str(out)]) == 0
+    assert (out / "gallery" / "open.png").read_bytes() == before
+    (out / "gallery" / "open.png").unlink()  # no figure yet: drawn anew, with what is there
+    assert main(["report", str(out)]) == 0
+    assert (out / "gallery" / "open.png").is_file()
