@@ -132,13 +132,26 @@ class PlanarChain:
 
     def densify(self, waypoints: np.ndarray) -> np.ndarray:
         """Every state the judge checks along a waypoint path (waypoints included, in order)."""
-        W = np.atleast_2d(np.asarray(waypoints, dtype=float))
-        if len(W) == 1:
-            return W.copy()
-        counts = self.steps_for(W[:-1], W[1:])
+        return self.densify_paths([waypoints])[0]
+
+    def densify_paths(self, paths: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`densify` of several waypoint paths at once (one set of numpy calls for all of
+        them): their dense states concatenated, and ``starts`` ``(len(paths) + 1,)`` such that
+        path k's dense states are ``dense[starts[k]:starts[k + 1]]``."""
+        Ws = [np.atleast_2d(np.asarray(W, dtype=float)) for W in paths]
+        if not Ws:
+            return np.zeros((0, 2 + self.n)), np.zeros(1, dtype=int)
+        W = np.concatenate(Ws)
+        ends = np.cumsum([len(w) for w in Ws]) - 1  # the last waypoint of each path
+        counts = self.steps_for(W[:-1], W[1:]) if len(W) > 1 else np.zeros(0, dtype=int)
         deltas = self.motion_delta(W[:-1], W[1:])
+        # the "motion" from a path's last waypoint to the next path's first yields that last
+        # waypoint alone (one step, no movement)
+        counts[ends[:-1]] = 1
+        deltas[ends[:-1]] = 0.0
         seg = np.repeat(np.arange(len(counts)), counts)
         offs = np.arange(counts.sum()) - np.repeat(np.cumsum(counts) - counts, counts)
         t = (offs / np.repeat(counts, counts))[:, None]
-        dense = W[seg] + t * deltas[seg]
-        return np.vstack([dense, W[-1:]])
+        dense = np.vstack([W[seg] + t * deltas[seg], W[-1:]])
+        starts = np.r_[0, np.cumsum(counts)[ends[:-1]], len(dense)]
+        return dense, starts

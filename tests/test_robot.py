@@ -163,3 +163,18 @@ def test_unwrap_path_makes_wrapping_angles_continuous():
     U = c.unwrap_path(Q)
     assert U[:, 2:] == pytest.approx(np.array([[3.0, 3.0], [TAU - 3.0, TAU - 3.0], [TAU - 2.0, 3.0]]))
     assert c.keypoints(U) == pytest.approx(c.keypoints(Q), abs=1e-12)
+
+
+def test_densify_paths_is_densify_of_each_path():
+    rng = np.random.default_rng(5)
+    c = chain((0.9, 0.6, 1.2), width=0.2)
+    paths = []
+    for k in (1, 3, 2, 1, 4):
+        W = np.c_[rng.uniform(0, 10, (k, 2)), rng.uniform(-3.1, 3.1, (k, 3))]
+        W[:, 2] = np.where(np.arange(k) % 2, 3.1, -3.1)  # motions across the +-pi seam
+        paths.append(W)
+    dense, starts = c.densify_paths(paths)
+    assert len(starts) == len(paths) + 1 and starts[-1] == len(dense)
+    for k, W in enumerate(paths):
+        assert np.array_equal(dense[starts[k]:starts[k + 1]], c.densify(W))
+    assert c.densify_paths([])[0].shape == (0, 5)

@@ -47,3 +47,26 @@ def test_push_out_of_an_obstacle_in_the_way():
     assert np.all(depth == 0) and space.free_points(new).all()
     assert space.free_links(new[:-1], new[1:]).all()
 
+
+
+def test_fixed_base_drag_keeps_the_base_and_reaches_the_target_within_the_margin():
+    # FABRIK from a pinned base: the base stays exactly put, lengths stay exact, every key point
+    # clear; given passes enough the leader ends within the clearance margin of a target a leader
+    # step away, and the passes stop there (more allowed passes change nothing once it is)
+    s = _scenario([[[6.0, 1.0], [7.0, 1.0], [7.0, 2.0], [6.0, 2.0]]], [4.0, 4.0, 0.0, 0.0, 0.0, 0.0],
+                  [4.0, 4.0, 0.0, 0.0, 0.0, 0.0])
+    world = sc.World(s)
+    space = KeypointSpace(world, 0.01)
+    P = world.chain.keypoints(s.start)[0]
+    tree = KeypointTree.chain(s.robot).with_root(4)
+    pinned = {0: P[0].copy()}
+    for target in ([7.5, 4.4], [7.3, 4.8], [7.0, 5.1], [6.6, 5.3]):
+        new, ok = find_next_state(tree, P, np.array(target), space, FNSOptions(fixed_passes=20), pinned)
+        assert ok
+        assert np.array_equal(new[0], P[0])
+        assert np.abs(tree.violation(new)).max() < 1e-9
+        assert np.linalg.norm(new[4] - target) <= space.margin
+        assert space.free_points(new).all()
+        assert np.array_equal(new, find_next_state(tree, P, np.array(target), space, FNSOptions(fixed_passes=40),
+                                                   pinned)[0])
+        P = new

@@ -42,3 +42,55 @@ def test_subdivision_fixes_a_stretch_that_cuts_a_corner():
     assert res.subdivisions >= 1 and len(res.states) >= 3
     assert np.array_equal(res.waypoints[0], s.start) and np.array_equal(res.waypoints[-1], s.goal)
     assert sc.validate_path(s, res.waypoints).valid
+
+
+class _Judged:
+    """A stand-in for the Realizer's batched check: validity given per candidate, checks counted."""
+
+    def __init__(self, valid):
+        self.valid, self.checked, self.batches = valid, [], 0
+
+    def _check(self, todo):
+        self.batches += 1
+        for s in todo:
+            self.checked.append(s.k)
+            s.bad = None if self.valid[s.k] else 0
+
+
+def _greedy_all_checked(gain, spans, valid, n):
+    taken, out = np.zeros(n, dtype=bool), []
+    for k in np.argsort(-gain, kind="stable"):
+        i, j = spans[k]
+        if gain[k] > 1e-9 and valid[k] and not taken[i:j].any():
+            taken[i:j] = True
+            out.append(int(k))
+    return out
+
+
+def test_lazy_choice_of_shortening_spans_is_the_greedy_choice_over_checked_ones():
+    """Realizer._choose_valid checks lazily (at most two batches) and must choose exactly what
+    checking every candidate first would choose; a valid span over the whole path settles it in
+    one check."""
+    from types import SimpleNamespace
+
+    rng = np.random.default_rng(3)
+    saved = 0
+    for trial in range(300):
+        n = int(rng.integers(2, 12))
+        m = int(rng.integers(1, 15))
+        i = rng.integers(0, n - 1, m)
+        j = np.minimum(n, i + rng.integers(1, n, m))
+        spans = np.c_[i, j]
+        gain = rng.normal(0.5, 1.0, m)
+        valid = rng.random(m) < 0.6
+        fake = _Judged(valid)
+        cand = [SimpleNamespace(k=k, bad=None) for k in range(m)]
+        chosen = Realizer._choose_valid(fake, cand, gain, spans, n)
+        assert chosen == _greedy_all_checked(gain, spans, valid, n)
+        assert fake.batches <= 2 and len(set(fake.checked)) == len(fake.checked)
+        saved += int((gain > 1e-9).sum()) - len(fake.checked)
+    assert saved > 0  # it does skip checks
+    whole = _Judged(np.ones(3, dtype=bool))
+    cand = [SimpleNamespace(k=k, bad=None) for k in range(3)]
+    assert Realizer._choose_valid(whole, cand, np.array([3.0, 1.0, 1.0]), np.array([[0, 4], [0, 2], [2, 4]]), 4) == [0]
+    assert whole.checked == [0]

@@ -29,7 +29,8 @@ Departures from the paper, and why:
   serves fixed bases, the planner's fallback and the subdivision's via states.
 * A fixed base (key point 0 pinned) is handled FABRIK-style: after the breadth-first pass from
   the primary, a pass from the pinned base re-places the chain outwards (repeated ``fixed_passes``
-  times), so the leader only approximately reaches ``q``.
+  times, fewer once the leader ends within the clearance margin of ``q``), so the leader only
+  approximately reaches ``q``.
 """
 
 from __future__ import annotations
@@ -56,7 +57,8 @@ class FNSOptions:
     max_rotation: how far (rad) the rotation search turns a link away from the wanted direction;
         beyond ~2 pi / 3 it would fold the chain back onto itself (measured: such states make the
         stretches around them self-collide), so the state is reported not clear instead.
-    fixed_passes: FABRIK passes from a pinned base (fixed-base robots only).
+    fixed_passes: FABRIK passes from a pinned base, at most (fixed-base robots only); they stop
+        once the chain is clear and the leader within the clearance margin of its target.
     """
 
     leader_step: float | None = None
@@ -197,6 +199,8 @@ def find_next_state(tree: KeypointTree, P: np.ndarray, q: np.ndarray, space: Key
             for k, v in pinned.items():
                 new[k] = v
             ok = _bfs_place(base_tree, new.copy(), new, space, opts, skip=tuple(pinned))
+            if ok and np.linalg.norm(new[root] - target) <= space.margin:
+                break  # FABRIK's stopping rule: the leader is as close as the clearance margin
     return new, ok
 
 

@@ -69,6 +69,9 @@ class SubdivisionOptions:
     shortcut_max_iter: optimizer iterations per shortening round; its configurations are rebuilt
         from link directions and checked, so it needs no exact convergence (measured: spans that
         are kept converge in 2-6 iterations; the turning ones made the pass 4x slower).
+    shortcut_min_round_gain: no further round after one that shortened the path by less than
+        this fraction of its sweep (measured on quick and paper: rounds gain 0.2-4.5 %, a round
+        after one of < 0.25 % gained < 0.25 % again).
     """
 
     max_depth: int = 6
@@ -77,6 +80,7 @@ class SubdivisionOptions:
     shortcut_min_gain: float = 0.002
     shortcut_max_turn: float = np.pi / 2
     shortcut_max_iter: int = 15
+    shortcut_min_round_gain: float = 0.0025
 
 
 @dataclass
@@ -235,23 +239,17 @@ class Realizer:
         """Batched check of every new stretch at the judge's resolution."""
         t0 = time.perf_counter()
         chain = self.chain
-        dense, owner, wp_of = [], [], []
+        D, starts = chain.densify_paths([s.Q for s in todo])
+        bad = ~self.world.is_valid_batch(D)
         for b, s in enumerate(todo):
+            m = np.flatnonzero(bad[starts[b]:starts[b + 1]])
+            if not len(m):
+                s.bad = s.bad_q = None
+                continue
+            # the motion (waypoint index) of the first invalid dense state; the last state belongs to the last motion
             counts = chain.steps_for(s.Q[:-1], s.Q[1:])
-            D = chain.densify(s.Q)
-            dense.append(D)
-            owner.append(np.full(len(D), b))
-            # waypoint index (motion start) of every dense state; the last state belongs to the last motion
-            wp = np.repeat(np.arange(len(counts)), counts)
-            wp_of.append(np.r_[wp, len(counts) - 1])
-        D = np.concatenate(dense)
-        ok = self.world.is_valid_batch(D)
-        owner_a = np.concatenate(owner)
-        wp_a = np.concatenate(wp_of)
-        for b, s in enumerate(todo):
-            m = np.flatnonzero((owner_a == b) & ~ok)
-            s.bad = int(wp_a[m[0]]) if len(m) else None
-            s.bad_q = D[m[0]] if len(m) else None
+            s.bad = min(int(np.searchsorted(np.cumsum(counts), m[0], side="right")), len(counts) - 1)
+            s.bad_q = D[starts[b] + m[0]]
         self._timed("checking", t0)
 
     def _intermediate(self, s: _Stretch) -> tuple[np.ndarray | None, str]:
@@ -288,18 +286,15 @@ class Realizer:
         S = coordinate_stretches(A, B, self.tree, self.world.delta, self.coord, self.pinned_idx,
                                  self.space.push if self.coord.push_keypoints else None)
         qM = self._q(C)
-        bad = np.zeros(m)
-        dense, owner = [], []
+        Qs = []
         for b in range(2 * m):
             Q = self._q(S.stretch(b))
             Q[0] = s.qA if b < m else qM[b - m]
             Q[-1] = qM[b] if b < m else s.qB
-            D = self.chain.densify(Q)
-            dense.append(D)
-            owner.append(np.full(len(D), b % m))
-        ok = self.world.is_valid_batch(np.concatenate(dense))
-        np.add.at(bad, np.concatenate(owner), ~ok)
-        return int(np.argmin(bad))
+            Qs.append(Q)
+        D, starts = self.chain.densify_paths(Qs)
+        bad = np.add.reduceat((~self.world.is_valid_batch(D)).astype(int), starts[:-1])  # invalid states per stretch
+        return int(np.argmin(bad[:m] + bad[m:]))
 
     def _collides_obstacle(self, q: np.ndarray) -> bool:
         return len(self.world.penetration(q, count=False)) > 0
@@ -330,6 +325,38 @@ class Realizer:
         cands.append(find_next_state(tree, P_bad, P_bad[tree.root], space, fns, self.pinned)[0])
         return cands
 
+    def _choose_valid(self, cand: list[_Stretch], gain: np.ndarray, spans: np.ndarray, n: int) -> list[int]:
+        """The candidates to apply, greedily by gain: each valid one that overlaps no better valid
+        one (candidate k replaces slots ``spans[k][0] .. spans[k][1] - 1`` of ``n``).
+
+        The same choice as checking every candidate first, checked in at most two batches: first
+        the greedy choice that assumes every candidate valid (the whole path's span, when valid,
+        settles a shortening round in one check), then, if some of those fail, every candidate
+        that no better valid one overlaps.  Candidates that a better valid one overlaps are never
+        checked.
+        """
+        order = [int(k) for k in np.argsort(-gain, kind="stable") if gain[k] > 1e-9]
+        valid: dict[int, bool] = {}
+        optimistic = True
+        while True:
+            taken = np.zeros(n, dtype=bool)
+            chosen, batch = [], []
+            for k in order:
+                i, j = spans[k]
+                if valid.get(k) is False or taken[i:j].any():
+                    continue
+                if k in valid:
+                    chosen.append(k)
+                    taken[i:j] = True
+                else:
+                    batch.append(k)
+                    taken[i:j] |= optimistic
+            if not batch:
+                return chosen
+            self._check([cand[k] for k in batch])
+            valid.update((k, cand[k].bad is None) for k in batch)
+            optimistic = False
+
     def _assemble(self, stretches: list[_Stretch], out: Realized, ok: bool) -> Realized:
         Ws, Ps = [], []
         for i, s in enumerate(stretches):
@@ -345,9 +372,12 @@ class Realizer:
         out.stretches = stretches
         return out
 
-    def _sweep(self, Q: np.ndarray) -> float:
-        P = self.chain.keypoints(self.chain.densify(Q))
-        return float(np.linalg.norm(np.diff(P, axis=0), axis=2).sum())
+    def _sweeps(self, Qs: list[np.ndarray]) -> np.ndarray:
+        """Key-point sweep (the judge's :func:`scenarios.sweep_length`) of each waypoint path."""
+        D, starts = self.chain.densify_paths(Qs)
+        step = np.linalg.norm(np.diff(self.chain.keypoints(D), axis=0), axis=2).sum(axis=1)
+        step[starts[1:-1] - 1] = 0.0  # from one path's last state to the next path's first
+        return np.add.reduceat(np.r_[step, 0.0], starts[:-1])
 
     def prune(self, res: Realized, rounds: int = 3) -> Realized:
         """Drop intermediate states whose neighbours are joined by a valid and shorter coordinated
@@ -361,20 +391,12 @@ class Realizer:
         for _ in range(rounds):
             if len(st) < 2 or time.perf_counter() > self.deadline:
                 break
-            sweep = np.array([self._sweep(s.Q) for s in st])
+            sweep = self._sweeps([s.Q for s in st])
             cand = [_Stretch(a.A, b.B, a.qA, b.qB) for a, b in zip(st[:-1], st[1:])]
             self._coordinate(cand, res)
-            self._check(cand)
-            gain = np.array([sweep[k] + sweep[k + 1] - self._sweep(c.Q) if c.bad is None else -np.inf
-                             for k, c in enumerate(cand)])
-            merge: dict[int, _Stretch] = {}
-            used: set[int] = set()
-            for k in np.argsort(-gain):
-                if gain[k] <= 1e-9:
-                    break
-                if k not in used and k + 1 not in used:
-                    merge[int(k)] = cand[k]
-                    used |= {int(k), int(k) + 1}
+            gain = sweep[:-1] + sweep[1:] - self._sweeps([c.Q for c in cand])
+            spans = np.array([(k, k + 2) for k in range(len(cand))])
+            merge = {k: cand[k] for k in self._choose_valid(cand, gain, spans, len(st))}
             if not merge:
                 break
             new, k = [], 0
@@ -426,18 +448,8 @@ class Realizer:
                 break
             cand = [_Stretch(P[i], P[j], W[i], W[j]) for i, j in ij]
             self._coordinate(cand, res, self._shortcut_coord)
-            self._check(cand)
-            gain = np.array([cum[j] - cum[i] - self._sweep(c.Q) if c.bad is None else -np.inf
-                             for (i, j), c in zip(ij, cand)])
-            chosen: list[int] = []
-            taken = np.zeros(N, dtype=bool)  # motions already replaced
-            for k in np.argsort(-gain):
-                if gain[k] <= 1e-9:
-                    break
-                i, j = ij[k]
-                if not taken[i:j].any():
-                    taken[i:j] = True
-                    chosen.append(int(k))
+            gain = cum[ij[:, 1]] - cum[ij[:, 0]] - self._sweeps([c.Q for c in cand])
+            chosen = self._choose_valid(cand, gain, ij, N)  # spans of motions i..j-1
             if not chosen:
                 break
             Ws, Ps, at = [], [], 0
@@ -449,6 +461,8 @@ class Realizer:
             W = np.concatenate(Ws + [W[at:]])
             P = np.concatenate(Ps + [P[at:]])
             res.pruned += len(chosen)
+            if gain[chosen].sum() < self.sub.shortcut_min_round_gain * cum[-1]:
+                break  # diminishing returns: the next round would gain less still
         res.waypoints, res.keypoint_paths, res.unconverged = W, P, unconverged
         return res
 
