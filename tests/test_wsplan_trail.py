@@ -210,3 +210,22 @@ def test_findnextstate_states_compete_as_pools_when_no_trail_pool_is_valid():
     res = plan(s, 10.0, 0)
     assert res.solved and sc.validate_path(s, res.waypoints).valid
     assert res.stats["solved_by"].startswith("fns:")
+
+
+def test_a_chain_that_must_turn_round_is_not_second_guessed_for_the_turn():
+    """quick_rp_narrow_4r: the tip is in front at the start and behind at the goal, so either end's
+    trail has a cusp and the chain turns round on its way; the half turn belongs to the estimate
+    the second opinion compares with (it cost 0.25 s there and never beat the trail).  On
+    quick_rp_4r_a the base leads smoothly out of the start and into the goal: no turn."""
+    from wsplan.planner import PathSource, PlannerOptions, _Trails, plan
+
+    opts = PlannerOptions()
+    for name, turns in (("quick_rp_narrow_4r", True), ("quick_rp_4r_a", False)):
+        s = sc.load(f"scenarios/suites/quick/{name}.json")
+        world = sc.World(s)
+        trails = _Trails(s, world, PathSource(s, opts.paths), opts.trail)
+        Ps, Pg = world.chain.keypoints(s.start)[0], world.chain.keypoints(s.goal)[0]
+        assert trails.must_turn(Ps, Pg) is turns, name
+    res = plan(sc.load("scenarios/suites/quick/quick_rp_narrow_4r.json"), 10.0, 0)
+    assert res.solved and "second_opinion" not in res.stats
+    assert res.stats["trail_sweep_ratio"] < opts.second_opinion_above

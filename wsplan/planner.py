@@ -33,8 +33,9 @@ Fixed bases, and mobile ones the trails do not solve, go through the FindNextSta
 (``wsplan.find_next_state``) with the next primary candidate, then the next topological path
 (``max_topological_paths``, ``max_primaries``); its paths are pruned and shortened the same way.
 A trail path that sweeps much more than its key points' own short ways (``second_opinion_above``:
-followers forced onto the leader's way when the chain must move sideways) gets a second opinion
-from the first direct FindNextState attempt, time-capped; the shorter path wins.  The result always goes through
+followers forced onto the leader's way when the chain must move sideways; plus a half turn when
+the chain must turn round on its way) gets a second opinion from the first direct FindNextState
+attempt, time-capped; the shorter path wins.  The result always goes through
 ``scenarios.finalize``: the judge decides, a rejected path is ``invalid_path``.
 
 Departures from the paper, and why (measured with ``bench/wsplan_targets.py``):
@@ -99,8 +100,11 @@ class PlannerOptions:
     max_primaries: primary key points tried per region sequence.
     second_opinion_above: when a trail path sweeps more than this times the summed straight
         key-point moves (followers forced onto the leader's way, e.g. a chain that must move
-        sideways), the first direct FindNextState attempt runs too, for at most as long as the
-        trails took, and the shorter path wins; 0 = never.  (Measured: paper_rp_4r_1 1.39 -> 1.06.)
+        sideways) times the ends' detour, plus a half turn when the chain must turn round
+        (:meth:`_Trails.must_turn`), the first direct FindNextState attempt runs too, for at most
+        as long as the trails took, and the shorter path wins; 0 = never.  (Measured:
+        paper_rp_4r_1 1.39 -> 1.06; without the half turn quick_rp_narrow_4r spent 0.25 s on
+        second opinions that all failed.)
     record_trace: keep disc paths, intermediate states and key-point paths in
         ``stats["trace"]`` (for :mod:`wsplan.figures`; off by default, it is bulky).
     trail, fns, coordination, subdivision, reversal: the stage options (dataclasses; dicts accepted).
@@ -277,6 +281,10 @@ def plan(scenario: Scenario, budget_s: float = 10.0, seed: int = 0, **options: A
         # chain that moves each key point on its own short way sweeps (a trail makes the
         # followers take the leader's way)
         est = float(np.linalg.norm(P_goal - P_start, axis=1).sum()) * trails.detour(P_start, P_goal)
+        if trails.must_turn(P_start, P_goal):
+            # and a chain that must turn round sweeps about a half turn more: pi times the key
+            # points' distances from their centroid (the more folded of the start and goal chains)
+            est += math.pi * min(float(np.linalg.norm(P - P.mean(axis=0), axis=1).sum()) for P in (P_start, P_goal))
         stats["trail_sweep_ratio"] = float(trails.sweep(result.waypoints) / est) if est > 0 else math.inf
         if stats["trail_sweep_ratio"] > opts.second_opinion_above:
             rival, result, rival_trace = result, None, dict(trace)
@@ -590,6 +598,30 @@ class _Trails:
                     break
         return min(ratios, default=1.0)
 
+    def lead(self, P_start: np.ndarray, P_goal: np.ndarray, e: int) -> tuple[np.ndarray, bool]:
+        """How well end e leads: the cosines where the leader's disc path leaves the start chain
+        and where it joins the goal chain (a smooth trail near 1, a cusp near -1), and whether a
+        cusp lies in a narrow place (clearance < 3 r), where no bridge can turn the chain."""
+        n = self.n
+        nb, tail = (1, n) if e == 0 else (n - 1, 0)
+        for k in self.opts.radii:  # the path the first leg will take
+            length, p = self.path(P_start[e], P_goal[tail], k)
+            if math.isfinite(length) and len(p) >= 2:
+                break
+        else:
+            return np.array([-2.0, -2.0]), True
+        goal_dir = P_goal[tail + (1 if tail == 0 else -1)] - P_goal[tail]
+        cos = np.array([_unit(P_start[e] - P_start[nb]) @ _unit(p[1] - p[0]), _unit(p[-1] - p[-2]) @ _unit(goal_dir)])
+        cusp = cos < self.opts.turn_below
+        narrow = self.clearance(np.stack([P_start[e], P_goal[tail]])) < 3 * self.r
+        return cos, bool((cusp & narrow).any())
+
+    def must_turn(self, P_start: np.ndarray, P_goal: np.ndarray) -> bool:
+        """Whether the chain has to turn round on its way: either end's trail has a cusp where it
+        leaves the start chain or joins the goal chain (the end in front at the start is behind
+        at the goal)."""
+        return all(float(self.lead(P_start, P_goal, e)[0].min()) < self.opts.turn_below for e in (0, self.n))
+
     def clearance(self, pts: np.ndarray) -> np.ndarray:
         """Distance of points to the nearest obstacle or wall."""
         import shapely
@@ -670,25 +702,8 @@ def _trail_solution(trails: _Trails, scenario: Scenario, P_start: np.ndarray, P_
     n = trails.n
     qs, qg = scenario.start, scenario.goal
 
-    def lead(e: int) -> tuple[np.ndarray, bool]:
-        """How well end e leads: the cosines where the leader's disc path leaves the start chain
-        and where it joins the goal chain (a smooth trail near 1, a cusp near -1), and whether a
-        cusp lies in a narrow place (clearance < 3 r), where no bridge can turn the chain."""
-        nb, tail = (1, n) if e == 0 else (n - 1, 0)
-        for k in trails.opts.radii:  # the path the first leg will take
-            length, p = trails.path(P_start[e], P_goal[tail], k)
-            if math.isfinite(length) and len(p) >= 2:
-                break
-        else:
-            return np.array([-2.0, -2.0]), True
-        goal_dir = P_goal[tail + (1 if tail == 0 else -1)] - P_goal[tail]
-        cos = np.array([_unit(P_start[e] - P_start[nb]) @ _unit(p[1] - p[0]), _unit(p[-1] - p[-2]) @ _unit(goal_dir)])
-        cusp = cos < trails.opts.turn_below
-        narrow = trails.clearance(np.stack([P_start[e], P_goal[tail]])) < 3 * trails.r
-        return cos, bool((cusp & narrow).any())
-
     t0 = time.perf_counter()
-    score = {e: lead(e) for e in (0, n)}
+    score = {e: trails.lead(P_start, P_goal, e) for e in (0, n)}
     turn_first = all(score[e][1] for e in score)
     out_ends = sorted(score, key=lambda e: -score[e][0][0])  # best departure first
     cands: list[_Candidate] = []
