@@ -6,7 +6,10 @@ stage that dominates the time.
 
 Runs in this process, one scenario after the other (one core; the timings are wall time and
 process CPU time of the ``plan()`` call, judge included as ``plan`` returns through it; on a
-shared machine the CPU time is the steadier number).  wsplan is deterministic, so extra seeds only measure timing
+shared machine the CPU time is the steadier number).  Anything a planner caches per process
+is warm after the first run of a scenario, which a fresh process per run (``wsplan bench``)
+does not have: the benchmark's times are the reference (wsplan's global disc roadmap, now
+replaced by the lazy search, made the first run of paper_rp_4r_1 0.31 s and the others 0.18 s).  wsplan is deterministic, so extra seeds only measure timing
 noise.  Success counts only judge-accepted paths; quality = sweep_length / lower_bound.
 Targets: narrow-passage success >= 95 %, median time <= 0.25 s, median quality <= 1.15.
 """

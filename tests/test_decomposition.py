@@ -13,7 +13,7 @@ import shapely
 from scenarios import ScenarioError, from_json
 from scenarios.geometry import grow_radius
 from wsplan.decomposition import decompose
-from wsplan.disc_paths import DiscPathFinder
+from wsplan.disc_paths import DiscPathFinder, DiscPathOptions
 from wsplan.regions import build_region_graph, decode_label, godel_label, nth_prime
 from wsplan.topology import topological_paths
 
@@ -306,9 +306,11 @@ def _first(it, k):
     return out
 
 
-def test_disc_path_through_a_door_and_end_points_in_the_margin():
+@pytest.mark.parametrize("global_search", ["roadmap", "lazy"])  # the planner's paths without a corridor are "lazy"
+def test_disc_path_through_a_door_and_end_points_in_the_margin(global_search):
     s = door_world(0.44)
-    finder = DiscPathFinder(s)
+    options = DiscPathOptions(global_search=global_search)
+    finder = DiscPathFinder(s, options=options)
     r = s.robot.radius
     # (5.5, 3.78 - 1.02 r) is free (clearance 1.02 r) but inside the conservative grown obstacles
     a = np.array([5.8 - 1.02 * r, 2.0])
@@ -322,7 +324,7 @@ def test_disc_path_through_a_door_and_end_points_in_the_margin():
     assert not finder.is_free([5.8 - 0.9 * r, 2.0])
     assert finder.path([5.8 - 0.9 * r, 2.0], b)[0] == math.inf
     # through a door narrower than the disc: no path at all
-    narrow = DiscPathFinder(door_world(0.19))
+    narrow = DiscPathFinder(door_world(0.19), options=options)
     length, P = narrow.path([1, 4], [11, 4])
     assert length == math.inf and P.shape == (0, 2)
 

@@ -160,7 +160,7 @@ class PathSource:
         if mode != "roadmap":
             try:
                 from .decomposition import decompose
-                from .disc_paths import DiscPathFinder
+                from .disc_paths import DiscPathFinder, DiscPathOptions
                 from .regions import build_region_graph
                 from .topology import topological_paths
             except ModuleNotFoundError as exc:
@@ -168,7 +168,13 @@ class PathSource:
                     raise
             else:
                 self.graph = build_region_graph(decompose(scenario))
-                self.finder = DiscPathFinder(scenario, graph=self.graph)
+                # paths without a corridor (the ends' unrestricted paths, the subdivision's via
+                # points) by the lazy search over every region: the same lengths without the
+                # global roadmap's O(V^2) build, which a fresh process paid on its first such
+                # query (measured, one fresh process per run: paper_rp_4r_1 0.31 -> 0.21 s,
+                # paper_rp_6r 0.42-0.57 -> 0.29-0.42 s, no scenario slower beyond noise)
+                self._disc_options = DiscPathOptions(global_search="lazy")
+                self.finder = DiscPathFinder(scenario, graph=self.graph, options=self._disc_options)
                 self._topological_paths = topological_paths
                 self.mode = "decomposition"
         if self.mode == "roadmap":
@@ -197,7 +203,7 @@ class PathSource:
         if r not in self._finders:
             from .disc_paths import DiscPathFinder
 
-            self._finders[r] = DiscPathFinder(self.scenario, r=r, graph=self.graph)
+            self._finders[r] = DiscPathFinder(self.scenario, r=r, graph=self.graph, options=self._disc_options)
         return self._finders[r].path(a, b, corridor)
 
     def free_path(self, a: np.ndarray, b: np.ndarray) -> tuple[float, np.ndarray]:
