@@ -40,7 +40,8 @@ import ompl.base as ob
 import ompl.geometric as og
 import ompl.util as ou
 
-from scenarios import OptionError, PlanResult, Scenario, finalize, validate_path
+import scenarios.kernel  # noqa: F401 -- compiles (or loads) the collision kernel at import, outside plan()
+from scenarios import OptionError, PlanResult, Scenario, World, finalize, validate_path
 
 from .ompl_problem import OmplProblem
 
@@ -64,6 +65,9 @@ class OmplOptions:
     fmt_samples: FMT only: number of samples of its single batch (OMPL default 1000).
     weights: metric weight of each angle a1..an (None: mean key-point lever, see ompl_problem).
     log_level: OMPL console output: none|error|warn|info|debug.
+    collision_backend: the collision world the planner checks with: kernel (compiled, the
+        default) | shapely | fcl; for measuring what the checker costs.  The judge always
+        uses the default.
     test_coarse_steps: TEST ONLY -- check each motion at this many sub-steps instead of the δ
         rule, to prove the judge catches a loose checker.
     """
@@ -76,6 +80,7 @@ class OmplOptions:
     fmt_samples: int | None = None
     weights: tuple[float, ...] | None = None
     log_level: str = "none"
+    collision_backend: str = "kernel"
     test_coarse_steps: int | None = None
 
     @classmethod
@@ -87,6 +92,8 @@ class OmplOptions:
         opts = cls(**options)
         if opts.log_level not in _LOG_LEVELS:
             raise OptionError(f"log_level must be one of {', '.join(_LOG_LEVELS)}")
+        if opts.collision_backend not in World.BACKENDS:
+            raise OptionError(f"collision_backend must be one of {', '.join(World.BACKENDS)}")
         return opts
 
 
@@ -237,7 +244,8 @@ def _plan_with(name: str, scenario: Scenario, budget_s: float, seed: int, keep: 
                              "optimizing": spec.optimizing, "options": {k: v for k, v in asdict(opts).items() if v is not None}}
     wall0, cpu0 = time.perf_counter(), time.process_time()
     try:
-        problem = OmplProblem(scenario, coarse_steps=opts.test_coarse_steps, weights=opts.weights)
+        problem = OmplProblem(scenario, World(scenario, backend=opts.collision_backend),
+                              coarse_steps=opts.test_coarse_steps, weights=opts.weights)
         obj = _objective(spec, problem)
         problem.pdef.setOptimizationObjective(obj)
         planner = keep["planner"] = spec.factory(problem.si)

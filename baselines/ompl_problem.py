@@ -16,15 +16,20 @@ points of the arm length that angle swings (``sum_{k>=j} sum_{i=j..k} l_i / (n+1
 the optimizing planners minimize a proxy of ``sweep_length / (n+1)``, the paper's objective.
 
 Collision checking.  Every state is checked by :class:`scenarios.World` (which counts checks).
-Every motion is checked by :class:`WorldMotionValidator`, a Python ``MotionValidator`` that calls
-``World.check_motion`` -- the same δ = width/4 interpolation the judge applies -- so OMPL and the
-judge agree on every edge.  (The ompl 2.0.1 trampoline forwards the ``lastValid`` variant of
+Every motion is checked by :class:`WorldMotionValidator`, a Python ``MotionValidator`` that
+checks the judge's own interpolation -- the same δ = width/4 rule -- so OMPL and the judge agree
+on every edge.  With the world's compiled kernel (the default) a callback does two things: one
+``StateSpace.serialize`` call copies the compound state, as doubles in subspace order
+``[x, y, a1..an]`` (a fixed base: ``[a1..an]``), into a preallocated numpy buffer, and one
+kernel call checks it (a motion: interpolates and checks inside the kernel, stopping at the
+first invalid state).  That is ~0.1 us of conversion instead of ~4 us for reading the
+subspaces one by one (:meth:`Layout.to_q`, kept for paths and for other backends).  (The ompl 2.0.1 trampoline forwards the ``lastValid`` variant of
 ``checkMotion`` to the plain one without filling ``lastValid``; planners that use it, e.g.
 KPIECE1, then simply never keep a partial motion.)  The longest-valid-segment fraction is also
 set from δ, for the few OMPL internals that interpolate without the validator.
 
 A Python exception inside a callback that C++ calls can kill the process, so every callback
-catches everything, counts it in :attr:`OmplProblem.checker_errors` and answers "invalid".
+catches everything, counts it in ``OmplProblem.counters.errors`` and answers "invalid".
 """
 
 from __future__ import annotations
@@ -38,6 +43,34 @@ import ompl.base as ob
 import ompl.geometric as og
 
 from scenarios import PlanarChain, Scenario, World, wrap_angle
+
+
+def _pointer_capsule(address: int):
+    """A PyCapsule wrapping a raw address, as nanobind's ``void *`` argument caster accepts it
+    (it reads capsules named ``nb_handle``); ``StateSpace.serialize`` writes through it."""
+    import ctypes
+
+    new = ctypes.pythonapi.PyCapsule_New
+    new.restype = ctypes.py_object
+    new.argtypes = [ctypes.c_void_p, ctypes.c_char_p, ctypes.c_void_p]
+    return new(address, b"nb_handle", None)
+
+
+class StateBuffer:
+    """A configuration buffer that ``space.serialize(buffer.capsule, state)`` fills in one call.
+
+    The compound state serializes its subspaces in order, each as doubles: base ``(x, y)``
+    when mobile, then one double per angle (SO2 value or bounded real), exactly ``q``'s
+    layout; a fixed base keeps ``(x, y)`` written once and receives only the angles.
+    """
+
+    def __init__(self, space: ob.StateSpace, layout: "Layout"):
+        self.q = np.zeros(2 + layout.n)
+        self.q[:2] = layout.fixed_base
+        skip = 0 if layout.mobile else 2
+        if space.getSerializationLength() != 8 * (len(self.q) - skip):
+            raise ValueError("the state space does not serialize as one double per coordinate")
+        self.capsule = _pointer_capsule(self.q.ctypes.data + 8 * skip)
 
 
 @dataclass(frozen=True)
@@ -105,11 +138,26 @@ class WorldMotionValidator(ob.MotionValidator):
         self.layout = layout
         self.world = world
         self.coarse_steps = coarse_steps
+        self._kernel = None
+        if world.backend == "kernel":
+            from scenarios import kernel
+
+            space = si.getStateSpace()
+            self._kernel = (space.serialize, StateBuffer(space, layout), StateBuffer(space, layout),
+                            kernel.check_motion, *world.kernel_arrays())
 
     def checkMotion(self, s1, s2, *_last_valid) -> bool:  # noqa: N802 (OMPL's name)
         c = self.counters
         c.motions += 1
         try:
+            if self._kernel is not None and self.coarse_steps is None:
+                serialize, a, b, motion, F, I = self._kernel
+                serialize(a.capsule, s1)
+                serialize(b.capsule, s2)
+                ok = motion(a.q, b.q, F, I)
+                if not ok:
+                    c.invalid_motions += 1
+                return ok
             qa, qb = self.layout.to_q(s1), self.layout.to_q(s2)
             if self.coarse_steps is None:
                 ok = self.world.check_motion(qa, qb)
@@ -157,8 +205,29 @@ class KeypointProjection(ob.ProjectionEvaluator):
             out[0], out[1] = 0.0, 0.0
 
 
-def state_validity_checker(layout: Layout, world: World, counters: Counters) -> Callable[[Any], bool]:
-    """The OMPL validity callback: ``World.is_valid`` on the converted state, errors counted as invalid."""
+def state_validity_checker(layout: Layout, world: World, counters: Counters,
+                           space: ob.StateSpace | None = None) -> Callable[[Any], bool]:
+    """The OMPL validity callback: the world's check of the state, errors counted as invalid.
+
+    With the kernel backend and the ``space`` the states come from, the state is serialized
+    into a buffer and checked by the kernel; otherwise converted with :meth:`Layout.to_q` and
+    checked by ``World.is_valid``.
+    """
+    if space is not None and world.backend == "kernel":
+        from scenarios import kernel
+
+        buffer, serialize, valid = StateBuffer(space, layout), space.serialize, kernel.valid_one
+        capsule, q, (F, I) = buffer.capsule, buffer.q, world.kernel_arrays()
+
+        def is_state_valid_kernel(s) -> bool:
+            try:
+                serialize(capsule, s)
+                return valid(q, F, I)
+            except Exception:  # noqa: BLE001 -- an exception escaping into C++ can kill the process
+                counters.errors += 1
+                return False
+
+        return is_state_valid_kernel
     to_q, is_valid = layout.to_q, world.is_valid
 
     def is_state_valid(s) -> bool:
@@ -221,7 +290,7 @@ class OmplProblem:
         self.si = ob.SpaceInformation(self.space)
         # A closure over the world only: a bound method would make si -> checker -> self -> si, a
         # cycle through C++ that Python's collector cannot break (nanobind then reports leaks).
-        self.si.setStateValidityChecker(state_validity_checker(self.layout, self.world, self.counters))
+        self.si.setStateValidityChecker(state_validity_checker(self.layout, self.world, self.counters, self.space))
         self.motion_validator = WorldMotionValidator(self.si, self.counters, self.layout, self.world, coarse_steps)
         self.si.setMotionValidator(self.motion_validator)
         # The δ rule in OMPL's own terms: a metric step d moves a key point at most

@@ -1,11 +1,12 @@
 """Micro-benchmark of the collision world: the cost per state of the checks every planner makes.
 
 Measures, for a door scenario and a 20-obstacle random polygon world, with a 4R and a 6R arm,
-on valid and on invalid states separately:
+on valid and on invalid states separately, for the compiled kernel (the default backend) and
+the shapely backend (the checker before the kernel) in the same run:
 
 * ``is_valid``        — one state per call, as OMPL's state validity checker calls it;
 * ``batch``           — ``is_valid_batch`` per state, in batches of 1000 (the judge, wsplan);
-* ``fcl``             — ``is_valid`` of the fcl backend, one state per call;
+* ``fcl``             — ``is_valid`` of the fcl backend, one state per call (kernel rows only);
 * ``motion``          — ``check_motion`` per checked (interpolated) state, short motions
                         (about 10 states) between valid states (valid column) or into invalid
                         ones (which stop at the first invalid state checked);
@@ -95,12 +96,10 @@ def _median_us(fn, states_per_pass: int, repeats: int) -> float:
     return 1e6 * statistics.median(times) / states_per_pass
 
 
-def measure(scenario, opts: MicroOptions) -> dict[str, tuple[float, float]]:
-    """``{column: (us per valid state, us per invalid state)}`` for one scenario."""
+def measure(scenario, opts: MicroOptions, backend: str = "kernel") -> dict[str, tuple[float, float]]:
+    """``{column: (us per valid state, us per invalid state)}`` for one scenario and backend."""
     rng = np.random.default_rng(opts.seed)
-    world = World(scenario)
-    fworld = World(scenario, backend="fcl")
-    fworld.is_valid(scenario.start)  # build the fcl objects outside the timing
+    world = World(scenario, backend=backend)
     valid, invalid = sample_states(world, opts.states, rng)
     out: dict[str, tuple[float, float]] = {}
 
@@ -111,7 +110,12 @@ def measure(scenario, opts: MicroOptions) -> dict[str, tuple[float, float]]:
     reps = max(1, opts.batch // len(valid) + 1)
     out["batch"] = tuple(_median_us(lambda B=np.tile(S, (reps, 1))[: opts.batch]: world.is_valid_batch(B),
                                     opts.batch, opts.repeats) for S in (valid, invalid))
-    out["fcl"] = tuple(_median_us(single(fworld, S), len(S), opts.repeats) for S in (valid, invalid))
+    if backend == "kernel":
+        fworld = World(scenario, backend="fcl")
+        fworld.is_valid(scenario.start)  # build the fcl objects outside the timing
+        out["fcl"] = tuple(_median_us(single(fworld, S), len(S), opts.repeats) for S in (valid, invalid))
+    else:
+        out["fcl"] = (math.nan, math.nan)
 
     # motions: from a valid state a short random step away (about 10 checked states each); the
     # valid column keeps only collision-free motions, the invalid column only colliding ones
@@ -148,13 +152,20 @@ def main(argv: list[str] | None = None) -> int:
     opts = MicroOptions(states=args.states, repeats=args.repeats, seed=args.seed)
     cols = ["is_valid", "batch", "fcl", "motion", "motion/call"]
     print(f"us per state (motion/call: per check_motion call; median of {opts.repeats}); each cell valid / invalid")
-    print(f"{'scenario':<14}" + "".join(f"{c:>18}" for c in cols))
+    print(f"{'scenario':<14}{'backend':>9}" + "".join(f"{c:>18}" for c in cols))
+    ratios: dict[str, list[float]] = {c: [] for c in cols if c != "fcl"}
     for build in (door_scenario, random_world):
         for n in (4, 6):
             scenario = build(n)
-            res = measure(scenario, opts)
-            print(f"{scenario.name:<14}" + "".join(f"{res[c][0]:>8.1f} /{res[c][1]:>7.1f} " for c in cols))
+            res = {b: measure(scenario, opts, b) for b in ("kernel", "shapely")}
+            for b, row in res.items():
+                print(f"{scenario.name:<14}{b:>9}" + "".join(f"{row[c][0]:>8.2f} /{row[c][1]:>7.2f} " for c in cols))
+            for c in ratios:
+                ratios[c] += [res["shapely"][c][k] / res["kernel"][c][k] for k in (0, 1)
+                              if math.isfinite(res["shapely"][c][k] / res["kernel"][c][k])]
             sys.stdout.flush()
+    print("speed-up of the kernel over shapely (median over scenarios and valid/invalid): "
+          + ", ".join(f"{c} {statistics.median(v):.1f}x" for c, v in ratios.items() if v))
     return 0
 
 

@@ -1,16 +1,19 @@
 """Collision checks per second through OMPL (the Python-checker cost every OMPL baseline pays).
 
-For each scenario it measures, single process:
+For each scenario and collision backend (``kernel``, the compiled default, and ``shapely``, the
+Python checker the baselines used before it), in one process, it measures:
 
 * ``direct``: ``World.is_valid`` on random configurations from a Python loop (no OMPL);
 * ``ompl_states``: ``SpaceInformation.probabilityOfValidState(N)`` -- OMPL samples in C++ and
   calls the Python validity callback N times (state conversion + World, per state);
 * ``ompl_motions``: ``SpaceInformation.checkMotion`` on random pairs from C++-allocated states
   through the Python ``WorldMotionValidator`` (dense δ batches), reported in states per second;
-* ``rrtconnect``: the checks per second of planning time of one RRTConnect run.
+* ``rrtconnect``, ``prm``: the checks per second of planning time of one run of each (budget
+  5 x S; a run that solves early measures a shorter stretch).
 
 Usage: ``python -m bench.ompl_checks_rate [SCENARIO.json|SUITE ...] [--seconds S]``
-(default: the ``smoke`` suite, 2 s per measurement).  Prints one table row per scenario.
+(default: the ``smoke`` suite, 2 s per measurement).  Prints one table row per scenario and
+backend, then the kernel/shapely ratio of each column's median.
 """
 
 from __future__ import annotations
@@ -41,13 +44,13 @@ def _timed(fn, seconds: float) -> tuple[int, float]:
     return n, time.perf_counter() - t0
 
 
-def measure(path: Path, seconds: float) -> dict[str, float]:
-    from baselines.ompl_planners import _seed, plan_rrtconnect
+def measure(path: Path, seconds: float, backend: str) -> dict[str, float]:
+    from baselines.ompl_planners import _seed, plan_prm, plan_rrtconnect
     from baselines.ompl_problem import OmplProblem
 
     _seed(1)
     sc = scenarios.load(path)
-    prob = OmplProblem(sc)
+    prob = OmplProblem(sc, scenarios.World(sc, backend=backend))
     world = prob.world
     rng = np.random.default_rng(0)
     sampler = prob.si.allocStateSampler()
@@ -80,9 +83,9 @@ def measure(path: Path, seconds: float) -> dict[str, float]:
     row["ompl_motions"] = (world.checks - c0) / dt
     row["states_per_motion"] = (world.checks - c0) / max(n, 1)
 
-    r = plan_rrtconnect(sc, seconds * 5, 1)
-    row["rrtconnect"] = r.collision_checks / max(r.stats.get("solve_time_s", r.time_s), 1e-9)
-    row["rrtconnect_solved"] = float(r.solved)
+    for name, planner in (("rrtconnect", plan_rrtconnect), ("prm", plan_prm)):
+        r = planner(sc, seconds * 5, 1, collision_backend=backend)
+        row[name] = r.collision_checks / max(r.stats.get("solve_time_s", r.time_s), 1e-9)
     return row
 
 
@@ -91,11 +94,20 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("items", nargs="*", help="scenario files or suite names (default: smoke)")
     ap.add_argument("--seconds", type=float, default=2.0, help="time per measurement (default 2)")
     args = ap.parse_args(argv)
-    cols = ["direct", "ompl_states", "ompl_motions", "states_per_motion", "rrtconnect"]
-    print(f"{'scenario':24s} " + " ".join(f"{c:>17s}" for c in cols))
+    cols = ["direct", "ompl_states", "ompl_motions", "states_per_motion", "rrtconnect", "prm"]
+    print("checks per second (states_per_motion: states checked per motion)")
+    print(f"{'scenario':24s} {'backend':>8s} " + " ".join(f"{c:>17s}" for c in cols))
+    rows: dict[str, list[dict[str, float]]] = {"kernel": [], "shapely": []}
     for path in _paths(args.items):
-        row = measure(path, args.seconds)
-        print(f"{path.stem:24s} " + " ".join(f"{row[c]:17.0f}" for c in cols))
+        for backend in rows:
+            row = measure(path, args.seconds, backend)
+            rows[backend].append(row)
+            print(f"{path.stem:24s} {backend:>8s} " + " ".join(f"{row[c]:17.0f}" for c in cols), flush=True)
+    med = {b: {c: float(np.median([r[c] for r in rs])) for c in cols} for b, rs in rows.items()}
+    for b in rows:
+        print(f"{'median':24s} {b:>8s} " + " ".join(f"{med[b][c]:17.0f}" for c in cols))
+    print("kernel / shapely (medians): " + ", ".join(f"{c} {med['kernel'][c] / med['shapely'][c]:.1f}x"
+                                                      for c in cols if c != "states_per_motion"))
     return 0
 
 

@@ -3,26 +3,28 @@
 Validity (DESIGN.md): every capsule lies strictly inside the bounds, touches no obstacle,
 non-adjacent capsules do not touch (when ``self_collision``), and the joint limits hold.
 
-Two backends compute the same predicate and are tested against each other and against an
+Three backends compute the same predicate and are tested against each other and against an
 independent geometric reference (tests/reference_geometry.py):
 
-* ``"shapely"`` (default).  One state (:meth:`World.is_valid`, :meth:`World.check_motion`, what
-  OMPL calls millions of times) takes a plain-float fast path: math-module kinematics, joint
-  limits and walls first, self-collision only for non-adjacent links whose boxes come within 2r
-  (exact segment distance), then obstacles: a summed-area table of grid cells that meet an
-  obstacle clears most chains in free space in four look-ups, else one prepared GEOS
-  ``dwithin`` of the chain polyline against the union of all obstacles.  Batches
-  (:meth:`World.is_valid_batch`, the judge) use numpy kinematics, a vectorized ``dwithin`` per
-  state and closed-form segment distances, each test only on the states that passed the
-  cheaper ones.
+* ``"kernel"`` (default): the compiled numba kernel of :mod:`scenarios.kernel` -- one state,
+  batches, motions (interpolated and checked inside the kernel, stopping at the first invalid
+  state) and clearances, with a grid broad phase over the obstacle edges.
+* ``"shapely"``: plain-float Python and GEOS.  One state (:meth:`World.is_valid`,
+  :meth:`World.check_motion`) takes a fast path: math-module kinematics, joint limits and walls
+  first, self-collision only for non-adjacent links whose boxes come within 2r (exact segment
+  distance), then obstacles: a summed-area table of grid cells that meet an obstacle clears
+  most chains in free space in four look-ups, else one prepared GEOS ``dwithin`` of the chain
+  polyline against the union of all obstacles.  Batches use numpy kinematics, a vectorized
+  ``dwithin`` per state and closed-form segment distances.  It needs no compiler or JIT, so
+  commands that check a handful of states (``wsplan scenario check``) use it.
 * ``"fcl"``: python-fcl capsules against ``fcl.Convex`` prisms (obstacles split into convex
   pieces, built with trimesh), one ``collide`` per link; the cross-check backend.
 
-Signed clearance, penetration depth and push-out direction (:meth:`World.clearance`,
-:meth:`World.penetration`, :meth:`World.keypoint_penetration`, used by wsplan to push key points
-out of collision) are exact and computed with GEOS/numpy: fcl's penetration depth is only
-defined per convex piece (and along z for deep contacts), which is wrong for non-convex
-obstacles.
+Signed clearance (:meth:`World.clearance_batch`) comes from the kernel where it is loaded;
+penetration depth and push-out direction (:meth:`World.penetration`,
+:meth:`World.keypoint_penetration`, used by wsplan to push key points out of collision) are
+exact and computed with GEOS/numpy: fcl's penetration depth is only defined per convex piece
+(and along z for deep contacts), which is wrong for non-convex obstacles.
 
 Every state checked, single or batched, counts toward :attr:`World.checks`.
 """
@@ -33,10 +35,8 @@ import math
 from dataclasses import dataclass
 from math import ceil, cos, hypot, pi, sin, tau
 
-import fcl
 import numpy as np
 import shapely
-import trimesh
 
 from .model import Scenario
 from .robot import PlanarChain
@@ -114,9 +114,12 @@ def _convex_pieces(poly: shapely.Polygon) -> list[np.ndarray]:
     return [np.asarray(t.exterior.coords)[:-1] for t in shapely.get_parts(tris)]
 
 
-def _prism(points2d: np.ndarray, half_height: float) -> fcl.Convex:
+def _prism(points2d: np.ndarray, half_height: float):
     """A prism z in [-h, h] over a convex polygon; the robot lives in z = 0.  (h must exceed any
     in-plane penetration, else fcl would report the way out along z.)"""
+    import fcl
+    import trimesh
+
     k = len(points2d)
     v3 = np.vstack([np.c_[points2d, -half_height * np.ones(k)], np.c_[points2d, half_height * np.ones(k)]])
     mesh = trimesh.convex.convex_hull(v3)
@@ -124,8 +127,10 @@ def _prism(points2d: np.ndarray, half_height: float) -> fcl.Convex:
     return fcl.Convex(np.asarray(mesh.vertices, dtype=float), len(mesh.faces), faces)
 
 
-def _capsule_transform(p0: np.ndarray, p1: np.ndarray) -> fcl.Transform:
+def _capsule_transform(p0: np.ndarray, p1: np.ndarray):
     """fcl capsules lie along local z; rotate z onto the link direction in the plane."""
+    import fcl
+
     d = p1 - p0
     th = np.arctan2(d[1], d[0])
     c, s = np.cos(th), np.sin(th)
@@ -195,9 +200,11 @@ class Contact:
 class World:
     """Collision world of one scenario; see the module docstring for the validity rule."""
 
-    def __init__(self, scenario: Scenario, backend: str = "shapely"):
-        if backend not in ("shapely", "fcl"):
-            raise ValueError(f"unknown collision backend {backend!r}")
+    BACKENDS = ("kernel", "shapely", "fcl")
+
+    def __init__(self, scenario: Scenario, backend: str = "kernel"):
+        if backend not in self.BACKENDS:
+            raise ValueError(f"unknown collision backend {backend!r}; expected one of {', '.join(self.BACKENDS)}")
         self.scenario = scenario
         self.backend = backend
         self.chain = PlanarChain(scenario.robot)
@@ -212,7 +219,7 @@ class World:
         n = self.chain.n
         ii, jj = np.triu_indices(n, k=2)
         self._self_pairs = (ii, jj) if scenario.robot.self_collision else (ii[:0], jj[:0])
-        self.checks = 0
+        self._checks = 0
         self._fcl_ready = False
         # --- the single-state fast path (shapely backend): plain floats, no numpy per call
         self._links = [float(v) for v in self.chain.lengths]
@@ -238,6 +245,33 @@ class World:
             u = B - A
             self._edges.append((A, B, np.c_[u[:, 1], -u[:, 0]] / np.hypot(u[:, 0], u[:, 1])[:, None]))
         self._convex = [abs(p.convex_hull.area - p.area) <= 1e-12 * max(1.0, p.area) for p in self.polygons]
+        self._dof = 2 + n
+        self._F = self._I = None
+        if backend == "kernel":
+            from . import kernel  # imported here: numba costs ~0.5 s, which shapely-only users skip
+
+            self._kernel = kernel
+            self._F, self._I = kernel.pack(self.chain.lengths, self.r, self.delta, self.bounds,
+                                           [np.asarray(p.exterior.coords)[:-1] for p in self.polygons],
+                                           np.c_[self._self_pairs], self.chain.wraps, self.chain.limits)
+
+    @property
+    def checks(self) -> int:
+        """States checked so far (the kernel counts its own in ``I[COUNT]``)."""
+        return self._checks + (int(self._I[self._kernel.COUNT]) if self._I is not None else 0)
+
+    @checks.setter
+    def checks(self, value: int) -> None:
+        self._checks = int(value)
+        if self._I is not None:
+            self._I[self._kernel.COUNT] = 0
+
+    def kernel_arrays(self) -> tuple[np.ndarray, np.ndarray]:
+        """The kernel's packed world ``(F, I)``, for callers that call :mod:`scenarios.kernel` directly
+        (the OMPL callbacks); checks made through them count in :attr:`checks`."""
+        if self._F is None:
+            raise ValueError(f"backend {self.backend!r} has no kernel")
+        return self._F, self._I
 
     # ------------------------------------------------------------------ validity, batched
     def _collisions(self, Q: np.ndarray, early_exit: bool = False) -> dict[str, np.ndarray]:
@@ -270,7 +304,7 @@ class World:
         # written as "not strictly inside" so that NaN coordinates count as leaving the bounds
         put("walls", ~np.all((x > xmin + r) & (x < xmax - r) & (y > ymin + r) & (y < ymax - r), axis=1))
         if self.polygons and len(P):
-            if self.backend == "shapely":
+            if self.backend != "fcl":
                 # the chain polyline is the union of the link axes: one prepared dwithin per state
                 put("obstacle", shapely.dwithin(self._union, shapely.linestrings(P), r))
             else:
@@ -283,6 +317,13 @@ class World:
 
     def is_valid_batch(self, Q: np.ndarray) -> np.ndarray:
         """Validity of every configuration in ``Q`` ``(N, 2+n)`` -> bool ``(N,)``."""
+        if self._F is not None:
+            Q = np.ascontiguousarray(np.atleast_2d(Q), dtype=float)
+            if Q.shape[1] != self._dof:
+                raise ValueError(f"expected configurations of length {self._dof}, got {Q.shape[1]}")
+            out = np.empty(len(Q), dtype=bool)
+            self._kernel.valid_batch(Q, self._F, self._I, out)
+            return out
         Q = np.atleast_2d(np.asarray(Q, dtype=float))
         self.checks += len(Q)
         c = self._collisions(Q, early_exit=True)
@@ -290,6 +331,12 @@ class World:
 
     def is_valid(self, q: np.ndarray) -> bool:
         """Validity of one configuration: the call OMPL makes per sample (fast path, no batching)."""
+        if self._F is not None:
+            if type(q) is not np.ndarray or q.dtype != np.float64 or q.ndim != 1 or not q.flags.c_contiguous:
+                q = np.ascontiguousarray(q, dtype=float).ravel()
+            if q.shape[0] != self._dof:
+                raise ValueError(f"expected a configuration of length {self._dof}, got {q.shape[0]}")
+            return self._kernel.valid_one(q, self._F, self._I)
         if self.backend != "shapely":
             return bool(self.is_valid_batch(q)[0])
         self.checks += 1
@@ -378,9 +425,20 @@ class World:
         The states are those of :meth:`PlanarChain.interpolate` (both ends included, same step
         count).  The shapely backend checks the end points first with the single-state path, then
         the interior (one by one for short motions, in numpy batches for long ones) and stops at
-        the first invalid state or batch; only the states checked are counted.
+        the first invalid state or batch; only the states checked are counted.  The kernel
+        backend interpolates and checks inside the kernel (end, start, then the interior coarse
+        to fine).
         """
+        if self._F is not None:
+            qa = np.ascontiguousarray(qa, dtype=float).ravel()
+            qb = np.ascontiguousarray(qb, dtype=float).ravel()
+            if qa.shape[0] != self._dof or qb.shape[0] != self._dof:
+                raise ValueError(f"expected configurations of length {self._dof}")
+            return self._kernel.check_motion(qa, qb, self._F, self._I)
         if self.backend != "shapely":
+            if not (np.all(np.isfinite(qa)) and np.all(np.isfinite(qb))):
+                self.checks += 1
+                return False
             return bool(np.all(self.is_valid_batch(self.chain.interpolate(qa, qb))))
         a = qa.ravel().tolist() if isinstance(qa, np.ndarray) else [float(v) for v in qa]
         b = qb.ravel().tolist() if isinstance(qb, np.ndarray) else [float(v) for v in qb]
@@ -392,6 +450,9 @@ class World:
         for length, dth in zip(self._links, d[2:]):
             heading += dth
             sweep += length * abs(heading)
+        if not sweep < 1e300:  # a non-finite state is invalid, and the motion with it
+            self.checks += 1
+            return False
         m = max(1, ceil(sweep / self.delta - 1e-12))
         # end points first, one by one (a motion towards an invalid state fails at once) ...
         for i in (m, 0, *range(1, m)) if m <= _MOTION_BATCH_FROM else (m, 0):
@@ -423,6 +484,15 @@ class World:
         exact penetration (:meth:`penetration`) when a link axis meets an obstacle, else the
         closed-form wall and link distances.  Joint limits are not part of it.
         """
+        if self._F is not None:
+            Q = np.ascontiguousarray(np.atleast_2d(Q), dtype=float)
+            c = np.empty((len(Q), 2))
+            self._kernel.clearance_batch(Q, self._F, self._I, np.inf, c)
+            out = np.minimum(c[:, 0], c[:, 1])
+            for s in np.flatnonzero(c[:, 0] <= -self.r):  # an axis meets an obstacle: the exact depth
+                cs = self.penetration(Q[s], count=False)
+                out[s] = min(-max(c.depth for c in cs) if cs else -self.r, c[s, 1])
+            return out
         Q = np.atleast_2d(np.asarray(Q, dtype=float))
         self.checks += len(Q)
         P = self.chain.keypoints(Q)
@@ -458,6 +528,8 @@ class World:
     def _ensure_fcl(self) -> None:
         if self._fcl_ready:
             return
+        import fcl
+
         # (obstacle index, geometry, object); contacts report geometries, so keep them to map back
         self._fcl_obstacles: list[tuple[int, fcl.Convex, fcl.CollisionObject]] = []
         half = 1.0 + 2.0 * self.r  # only collide() is asked of fcl, so any height above the capsule will do
@@ -472,6 +544,8 @@ class World:
         self._fcl_ready = True
 
     def _fcl_obstacle_hits(self, P: np.ndarray) -> np.ndarray:
+        import fcl
+
         self._ensure_fcl()
         out = np.zeros(len(P), dtype=bool)
         for s in range(len(P)):

@@ -1,15 +1,17 @@
 """The collision world against an independent exact reference (tests/reference_geometry.py).
 
-Over 10,000 random states in several worlds (a door, random overlapping non-convex polygons, a
+Over 12,500 random states in five worlds (a door, random overlapping non-convex polygons, a
 fixed-base arm, joint limits, a rigid rod) plus states bisected to within 1e-3 .. 1e-8 of
-contact, every backend and code path (single-state fast path, batch, fcl) must agree with the
-reference except within 1e-6 of contact.  (fcl's GJK is approximate, yet its disagreements
+contact, every backend and code path (the compiled kernel's single state, batch and motion;
+shapely's single-state fast path and batch; fcl) must agree with the reference except within
+1e-6 of contact.  (fcl's GJK is approximate, yet its disagreements
 measured here all lie within 4e-7 of contact; a World whose radius is off by 1e-5 fails.)
 """
 
 from __future__ import annotations
 
 import math
+import zlib
 from functools import lru_cache
 
 import numpy as np
@@ -74,7 +76,7 @@ def _near_contact_states(sc, Q, ok, count, rng):
 
 @lru_cache(maxsize=None)
 def _case(name):
-    rng = np.random.default_rng(abs(hash(name)) % 2**32)
+    rng = np.random.default_rng(zlib.crc32(name.encode()))  # the same states in every process
     sc = SCENARIOS[name]()
     Q = _uniform_states(sc, UNIFORM, rng)
     ok = World(sc).is_valid_batch(Q)
@@ -100,10 +102,11 @@ def test_enough_states_and_both_classes():
     assert total >= 10_000
 
 
+@pytest.mark.parametrize("backend", ["kernel", "shapely"])
 @pytest.mark.parametrize("name", list(SCENARIOS))
-def test_shapely_single_state_path_matches_reference(name):
+def test_single_state_path_matches_reference(name, backend):
     sc, Q, margin = _case(name)
-    world = World(sc)
+    world = World(sc, backend=backend)
     valid = np.array([world.is_valid(q) for q in Q])
     _assert_agrees(valid, margin, EXACT_TOL, "is_valid")
     # the other input types OMPL-side code may pass: lists and (1, dof) arrays
@@ -111,10 +114,25 @@ def test_shapely_single_state_path_matches_reference(name):
     assert [world.is_valid(q[None]) for q in Q[:50]] == valid[:50].tolist()
 
 
+@pytest.mark.parametrize("backend", ["kernel", "shapely"])
 @pytest.mark.parametrize("name", list(SCENARIOS))
-def test_shapely_batch_matches_reference(name):
+def test_batch_matches_reference(name, backend):
     sc, Q, margin = _case(name)
-    _assert_agrees(World(sc).is_valid_batch(Q), margin, EXACT_TOL, "is_valid_batch")
+    _assert_agrees(World(sc, backend=backend).is_valid_batch(Q), margin, EXACT_TOL, "is_valid_batch")
+
+
+def test_kernel_is_the_default_backend():
+    assert World(door(4)).backend == "kernel"
+
+
+@pytest.mark.parametrize("name", list(SCENARIOS))
+def test_kernel_and_shapely_agree_state_by_state(name):
+    """Beyond the reference tolerance: the two exact backends give the same answer on every
+    state that is not within 1e-9 of contact."""
+    sc, Q, margin = _case(name)
+    k, s = World(sc).is_valid_batch(Q), World(sc, backend="shapely").is_valid_batch(Q)
+    differ = np.flatnonzero(k != s)
+    assert np.all(np.abs(margin[differ]) < 1e-9), f"{len(differ)} states differ"
 
 
 @pytest.mark.parametrize("name", list(SCENARIOS))
@@ -140,7 +158,7 @@ def test_check_motion_matches_reference_on_its_states(name):
     """check_motion == all reference-valid over the very states PlanarChain.interpolate gives."""
     sc, Q, margin = _case(name)
     rng = np.random.default_rng(5)
-    world, fworld = World(sc), World(sc, backend="fcl")
+    world, sworld, fworld = World(sc), World(sc, backend="shapely"), World(sc, backend="fcl")
     valid = Q[margin > 1e-3]
     n_checked = 0
     for _ in range(60):
@@ -154,6 +172,7 @@ def test_check_motion_matches_reference_on_its_states(name):
             continue
         n_checked += 1
         assert world.check_motion(qa, qb) == bool(np.all(m > 0))
+        assert sworld.check_motion(qa, qb) == bool(np.all(m > 0))
         if np.min(np.abs(m)) > FCL_TOL:
             assert fworld.check_motion(qa, qb) == bool(np.all(m > 0))
     assert n_checked > 40
@@ -303,7 +322,7 @@ def test_segment_distances_against_shapely():
 
 def test_checks_counter_counts_every_state():
     sc = door(4)
-    for backend in ("shapely", "fcl"):
+    for backend in World.BACKENDS:
         w = World(sc, backend=backend)
         assert w.checks == 0
         w.is_valid(sc.start)
@@ -318,11 +337,14 @@ def test_checks_counter_counts_every_state():
         w.clearance_batch(np.vstack([sc.start] * 3))
         w.penetration(sc.start)
         assert w.checks == 8 + n + 1 + 3 + 1
-    # an invalid motion stops early on the fast path but counts each state it checked
-    w = World(sc)
-    into_wall = np.array([4.5, 2.0, 0.0, 0.0, 0.0, 0.0])
-    ok = w.check_motion(sc.start, into_wall)
-    assert not ok and 1 <= w.checks <= len(w.chain.interpolate(sc.start, into_wall))
+    # an invalid motion stops early on the fast paths but counts each state it checked
+    for backend in ("kernel", "shapely"):
+        w = World(sc, backend=backend)
+        into_wall = np.array([4.5, 2.0, 0.0, 0.0, 0.0, 0.0])
+        ok = w.check_motion(sc.start, into_wall)
+        assert not ok and 1 <= w.checks <= len(w.chain.interpolate(sc.start, into_wall))
+        w.checks = 0
+        assert w.checks == 0
 
 
 @pytest.mark.parametrize("name", ["random_nonconvex_6r", "door_4r"])
@@ -361,13 +383,14 @@ def test_capsule_penetration_is_the_minimal_translation(name):
 
 def test_non_finite_states_are_invalid_not_errors():
     sc = door(4)
-    for backend in ("shapely", "fcl"):
+    for backend in World.BACKENDS:
         w = World(sc, backend=backend)
         for bad in (math.nan, math.inf, -math.inf):
             for k in range(6):
                 q = sc.start.copy()
                 q[k] = bad
                 assert not w.is_valid(q) and not w.is_valid_batch(q)[0]
+                assert not w.check_motion(sc.start, q) and not w.check_motion(q, sc.start)
 
 
 def _bundled():

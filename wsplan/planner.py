@@ -72,6 +72,7 @@ from typing import Any, Iterator
 
 import numpy as np
 
+import scenarios.kernel  # noqa: F401 -- compiles (or loads) the collision kernel at import, outside plan()
 from scenarios import OptionError, PlanResult, Scenario, World, disc_roadmap, finalize
 
 # the decomposition modules are imported with the planner, as the baselines import ompl: not on

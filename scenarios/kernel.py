@@ -1,0 +1,494 @@
+"""The compiled collision kernel of the planar-chain world (numba, ``@njit(cache=True)``).
+
+One world is packed into two flat arrays, ``F`` (float64) and ``I`` (int64), so that a call
+from Python passes three arrays and nothing else: numba's dispatcher costs ~0.1 us per
+argument, more than the check itself on an open world.  :func:`pack` builds them;
+:class:`scenarios.World` (backend ``"kernel"``, the default) holds them and calls
+:func:`valid_one`, :func:`valid_batch`, :func:`check_motion` and :func:`clearance_batch`.
+
+The predicate is exactly the one of DESIGN.md and of the shapely backend:
+
+* joint limits (``lo - 1e-9 <= a <= hi + 1e-9``; NaN fails);
+* every key point strictly inside the bounds shrunk by r (a capsule is the hull of its end
+  discs; NaN and infinite coordinates fail);
+* no two non-adjacent links within 2r (exact segment distance);
+* no link axis within r of an obstacle: within r of one of its edges, or -- when no edge is
+  near -- key point 0 inside a polygon (a connected chain that meets no edge is inside an
+  obstacle entirely or not at all).
+
+Broad phase: a uniform grid over the bounds; each cell lists the edges whose box meets it and
+the polygons whose box meets it (CSR arrays).  A link only looks at the cells its box grown
+by r (or by r + cap for capped clearances) covers.
+
+Every state checked adds one to ``I[COUNT]``, which :attr:`World.checks` reads, so counting
+costs nothing on the Python side.
+
+Compilation happens at import, from numba's on-disk cache when it is there and fresh (numba
+recompiles a stale entry by itself; a corrupt one is deleted and recompiled);
+:func:`compile_seconds` is the one-off cost the benchmark records in ``environment.json``.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import time
+
+import numpy as np
+
+_T0 = time.perf_counter()
+
+import numba as nb
+
+# --- I header (int64)
+N_LINKS, N_PAIRS, N_EDGES, N_POLYS, NX, NY, COUNT = 0, 1, 2, 3, 4, 5, 6
+O_PAIRS, O_CELL_EDGE_START, O_CELL_EDGES, O_CELL_POLY_START, O_CELL_POLYS, O_POLY_EDGE_START, O_WRAPS = 7, 8, 9, 10, 11, 12, 13
+HAS_LIMITS = 14
+I_HEADER = 16
+# --- F header (float64)
+R, DELTA, XMIN, YMIN, XMAX, YMAX, GX0, GY0, INV_C = 0, 1, 2, 3, 4, 5, 6, 7, 8
+O_LENGTHS, O_LO, O_HI, O_EDGES, O_POLY_BOX = 9, 10, 11, 12, 13
+F_HEADER = 16
+
+# The limits tolerance of PlanarChain.within_limits and of the shapely backend.
+LIMIT_TOL = 1e-9
+MAX_LINKS = 64
+
+
+def pack(lengths: np.ndarray, radius: float, delta: float, bounds: np.ndarray, polygons: list[np.ndarray],
+         pairs: np.ndarray, wraps: np.ndarray, limits: np.ndarray | None, max_cells: int = 4096) -> tuple[np.ndarray, np.ndarray]:
+    """Pack one world into the kernel's ``(F, I)`` arrays.
+
+    Parameters
+    ----------
+    lengths : (n,) link lengths.
+    radius, delta : capsule radius and the motion resolution (no key point moves more than delta
+        between two checked states).
+    bounds : (4,) ``xmin, ymin, xmax, ymax``.
+    polygons : obstacle rings, each ``(k, 2)`` without the closing vertex.
+    pairs : (P, 2) non-adjacent link pairs to test for self-collision (empty: none).
+    wraps : (n,) which angles wrap (interpolated the short way round).
+    limits : (n-1, 2) joint limits of a2..an, or None.
+    max_cells : the broad-phase grid has at most this many cells.
+    """
+    n = len(lengths)
+    if n > MAX_LINKS:
+        raise ValueError(f"the kernel handles at most {MAX_LINKS} links")
+    xmin, ymin, xmax, ymax = (float(v) for v in bounds)
+    rings = [np.asarray(p, dtype=float).reshape(-1, 2) for p in polygons]
+    edges, poly_edge_start = [], [0]
+    for ring in rings:
+        nxt = np.roll(ring, -1, axis=0)
+        keep = np.hypot(*(nxt - ring).T) > 0.0  # zero-length edges carry no geometry
+        edges.append(np.c_[ring[keep], nxt[keep]])
+        poly_edge_start.append(poly_edge_start[-1] + int(keep.sum()))
+    E = np.vstack(edges) if edges else np.zeros((0, 4))
+    poly_box = np.array([[r[:, 0].min(), r[:, 1].min(), r[:, 0].max(), r[:, 1].max()] for r in rings]).reshape(-1, 4)
+    # Cells of at least 2r: a cell smaller than a capsule only adds look-ups.
+    w, h = xmax - xmin, ymax - ymin
+    c = max(math.sqrt(w * h / max_cells), 2.0 * radius, 1e-9)
+    nx, ny = max(1, math.ceil(w / c)), max(1, math.ceil(h / c))
+    edge_box = np.c_[np.minimum(E[:, 0], E[:, 2]), np.minimum(E[:, 1], E[:, 3]),
+                     np.maximum(E[:, 0], E[:, 2]), np.maximum(E[:, 1], E[:, 3])]
+    cell_edge_start, cell_edges = _cells_of_boxes(edge_box, xmin, ymin, 1.0 / c, nx, ny)
+    cell_poly_start, cell_polys = _cells_of_boxes(poly_box, xmin, ymin, 1.0 / c, nx, ny)
+    lo = np.full(n, -np.inf)
+    hi = np.full(n, np.inf)
+    if limits is not None and n > 1:
+        lo[1:] = np.asarray(limits, dtype=float)[:, 0] - LIMIT_TOL
+        hi[1:] = np.asarray(limits, dtype=float)[:, 1] + LIMIT_TOL
+
+    fparts = [np.asarray(lengths, dtype=float), lo, hi, E.ravel(), poly_box.ravel()]
+    F = np.zeros(F_HEADER + sum(len(p) for p in fparts))
+    F[[R, DELTA, XMIN, YMIN, XMAX, YMAX, GX0, GY0, INV_C]] = [radius, delta, xmin, ymin, xmax, ymax, xmin, ymin, 1.0 / c]
+    off = F_HEADER
+    for slot, part in zip((O_LENGTHS, O_LO, O_HI, O_EDGES, O_POLY_BOX), fparts):
+        F[slot] = off
+        F[off : off + len(part)] = part
+        off += len(part)
+
+    pairs = np.asarray(pairs, dtype=np.int64).reshape(-1, 2)
+    iparts = [pairs.ravel(), cell_edge_start, cell_edges, cell_poly_start, cell_polys,
+              np.asarray(poly_edge_start, dtype=np.int64), np.asarray(wraps, dtype=np.int64)]
+    I = np.zeros(I_HEADER + sum(len(p) for p in iparts), dtype=np.int64)
+    I[[N_LINKS, N_PAIRS, N_EDGES, N_POLYS, NX, NY, COUNT, HAS_LIMITS]] = [n, len(pairs), len(E), len(rings), nx, ny, 0,
+                                                                          int(limits is not None and n > 1)]
+    off = I_HEADER
+    for slot, part in zip((O_PAIRS, O_CELL_EDGE_START, O_CELL_EDGES, O_CELL_POLY_START, O_CELL_POLYS,
+                           O_POLY_EDGE_START, O_WRAPS), iparts):
+        I[slot] = off
+        I[off : off + len(part)] = part
+        off += len(part)
+    return F, I
+
+
+def _cells_of_boxes(boxes: np.ndarray, x0: float, y0: float, inv_c: float, nx: int, ny: int) -> tuple[np.ndarray, np.ndarray]:
+    """CSR lists of the boxes (index) meeting each grid cell (row-major, clamped to the grid)."""
+    if len(boxes) == 0:
+        return np.zeros(nx * ny + 1, dtype=np.int64), np.zeros(0, dtype=np.int64)
+    i0 = np.clip(np.floor((boxes[:, 0] - x0) * inv_c).astype(np.int64), 0, nx - 1)
+    i1 = np.clip(np.floor((boxes[:, 2] - x0) * inv_c).astype(np.int64), 0, nx - 1)
+    j0 = np.clip(np.floor((boxes[:, 1] - y0) * inv_c).astype(np.int64), 0, ny - 1)
+    j1 = np.clip(np.floor((boxes[:, 3] - y0) * inv_c).astype(np.int64), 0, ny - 1)
+    return _fill_cells(i0, i1, j0, j1, nx, ny)
+
+
+@nb.njit(cache=True)
+def _fill_cells(i0, i1, j0, j1, nx, ny):
+    start = np.zeros(nx * ny + 1, dtype=np.int64)
+    for b in range(len(i0)):
+        for j in range(j0[b], j1[b] + 1):
+            for i in range(i0[b], i1[b] + 1):
+                start[j * nx + i + 1] += 1
+    for k in range(nx * ny):
+        start[k + 1] += start[k]
+    fill = start[:-1].copy()
+    items = np.empty(start[-1], dtype=np.int64)
+    for b in range(len(i0)):
+        for j in range(j0[b], j1[b] + 1):
+            for i in range(i0[b], i1[b] + 1):
+                items[fill[j * nx + i]] = b
+                fill[j * nx + i] += 1
+    return start, items
+
+
+# ---------------------------------------------------------------------------- geometry
+
+
+@nb.njit(cache=True, inline="always")
+def _point_segment_d2(px, py, ax, ay, bx, by):
+    ux, uy = bx - ax, by - ay
+    L2 = ux * ux + uy * uy
+    t = 0.0
+    if L2 > 0.0:
+        t = ((px - ax) * ux + (py - ay) * uy) / L2
+        t = 0.0 if t < 0.0 else (1.0 if t > 1.0 else t)
+    ex, ey = ax + t * ux - px, ay + t * uy - py
+    return ex * ex + ey * ey
+
+
+@nb.njit(cache=True)
+def segment_distance2(ax, ay, bx, by, cx, cy, dx, dy):
+    """Squared distance between segments ab and cd (exact: 0 for a proper crossing, else the
+    least of the four end-point-to-segment distances)."""
+    o1 = (bx - ax) * (cy - ay) - (by - ay) * (cx - ax)
+    o2 = (bx - ax) * (dy - ay) - (by - ay) * (dx - ax)
+    o3 = (dx - cx) * (ay - cy) - (dy - cy) * (ax - cx)
+    o4 = (dx - cx) * (by - cy) - (dy - cy) * (bx - cx)
+    if ((o1 > 0.0 > o2) or (o1 < 0.0 < o2)) and ((o3 > 0.0 > o4) or (o3 < 0.0 < o4)):
+        return 0.0
+    d = _point_segment_d2(ax, ay, cx, cy, dx, dy)
+    d = min(d, _point_segment_d2(bx, by, cx, cy, dx, dy))
+    d = min(d, _point_segment_d2(cx, cy, ax, ay, bx, by))
+    return min(d, _point_segment_d2(dx, dy, ax, ay, bx, by))
+
+
+@nb.njit(cache=True)
+def _keypoints(q, F, I, xs, ys):
+    """Forward kinematics into xs, ys (n+1); False when a coordinate is not finite."""
+    n = I[N_LINKS]
+    lo = int(F[O_LENGTHS])
+    x, y, th = q[0], q[1], 0.0
+    xs[0], ys[0] = x, y
+    for k in range(n):
+        th += q[2 + k]
+        x += F[lo + k] * math.cos(th)
+        y += F[lo + k] * math.sin(th)
+        xs[k + 1], ys[k + 1] = x, y
+    return math.isfinite(x) and math.isfinite(y) and math.isfinite(q[0]) and math.isfinite(q[1])
+
+
+@nb.njit(cache=True)
+def _limits_ok(q, F, I):
+    if I[HAS_LIMITS] == 0:
+        return True
+    n = I[N_LINKS]
+    olo, ohi = int(F[O_LO]), int(F[O_HI])
+    for k in range(1, n):
+        a = q[2 + k]
+        if not (F[olo + k] <= a <= F[ohi + k]):  # NaN fails
+            return False
+    return True
+
+
+@nb.njit(cache=True)
+def _walls_ok(xs, ys, n, F):
+    r = F[R]
+    x0, y0, x1, y1 = F[XMIN] + r, F[YMIN] + r, F[XMAX] - r, F[YMAX] - r
+    for k in range(n + 1):
+        if not (x0 < xs[k] < x1 and y0 < ys[k] < y1):  # NaN fails
+            return False
+    return True
+
+
+@nb.njit(cache=True)
+def _self_ok(xs, ys, F, I):
+    P = I[N_PAIRS]
+    if P == 0:
+        return True
+    d2 = 4.0 * F[R] * F[R]
+    g = 2.0 * F[R]
+    op = I[O_PAIRS]
+    for p in range(P):
+        i, j = I[op + 2 * p], I[op + 2 * p + 1]
+        # boxes farther apart than 2r cannot touch
+        if (min(xs[i], xs[i + 1]) - max(xs[j], xs[j + 1]) > g or min(xs[j], xs[j + 1]) - max(xs[i], xs[i + 1]) > g
+                or min(ys[i], ys[i + 1]) - max(ys[j], ys[j + 1]) > g or min(ys[j], ys[j + 1]) - max(ys[i], ys[i + 1]) > g):
+            continue
+        if segment_distance2(xs[i], ys[i], xs[i + 1], ys[i + 1], xs[j], ys[j], xs[j + 1], ys[j + 1]) <= d2:
+            return False
+    return True
+
+
+@nb.njit(cache=True)
+def _cell_range(a0, a1, g0, inv_c, m):
+    i0 = int(math.floor((a0 - g0) * inv_c))
+    i1 = int(math.floor((a1 - g0) * inv_c))
+    return max(0, min(m - 1, i0)), max(0, min(m - 1, i1))
+
+
+@nb.njit(cache=True)
+def _link_edges_min_d2(ax, ay, bx, by, grow, F, I, stop_d2):
+    """Least squared distance from segment ab to the edges listed in the cells its box grown by
+    ``grow`` covers (inf when none is listed); returns early once below ``stop_d2``."""
+    best = np.inf
+    if I[N_EDGES] == 0:
+        return best
+    nx, ny = I[NX], I[NY]
+    i0, i1 = _cell_range(min(ax, bx) - grow, max(ax, bx) + grow, F[GX0], F[INV_C], nx)
+    j0, j1 = _cell_range(min(ay, by) - grow, max(ay, by) + grow, F[GY0], F[INV_C], ny)
+    cs, ce, oe = I[O_CELL_EDGE_START], I[O_CELL_EDGES], int(F[O_EDGES])
+    for j in range(j0, j1 + 1):
+        for i in range(i0, i1 + 1):
+            cell = j * nx + i
+            for k in range(I[cs + cell], I[cs + cell + 1]):
+                e = oe + 4 * I[ce + k]
+                d2 = segment_distance2(ax, ay, bx, by, F[e], F[e + 1], F[e + 2], F[e + 3])
+                if d2 < best:
+                    best = d2
+                    if best <= stop_d2:
+                        return best
+    return best
+
+
+@nb.njit(cache=True)
+def _inside_any_polygon(px, py, F, I):
+    """Whether point p lies inside (or on) one of the obstacle polygons (crossing number)."""
+    if I[N_POLYS] == 0:
+        return False
+    nx, ny = I[NX], I[NY]
+    i, _ = _cell_range(px, px, F[GX0], F[INV_C], nx)
+    j, _ = _cell_range(py, py, F[GY0], F[INV_C], ny)
+    cell = j * nx + i
+    cs, cp, pes, oe, ob = I[O_CELL_POLY_START], I[O_CELL_POLYS], I[O_POLY_EDGE_START], int(F[O_EDGES]), int(F[O_POLY_BOX])
+    for k in range(I[cs + cell], I[cs + cell + 1]):
+        m = I[cp + k]
+        b = ob + 4 * m
+        if not (F[b] <= px <= F[b + 2] and F[b + 1] <= py <= F[b + 3]):
+            continue
+        inside = False
+        for e in range(I[pes + m], I[pes + m + 1]):
+            o = oe + 4 * e
+            x0, y0, x1, y1 = F[o], F[o + 1], F[o + 2], F[o + 3]
+            if (y0 > py) != (y1 > py):
+                if px < x0 + (py - y0) * (x1 - x0) / (y1 - y0):
+                    inside = not inside
+        if inside:
+            return True
+    return False
+
+
+@nb.njit(cache=True)
+def _obstacles_ok(xs, ys, n, F, I):
+    r = F[R]
+    r2 = r * r
+    for k in range(n):
+        if _link_edges_min_d2(xs[k], ys[k], xs[k + 1], ys[k + 1], r, F, I, r2) <= r2:
+            return False
+    return not _inside_any_polygon(xs[0], ys[0], F, I)
+
+
+@nb.njit(cache=True)
+def _valid(q, F, I, xs, ys):
+    if not _limits_ok(q, F, I):
+        return False
+    n = I[N_LINKS]
+    if not _keypoints(q, F, I, xs, ys):
+        return False
+    if not _walls_ok(xs, ys, n, F):
+        return False
+    if not _self_ok(xs, ys, F, I):
+        return False
+    return _obstacles_ok(xs, ys, n, F, I)
+
+
+# ---------------------------------------------------------------------------- public kernels
+
+
+@nb.njit(cache=True)
+def valid_one(q, F, I):
+    """Validity of one configuration ``q`` (2+n); counts one check."""
+    I[COUNT] += 1
+    if q.shape[0] != 2 + I[N_LINKS]:
+        return False
+    xs = np.empty(MAX_LINKS + 1)
+    ys = np.empty(MAX_LINKS + 1)
+    return _valid(q, F, I, xs, ys)
+
+
+@nb.njit(cache=True)
+def valid_batch(Q, F, I, out):
+    """Validity of every row of ``Q`` (N, 2+n) into ``out`` (N,) bool; counts N checks."""
+    xs = np.empty(MAX_LINKS + 1)
+    ys = np.empty(MAX_LINKS + 1)
+    I[COUNT] += Q.shape[0]
+    for s in range(Q.shape[0]):
+        out[s] = _valid(Q[s], F, I, xs, ys)
+
+
+@nb.njit(cache=True)
+def motion_steps(qa, qb, F, I, d):
+    """The judge's resolution rule: fills ``d`` with the step qb - qa (wrapping angles the short
+    way round) and returns the number of equal sub-steps m so that no key point moves more than
+    delta in one (as :meth:`PlanarChain.steps_for`); -1 when the step is not finite."""
+    n = I[N_LINKS]
+    ow, ol = I[O_WRAPS], int(F[O_LENGTHS])
+    for k in range(2 + n):
+        d[k] = qb[k] - qa[k]
+    for k in range(n):
+        if I[ow + k]:
+            d[2 + k] = (d[2 + k] + math.pi) % (2.0 * math.pi) - math.pi
+    sweep = math.hypot(d[0], d[1])
+    heading = 0.0
+    for k in range(n):
+        heading += d[2 + k]
+        sweep += F[ol + k] * abs(heading)
+    if not sweep < 1e300:  # a non-finite step: no resolution rule applies
+        return -1
+    return max(1, int(math.ceil(sweep / F[DELTA] - 1e-12)))
+
+
+@nb.njit(cache=True)
+def check_motion(qa, qb, F, I):
+    """Whether every state of the judge's interpolation qa -> qb is valid (both ends included).
+
+    The end, then the start, then the interior coarse to fine (odd multiples of 2^k, k
+    decreasing), stopping at the first invalid state; counts the states it checks.
+    """
+    dof = 2 + I[N_LINKS]
+    if qa.shape[0] != dof or qb.shape[0] != dof:
+        return False
+    d = np.empty(dof)
+    q = np.empty(dof)
+    xs = np.empty(MAX_LINKS + 1)
+    ys = np.empty(MAX_LINKS + 1)
+    m = motion_steps(qa, qb, F, I, d)
+    I[COUNT] += 1
+    if m < 0:
+        return False
+    if not _valid(qb, F, I, xs, ys):
+        return False
+    I[COUNT] += 1
+    if not _valid(qa, F, I, xs, ys):
+        return False
+    stride = 1
+    while stride * 2 < m:
+        stride *= 2
+    while stride >= 1:
+        for i in range(stride, m, 2 * stride):
+            t = i / m
+            for k in range(dof):
+                q[k] = qa[k] + t * d[k]
+            I[COUNT] += 1
+            if not _valid(q, F, I, xs, ys):
+                return False
+        stride //= 2
+    return True
+
+
+@nb.njit(cache=True)
+def _clearances(q, F, I, xs, ys, cap, out):
+    """out[0]: clearance to the walls and obstacles (distance of the capsules, r subtracted;
+    <= -r when a link axis meets an obstacle; capped at ``cap``), out[1]: the least distance
+    between non-adjacent capsules (2r subtracted; inf without pairs)."""
+    n = I[N_LINKS]
+    r = F[R]
+    if not _keypoints(q, F, I, xs, ys):
+        out[0] = -np.inf
+        out[1] = -np.inf
+        return
+    c = cap
+    for k in range(n + 1):
+        c = min(c, xs[k] - F[XMIN] - r, F[XMAX] - xs[k] - r, ys[k] - F[YMIN] - r, F[YMAX] - ys[k] - r)
+    if I[N_EDGES] > 0:
+        grow = r + cap
+        if not math.isfinite(grow):
+            grow = (F[XMAX] - F[XMIN]) + (F[YMAX] - F[YMIN])  # every cell
+        best = np.inf
+        for k in range(n):
+            best = min(best, _link_edges_min_d2(xs[k], ys[k], xs[k + 1], ys[k + 1], grow, F, I, -1.0))
+        if best == 0.0 or _inside_any_polygon(xs[0], ys[0], F, I):
+            c = min(c, -r)
+        else:
+            c = min(c, math.sqrt(best) - r)
+    out[0] = c
+    s = np.inf
+    op = I[O_PAIRS]
+    for p in range(I[N_PAIRS]):
+        i, j = I[op + 2 * p], I[op + 2 * p + 1]
+        s = min(s, math.sqrt(segment_distance2(xs[i], ys[i], xs[i + 1], ys[i + 1], xs[j], ys[j], xs[j + 1], ys[j + 1])) - 2.0 * r)
+    out[1] = s
+
+
+@nb.njit(cache=True)
+def clearance_batch(Q, F, I, cap, out):
+    """:func:`_clearances` of every row of ``Q`` into ``out`` (N, 2); counts N checks."""
+    xs = np.empty(MAX_LINKS + 1)
+    ys = np.empty(MAX_LINKS + 1)
+    I[COUNT] += Q.shape[0]
+    for s in range(Q.shape[0]):
+        _clearances(Q[s], F, I, xs, ys, cap, out[s])
+
+
+def warm_up() -> float:
+    """Compile (or load from the cache) every kernel on a tiny world; returns the seconds taken."""
+    t0 = time.perf_counter()
+    F, I = pack(np.array([1.0, 1.0]), 0.1, 0.05, np.array([0.0, 0.0, 4.0, 4.0]),
+                [np.array([[3.0, 3.0], [3.5, 3.0], [3.5, 3.5]])], np.zeros((0, 2)), np.array([True, True]), None)
+    q = np.array([1.0, 1.0, 0.0, 0.5])
+    valid_one(q, F, I)
+    valid_batch(q[None], F, I, np.empty(1, dtype=np.bool_))
+    check_motion(q, q + 0.1, F, I)
+    clearance_batch(q[None], F, I, np.inf, np.empty((1, 2)))
+    return time.perf_counter() - t0
+
+
+def _dispatchers() -> list:
+    return [v for v in globals().values() if isinstance(v, nb.core.registry.CPUDispatcher)]
+
+
+def _drop_cache() -> None:
+    """Forget the on-disk cache of every kernel: delete its files, else stop using it."""
+    from numba.core.caching import NullCache
+
+    for d in _dispatchers():
+        path = getattr(getattr(d, "_cache", None), "_cache_path", None)
+        try:
+            for f in os.listdir(path) if path else ():
+                if f.startswith("kernel.") and f.endswith((".nbi", ".nbc")):
+                    os.remove(os.path.join(path, f))
+        except OSError:
+            d._cache = NullCache()
+
+
+try:
+    warm_up()
+except Exception:  # noqa: BLE001 -- a corrupt cache entry: numba raises while loading it
+    _drop_cache()
+    warm_up()
+_COMPILE_S = time.perf_counter() - _T0
+
+
+def compile_seconds() -> float:
+    """One-off cost of importing numba and compiling or loading the kernels in this process."""
+    return _COMPILE_S
