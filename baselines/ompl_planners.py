@@ -187,6 +187,7 @@ def _solve_roadmap(planner, problem: OmplProblem, obj, spec: PlannerSpec, deadli
         if problem.pdef.hasExactSolution():
             if "time" not in first:
                 first["time"] = time.perf_counter() - t_start
+                first["checks"] = problem.world.checks
                 first_path = problem.pdef.getSolutionPath()
                 first["cost"] = problem.path_cost(first_path)
                 if spec.optimizing:  # the runner judges it for the first-solution quality
@@ -199,8 +200,14 @@ def _solve_roadmap(planner, problem: OmplProblem, obj, spec: PlannerSpec, deadli
 
 def _python_ptc(planner, problem: OmplProblem, spec: PlannerSpec, deadline: float, first: dict[str, float],
                 t_start: float) -> ob.PlannerTerminationCondition:
-    """Termination at the deadline; optimizing planners' first solution is noted by polling bestCost()."""
+    """Termination at the deadline; optimizing planners' first solution is noted by polling bestCost().
+
+    A planner that needs no polling gets OMPL's C++ timed condition: a Python condition is a
+    callback into the interpreter on every iteration, a cost the planner would not pay natively.
+    """
     polls_best_cost = spec.optimizing and hasattr(planner, "bestCost")
+    if not polls_best_cost:
+        return ob.timedPlannerTerminationCondition(max(0.0, deadline - time.perf_counter()))
 
     def should_stop() -> bool:
         try:
@@ -208,7 +215,7 @@ def _python_ptc(planner, problem: OmplProblem, spec: PlannerSpec, deadline: floa
             if polls_best_cost and "time" not in first:
                 c = planner.bestCost().value()
                 if math.isfinite(c):
-                    first["time"], first["cost"] = now - t_start, c
+                    first["time"], first["cost"], first["checks"] = now - t_start, c, problem.world.checks
             return now >= deadline
         except Exception:  # noqa: BLE001 -- an exception escaping into C++ can kill the process
             problem.counters.errors += 1
@@ -306,6 +313,7 @@ def _plan_with(name: str, scenario: Scenario, budget_s: float, seed: int, keep: 
     raw = problem.path_to_waypoints(path)
     stats["first_solution_time_s"] = first.get("time", solve_time)
     stats["first_solution_cost"] = first.get("cost", problem.path_cost(path))
+    stats["first_solution_checks"] = first.get("checks", checks)  # hardware-neutral effort to the first solution
     if "waypoints" in first:  # PRM* only: RRT*/BIT* hand their paths to OMPL only when solve() returns
         stats["first_solution_waypoints"] = first["waypoints"]
     stats["raw_cost"] = problem.path_cost(path)

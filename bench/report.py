@@ -10,6 +10,9 @@ Statistics: time of an unsolved run counts as its budget (so a planner cannot lo
 failing); quality medians are over solved runs only; the time ratio of a planner is its median
 time divided by the reference planner's (``wsplan``) on the same scenario in the same benchmark,
 and its overall value is the geometric mean of those per-scenario ratios (> 1: the reference is faster).
+The checks ratio is the same with collision checks to the first solution instead of time (an
+unsolved run counts every check it made): it does not depend on the machine or on the checker's
+speed, so it shows which part of a time ratio is algorithmic.
 """
 
 from __future__ import annotations
@@ -53,8 +56,19 @@ def load_frame(out_dir: str | os.PathLike) -> pd.DataFrame:
         for col in ("budget_s", "time_s", "cpu_s", "collision_checks", "sweep_length", "lower_bound", "quality",
                     "cspace_length", "min_clearance", "peak_rss_mb", "waypoints"):
             df[col] = pd.to_numeric(df[col], errors="coerce")
-        df["time_eff"] = np.where(df["solved"], df["time_s"], df["budget_s"])  # unsolved counts at the budget
-        df = df.sort_values(["scenario", "planner", "seed", "budget_s"], kind="stable").reset_index(drop=True)
+        df = with_effort(df).sort_values(["scenario", "planner", "seed", "budget_s"], kind="stable").reset_index(drop=True)
+    return df
+
+
+def with_effort(df: pd.DataFrame) -> pd.DataFrame:
+    """Add what a run cost to its first solution: ``time_eff`` (an unsolved run counts at its
+    budget) and ``checks_eff`` (optimizing planners go on after their first solution: the checks
+    made until then; an unsolved run counts all of its checks)."""
+    df = df.copy()
+    df["time_eff"] = np.where(df["solved"], df["time_s"], df["budget_s"])
+    first = pd.to_numeric(df["stat_first_solution_checks"], errors="coerce") if "stat_first_solution_checks" in df \
+        else pd.Series(np.nan, index=df.index)
+    df["checks_eff"] = np.where(df["solved"] & first.notna(), first, df["collision_checks"])
     return df
 
 
@@ -81,6 +95,7 @@ def _group_summary(g: pd.DataFrame) -> dict[str, Any]:
         "first_quality_median": optional_median("stat_first_solution_quality"),
         "raw_quality_median": optional_median("stat_raw_quality"),  # OMPL's path before simplification
         "checks_median": float(g["collision_checks"].median()),
+        "checks_to_solution_median": float(pd.to_numeric(g["checks_eff"]).median()),
         "peak_rss_mb_median": float(g["peak_rss_mb"].median()),
         "late": late,
     }
@@ -96,18 +111,19 @@ def summarize(df: pd.DataFrame, reference: str = DEFAULT_REFERENCE) -> pd.DataFr
         return pd.DataFrame()
     rows = [{"scenario": s, "planner": p, **_group_summary(g)} for (s, p), g in df.groupby(["scenario", "planner"])]
     per = pd.DataFrame(rows)
-    ref = per[per["planner"] == reference].set_index("scenario")["time_median_s"]
     # the median run did not solve: its time is the budget, so the ratio is only a lower bound
     per["time_ratio_at_least"] = per["success_rate"] < 0.5
-    per["time_ratio"] = [
-        max(t, 1e-9) / max(ref[s], 1e-9) if s in ref.index else math.nan for s, t in zip(per["scenario"], per["time_median_s"])
-    ]
+    for kind, column in (("time", "time_median_s"), ("checks", "checks_to_solution_median")):
+        ref = per[per["planner"] == reference].set_index("scenario")[column]
+        per[f"{kind}_ratio"] = [max(v, 1e-9) / max(ref[s], 1e-9) if s in ref.index else math.nan
+                                for s, v in zip(per["scenario"], per[column])]
     overall = []
     for p, g in df.groupby("planner"):
         row = {"scenario": ALL, "planner": p, **_group_summary(g)}
-        mine = per[(per["planner"] == p) & per["time_ratio"].notna()]
-        ratios = mine["time_ratio"]
-        row["time_ratio"] = float(np.exp(np.log(ratios).mean())) if len(ratios) else math.nan
+        for kind in ("time", "checks"):
+            mine = per[(per["planner"] == p) & per[f"{kind}_ratio"].notna()]
+            ratios = mine[f"{kind}_ratio"]
+            row[f"{kind}_ratio"] = float(np.exp(np.log(ratios).mean())) if len(ratios) else math.nan
         row["time_ratio_at_least"] = bool(mine["time_ratio_at_least"].any())
         overall.append(row)
     return pd.concat([per, pd.DataFrame(overall)], ignore_index=True)
@@ -130,9 +146,11 @@ def _md_table(header: list[str], rows: list[list[str]]) -> str:
     return "\n".join(lines)
 
 
-def _ratio_text(r) -> str:
-    bound = bool(r.get("time_ratio_at_least", False)) and math.isfinite(float(r.get("time_ratio", math.nan)))
-    return ("≥ " if bound else "") + _fmt(r.get("time_ratio", math.nan))
+def _ratio_text(r, kind: str = "time") -> str:
+    """A time or checks ratio; "≥" where the median run did not solve (its cost is a lower bound)."""
+    value = r.get(f"{kind}_ratio", math.nan)
+    bound = bool(r.get("time_ratio_at_least", False)) and math.isfinite(float(value))
+    return ("≥ " if bound else "") + _fmt(value)
 
 
 def _fail_text(r) -> str:
@@ -146,14 +164,15 @@ def _fail_text(r) -> str:
 def overall_table(summary: pd.DataFrame, reference: str = DEFAULT_REFERENCE) -> str:
     rows = []
     for _, r in summary[summary["scenario"] == ALL].iterrows():
-        ratio = "1 (reference)" if r["planner"] == reference else _ratio_text(r)
+        is_ref = r["planner"] == reference
         rows.append([str(r["planner"]), str(r["runs"]), f"{100 * r['success_rate']:.0f}%", _fmt(r["time_median_s"]),
                      f"{_fmt(r['time_q1_s'])}–{_fmt(r['time_q3_s'])}", _fmt(r["quality_median"]),
-                     _fmt(r["raw_quality_median"]), _fmt(r["first_quality_median"]), _fmt(r["checks_median"]),
-                     _fmt(r["peak_rss_mb_median"]), ratio, _fail_text(r)])
+                     _fmt(r["raw_quality_median"]), _fmt(r["first_quality_median"]), _fmt(r["checks_to_solution_median"]),
+                     _fmt(r["peak_rss_mb_median"]), "1 (reference)" if is_ref else _ratio_text(r),
+                     "1 (reference)" if is_ref else _ratio_text(r, "checks"), _fail_text(r)])
     header = ["planner", "runs", "success", "median time s", "IQR time s", "median quality", "raw quality",
-              "first-sol. quality",
-              "median checks", "median RSS MB", f"time ratio to {reference}", "failures"]
+              "first-sol. quality", "median checks to solution", "median RSS MB", f"time ratio to {reference}",
+              f"checks ratio to {reference}", "failures"]
     return _md_table(header, rows)
 
 
@@ -162,10 +181,10 @@ def scenario_table(summary: pd.DataFrame, scenario: str) -> str:
     for _, r in summary[summary["scenario"] == scenario].iterrows():
         rows.append([str(r["planner"]), f"{r['solved']}/{r['runs']}", _fmt(r["time_median_s"]),
                      f"{_fmt(r['time_q1_s'])}–{_fmt(r['time_q3_s'])}", _fmt(r["quality_median"]),
-                     _fmt(r["raw_quality_median"]), _fmt(r["first_quality_median"]), _fmt(r["checks_median"]),
-                     _fmt(r["peak_rss_mb_median"]), _ratio_text(r), _fail_text(r)])
+                     _fmt(r["raw_quality_median"]), _fmt(r["first_quality_median"]), _fmt(r["checks_to_solution_median"]),
+                     _fmt(r["peak_rss_mb_median"]), _ratio_text(r), _ratio_text(r, "checks"), _fail_text(r)])
     header = ["planner", "solved", "median time s", "IQR time s", "median quality", "raw quality", "first-sol. quality",
-              "median checks", "median RSS MB", "time ratio", "failures"]
+              "median checks to solution", "median RSS MB", "time ratio", "checks ratio", "failures"]
     return _md_table(header, rows)
 
 
@@ -202,6 +221,8 @@ def render_markdown(df: pd.DataFrame, summary: pd.DataFrame, env: dict[str, Any]
               "Quality = sweep length / lower bound (1 is optimal), median over solved runs, of the path the planner "
               "returns (OMPL's: simplified); raw quality = OMPL's path before simplification. "
               f"Time ratio = the planner's median time / {reference}'s on the same scenario (> 1: {reference} is faster); "
+              "checks ratio = the same with collision checks to the first solution (all of an unsolved run's checks), "
+              "which depends neither on the machine nor on the checker's speed; "
               "overall, the geometric mean over scenarios; \"≥\" where the planner's median run did not solve "
               "(its time is the budget, so the true ratio is larger). Failures lists the runs that did not solve, by status, and "
               "the successes that came after the budget (within the runner's grace: \"solved late\").", ""]

@@ -17,8 +17,10 @@ The predicate is exactly the one of DESIGN.md and of the shapely backend:
   obstacle entirely or not at all).
 
 Broad phase: a uniform grid over the bounds; each cell lists the edges whose box meets it and
-the polygons whose box meets it (CSR arrays).  A link only looks at the cells its box grown
-by r (or by r + cap for capped clearances) covers.
+the polygons whose box meets it (CSR arrays), and a summed-area table of the cells some polygon
+box meets clears a box in four look-ups.  A chain whose box grown by r meets no such cell
+touches no obstacle; otherwise each link whose grown box meets one looks at the edges of the
+cells it covers (grown by r + cap for capped clearances).
 
 Every state checked adds one to ``I[COUNT]``, which :attr:`World.checks` reads, so counting
 costs nothing on the Python side.
@@ -43,16 +45,15 @@ import numba as nb
 # --- I header (int64)
 N_LINKS, N_PAIRS, N_EDGES, N_POLYS, NX, NY, COUNT = 0, 1, 2, 3, 4, 5, 6
 O_PAIRS, O_CELL_EDGE_START, O_CELL_EDGES, O_CELL_POLY_START, O_CELL_POLYS, O_POLY_EDGE_START, O_WRAPS = 7, 8, 9, 10, 11, 12, 13
-HAS_LIMITS = 14
-I_HEADER = 16
+HAS_LIMITS, O_SAT, O_STAMP, QUERY = 14, 15, 16, 17
+I_HEADER = 18
 # --- F header (float64)
 R, DELTA, XMIN, YMIN, XMAX, YMAX, GX0, GY0, INV_C = 0, 1, 2, 3, 4, 5, 6, 7, 8
-O_LENGTHS, O_LO, O_HI, O_EDGES, O_POLY_BOX = 9, 10, 11, 12, 13
+O_LENGTHS, O_LO, O_HI, O_EDGES, O_POLY_BOX, O_SCRATCH = 9, 10, 11, 12, 13, 14
 F_HEADER = 16
 
 # The limits tolerance of PlanarChain.within_limits and of the shapely backend.
 LIMIT_TOL = 1e-9
-MAX_LINKS = 64
 
 
 def pack(lengths: np.ndarray, radius: float, delta: float, bounds: np.ndarray, polygons: list[np.ndarray],
@@ -72,8 +73,6 @@ def pack(lengths: np.ndarray, radius: float, delta: float, bounds: np.ndarray, p
     max_cells : the broad-phase grid has at most this many cells.
     """
     n = len(lengths)
-    if n > MAX_LINKS:
-        raise ValueError(f"the kernel handles at most {MAX_LINKS} links")
     xmin, ymin, xmax, ymax = (float(v) for v in bounds)
     rings = [np.asarray(p, dtype=float).reshape(-1, 2) for p in polygons]
     edges, poly_edge_start = [], [0]
@@ -98,24 +97,29 @@ def pack(lengths: np.ndarray, radius: float, delta: float, bounds: np.ndarray, p
         lo[1:] = np.asarray(limits, dtype=float)[:, 0] - LIMIT_TOL
         hi[1:] = np.asarray(limits, dtype=float)[:, 1] + LIMIT_TOL
 
-    fparts = [np.asarray(lengths, dtype=float), lo, hi, E.ravel(), poly_box.ravel()]
+    # the last part is scratch space for the key points (xs, ys), so that no call allocates
+    fparts = [np.asarray(lengths, dtype=float), lo, hi, E.ravel(), poly_box.ravel(), np.zeros(2 * (n + 1))]
     F = np.zeros(F_HEADER + sum(len(p) for p in fparts))
     F[[R, DELTA, XMIN, YMIN, XMAX, YMAX, GX0, GY0, INV_C]] = [radius, delta, xmin, ymin, xmax, ymax, xmin, ymin, 1.0 / c]
     off = F_HEADER
-    for slot, part in zip((O_LENGTHS, O_LO, O_HI, O_EDGES, O_POLY_BOX), fparts):
+    for slot, part in zip((O_LENGTHS, O_LO, O_HI, O_EDGES, O_POLY_BOX, O_SCRATCH), fparts):
         F[slot] = off
         F[off : off + len(part)] = part
         off += len(part)
 
     pairs = np.asarray(pairs, dtype=np.int64).reshape(-1, 2)
+    occupied = (np.diff(cell_poly_start) > 0).reshape(ny, nx).astype(np.int64)
+    sat = np.zeros((ny + 1, nx + 1), dtype=np.int64)
+    sat[1:, 1:] = occupied.cumsum(0).cumsum(1)
     iparts = [pairs.ravel(), cell_edge_start, cell_edges, cell_poly_start, cell_polys,
-              np.asarray(poly_edge_start, dtype=np.int64), np.asarray(wraps, dtype=np.int64)]
+              np.asarray(poly_edge_start, dtype=np.int64), np.asarray(wraps, dtype=np.int64), sat.ravel(),
+              np.full(len(E), -1, dtype=np.int64)]  # per edge: the last query that tested it
     I = np.zeros(I_HEADER + sum(len(p) for p in iparts), dtype=np.int64)
     I[[N_LINKS, N_PAIRS, N_EDGES, N_POLYS, NX, NY, COUNT, HAS_LIMITS]] = [n, len(pairs), len(E), len(rings), nx, ny, 0,
                                                                           int(limits is not None and n > 1)]
     off = I_HEADER
     for slot, part in zip((O_PAIRS, O_CELL_EDGE_START, O_CELL_EDGES, O_CELL_POLY_START, O_CELL_POLYS,
-                           O_POLY_EDGE_START, O_WRAPS), iparts):
+                           O_POLY_EDGE_START, O_WRAPS, O_SAT, O_STAMP), iparts):
         I[slot] = off
         I[off : off + len(part)] = part
         off += len(part)
@@ -248,22 +252,45 @@ def _cell_range(a0, a1, g0, inv_c, m):
 
 
 @nb.njit(cache=True)
+def _box_occupied(x0, y0, x1, y1, F, I):
+    """Whether the box meets a grid cell that some obstacle's box meets (summed-area table)."""
+    nx, ny = I[NX], I[NY]
+    i0, i1 = _cell_range(x0, x1, F[GX0], F[INV_C], nx)
+    j0, j1 = _cell_range(y0, y1, F[GY0], F[INV_C], ny)
+    o, w = I[O_SAT], nx + 1
+    return I[o + (j1 + 1) * w + i1 + 1] - I[o + j0 * w + i1 + 1] - I[o + (j1 + 1) * w + i0] + I[o + j0 * w + i0] > 0
+
+
+@nb.njit(cache=True)
 def _link_edges_min_d2(ax, ay, bx, by, grow, F, I, stop_d2):
     """Least squared distance from segment ab to the edges listed in the cells its box grown by
-    ``grow`` covers (inf when none is listed); returns early once below ``stop_d2``."""
+    ``grow`` covers (inf when none is listed); returns early once below ``stop_d2``.
+
+    An edge listed in several of those cells is tested once (a stamp per edge), and only when
+    its box meets the grown box."""
     best = np.inf
     if I[N_EDGES] == 0:
         return best
     nx, ny = I[NX], I[NY]
-    i0, i1 = _cell_range(min(ax, bx) - grow, max(ax, bx) + grow, F[GX0], F[INV_C], nx)
-    j0, j1 = _cell_range(min(ay, by) - grow, max(ay, by) + grow, F[GY0], F[INV_C], ny)
-    cs, ce, oe = I[O_CELL_EDGE_START], I[O_CELL_EDGES], int(F[O_EDGES])
+    x0, x1, y0, y1 = min(ax, bx) - grow, max(ax, bx) + grow, min(ay, by) - grow, max(ay, by) + grow
+    i0, i1 = _cell_range(x0, x1, F[GX0], F[INV_C], nx)
+    j0, j1 = _cell_range(y0, y1, F[GY0], F[INV_C], ny)
+    cs, ce, oe, st = I[O_CELL_EDGE_START], I[O_CELL_EDGES], int(F[O_EDGES]), I[O_STAMP]
+    I[QUERY] += 1
+    query = I[QUERY]
     for j in range(j0, j1 + 1):
         for i in range(i0, i1 + 1):
             cell = j * nx + i
             for k in range(I[cs + cell], I[cs + cell + 1]):
-                e = oe + 4 * I[ce + k]
-                d2 = segment_distance2(ax, ay, bx, by, F[e], F[e + 1], F[e + 2], F[e + 3])
+                edge = I[ce + k]
+                if I[st + edge] == query:
+                    continue
+                I[st + edge] = query
+                e = oe + 4 * edge
+                ex0, ey0, ex1, ey1 = F[e], F[e + 1], F[e + 2], F[e + 3]
+                if min(ex0, ex1) > x1 or max(ex0, ex1) < x0 or min(ey0, ey1) > y1 or max(ey0, ey1) < y0:
+                    continue
+                d2 = segment_distance2(ax, ay, bx, by, ex0, ey0, ex1, ey1)
                 if d2 < best:
                     best = d2
                     if best <= stop_d2:
@@ -300,10 +327,17 @@ def _inside_any_polygon(px, py, F, I):
 
 @nb.njit(cache=True)
 def _obstacles_ok(xs, ys, n, F, I):
+    if I[N_POLYS] == 0:
+        return True
     r = F[R]
     r2 = r * r
+    if not _box_occupied(xs.min() - r, ys.min() - r, xs.max() + r, ys.max() + r, F, I):
+        return True
     for k in range(n):
-        if _link_edges_min_d2(xs[k], ys[k], xs[k + 1], ys[k + 1], r, F, I, r2) <= r2:
+        ax, ay, bx, by = xs[k], ys[k], xs[k + 1], ys[k + 1]
+        if not _box_occupied(min(ax, bx) - r, min(ay, by) - r, max(ax, bx) + r, max(ay, by) + r, F, I):
+            continue
+        if _link_edges_min_d2(ax, ay, bx, by, r, F, I, r2) <= r2:
             return False
     return not _inside_any_polygon(xs[0], ys[0], F, I)
 
@@ -325,22 +359,27 @@ def _valid(q, F, I, xs, ys):
 # ---------------------------------------------------------------------------- public kernels
 
 
+@nb.njit(cache=True, inline="always")
+def _scratch(F, I):
+    """Views of F's scratch slots for the key points (the GIL serializes every caller)."""
+    o, m = int(F[O_SCRATCH]), I[N_LINKS] + 1
+    return F[o : o + m], F[o + m : o + 2 * m]
+
+
 @nb.njit(cache=True)
 def valid_one(q, F, I):
     """Validity of one configuration ``q`` (2+n); counts one check."""
     I[COUNT] += 1
     if q.shape[0] != 2 + I[N_LINKS]:
         return False
-    xs = np.empty(MAX_LINKS + 1)
-    ys = np.empty(MAX_LINKS + 1)
+    xs, ys = _scratch(F, I)
     return _valid(q, F, I, xs, ys)
 
 
 @nb.njit(cache=True)
 def valid_batch(Q, F, I, out):
     """Validity of every row of ``Q`` (N, 2+n) into ``out`` (N,) bool; counts N checks."""
-    xs = np.empty(MAX_LINKS + 1)
-    ys = np.empty(MAX_LINKS + 1)
+    xs, ys = _scratch(F, I)
     I[COUNT] += Q.shape[0]
     for s in range(Q.shape[0]):
         out[s] = _valid(Q[s], F, I, xs, ys)
@@ -380,8 +419,7 @@ def check_motion(qa, qb, F, I):
         return False
     d = np.empty(dof)
     q = np.empty(dof)
-    xs = np.empty(MAX_LINKS + 1)
-    ys = np.empty(MAX_LINKS + 1)
+    xs, ys = _scratch(F, I)
     m = motion_steps(qa, qb, F, I, d)
     I[COUNT] += 1
     if m < 0:
@@ -443,8 +481,7 @@ def _clearances(q, F, I, xs, ys, cap, out):
 @nb.njit(cache=True)
 def clearance_batch(Q, F, I, cap, out):
     """:func:`_clearances` of every row of ``Q`` into ``out`` (N, 2); counts N checks."""
-    xs = np.empty(MAX_LINKS + 1)
-    ys = np.empty(MAX_LINKS + 1)
+    xs, ys = _scratch(F, I)
     I[COUNT] += Q.shape[0]
     for s in range(Q.shape[0]):
         _clearances(Q[s], F, I, xs, ys, cap, out[s])

@@ -13,7 +13,7 @@ from bench.cli import main
 from bench.compare import Thresholds, compare_dirs
 from bench.metrics import failure_row, flatten_stats, measure
 from bench.ompl_log import experiment_log
-from bench.report import load_frame, summarize
+from bench.report import load_frame, summarize, with_effort
 from bench.runner import RunLog, load_runs
 from scenarios import PlanResult, from_json
 from tests import planner_doubles as doubles
@@ -89,14 +89,34 @@ def _runs(ws_solved, ws_time, ws_quality):
 def test_summary_counts_unsolved_at_budget_and_ratio():
     import pandas as pd
 
-    df = pd.DataFrame(_runs(3, 0.1, 1.2))
-    df["time_eff"] = np.where(df["solved"], df["time_s"], df["budget_s"])
+    df = with_effort(pd.DataFrame(_runs(3, 0.1, 1.2)))
     s = summarize(df).set_index(["scenario", "planner"])
     assert s.loc[("a", "wsplan"), "success_rate"] == pytest.approx(0.6)
     assert s.loc[("a", "wsplan"), "time_median_s"] == pytest.approx(0.1)  # 3 of 5 at 0.1, 2 at budget 1.0
     assert s.loc[("a", "wsplan"), "time_q3_s"] == pytest.approx(1.0)
     assert s.loc[("a", "rrt"), "time_ratio"] == pytest.approx(5.0)
     assert s.loc[("ALL", "rrt"), "time_ratio"] == pytest.approx(5.0)
+
+
+def test_checks_ratio_counts_checks_to_the_first_solution():
+    """An optimizing planner that keeps checking after its first solution is compared on the
+    checks it made until then; an unsolved run counts all of its checks."""
+    import pandas as pd
+
+    rows = []
+    for seed in range(1, 6):
+        ws = _row("a", "wsplan", seed, True, 0.1, 1.1)
+        ws["collision_checks"] = 100
+        star = _row("a", "rrtstar", seed, True, 0.5, 1.2)
+        star["collision_checks"], star["stat_first_solution_checks"] = 90_000, 400
+        rrt = _row("a", "rrt", seed, seed <= 2, 0.5, 2.0)
+        rrt["collision_checks"] = 2_000
+        rows += [ws, star, rrt]
+    s = summarize(with_effort(pd.DataFrame(rows))).set_index(["scenario", "planner"])
+    assert s.loc[("a", "rrtstar"), "checks_ratio"] == pytest.approx(4.0)
+    assert s.loc[("a", "rrt"), "checks_ratio"] == pytest.approx(20.0)
+    assert s.loc[("ALL", "rrtstar"), "checks_ratio"] == pytest.approx(4.0)
+    assert s.loc[("a", "wsplan"), "checks_ratio"] == pytest.approx(1.0)
 
 
 def test_report_shows_successes_past_the_budget(tmp_path):
