@@ -41,7 +41,8 @@ from .runner import ROOT, RUNS_FILE, THREAD_ENV, available_cores, load_runs
 ALL = "ALL"
 FAIL_COLUMNS = ("invalid_path", "timeout", "crash", "error")
 DEFAULT_REFERENCE = "wsplan"
-PACKAGES = ("wsplan", "ompl", "numpy", "scipy", "shapely", "python-fcl", "trimesh", "pandas", "matplotlib", "tqdm")
+PACKAGES = ("wsplan", "ompl", "numpy", "numba", "scipy", "shapely", "python-fcl", "trimesh", "pandas", "matplotlib",
+            "tqdm")
 
 
 def load_frame(out_dir: str | os.PathLike) -> pd.DataFrame:
@@ -336,6 +337,11 @@ def write_environment(out_dir: str | os.PathLike, invocation: dict[str, Any]) ->
     out = Path(out_dir)
     env = read_environment(out)
     env.update(environment_info())
+    from scenarios import kernel  # compiles (or loads) the kernel once here, before any worker needs it
+
+    env["collision_kernel"] = {"backend": "numba", "numba": metadata.version("numba"),
+                               "import_and_compile_s": round(kernel.compile_seconds(), 3),
+                               "note": "one-off cost per process, paid at import, outside every timed plan() call"}
     invocation = {"started_at": time.strftime("%Y-%m-%dT%H:%M:%S%z"), "command_line": list(sys.argv), **invocation}
     env["invocations"] = list(env.get("invocations", [])) + [invocation]
     atomic_write_text(out / "environment.json", json.dumps(env, indent=1, default=str) + "\n")
