@@ -68,6 +68,9 @@ class OmplOptions:
     collision_backend: the collision world the planner checks with: kernel (compiled, the
         default) | shapely | fcl; for measuring what the checker costs.  The judge always
         uses the default.
+    motion_check: how motions are checked: certified (by conservative advancement, the
+        kernel's default and what the judge requires) | sampled (every state at the δ rule);
+        None: the backend's default.
     test_coarse_steps: TEST ONLY -- check each motion at this many sub-steps instead of the δ
         rule, to prove the judge catches a loose checker.
     """
@@ -81,6 +84,7 @@ class OmplOptions:
     weights: tuple[float, ...] | None = None
     log_level: str = "none"
     collision_backend: str = "kernel"
+    motion_check: str | None = None
     test_coarse_steps: int | None = None
 
     @classmethod
@@ -94,6 +98,9 @@ class OmplOptions:
             raise OptionError(f"log_level must be one of {', '.join(_LOG_LEVELS)}")
         if opts.collision_backend not in World.BACKENDS:
             raise OptionError(f"collision_backend must be one of {', '.join(World.BACKENDS)}")
+        if opts.motion_check not in (None, *World.MOTION_RULES) or (
+                opts.motion_check == "certified" and opts.collision_backend != "kernel"):
+            raise OptionError("motion_check must be 'sampled', or 'certified' with collision_backend=kernel")
         return opts
 
 
@@ -251,7 +258,7 @@ def _plan_with(name: str, scenario: Scenario, budget_s: float, seed: int, keep: 
                              "optimizing": spec.optimizing, "options": {k: v for k, v in asdict(opts).items() if v is not None}}
     wall0, cpu0 = time.perf_counter(), time.process_time()
     try:
-        problem = OmplProblem(scenario, World(scenario, backend=opts.collision_backend),
+        problem = OmplProblem(scenario, World(scenario, backend=opts.collision_backend, motions=opts.motion_check),
                               coarse_steps=opts.test_coarse_steps, weights=opts.weights)
         obj = _objective(spec, problem)
         problem.pdef.setOptimizationObjective(obj)

@@ -17,8 +17,10 @@ the optimizing planners minimize a proxy of ``sweep_length / (n+1)``, the paper'
 
 Collision checking.  Every state is checked by :class:`scenarios.World` (which counts checks).
 Every motion is checked by :class:`WorldMotionValidator`, a Python ``MotionValidator`` that
-checks the judge's own interpolation -- the same δ = width/4 rule -- so OMPL and the judge agree
-on every edge.  With the world's compiled kernel (the default) a callback does two things: one
+checks the judge's own interpolation with the world's motion rule: certified free of collision
+everywhere (the default, what the judge requires) or valid at the δ = width/4 samples -- so
+OMPL, its path simplifier (which checks through the validator) and the judge agree on every
+edge.  With the world's compiled kernel (the default) a callback does two things: one
 ``StateSpace.serialize`` call copies the compound state, as doubles in subspace order
 ``[x, y, a1..an]`` (a fixed base: ``[a1..an]``), into a preallocated numpy buffer, and one
 kernel call checks it (a motion: interpolates and checks inside the kernel, stopping at the
@@ -143,18 +145,20 @@ class WorldMotionValidator(ob.MotionValidator):
             from scenarios import kernel
 
             space = si.getStateSpace()
+            certified = world.motions == "certified"
+            motion, extra = (kernel.certify_motion, (world.floor, np.empty(3))) if certified else (kernel.check_motion, ())
             self._kernel = (space.serialize, StateBuffer(space, layout), StateBuffer(space, layout),
-                            kernel.check_motion, *world.kernel_arrays())
+                            motion, *world.kernel_arrays(), extra)
 
     def checkMotion(self, s1, s2, *_last_valid) -> bool:  # noqa: N802 (OMPL's name)
         c = self.counters
         c.motions += 1
         try:
             if self._kernel is not None and self.coarse_steps is None:
-                serialize, a, b, motion, F, I = self._kernel
+                serialize, a, b, motion, F, I, extra = self._kernel
                 serialize(a.capsule, s1)
                 serialize(b.capsule, s2)
-                ok = motion(a.q, b.q, F, I)
+                ok = motion(a.q, b.q, F, I, *extra)
                 if not ok:
                     c.invalid_motions += 1
                 return ok

@@ -1,9 +1,16 @@
 """The path judge and the path metrics of DESIGN.md, applied to every planner alike.
 
 A path is a sequence of configuration waypoints; the motion between consecutive waypoints is
-linear in q (wrapping angles the short way round) and is checked at states so close that no
-key point moves more than delta = width / 4 (:meth:`PlanarChain.densify`).  Nothing a planner
-says about its own path is trusted: ``validate_path`` decides.
+linear in q (wrapping angles the short way round).  The judge checks it twice:
+
+* at its samples: states so close that no key point moves more than delta = width / 4
+  (:meth:`PlanarChain.densify`), the rule of DESIGN.md;
+* everywhere in between: every motion must be *certified* free of collision by conservative
+  advancement (:meth:`World.certify_motion`), since two valid samples do not make the robot
+  valid between them.
+
+A path is valid only when both hold.  Nothing a planner says about its own path is trusted:
+``validate_path`` decides.
 """
 
 from __future__ import annotations
@@ -27,14 +34,26 @@ PATH_FORMAT = "wsplan-path/1"
 
 @dataclass
 class Verdict:
+    """The judge's verdict on a path.
+
+    ``valid`` is the verdict: every sample state valid *and* every motion certified.
+    ``sample_valid`` says whether the samples alone pass (the rule before certification), so a
+    report can count the paths that are valid at the samples but collide or touch between them;
+    ``certified`` whether every motion is certified (False when the samples already fail).
+    ``first_bad_index`` is the waypoint that starts the first invalid or uncertified motion (or
+    the bad waypoint).
+    """
+
     valid: bool
     reason: str
-    first_bad_index: int | None  # waypoint index that starts the first invalid motion (or bad waypoint)
+    first_bad_index: int | None
     dense_states: int
+    sample_valid: bool = False
+    certified: bool = False
 
     def to_json(self) -> dict[str, Any]:
         return {"valid": self.valid, "reason": self.reason, "first_bad_index": self.first_bad_index,
-                "dense_states": self.dense_states}
+                "dense_states": self.dense_states, "sample_valid": self.sample_valid, "certified": self.certified}
 
 
 def same_state(world: World, qa: np.ndarray, qb: np.ndarray, tol: float = ENDPOINT_TOL) -> bool:
@@ -43,7 +62,8 @@ def same_state(world: World, qa: np.ndarray, qb: np.ndarray, tol: float = ENDPOI
 
 
 def validate_path(scenario: Scenario, waypoints, world: World | None = None) -> Verdict:
-    """Judge a path: shape, endpoints (start first, goal last), fixed base, every dense state valid."""
+    """Judge a path: shape, endpoints (start first, goal last), fixed base, every dense state
+    valid, every motion certified."""
     world = world or World(scenario)
     try:
         W = np.asarray(waypoints, dtype=float)
@@ -72,7 +92,12 @@ def validate_path(scenario: Scenario, waypoints, world: World | None = None) -> 
         seg = min(seg, max(len(W) - 2, 0))
         reason = world.invalid_reason(dense[first]) or "invalid state"
         return Verdict(False, f"state {first} of {len(dense)} (motion {seg} -> {seg + 1}): {reason}", seg, len(dense))
-    return Verdict(True, "ok", None, len(dense))
+    for k in range(len(W) - 1):
+        cert = world.certify_motion(W[k], W[k + 1])
+        if not cert.certified:
+            return Verdict(False, f"motion {k} -> {k + 1} is not certified: {cert.reason}", k, len(dense),
+                           sample_valid=True)
+    return Verdict(True, "ok", None, len(dense), sample_valid=True, certified=True)
 
 
 # ----------------------------------------------------------------------------- metrics

@@ -487,6 +487,151 @@ def clearance_batch(Q, F, I, cap, out):
         _clearances(Q[s], F, I, xs, ys, cap, out[s])
 
 
+# ---------------------------------------------------------------------------- certified motions
+# out[0] of certify_motion: why a motion is not certified
+CERTIFIED, COLLIDES, TOUCHES, LIMITS, NOT_FINITE = 0, 1, 2, 3, 4
+# out[1]: which test failed: link k (0..n-1) against obstacles and walls, or n + p for pair p
+CERT_STACK = 96  # bisection depth: 2^-96 of a motion is far below any floor
+
+
+@nb.njit(cache=True)
+def _state_clearances(q, F, I, xs, ys, cap, row):
+    """row[k], k < n: link k's clearance to the walls and obstacles (axis distance - r, capped at
+    ``cap``, -r when its axis meets an obstacle); row[n + p]: pair p's distance - 2r."""
+    n = I[N_LINKS]
+    r = F[R]
+    _keypoints(q, F, I, xs, ys)
+    inside = I[N_POLYS] > 0 and _inside_any_polygon(xs[0], ys[0], F, I)
+    for k in range(n):
+        ax, ay, bx, by = xs[k], ys[k], xs[k + 1], ys[k + 1]
+        c = min(cap, ax - F[XMIN] - r, F[XMAX] - ax - r, ay - F[YMIN] - r, F[YMAX] - ay - r,
+                bx - F[XMIN] - r, F[XMAX] - bx - r, by - F[YMIN] - r, F[YMAX] - by - r)
+        if inside:
+            c = -r
+        elif I[N_EDGES] > 0 and _box_occupied(min(ax, bx) - r - cap, min(ay, by) - r - cap,
+                                              max(ax, bx) + r + cap, max(ay, by) + r + cap, F, I):
+            d2 = _link_edges_min_d2(ax, ay, bx, by, r + cap, F, I, -1.0)
+            c = min(c, math.sqrt(d2) - r)
+        row[k] = c
+    op = I[O_PAIRS]
+    for p in range(I[N_PAIRS]):
+        i, j = I[op + 2 * p], I[op + 2 * p + 1]
+        row[n + p] = math.sqrt(segment_distance2(xs[i], ys[i], xs[i + 1], ys[i + 1],
+                                                 xs[j], ys[j], xs[j + 1], ys[j + 1])) - 2.0 * r
+
+
+@nb.njit(cache=True)
+def _first_blocked(row, m):
+    for k in range(m):
+        if not row[k] > 0.0:  # NaN too
+            return k
+    return -1
+
+
+@nb.njit(cache=True)
+def certify_motion(qa, qb, F, I, floor, out):
+    """Certify the linear motion qa -> qb (the judge's interpolation) free of collision, by
+    conservative advancement; True when certified.
+
+    Over a piece [t0, t1] of the motion (length h) every point of link k moves at most
+    ``V[k+1] h``, with ``V[i] = |d base| + sum_{j<i} l_j |d heading_j|`` the speed bound of key
+    point i (it moves on arcs of those radii), and the distance between links i < j changes
+    at most ``W_ij h``, ``W_ij = sum_{m=i..j} l_m |d heading_m|`` (only the headings from i to j
+    move one relative to the other).  So the piece is free of obstacles and walls for link k
+    when ``c_k(t0) + c_k(t1) > V[k+1] h`` (clearances with r subtracted), and free of
+    self-contact for the pair when ``s_ij(t0) + s_ij(t1) > W_ij h`` (distance - 2r).  A piece
+    whose test fails is bisected; one whose travel bound ``V[n] h`` falls below ``floor``
+    is not certified: the motion touches or crosses there.  Joint limits hold throughout when
+    they hold at both ends (a linear motion is monotone in every angle).  The pieces are taken
+    in order, so the failure reported is the first along the motion.
+
+    ``out`` (3,) receives the outcome (:data:`CERTIFIED`, :data:`COLLIDES` -- a state of the
+    motion is invalid, :data:`TOUCHES` -- the floor was reached, :data:`LIMITS`,
+    :data:`NOT_FINITE`), the test that failed (link k, or n + pair index; -1 for none) and
+    the motion parameter t where it failed.  Each state evaluated counts one check.
+    """
+    n, P = I[N_LINKS], I[N_PAIRS]
+    dof = 2 + n
+    m = n + P
+    out[0], out[1], out[2] = CERTIFIED, -1.0, 0.0
+    d = np.empty(dof)
+    if qa.shape[0] != dof or qb.shape[0] != dof or motion_steps(qa, qb, F, I, d) < 0 or not (
+            math.isfinite(qa[0]) and math.isfinite(qa[1])):
+        out[0] = NOT_FINITE
+        return False
+    for end, t in ((qa, 0.0), (qb, 1.0)):
+        if not _limits_ok(end, F, I):
+            out[0], out[2] = LIMITS, t
+            return False
+    # speed bounds of the key points and of the pairs' relative motion
+    ol = int(F[O_LENGTHS])
+    V = np.empty(n + 1)
+    arm = np.empty(n)
+    V[0] = math.hypot(d[0], d[1])
+    heading = 0.0
+    for k in range(n):
+        heading += d[2 + k]
+        arm[k] = F[ol + k] * abs(heading)
+        V[k + 1] = V[k] + arm[k]
+    rate = np.empty(m)
+    for k in range(n):
+        rate[k] = V[k + 1]
+    op = I[O_PAIRS]
+    for p in range(P):
+        i, j = I[op + 2 * p], I[op + 2 * p + 1]
+        w = 0.0
+        for k in range(i, j + 1):
+            w += arm[k]
+        rate[n + p] = w
+    # a clearance above the whole motion's travel is as good as any larger one
+    cap = V[n] + 1e-9
+    xs, ys = _scratch(F, I)
+    q = np.empty(dof)
+    left = np.empty(m)
+    stack_t = np.empty(CERT_STACK)
+    stack = np.empty((CERT_STACK, m))
+    I[COUNT] += 2
+    _state_clearances(qa, F, I, xs, ys, cap, left)
+    _state_clearances(qb, F, I, xs, ys, cap, stack[0])
+    for row, t in ((left, 0.0), (stack[0], 1.0)):
+        k = _first_blocked(row, m)
+        if k >= 0:
+            out[0], out[1], out[2] = COLLIDES, k, t
+            return False
+    t_left, top = 0.0, 0
+    stack_t[0] = 1.0
+    while top >= 0:
+        t_right = stack_t[top]
+        h = t_right - t_left
+        right = stack[top]
+        failed = -1
+        for k in range(m):
+            if left[k] + right[k] <= rate[k] * h:
+                failed = k
+                break
+        if failed < 0:  # certified up to t_right: advance
+            for k in range(m):
+                left[k] = right[k]
+            t_left = t_right
+            top -= 1
+            continue
+        if V[n] * h <= floor or top + 1 >= CERT_STACK:
+            out[0], out[1], out[2] = TOUCHES, failed, 0.5 * (t_left + t_right)
+            return False
+        t_mid = 0.5 * (t_left + t_right)
+        for k in range(dof):
+            q[k] = qa[k] + t_mid * d[k]
+        top += 1
+        stack_t[top] = t_mid
+        I[COUNT] += 1
+        _state_clearances(q, F, I, xs, ys, cap, stack[top])
+        k = _first_blocked(stack[top], m)
+        if k >= 0:
+            out[0], out[1], out[2] = COLLIDES, k, t_mid
+            return False
+    return True
+
+
 def warm_up() -> float:
     """Compile (or load from the cache) every kernel on a tiny world; returns the seconds taken."""
     t0 = time.perf_counter()
@@ -497,6 +642,7 @@ def warm_up() -> float:
     valid_batch(q[None], F, I, np.empty(1, dtype=np.bool_))
     check_motion(q, q + 0.1, F, I)
     clearance_batch(q[None], F, I, np.inf, np.empty((1, 2)))
+    certify_motion(q, q + 0.1, F, I, 1e-9, np.empty(3))
     return time.perf_counter() - t0
 
 

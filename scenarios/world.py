@@ -197,14 +197,51 @@ class Contact:
     direction: np.ndarray
 
 
+@dataclass(frozen=True)
+class MotionCertificate:
+    """The outcome of :meth:`World.certify_motion`.
+
+    ``outcome`` is one of the kernel's codes (0 certified, 1 a state of the motion collides,
+    2 the bisection floor was reached: the motion touches or crosses between samples, 3 a joint
+    limit at an end, 4 not finite), ``part`` what failed (``"link 3"`` against the obstacles
+    and bounds, ``"links 1 and 3"`` for self-contact; empty for none), ``t`` where along the
+    motion (0 at its start, 1 at its end).
+    """
+
+    certified: bool
+    outcome: int
+    part: str
+    t: float
+
+    @property
+    def reason(self) -> str:
+        what = f" ({self.part})" if self.part else ""
+        return {0: "certified", 1: f"collides at t={self.t:.6g}{what}",
+                2: f"touches or crosses near t={self.t:.6g}{what}, between the judge's samples "
+                   "(the clearance bisection reached its floor)",
+                3: f"a joint limit is exceeded at t={self.t:g}", 4: "not finite"}.get(self.outcome, "unknown")
+
+
 class World:
-    """Collision world of one scenario; see the module docstring for the validity rule."""
+    """Collision world of one scenario; see the module docstring for the validity rule.
+
+    ``backend`` picks the checker (``"kernel"``, ``"shapely"``, ``"fcl"``), ``motions`` the rule of
+    :meth:`check_motion` (``"certified"``, the kernel's default, or ``"sampled"``).
+    """
 
     BACKENDS = ("kernel", "shapely", "fcl")
 
-    def __init__(self, scenario: Scenario, backend: str = "kernel"):
+    MOTION_RULES = ("certified", "sampled")
+
+    def __init__(self, scenario: Scenario, backend: str = "kernel", motions: str | None = None):
         if backend not in self.BACKENDS:
             raise ValueError(f"unknown collision backend {backend!r}; expected one of {', '.join(self.BACKENDS)}")
+        # certificates need the kernel's clearances; the other backends stay independent checkers
+        motions = motions or ("certified" if backend == "kernel" else "sampled")
+        if motions not in self.MOTION_RULES or (motions == "certified" and backend != "kernel"):
+            raise ValueError(f"motions={motions!r}: expected 'sampled', or 'certified' with the kernel backend")
+        self.motions = motions
+        self._cert_out = np.empty(3)
         self.scenario = scenario
         self.backend = backend
         self.chain = PlanarChain(scenario.robot)
@@ -246,25 +283,34 @@ class World:
             self._edges.append((A, B, np.c_[u[:, 1], -u[:, 0]] / np.hypot(u[:, 0], u[:, 1])[:, None]))
         self._convex = [abs(p.convex_hull.area - p.area) <= 1e-12 * max(1.0, p.area) for p in self.polygons]
         self._dof = 2 + n
+        # the kernel's packed world: the checker of the kernel backend; for the others only
+        # the motion certificate uses it (built on first use)
         self._F = self._I = None
+        self._packed: tuple[np.ndarray, np.ndarray] | None = None
+        self.floor = 1e-9 * float(max(self.bounds[2] - self.bounds[0], self.bounds[3] - self.bounds[1]))
         if backend == "kernel":
+            self._F, self._I = self._pack()
+
+    def _pack(self) -> tuple[np.ndarray, np.ndarray]:
+        if self._packed is None:
             from . import kernel  # imported here: numba costs ~0.5 s, which shapely-only users skip
 
             self._kernel = kernel
-            self._F, self._I = kernel.pack(self.chain.lengths, self.r, self.delta, self.bounds,
-                                           [np.asarray(p.exterior.coords)[:-1] for p in self.polygons],
-                                           np.c_[self._self_pairs], self.chain.wraps, self.chain.limits)
+            self._packed = kernel.pack(self.chain.lengths, self.r, self.delta, self.bounds,
+                                       [np.asarray(p.exterior.coords)[:-1] for p in self.polygons],
+                                       np.c_[self._self_pairs], self.chain.wraps, self.chain.limits)
+        return self._packed
 
     @property
     def checks(self) -> int:
         """States checked so far (the kernel counts its own in ``I[COUNT]``)."""
-        return self._checks + (int(self._I[self._kernel.COUNT]) if self._I is not None else 0)
+        return self._checks + (int(self._packed[1][self._kernel.COUNT]) if self._packed is not None else 0)
 
     @checks.setter
     def checks(self, value: int) -> None:
         self._checks = int(value)
-        if self._I is not None:
-            self._I[self._kernel.COUNT] = 0
+        if self._packed is not None:
+            self._packed[1][self._kernel.COUNT] = 0
 
     def kernel_arrays(self) -> tuple[np.ndarray, np.ndarray]:
         """The kernel's packed world ``(F, I)``, for callers that call :mod:`scenarios.kernel` directly
@@ -272,6 +318,36 @@ class World:
         if self._F is None:
             raise ValueError(f"backend {self.backend!r} has no kernel")
         return self._F, self._I
+
+    # ------------------------------------------------------------------ certified motions
+    def certify_motion(self, qa: np.ndarray, qb: np.ndarray) -> "MotionCertificate":
+        """Whether the linear motion qa -> qb is free of collision everywhere, not only at the
+        judge's samples (conservative advancement, :func:`scenarios.kernel.certify_motion`;
+        exact with every backend, computed by the kernel).  Counts the states it evaluates.
+
+        Examples
+        --------
+        >>> from scenarios import World, load
+        >>> from scenarios.suites import suite_paths
+        >>> world = World(load(suite_paths("smoke")[0]))
+        >>> q = world.scenario.start
+        >>> world.certify_motion(q, q).certified
+        True
+        """
+        F, I = self._pack()
+        qa = np.ascontiguousarray(qa, dtype=float).ravel()
+        qb = np.ascontiguousarray(qb, dtype=float).ravel()
+        out = np.empty(3)
+        ok = bool(self._kernel.certify_motion(qa, qb, F, I, self.floor, out))
+        test, n = int(out[1]), self.chain.n
+        if test < 0:
+            part = ""
+        elif test < n:
+            part = f"link {test + 1} against the obstacles and bounds"
+        else:
+            ii, jj = self._self_pairs
+            part = f"self-contact of links {ii[test - n] + 1} and {jj[test - n] + 1}"
+        return MotionCertificate(ok, int(out[0]), part, float(out[2]))
 
     # ------------------------------------------------------------------ validity, batched
     def _collisions(self, Q: np.ndarray, early_exit: bool = False) -> dict[str, np.ndarray]:
@@ -420,20 +496,23 @@ class World:
 
     # ------------------------------------------------------------------ motions
     def check_motion(self, qa: np.ndarray, qb: np.ndarray) -> bool:
-        """True when every state of the linear motion qa -> qb, sampled at resolution delta, is valid.
+        """Whether the linear motion qa -> qb is valid, by the world's :attr:`motions` rule.
 
-        The states are those of :meth:`PlanarChain.interpolate` (both ends included, same step
-        count).  The shapely backend checks the end points first with the single-state path, then
-        the interior (one by one for short motions, in numpy batches for long ones) and stops at
-        the first invalid state or batch; only the states checked are counted.  The kernel
-        backend interpolates and checks inside the kernel (end, start, then the interior coarse
-        to fine).
+        ``"certified"`` (the kernel backend's default): free of collision everywhere, by the
+        certificate of :meth:`certify_motion` -- what the judge requires.  ``"sampled"``: every
+        state of :meth:`PlanarChain.interpolate` valid (resolution delta, both ends included).
+        The shapely backend checks the end points first with the single-state path, then the
+        interior (one by one for short motions, in numpy batches for long ones) and stops at the
+        first invalid state or batch; the kernel interpolates and checks inside the kernel (end,
+        start, then the interior coarse to fine).  Only the states checked are counted.
         """
         if self._F is not None:
             qa = np.ascontiguousarray(qa, dtype=float).ravel()
             qb = np.ascontiguousarray(qb, dtype=float).ravel()
             if qa.shape[0] != self._dof or qb.shape[0] != self._dof:
                 raise ValueError(f"expected configurations of length {self._dof}")
+            if self.motions == "certified":
+                return self._kernel.certify_motion(qa, qb, self._F, self._I, self.floor, self._cert_out)
             return self._kernel.check_motion(qa, qb, self._F, self._I)
         if self.backend != "shapely":
             if not (np.all(np.isfinite(qa)) and np.all(np.isfinite(qb))):

@@ -57,7 +57,7 @@ def test_motion_check_visits_exactly_the_judges_states(name):
     """Steps equal PlanarChain.steps_for, no key point moves more than δ between two consecutive
     states, and a valid motion counts each of its m + 1 states once."""
     sc = WORLDS[name]
-    world = World(sc)
+    world = World(sc, motions="sampled")
     F, I = world.kernel_arrays()
     chain = world.chain
     rng = np.random.default_rng(7)
@@ -83,15 +83,20 @@ def test_motion_check_visits_exactly_the_judges_states(name):
     assert valid_motions >= 20
 
 
+@pytest.mark.parametrize("motions", ["certified", "sampled"])
 @pytest.mark.parametrize("name", list(WORLDS))
-def test_ompl_callbacks_go_to_the_kernel_and_agree_with_the_world(name):
+def test_ompl_callbacks_go_to_the_kernel_and_agree_with_the_world(name, motions):
+    """OMPL's callbacks (state serialized into a buffer, kernel called directly) give what the
+    world gives: the shapely backend for states and sampled motions, the certificate for
+    certified motions."""
     from baselines.ompl_problem import OmplProblem
 
     sc = WORLDS[name]
-    problem = OmplProblem(sc)
+    problem = OmplProblem(sc, World(sc, motions=motions))
     world = problem.world
     assert world.backend == "kernel" and problem.motion_validator._kernel is not None
     reference = World(sc, backend="shapely")
+    certifier = World(sc)
     checker = problem.si.getStateValidityChecker()
     rng = np.random.default_rng(3)
     qa, qb = _motions(sc, 200, rng, scale=0.3)
@@ -105,7 +110,9 @@ def test_ompl_callbacks_go_to_the_kernel_and_agree_with_the_world(name):
         before = world.checks
         assert checker.isValid(sa) == reference.is_valid(a_ompl)
         assert world.checks == before + 1
-        assert problem.si.checkMotion(sa, sb) == reference.check_motion(a_ompl, b_ompl)
+        expected = certifier.certify_motion(a_ompl, b_ompl).certified if motions == "certified" \
+            else reference.check_motion(a_ompl, b_ompl)
+        assert problem.si.checkMotion(sa, sb) == expected
         agree_states += 1
         agree_motions += 1
     assert problem.counters.errors == 0 and agree_states == agree_motions == 200

@@ -158,7 +158,7 @@ def test_check_motion_matches_reference_on_its_states(name):
     """check_motion == all reference-valid over the very states PlanarChain.interpolate gives."""
     sc, Q, margin = _case(name)
     rng = np.random.default_rng(5)
-    world, sworld, fworld = World(sc), World(sc, backend="shapely"), World(sc, backend="fcl")
+    world, sworld, fworld = World(sc, motions="sampled"), World(sc, backend="shapely"), World(sc, backend="fcl")
     valid = Q[margin > 1e-3]
     n_checked = 0
     for _ in range(60):
@@ -323,7 +323,7 @@ def test_segment_distances_against_shapely():
 def test_checks_counter_counts_every_state():
     sc = door(4)
     for backend in World.BACKENDS:
-        w = World(sc, backend=backend)
+        w = World(sc, backend=backend, motions="sampled")
         assert w.checks == 0
         w.is_valid(sc.start)
         assert w.checks == 1
@@ -338,8 +338,8 @@ def test_checks_counter_counts_every_state():
         w.penetration(sc.start)
         assert w.checks == 8 + n + 1 + 3 + 1
     # an invalid motion stops early on the fast paths but counts each state it checked
-    for backend in ("kernel", "shapely"):
-        w = World(sc, backend=backend)
+    for backend, motions in (("kernel", "certified"), ("kernel", "sampled"), ("shapely", "sampled")):
+        w = World(sc, backend=backend, motions=motions)
         into_wall = np.array([4.5, 2.0, 0.0, 0.0, 0.0, 0.0])
         ok = w.check_motion(sc.start, into_wall)
         assert not ok and 1 <= w.checks <= len(w.chain.interpolate(sc.start, into_wall))
