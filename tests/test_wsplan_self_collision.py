@@ -1,15 +1,20 @@
-"""Self-crossing (paper Fig. self-crossing): detected along a stretch and removed by an unfolded state."""
+"""Self-crossing (paper Fig. self-crossing): detected along a stretch and removed by an unfolded state,
+the unfolding being the energy-descent carpenter's-rule construction of wsplan.self_collision."""
 
 import time
 
 import numpy as np
+import pytest
+import shapely
 
 import scenarios as sc
 from wsplan.coordination import CoordinationOptions, coordinate_stretches
 from wsplan.find_next_state import FNSOptions, KeypointSpace
 from wsplan.keypoints import KeypointTree
-from wsplan.self_collision import crossing_pairs, unfold_candidates
+from wsplan.self_collision import crossing_pairs, self_gaps, unfold, unfolded_state
 from wsplan.subdivision import Realizer, SubdivisionOptions
+
+from reference_geometry import ref_keypoints
 
 
 def folded_scenario():
@@ -19,6 +24,44 @@ def folded_scenario():
         "robot": {"kind": "planar_chain", "links": [1.0, 1.0, 1.0], "width": 0.2, "base": "mobile"},
         "start": {"base": [3.5, 4.0], "angles": [0.0, 2.8, -2.8]},
         "goal": {"base": [3.5, 4.0], "angles": [0.0, -2.8, 2.8]}})
+
+
+def chain_scenario(links, q_start, q_goal=None, obstacles=(), base="mobile"):
+    q_goal = q_start if q_goal is None else q_goal
+    return sc.from_json({
+        "format": "wsplan-scenario/1", "name": "chain", "bounds": [0, 0, 20, 20], "obstacles": [{"polygon": [list(v) for v in o]} for o in obstacles],
+        "robot": {"kind": "planar_chain", "links": list(map(float, links)), "width": 0.2, "base": base},
+        "start": {"base": list(map(float, q_start[:2])), "angles": list(map(float, q_start[2:]))},
+        "goal": {"base": list(map(float, q_goal[:2])), "angles": list(map(float, q_goal[2:]))}})
+
+
+def zigzag(n, opening=0.45):
+    """An accordion: every joint folded back to ``opening`` rad short of pi."""
+    return [1.0] * n, np.r_[10.0, 10.0, 0.0, [(np.pi - opening) * (-1) ** k for k in range(n - 1)]]
+
+
+def spiral():
+    """Ten links of growing length, each turning 1 rad: 9 rad of winding, wound about its base."""
+    return [0.4 + 0.12 * k for k in range(10)], np.r_[10.0, 10.0, 0.0, [1.0] * 9]
+
+
+def near_contact(eps=1e-3):
+    """A self-touching fold: link 5 runs parallel to link 1 at a capsule gap of ``eps``."""
+    return [1.0, 1.0, 1.0, 1.0 - 0.2 - eps, 0.6, 0.5], np.r_[10.0, 10.0, 0.0, [np.pi / 2] * 5]
+
+
+FOLDS = {"zigzag6": zigzag(6), "zigzag8": zigzag(8), "zigzag10": zigzag(10), "spiral": spiral(),
+         "near_contact": near_contact()}
+
+
+def reference_min_link_distance(links, Q):
+    """Smallest distance between non-adjacent link axes over the states Q, by shapely on
+    kinematics of the reference geometry (nothing from scenarios.robot / scenarios.world)."""
+    n = len(links)
+    ii, jj = np.triu_indices(n, k=2)
+    P = np.array([[(p.real, p.imag) for p in ref_keypoints(links, q)] for q in Q])  # (T, K, 2)
+    segs = shapely.linestrings(np.stack([P[:, :-1], P[:, 1:]], axis=2).reshape(-1, 2, 2)).reshape(len(Q), n)
+    return float(shapely.distance(segs[:, ii], segs[:, jj]).min())
 
 
 def test_crossing_is_detected_on_the_straight_line_stretch():
@@ -32,13 +75,88 @@ def test_crossing_is_detected_on_the_straight_line_stretch():
     assert (i[hit] == 0).all() and (j[hit] == 2).all()  # the first and last links cross
 
 
-def test_unfold_candidates_keep_link_lengths():
+@pytest.mark.parametrize("anchor", ["base", "tip"])
+@pytest.mark.parametrize("name", sorted(FOLDS))
+def test_unfolding_straightens_folded_chains_without_self_contact(name, anchor):
+    links, q0 = FOLDS[name]
+    world = sc.World(chain_scenario(links, q0))
+    assert world.is_valid(q0)
+    u = unfold(world, q0, anchor=anchor)
+    assert u.first_valid == 0 and u.reason == "straight"
+    # straighter by at least a factor 10 in the summed |relative angle|
+    folds = np.abs(sc.wrap_angle(u.states[:, 3:])).sum(axis=1)
+    assert folds[-1] <= 0.1 * folds[0]
+    assert np.allclose(folds, u.fold)
+    # the judge's dense check accepts every motion between successive states
+    verdict = sc.validate_path(chain_scenario(links, u.states[0], u.states[-1]), u.states)
+    assert verdict.valid, verdict.reason
+    # links never within 2r: independent geometry on the judge's states and 4x finer ones
+    fine = np.concatenate([world.chain.interpolate(a, b, 4 * int(world.chain.steps_for(a, b)))
+                           for a, b in zip(u.states[:-1], u.states[1:])])
+    assert reference_min_link_distance(links, fine) > 2 * world.r
+    # and the continuous certificate of every motion: s(a) + s(b) > 2 * sweep(a, b)
+    gaps = self_gaps(world.chain.keypoints(u.states), world.r)
+    assert np.all(gaps[:-1] + gaps[1:] > 2 * world.chain.sweep_bound(u.states[:-1], u.states[1:]))
+
+
+def test_unfolding_is_deterministic():
+    links, q0 = near_contact()
+    world = sc.World(chain_scenario(links, q0))
+    a, b = unfold(world, q0), unfold(world, q0)
+    assert np.array_equal(a.states, b.states) and a.reason == b.reason
+
+
+def test_unfolding_pinned_at_the_base_keeps_the_base_and_the_first_link():
+    links, q0 = zigzag(8)
+    world = sc.World(chain_scenario(links, q0, base="fixed"))
+    u = unfold(world, q0, anchor="base")
+    assert np.allclose(u.states[:, :3], q0[:3])
+
+
+def test_unfolding_stops_at_an_obstacle_with_every_motion_valid():
+    # a wall across the line the straightened accordion would reach
+    links, q0 = zigzag(8)
+    wall = [(15.0, 0.5), (15.5, 0.5), (15.5, 19.5), (15.0, 19.5)]
+    s = chain_scenario(links, q0, obstacles=[wall])
+    world = sc.World(s)
+    u = unfold(world, q0, anchor="base")
+    assert u.reason != "straight"  # the straight chain (tip at x = 18) would cross the wall
+    assert u.fold[-1] < 0.5 * u.fold[0]  # but it unfolded as far as the wall let it
+    verdict = sc.validate_path(chain_scenario(links, u.states[0], u.states[-1], obstacles=[wall]), u.states)
+    assert verdict.valid, verdict.reason
+
+
+def test_unfolding_from_a_self_colliding_state_separates_first():
+    # the near-contact fold pushed into contact: link 5 overlaps link 1's capsule
+    links, q0 = near_contact(eps=-0.02)
+    world = sc.World(chain_scenario(links, np.r_[q0[:2], np.zeros(len(links))]))  # a valid start to build the world
+    assert not world.is_valid(q0)
+    u = unfold(world, q0, anchor="base")
+    assert u.first_valid is not None and u.first_valid > 0
+    tail = u.states[u.first_valid:]
+    verdict = sc.validate_path(chain_scenario(links, tail[0], tail[-1]), tail)
+    assert verdict.valid, verdict.reason
+    assert u.fold[-1] <= 0.1 * u.fold[0]
+
+
+def test_unfolded_state_straightens_the_crossing_sub_chain():
     s = folded_scenario()
-    chain = sc.PlanarChain(s.robot)
-    C = unfold_candidates(chain, s.start, 0, 2)
-    P = chain.keypoints(C)
-    assert np.allclose(np.linalg.norm(np.diff(P, axis=1), axis=2), 1.0)
-    assert np.allclose(C[0, 3:], 0.0)  # fully unfolded, base side anchored
+    world = sc.World(s)
+    chain = world.chain
+    S = coordinate_stretches(chain.keypoints(s.start), chain.keypoints(s.goal), KeypointTree.chain(s.robot),
+                             world.delta, CoordinationOptions())
+    hit, ii, jj = crossing_pairs(S.P, world.r)
+    t = int(np.argmax(hit))
+    q_bad = chain.from_keypoints(S.P[t], reference=s.start)[0]
+    for pinned in (False, True):
+        M = unfolded_state(world, q_bad, int(ii[t]), int(jj[t]), pinned)
+        assert M is not None
+        qM = chain.from_keypoints(M, reference=q_bad)[0]
+        assert world.is_valid(qM)
+        assert np.allclose(np.linalg.norm(np.diff(M, axis=0), axis=1), chain.lengths)
+        assert np.abs(sc.wrap_angle(qM[3:])).sum() < 0.1 * np.abs(sc.wrap_angle(q_bad[3:])).sum()
+        if pinned:
+            assert np.allclose(qM[:3], q_bad[:3])
 
 
 def test_self_collision_is_removed():

@@ -1,24 +1,66 @@
 """Self-crossing links along a coordinated stretch and the unfolded intermediate state that removes
-them (paper Section 4.1, Fig. self-crossing / Fig. intermediate).
+them (paper Section 4.1, "Geometric constraints", Fig. self-crossing / Fig. intermediate).
 
 Straight-line initial paths between two folded states can make links cross (the first and last
 link of a folded arm pass through each other near the parallel configuration).  The paper finds
-the crossing by collision detection and adds an intermediate configuration following the
-carpenter's-rule unfolding (Abbott et al.), "similar to an unfolded state for the colliding
-links".
+the crossing by collision detection and adds an intermediate configuration "following the
+unfolding of the carpenter's rule procedure (Abbott et al., generalized carpenter's rule for
+self-touching linkages) ... similar to an unfolded state for the colliding links".
 
-What we do: crossing = two non-adjacent link capsules closer than the width (exact segment
-distances, vectorized over the stretch).  The intermediate state takes the coordinated state at
-the first crossing and *unfolds the sub-chain spanning the crossing links*: the joint angles
-between them are scaled towards zero (straight), the rest of the chain moving rigidly with its
-end of the sub-chain.  The carpenter's-rule theorem guarantees a strictly expansive unfolding
-exists; computing one (Connelly-Demaine-Rote) is far more machinery than a 4-6 link arm needs,
-so we try the straightened sub-chain and half-straightened variants, anchored on either side,
-and keep the first one the World accepts.  The stretches into and out of it are re-coordinated
-and checked like any other, so a poor choice costs a further subdivision, never a wrong path.
+Crossing: two non-adjacent link capsules closer than the width (exact segment distances,
+vectorized over the stretch), :func:`crossing_pairs`.
+
+Unfolding (:func:`unfold`): the carpenter's-rule theorem (Connelly-Demaine-Rote; Abbott et al.
+for self-touching chains) says a planar open chain that is not straight has a *strictly
+expansive* motion: every distance between two vertices that are not joined by a link grows.
+We do not compute that motion (CDR's convex programme per step); we follow the energy-descent
+construction of Cantarella, Demaine, Iben and O'Brien ("An energy-driven approach to linkage
+unfolding", 2004): descend an energy that *every* strictly expansive motion strictly decreases,
+so that, by the theorem, its only critical points are straight chains.  Our energy is
+
+    E = sum over non-adjacent link pairs of  (r/s - r/g)^2  for s < g   (repulsion; s = capsule gap)
+        - sum over vertex pairs not joined by a link of |p_a - p_b| / L   (straightening)
+
+with s the segment distance minus the width 2r, g the repulsion range and L the chain length.
+Both terms are non-increasing in every vertex distance, and a capsule gap is the minimum of
+vertex-to-link distances, each of which an expansive motion does not shrink, so the
+expansive-motion argument applies to E.  The descent is in the joint angles of the links to
+unfold (the rest of the chain moves rigidly with its end), by central-difference gradients.
+
+Safety does not rest on the theory: every step from a valid state qa to qb is accepted only when
+
+1. E decreases;
+2. the conservative-advancement certificate of the self-collision rule holds for the *linear
+   motion in q that the judge checks*: s(qa) + s(qb) > 2 d(qa, qb), d the sweep bound of
+   :meth:`PlanarChain.sweep_bound` (no point of the robot moves farther than d, so the gap of
+   two links changes by at most 2 t d and stays positive all along);
+3. ``World.is_valid_batch`` accepts every state of the motion densified at the judge's resolution
+   (obstacles, walls and joint limits as the caller's checks treat them);
+
+otherwise the step is halved (and grown again after an accepted step).
+
+Where we depart from the paper / the theorem:
+
+* A sub-chain is unfolded (the links spanning the crossing pair), not the whole chain; with fewer
+  joints than the whole chain the theorem no longer excludes critical points, so a descent may
+  stop before the chain is straight ("stuck"); the state reached is still valid and usable.
+* The crossing state handed in by the subdivision is already invalid (two links just came within
+  2r).  A separation phase first descends the repulsion measured from below that state's gap
+  (the self-collision certificate cannot hold for a motion that starts in collision); the
+  certified unfolding starts at the first valid state reached.
+* Obstacles are not part of E: a step into an obstacle is shrunk, so near an obstacle the
+  unfolding ends early, at the straightest valid state it reached.
+* Joint limits are not part of E either; a step past a limit is rejected by the World check.
+
+The intermediate state for the subdivision (:func:`unfolded_state`) is the end of that unfolding,
+anchored at the base side or, for a mobile base, the tip side, whichever ends straighter.  The
+stretches into and out of it are re-coordinated and checked like any other, so a poor choice
+costs a further subdivision, never a wrong path.
 """
 
 from __future__ import annotations
+
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -42,38 +84,212 @@ def crossing_pairs(P: np.ndarray, r: float) -> tuple[np.ndarray, np.ndarray, np.
     return hit, ii[k], jj[k]
 
 
-def unfold_candidates(chain: PlanarChain, q: np.ndarray, i: int, j: int,
-                      scales: tuple[float, ...] = (0.0, 0.5)) -> np.ndarray:
-    """Configurations with the joints between links i..j scaled by each of ``scales``, anchored at
-    the base side and at the tip side; ``(2 * len(scales), 2 + n)``."""
-    q = np.asarray(q, dtype=float)
-    n = chain.n
-    out = []
-    P = chain.keypoints(q)[0]
-    # joint angles a_{k+1} (index 2 + k) between link k-1 and link k, for k = i+1 .. j
+def self_gaps(P: np.ndarray, r: float) -> np.ndarray:
+    """Smallest capsule gap (segment distance minus 2r) of non-adjacent links, per sample of
+    ``P`` ``(T, K, 2)``; +inf for chains of fewer than three links."""
+    n = P.shape[1] - 1
+    ii, jj = np.triu_indices(n, k=2)
+    if not len(ii):
+        return np.full(len(P), np.inf)
+    return segment_distances(P[:, ii], P[:, ii + 1], P[:, jj], P[:, jj + 1]).min(axis=1) - 2 * r
+
+
+@dataclass
+class UnfoldOptions:
+    """Options of the energy-descent unfolding.
+
+    max_steps: step attempts (accepted or rejected) per unfolding.
+    step_frac: first and largest sweep of one step, relative to the chain's length (the sweep is
+        the farthest any point of the robot moves; the certificate shrinks it near contact).
+    grow: the sweep budget is multiplied by this after an accepted step ...
+    shrink: ... and by this after a rejected one.
+    min_step_frac: the descent stops ("stuck") when the budget falls below this times the
+        chain's length.
+    straight_frac: stop ("straight") when the fold, the sum of |joint angle| over the unfolded
+        joints (rad), is below this fraction of its starting value ...
+    straight_tol: ... or below this many radians.
+    repulsion_range: g, the capsule gap below which two non-adjacent links repel, relative to r.
+    certificate_margin: the certificate asks s(a) + s(b) > (2 + margin) d, not just > 2 d, so
+        that rounding never decides it.
+    fd_step: central-difference step of the energy gradient (rad).
+    """
+
+    max_steps: int = 400
+    step_frac: float = 0.05
+    grow: float = 1.5
+    shrink: float = 0.5
+    min_step_frac: float = 1e-6
+    straight_frac: float = 0.05
+    straight_tol: float = 0.02
+    repulsion_range: float = 2.0
+    certificate_margin: float = 0.01
+    fd_step: float = 1e-6
+
+
+@dataclass
+class Unfolding:
+    """An unfolding motion: consecutive configurations whose linear motions (from ``first_valid``
+    on) are certified free of self-collision and accepted by the World."""
+
+    states: np.ndarray  # (M, 2+n) configurations, the given state first
+    fold: np.ndarray  # (M,) sum of |joint angle| over the unfolded joints (rad)
+    gaps: np.ndarray  # (M,) smallest capsule gap of non-adjacent links
+    first_valid: int | None  # index of the first valid state (0 unless the start was invalid)
+    reason: str  # why it stopped: "straight", "stuck", "step cap", "never valid"
+
+
+class _AnchoredChain:
+    """The chain seen from its anchor: key points in anchor order, the links' lengths in that
+    order, and the joints (anchor-order key-point indices) that the unfolding bends."""
+
+    def __init__(self, chain: PlanarChain, q0: np.ndarray, joints: np.ndarray, anchor: str):
+        self.chain, self.q0 = chain, np.asarray(q0, dtype=float)
+        self.tip = anchor == "tip"
+        P = chain.keypoints(self.q0)[0]
+        n = chain.n
+        self.P0 = P[::-1] if self.tip else P
+        self.lengths = chain.lengths[::-1] if self.tip else chain.lengths
+        self.joints = (n - np.asarray(joints)) if self.tip else np.asarray(joints)
+        d = np.diff(self.P0, axis=0)
+        heading = np.arctan2(d[:, 1], d[:, 0])
+        self.rel0 = np.r_[heading[0], np.angle(np.exp(1j * np.diff(heading)))]  # anchor-order angles
+
+    def keypoints(self, bend: np.ndarray) -> np.ndarray:
+        """Key points (world order) ``(B, K, 2)`` of the chain with the joints bent by ``bend`` ``(B, m)``."""
+        rel = np.repeat(self.rel0[None], len(bend), axis=0)
+        rel[:, self.joints] += bend  # key point k's joint is relative angle k (between links k-1, k)
+        th = np.cumsum(rel, axis=1)
+        steps = np.stack([np.cos(th), np.sin(th)], axis=-1) * self.lengths[None, :, None]
+        P = np.concatenate([np.repeat(self.P0[None, :1], len(bend), 0), self.P0[0] + np.cumsum(steps, axis=1)], axis=1)
+        return P[:, ::-1] if self.tip else P
+
+    def fold(self, bend: np.ndarray) -> np.ndarray:
+        return np.abs(np.angle(np.exp(1j * (self.rel0[self.joints][None] + bend)))).sum(axis=1)
+
+    def configurations(self, P: np.ndarray) -> np.ndarray:
+        return self.chain.from_keypoints(P, reference=self.q0)
+
+
+class _Energy:
+    """E of the module docstring on key points ``(B, K, 2)``; ``gap_floor`` shifts the gaps for
+    the separation phase (gaps are measured from it, so a colliding start has finite energy)."""
+
+    def __init__(self, n: int, r: float, total_length: float, opts: UnfoldOptions):
+        self.ii, self.jj = np.triu_indices(n, k=2)
+        self.va, self.vb = np.triu_indices(n + 1, k=2)
+        self.r, self.g, self.L = r, opts.repulsion_range * r, total_length
+
+    def __call__(self, P: np.ndarray, gap_floor: float = 0.0) -> np.ndarray:
+        straight = np.linalg.norm(P[:, self.va] - P[:, self.vb], axis=-1).sum(axis=1) / self.L
+        if not len(self.ii):
+            return -straight
+        s = segment_distances(P[:, self.ii], P[:, self.ii + 1], P[:, self.jj], P[:, self.jj + 1]) - 2 * self.r - gap_floor
+        with np.errstate(divide="ignore"):
+            rep = np.where(s > 0, (self.r / np.maximum(s, 1e-300) - self.r / self.g) ** 2, np.inf)
+        rep = np.where(s < self.g, rep, 0.0).sum(axis=1)
+        return rep - straight
+
+
+def unfold(world: World, q0: np.ndarray, joints: np.ndarray | None = None, anchor: str = "base",
+           opts: UnfoldOptions | None = None) -> Unfolding:
+    """Unfold ``q0`` by energy descent on the joints ``joints`` (key-point indices 1..n-1, default
+    all), the chain anchored at its ``"base"`` or ``"tip"``; see the module docstring.
+
+    From the first valid state on, every linear motion between consecutive returned states is
+    certified free of self-collision and accepted by ``world`` at the judge's resolution.
+    """
+    opts = opts or UnfoldOptions()
+    chain, r = world.chain, world.r
+    q0 = np.asarray(q0, dtype=float)
+    joints = np.arange(1, chain.n) if joints is None else np.asarray(joints, dtype=int)
+    view = _AnchoredChain(chain, q0, joints, anchor)
+    length = float(chain.lengths.sum())
+    energy = _Energy(chain.n, r, length, opts)
+    m = len(joints)
+    bend = np.zeros(m)
+    P = view.keypoints(bend[None])[0]
+    q = q0.copy()
+    gap = float(self_gaps(P[None], r)[0])
+    valid = bool(world.is_valid_batch(q[None])[0])
+    gap_floor = 0.0 if valid else min(gap, 0.0) - 0.5 * r
+    states, folds, gaps = [q], [float(view.fold(bend[None])[0])], [gap]
+    first_valid = 0 if valid else None
+    fold0 = folds[0]
+    budget = opts.step_frac * length
+    E = float(energy(P[None], gap_floor)[0])
+    reason = "step cap"
+    if m == 0:
+        return Unfolding(np.stack(states), np.array(folds), np.array(gaps), first_valid, "straight")
+    eye = np.eye(m) * opts.fd_step
+    for _ in range(opts.max_steps):
+        if folds[-1] <= max(opts.straight_frac * fold0, opts.straight_tol):
+            reason = "straight"
+            break
+        if budget < opts.min_step_frac * length:
+            reason = "stuck"
+            break
+        probes = view.keypoints(np.concatenate([bend + eye, bend - eye]))
+        e = energy(probes, gap_floor)
+        grad = (e[:m] - e[m:]) / (2 * opts.fd_step)
+        if not np.all(np.isfinite(grad)) or not grad.any():
+            reason = "stuck"
+            break
+        # scale the descent direction so that the farthest point sweeps about `budget` in anchor order
+        direction = -grad
+        sweep = float(np.abs(np.cumsum(_per_link(direction, view.joints, chain.n))) @ view.lengths)
+        trial = bend + direction * (budget / max(sweep, 1e-12))
+        Pt = view.keypoints(trial[None])
+        Et = float(energy(Pt, gap_floor)[0])
+        qt = view.configurations(Pt)[0]
+        gt = float(self_gaps(Pt, r)[0])
+        ok = Et < E
+        if ok and first_valid is not None:
+            d = float(chain.sweep_bound(q, qt))
+            ok = gap + gt > (2 + opts.certificate_margin) * d and bool(world.is_valid_batch(chain.interpolate(q, qt)).all())
+        if not ok:
+            budget *= opts.shrink
+            continue
+        bend, P, q, gap, E = trial, Pt[0], qt, gt, Et
+        states.append(q)
+        folds.append(float(view.fold(bend[None])[0]))
+        gaps.append(gap)
+        budget = min(budget * opts.grow, opts.step_frac * length)
+        if first_valid is None and world.is_valid_batch(q[None])[0]:
+            # separation done: from here on the true gaps, the certified motions
+            first_valid = len(states) - 1
+            gap_floor = 0.0
+            E = float(energy(P[None])[0])
+    else:
+        reason = "step cap"
+    if first_valid is None:
+        reason = "never valid"
+    return Unfolding(np.stack(states), np.array(folds), np.array(gaps), first_valid, reason)
+
+
+def _per_link(bend: np.ndarray, joints: np.ndarray, n: int) -> np.ndarray:
+    """Joint increments ``(m,)`` at anchor-order key points -> per-link relative increments ``(n,)``."""
+    out = np.zeros(n)
+    out[joints] = bend
+    return out
+
+
+def unfolded_state(world: World, q_bad: np.ndarray, i: int, j: int, pinned_base: bool,
+                   opts: UnfoldOptions | None = None) -> np.ndarray | None:
+    """The intermediate state for a stretch whose links ``i`` and ``j`` (i < j) cross at the
+    configuration ``q_bad``: the sub-chain of links i..j unfolded by :func:`unfold`, anchored at the
+    base side (and, unless the base is pinned, at the tip side; the straighter end wins).
+
+    Returns its key points ``(K, 2)``, or None when no unfolding reached a valid state that
+    differs from ``q_bad``.
+    """
     joints = np.arange(i + 1, j + 1)
-    for s in scales:
-        qa = q.copy()
-        qa[2 + joints] *= s
-        out.append(qa)  # base side anchored (kp 0 and links before i unchanged)
-        # tip side anchored: unfold in the reversed chain, then map back
-        rev = P[::-1]
-        qr = chain.from_keypoints(rev)[0]
-        rjoints = np.arange(n - j, n - i)  # the same joints seen from the tip
-        qr[2 + rjoints] *= s
-        out.append(chain.from_keypoints(chain.keypoints(qr)[0][::-1], reference=q)[0])
-    return np.stack(out)
-
-
-def unfolded_state(world: World, q_bad: np.ndarray, i: int, j: int, pinned_base: bool) -> np.ndarray | None:
-    """The first valid unfolded variant of ``q_bad`` (key points ``(K, 2)``), or None."""
-    chain = world.chain
-    cand = unfold_candidates(chain, q_bad, i, j)
-    if pinned_base:
-        cand = cand[np.all(np.abs(cand[:, :2] - q_bad[:2]) < 1e-9, axis=1)]
-    if not len(cand):
-        return None
-    ok = world.is_valid_batch(cand)
-    if not ok.any():
-        return None
-    return chain.keypoints(cand[int(np.argmax(ok))])[0]
+    best, best_fold = None, np.inf
+    for anchor in ("base",) if pinned_base else ("base", "tip"):
+        u = unfold(world, q_bad, joints, anchor, opts)
+        if u.first_valid is None or len(u.states) < 2:
+            continue
+        if u.fold[-1] < best_fold:
+            best, best_fold = u.states[-1], u.fold[-1]
+        if u.reason == "straight":
+            break
+    return None if best is None else world.chain.keypoints(best)[0]
