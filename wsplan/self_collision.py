@@ -23,8 +23,10 @@ so that, by the theorem, its only critical points are straight chains.  Our ener
 
 with s the segment distance minus the width 2r, g the repulsion range and L the chain length.
 Both terms are non-increasing in every vertex distance, and a capsule gap is the minimum of
-vertex-to-link distances, each of which an expansive motion does not shrink, so the
-expansive-motion argument applies to E.  The descent is in the joint angles of the links to
+vertex-to-link distances, none of which an expansive motion shrinks (with the link's length fixed
+and both distances to its ends growing, the height over it grows while the foot is inside it,
+else the distance is one of those), so the expansive-motion argument applies to E (the capsule
+term is only piecewise smooth: "critical" in the sense of no descent direction).  The descent is in the joint angles of the links to
 unfold (the rest of the chain moves rigidly with its end), by central-difference gradients.
 
 Safety does not rest on the theory: every step from a valid state qa to qb is accepted only when
@@ -37,7 +39,8 @@ Safety does not rest on the theory: every step from a valid state qa to qb is ac
 3. ``World.is_valid_batch`` accepts every state of the motion densified at the judge's resolution
    (obstacles, walls and joint limits as the caller's checks treat them);
 
-otherwise the step is halved (and grown again after an accepted step).
+otherwise the step is halved (and grown again after an accepted step).  A step never sweeps more
+than 0.9 times the current gap, so a step along an expansive direction always passes 2.
 
 Where we depart from the paper / the theorem:
 
@@ -60,6 +63,7 @@ costs a further subdivision, never a wrong path.
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -98,13 +102,19 @@ def self_gaps(P: np.ndarray, r: float) -> np.ndarray:
 class UnfoldOptions:
     """Options of the energy-descent unfolding.
 
-    max_steps: step attempts (accepted or rejected) per unfolding.
+    max_steps: step attempts (accepted or rejected) per unfolding ...
+    max_separation_steps: ... of which at most this many before the first valid state (a start
+        that also touches an obstacle or a wall is not freed by separating its links).
     step_frac: first and largest sweep of one step, relative to the chain's length (the sweep is
         the farthest any point of the robot moves; the certificate shrinks it near contact).
     grow: the sweep budget is multiplied by this after an accepted step ...
     shrink: ... and by this after a rejected one.
     min_step_frac: the descent stops ("stuck") when the budget falls below this times the
-        chain's length.
+        chain's length ...
+    stuck_gap_frac: ... or below this times the current capsule gap (steps far below the gap are
+        not refused by the certificate but by the energy or an obstacle: nothing left to gain).
+    gap_step_frac: a step sweeps at most this times the current gap, so that a motion along an
+        expansive direction (gaps that do not shrink) always passes the certificate.
     straight_frac: stop ("straight") when the fold, the sum of |joint angle| over the unfolded
         joints (rad), is below this fraction of its starting value ...
     straight_tol: ... or below this many radians.
@@ -115,10 +125,13 @@ class UnfoldOptions:
     """
 
     max_steps: int = 400
+    max_separation_steps: int = 60
     step_frac: float = 0.05
     grow: float = 1.5
     shrink: float = 0.5
     min_step_frac: float = 1e-6
+    stuck_gap_frac: float = 0.01
+    gap_step_frac: float = 0.9
     straight_frac: float = 0.05
     straight_tol: float = 0.02
     repulsion_range: float = 2.0
@@ -135,7 +148,7 @@ class Unfolding:
     fold: np.ndarray  # (M,) sum of |joint angle| over the unfolded joints (rad)
     gaps: np.ndarray  # (M,) smallest capsule gap of non-adjacent links
     first_valid: int | None  # index of the first valid state (0 unless the start was invalid)
-    reason: str  # why it stopped: "straight", "stuck", "step cap", "never valid"
+    reason: str  # why it stopped: "straight", "stuck", "step cap", "deadline", "never valid"
 
 
 class _AnchoredChain:
@@ -166,8 +179,10 @@ class _AnchoredChain:
     def fold(self, bend: np.ndarray) -> np.ndarray:
         return np.abs(np.angle(np.exp(1j * (self.rel0[self.joints][None] + bend)))).sum(axis=1)
 
-    def configurations(self, P: np.ndarray) -> np.ndarray:
-        return self.chain.from_keypoints(P, reference=self.q0)
+    def configurations(self, P: np.ndarray, reference: np.ndarray) -> np.ndarray:
+        """Configurations of key points ``P``, angles unwrapped next to ``reference`` (the previous
+        state, so that consecutive states are joined the way the motion turns)."""
+        return self.chain.from_keypoints(P, reference=reference)
 
 
 class _Energy:
@@ -179,24 +194,27 @@ class _Energy:
         self.va, self.vb = np.triu_indices(n + 1, k=2)
         self.r, self.g, self.L = r, opts.repulsion_range * r, total_length
 
-    def __call__(self, P: np.ndarray, gap_floor: float = 0.0) -> np.ndarray:
+    def __call__(self, P: np.ndarray, gap_floor: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+        """E ``(B,)`` and the smallest true capsule gap ``(B,)`` (as :func:`self_gaps`)."""
         straight = np.linalg.norm(P[:, self.va] - P[:, self.vb], axis=-1).sum(axis=1) / self.L
         if not len(self.ii):
-            return -straight
-        s = segment_distances(P[:, self.ii], P[:, self.ii + 1], P[:, self.jj], P[:, self.jj + 1]) - 2 * self.r - gap_floor
+            return -straight, np.full(len(P), np.inf)
+        gaps = segment_distances(P[:, self.ii], P[:, self.ii + 1], P[:, self.jj], P[:, self.jj + 1]) - 2 * self.r
+        s = gaps - gap_floor
         with np.errstate(divide="ignore"):
             rep = np.where(s > 0, (self.r / np.maximum(s, 1e-300) - self.r / self.g) ** 2, np.inf)
         rep = np.where(s < self.g, rep, 0.0).sum(axis=1)
-        return rep - straight
+        return rep - straight, gaps.min(axis=1)
 
 
 def unfold(world: World, q0: np.ndarray, joints: np.ndarray | None = None, anchor: str = "base",
-           opts: UnfoldOptions | None = None) -> Unfolding:
+           opts: UnfoldOptions | None = None, deadline: float | None = None) -> Unfolding:
     """Unfold ``q0`` by energy descent on the joints ``joints`` (key-point indices 1..n-1, default
     all), the chain anchored at its ``"base"`` or ``"tip"``; see the module docstring.
 
     From the first valid state on, every linear motion between consecutive returned states is
     certified free of self-collision and accepted by ``world`` at the judge's resolution.
+    ``deadline`` (a ``time.perf_counter()`` value) ends the descent early ("deadline").
     """
     opts = opts or UnfoldOptions()
     chain, r = world.chain, world.r
@@ -216,20 +234,25 @@ def unfold(world: World, q0: np.ndarray, joints: np.ndarray | None = None, ancho
     first_valid = 0 if valid else None
     fold0 = folds[0]
     budget = opts.step_frac * length
-    E = float(energy(P[None], gap_floor)[0])
+    E = float(energy(P[None], gap_floor)[0][0])
     reason = "step cap"
     if m == 0:
         return Unfolding(np.stack(states), np.array(folds), np.array(gaps), first_valid, "straight")
     eye = np.eye(m) * opts.fd_step
-    for _ in range(opts.max_steps):
+    for attempt in range(opts.max_steps):
+        if first_valid is None and attempt >= opts.max_separation_steps:
+            break
         if folds[-1] <= max(opts.straight_frac * fold0, opts.straight_tol):
             reason = "straight"
             break
-        if budget < opts.min_step_frac * length:
+        if deadline is not None and time.perf_counter() > deadline:
+            reason = "deadline"
+            break
+        if budget < max(opts.min_step_frac * length, opts.stuck_gap_frac * min(max(gap, 0.0), length)):
             reason = "stuck"
             break
         probes = view.keypoints(np.concatenate([bend + eye, bend - eye]))
-        e = energy(probes, gap_floor)
+        e = energy(probes, gap_floor)[0]
         grad = (e[:m] - e[m:]) / (2 * opts.fd_step)
         if not np.all(np.isfinite(grad)) or not grad.any():
             reason = "stuck"
@@ -237,17 +260,17 @@ def unfold(world: World, q0: np.ndarray, joints: np.ndarray | None = None, ancho
         # scale the descent direction so that the farthest point sweeps about `budget` in anchor order
         direction = -grad
         sweep = float(np.abs(np.cumsum(_per_link(direction, view.joints, chain.n))) @ view.lengths)
-        trial = bend + direction * (budget / max(sweep, 1e-12))
+        step = min(budget, opts.gap_step_frac * gap) if first_valid is not None else budget
+        trial = bend + direction * (step / max(sweep, 1e-12))
         Pt = view.keypoints(trial[None])
-        Et = float(energy(Pt, gap_floor)[0])
-        qt = view.configurations(Pt)[0]
-        gt = float(self_gaps(Pt, r)[0])
+        Et, gt = (float(x[0]) for x in energy(Pt, gap_floor))
+        qt = view.configurations(Pt, q)[0]
         ok = Et < E
         if ok and first_valid is not None:
             d = float(chain.sweep_bound(q, qt))
             ok = gap + gt > (2 + opts.certificate_margin) * d and bool(world.is_valid_batch(chain.interpolate(q, qt)).all())
         if not ok:
-            budget *= opts.shrink
+            budget = step * opts.shrink
             continue
         bend, P, q, gap, E = trial, Pt[0], qt, gt, Et
         states.append(q)
@@ -258,7 +281,7 @@ def unfold(world: World, q0: np.ndarray, joints: np.ndarray | None = None, ancho
             # separation done: from here on the true gaps, the certified motions
             first_valid = len(states) - 1
             gap_floor = 0.0
-            E = float(energy(P[None])[0])
+            E = float(energy(P[None])[0][0])
     else:
         reason = "step cap"
     if first_valid is None:
@@ -274,18 +297,18 @@ def _per_link(bend: np.ndarray, joints: np.ndarray, n: int) -> np.ndarray:
 
 
 def unfolded_state(world: World, q_bad: np.ndarray, i: int, j: int, pinned_base: bool,
-                   opts: UnfoldOptions | None = None) -> np.ndarray | None:
+                   opts: UnfoldOptions | None = None, deadline: float | None = None) -> np.ndarray | None:
     """The intermediate state for a stretch whose links ``i`` and ``j`` (i < j) cross at the
     configuration ``q_bad``: the sub-chain of links i..j unfolded by :func:`unfold`, anchored at the
     base side (and, unless the base is pinned, at the tip side; the straighter end wins).
 
     Returns its key points ``(K, 2)``, or None when no unfolding reached a valid state that
-    differs from ``q_bad``.
+    differs from ``q_bad``.  ``deadline``: as for :func:`unfold` (the state reached by then counts).
     """
     joints = np.arange(i + 1, j + 1)
     best, best_fold = None, np.inf
     for anchor in ("base",) if pinned_base else ("base", "tip"):
-        u = unfold(world, q_bad, joints, anchor, opts)
+        u = unfold(world, q_bad, joints, anchor, opts, deadline)
         if u.first_valid is None or len(u.states) < 2:
             continue
         if u.fold[-1] < best_fold:
