@@ -27,8 +27,8 @@ import numpy as np
 from scenarios import atomic_write_text
 from scenarios.plot import save_figure
 from wsplan.coordination import CoordinationOptions
-from wsplan.nonholonomic import (Case, CaseSummary, NonholonomicOptions, NonholonomicRun, Verdict, decide, flip_backs,
-                                 run_case, single_step_fan, standard_cases, summarize)
+from wsplan.nonholonomic import (Case, CaseSummary, NonholonomicOptions, NonholonomicRun, Verdict, body, decide,
+                                 flip_backs, linearized_growth, run_case, single_step_fan, standard_cases, summarize)
 
 VARIANTS = {
     "paper": "the update as derived (dC/dy1_dot = x1 - x2 - x2_dot dt)",
@@ -46,14 +46,18 @@ def variant_options(name: str, iterations: int) -> NonholonomicOptions:
     return opts
 
 
-def run_all(iterations: int) -> dict[str, tuple[list[Case], list[NonholonomicRun], list[CaseSummary], Verdict]]:
+def run_all(iterations: int) -> dict[str, tuple[list[Case], list[NonholonomicRun], list[CaseSummary], Verdict, tuple]]:
+    """Per variant: the cases, their runs and summaries, the verdict, and the linearized radii
+    (along, across) at exact translation."""
     out = {}
     for name in VARIANTS:
         opts = variant_options(name, iterations)
         cases = standard_cases(opts.link)
         runs = [run_case(c, opts) for c in cases]
         summaries = [summarize(c, r, opts) for c, r in zip(cases, runs)]
-        out[name] = (cases, runs, summaries, decide(summaries))
+        exact = next(c for c in cases if c.kind == "translation" and not c.noise)
+        radii = linearized_growth(body((0.0, 0.0), 0.0, opts.link), exact.goal, opts)
+        out[name] = (cases, runs, summaries, decide(summaries, across_radius=radii[1]), radii)
     return out
 
 
@@ -79,7 +83,7 @@ def figure(results: dict, path: Path) -> None:
     matplotlib.use("Agg", force=False)
     import matplotlib.pyplot as plt
 
-    cases, runs, summaries, _ = results["paper"]
+    cases, runs, summaries, _, _ = results["paper"]
     fig, axes = plt.subplots(2, 4, figsize=(19, 9.2))
     ax = axes[0, 0]
     phi = np.radians(np.linspace(-90, 90, 37))
@@ -165,7 +169,7 @@ def _pct(x: float) -> str:
 
 def markdown(results: dict, iterations: int) -> str:
     """The verdict paragraph and the table; every statement in it is decided from ``results``."""
-    cases, runs, summaries, verdict = results["paper"]
+    cases, runs, summaries, verdict, radii = results["paper"]
     noisy = [s for s in summaries if s.kind == "translation" and not math.isnan(s.amplification)]
     exact = [s for s in summaries if s.kind == "translation" and math.isnan(s.amplification)]
     off = [s for s in summaries if s.kind == "off-axis"]
@@ -199,7 +203,12 @@ def markdown(results: dict, iterations: int) -> str:
         f"**Verdict: {verdict.agreement}** with the paper's three statements.",
         "",
         f"* *Translation is not stable*: **{yes[verdict.translation_unstable]}** (rule: some perturbed translation "
-        f"grows).  Exact translation {'is a fixed point' if fixed_point else 'is not even a fixed point'}; noise on "
+        f"grows, or the iteration linearized at exact translation has a growing mode across the path).  Exact "
+        f"translation {'is a fixed point' if fixed_point else 'is not even a fixed point'}.  Linearized there, "
+        f"perturbations across the path (they turn the body and make it slip) have spectral radius "
+        f"{radii[1]:.6f} per iteration ({'some grow' if radii[1] > 1 + 1e-6 else 'none grows'}; as printed "
+        f"{results['printed'][4][1]:.6f}, without the length objective {results['no objective'][4][1]:.6f}), "
+        f"perturbations along it (speed only) {radii[0]:.6f}.  Noise on "
         f"its samples, measured as the RMS of ω and side slip, is multiplied after {iterations} iterations by "
         f"{_list(noisy, lambda s: s.amplification, lambda x: 'x' + _f(x))} "
         f"(without the length objective {_list(noobj_noisy, lambda s: s.amplification, lambda x: 'x' + _f(x))}).  "
@@ -229,7 +238,7 @@ def markdown(results: dict, iterations: int) -> str:
         "| variant | case | deviation first -> last (x) | ends/middle turn | rotation-dominated steps | largest slip first -> last (where) | flip-back iterations | last change |",
         "|---|---|---|---|---|---|---|---|",
     ]
-    for vname, (_, _, summ, _) in results.items():
+    for vname, (_, _, summ, _, _) in results.items():
         for s in summ:
             lines.append(f"| {vname} | {s.name} | {_f(s.deviation_first)} -> {_f(s.deviation_last)} (x{_f(s.amplification)}) | "
                          f"{_f(s.ends_to_middle_last)} | {_pct(s.rotation_share_last)} | {_f(s.slip_first)} -> "

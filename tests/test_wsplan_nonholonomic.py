@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 from bench.nonholonomic import markdown, run_all
-from wsplan.nonholonomic import (NonholonomicOptions, analyse, body, controls, decide, run_case, side_slip_residual,
-                                 side_slip_update, standard_cases, summarize)
+from wsplan.nonholonomic import (NonholonomicOptions, _Iteration, analyse, body, controls, decide, linearized_growth,
+                                 run_case, side_slip_residual, side_slip_update, standard_cases, summarize)
 
 
 def paper_constraint(x1, y1, x2, y2, vx1, vy1, vx2, vy2, dt):
@@ -74,6 +74,25 @@ def test_exact_translation_is_a_fixed_point():
     assert np.allclose(run.paths, run.paths[0]) and np.all(run.deviation() == 0)
 
 
+def test_linearized_growth_is_the_rate_of_a_small_perturbation():
+    # power iteration on the nonlinear map: a tiny across-the-path perturbation, renormalized after
+    # each iteration, shrinks by the across radius per iteration
+    opts = NonholonomicOptions(steps=12)
+    start, goal = body((0, 0), 0.0), body((6, 0), 0.0)
+    along, across = linearized_growth(start, goal, opts)
+    step = _Iteration(start, goal, opts)
+    P0 = step.S.P.copy()
+    dev = np.zeros_like(P0)
+    dev[1:-1, :, 1] = np.random.default_rng(1).standard_normal((11, 2))
+    size = 1e-7
+    for _ in range(300):
+        dev = step(P0 + dev * (size / np.linalg.norm(dev))) - P0
+    assert np.linalg.norm(dev) / size == pytest.approx(across, rel=1e-4)
+    assert along == pytest.approx(1.0, abs=1e-6)  # sliding samples along a straight path changes nothing
+    with pytest.raises(ValueError):
+        linearized_growth(start, body((6, 1), 0.0), opts)
+
+
 def _flip_share_by_loop(run, floor):
     U = np.concatenate([run.v, run.omega], axis=1)
     flips = []
@@ -110,6 +129,7 @@ def test_the_verdict_quantities_are_what_the_runs_compute():
     # the verdict moves with the numbers: a growing perturbation makes translation unstable
     grown = [replace(s, amplification=2.0) if s in noisy else s for s in summaries]
     assert decide(grown).translation_unstable
+    assert decide(summaries, across_radius=1.01).translation_unstable
 
 
 def test_the_report_says_what_the_verdict_computed():

@@ -160,31 +160,78 @@ class NonholonomicRun:
         return ((np.sign(w[1:]) != np.sign(w[:-1])) & live).mean(axis=1)
 
 
+class _Iteration:
+    """One analysis iteration on the flattened stretch of a two-point body (module docstring)."""
+
+    def __init__(self, start: np.ndarray, goal: np.ndarray, opts: NonholonomicOptions):
+        self.opts = opts
+        self.tree = KeypointTree.from_edges(2, np.array([[0, 1]]), np.array([opts.link]), root=0)
+        A, B = np.asarray(start, dtype=float)[None], np.asarray(goal, dtype=float)[None]
+        self.S = initial_paths(A, B, np.array([opts.steps]))
+        self.coord = replace(opts.coord, max_iter=1, alpha_decay=1.0, tol_frac=0.0)
+        self.delta = opts.link / 20.0  # coordination's length scale for alpha's floor and tol (tol is 0 here)
+        self.v_ref = float(np.linalg.norm(B[0, 0] - A[0, 0])) / opts.steps
+
+    def __call__(self, P: np.ndarray) -> np.ndarray:
+        """The path ``(S+1, 2, 2)`` after one iteration from ``P`` (``P`` is not changed)."""
+        S = self.S
+        S.P = side_slip_update(P, S.fixed, self.opts.printed_gradient)
+        coordinate(S, self.tree, self.delta, self.coord)
+        return S.P
+
+
 def analyse(start: np.ndarray, goal: np.ndarray, opts: NonholonomicOptions | None = None,
             perturbation: np.ndarray | None = None) -> NonholonomicRun:
     """Run the analysis from the straight-line paths between the body states ``start`` and
     ``goal`` (key points ``(2, 2)``: p1, p2), optionally with ``perturbation`` ``(S - 1, 2, 2)``
     added to the interior samples.  Returns every iteration's paths and controls."""
     opts = opts or NonholonomicOptions()
-    tree = KeypointTree.from_edges(2, np.array([[0, 1]]), np.array([opts.link]), root=0)
-    A, B = np.asarray(start, dtype=float)[None], np.asarray(goal, dtype=float)[None]
-    S = initial_paths(A, B, np.array([opts.steps]))
+    step = _Iteration(start, goal, opts)
+    P = step.S.P.copy()
     if perturbation is not None:
-        S.P[1:-1] += perturbation
-    coord = replace(opts.coord, max_iter=1, alpha_decay=1.0, tol_frac=0.0)
-    delta = opts.link / 20.0  # coordination's length scale for alpha's floor and tol (tol is 0 here)
-    v_ref = float(np.linalg.norm(B[0, 0] - A[0, 0])) / opts.steps
-    paths = [S.P.copy()]
+        P[1:-1] += perturbation
+    paths = [P]
     for _ in range(opts.iterations):
-        S.P[:] = side_slip_update(S.P, S.fixed, opts.printed_gradient)
-        coordinate(S, tree, delta, coord)
-        paths.append(S.P.copy())
+        paths.append(step(paths[-1]).copy())
     paths = np.stack(paths)
-    cs = [controls(P, v_ref, opts.link) for P in paths]
+    cs = [controls(P, step.v_ref, opts.link) for P in paths]
     residual = np.array([np.abs(side_slip_residual(P)).max() for P in paths])
     link_error = np.abs(np.linalg.norm(paths[:, :, 1] - paths[:, :, 0], axis=-1) - opts.link).max(axis=1)
     return NonholonomicRun(paths, np.stack([c.v for c in cs]), np.stack([c.omega for c in cs]),
                            np.stack([c.slip for c in cs]), residual, link_error)
+
+
+def linearized_growth(start: np.ndarray, goal: np.ndarray, opts: NonholonomicOptions | None = None,
+                      eps: float = 1e-6) -> tuple[float, float]:
+    """Spectral radii of the iteration linearized at the straight-line path from ``start`` to
+    ``goal``, which must be a fixed point (an exact translation along the body), by central
+    differences over the interior samples' coordinates.
+
+    By the mirror symmetry about the line of travel the linearization splits into perturbations
+    along that line (they move samples along the path: speed, not heading) and across it (they
+    turn the body and make it slip).  Returns (along, across); above 1 some perturbation of that
+    kind grows from one iteration to the next, 1 keeps some, below 1 all die out.
+    """
+    opts = opts or NonholonomicOptions()
+    step = _Iteration(start, goal, opts)
+    P0 = step.S.P.copy()
+    if np.abs(step(P0) - P0).max() > 1e-9:
+        raise ValueError("the straight-line path is not a fixed point of the iteration")
+    travel = P0[-1, 0] - P0[0, 0]
+    along = travel / np.linalg.norm(travel)
+    across = np.array([-along[1], along[0]])
+    radii = []
+    for direction in (along, across):
+        # coordinates: each interior sample's key point displaced by x * direction
+        n = P0[1:-1].shape[0] * 2
+        J = np.empty((n, n))
+        for k in range(n):
+            dP = np.zeros_like(P0)
+            dP[1:-1].reshape(-1, 2)[k] = eps * direction
+            diff = (step(P0 + dP) - step(P0 - dP))[1:-1].reshape(-1, 2) / (2 * eps)
+            J[:, k] = diff @ direction
+        radii.append(float(np.abs(np.linalg.eigvals(J)).max()))
+    return radii[0], radii[1]
 
 
 # ----------------------------------------------------------------------------- the experiment
@@ -276,11 +323,13 @@ class CaseSummary:
 class Verdict:
     """The paper's three statements, each decided from the case summaries by the stated rule."""
 
-    translation_unstable: bool  # some perturbed translation grows: amplification > 1
+    translation_unstable: bool  # some perturbed translation grows (amplification > 1), or the linearized
+    #   iteration at exact translation has a growing across-the-path mode (radius > 1 + 1e-6)
     turn_drive_turn: bool  # every off-axis case turns at least `ends_ratio` times more per step near its ends
     oscillates: bool  # some off-axis case flips back in more than `flip_share` of the iterations
     ends_ratio: float
     flip_share: float
+    across_radius: float | None = None  # :func:`linearized_growth`'s across-the-path radius, when given
 
     @property
     def agreement(self) -> str:
@@ -307,13 +356,16 @@ def summarize(case: Case, run: NonholonomicRun, opts: NonholonomicOptions, floor
         float(np.argmax(slip_steps) / (S - 1)), flip_position)
 
 
-def decide(summaries: list[CaseSummary], ends_ratio: float = 2.0, flip_share: float = 0.05) -> Verdict:
-    """The verdict on the paper's statements from the per-case quantities (see :class:`Verdict`)."""
+def decide(summaries: list[CaseSummary], across_radius: float | None = None, ends_ratio: float = 2.0,
+           flip_share: float = 0.05) -> Verdict:
+    """The verdict on the paper's statements from the per-case quantities and, when given, the
+    across-the-path radius of :func:`linearized_growth` (see :class:`Verdict`)."""
     noisy = [s for s in summaries if s.kind == "translation" and np.isfinite(s.amplification)]
     off = [s for s in summaries if s.kind == "off-axis"]
-    return Verdict(any(s.amplification > 1.0 for s in noisy),
+    grows = across_radius is not None and across_radius > 1.0 + 1e-6
+    return Verdict(grows or any(s.amplification > 1.0 for s in noisy),
                    bool(off) and all(s.ends_to_middle_last >= ends_ratio for s in off),
-                   any(s.flip_back_share > flip_share for s in off), ends_ratio, flip_share)
+                   any(s.flip_back_share > flip_share for s in off), ends_ratio, flip_share, across_radius)
 
 
 def single_step_fan(angles: np.ndarray, step: float, link: float = 1.0, printed_gradient: bool = False) -> Controls:

@@ -118,6 +118,9 @@ class UnfoldOptions:
     straight_frac: stop ("straight") when the fold, the sum of |joint angle| over the unfolded
         joints (rad), is below this fraction of its starting value ...
     straight_tol: ... or below this many radians.
+    accept_frac: :func:`unfolded_state` returns an unfolding only when it ended at or below this
+        fraction of the starting fold; one stopped early by an obstacle is not an unfolded state,
+        and None lets the subdivision try its obstacle via-states instead.
     repulsion_range: g, the capsule gap below which two non-adjacent links repel, relative to r.
     certificate_margin: the certificate asks s(a) + s(b) > (2 + margin) d, not just > 2 d, so
         that rounding never decides it.
@@ -134,6 +137,7 @@ class UnfoldOptions:
     gap_step_frac: float = 0.9
     straight_frac: float = 0.05
     straight_tol: float = 0.02
+    accept_frac: float = 0.5
     repulsion_range: float = 2.0
     certificate_margin: float = 0.01
     fd_step: float = 1e-6
@@ -302,14 +306,15 @@ def unfolded_state(world: World, q_bad: np.ndarray, i: int, j: int, pinned_base:
     configuration ``q_bad``: the sub-chain of links i..j unfolded by :func:`unfold`, anchored at the
     base side (and, unless the base is pinned, at the tip side; the straighter end wins).
 
-    Returns its key points ``(K, 2)``, or None when no unfolding reached a valid state that
-    differs from ``q_bad``.  ``deadline``: as for :func:`unfold` (the state reached by then counts).
+    Returns its key points ``(K, 2)``, or None when no unfolding reached a valid state at or below
+    ``accept_frac`` of the starting fold.  ``deadline``: as for :func:`unfold`.
     """
+    opts = opts or UnfoldOptions()
     joints = np.arange(i + 1, j + 1)
     best, best_fold = None, np.inf
     for anchor in ("base",) if pinned_base else ("base", "tip"):
         u = unfold(world, q_bad, joints, anchor, opts, deadline)
-        if u.first_valid is None or len(u.states) < 2:
+        if u.first_valid is None or len(u.states) < 2 or u.fold[-1] > opts.accept_frac * u.fold[0]:
             continue
         if u.fold[-1] < best_fold:
             best, best_fold = u.states[-1], u.fold[-1]
