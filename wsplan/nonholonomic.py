@@ -28,6 +28,10 @@ How it is applied to a path (the paper gives the equation, not the loop; our cho
   read after the distance constraint, as in the paper's velocity-scatter figure ("the velocity
   for two key points after satisfying distance constraints").
 
+Whether translation is unstable is asked two ways: noise on the samples of an exact translation
+(a fixed point) is iterated and measured, and the iteration is linearized at that fixed point
+(:func:`linearized_growth`: spectral radii of the perturbations along and across the path).
+
 Controls: the heading ``theta(i)`` of p1p2, and for each step, against the heading at its end
 (the paper's "parallel to p1p2 at the next time step", so the slip is exactly what C measures):
 the forward speed ``v(i) = p1_dot(i) . u(theta(i+1))``, the side slip ``p1_dot(i) . u_perp(theta(i+1))``
