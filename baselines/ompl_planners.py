@@ -32,7 +32,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import asdict, dataclass, fields
+from dataclasses import asdict, dataclass
 from typing import Any, Callable
 
 import numpy as np
@@ -40,7 +40,8 @@ import ompl.base as ob
 import ompl.geometric as og
 import ompl.util as ou
 
-from scenarios import OptionError, PlanResult, Scenario, finalize, validate_path
+from scenarios import PlanResult, Scenario, declare, finalize, validate_path
+from scenarios.options import AT_LEAST_ONE, POSITIVE, UNIT_INTERVAL, build_options, option
 
 from .ompl_problem import OmplProblem
 
@@ -52,61 +53,96 @@ _seed_state: dict[str, int | None] = {"ompl_seed": None}
 
 @dataclass
 class OmplOptions:
-    """Options of every OMPL planner (pass as keyword arguments to ``plan_*``).
+    """Options every OMPL planner takes (pass as keyword arguments to ``plan_*``).
 
-    range: extension length of tree planners in the planner's metric (None: OMPL's default,
-        0.2 x the space's maximum extent).
-    goal_bias: goal-sampling probability of RRT-family planners (None: OMPL's default 0.05).
     simplify: return OMPL's simplified path (True) or the raw one (False); both are measured.
-    simplify_max_s: time cap of the simplifier (None: the planning budget).
-    max_samples: PRM/PRM* only: stop once the roadmap holds this many milestones (valid
-        samples, start and goal included), or at the first solution, or at the budget.
-    fmt_samples: FMT only: number of samples of its single batch (OMPL default 1000).
-    weights: metric weight of each angle a1..an (None: mean key-point lever, see ompl_problem).
-    log_level: OMPL console output: none|error|warn|info|debug.
+    simplify_max_s: time cap of the simplifier in seconds (None: the planning budget).
+    weights: metric weight of each angle a1..an, n positive numbers (None: mean key-point lever,
+        see ompl_problem).
+    log_level: OMPL console output.
     test_coarse_steps: TEST ONLY -- check each motion at this many sub-steps instead of the δ
         rule, to prove the judge catches a loose checker.
     """
 
-    range: float | None = None
-    goal_bias: float | None = None
     simplify: bool = True
-    simplify_max_s: float | None = None
-    max_samples: int | None = None
-    fmt_samples: int | None = None
-    weights: tuple[float, ...] | None = None
-    log_level: str = "none"
-    test_coarse_steps: int | None = None
+    simplify_max_s: float | None = option(None, bounds=POSITIVE)
+    weights: tuple[float, ...] | None = option(None, bounds=POSITIVE)
+    log_level: str = option("none", choices=tuple(_LOG_LEVELS))
+    test_coarse_steps: int | None = option(None, bounds=AT_LEAST_ONE)
 
     @classmethod
-    def from_kwargs(cls, options: dict[str, Any]) -> "OmplOptions":
-        known = {f.name for f in fields(cls)}
-        unknown = sorted(set(options) - known)
-        if unknown:
-            raise OptionError(f"unexpected option(s) {', '.join(unknown)}; known: {', '.join(sorted(known))}")
-        opts = cls(**options)
-        if opts.log_level not in _LOG_LEVELS:
-            raise OptionError(f"log_level must be one of {', '.join(_LOG_LEVELS)}")
-        return opts
+    def from_kwargs(cls, options: dict[str, Any], planner: str = "OMPL") -> "OmplOptions":
+        """The options checked against this class (name, type, range); :class:`OptionError` if bad."""
+        return build_options(cls, options, planner)
+
+
+@dataclass
+class RangeOptions(OmplOptions):
+    """Options of RRTConnect.
+
+    range: extension length of tree planners in the planner's metric (None: OMPL's default,
+        0.2 x the space's maximum extent).
+    """
+
+    range: float | None = option(None, bounds=POSITIVE)
+
+
+@dataclass
+class TreeOptions(RangeOptions):
+    """Options of RRT, RRT*, Informed RRT* and KPIECE1.
+
+    goal_bias: goal-sampling probability (None: OMPL's default 0.05).
+    """
+
+    goal_bias: float | None = option(None, bounds=UNIT_INTERVAL)
+
+
+@dataclass
+class RoadmapOptions(OmplOptions):
+    """Options of PRM and PRM*.
+
+    max_samples: stop once the roadmap holds this many milestones (valid samples, start and goal
+        included), or at the first solution, or at the budget (None: no sample limit).
+    """
+
+    max_samples: int | None = option(None, bounds=AT_LEAST_ONE)
+
+
+@dataclass
+class FMTOptions(OmplOptions):
+    """Options of FMT.
+
+    fmt_samples: number of samples of its single batch (None: OMPL's default 1000).
+    """
+
+    fmt_samples: int | None = option(None, bounds=AT_LEAST_ONE)
 
 
 @dataclass(frozen=True)
 class PlannerSpec:
+    """One OMPL planner: its class, its options and what :class:`scenarios.PlannerDeclaration` says of it.
+
+    deterministic: single-threaded planners replay bit for bit from their seed; PRM and PRM*
+    grow their roadmap while a second thread searches it.
+    """
+
     name: str
     factory: Callable[[ob.SpaceInformation], Any]
+    options: type
     optimizing: bool
+    deterministic: bool
 
 
 SPECS: dict[str, PlannerSpec] = {
-    "prm": PlannerSpec("prm", og.PRM, False),
-    "prmstar": PlannerSpec("prmstar", og.PRMstar, True),
-    "rrt": PlannerSpec("rrt", og.RRT, False),
-    "rrtconnect": PlannerSpec("rrtconnect", og.RRTConnect, False),
-    "rrtstar": PlannerSpec("rrtstar", og.RRTstar, True),
-    "informedrrtstar": PlannerSpec("informedrrtstar", og.InformedRRTstar, True),
-    "bitstar": PlannerSpec("bitstar", og.BITstar, True),
-    "kpiece1": PlannerSpec("kpiece1", og.KPIECE1, False),
-    "fmt": PlannerSpec("fmt", og.FMT, False),
+    "prm": PlannerSpec("prm", og.PRM, RoadmapOptions, False, False),
+    "prmstar": PlannerSpec("prmstar", og.PRMstar, RoadmapOptions, True, False),
+    "rrt": PlannerSpec("rrt", og.RRT, TreeOptions, False, True),
+    "rrtconnect": PlannerSpec("rrtconnect", og.RRTConnect, RangeOptions, False, True),
+    "rrtstar": PlannerSpec("rrtstar", og.RRTstar, TreeOptions, True, True),
+    "informedrrtstar": PlannerSpec("informedrrtstar", og.InformedRRTstar, TreeOptions, True, True),
+    "bitstar": PlannerSpec("bitstar", og.BITstar, OmplOptions, True, True),
+    "kpiece1": PlannerSpec("kpiece1", og.KPIECE1, TreeOptions, False, True),
+    "fmt": PlannerSpec("fmt", og.FMT, FMTOptions, False, True),
 }
 
 _NEEDS_REJECTION_SAMPLING = ("bitstar", "informedrrtstar")
@@ -130,14 +166,15 @@ def _status_name(status) -> str:
 
 
 def _configure(spec: PlannerSpec, planner, problem: OmplProblem, opts: OmplOptions) -> None:
-    if opts.range is not None and hasattr(planner, "setRange"):
+    # each spec's options class holds only what its planner has a setter for
+    if getattr(opts, "range", None) is not None:
         planner.setRange(float(opts.range))
-    if opts.goal_bias is not None and hasattr(planner, "setGoalBias"):
+    if getattr(opts, "goal_bias", None) is not None:
         planner.setGoalBias(float(opts.goal_bias))
     if spec.name == "kpiece1":
         problem.projection_evaluator = problem.projection()
         planner.setProjectionEvaluator(problem.projection_evaluator)
-    if spec.name == "fmt" and opts.fmt_samples is not None:
+    if getattr(opts, "fmt_samples", None) is not None:
         planner.setNumSamples(int(opts.fmt_samples))
 
 
@@ -228,8 +265,7 @@ def plan_with(name: str, scenario: Scenario, budget_s: float, seed: int, **optio
 def _plan_with(name: str, scenario: Scenario, budget_s: float, seed: int, keep: dict[str, Any],
                **options: Any) -> PlanResult:
     spec = SPECS[name]
-    opts = OmplOptions.from_kwargs(options)
-    _check_planner_options(name, opts)
+    opts = spec.options.from_kwargs(options, name)
     ou.setLogLevel(_LOG_LEVELS[opts.log_level])
     ompl_seed, seed_applied = _seed(seed)
     stats: dict[str, Any] = {"ompl_planner": name, "seed": int(seed), "ompl_seed": ompl_seed,
@@ -329,22 +365,15 @@ def _plan_with(name: str, scenario: Scenario, budget_s: float, seed: int, keep: 
     return finalize(scenario, True, waypoints, time_s, cpu_s, checks, stats)
 
 
-def _check_planner_options(name: str, opts: OmplOptions) -> None:
-    if opts.max_samples is not None and name not in ("prm", "prmstar"):
-        raise OptionError(f"max_samples applies to prm and prmstar only, not {name}")
-
-
 def _entry(name: str):
+    spec = SPECS[name]
+
     def plan(scenario: Scenario, budget_s: float, seed: int, **options: Any) -> PlanResult:
         return plan_with(name, scenario, budget_s, seed, **options)
 
-    def validate_options(**options: Any) -> None:  # scenarios.check_options: bad options before planning
-        _check_planner_options(name, OmplOptions.from_kwargs(options))
-
-    plan.validate_options = validate_options
-
     plan.__name__ = plan.__qualname__ = f"plan_{name}"
-    plan.__doc__ = f"OMPL {name} on a scenario (see :mod:`baselines.ompl_planners` and :class:`OmplOptions`)."
+    plan.__doc__ = f"OMPL {name} on a scenario (see :mod:`baselines.ompl_planners`; options: :class:`{spec.options.__name__}`)."
+    declare(plan, name, spec.options, optimizing=spec.optimizing, deterministic=spec.deterministic)
     return plan
 
 

@@ -36,6 +36,8 @@ def resolve_planners(spec: str) -> tuple[list[str], dict[str, str]]:
     """Planner names to run, and those of ``all`` that failed to load (name -> reason)."""
     from scenarios import get_planner, planner_names
 
+    from .plan_cmd import load_planner
+
     if str(ROOT) not in sys.path:  # the workers run with the repository root on PYTHONPATH: look names up alike
         sys.path.append(str(ROOT))
     if spec.strip() == "all":
@@ -52,10 +54,12 @@ def resolve_planners(spec: str) -> tuple[list[str], dict[str, str]]:
     names = [n.strip() for n in spec.split(",") if n.strip()]
     if not names:
         raise UsageError("--planners: empty list")
-    for name in names:
+    for name in names:  # a variant's options are checked against the planner's declaration here
         try:
-            get_planner(name)
-        except Exception as exc:  # noqa: BLE001
+            load_planner(name)
+        except UsageError as exc:
+            raise UsageError(f"--planners: {exc}") from None
+        except Exception as exc:  # noqa: BLE001 - e.g. a planner module that fails on import
             raise UsageError(f"--planners: cannot load planner {name!r}: {exc}") from None
     return list(dict.fromkeys(names)), {}
 

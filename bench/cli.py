@@ -2,15 +2,16 @@
 
 Each layer contributes its own sub-commands through an ``add_commands(subparsers)`` function;
 this module only assembles them and turns bad input into one line on stderr and exit status 2.
+Building the parser imports only the standard library (each command imports what it uses when
+it runs), so ``wsplan --help`` and ``wsplan scenario check`` start fast.
 """
 
 from __future__ import annotations
 
 import argparse
+import importlib
 import os
 import sys
-
-from scenarios import ScenarioError
 
 EXIT_BAD_INPUT = 2
 
@@ -26,19 +27,30 @@ class OneLineParser(argparse.ArgumentParser):
         self.exit(EXIT_BAD_INPUT, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
 
 
+class VersionAction(argparse.Action):
+    """``--version``: the version string is computed (git is asked) only when it is asked for."""
+
+    def __init__(self, option_strings, dest=argparse.SUPPRESS, default=argparse.SUPPRESS, help=None):
+        super().__init__(option_strings, dest=dest, default=default, nargs=0, help=help)
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        from .version import version_string
+
+        parser.exit(0, f"{parser.prog} {version_string()}\n")
+
+
+def is_bad_input(exc: BaseException) -> bool:
+    """A :class:`UsageError`, or a ``ScenarioError`` (then ``scenarios.model`` is loaded already)."""
+    model = sys.modules.get("scenarios.model")
+    return isinstance(exc, UsageError) or (model is not None and isinstance(exc, model.ScenarioError))
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = OneLineParser(prog="wsplan", description="Workspace-based motion planning and its benchmark.")
+    parser.add_argument("--version", action=VersionAction, help="print the version (and git commit) and exit")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND", parser_class=OneLineParser)
-    import importlib
-
     for module in ("scenarios.cli", "wsplan.cli", "bench.plan_cmd", "bench.bench_cmd"):
-        try:
-            mod = importlib.import_module(module)
-        except ModuleNotFoundError as exc:
-            if exc.name == module:  # that layer has no commands yet
-                continue
-            raise
-        mod.add_commands(sub)
+        importlib.import_module(module).add_commands(sub)
     return parser
 
 
@@ -47,15 +59,17 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     try:
         return int(args.func(args) or 0)
-    except (ScenarioError, UsageError) as exc:
-        print(f"wsplan: {exc}", file=sys.stderr)
-        return EXIT_BAD_INPUT
     except KeyboardInterrupt:
         print("wsplan: interrupted", file=sys.stderr)
         return 130
     except BrokenPipeError:  # `wsplan ... | head`: the reader left; say nothing more
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 1
+    except Exception as exc:
+        if not is_bad_input(exc):
+            raise
+        print(f"wsplan: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
 
 
 if __name__ == "__main__":

@@ -6,7 +6,12 @@ reproducible (OMPL's RNG is process-global and seeded once).
 Exit status: 0 solved and judged valid, 1 not solved (or the judge rejected the path), 2 bad
 input.  ``--plot`` draws the scenario, every key point's trail and a few robot poses; a
 planner may add layers by defining ``plot_extras(ax, scenario, result)`` in the module of
-its ``plan`` function.  ``--animate`` writes a GIF of the robot moving along the path.
+its ``plan`` function.  ``--animate`` writes a GIF of the robot moving along the path.  Each
+file written is named on stdout (``wrote path FILE``), before the summary line.
+
+``--help-options`` lists the planner's declared options (:class:`scenarios.PlannerDeclaration`)
+with their defaults, what each expects and what it means.  Options are checked against that
+declaration before anything runs; a bad one is bad input (exit 2).
 """
 
 from __future__ import annotations
@@ -14,18 +19,14 @@ from __future__ import annotations
 import argparse
 import functools
 import importlib
-import json
 import math
 import os
-from typing import Any, Callable
-
-import numpy as np
-
-import scenarios
-from scenarios import (OptionError, PathFile, PlanResult, Scenario, check_options, get_planner, path_metrics,
-                       save_path, validate_path)
+from typing import TYPE_CHECKING, Any, Callable
 
 from .cli import UsageError
+
+if TYPE_CHECKING:  # imported when a command runs, so that `wsplan --help` starts fast
+    from scenarios import PlanResult, Scenario
 
 EXIT_SOLVED, EXIT_UNSOLVED = 0, 1
 
@@ -33,8 +34,10 @@ EXIT_SOLVED, EXIT_UNSOLVED = 0, 1
 def add_commands(subparsers) -> None:
     p = subparsers.add_parser("plan", help="run one planner on one scenario",
                               description="Run one planner on one scenario and judge its path.")
-    p.add_argument("scenario", help="scenario file (wsplan-scenario/1 JSON)")
+    p.add_argument("scenario", nargs="?", help="scenario file (wsplan-scenario/1 JSON)")
     p.add_argument("--planner", required=True, help="registered planner name (e.g. rrtconnect) or module:function")
+    p.add_argument("--help-options", action="store_true",
+                   help="list the planner's options (-o KEY=VALUE) with their defaults and meaning, and exit")
     p.add_argument("--budget", type=float, default=10.0, metavar="S", help="time budget in seconds (default 10)")
     p.add_argument("--seed", type=int, default=0, metavar="N", help="random seed (default 0)")
     p.add_argument("--option", "-o", action="append", default=[], metavar="KEY=VALUE",
@@ -46,16 +49,59 @@ def add_commands(subparsers) -> None:
 
 
 def parse_options(items: list[str]) -> dict[str, Any]:
+    from scenarios.options import parse_value
+
     out: dict[str, Any] = {}
     for item in items:
         key, sep, value = item.partition("=")
         if not sep or not key.isidentifier():
             raise UsageError(f"--option {item!r}: expected KEY=VALUE with KEY a name")
-        try:
-            out[key] = json.loads(value)
-        except json.JSONDecodeError:
-            out[key] = value
+        out[key] = parse_value(value)
     return out
+
+
+def load_planner(name: str, options: dict[str, Any] | None = None, plot: bool = False) -> tuple[Callable, dict]:
+    """The planner ``name`` and its options, checked against its declaration (bad ones: :class:`UsageError`).
+
+    With ``plot``, the options a planner's plot layer needs (its module's ``PLOT_OPTIONS``) are
+    added unless given.
+    """
+    from scenarios import OptionError, check_options, get_planner
+
+    options = dict(options or {})
+    try:
+        planner = get_planner(name)
+        if plot:  # a planner may ask for what its plot layer needs (wsplan: its trace)
+            options = {**getattr(_planner_module(planner), "PLOT_OPTIONS", {}), **options}
+        check_options(planner, options)
+    except KeyError as exc:
+        raise UsageError(str(exc.args[0]) if exc.args else f"unknown planner {name!r}") from None
+    except OptionError as exc:
+        raise UsageError(str(exc)) from None  # names the planner, the option and what it expects
+    except ImportError as exc:
+        raise UsageError(f"planner {name!r} cannot be loaded: {exc}") from None
+    return planner, options
+
+
+def options_help(name: str) -> str:
+    """``--help-options``: the declared options of planner ``name`` (a variant shows what it fixes)."""
+    from scenarios import declaration_of
+    from scenarios.options import describe_options, iter_options
+
+    planner, _ = load_planner(name)
+    declaration, fixed = declaration_of(planner)
+    if declaration is None:
+        return f"{name}: declares no options; whatever -o KEY=VALUE it is given is passed on unchecked"
+    kind = "optimizing (uses its whole budget)" if declaration.optimizing else "stops at its first solution"
+    repeat = "deterministic for a seed" if declaration.deterministic else "not reproducible run to run"
+    nested = any("." in option for option, *_ in iter_options(declaration.options))
+    lines = [f"{declaration.name}: {kind}, {repeat}.",
+             "Options, set with -o KEY=VALUE (VALUE as JSON"
+             + ("; an option a.b is set inside the object a: -o a='{\"b\": 1}'" if nested else "") + "):",
+             describe_options(declaration.options)]
+    if fixed:
+        lines.append(f"{name} fixes: " + ", ".join(f"{k}={v!r}" for k, v in fixed.items()))
+    return "\n".join(lines)
 
 
 def _planner_module(planner: Callable) -> Any:
@@ -81,21 +127,19 @@ def summary_line(planner_name: str, scenario: Scenario, result: PlanResult, metr
 
 
 def run(args: argparse.Namespace) -> int:
-    scenario = scenarios.load(args.scenario)  # ScenarioError -> exit 2 in bench.cli.main
+    if args.help_options:
+        print(options_help(args.planner))
+        return 0
+    if args.scenario is None:
+        raise UsageError("plan: a scenario file is required (see wsplan plan --help)")
+    import numpy as np
+
+    from scenarios import PathFile, load, path_metrics, save_path, validate_path
+
+    scenario = load(args.scenario)  # ScenarioError -> exit 2 in bench.cli.main
     if not (args.budget > 0 and math.isfinite(args.budget)):
         raise UsageError(f"--budget must be a positive number of seconds, got {args.budget}")
-    options = parse_options(args.option)
-    try:
-        planner = get_planner(args.planner)
-        if args.plot:  # a planner may ask for what its plot layer needs (wsplan: its trace)
-            options = {**getattr(_planner_module(planner), "PLOT_OPTIONS", {}), **options}
-        check_options(planner, options)
-    except KeyError as exc:
-        raise UsageError(str(exc.args[0]) if exc.args else f"unknown planner {args.planner!r}") from None
-    except OptionError as exc:
-        raise UsageError(f"planner {args.planner!r}: {exc}") from None
-    except ImportError as exc:
-        raise UsageError(f"planner {args.planner!r} cannot be loaded: {exc}") from None
+    planner, options = load_planner(args.planner, parse_options(args.option), plot=bool(args.plot))
     result = planner(scenario, args.budget, args.seed, **options)
     if result.solved:  # the judge decides, whatever the planner (maybe a third-party one) claims
         verdict = validate_path(scenario, result.waypoints)
@@ -110,12 +154,18 @@ def run(args: argparse.Namespace) -> int:
         # an unsolved run still writes a loadable file: its only waypoint is the start
         W = result.waypoints if len(result.waypoints) else np.atleast_2d(scenario.start)
         save_path(PathFile(scenario.name, args.planner, result.solved, W, stats), args.out)
+        print(f"wrote path {args.out}")
     if args.plot:
         plot(scenario, result, args.plot, planner)
-    if args.animate and len(result.waypoints):
-        from scenarios.plot import animate_path
+        print(f"wrote plot {args.plot}")
+    if args.animate:
+        if len(result.waypoints):
+            from scenarios.plot import animate_path
 
-        animate_path(scenario, result.waypoints, args.animate)
+            animate_path(scenario, result.waypoints, args.animate)
+            print(f"wrote animation {args.animate}")
+        else:
+            print(f"animation {args.animate} not written: the planner returned no waypoints")
     print(summary_line(args.planner, scenario, result, metrics))
     return EXIT_SOLVED if result.solved else EXIT_UNSOLVED
 

@@ -20,7 +20,6 @@ import math
 import os
 import platform
 import socket
-import subprocess
 import sys
 import time
 from importlib import metadata
@@ -33,7 +32,9 @@ import pandas as pd
 from scenarios import atomic_write_text
 
 from .metrics import METRIC_COLUMNS
-from .runner import ROOT, RUNS_FILE, THREAD_ENV, available_cores, load_runs
+from .runner import RUNS_FILE, THREAD_ENV, available_cores, load_runs
+from .version import git as _git
+from .version import version_string
 
 ALL = "ALL"
 FAIL_COLUMNS = ("invalid_path", "timeout", "crash", "error")
@@ -278,14 +279,6 @@ def _cpu_model() -> str:
     return platform.processor() or platform.machine()
 
 
-def _git(*args: str) -> str | None:
-    try:
-        res = subprocess.run(["git", "-C", str(ROOT), *args], capture_output=True, text=True, timeout=10)
-    except (OSError, subprocess.TimeoutExpired):
-        return None
-    return res.stdout.strip() if res.returncode == 0 else None
-
-
 def environment_info() -> dict[str, Any]:
     versions = {}
     for pkg in PACKAGES:
@@ -297,7 +290,8 @@ def environment_info() -> dict[str, Any]:
     return {
         "machine": {"cpu_model": _cpu_model(), "cpu_count": os.cpu_count(), "cores_available": len(available_cores()),
                     "hostname": socket.gethostname(), "platform": platform.platform()},
-        "software": {"python": sys.version.split()[0], "implementation": platform.python_implementation(),
+        "software": {"wsplan_version": version_string(),  # what `wsplan --version` prints
+                     "python": sys.version.split()[0], "implementation": platform.python_implementation(),
                      "packages": versions, "git_commit": _git("rev-parse", "HEAD"),
                      "git_dirty": None if status is None else bool(status), "worker_env": THREAD_ENV},
     }

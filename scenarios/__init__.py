@@ -2,24 +2,50 @@
 
 Scenario format (``wsplan-scenario/1``), planar-chain robot, collision world, path judge and
 metrics, the planner interface and registry, scenario generators and the bundled suites.
+
+The names below are imported on first use (a module ``__getattr__``), so a command that only
+reads a scenario file does not pay for the collision engine, scipy or the generators.
 """
 
-from .geometry import DiscRoadmap, disc_roadmap
-from .judge import (PathFile, Verdict, cspace_length, keypoint_lower_bounds, load_path, lower_bound, min_clearance,
-                    path_metrics, save_path, sweep_length, validate_path)
-from .model import FORMAT, Robot, Scenario, ScenarioError, atomic_write_text, dumps, from_json, load, loads, save
-from .planning import (STATUSES, OptionError, Planner, PlanResult, check_options, finalize, get_planner,
-                       planner_names, register)
-from .robot import PlanarChain, wrap_angle
-from .world import Contact, World, segment_distances
-from .generators import GENERATORS, GeneratorError, generate
-from .suites import load_suite, suite_names, suite_paths
+from __future__ import annotations
 
-__all__ = [
-    "FORMAT", "Robot", "Scenario", "ScenarioError", "load", "loads", "save", "dumps", "from_json", "atomic_write_text",
-    "PlanarChain", "wrap_angle", "World", "Contact", "segment_distances", "DiscRoadmap", "disc_roadmap",
-    "Verdict", "validate_path", "sweep_length", "lower_bound", "keypoint_lower_bounds", "cspace_length",
-    "min_clearance", "path_metrics", "PathFile", "save_path", "load_path",
-    "PlanResult", "Planner", "OptionError", "check_options", "finalize", "get_planner", "planner_names", "register", "STATUSES",
-    "GENERATORS", "GeneratorError", "generate", "load_suite", "suite_names", "suite_paths",
-]
+import importlib
+from typing import Any
+
+_NAMES = {
+    "geometry": ("DiscRoadmap", "disc_roadmap"),
+    "judge": ("PathFile", "Verdict", "cspace_length", "keypoint_lower_bounds", "load_path", "lower_bound",
+              "min_clearance", "path_metrics", "save_path", "sweep_length", "validate_path"),
+    "model": ("FORMAT", "Robot", "Scenario", "ScenarioError", "atomic_write_text", "dumps", "from_json", "load",
+              "loads", "save"),
+    "options": ("OptionError",),
+    "planning": ("STATUSES", "Planner", "PlannerDeclaration", "PlanResult", "check_options", "declaration_of",
+                 "declare", "finalize", "get_planner", "planner_names", "register"),
+    "robot": ("PlanarChain", "wrap_angle"),
+    "world": ("Contact", "World", "segment_distances"),
+    "generators": ("GENERATORS", "GeneratorError", "generate"),
+    "suites": ("load_suite", "suite_names", "suite_paths"),
+}
+_MODULE_OF = {name: module for module, names in _NAMES.items() for name in names}
+
+__all__ = list(_MODULE_OF)
+
+
+def __getattr__(name: str) -> Any:
+    module = _MODULE_OF.get(name)
+    if module is None:
+        if not name.startswith("__"):  # a submodule not imported yet: ``scenarios.plot``
+            try:
+                return importlib.import_module(f".{name}", __name__)
+            except ModuleNotFoundError as exc:
+                if exc.name != f"{__name__}.{name}":
+                    raise
+        raise AttributeError(f"module 'scenarios' has no attribute {name!r}")
+    value = getattr(importlib.import_module(f".{module}", __name__), name)
+    globals()[name] = value  # later look-ups skip this function
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(__all__))
+

@@ -3,6 +3,9 @@
 Bad input never produces a traceback: file problems are :class:`ScenarioError` (one line naming
 file, field and problem), command-line problems ``bench.cli.UsageError``-like messages; both
 exit with status 2 (``check`` prints one line per file and reports its own status).
+
+Only the standard library is imported until a command runs (``wsplan --help`` stays fast); the
+generators are imported for ``scenario new`` and its ``--help``.
 """
 
 from __future__ import annotations
@@ -12,16 +15,24 @@ import json
 import math
 import sys
 
-from .model import ScenarioError
-
 EXIT_BAD_INPUT = 2
 
 
-class _Usage(ScenarioError):
+def _usage(what: str, problem: str) -> Exception:
     """A bad command-line value, reported like a file problem (``wsplan: <what>: <problem>``)."""
+    from .model import ScenarioError
 
-    def __init__(self, what: str, problem: str):
-        super().__init__(what, "", problem)
+    return ScenarioError(what, "", problem)
+
+
+class _GeneratorsHelp(argparse._HelpAction):
+    """``scenario new --help``: the generators and their parameters, imported only when asked for."""
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        from .generators import GENERATORS
+
+        parser.description = "Generators: " + "; ".join(f"{k}({', '.join(_gen_params(k))})" for k in GENERATORS)
+        super().__call__(parser, namespace, values, option_string)
 
 
 def add_commands(subparsers) -> None:
@@ -38,12 +49,9 @@ def add_commands(subparsers) -> None:
     s.add_argument("--path", metavar="PATH.json", help="also draw a wsplan-path/1 file")
     s.set_defaults(func=cmd_show)
 
-    from .generators import GENERATORS
-
-    n = sub.add_parser("new", help="write a generated scenario",
-                       description="Generators: " + "; ".join(
-                           f"{k}({', '.join(_gen_params(k))})" for k in GENERATORS))
-    n.add_argument("kind", choices=sorted(GENERATORS), metavar="KIND", help=", ".join(sorted(GENERATORS)))
+    n = sub.add_parser("new", help="write a generated scenario", add_help=False)
+    n.add_argument("-h", "--help", action=_GeneratorsHelp, help="show this help message (and the generators) and exit")
+    n.add_argument("kind", metavar="KIND", help="generator name (listed above)")
     n.add_argument("--seed", type=int, required=True)
     n.add_argument("--links", type=int, default=4, help="1 = rigid rod, 4 = 4R, 6 = 6R (default 4)")
     n.add_argument("--width", type=float, default=0.2, help="link width (default 0.2)")
@@ -73,7 +81,7 @@ def _gen_params(kind: str) -> list[str]:
 
 
 def cmd_check(args) -> int:
-    from .model import load
+    from .model import ScenarioError, load
 
     bad = 0
     for f in args.files:
@@ -88,12 +96,12 @@ def cmd_check(args) -> int:
 
 
 def cmd_show(args) -> int:
-    from .model import load
+    from .model import ScenarioError, load
     from .plot import draw_path, draw_scenario, new_axes, save_figure
 
     scenario = load(args.file)
     if not args.output.lower().endswith((".png", ".pdf", ".svg")):
-        raise _Usage(args.output, "output must end in .png, .pdf or .svg")
+        raise _usage(args.output, "output must end in .png, .pdf or .svg")
     fig, ax = new_axes(scenario)
     draw_scenario(ax, scenario)
     ax.set_title(f"{scenario.name}  [{', '.join(scenario.tags)}]" if scenario.tags else scenario.name, fontsize=10)
@@ -110,36 +118,30 @@ def cmd_show(args) -> int:
     return 0
 
 
-def _parse_value(text: str):
-    try:
-        return json.loads(text)
-    except json.JSONDecodeError:
-        return text
-
-
 def cmd_new(args) -> int:
     from .generators import GeneratorError, generate
     from .model import save
+    from .options import parse_value
 
     params = {"links": args.links, "width": args.width, "base": args.base}
     for item in args.param:
         key, sep, value = item.partition("=")
         if not sep or not key:
-            raise _Usage(f"--param {item}", "expected KEY=VALUE")
-        params[key.strip()] = _parse_value(value)
+            raise _usage(f"--param {item}", "expected KEY=VALUE")
+        params[key.strip()] = parse_value(value)
     if args.name:
         params["name"] = args.name
     try:
         scenario = generate(args.kind, args.seed, **params)
     except GeneratorError as exc:
-        raise _Usage(f"scenario new {args.kind}", str(exc)) from None
+        raise _usage(f"scenario new {args.kind}", str(exc)) from None
     save(scenario, args.output)
     print(f"wrote {args.output}: {scenario.name} [{', '.join(scenario.tags)}]")
     return 0
 
 
 def cmd_list(args) -> int:
-    from .model import load
+    from .model import ScenarioError, load
     from .suites import suite_names, suite_paths
 
     names = args.suites or suite_names()
@@ -161,7 +163,7 @@ def _finite(x):
 
 def cmd_judge(args) -> int:
     from .judge import load_path, path_metrics, validate_path
-    from .model import load
+    from .model import ScenarioError, load
 
     scenario = load(args.scenario)
     pf = load_path(args.path)

@@ -265,7 +265,8 @@ def check_endpoints(scenario: Scenario) -> None:
     """Raise :class:`ScenarioError` if the start or the goal is not a valid state (and say why)."""
     from .world import World  # the judge's own checker; imported here to keep module import light
 
-    world = World(scenario)
+    # the shapely backend: two states need no compiled kernel (`wsplan scenario check` starts fast)
+    world = World(scenario, backend="shapely")
     for which, q in (("start", scenario.start), ("goal", scenario.goal)):
         reason = world.invalid_reason(q)
         if reason is not None:

@@ -1,6 +1,8 @@
 """The one planner interface of the project and the registry that finds planners by name.
 
-A planner is a callable ``plan(scenario, budget_s, seed, **options) -> PlanResult``.  Planners
+A planner is a callable ``plan(scenario, budget_s, seed, **options) -> PlanResult``, declared
+by a :class:`PlannerDeclaration` (its name, function, options dataclass and capabilities) that
+:func:`declare` attaches to the function as ``plan.declaration``.  Planners
 register as entry points in the group ``wsplan.planners`` (see pyproject.toml), so ``scenarios``
 never imports a planner package and third-party planners plug in the same way.  A planner can
 also be named directly as ``"package.module:function"`` (test doubles, experiments).
@@ -13,22 +15,19 @@ from __future__ import annotations
 
 import functools
 import importlib
-import json
 from dataclasses import dataclass, field
 from importlib.metadata import entry_points
-from typing import Any, Protocol
+from typing import TYPE_CHECKING, Any, Callable, Protocol
 
 import numpy as np
 
-from .judge import validate_path
-from .model import Scenario
-from .world import World
+from .options import OptionError, build_options, parse_value
+
+if TYPE_CHECKING:
+    from .model import Scenario
+    from .world import World
 
 STATUSES = ("ok", "no_solution", "invalid_path", "timeout", "crash", "error")
-
-
-class OptionError(TypeError, ValueError):
-    """A planner was given an option it does not know, or a bad value (bad input, exit 2)."""
 
 
 @dataclass
@@ -61,6 +60,9 @@ def finalize(scenario: Scenario, claimed: bool, waypoints, time_s: float, cpu_s:
     The judge's own checks do not count toward ``collision_checks`` (they are the referee's,
     the same for every planner).
     """
+    from .judge import validate_path
+    from .world import World
+
     stats = dict(stats or {})
     W = np.asarray(waypoints, dtype=float) if waypoints is not None and len(waypoints) else np.zeros((0, scenario.robot.dof))
     if not claimed:
@@ -71,6 +73,50 @@ def finalize(scenario: Scenario, claimed: bool, waypoints, time_s: float, cpu_s:
     if not verdict.valid:
         return PlanResult(False, W, time_s, cpu_s, collision_checks, "invalid_path", verdict.reason, stats)
     return PlanResult(True, W, time_s, cpu_s, collision_checks, "ok", "", stats)
+
+
+# ----------------------------------------------------------------------------- declarations
+
+
+@dataclass(frozen=True)
+class PlannerDeclaration:
+    """What a planner declares about itself; the option checks and ``--help-options`` read it.
+
+    name: the registered name (its entry point in the group ``wsplan.planners``).
+    function: ``plan(scenario, budget_s, seed, **options) -> PlanResult``.
+    options: the options dataclass: one field per option with its documented default and unit,
+        ranges and choices declared with :func:`scenarios.options.option`.
+    optimizing: spends its whole budget improving the path (else it stops at its first solution).
+    deterministic: the same scenario and seed give the same path (when the budget does not cut
+        the run short).
+    """
+
+    name: str
+    function: Callable[..., PlanResult]
+    options: type
+    optimizing: bool
+    deterministic: bool
+
+    def check(self, options: dict[str, Any]) -> Any:
+        """The options dataclass built from ``options``; :class:`OptionError` naming a bad one."""
+        return build_options(self.options, dict(options), self.name)
+
+
+def declare(function: Callable[..., PlanResult], name: str, options: type, *, optimizing: bool,
+            deterministic: bool) -> PlannerDeclaration:
+    """Declare ``function`` as the planner ``name`` (attached as ``function.declaration``)."""
+    declaration = PlannerDeclaration(name, function, options, optimizing, deterministic)
+    function.declaration = declaration
+    return declaration
+
+
+def declaration_of(planner: Planner) -> tuple[PlannerDeclaration | None, dict[str, Any]]:
+    """The declaration behind ``planner`` (None if it has none) and the options a variant fixes."""
+    fixed: dict[str, Any] = {}
+    while isinstance(planner, functools.partial):
+        fixed = {**planner.keywords, **fixed}
+        planner = planner.func
+    return getattr(planner, "declaration", None), fixed
 
 
 # ----------------------------------------------------------------------------- registry
@@ -86,12 +132,15 @@ def register(name: str, planner: Planner) -> None:
 def check_options(planner: Planner, options: dict[str, Any]) -> None:
     """Raise :class:`OptionError` if ``planner`` would reject ``options``, without planning.
 
-    A planner declares how by a ``validate_options(**options)`` attribute; one without it
+    A declared planner's options are checked against its declaration (name, type, range); an
+    undeclared one may check them with a ``validate_options(**options)`` attribute, else it
     accepts whatever it is given.
     """
-    fixed = {}
+    declaration, fixed = declaration_of(planner)
+    if declaration is not None:
+        declaration.check({**fixed, **options})
+        return
     while isinstance(planner, functools.partial):
-        fixed = {**planner.keywords, **fixed}
         planner = planner.func
     validate = getattr(planner, "validate_options", None)
     if validate is not None:
@@ -101,13 +150,6 @@ def check_options(planner: Planner, options: dict[str, Any]) -> None:
 def planner_names() -> list[str]:
     names = {ep.name for ep in entry_points(group="wsplan.planners")} | set(_EXTRA)
     return sorted(names)
-
-
-def _option_value(text: str) -> Any:
-    try:
-        return json.loads(text)
-    except json.JSONDecodeError:
-        return text
 
 
 def get_planner(name: str) -> Planner:
@@ -124,7 +166,7 @@ def get_planner(name: str) -> Planner:
             key, sep, value = item.partition("=")
             if not sep or not key:
                 raise KeyError(f"planner variant {name!r}: expected NAME+key=value[+key=value...]")
-            options[key] = _option_value(value)
+            options[key] = parse_value(value)
         planner = get_planner(base)
         check_options(planner, options)
         return functools.partial(planner, **options)

@@ -9,8 +9,6 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from scenarios import ScenarioError, atomic_write_text, load
-
 
 def add_commands(subparsers) -> None:
     p = subparsers.add_parser("decompose", help="triangulate the free space, build the region graph, draw it",
@@ -24,6 +22,7 @@ def add_commands(subparsers) -> None:
 
 
 def cmd_decompose(args) -> int:
+    from scenarios import ScenarioError, atomic_write_text, load
     from scenarios.plot import save_figure
 
     from .decomposition_figure import analyse, draw_decomposition

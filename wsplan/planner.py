@@ -67,12 +67,13 @@ from __future__ import annotations
 import itertools
 import math
 import time
-from dataclasses import asdict, dataclass, field, fields
+from dataclasses import asdict, dataclass, field
 from typing import Any, Iterator
 
 import numpy as np
 
-from scenarios import OptionError, PlanResult, Scenario, World, disc_roadmap, finalize
+from scenarios import PlanResult, Scenario, World, declare, disc_roadmap, finalize
+from scenarios.options import AT_LEAST_ONE, Range, build_options, option
 
 # the decomposition modules are imported with the planner, as the baselines import ompl: not on
 # the first plan() call, inside the timed region (measured: 16 ms, cached bytecode)
@@ -110,12 +111,12 @@ class PlannerOptions:
     trail, fns, coordination, subdivision, reversal: the stage options (dataclasses; dicts accepted).
     """
 
-    primary: str = "leading"
-    paths: str = "auto"
+    primary: str = option("leading", choices=("leading", "middle", "base", "tip"))
+    paths: str = option("auto", choices=("auto", "decomposition", "roadmap"))
     use_trails: bool = True
-    max_topological_paths: int = 4
-    max_primaries: int = 3
-    second_opinion_above: float = 1.35
+    max_topological_paths: int = option(4, bounds=AT_LEAST_ONE)
+    max_primaries: int = option(3, bounds=AT_LEAST_ONE)
+    second_opinion_above: float = option(1.35, bounds=Range(0.0))
     record_trace: bool = False
     trail: TrailOptions = field(default_factory=TrailOptions)
     fns: FNSOptions = field(default_factory=FNSOptions)
@@ -125,17 +126,8 @@ class PlannerOptions:
 
     @classmethod
     def from_kwargs(cls, **kw: Any) -> "PlannerOptions":
-        known = {f.name: f for f in fields(cls)}
-        sub_types = {"trail": TrailOptions, "fns": FNSOptions, "coordination": CoordinationOptions, "subdivision": SubdivisionOptions,
-                     "reversal": ReversalOptions}
-        args = {}
-        for k, v in kw.items():
-            if k not in known:
-                raise OptionError(f"unknown wsplan option {k!r}; known: {', '.join(known)}")
-            if k in sub_types and isinstance(v, dict):
-                v = sub_types[k](**v)
-            args[k] = v
-        return cls(**args)
+        """The options checked against this declaration (name, type, range; stage options from dicts)."""
+        return build_options(cls, kw, "wsplan")
 
 
 # ----------------------------------------------------------------------------- path source adapter
@@ -847,15 +839,8 @@ def _turn_angles(trails: _Trails, L: np.ndarray, e: int, P_goal: np.ndarray) -> 
     return out
 
 
-def _validate_options(**options: Any) -> None:
-    """``scenarios.check_options``: reject a bad option before any planning (bad input, exit 2)."""
-    try:
-        PlannerOptions.from_kwargs(**options)
-    except TypeError as exc:  # a wrong field inside a stage's options dict
-        raise OptionError(str(exc)) from None
-
-
-plan.validate_options = _validate_options
+# the one declaration of this planner: ``scenarios.check_options`` and ``wsplan plan --help-options`` read it
+declare(plan, "wsplan", PlannerOptions, optimizing=False, deterministic=True)
 
 
 # ----------------------------------------------------------------------------- plot hooks of `wsplan plan --plot`
