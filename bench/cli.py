@@ -36,7 +36,8 @@ class VersionAction(argparse.Action):
     def __call__(self, parser, namespace, values, option_string=None):
         from .version import version_string
 
-        parser.exit(0, f"{parser.prog} {version_string()}\n")
+        print(f"{parser.prog} {version_string()}")
+        parser.exit(0)
 
 
 def is_bad_input(exc: BaseException) -> bool:

@@ -67,3 +67,61 @@ def test_ab_trees_refuses_a_folder_that_is_no_checkout(tmp_path, capsys):
     assert ab_main([str(tmp_path), str(Path(__file__).resolve().parents[1])]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and str(tmp_path) in err[0] and "not a checkout" in err[0]
+
+
+# Each planner option is checked against the planner's declaration (name, type, range) before anything runs:
+# (planner, -o KEY=VALUE, the option named, what the message says besides)
+BAD_OPTIONS = [
+    ("rrt", "nosuch=1", "nosuch", "known:"),  # unknown option
+    ("rrt", "range=abc", "range", "expected"),  # wrong type
+    ("rrt", "range=0", "range", "expected"),  # out of range (> 0)
+    ("rrt", "goal_bias=1.5", "goal_bias", "expected"),  # out of range ([0, 1])
+    ("rrt", "max_samples=100", "max_samples", "known:"),  # PRM's option, not RRT's
+    ("prm", "max_samples=2.5", "max_samples", "expected"),  # not an integer
+    ("prm", "log_level=loud", "log_level", "expected"),  # not one of its choices
+    ("rrtconnect", "weights=[-1]", "weights", "expected"),  # a weight <= 0 (its count needs the scenario)
+    ("wsplan", "nosuch=1", "nosuch", "known:"),
+    ("wsplan", "max_primaries=two", "max_primaries", "expected"),
+    ("wsplan", "max_primaries=0", "max_primaries", "expected"),
+    ("wsplan", 'fns={"push_iters": "x"}', "fns.push_iters", "expected"),  # inside a stage's options
+]
+
+
+@pytest.mark.parametrize("planner, option, name, says", BAD_OPTIONS)
+def test_plan_rejects_a_bad_option_before_planning(planner, option, name, says, tmp_path, capsys):
+    out, png = tmp_path / "p.json", tmp_path / "p.png"
+    rc = main(["plan", str(DOOR), "--planner", planner, "-o", option, "--out", str(out), "--plot", str(png)])
+    captured = capsys.readouterr()
+    err = captured.err.strip().splitlines()
+    assert rc == 2 and captured.out == ""
+    assert len(err) == 1 and f"option {name}" in err[0] and planner in err[0]
+    assert says in err[0]
+    assert not out.exists() and not png.exists()
+
+
+@pytest.mark.parametrize("planner, option, name, says", BAD_OPTIONS)
+def test_bench_rejects_a_bad_variant_before_touching_the_output_folder(planner, option, name, says, tmp_path, capsys):
+    out = tmp_path / "out"
+    rc = main(["bench", "--suite", "smoke", "--planners", f"rrtconnect,{planner}+{option}", "--seeds", "1",
+               "--out", str(out), "--quiet"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert rc == 2
+    assert len(err) == 1 and f"option {name}" in err[0] and "--planners" in err[0] and says in err[0]
+    assert not out.exists()
+
+
+def test_plan_help_options_lists_each_option_with_its_default(capsys):
+    from baselines.ompl_planners import TreeOptions
+    from scenarios.options import iter_options
+
+    assert main(["plan", "--planner", "rrt", "--help-options"]) == 0
+    text = capsys.readouterr().out
+    for option, default, expects, meaning in iter_options(TreeOptions):
+        assert f"  {option} = {json.dumps(default)}  ({expects})\n      {meaning}" in text
+    assert "range = null  (a number > 0, or null)" in text
+
+
+def test_plan_without_a_scenario_is_a_usage_error(capsys):
+    assert main(["plan", "--planner", "rrt"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "scenario file is required" in err[0]

@@ -1,4 +1,4 @@
-"""``wsplan plan``: exit codes, the path file, the summary line, --plot and --animate."""
+"""``wsplan plan``: exit codes, the path file, the summary line, --plot and --animate, and the files it names."""
 
 from __future__ import annotations
 
@@ -33,8 +33,9 @@ def test_solved_run_writes_a_judged_path_file_plot_and_animation(tmp_path):
     r = wsplan("plan", str(smoke_door()), "--planner", "rrtconnect", "--budget", "5", "--seed", "3",
                "--out", str(out), "--plot", str(png), "--animate", str(gif))
     assert r.returncode == 0, r.stderr
-    line = r.stdout.strip().splitlines()[-1]
+    *wrote, line = r.stdout.strip().splitlines()
     assert line.startswith("rrtconnect on ") and ": ok" in line and "sweep_length" in line and "checks" in line
+    assert wrote == [f"wrote path {out}", f"wrote plot {png}", f"wrote animation {gif}"]
     pf = load_path(out)
     sc = scenarios.load(smoke_door())
     assert pf.solved and pf.planner == "rrtconnect" and validate_path(sc, pf.waypoints).valid
