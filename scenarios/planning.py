@@ -132,19 +132,13 @@ def register(name: str, planner: Planner) -> None:
 def check_options(planner: Planner, options: dict[str, Any]) -> None:
     """Raise :class:`OptionError` if ``planner`` would reject ``options``, without planning.
 
-    A declared planner's options are checked against its declaration (name, type, range); an
-    undeclared one may check them with a ``validate_options(**options)`` attribute, else it
-    accepts whatever it is given.
+    A declared planner's options are checked against its declaration (name, type, range, see
+    :func:`declare`); an undeclared one (a test double, ``module:function``) accepts whatever it
+    is given.
     """
     declaration, fixed = declaration_of(planner)
     if declaration is not None:
         declaration.check({**fixed, **options})
-        return
-    while isinstance(planner, functools.partial):
-        planner = planner.func
-    validate = getattr(planner, "validate_options", None)
-    if validate is not None:
-        validate(**{**fixed, **options})
 
 
 def planner_names() -> list[str]:
