@@ -15,7 +15,8 @@ import sys
 from pathlib import Path
 
 from .cli import UsageError
-from .runner import ROOT, RUNS_FILE, Job, RunnerOptions, run_benchmark
+
+# bench.runner is imported by the commands, not here: it costs half of `wsplan --help`'s start-up
 
 NARROW_TAG = "narrow_passage"
 DERIVED_DIRS = ("paths", "gallery", "ompl", "scenarios")
@@ -37,6 +38,7 @@ def resolve_planners(spec: str) -> tuple[list[str], dict[str, str]]:
     from scenarios import get_planner, planner_names
 
     from .plan_cmd import load_planner
+    from .runner import ROOT
 
     if str(ROOT) not in sys.path:  # the workers run with the repository root on PYTHONPATH: look names up alike
         sys.path.append(str(ROOT))
@@ -111,6 +113,7 @@ def _write_copies(loaded: list[tuple]) -> list[tuple]:
 
 def cmd_bench(args) -> int:
     from .report import write_environment, write_report
+    from .runner import RUNS_FILE, Job, RunnerOptions, run_benchmark
 
     files = suite_paths(args.suite)
     suite_name = Path(args.suite).name if Path(args.suite).is_dir() else args.suite
@@ -134,11 +137,12 @@ def cmd_bench(args) -> int:
         return args.narrow_budget if args.narrow_budget and NARROW_TAG in s.tags else args.budget
 
     jobs = [Job(s.name, str(copy), p, seed, budget_for(s)) for s, copy in loaded for p in planners for seed in seeds]
-    opts = RunnerOptions(jobs=args.jobs, grace_s=args.grace, shuffle_seed=args.shuffle_seed,
+    grace = RunnerOptions.grace_s if args.grace is None else args.grace
+    opts = RunnerOptions(jobs=args.jobs, grace_s=grace, shuffle_seed=args.shuffle_seed,
                          progress=False if args.quiet else None)
     write_environment(out, {"suite": suite_name, "suite_files": [str(f) for f in files], "planners": planners,
                             "unavailable_planners": unavailable, "seeds": seeds, "budget_s": args.budget,
-                            "narrow_budget_s": args.narrow_budget, "jobs": args.jobs, "grace_s": args.grace,
+                            "narrow_budget_s": args.narrow_budget, "jobs": args.jobs, "grace_s": grace,
                             "shuffle_seed": args.shuffle_seed, "resume": args.resume,
                             "pinned": opts.pin and hasattr(os, "sched_setaffinity")})
     stats = run_benchmark(jobs, out, opts)
@@ -156,6 +160,7 @@ def cmd_bench(args) -> int:
 
 def cmd_report(args) -> int:
     from .report import write_report
+    from .runner import RUNS_FILE
 
     out = Path(args.dir)
     if not (out / RUNS_FILE).exists():
@@ -167,6 +172,7 @@ def cmd_report(args) -> int:
 
 def cmd_compare(args) -> int:
     from .compare import Thresholds, compare_dirs
+    from .runner import RUNS_FILE
 
     for d in (args.old, args.new):
         if not (Path(d) / RUNS_FILE).exists():
@@ -189,8 +195,9 @@ def add_commands(sub) -> None:
     b.add_argument("--jobs", type=_positive(int, "--jobs"), default=2, help="runs at once, each pinned to its own core (default 2)")
     b.add_argument("--out", default=None, help="output folder (default results/<suite>)")
     b.add_argument("--resume", action="store_true", help="keep the runs already in DIR/runs.jsonl and do only the rest")
-    b.add_argument("--grace", type=_positive(float, "--grace"), default=RunnerOptions.grace_s,
-                   help="seconds beyond 1.2 x budget before a run is killed as a timeout (default %(default)s)")
+    b.add_argument("--grace", type=_positive(float, "--grace"), default=None,
+                   help="seconds beyond 1.2 x budget before a run is killed as a timeout "
+                        "(default: bench.runner.RunnerOptions.grace_s)")
     b.add_argument("--shuffle-seed", type=int, default=0, help="seed of the shuffled run order (default 0)")
     b.add_argument("--reference", default="wsplan", help="planner the time ratios are relative to (default wsplan)")
     b.add_argument("--no-plots", action="store_true", help="tables and logs only")
