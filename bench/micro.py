@@ -10,7 +10,12 @@ the shapely backend (the checker before the kernel) in the same run:
 * ``motion``          — ``check_motion`` per checked (interpolated) state, short motions
                         (about 10 states) between valid states (valid column) or into invalid
                         ones (which stop at the first invalid state checked);
-* ``motion/call``     — the same motions, microseconds per ``check_motion`` call.
+* ``motion/call``     — the same motions, microseconds per ``check_motion`` call;
+* ``certified/call``  — the same motions certified (:meth:`World.certify_motion`, kernel rows);
+* ``states/motion``   — on the collision-free motions, states the certificate evaluates / states
+                        the δ rule checks (kernel rows).
+
+Timings are process CPU time (steadier than wall time on a shared machine).
 
 Each figure is the median over ``--repeats`` timed passes of microseconds per state.
 ``python bench/micro.py`` runs in well under a minute.
@@ -90,16 +95,16 @@ def sample_states(world: World, count: int, rng: np.random.Generator) -> tuple[n
 def _median_us(fn, states_per_pass: int, repeats: int) -> float:
     times = []
     for _ in range(repeats):
-        t0 = time.perf_counter()
+        t0 = time.process_time()
         fn()
-        times.append(time.perf_counter() - t0)
+        times.append(time.process_time() - t0)
     return 1e6 * statistics.median(times) / states_per_pass
 
 
 def measure(scenario, opts: MicroOptions, backend: str = "kernel") -> dict[str, tuple[float, float]]:
     """``{column: (us per valid state, us per invalid state)}`` for one scenario and backend."""
     rng = np.random.default_rng(opts.seed)
-    world = World(scenario, backend=backend)
+    world = World(scenario, backend=backend, motions="sampled")
     valid, invalid = sample_states(world, opts.states, rng)
     out: dict[str, tuple[float, float]] = {}
 
@@ -140,6 +145,20 @@ def measure(scenario, opts: MicroOptions, backend: str = "kernel") -> dict[str, 
         per_call.append(_median_us(run, len(A), opts.repeats))
     out["motion"] = tuple(per_state)
     out["motion/call"] = tuple(per_call)
+    out["certified/call"] = (math.nan, math.nan)
+    if backend == "kernel":  # the same motions, certified instead of sampled (same verdict or stricter)
+        cworld = World(scenario)
+        calls = []
+        for sel in (free, ~free):
+            A, B = qa[sel][:200], qb[sel][:200]
+            run = lambda A=A, B=B: [cworld.certify_motion(a, b) for a, b in zip(A, B)]
+            calls.append(_median_us(run, len(A), opts.repeats) if len(A) else math.nan)
+        before = cworld.checks
+        for a, b in zip(qa[free][:200], qb[free][:200]):
+            cworld.check_motion(a, b)
+        out["certified/call"] = tuple(calls)
+        out["states/motion"] = ((cworld.checks - before) / max(1, min(200, int(free.sum()))),
+                                float(np.mean(world.chain.steps_for(qa[free][:200], qb[free][:200]) + 1)))
     return out
 
 
@@ -150,16 +169,18 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--seed", type=int, default=MicroOptions.seed)
     args = ap.parse_args(argv)
     opts = MicroOptions(states=args.states, repeats=args.repeats, seed=args.seed)
-    cols = ["is_valid", "batch", "fcl", "motion", "motion/call"]
+    cols = ["is_valid", "batch", "fcl", "motion", "motion/call", "certified/call"]
     print(f"us per state (motion/call: per check_motion call; median of {opts.repeats}); each cell valid / invalid")
     print(f"{'scenario':<14}{'backend':>9}" + "".join(f"{c:>18}" for c in cols))
-    ratios: dict[str, list[float]] = {c: [] for c in cols if c != "fcl"}
+    ratios: dict[str, list[float]] = {c: [] for c in cols if c not in ("fcl", "certified/call")}
     for build in (door_scenario, random_world):
         for n in (4, 6):
             scenario = build(n)
             res = {b: measure(scenario, opts, b) for b in ("kernel", "shapely")}
             for b, row in res.items():
-                print(f"{scenario.name:<14}{b:>9}" + "".join(f"{row[c][0]:>8.2f} /{row[c][1]:>7.2f} " for c in cols))
+                print(f"{scenario.name:<14}{b:>9}" + "".join(f"{row[c][0]:>8.2f} /{row[c][1]:>7.2f} " for c in cols)
+                      + (f"   states/motion certified {row['states/motion'][0]:.1f} vs sampled {row['states/motion'][1]:.1f}"
+                         if "states/motion" in row else ""))
             for c in ratios:
                 ratios[c] += [res["shapely"][c][k] / res["kernel"][c][k] for k in (0, 1)
                               if math.isfinite(res["shapely"][c][k] / res["kernel"][c][k])]

@@ -584,13 +584,20 @@ def certify_motion(qa, qb, F, I, floor, out):
             w += arm[k]
         rate[n + p] = w
     # a clearance above the whole motion's travel is as good as any larger one
-    cap = V[n] + 1e-9
+    cap = V[n] * (1.0 + 1e-9) + 1e-12
     xs, ys = _scratch(F, I)
     q = np.empty(dof)
     left = np.empty(m)
     stack_t = np.empty(CERT_STACK)
     stack = np.empty((CERT_STACK, m))
-    I[COUNT] += 2
+    # the ends first with the cheap boolean test, which stops at the first violation: a motion
+    # towards an invalid state fails without computing a clearance (each end counts once)
+    for end, t in ((qb, 1.0), (qa, 0.0)):
+        I[COUNT] += 1
+        if not _valid(end, F, I, xs, ys):
+            _state_clearances(end, F, I, xs, ys, cap, left)
+            out[0], out[1], out[2] = COLLIDES, max(0, _first_blocked(left, m)), t
+            return False
     _state_clearances(qa, F, I, xs, ys, cap, left)
     _state_clearances(qb, F, I, xs, ys, cap, stack[0])
     for row, t in ((left, 0.0), (stack[0], 1.0)):
@@ -624,7 +631,9 @@ def certify_motion(qa, qb, F, I, floor, out):
         top += 1
         stack_t[top] = t_mid
         I[COUNT] += 1
-        _state_clearances(q, F, I, xs, ys, cap, stack[top])
+        # the midpoint only enters tests over pieces of length h / 2, which need no clearance
+        # above V[n] h / 2: capping there keeps the edge search near the chain
+        _state_clearances(q, F, I, xs, ys, 0.5 * V[n] * h * (1.0 + 1e-9) + 1e-12, stack[top])
         k = _first_blocked(stack[top], m)
         if k >= 0:
             out[0], out[1], out[2] = COLLIDES, k, t_mid

@@ -125,7 +125,7 @@ def test_densify_never_moves_a_keypoint_more_than_delta(limits):
 
 def test_interpolate_and_check_motion_respect_delta():
     sc = door(4)
-    world = World(sc)
+    world = World(sc, motions="sampled")
     c = world.chain
     rng = np.random.default_rng(3)
     for _ in range(30):
