@@ -146,7 +146,8 @@ class WorldMotionValidator(ob.MotionValidator):
 
             space = si.getStateSpace()
             certified = world.motions == "certified"
-            motion, extra = (kernel.certify_motion, (world.floor, np.empty(3))) if certified else (kernel.check_motion, ())
+            motion, extra = ((kernel.check_motion_certified, (world.floor, np.empty(3))) if certified
+                             else (kernel.check_motion, ()))
             self._kernel = (space.serialize, StateBuffer(space, layout), StateBuffer(space, layout),
                             motion, *world.kernel_arrays(), extra)
 

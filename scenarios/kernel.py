@@ -641,6 +641,18 @@ def certify_motion(qa, qb, F, I, floor, out):
     return True
 
 
+@nb.njit(cache=True)
+def check_motion_certified(qa, qb, F, I, floor, out):
+    """The planners' certified motion check: the δ samples first (:func:`check_motion`, whose
+    boolean tests stop at the first invalid state, so most colliding motions are rejected
+    cheaply), then the certificate (:func:`certify_motion`) of a motion whose samples pass.
+    True exactly when the motion is certified."""
+    if not check_motion(qa, qb, F, I):
+        out[0], out[1], out[2] = COLLIDES, -1.0, 0.0
+        return False
+    return certify_motion(qa, qb, F, I, floor, out)
+
+
 def warm_up() -> float:
     """Compile (or load from the cache) every kernel on a tiny world; returns the seconds taken."""
     t0 = time.perf_counter()
@@ -652,6 +664,7 @@ def warm_up() -> float:
     check_motion(q, q + 0.1, F, I)
     clearance_batch(q[None], F, I, np.inf, np.empty((1, 2)))
     certify_motion(q, q + 0.1, F, I, 1e-9, np.empty(3))
+    check_motion_certified(q, q + 0.1, F, I, 1e-9, np.empty(3))
     return time.perf_counter() - t0
 
 

@@ -499,7 +499,8 @@ class World:
         """Whether the linear motion qa -> qb is valid, by the world's :attr:`motions` rule.
 
         ``"certified"`` (the kernel backend's default): free of collision everywhere, by the
-        certificate of :meth:`certify_motion` -- what the judge requires.  ``"sampled"``: every
+        certificate of :meth:`certify_motion` -- what the judge requires -- after the δ samples,
+        which reject most colliding motions at less cost.  ``"sampled"``: every
         state of :meth:`PlanarChain.interpolate` valid (resolution delta, both ends included).
         The shapely backend checks the end points first with the single-state path, then the
         interior (one by one for short motions, in numpy batches for long ones) and stops at the
@@ -512,7 +513,7 @@ class World:
             if qa.shape[0] != self._dof or qb.shape[0] != self._dof:
                 raise ValueError(f"expected configurations of length {self._dof}")
             if self.motions == "certified":
-                return self._kernel.certify_motion(qa, qb, self._F, self._I, self.floor, self._cert_out)
+                return self._kernel.check_motion_certified(qa, qb, self._F, self._I, self.floor, self._cert_out)
             return self._kernel.check_motion(qa, qb, self._F, self._I)
         if self.backend != "shapely":
             if not (np.all(np.isfinite(qa)) and np.all(np.isfinite(qb))):

@@ -110,8 +110,9 @@ def test_ompl_callbacks_go_to_the_kernel_and_agree_with_the_world(name, motions)
         before = world.checks
         assert checker.isValid(sa) == reference.is_valid(a_ompl)
         assert world.checks == before + 1
-        expected = certifier.certify_motion(a_ompl, b_ompl).certified if motions == "certified" \
-            else reference.check_motion(a_ompl, b_ompl)
+        expected = reference.check_motion(a_ompl, b_ompl)
+        if motions == "certified":
+            expected = expected and certifier.certify_motion(a_ompl, b_ompl).certified
         assert problem.si.checkMotion(sa, sb) == expected
         agree_states += 1
         agree_motions += 1
