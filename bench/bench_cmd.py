@@ -106,13 +106,25 @@ def _write_copies(loaded: list[tuple]) -> list[tuple]:
 
 
 def cmd_bench(args) -> int:
-    from .report import write_environment, write_report
-
     files = suite_paths(args.suite)
     suite_name = Path(args.suite).name if Path(args.suite).is_dir() else args.suite
     out = Path(args.out or Path("results") / suite_name)
     planners, unavailable = resolve_planners(args.planners)
     checked = _load_scenarios(files, out, args.resume)  # bad input stops here, before out is touched
+    if not args.cluster:
+        return _bench(args, files, suite_name, out, planners, unavailable, checked, None)
+    from .cluster import Cluster
+
+    cluster = Cluster(args.cluster)  # a scheduler that does not answer stops here too
+    try:
+        return _bench(args, files, suite_name, out, planners, unavailable, checked, cluster)
+    finally:
+        cluster.close()
+
+
+def _bench(args, files, suite_name, out, planners, unavailable, checked, cluster) -> int:
+    from .report import write_environment, write_report
+
     for name, why in unavailable.items():
         print(f"wsplan bench: planner {name} not run: {why}", file=sys.stderr)
     if not args.resume:
@@ -136,18 +148,22 @@ def cmd_bench(args) -> int:
                             "unavailable_planners": unavailable, "seeds": seeds, "budget_s": args.budget,
                             "narrow_budget_s": args.narrow_budget, "jobs": args.jobs, "grace_s": args.grace,
                             "shuffle_seed": args.shuffle_seed, "resume": args.resume,
-                            "pinned": opts.pin and hasattr(os, "sched_setaffinity")})
-    stats = run_benchmark(jobs, out, opts)
+                            "pinned": opts.pin and hasattr(os, "sched_setaffinity"),
+                            **(cluster.describe() if cluster else {})})
+    stats = cluster.run(jobs, out, opts) if cluster else run_benchmark(jobs, out, opts)
     write_report(out, reference=args.reference, plots=not args.no_plots)
     msg = (f"wsplan bench: {stats.finished} runs done ({stats.failed} failed), {stats.skipped} already in "
            f"{out / RUNS_FILE}; report: {out / 'report.md'}")
     print(msg, file=sys.stderr)
+    for lost in stats.lost:
+        print(f"wsplan bench: lost (its workers kept dying; not recorded, run again with --resume): {lost}",
+              file=sys.stderr)
     if stats.interrupted:
         left = stats.total - stats.skipped - stats.finished
         print(f"wsplan bench: interrupted with {left} runs left; finished runs are kept, continue with --resume",
               file=sys.stderr)
         return 130
-    return 0
+    return 1 if stats.lost else 0
 
 
 def cmd_report(args) -> int:
@@ -183,6 +199,9 @@ def add_commands(sub) -> None:
     b.add_argument("--narrow-budget", type=_positive(float, "--narrow-budget"), default=None,
                    help=f"budget for scenarios tagged {NARROW_TAG} (default: --budget)")
     b.add_argument("--jobs", type=_positive(int, "--jobs"), default=2, help="runs at once, each pinned to its own core (default 2)")
+    b.add_argument("--cluster", default=None, metavar="ADDRESS",
+                   help="run on a Dask cluster: tcp://HOST:PORT of a running scheduler, or local:N for N local "
+                        "single-threaded workers (needs the dask extra; --jobs is then ignored)")
     b.add_argument("--out", default=None, help="output folder (default results/<suite>)")
     b.add_argument("--resume", action="store_true", help="keep the runs already in DIR/runs.jsonl and do only the rest")
     b.add_argument("--grace", type=_positive(float, "--grace"), default=RunnerOptions.grace_s,

@@ -33,7 +33,7 @@ import pandas as pd
 from scenarios import atomic_write_text
 
 from .metrics import METRIC_COLUMNS
-from .runner import ROOT, RUNS_FILE, THREAD_ENV, available_cores, load_runs
+from .runner import ROOT, RUNS_FILE, THREAD_ENV, available_cores, cpu_model, load_runs
 
 ALL = "ALL"
 FAIL_COLUMNS = ("invalid_path", "timeout", "crash", "error")
@@ -268,16 +268,6 @@ def _write_csv(path: Path, frame: pd.DataFrame) -> None:
 # ----------------------------------------------------------------------------- environment.json
 
 
-def _cpu_model() -> str:
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.lower().startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or platform.machine()
-
-
 def _git(*args: str) -> str | None:
     try:
         res = subprocess.run(["git", "-C", str(ROOT), *args], capture_output=True, text=True, timeout=10)
@@ -295,7 +285,7 @@ def environment_info() -> dict[str, Any]:
             versions[pkg] = None
     status = _git("status", "--porcelain", "--untracked-files=no")
     return {
-        "machine": {"cpu_model": _cpu_model(), "cpu_count": os.cpu_count(), "cores_available": len(available_cores()),
+        "machine": {"cpu_model": cpu_model(), "cpu_count": os.cpu_count(), "cores_available": len(available_cores()),
                     "hostname": socket.gethostname(), "platform": platform.platform()},
         "software": {"python": sys.version.split()[0], "implementation": platform.python_implementation(),
                      "packages": versions, "git_commit": _git("rev-parse", "HEAD"),

@@ -12,6 +12,10 @@
   with the shared judge (:mod:`bench.metrics`) and hands the row back through a JSON file.
 * Every finished run is appended to ``runs.jsonl`` at once (flush + fsync); a run whose key
   (scenario, planner, seed, budget) is already there is never run or written again (resume).
+* Each row records the ``host`` it ran on and its ``host_class`` (the CPU model): times are only
+  comparable within one host class.
+* :func:`run_one` is one run from start to row; :mod:`bench.cluster` runs it as a Dask task on
+  other machines, and both runners record rows through the same bookkeeping.
 """
 
 from __future__ import annotations
@@ -21,12 +25,15 @@ import math
 import os
 import random
 import shutil
+import platform
 import signal
+import socket
 import subprocess
 import sys
 import tempfile
 import time
 from dataclasses import asdict, dataclass, field
+from functools import lru_cache
 from pathlib import Path
 from typing import Any, Callable, Iterable
 
@@ -86,6 +93,7 @@ class RunStats:
     failed: int = 0  # of those, status in FAILED_STATUSES
     interrupted: bool = False
     cores: list[int] = field(default_factory=list)
+    lost: list[str] = field(default_factory=list)  # cluster runs whose workers kept dying: not recorded
 
 
 # ----------------------------------------------------------------------------- runs.jsonl
@@ -171,6 +179,23 @@ def available_cores() -> list[int]:
         return list(range(os.cpu_count() or 1))
 
 
+def cpu_model() -> str:
+    """The CPU model name of this machine (``/proc/cpuinfo``), the host class of its runs."""
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.lower().startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or platform.machine()
+
+
+@lru_cache(maxsize=1)
+def host_fields() -> dict[str, str]:
+    """What every row records about the machine it ran on."""
+    return {"host": socket.gethostname(), "host_class": cpu_model()}
+
+
 def worker_env() -> dict[str, str]:
     env = dict(os.environ)
     env.update(THREAD_ENV)
@@ -221,11 +246,7 @@ def run_benchmark(jobs: list[Job], out_dir: str | os.PathLike, options: RunnerOp
     """Run every job not yet in ``out_dir/runs.jsonl``; returns counts.  Ctrl-C / SIGTERM stop cleanly."""
     opts = options or RunnerOptions()
     out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    log = RunLog(out / RUNS_FILE)
-    order = shuffled(jobs, opts.shuffle_seed)
-    todo = [j for j in order if j.key not in log.keys]
-    stats = RunStats(total=len(order), skipped=len(order) - len(todo))
+    log, todo, stats = open_log(jobs, out, opts)
     cores = available_cores()
     stats.cores = cores
     n_slots = max(1, int(opts.jobs))
@@ -249,30 +270,13 @@ def run_benchmark(jobs: list[Job], out_dir: str | os.PathLike, options: RunnerOp
             still: list[_Running] = []
             for r in running:
                 rc = r.proc.poll()
-                now = time.monotonic()
-                if rc is None and now < r.deadline:
+                if rc is None and time.monotonic() < r.deadline:
                     still.append(r)
                     continue
-                if rc is None:  # hung: kill its whole session
-                    _kill(r)
-                    row = _failure(r.job, "timeout", f"killed after the hard limit of {opts.hard_limit(r.job.budget_s):.1f} s",
-                                   now - r.started)
-                else:
-                    r.log_fh.close()
-                    row = _collect(r, rc, now)
-                row.update(core=r.core, worker_wall_s=round(now - r.started, 4), finished_at=time.time())
-                _save_path(out, row, opts.save_paths)
-                row.pop("path_waypoints", None)
-                if log.append(row):
-                    stats.finished += 1
-                    stats.failed += row["status"] in FAILED_STATUSES
-                    if on_row:
-                        on_row(row)
+                row = _finish(r, rc, opts)
+                record_row(out, log, row, stats, opts, on_row, bar)
                 free.append(r.slot)
                 _cleanup(r)
-                if bar is not None:
-                    bar.update(1)
-                    bar.set_postfix(failed=stats.failed, refresh=False)
             running = still
             free.sort()
             if running:
@@ -290,6 +294,70 @@ def run_benchmark(jobs: list[Job], out_dir: str | os.PathLike, options: RunnerOp
             bar.close()
         shutil.rmtree(tmp, ignore_errors=True)
     return stats
+
+
+def open_log(jobs: Iterable[Job], out: Path, opts: RunnerOptions) -> tuple[RunLog, list[Job], RunStats]:
+    """Open ``out/runs.jsonl``; the jobs still to run, in the shuffled order; and the counts so far."""
+    out.mkdir(parents=True, exist_ok=True)
+    log = RunLog(out / RUNS_FILE)
+    order = shuffled(jobs, opts.shuffle_seed)
+    todo = [j for j in order if j.key not in log.keys]
+    return log, todo, RunStats(total=len(order), skipped=len(order) - len(todo))
+
+
+def record_row(out: Path, log: RunLog, row: dict[str, Any], stats: RunStats, opts: RunnerOptions,
+               on_row: Callable[[dict[str, Any]], None] | None, bar) -> bool:
+    """Save a finished run's path, append its row (once per key), count it; False if its key was already there."""
+    _save_path(out, row, opts.save_paths)
+    row.pop("path_waypoints", None)
+    if bar is not None:
+        bar.update(1)
+    if not log.append(row):
+        return False
+    stats.finished += 1
+    stats.failed += row["status"] in FAILED_STATUSES
+    if on_row:
+        on_row(row)
+    if bar is not None:
+        bar.set_postfix(failed=stats.failed, refresh=False)
+    return True
+
+
+def run_one(job: Job, core: int | None, opts: RunnerOptions, tmp_dir: str | os.PathLike) -> dict[str, Any]:
+    """One run from start to row, blocking: a fresh worker process pinned to ``core`` (None: not pinned),
+    killed at the hard limit; its row still carries ``path_waypoints`` for :func:`record_row`.
+
+    Exactly what :func:`run_benchmark` does for each of its runs, one at a time; the cluster runner
+    calls it on a Dask worker.  ``tmp_dir`` holds the run's job, result and log files while it runs.
+    """
+    r = _start(job, 0, core, Path(tmp_dir), 0, worker_env(), opts)
+    rc = None
+    try:
+        rc = r.proc.wait(timeout=max(0.0, r.deadline - time.monotonic()))
+    except subprocess.TimeoutExpired:
+        pass
+    except BaseException:  # interrupted while waiting: never leave the run behind
+        _kill(r)
+        _cleanup(r)
+        raise
+    try:
+        return _finish(r, rc, opts)
+    finally:
+        _cleanup(r)
+
+
+def _finish(r: _Running, rc: int | None, opts: RunnerOptions) -> dict[str, Any]:
+    """The row of a run that exited with status ``rc``, or (``rc is None``) that ran past its hard limit and is killed now."""
+    now = time.monotonic()
+    if rc is None:  # hung: kill its whole session
+        _kill(r)
+        row = _failure(r.job, "timeout", f"killed after the hard limit of {opts.hard_limit(r.job.budget_s):.1f} s",
+                       now - r.started)
+    else:
+        r.log_fh.close()
+        row = _collect(r, rc, now)
+    row.update(core=r.core, worker_wall_s=round(now - r.started, 4), finished_at=time.time(), **host_fields())
+    return row
 
 
 def _is_main_thread() -> bool:
