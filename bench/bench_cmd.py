@@ -183,7 +183,10 @@ def cmd_compare(args) -> int:
     for d in (args.old, args.new):
         if not (Path(d) / RUNS_FILE).exists():
             raise UsageError(f"{d}: no {RUNS_FILE} here (is it a `wsplan bench` output folder?)")
-    th = Thresholds(args.max_success_drop, args.max_quality_increase, args.max_time_ratio_increase, args.check_all)
+    th = Thresholds(max_success_drop=args.max_success_drop, max_quality_increase=args.max_quality_increase,
+                    max_checks_increase=args.max_checks_increase, time_gates=args.time_gates,
+                    max_time_increase=args.max_time_increase, max_time_ratio_increase=args.max_time_ratio_increase,
+                    check_all=args.check_all)
     res = compare_dirs(args.old, args.new, args.reference, th)
     sys.stdout.write(res.markdown)
     return 1 if res.regressions else 0
@@ -218,14 +221,23 @@ def add_commands(sub) -> None:
     r.add_argument("--no-plots", action="store_true")
     r.set_defaults(func=cmd_report)
 
-    c = sub.add_parser("compare", help="what changed between two benchmark folders; exit 1 on a regression")
+    c = sub.add_parser("compare", help="what changed between two benchmark folders; exit 1 on a regression",
+                       description="Compare two benchmark folders. The default gates are hardware-neutral (success, "
+                                   "quality, collision checks to a solution), so OLD and NEW may come from different "
+                                   "machines; --time-gates adds time gates for one fixed machine.")
     c.add_argument("old")
     c.add_argument("new")
     c.add_argument("--reference", default="wsplan", help="planner whose regressions are checked (default wsplan)")
     c.add_argument("--max-success-drop", type=float, default=0.2, help="allowed absolute drop of success rate (default 0.2)")
     c.add_argument("--max-quality-increase", type=float, default=0.10,
                    help="allowed relative increase of median quality (default 0.10)")
+    c.add_argument("--max-checks-increase", type=float, default=0.25,
+                   help="allowed relative increase of the median collision checks of solved runs (default 0.25)")
+    c.add_argument("--time-gates", action="store_true",
+                   help="also gate on times (only when OLD and NEW ran on the same machine)")
+    c.add_argument("--max-time-increase", type=float, default=1.5,
+                   help="with --time-gates: allowed growth factor of median time (default 1.5)")
     c.add_argument("--max-time-ratio-increase", type=float, default=2.0,
-                   help="allowed growth factor of the reference/planner median-time ratio (default 2)")
+                   help="with --time-gates: allowed growth factor of the reference/planner median-time ratio (default 2)")
     c.add_argument("--check-all", action="store_true", help="flag regressions of every planner, not only the reference")
     c.set_defaults(func=cmd_compare)

@@ -89,7 +89,11 @@ class Cluster:
         timeout = self.options.connect_timeout_s
         if kind == "local":
             self._local = distributed.LocalCluster(n_workers=target, threads_per_worker=1, processes=True,
-                                                   host=LOOPBACK, scheduler_port=0, dashboard_address=None)
+                                                   host=LOOPBACK, scheduler_port=0, dashboard_address=None,
+                                                   # no dashboard; the scheduler's remaining HTTP routes on a free
+                                                   # loopback port instead of 8787 (busy on a shared machine)
+                                                   scheduler_kwargs={"dashboard": False,
+                                                                     "dashboard_address": f"{LOOPBACK}:0"})
             self.client = distributed.Client(self._local)
             return
         check_reachable(*target, timeout)

@@ -1,13 +1,20 @@
 """``wsplan compare OLD NEW``: what changed between two benchmark folders, and whether it is a regression.
 
-Machines differ, so time is compared only as a ratio measured inside each benchmark: the
-reference planner's (wsplan's) median time divided by each other planner's on the same scenario
-(unsolved runs count at the budget).  A regression is, for the reference planner (or for every
-planner with ``check_all``):
+The default gates are hardware-neutral, so that OLD and NEW may come from different machines (a
+committed baseline against a CI run): a regression is, for the reference planner (or for every
+planner with ``check_all``),
 
 * its success rate dropping by more than ``max_success_drop`` (absolute, default 0.2),
 * its median quality growing by more than ``max_quality_increase`` (relative, default 10 %),
-* its time ratio wsplan/planner growing by more than a factor ``max_time_ratio_increase`` (default 2).
+* its median collision checks to a solution growing by more than ``max_checks_increase`` (relative,
+  default 25 %; solved runs of planners that stop at their solution: an optimizing planner checks
+  on until its budget ends, as many times as the machine's speed allows).
+
+With ``time_gates`` (one fixed machine, where times mean something across runs) also
+
+* its median time (unsolved runs count at the budget) growing by more than a factor ``max_time_increase`` (default 1.5),
+* the time ratio reference/planner, measured inside each benchmark, growing by more than a factor
+  ``max_time_ratio_increase`` (default 2).
 
 Other planners' changes are listed but not flagged by default: OMPL is not this project's code
 and its optimizing planners' quality varies from run to run.
@@ -26,10 +33,15 @@ from .report import ALL, DEFAULT_REFERENCE, load_frame, summarize
 
 @dataclass
 class Thresholds:
-    max_success_drop: float = 0.2
-    max_quality_increase: float = 0.10
-    max_time_ratio_increase: float = 2.0
-    check_all: bool = False
+    """Regression gates; the hardware-neutral ones always apply, the time gates only with ``time_gates``."""
+
+    max_success_drop: float = 0.2  # absolute drop of the success rate (0.2 = 20 points)
+    max_quality_increase: float = 0.10  # relative growth of the median quality (sweep length / lower bound)
+    max_checks_increase: float = 0.25  # relative growth of the median collision checks to a solution
+    time_gates: bool = False  # also gate on times: only meaningful when OLD and NEW ran on the same machine
+    max_time_increase: float = 1.5  # growth factor of the median time, with time_gates
+    max_time_ratio_increase: float = 2.0  # growth factor of the time ratio reference/planner, with time_gates
+    check_all: bool = False  # gate every planner, not only the reference
 
 
 @dataclass
@@ -46,11 +58,20 @@ def _f(v, digits: int = 3) -> str:
     return f"{v:.{digits}g}" if _fin(v) else "–"
 
 
+def _grew(old, new, allowed: float) -> bool:
+    """``new`` exceeds ``old`` by more than the relative ``allowed`` (both finite)."""
+    return _fin(old) and _fin(new) and new > old * (1 + allowed) + 1e-12
+
+
+def _moved(old, new, rel_tol: float) -> bool:
+    return _fin(old) != _fin(new) or (_fin(old) and _fin(new) and not math.isclose(old, new, rel_tol=rel_tol))
+
+
 def compare_summaries(old: pd.DataFrame, new: pd.DataFrame, reference: str = DEFAULT_REFERENCE,
                       thresholds: Thresholds | None = None) -> Comparison:
     th = thresholds or Thresholds()
     key = ["scenario", "planner"]
-    cols = ["success_rate", "quality_median", "time_ratio"]
+    cols = ["success_rate", "quality_median", "solution_checks_median", "time_median_s", "time_ratio"]
     merged = pd.merge(old[key + cols], new[key + cols], on=key, how="outer", suffixes=("_old", "_new"),
                       indicator=True)
     merged["_all"] = merged["scenario"] != ALL  # ALL rows first
@@ -59,7 +80,7 @@ def compare_summaries(old: pd.DataFrame, new: pd.DataFrame, reference: str = DEF
     for _, r in merged.iterrows():
         s, p = r["scenario"], r["planner"]
         if r["_merge"] != "both":
-            rows.append(f"| {s} | {p} | {'only in new' if r['_merge'] == 'right_only' else 'only in old'} | | | |")
+            rows.append(f"| {s} | {p} | {'only in new' if r['_merge'] == 'right_only' else 'only in old'} | | | | | |")
             continue
         checked = th.check_all or p == reference
         flags = []
@@ -67,25 +88,39 @@ def compare_summaries(old: pd.DataFrame, new: pd.DataFrame, reference: str = DEF
         if checked and _fin(so) and _fin(sn) and so - sn > th.max_success_drop + 1e-9:
             flags.append(f"success {so:.0%} -> {sn:.0%}")
         qo, qn = r["quality_median_old"], r["quality_median_new"]
-        if checked and _fin(qo) and _fin(qn) and qn > qo * (1 + th.max_quality_increase) + 1e-12:
+        if checked and _grew(qo, qn, th.max_quality_increase):
             flags.append(f"quality {qo:.3g} -> {qn:.3g}")
-        # time_ratio = planner / reference; wsplan/planner is its inverse
+        co, cn = r["solution_checks_median_old"], r["solution_checks_median_new"]
+        if checked and _grew(co, cn, th.max_checks_increase):
+            flags.append(f"checks to solution {co:.3g} -> {cn:.3g}")
+        to, tn = r["time_median_s_old"], r["time_median_s_new"]
+        if th.time_gates and checked and _grew(to, tn, th.max_time_increase - 1):
+            flags.append(f"median time {to:.3g} -> {tn:.3g} s")
+        # time_ratio = planner / reference; reference/planner is its inverse
         ro = 1.0 / r["time_ratio_old"] if _fin(r["time_ratio_old"]) and p != reference else math.nan
         rn = 1.0 / r["time_ratio_new"] if _fin(r["time_ratio_new"]) and p != reference else math.nan
-        if _fin(ro) and _fin(rn) and rn > ro * th.max_time_ratio_increase:
+        if th.time_gates and _grew(ro, rn, th.max_time_ratio_increase - 1):
             flags.append(f"{reference}/{p} time ratio {ro:.3g} -> {rn:.3g}")
-        changed = (flags or not math.isclose(so, sn) or (_fin(qo) != _fin(qn)) or (_fin(qo) and not math.isclose(qo, qn, rel_tol=0.01))
-                   or (_fin(ro) and _fin(rn) and not math.isclose(ro, rn, rel_tol=0.1)))
+        changed = (flags or not math.isclose(so, sn) or _moved(qo, qn, 0.01) or _moved(co, cn, 0.01)
+                   or _moved(to, tn, 0.1) or _moved(ro, rn, 0.1))
         if not changed and s != ALL:
             continue
-        rows.append(f"| {s} | {p} | {so:.0%} → {sn:.0%} | {_f(qo)} → {_f(qn)} | {_f(ro)} → {_f(rn)} | "
+        rows.append(f"| {s} | {p} | {so:.0%} → {sn:.0%} | {_f(qo)} → {_f(qn)} | {_f(co)} → {_f(cn)} | "
+                    f"{_f(to)} → {_f(tn)} | {_f(ro)} → {_f(rn)} | "
                     f"{'**REGRESSION**: ' + '; '.join(flags) if flags else ''} |")
         regressions += [f"{s} / {p}: {f}" for f in flags]
     header = ["| scenario | planner | success old → new | median quality old → new | "
-              f"time ratio {reference}/planner old → new | flag |", "|---|---|---|---|---|---|"]
-    note = (f"Thresholds: success drop > {th.max_success_drop:g}, median quality increase > "
-            f"{th.max_quality_increase:.0%}, {reference}/planner time ratio growth > ×{th.max_time_ratio_increase:g}; "
-            f"checked for {'every planner' if th.check_all else reference}. Rows: {ALL} plus scenarios that changed.")
+              "median checks to solution old → new | median time s old → new | "
+              f"time ratio {reference}/planner old → new | flag |", "|---|---|---|---|---|---|---|---|"]
+    gates = (f"success drop > {th.max_success_drop:g}, median quality increase > {th.max_quality_increase:.0%}, "
+             f"median checks to solution increase > {th.max_checks_increase:.0%}")
+    if th.time_gates:
+        gates += (f", median time growth > ×{th.max_time_increase:g}, {reference}/planner time ratio growth > "
+                  f"×{th.max_time_ratio_increase:g}")
+    else:
+        gates += " (hardware-neutral; times are listed, not gated: --time-gates on a fixed machine)"
+    note = (f"Gates: {gates}; checked for {'every planner' if th.check_all else reference}. "
+            f"Rows: {ALL} plus scenarios that changed.")
     verdict = f"**{len(regressions)} regression(s)**" if regressions else "No regression."
     return Comparison("\n".join(header + rows + ["", note, "", verdict]) + "\n", regressions)
 

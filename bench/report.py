@@ -81,6 +81,9 @@ def _group_summary(g: pd.DataFrame) -> dict[str, Any]:
         "first_quality_median": optional_median("stat_first_solution_quality"),
         "raw_quality_median": optional_median("stat_raw_quality"),  # OMPL's path before simplification
         "checks_median": float(g["collision_checks"].median()),
+        # hardware-neutral effort: checks of solved runs that ended at their solution (an optimizing
+        # planner checks on until its budget ends, as often as the machine's speed allows)
+        "solution_checks_median": _solution_checks_median(solved),
         "peak_rss_mb_median": float(g["peak_rss_mb"].median()),
         "late": late,
     }
@@ -88,6 +91,12 @@ def _group_summary(g: pd.DataFrame) -> dict[str, Any]:
     for status in FAIL_COLUMNS:
         out[status] = int((g["status"] == status).sum())
     return out
+
+
+def _solution_checks_median(solved: pd.DataFrame) -> float:
+    if "stat_optimizing" in solved:
+        solved = solved[~solved["stat_optimizing"].eq(True)]
+    return float(solved["collision_checks"].median()) if len(solved) else math.nan
 
 
 def summarize(df: pd.DataFrame, reference: str = DEFAULT_REFERENCE) -> pd.DataFrame:
@@ -184,6 +193,40 @@ def ratio_table(summary: pd.DataFrame, reference: str) -> str:
     return _md_table(["scenario"] + others, rows)
 
 
+def host_class_groups(df: pd.DataFrame, summary: pd.DataFrame, reference: str) -> list[tuple[str | None, pd.DataFrame]]:
+    """``[(host class, its own summary), ...]`` when the runs come from more than one host class (CPU model),
+    else ``[(None, summary)]``: times and time ratios are only compared within one host class."""
+    if "host_class" not in df or df["host_class"].fillna("unrecorded").nunique() <= 1:
+        return [(None, summary)]
+    classes = df["host_class"].fillna("unrecorded")
+    return [(c, summarize(df[classes == c], reference)) for c in sorted(classes.unique())]
+
+
+def host_class_note(df: pd.DataFrame, groups: list) -> str:
+    classes = df["host_class"].fillna("unrecorded")
+    parts = []
+    for label, _ in groups:
+        mine = df[classes == label]
+        hosts = sorted(mine["host"].dropna().astype(str).unique()) if "host" in mine else []
+        parts.append(f"**{label}** ({len(mine)} runs on {', '.join(hosts) or 'unrecorded hosts'})")
+    return (f"Runs come from {len(groups)} host classes (CPU models): {'; '.join(parts)}. Times are only comparable "
+            "within one host class, so the tables below are given per host class; runs.csv, summary.csv and the "
+            "plots pool all runs.")
+
+
+def cluster_line(inv: dict[str, Any]) -> str:
+    """Which cluster ran the runs: its workers, hosts and CPU models (from environment.json)."""
+    workers = inv.get("workers") or {}
+    machines = [w.get("machine", {}) for w in workers.values()]
+    hosts = {m.get("hostname") for m in machines}
+    models: dict[str, int] = {}
+    for m in machines:
+        models[str(m.get("cpu_model", "?"))] = models.get(str(m.get("cpu_model", "?")), 0) + 1
+    cpus = ", ".join(f"{k} ×{v}" for k, v in models.items())
+    return (f"Cluster `{inv['cluster']}`: {len(workers)} workers on {len(hosts)} host(s) ({cpus}), each run a fresh "
+            "process pinned to a core of its own.")
+
+
 def render_markdown(df: pd.DataFrame, summary: pd.DataFrame, env: dict[str, Any], reference: str,
                     figures: dict[str, Any], arena: dict[str, Any]) -> str:
     inv = (env.get("invocations") or [{}])[-1]
@@ -198,6 +241,8 @@ def render_markdown(df: pd.DataFrame, summary: pd.DataFrame, env: dict[str, Any]
         lines.append(f"Machine: {machine.get('cpu_model', '?')}, {machine.get('cores_available', '?')} cores available; "
                      f"{inv.get('jobs', '?')} workers pinned to their own core: {inv.get('pinned', '?')}; "
                      f"commit {str(env.get('software', {}).get('git_commit', '?'))[:12]}.")
+    if inv.get("cluster"):
+        lines.append(cluster_line(inv))
     lines += ["", "Time counts an unsolved run at its budget; time of optimizing planners is to their first solution. "
               "Quality = sweep length / lower bound (1 is optimal), median over solved runs, of the path the planner "
               "returns (OMPL's: simplified); raw quality = OMPL's path before simplification. "
@@ -210,13 +255,23 @@ def render_markdown(df: pd.DataFrame, summary: pd.DataFrame, env: dict[str, Any]
         lines += ["Not run (failed to load): " + "; ".join(f"`{k}` ({v})" for k, v in missing.items()), ""]
     if summary.empty:
         return "\n".join(lines + ["No runs yet.", ""])
-    lines += ["## Overall", "", overall_table(summary, reference), ""]
-    rt = ratio_table(summary, reference)
-    if rt:
-        lines += [f"## Time ratio to {reference} per scenario", "", rt, ""]
+    groups = host_class_groups(df, summary, reference)
+    if len(groups) > 1:
+        lines += [host_class_note(df, groups), ""]
+    lines += ["## Overall", ""]
+    for label, part in groups:
+        lines += ([f"Host class **{label}**:", ""] if label else []) + [overall_table(part, reference), ""]
+    rts = [(label, ratio_table(part, reference)) for label, part in groups]
+    if any(rt for _, rt in rts):
+        lines += [f"## Time ratio to {reference} per scenario", ""]
+        for label, rt in rts:
+            lines += ([f"Host class **{label}**:", ""] if label and rt else []) + ([rt, ""] if rt else [])
     lines += ["## Per scenario", ""]
     for s in sorted(df["scenario"].unique()):
-        lines += [f"### {s}", "", scenario_table(summary, s), ""]
+        lines += [f"### {s}", ""]
+        for label, part in groups:
+            if (part["scenario"] == s).any():
+                lines += ([f"Host class **{label}**:", ""] if label else []) + [scenario_table(part, s), ""]
         if s in figures.get("gallery", {}):
             lines += [f"![{s}]({figures['gallery'][s]})", ""]
     bad = df[df["status"].isin(FAIL_COLUMNS)]

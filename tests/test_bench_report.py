@@ -62,10 +62,10 @@ def test_runlog_skips_torn_line_and_never_duplicates(tmp_path):
     assert [r["seed"] for r in load_runs(path)] == [1, 2]
 
 
-def _row(scenario, planner, seed, solved, time_s, quality, budget=1.0):
+def _row(scenario, planner, seed, solved, time_s, quality, budget=1.0, checks=10):
     r = failure_row(scenario, planner, seed, budget, "timeout", "")
     r.update(status="ok" if solved else "no_solution", solved=solved, valid=solved, time_s=time_s,
-             quality=quality if solved else None, collision_checks=10, peak_rss_mb=100.0)
+             quality=quality if solved else None, collision_checks=checks, peak_rss_mb=100.0)
     return r
 
 
@@ -78,10 +78,10 @@ def _write(folder, rows):
     return folder
 
 
-def _runs(ws_solved, ws_time, ws_quality):
+def _runs(ws_solved, ws_time, ws_quality, ws_checks=10):
     rows = []
     for seed in range(1, 6):
-        rows.append(_row("a", "wsplan", seed, seed <= ws_solved, ws_time, ws_quality))
+        rows.append(_row("a", "wsplan", seed, seed <= ws_solved, ws_time, ws_quality, checks=ws_checks))
         rows.append(_row("a", "rrt", seed, True, 0.5, 2.0))
     return rows
 
@@ -97,6 +97,23 @@ def test_summary_counts_unsolved_at_budget_and_ratio():
     assert s.loc[("a", "wsplan"), "time_q3_s"] == pytest.approx(1.0)
     assert s.loc[("a", "rrt"), "time_ratio"] == pytest.approx(5.0)
     assert s.loc[("ALL", "rrt"), "time_ratio"] == pytest.approx(5.0)
+
+
+def test_checks_to_solution_count_solved_runs_of_planners_that_stop_at_their_solution():
+    rows = _runs(3, 0.1, 1.2)
+    for r in rows:
+        if r["planner"] == "wsplan" and not r["solved"]:
+            r["collision_checks"] = 999  # checks until the budget ran out depend on the machine's speed
+    rows += [dict(_row("a", "rrtstar", seed, True, 0.3, 1.1, checks=5000), stat_optimizing=True) for seed in (1, 2)]
+    rows += [dict(_row("a", "rrtconnect", seed, True, 0.3, 1.3, checks=40), stat_optimizing=False) for seed in (1, 2)]
+    import pandas as pd
+
+    df = pd.DataFrame(rows)
+    df["time_eff"] = np.where(df["solved"], df["time_s"], df["budget_s"])
+    s = summarize(df).set_index(["scenario", "planner"])
+    assert s.loc[("a", "wsplan"), "solution_checks_median"] == 10
+    assert s.loc[("a", "rrtconnect"), "solution_checks_median"] == 40
+    assert np.isnan(s.loc[("a", "rrtstar"), "solution_checks_median"])  # checks on until the budget ends
 
 
 def test_report_shows_successes_past_the_budget(tmp_path):
@@ -131,19 +148,29 @@ def test_ratio_of_a_planner_whose_median_run_failed_is_a_lower_bound(tmp_path):
     assert "≥" not in ratio_table(rows_ok, "wsplan")
 
 
-def test_compare_flags_an_injected_regression(tmp_path, capsys):
+def test_compare_gates_hardware_neutral_metrics_and_times_only_on_request(tmp_path, capsys):
     old = _write(tmp_path / "old", _runs(5, 0.1, 1.2))
     same = _write(tmp_path / "same", _runs(5, 0.1, 1.2))
     worse = _write(tmp_path / "worse", _runs(3, 0.1, 1.5))  # success 100% -> 60%, quality +25%
-    slower = _write(tmp_path / "slower", _runs(5, 0.4, 1.2))  # wsplan/rrt time ratio 0.2 -> 0.8
+    more_checks = _write(tmp_path / "checks", _runs(5, 0.1, 1.2, ws_checks=20))  # twice the checks to a solution
+    slower = _write(tmp_path / "slower", _runs(5, 0.4, 1.2))  # only times: wsplan 0.1 -> 0.4 s, wsplan/rrt 0.2 -> 0.8
     assert main(["compare", str(old), str(same)]) == 0
     assert "No regression" in capsys.readouterr().out
     assert main(["compare", str(old), str(worse)]) == 1
     out = capsys.readouterr().out
     assert "REGRESSION" in out and "success 100% -> 60%" in out and "quality 1.2 -> 1.5" in out
-    assert main(["compare", str(old), str(slower)]) == 1
-    assert "time ratio 0.2 -> 0.8" in capsys.readouterr().out
-    assert main(["compare", str(old), str(slower), "--max-time-ratio-increase", "5"]) == 0
+    assert main(["compare", str(old), str(more_checks)]) == 1
+    assert "checks to solution 10 -> 20" in capsys.readouterr().out
+    assert main(["compare", str(old), str(more_checks), "--max-checks-increase", "1.5"]) == 0
+    capsys.readouterr()
+    assert main(["compare", str(old), str(slower)]) == 0  # a different machine's speed is no regression
+    out = capsys.readouterr().out
+    assert "No regression" in out and "0.1 → 0.4" in out  # listed, not gated
+    assert main(["compare", str(old), str(slower), "--time-gates"]) == 1
+    out = capsys.readouterr().out
+    assert "median time 0.1 -> 0.4 s" in out and "wsplan/rrt time ratio 0.2 -> 0.8" in out
+    assert main(["compare", str(old), str(slower), "--time-gates", "--max-time-increase", "5",
+                 "--max-time-ratio-increase", "5"]) == 0
     res = compare_dirs(old, worse, thresholds=Thresholds(max_success_drop=0.5, max_quality_increase=0.3))
     assert res.regressions == []
 
@@ -157,3 +184,18 @@ def test_experiment_log_lines_end_with_separator(tmp_path):
     assert lines[1] == "Experiment a" and "2 planners" in lines and lines[-1] == "."
     run_lines = [ln for ln in lines if ln.count("; ") >= 10]
     assert len(run_lines) == len(rows) and all(ln.endswith("; ") for ln in run_lines)
+
+
+def test_report_groups_times_by_host_class_when_cpus_differ(tmp_path):
+    from bench.report import render_markdown
+
+    fast = [dict(r, host="a1", host_class="CPU A") for r in _runs(5, 0.1, 1.2)]
+    slow = [dict(r, seed=r["seed"] + 5, time_s=r["time_s"] * 3, host="b1", host_class="CPU B") for r in _runs(5, 0.1, 1.2)]
+    df = load_frame(_write(tmp_path / "mixed", fast + slow))
+    text = render_markdown(df, summarize(df), {}, "wsplan", {}, {})
+    assert "Runs come from 2 host classes" in text and "**CPU A** (10 runs on a1)" in text
+    overall = text[text.index("## Overall"):text.index("## Time ratio")]
+    assert overall.index("Host class **CPU A**") < overall.index("| wsplan | 5 | 100% | 0.1 |")
+    assert overall.index("Host class **CPU B**") < overall.index("| wsplan | 5 | 100% | 0.3 |")
+    one = load_frame(_write(tmp_path / "one", fast))
+    assert "host class" not in render_markdown(one, summarize(one), {}, "wsplan", {}, {}).lower()
