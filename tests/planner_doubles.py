@@ -68,3 +68,9 @@ def liar_planner(scenario: Scenario, budget_s: float, seed: int) -> PlanResult:
 
 def nosolution_planner(scenario: Scenario, budget_s: float, seed: int) -> PlanResult:
     return finalize(scenario, False, None, 0.001, 0.001, 0, {}, reason="gave up")
+
+
+def sleepy_straight_planner(scenario: Scenario, budget_s: float, seed: int) -> PlanResult:
+    """The straight line after sleeping 1.5 s (long enough to kill the worker running it mid-run)."""
+    time.sleep(1.5)
+    return straight_planner(scenario, budget_s, seed)
