@@ -112,7 +112,7 @@ class Cluster:
         """Each worker's machine (host, CPU model, cores) and software, by worker address."""
         from .report import environment_info
 
-        return self.client.run(environment_info)
+        return self.client.run(environment_info, on_error="ignore")  # a worker dying meanwhile is left out
 
     def describe(self) -> dict[str, Any]:
         """What environment.json records about this cluster for one invocation."""
