@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import json
 import os
+import signal
 import socket
 import tempfile
 import time
@@ -136,11 +137,8 @@ class Cluster:
                                      key=f"wsplan-run-{token}-{i}", priority=len(todo) - i)
             pending[fut] = job
         bar = _progress(len(todo), opts.progress)
-        previous_term = None
-        if _is_main_thread():
-            import signal
-
-            previous_term = signal.signal(signal.SIGTERM, _raise_interrupt)
+        in_main = _is_main_thread()  # signal handlers can only be set there
+        previous_term = signal.signal(signal.SIGTERM, _raise_interrupt) if in_main else None
         try:
             for fut in as_completed(list(pending)):
                 job = pending.pop(fut)
@@ -155,9 +153,7 @@ class Cluster:
         finally:
             if pending:  # a task already running finishes on its worker within its hard limit; it is not recorded
                 self.client.cancel(list(pending), force=True)
-            if previous_term is not None:
-                import signal
-
+            if in_main:
                 signal.signal(signal.SIGTERM, previous_term)
             log.close()
             if bar is not None:
