@@ -41,6 +41,7 @@ def test_a_two_worker_cluster_gives_the_rows_of_the_local_runner(tmp_path, clust
     local = {row_key(r): r for r in load_runs(tmp_path / "local" / RUNS_FILE)}
     cluster = {row_key(r): r for r in load_runs(tmp_path / "cluster" / RUNS_FILE)}
     assert len(local) == 3 and set(cluster) == set(local)
+    assert all(r["host"] and r["host_class"] for r in [*local.values(), *cluster.values()])
     for key, row in cluster.items():
         assert [row[c] for c in VERDICT] == [local[key][c] for c in VERDICT], key
         # wsplan is deterministic: the same path, judged the same, after the same checks
