@@ -74,3 +74,12 @@ def sleepy_straight_planner(scenario: Scenario, budget_s: float, seed: int) -> P
     """The straight line after sleeping 1.5 s (long enough to kill the worker running it mid-run)."""
     time.sleep(1.5)
     return straight_planner(scenario, budget_s, seed)
+
+
+def parent_killer_planner(scenario: Scenario, budget_s: float, seed: int) -> PlanResult:
+    """SIGKILLs the process that started its run (a Dask worker in tests/test_bench_cluster.py)."""
+    import signal
+
+    os.kill(os.getppid(), signal.SIGKILL)
+    time.sleep(budget_s)
+    return straight_planner(scenario, budget_s, seed)

@@ -105,3 +105,22 @@ def test_an_unreachable_scheduler_is_one_line_exit_2_and_writes_nothing(tmp_path
     assert len(err) == 3 and all(line.startswith("wsplan: --cluster ") for line in err)
     assert err[0] == f"wsplan: --cluster tcp://127.0.0.1:{port}: cannot reach the scheduler (Connection refused)"
     assert not out.exists()
+
+
+@pytest.mark.slow
+def test_a_run_whose_workers_keep_dying_is_lost_not_recorded(tmp_path):
+    import dask
+
+    scenario_file = tmp_path / "open.json"
+    scenario_file.write_text(json.dumps(OPEN))
+    jobs = [Job("open", str(scenario_file), f"tests.planner_doubles:{name}", 1, 2.0)
+            for name in ("parent_killer_planner", "straight_planner")]
+    out = tmp_path / "out"
+    with dask.config.set({"distributed.scheduler.allowed-failures": 0}):  # the first death is final
+        doomed = Cluster("local:2")
+    try:
+        stats = doomed.run(jobs, out, RunnerOptions(progress=False, save_paths=False))
+    finally:
+        doomed.close()
+    assert len(stats.lost) == 1 and "parent_killer_planner" in stats.lost[0] and "KilledWorker" in stats.lost[0]
+    assert [r["planner"] for r in load_runs(out / RUNS_FILE)] == ["tests.planner_doubles:straight_planner"]
