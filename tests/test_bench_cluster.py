@@ -33,7 +33,8 @@ def _keys_in_file(path) -> list[tuple]:
 
 
 def test_a_two_worker_cluster_gives_the_rows_of_the_local_runner(tmp_path, cluster):
-    args = ["bench", "--quiet", "--no-plots", "--suite", "smoke", "--planners", "wsplan", "--seeds", "1", "--budget", "2"]
+    # a budget far above wsplan's time here (~0.3 s): its verdicts must not depend on how loaded the machine is
+    args = ["bench", "--quiet", "--no-plots", "--suite", "smoke", "--planners", "wsplan", "--seeds", "1", "--budget", "10"]
     assert main(args + ["--out", str(tmp_path / "local")]) == 0
     address = cluster.client.scheduler.address
     assert address.startswith("tcp://127.0.0.1:")
