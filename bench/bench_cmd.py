@@ -15,7 +15,8 @@ import sys
 from pathlib import Path
 
 from .cli import UsageError
-from .runner import ROOT, RUNS_FILE, Job, RunnerOptions, run_benchmark
+
+# bench.runner is imported by the commands, not here: it costs half of `wsplan --help`'s start-up
 
 NARROW_TAG = "narrow_passage"
 DERIVED_DIRS = ("paths", "gallery", "ompl", "scenarios")
@@ -36,6 +37,9 @@ def resolve_planners(spec: str) -> tuple[list[str], dict[str, str]]:
     """Planner names to run, and those of ``all`` that failed to load (name -> reason)."""
     from scenarios import get_planner, planner_names
 
+    from .plan_cmd import load_planner
+    from .runner import ROOT
+
     if str(ROOT) not in sys.path:  # the workers run with the repository root on PYTHONPATH: look names up alike
         sys.path.append(str(ROOT))
     if spec.strip() == "all":
@@ -52,10 +56,12 @@ def resolve_planners(spec: str) -> tuple[list[str], dict[str, str]]:
     names = [n.strip() for n in spec.split(",") if n.strip()]
     if not names:
         raise UsageError("--planners: empty list")
-    for name in names:
+    for name in names:  # a variant's options are checked against the planner's declaration here
         try:
-            get_planner(name)
-        except Exception as exc:  # noqa: BLE001
+            load_planner(name)
+        except UsageError as exc:
+            raise UsageError(f"--planners: {exc}") from None
+        except Exception as exc:  # noqa: BLE001 - e.g. a planner module that fails on import
             raise UsageError(f"--planners: cannot load planner {name!r}: {exc}") from None
     return list(dict.fromkeys(names)), {}
 
@@ -124,6 +130,7 @@ def cmd_bench(args) -> int:
 
 def _bench(args, files, suite_name, out, planners, unavailable, checked, cluster) -> int:
     from .report import write_environment, write_report
+    from .runner import RUNS_FILE, Job, RunnerOptions, run_benchmark
 
     for name, why in unavailable.items():
         print(f"wsplan bench: planner {name} not run: {why}", file=sys.stderr)
@@ -142,11 +149,12 @@ def _bench(args, files, suite_name, out, planners, unavailable, checked, cluster
         return args.narrow_budget if args.narrow_budget and NARROW_TAG in s.tags else args.budget
 
     jobs = [Job(s.name, str(copy), p, seed, budget_for(s)) for s, copy in loaded for p in planners for seed in seeds]
-    opts = RunnerOptions(jobs=args.jobs, grace_s=args.grace, shuffle_seed=args.shuffle_seed,
+    grace = RunnerOptions.grace_s if args.grace is None else args.grace
+    opts = RunnerOptions(jobs=args.jobs, grace_s=grace, shuffle_seed=args.shuffle_seed,
                          progress=False if args.quiet else None)
     write_environment(out, {"suite": suite_name, "suite_files": [str(f) for f in files], "planners": planners,
                             "unavailable_planners": unavailable, "seeds": seeds, "budget_s": args.budget,
-                            "narrow_budget_s": args.narrow_budget, "jobs": args.jobs, "grace_s": args.grace,
+                            "narrow_budget_s": args.narrow_budget, "jobs": args.jobs, "grace_s": grace,
                             "shuffle_seed": args.shuffle_seed, "resume": args.resume,
                             "pinned": opts.pin and hasattr(os, "sched_setaffinity"),
                             **(cluster.describe() if cluster else {})})
@@ -168,6 +176,7 @@ def _bench(args, files, suite_name, out, planners, unavailable, checked, cluster
 
 def cmd_report(args) -> int:
     from .report import write_report
+    from .runner import RUNS_FILE
 
     out = Path(args.dir)
     if not (out / RUNS_FILE).exists():
@@ -179,6 +188,7 @@ def cmd_report(args) -> int:
 
 def cmd_compare(args) -> int:
     from .compare import Thresholds, compare_dirs
+    from .runner import RUNS_FILE
 
     for d in (args.old, args.new):
         if not (Path(d) / RUNS_FILE).exists():
@@ -207,8 +217,9 @@ def add_commands(sub) -> None:
                         "single-threaded workers (needs the dask extra; --jobs is then ignored)")
     b.add_argument("--out", default=None, help="output folder (default results/<suite>)")
     b.add_argument("--resume", action="store_true", help="keep the runs already in DIR/runs.jsonl and do only the rest")
-    b.add_argument("--grace", type=_positive(float, "--grace"), default=RunnerOptions.grace_s,
-                   help="seconds beyond 1.2 x budget before a run is killed as a timeout (default %(default)s)")
+    b.add_argument("--grace", type=_positive(float, "--grace"), default=None,
+                   help="seconds beyond 1.2 x budget before a run is killed as a timeout "
+                        "(default: bench.runner.RunnerOptions.grace_s)")
     b.add_argument("--shuffle-seed", type=int, default=0, help="seed of the shuffled run order (default 0)")
     b.add_argument("--reference", default="wsplan", help="planner the time ratios are relative to (default wsplan)")
     b.add_argument("--no-plots", action="store_true", help="tables and logs only")
@@ -232,7 +243,7 @@ def add_commands(sub) -> None:
     c.add_argument("--max-quality-increase", type=float, default=0.10,
                    help="allowed relative increase of median quality (default 0.10)")
     c.add_argument("--max-checks-increase", type=float, default=0.25,
-                   help="allowed relative increase of the median collision checks of solved runs (default 0.25)")
+                   help="allowed relative increase of the median collision checks to a solution (default 0.25)")
     c.add_argument("--time-gates", action="store_true",
                    help="also gate on times (only when OLD and NEW ran on the same machine)")
     c.add_argument("--max-time-increase", type=float, default=1.5,

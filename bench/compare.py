@@ -6,9 +6,9 @@ planner with ``check_all``),
 
 * its success rate dropping by more than ``max_success_drop`` (absolute, default 0.2),
 * its median quality growing by more than ``max_quality_increase`` (relative, default 10 %),
-* its median collision checks to a solution growing by more than ``max_checks_increase`` (relative,
-  default 25 %; solved runs of planners that stop at their solution: an optimizing planner checks
-  on until its budget ends, as many times as the machine's speed allows).
+* its median collision checks to a solution (``checks_to_solution_median`` of :mod:`bench.report`:
+  optimizing planners to their first solution, unsolved runs all of their checks) growing by more
+  than ``max_checks_increase`` (relative, default 25 %).
 
 With ``time_gates`` (one fixed machine, where times mean something across runs) also
 
@@ -71,7 +71,7 @@ def compare_summaries(old: pd.DataFrame, new: pd.DataFrame, reference: str = DEF
                       thresholds: Thresholds | None = None) -> Comparison:
     th = thresholds or Thresholds()
     key = ["scenario", "planner"]
-    cols = ["success_rate", "quality_median", "solution_checks_median", "time_median_s", "time_ratio"]
+    cols = ["success_rate", "quality_median", "checks_to_solution_median", "time_median_s", "time_ratio"]
     merged = pd.merge(old[key + cols], new[key + cols], on=key, how="outer", suffixes=("_old", "_new"),
                       indicator=True)
     merged["_all"] = merged["scenario"] != ALL  # ALL rows first
@@ -90,7 +90,7 @@ def compare_summaries(old: pd.DataFrame, new: pd.DataFrame, reference: str = DEF
         qo, qn = r["quality_median_old"], r["quality_median_new"]
         if checked and _grew(qo, qn, th.max_quality_increase):
             flags.append(f"quality {qo:.3g} -> {qn:.3g}")
-        co, cn = r["solution_checks_median_old"], r["solution_checks_median_new"]
+        co, cn = r["checks_to_solution_median_old"], r["checks_to_solution_median_new"]
         if checked and _grew(co, cn, th.max_checks_increase):
             flags.append(f"checks to solution {co:.3g} -> {cn:.3g}")
         to, tn = r["time_median_s_old"], r["time_median_s_new"]
