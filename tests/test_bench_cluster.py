@@ -108,7 +108,6 @@ def test_an_unreachable_scheduler_is_one_line_exit_2_and_writes_nothing(tmp_path
     assert not out.exists()
 
 
-@pytest.mark.slow
 def test_a_run_whose_workers_keep_dying_is_lost_not_recorded(tmp_path):
     import dask
 
