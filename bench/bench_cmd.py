@@ -112,14 +112,26 @@ def _write_copies(loaded: list[tuple]) -> list[tuple]:
 
 
 def cmd_bench(args) -> int:
-    from .report import write_environment, write_report
-    from .runner import RUNS_FILE, Job, RunnerOptions, run_benchmark
-
     files = suite_paths(args.suite)
     suite_name = Path(args.suite).name if Path(args.suite).is_dir() else args.suite
     out = Path(args.out or Path("results") / suite_name)
     planners, unavailable = resolve_planners(args.planners)
     checked = _load_scenarios(files, out, args.resume)  # bad input stops here, before out is touched
+    if not args.cluster:
+        return _bench(args, files, suite_name, out, planners, unavailable, checked, None)
+    from .cluster import Cluster
+
+    cluster = Cluster(args.cluster)  # a scheduler that does not answer stops here too
+    try:
+        return _bench(args, files, suite_name, out, planners, unavailable, checked, cluster)
+    finally:
+        cluster.close()
+
+
+def _bench(args, files, suite_name, out, planners, unavailable, checked, cluster) -> int:
+    from .report import write_environment, write_report
+    from .runner import RUNS_FILE, Job, RunnerOptions, run_benchmark
+
     for name, why in unavailable.items():
         print(f"wsplan bench: planner {name} not run: {why}", file=sys.stderr)
     if not args.resume:
@@ -144,18 +156,22 @@ def cmd_bench(args) -> int:
                             "unavailable_planners": unavailable, "seeds": seeds, "budget_s": args.budget,
                             "narrow_budget_s": args.narrow_budget, "jobs": args.jobs, "grace_s": grace,
                             "shuffle_seed": args.shuffle_seed, "resume": args.resume,
-                            "pinned": opts.pin and hasattr(os, "sched_setaffinity")})
-    stats = run_benchmark(jobs, out, opts)
+                            "pinned": opts.pin and hasattr(os, "sched_setaffinity"),
+                            **(cluster.describe() if cluster else {})})
+    stats = cluster.run(jobs, out, opts) if cluster else run_benchmark(jobs, out, opts)
     write_report(out, reference=args.reference, plots=not args.no_plots)
     msg = (f"wsplan bench: {stats.finished} runs done ({stats.failed} failed), {stats.skipped} already in "
            f"{out / RUNS_FILE}; report: {out / 'report.md'}")
     print(msg, file=sys.stderr)
+    for lost in stats.lost:
+        print(f"wsplan bench: lost (its workers kept dying; not recorded, run again with --resume): {lost}",
+              file=sys.stderr)
     if stats.interrupted:
         left = stats.total - stats.skipped - stats.finished
         print(f"wsplan bench: interrupted with {left} runs left; finished runs are kept, continue with --resume",
               file=sys.stderr)
         return 130
-    return 0
+    return 1 if stats.lost else 0
 
 
 def cmd_report(args) -> int:
@@ -177,7 +193,10 @@ def cmd_compare(args) -> int:
     for d in (args.old, args.new):
         if not (Path(d) / RUNS_FILE).exists():
             raise UsageError(f"{d}: no {RUNS_FILE} here (is it a `wsplan bench` output folder?)")
-    th = Thresholds(args.max_success_drop, args.max_quality_increase, args.max_time_ratio_increase, args.check_all)
+    th = Thresholds(max_success_drop=args.max_success_drop, max_quality_increase=args.max_quality_increase,
+                    max_checks_increase=args.max_checks_increase, time_gates=args.time_gates,
+                    max_time_increase=args.max_time_increase, max_time_ratio_increase=args.max_time_ratio_increase,
+                    check_all=args.check_all)
     res = compare_dirs(args.old, args.new, args.reference, th)
     sys.stdout.write(res.markdown)
     return 1 if res.regressions else 0
@@ -193,6 +212,9 @@ def add_commands(sub) -> None:
     b.add_argument("--narrow-budget", type=_positive(float, "--narrow-budget"), default=None,
                    help=f"budget for scenarios tagged {NARROW_TAG} (default: --budget)")
     b.add_argument("--jobs", type=_positive(int, "--jobs"), default=2, help="runs at once, each pinned to its own core (default 2)")
+    b.add_argument("--cluster", default=None, metavar="ADDRESS",
+                   help="run on a Dask cluster: tcp://HOST:PORT of a running scheduler, or local:N for N local "
+                        "single-threaded workers (needs the dask extra; --jobs is then ignored)")
     b.add_argument("--out", default=None, help="output folder (default results/<suite>)")
     b.add_argument("--resume", action="store_true", help="keep the runs already in DIR/runs.jsonl and do only the rest")
     b.add_argument("--grace", type=_positive(float, "--grace"), default=None,
@@ -210,14 +232,23 @@ def add_commands(sub) -> None:
     r.add_argument("--no-plots", action="store_true")
     r.set_defaults(func=cmd_report)
 
-    c = sub.add_parser("compare", help="what changed between two benchmark folders; exit 1 on a regression")
+    c = sub.add_parser("compare", help="what changed between two benchmark folders; exit 1 on a regression",
+                       description="Compare two benchmark folders. The default gates are hardware-neutral (success, "
+                                   "quality, collision checks to a solution), so OLD and NEW may come from different "
+                                   "machines; --time-gates adds time gates for one fixed machine.")
     c.add_argument("old")
     c.add_argument("new")
     c.add_argument("--reference", default="wsplan", help="planner whose regressions are checked (default wsplan)")
     c.add_argument("--max-success-drop", type=float, default=0.2, help="allowed absolute drop of success rate (default 0.2)")
     c.add_argument("--max-quality-increase", type=float, default=0.10,
                    help="allowed relative increase of median quality (default 0.10)")
+    c.add_argument("--max-checks-increase", type=float, default=0.25,
+                   help="allowed relative increase of the median collision checks to a solution (default 0.25)")
+    c.add_argument("--time-gates", action="store_true",
+                   help="also gate on times (only when OLD and NEW ran on the same machine)")
+    c.add_argument("--max-time-increase", type=float, default=1.5,
+                   help="with --time-gates: allowed growth factor of median time (default 1.5)")
     c.add_argument("--max-time-ratio-increase", type=float, default=2.0,
-                   help="allowed growth factor of the reference/planner median-time ratio (default 2)")
+                   help="with --time-gates: allowed growth factor of the reference/planner median-time ratio (default 2)")
     c.add_argument("--check-all", action="store_true", help="flag regressions of every planner, not only the reference")
     c.set_defaults(func=cmd_compare)

@@ -35,7 +35,7 @@ import pandas as pd
 from scenarios import atomic_write_text
 
 from .metrics import METRIC_COLUMNS
-from .runner import RUNS_FILE, THREAD_ENV, available_cores, load_runs
+from .runner import RUNS_FILE, THREAD_ENV, available_cores, cpu_model, load_runs
 from .version import git as _git
 from .version import version_string
 
@@ -205,6 +205,40 @@ def ratio_table(summary: pd.DataFrame, reference: str) -> str:
     return _md_table(["scenario"] + others, rows)
 
 
+def host_class_groups(df: pd.DataFrame, summary: pd.DataFrame, reference: str) -> list[tuple[str | None, pd.DataFrame]]:
+    """``[(host class, its own summary), ...]`` when the runs come from more than one host class (CPU model),
+    else ``[(None, summary)]``: times and time ratios are only compared within one host class."""
+    if "host_class" not in df or df["host_class"].fillna("unrecorded").nunique() <= 1:
+        return [(None, summary)]
+    classes = df["host_class"].fillna("unrecorded")
+    return [(c, summarize(df[classes == c], reference)) for c in sorted(classes.unique())]
+
+
+def host_class_note(df: pd.DataFrame, groups: list) -> str:
+    classes = df["host_class"].fillna("unrecorded")
+    parts = []
+    for label, _ in groups:
+        mine = df[classes == label]
+        hosts = sorted(mine["host"].dropna().astype(str).unique()) if "host" in mine else []
+        parts.append(f"**{label}** ({len(mine)} runs on {', '.join(hosts) or 'unrecorded hosts'})")
+    return (f"Runs come from {len(groups)} host classes (CPU models): {'; '.join(parts)}. Times are only comparable "
+            "within one host class, so the tables below are given per host class; runs.csv, summary.csv and the "
+            "plots pool all runs.")
+
+
+def cluster_line(inv: dict[str, Any]) -> str:
+    """Which cluster ran the runs: its workers, hosts and CPU models (from environment.json)."""
+    workers = inv.get("workers") or {}
+    machines = [w.get("machine", {}) for w in workers.values()]
+    hosts = {m.get("hostname") for m in machines}
+    models: dict[str, int] = {}
+    for m in machines:
+        models[str(m.get("cpu_model", "?"))] = models.get(str(m.get("cpu_model", "?")), 0) + 1
+    cpus = ", ".join(f"{k} ×{v}" for k, v in models.items())
+    return (f"Cluster `{inv['cluster']}`: {len(workers)} workers on {len(hosts)} host(s) ({cpus}), each run a fresh "
+            "process pinned to a core of its own.")
+
+
 def render_markdown(df: pd.DataFrame, summary: pd.DataFrame, env: dict[str, Any], reference: str,
                     figures: dict[str, Any], arena: dict[str, Any]) -> str:
     inv = (env.get("invocations") or [{}])[-1]
@@ -219,6 +253,8 @@ def render_markdown(df: pd.DataFrame, summary: pd.DataFrame, env: dict[str, Any]
         lines.append(f"Machine: {machine.get('cpu_model', '?')}, {machine.get('cores_available', '?')} cores available; "
                      f"{inv.get('jobs', '?')} workers pinned to their own core: {inv.get('pinned', '?')}; "
                      f"commit {str(env.get('software', {}).get('git_commit', '?'))[:12]}.")
+    if inv.get("cluster"):
+        lines.append(cluster_line(inv))
     lines += ["", "Time counts an unsolved run at its budget; time of optimizing planners is to their first solution. "
               "Quality = sweep length / lower bound (1 is optimal), median over solved runs, of the path the planner "
               "returns (OMPL's: simplified); raw quality = OMPL's path before simplification. "
@@ -233,13 +269,23 @@ def render_markdown(df: pd.DataFrame, summary: pd.DataFrame, env: dict[str, Any]
         lines += ["Not run (failed to load): " + "; ".join(f"`{k}` ({v})" for k, v in missing.items()), ""]
     if summary.empty:
         return "\n".join(lines + ["No runs yet.", ""])
-    lines += ["## Overall", "", overall_table(summary, reference), ""]
-    rt = ratio_table(summary, reference)
-    if rt:
-        lines += [f"## Time ratio to {reference} per scenario", "", rt, ""]
+    groups = host_class_groups(df, summary, reference)
+    if len(groups) > 1:
+        lines += [host_class_note(df, groups), ""]
+    lines += ["## Overall", ""]
+    for label, part in groups:
+        lines += ([f"Host class **{label}**:", ""] if label else []) + [overall_table(part, reference), ""]
+    rts = [(label, ratio_table(part, reference)) for label, part in groups]
+    if any(rt for _, rt in rts):
+        lines += [f"## Time ratio to {reference} per scenario", ""]
+        for label, rt in rts:
+            lines += ([f"Host class **{label}**:", ""] if label and rt else []) + ([rt, ""] if rt else [])
     lines += ["## Per scenario", ""]
     for s in sorted(df["scenario"].unique()):
-        lines += [f"### {s}", "", scenario_table(summary, s), ""]
+        lines += [f"### {s}", ""]
+        for label, part in groups:
+            if (part["scenario"] == s).any():
+                lines += ([f"Host class **{label}**:", ""] if label else []) + [scenario_table(part, s), ""]
         if s in figures.get("gallery", {}):
             lines += [f"![{s}]({figures['gallery'][s]})", ""]
     bad = df[df["status"].isin(FAIL_COLUMNS)]
@@ -291,14 +337,6 @@ def _write_csv(path: Path, frame: pd.DataFrame) -> None:
 # ----------------------------------------------------------------------------- environment.json
 
 
-def _cpu_model() -> str:
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.lower().startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or platform.machine()
 
 
 def environment_info() -> dict[str, Any]:
@@ -310,7 +348,7 @@ def environment_info() -> dict[str, Any]:
             versions[pkg] = None
     status = _git("status", "--porcelain", "--untracked-files=no")
     return {
-        "machine": {"cpu_model": _cpu_model(), "cpu_count": os.cpu_count(), "cores_available": len(available_cores()),
+        "machine": {"cpu_model": cpu_model(), "cpu_count": os.cpu_count(), "cores_available": len(available_cores()),
                     "hostname": socket.gethostname(), "platform": platform.platform()},
         "software": {"wsplan_version": version_string(),  # what `wsplan --version` prints
                      "python": sys.version.split()[0], "implementation": platform.python_implementation(),

@@ -68,3 +68,18 @@ def liar_planner(scenario: Scenario, budget_s: float, seed: int) -> PlanResult:
 
 def nosolution_planner(scenario: Scenario, budget_s: float, seed: int) -> PlanResult:
     return finalize(scenario, False, None, 0.001, 0.001, 0, {}, reason="gave up")
+
+
+def sleepy_straight_planner(scenario: Scenario, budget_s: float, seed: int) -> PlanResult:
+    """The straight line after sleeping 1.5 s (long enough to kill the worker running it mid-run)."""
+    time.sleep(1.5)
+    return straight_planner(scenario, budget_s, seed)
+
+
+def parent_killer_planner(scenario: Scenario, budget_s: float, seed: int) -> PlanResult:
+    """SIGKILLs the process that started its run (a Dask worker in tests/test_bench_cluster.py)."""
+    import signal
+
+    os.kill(os.getppid(), signal.SIGKILL)
+    time.sleep(budget_s)
+    return straight_planner(scenario, budget_s, seed)
