@@ -28,7 +28,7 @@ def add_commands(subparsers) -> None:
     p = subparsers.add_parser("scenario", help="check, show, generate, list and judge scenarios")
     sub = p.add_subparsers(dest="scenario_command", required=True, metavar="SUBCOMMAND")
 
-    c = sub.add_parser("check", help="validate scenario files: FILE: ok, or FILE: <field>: <problem>")
+    c = sub.add_parser("check", help="validate scenario and *.family.json files: FILE: ok, or FILE: <field>: <problem>")
     c.add_argument("files", nargs="+", metavar="FILE")
     c.set_defaults(func=cmd_check)
 
@@ -54,7 +54,12 @@ def add_commands(subparsers) -> None:
     n.add_argument("-o", "--output", required=True, metavar="FILE")
     n.set_defaults(func=cmd_new)
 
-    ls = sub.add_parser("list", help="bundled suites and their scenarios with tags")
+    e = sub.add_parser("expand", help="write the instance files of a family file, DIR/<family>_<seed>.json")
+    e.add_argument("family", metavar="FAMILY.json")
+    e.add_argument("--out", required=True, metavar="DIR")
+    e.set_defaults(func=cmd_expand)
+
+    ls = sub.add_parser("list", help="bundled suites, their scenarios with tags and their families with instance counts")
     ls.add_argument("suites", nargs="*", metavar="SUITE", help="suite names or folders (default: all bundled)")
     ls.set_defaults(func=cmd_list)
 
@@ -73,13 +78,18 @@ def _gen_params(kind: str) -> list[str]:
 
 
 def cmd_check(args) -> int:
+    from .family import is_family_file, load_family
     from .model import load
 
     bad = 0
     for f in args.files:
         try:
-            load(f)
-            print(f"{f}: ok")
+            if is_family_file(f):
+                fam = load_family(f)
+                print(f"{f}: ok (family {fam.name}: {fam.count} instances of {fam.generator})")
+            else:
+                load(f)
+                print(f"{f}: ok")
         except ScenarioError as exc:
             bad += 1
             print(str(exc))  # "<file>: <field>: <problem>"
@@ -138,14 +148,41 @@ def cmd_new(args) -> int:
     return 0
 
 
+def cmd_expand(args) -> int:
+    from pathlib import Path
+
+    from .family import expand, load_family
+    from .model import atomic_write_text
+
+    family = load_family(args.family)  # a bad file stops here, before anything is written
+    result = expand(family)
+    out = Path(args.out)
+    for inst in result.instances:
+        atomic_write_text(out / f"{inst.scenario.name}.json", inst.text)
+    for skip in result.skipped:
+        print(f"{args.family}: seed {skip.seed}: skipped: {skip.reason}", file=sys.stderr)
+    print(f"wrote {len(result.instances)} instances of {family.name} to {out}"
+          + (f" ({len(result.skipped)} seeds skipped)" if result.skipped else ""))
+    return 0
+
+
 def cmd_list(args) -> int:
+    from .family import load_family
     from .model import load
-    from .suites import suite_names, suite_paths
+    from .suites import family_paths, suite_names, suite_paths
 
     names = args.suites or suite_names()
     for suite in names:
-        paths = suite_paths(suite)
-        print(f"{suite} ({len(paths)} scenarios)")
+        paths, fams = suite_paths(suite), family_paths(suite)
+        print(f"{suite} ({len(paths)} scenarios" + (f", {len(fams)} families)" if fams else ")"))
+        for p in fams:
+            try:
+                f = load_family(p)
+                links, base = f.params.get("links", 4), f.params.get("base", "mobile")
+                print(f"  {f.name:24s} family of {f.count} instances (seeds {f.seeds[0]}-{f.seeds[-1]}), "
+                      f"{f.generator}, {links} links {base} [{', '.join(f.tags)}]")
+            except ScenarioError as exc:
+                print(f"  {p.name:24s} INVALID: {exc.field}: {exc.problem}")
         for p in paths:
             try:
                 s = load(p)

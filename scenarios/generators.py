@@ -38,6 +38,9 @@ DECIMALS = 4
 NARROW_MAX_WIDTHS = 2.5  # "narrow" = free gap at most this many link widths
 DEFAULT_GAP_WIDTHS = 2.2
 MAX_TRIES = 400
+MAX_LINKS = 20
+DEFAULT_WIDTH = 0.2  # the paper's link width, for its links of 0.9
+LINK_WIDTHS = 4.5  # a default-width link is this many widths long (0.9 / 0.2)
 
 
 class GeneratorError(ValueError):
@@ -52,9 +55,20 @@ def _rnd(x) -> np.ndarray:
     return np.round(np.asarray(x, dtype=float), DECIMALS) + 0.0
 
 
+def default_width(width: float | None, link_length: float) -> float:
+    """The link width to use: ``width`` if given, else the paper's 0.2 for links of 0.9 and longer,
+    and for shorter links the same proportion (a link 4.5 widths long), so long chains of short
+    links stay thin enough to fold."""
+    if width is not None:
+        return width
+    if not isinstance(link_length, (int, float)) or isinstance(link_length, bool) or not link_length > 0:
+        raise GeneratorError(f"link_length must be a positive number, got {link_length!r}")
+    return min(DEFAULT_WIDTH, float(_rnd(link_length / LINK_WIDTHS)))
+
+
 def _robot(links: int, width: float, base: str, link_length: float) -> Robot:
-    if not isinstance(links, (int, np.integer)) or links < 1:
-        raise GeneratorError(f"links must be a positive integer, got {links!r}")
+    if not isinstance(links, (int, np.integer)) or not 1 <= links <= MAX_LINKS:
+        raise GeneratorError(f"links must be an integer from 1 to {MAX_LINKS}, got {links!r}")
     if not width > 0 or not link_length > 0:
         raise GeneratorError("width and link_length must be positive")
     if base not in ("mobile", "fixed"):
@@ -153,21 +167,28 @@ def follow_the_leader(chain: PlanarChain, polyline: np.ndarray, step: float | No
     lengths = chain.lengths if lead == "base" else chain.lengths[::-1]
     need = float(np.sum(lengths))
     step = chain.delta if step is None else step
+    window_links = 3
     lead_idx = np.unique(np.r_[np.arange(int(round(need / h)), len(G), max(1, int(step / h))), len(G) - 1])
     states = []
     for i0 in lead_idx:
         P = [G[i0]]
         i = i0
         for L in lengths:
-            back = G[: i + 1]
-            d = np.linalg.norm(back - P[-1], axis=1)
-            far = np.flatnonzero(d[::-1] >= L)  # first point behind at chord >= L
+            # first point behind at chord >= L: chord <= arc, so it is usually within a few link
+            # lengths of arc; search that window first and the whole prefix only if it is not there
+            lo = max(0, i - int(window_links * L / h))
+            d = np.linalg.norm(G[lo : i + 1] - P[-1], axis=1)
+            far = np.flatnonzero(d[::-1] >= L)
+            if not len(far) and lo > 0:
+                lo = 0
+                d = np.linalg.norm(G[: i + 1] - P[-1], axis=1)
+                far = np.flatnonzero(d[::-1] >= L)
             if not len(far):
                 P = None
                 break
             j = i - far[0]
             # linear refinement between j and j+1 (distance crosses L there)
-            dj, dj1 = d[j], d[min(j + 1, i)]
+            dj, dj1 = d[j - lo], d[min(j + 1, i) - lo]
             t = 0.0 if dj == dj1 else np.clip((dj - L) / (dj - dj1), 0, 1)
             p = G[j] + t * (G[min(j + 1, i)] - G[j])
             p = P[-1] + (p - P[-1]) * (L / max(np.linalg.norm(p - P[-1]), 1e-12))
@@ -336,7 +357,7 @@ def _place_polygons(rng: np.random.Generator, region: shapely.Polygon, count: in
     return placed
 
 
-def random_polygons(seed: int, links: int = 4, width: float = 0.2, base: str = "mobile", *,
+def random_polygons(seed: int, links: int = 4, width: float | None = None, base: str = "mobile", *,
                     link_length: float = 0.9, size: tuple[float, float] = (12.0, 12.0), count: int = 12,
                     radius: tuple[float, float] = (0.6, 1.6), nonconvex: float = 0.5, gap: float = 0.8,
                     min_separation: float | None = None, nontrivial: bool = True,
@@ -357,6 +378,7 @@ def random_polygons(seed: int, links: int = 4, width: float = 0.2, base: str = "
     0.3 chain lengths from the box edge) they are moreover connected by a small certificate
     roadmap of valid motions (:func:`_fixed_base_pair`).
     """
+    width = default_width(width, link_length)  # before _params: provenance records the width used
     params = _params(dict(locals()))
     rng = np.random.default_rng(seed)
     robot = _robot(links, width, base, link_length)
@@ -412,7 +434,7 @@ def random_polygons(seed: int, links: int = 4, width: float = 0.2, base: str = "
 # ----------------------------------------------------------------------------- door
 
 
-def door(seed: int, links: int = 4, width: float = 0.2, base: str = "mobile", *, link_length: float = 0.9,
+def door(seed: int, links: int = 4, width: float | None = None, base: str = "mobile", *, link_length: float = 0.9,
          gap: float | None = None, thickness: float = 0.3, size: tuple[float, float] | None = None,
          name: str | None = None, tags: list[str] | None = None) -> Scenario:
     """Two rooms split by a wall across the box, joined by one door of width ``gap``.
@@ -426,6 +448,7 @@ def door(seed: int, links: int = 4, width: float = 0.2, base: str = "mobile", *,
     chain sliding through the door.  Fixed base (>= 3 links): the goal reaches through the door
     with the last link.
     """
+    width = default_width(width, link_length)  # before _params: provenance records the width used
     params = _params(dict(locals()))
     rng = np.random.default_rng(seed)
     robot = _robot(links, width, base, link_length)
@@ -488,7 +511,7 @@ def _block(rng: np.random.Generator, x0: float, x1: float, y_edge: float, depth:
     return _rnd(pts)
 
 
-def corridor(seed: int, links: int = 4, width: float = 0.2, base: str = "mobile", *, link_length: float = 0.9,
+def corridor(seed: int, links: int = 4, width: float | None = None, base: str = "mobile", *, link_length: float = 0.9,
              gap: float | None = None, clutter: int = 2, clutter_gap: float | None = None,
              size: tuple[float, float] | None = None, name: str | None = None,
              tags: list[str] | None = None) -> Scenario:
@@ -507,6 +530,7 @@ def corridor(seed: int, links: int = 4, width: float = 0.2, base: str = "mobile"
     Fixed base (>= 3 links): the base stands in the open middle and the goal threads the last
     link into the corridor (no reversal).
     """
+    width = default_width(width, link_length)  # before _params: provenance records the width used
     params = _params(dict(locals()))
     rng = np.random.default_rng(seed)
     robot = _robot(links, width, base, link_length)
@@ -595,7 +619,7 @@ def _s_curve(start: np.ndarray, turns_deg: list[float], radius: float, straights
     return np.asarray(pts)
 
 
-def zigzag(seed: int, links: int = 4, width: float = 0.2, base: str = "mobile", *, link_length: float = 0.9,
+def zigzag(seed: int, links: int = 4, width: float | None = None, base: str = "mobile", *, link_length: float = 0.9,
            gap: float | None = None, bends: int = 3, turn: float = 60.0, bend_radius: float | None = None,
            room: float | None = None, name: str | None = None, tags: list[str] | None = None) -> Scenario:
     """An S-shaped channel of width ``gap`` between two rooms.
@@ -612,6 +636,7 @@ def zigzag(seed: int, links: int = 4, width: float = 0.2, base: str = "mobile", 
     ``bend_radius`` for the gap raises :class:`GeneratorError`).  Fixed base (>= 3 links): the goal
     threads the last link into the channel.
     """
+    width = default_width(width, link_length)  # before _params: provenance records the width used
     params = _params(dict(locals()))
     rng = np.random.default_rng(seed)
     robot = _robot(links, width, base, link_length)
@@ -673,11 +698,225 @@ def zigzag(seed: int, links: int = 4, width: float = 0.2, base: str = "mobile", 
                    start, goal, tags_ + list(tags or []), desc)
 
 
+# ----------------------------------------------------------------------------- bugtrap
+
+
+def _clearance(link_length: float, r: float) -> float:
+    """Distance from a wall at which a chain following a polyline can turn a right angle: a link's
+    chord cuts the corner by at most about a third of a link length."""
+    return 0.5 * link_length + r + 0.25
+
+
+def _polygon_pieces(shape: shapely.Geometry, what: str) -> list[np.ndarray]:
+    """The simple polygons of a shapely (multi)polygon, rounded; holes raise :class:`GeneratorError`."""
+    out = []
+    for p in shapely.get_parts(shape):
+        if p.area <= 1e-9:
+            continue
+        p = shapely.orient_polygons(shapely.simplify(p, 1e-6))
+        if len(p.interiors):
+            raise GeneratorError(f"the {what} encloses a pocket")
+        out.append(_rnd(np.asarray(p.exterior.coords)[:-1]))
+    return out
+
+
+def bugtrap(seed: int, links: int = 4, width: float | None = None, base: str = "mobile", *, link_length: float = 0.9,
+            mouth: float | None = None, thickness: float = 0.3, name: str | None = None,
+            tags: list[str] | None = None) -> Scenario:
+    """The arm starts inside a C-shaped trap and must get out through its mouth and round the back.
+
+    The trap is one non-convex polygon: a rectangular cavity of random proportions (long enough
+    for the whole chain) walled ``thickness`` thick on all sides, with a mouth ``mouth`` wide
+    (default 2.2 widths; narrow: ``width < mouth <= 2.5 width``) in the wall on the right.  Its
+    convex hull, the outer rectangle, encloses the start.  The goal lies behind the trap, on the
+    side away from the mouth, so moving straight towards it leads into the back wall.
+
+    Mobile base: the start is the chain lying straight on a random slanted line in the cavity, and the
+    certificate is the whole motion: follow-the-leader, tip first, out of the cavity, through the
+    mouth, round the trap (above or below, at random) to the goal behind it, checked densely.
+    Fixed base (>= 3 links): the base stands in the cavity and the goal threads the last link out
+    through the mouth.
+    """
+    width = default_width(width, link_length)  # before _params: provenance records the width used
+    params = _params(dict(locals()))
+    rng = np.random.default_rng(seed)
+    robot = _robot(links, width, base, link_length)
+    mouth = _narrow_gap(mouth, width)
+    if base == "fixed" and links < 3:
+        raise GeneratorError("a fixed-base bugtrap task needs at least 3 links (the arm must thread the mouth)")
+    if not thickness > 0:
+        raise GeneratorError("thickness must be positive")
+    r, L, t = robot.radius, float(link_length), float(thickness)
+    C = links * L
+    o = _clearance(L, r)  # route distance from the trap's outer walls
+    exit_len = max(o, L + r + 0.3)  # straight out of the mouth before the route turns
+    inner_w = C + 2 * r + 0.3 + 0.5 * L + rng.uniform(0.0, 0.5)
+    inner_h = max(2 * (r + 0.2) + mouth, inner_w * rng.uniform(0.55, 0.9))
+    X0, Y0 = 2 * o, 2 * o
+    X1, Y1 = float(_rnd(X0 + inner_w + 2 * t)), float(_rnd(Y0 + inner_h + 2 * t))
+    W, H = float(_rnd(X1 + exit_len + o)), float(_rnd(Y1 + 2 * o))
+    ym = float(_rnd(rng.uniform(Y0 + t + r + 0.2 + mouth / 2, Y1 - t - r - 0.2 - mouth / 2)))
+    lo, hi = ym - mouth / 2, ym + mouth / 2
+    trap = np.array([[X1, hi], [X1, Y1], [X0, Y1], [X0, Y0], [X1, Y0], [X1, lo], [X1 - t, lo], [X1 - t, Y0 + t],
+                     [X0 + t, Y0 + t], [X0 + t, Y1 - t], [X1 - t, Y1 - t], [X1 - t, hi]])
+    bounds = (0.0, 0.0, W, H)
+    world = World(_draft("draft", bounds, [trap], robot))
+    cavity = shapely.box(X0 + t, Y0 + t, X1 - t, Y1 - t)
+    inside = lambda P: shapely.contains_xy(cavity.buffer(-r - 0.02), P[..., 0], P[..., 1]).all(axis=-1)  # noqa: E731
+    if base == "mobile":
+        tail = np.array([X0 + t + r + 0.1, rng.uniform(Y0 + t + r + 0.15, Y1 - t - r - 0.15)])
+        bend = np.array([X1 - t - 0.5 * L, ym])
+        up = rng.random() < 0.5
+        yr = Y1 + o if up else Y0 - o
+        route = np.array([tail, bend, [X1 + exit_len, ym], [X1 + exit_len, yr], [X0 - o, yr], [X0 - o, ym]])
+        states = follow_the_leader(world.chain, _rnd(route))
+        if not len(states) or not _certified(world, states):
+            raise GeneratorError("the chain cannot slide out of the trap and round it; widen the mouth")
+        start, goal = states[0], states[-1]
+        if not inside(world.chain.keypoints(start)[None])[0]:
+            raise GeneratorError("the start does not fit inside the trap")
+    else:
+        pair = _threaded_fixed(rng, world, np.array([X1 - t, ym]), np.array([1.0, 0.0]), inside)
+        if pair is None:
+            raise GeneratorError("no fixed-base reach out of the trap found")
+        start, goal = pair
+    hull = shapely.Polygon(trap).convex_hull
+    if not shapely.contains_xy(hull, *world.chain.keypoints(_rnd(start)).T).all():
+        raise GeneratorError("the trap's convex hull does not enclose the start")
+    narrow = mouth <= NARROW_MAX_WIDTHS * width + 1e-12
+    tags_ = ["bugtrap", "nonconvex", "narrow_passage" if narrow else "open"] + (["fixed_base"] if base == "fixed" else [])
+    what = "reaches out of" if base == "fixed" else "escapes"
+    desc = (f"{_chain_name(links)} arm, {base} base, {what} a C-shaped trap through a mouth {mouth:g} wide "
+            f"({mouth / width:.2g} widths)" + ("" if base == "fixed" else "; the goal is behind the trap"))
+    return _finish("bugtrap", seed, params, name or f"bugtrap_{_chain_name(links)}_s{seed}", bounds, [trap], robot,
+                   start, goal, tags_ + list(tags or []), desc)
+
+
+# ----------------------------------------------------------------------------- rooms
+
+
+def rooms(seed: int, links: int = 4, width: float | None = None, base: str = "mobile", *, link_length: float = 0.9,
+          gap: float | None = None, per_side: int = 3, thickness: float = 0.3, name: str | None = None,
+          tags: list[str] | None = None) -> Scenario:
+    """A floor plan: rooms along the bottom and the top of the box, a hall between them.
+
+    Each side has ``per_side`` rooms (2-5) with a spacing between neighbours.  The end rooms sit in
+    the box corners behind an L-shaped wall, the rooms between against the box edge behind a
+    U-shaped wall; every wall polygon is separate.  A room's door, ``gap`` wide (default 2.2
+    widths; narrow: ``width < gap <= 2.5 width``), is the opening between the end of one of its
+    wall's arms and the box edge (which arm is random), so the L and U shapes stay whole.
+    Room sizes, hall height and spacings are random.
+
+    Mobile base: start and goal lie in two different random rooms.  Certificate: follow-the-leader,
+    tip first, from the chain lying on the door line in the start room, through its door, up the
+    spacing, along the hall, down to the goal room's door and into it, checked densely.  As for
+    ``door``, the reconfiguration inside the two rooms (each longer than 1.3 chain lengths) is not
+    certified.  Fixed base (>= 3 links): the base stands in one room and the goal threads the last
+    link out through its door.
+    """
+    width = default_width(width, link_length)  # before _params: provenance records the width used
+    params = _params(dict(locals()))
+    rng = np.random.default_rng(seed)
+    robot = _robot(links, width, base, link_length)
+    gap = _narrow_gap(gap, width)
+    if base == "fixed" and links < 3:
+        raise GeneratorError("a fixed-base rooms task needs at least 3 links (the arm must thread a door)")
+    if not (isinstance(per_side, (int, np.integer)) and 2 <= per_side <= 5):
+        raise GeneratorError(f"per_side must be an integer from 2 to 5, got {per_side!r}")
+    if not thickness > 0:
+        raise GeneratorError("thickness must be positive")
+    r, L, t = robot.radius, float(link_length), float(thickness)
+    C = links * L
+    o = _clearance(L, r)
+    room_w = max(2.5, 1.3 * C, C + 2 * r + 0.6)
+    walls: list[np.ndarray] = []
+    doors = []  # per room: (interior box, door inner point, outward axis, spacing centre x, side)
+    # x layout, shared by both sides: [room, arm, spacing, arm, room, arm, spacing, ...]
+    widths = _rnd(room_w * rng.uniform(1.0, 1.25, per_side))
+    spacings = _rnd(2 * o * rng.uniform(1.0, 1.4, per_side - 1))
+    depth = {"bottom": float(_rnd(room_w * rng.uniform(0.8, 1.0))), "top": float(_rnd(room_w * rng.uniform(0.8, 1.0)))}
+    hall = float(_rnd(max(2 * o, 0.5 * C) * rng.uniform(1.0, 1.3)))
+    xs = []  # interior [x0, x1] of every room column
+    x = 0.0
+    for k in range(per_side):
+        if k > 0:
+            x += t  # the left arm of this room
+        xs.append((x, x + widths[k]))
+        x += widths[k]
+        if k < per_side - 1:
+            x += t + spacings[k]  # right arm, then the spacing
+    W = float(_rnd(x))
+    H = float(_rnd(depth["bottom"] + hall + depth["top"] + 2 * t))
+    bounds = (0.0, 0.0, W, H)
+    for side in ("bottom", "top"):
+        d = depth[side]
+        y_in0, y_in1 = (0.0, d) if side == "bottom" else (H - d, H)
+        bar = (d, d + t) if side == "bottom" else (H - d - t, H - d)
+        for k, (a, b) in enumerate(xs):
+            arms = ([("left", a - t)] if k > 0 else []) + ([("right", b)] if k < per_side - 1 else [])
+            door_arm = arms[int(rng.integers(len(arms)))][0]
+            shape = shapely.box(a - t if k > 0 else 0.0, bar[0], b + t if k < per_side - 1 else W, bar[1])
+            for which, ax in arms:
+                short = which == door_arm  # this arm stops gap short of the box edge: the door
+                if side == "bottom":
+                    y0, y1 = (gap if short else 0.0), d + t
+                else:
+                    y0, y1 = H - d - t, (H - gap if short else H)
+                shape = shape.union(shapely.box(ax, y0, ax + t, y1))
+            walls += _polygon_pieces(shape, "room wall")
+            y_door = gap / 2 if side == "bottom" else H - gap / 2
+            inner = np.array([a if door_arm == "left" else b, y_door])
+            axis = np.array([-1.0 if door_arm == "left" else 1.0, 0.0])
+            spacing_x = inner[0] + axis[0] * (t + spacings[k - 1 if door_arm == "left" else k] / 2)
+            doors.append((shapely.box(a, y_in0, b, y_in1), inner, axis, float(spacing_x), side))
+    world = World(_draft("draft", bounds, walls, robot))
+    y_hall = depth["bottom"] + t + hall / 2
+
+    def room_filter(box: shapely.Polygon):
+        shrunk = box.buffer(-r - 0.05)
+        return lambda P: shapely.contains_xy(shrunk, P[..., 0], P[..., 1]).all(axis=-1)
+
+    if base == "mobile":
+        i, j = (int(v) for v in rng.choice(len(doors), 2, replace=False))
+        (box_i, in_i, ax_i, sx_i, side_i), (box_j, in_j, ax_j, sx_j, side_j) = doors[i], doors[j]
+        far = C + r + 0.3  # inside the room: the whole chain fits behind the door line
+        route = [in_i - ax_i * far, in_i, [sx_i, in_i[1]]]
+        if not (side_i == side_j and sx_i == sx_j):
+            route += [[sx_i, y_hall], [sx_j, y_hall]]
+        route += [[sx_j, in_j[1]], in_j, in_j - ax_j * far]
+        route = _rnd(np.asarray(route, dtype=float))
+        route = route[np.r_[True, np.any(np.diff(route, axis=0) != 0, axis=1)]]  # no zero-length pieces
+        if not _certified(world, follow_the_leader(world.chain, route)):
+            raise GeneratorError("the chain cannot pass from room to room along the doors and the hall")
+        m = r + 1e-3
+        starts = []
+        for box in (box_i, box_j):
+            x0, y0, x1, y1 = box.bounds
+            starts.append(_sample_state(rng, world, (x0 + m, y0 + m, x1 - m, y1 - m), keep=room_filter(box)))
+        start, goal = starts
+        if start is None or goal is None:
+            raise GeneratorError("no valid start or goal in the rooms")
+    else:
+        box, inner, axis, _, _ = doors[int(rng.integers(len(doors)))]
+        pair = _threaded_fixed(rng, world, inner, axis, room_filter(box))
+        if pair is None:
+            raise GeneratorError("no fixed-base reach through a door found")
+        start, goal = pair
+    tags_ = ["rooms", "nonconvex", "narrow_passage"] + (["fixed_base"] if base == "fixed" else [])
+    task = "reaches through a door" if base == "fixed" else "moves to another room"
+    desc = (f"{_chain_name(links)} arm, {base} base, {task} of a floor plan of {2 * per_side} rooms "
+            f"(L- and U-shaped walls) joined by doors {gap:g} wide ({gap / width:.2g} widths) to a hall")
+    return _finish("rooms", seed, params, name or f"rooms_{_chain_name(links)}_s{seed}", bounds, walls, robot,
+                   start, goal, tags_ + list(tags or []), desc)
+
+
 GENERATORS: dict[str, Callable[..., Scenario]] = {
     "random_polygons": random_polygons,
     "door": door,
     "corridor": corridor,
     "zigzag": zigzag,
+    "bugtrap": bugtrap,
+    "rooms": rooms,
 }
 """Generator registry: ``GENERATORS[kind](seed, links=4, width=0.2, base="mobile", **params)``.
 Each function's docstring documents its parameters; :func:`generate` is the checked entry point."""
@@ -707,4 +946,4 @@ def regenerate(scenario: Scenario) -> Scenario:
 
 
 __all__ = ["GENERATORS", "GeneratorError", "generate", "regenerate", "random_polygons", "door", "corridor", "zigzag",
-           "follow_the_leader", "DECIMALS", "NARROW_MAX_WIDTHS"]
+           "bugtrap", "rooms", "default_width", "follow_the_leader", "DECIMALS", "NARROW_MAX_WIDTHS"]

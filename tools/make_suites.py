@@ -18,6 +18,7 @@ import time
 from pathlib import Path
 
 from scenarios import dumps
+from scenarios.family import is_family_file
 from scenarios.generators import generate
 from scenarios.suites import SUITES_DIR
 
@@ -87,7 +88,8 @@ def main(argv: list[str] | None = None) -> int:
             elif not same:
                 atomic_write_text(path, text)
                 print(f"wrote {path}")
-        for extra in sorted(set(p.name for p in folder.glob("*.json")) - set(files)):
+        plain = (p.name for p in folder.glob("*.json") if not is_family_file(p))  # family files are hand-written
+        for extra in sorted(set(plain) - set(files)):
             if args.check:
                 print(f"{folder / extra}: not produced by tools/make_suites.py", file=sys.stderr)
                 stale += 1
