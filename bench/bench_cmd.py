@@ -1,7 +1,9 @@
 """``wsplan bench``, ``wsplan report`` and ``wsplan compare``.
 
-A suite is a bundled suite name (``scenarios/suites/<name>/``) or any folder of scenario files.
-The scenario files are copied into ``DIR/scenarios/`` so a results folder is self-contained;
+A suite is a bundled suite name (``scenarios/suites/<name>/``) or any folder of scenario files
+and ``*.family.json`` family files; families are expanded to one instance per seed, and the
+seeds no instance could be built for are listed in ``DIR/families.json`` and the report.
+The scenario files (and instances) are copied into ``DIR/scenarios/`` so a results folder is self-contained;
 a resumed benchmark refuses a scenario whose file changed since.  Without ``--resume`` an
 existing ``runs.jsonl`` is moved aside to ``runs.jsonl.old`` and the benchmark starts afresh.
 """
@@ -18,17 +20,19 @@ from .cli import UsageError
 from .runner import ROOT, RUNS_FILE, Job, RunnerOptions, run_benchmark
 
 NARROW_TAG = "narrow_passage"
-DERIVED_DIRS = ("paths", "gallery", "ompl", "scenarios")
+DERIVED_DIRS = ("paths", "gallery", "ompl", "scenarios", "families")
 
 
-def suite_paths(name_or_dir: str) -> list[Path]:
-    """Scenario files of a suite: a bundled suite name or any folder of scenario files."""
+def expand_suite(name_or_dir: str):
+    """A bundled suite name or any folder: its scenario files, and its family files expanded."""
     from scenarios import ScenarioError
-    from scenarios import suite_paths as shared
+    from scenarios.suites import expand_suite as shared
 
     try:
-        return [Path(p) for p in shared(name_or_dir)]
+        return shared(name_or_dir)
     except ScenarioError as exc:
+        if exc.field:  # a bad scenario or family file: its own one-line message
+            raise
         raise UsageError(f"--suite: {exc}") from None
 
 
@@ -73,27 +77,45 @@ def _positive(kind, what: str):
     return parse
 
 
-def _load_scenarios(files: list[Path], out: Path, resume: bool) -> list[tuple]:
-    """Load (validate) every scenario before anything in ``out`` is touched.
+def _load_scenarios(suite, out: Path, resume: bool) -> list[tuple]:
+    """Check every scenario of the (expanded) suite before anything in ``out`` is touched.
 
     Returns ``(scenario, file bytes, copy path)`` triples; the copies are written by
     :func:`_write_copies` once every input has been found good.
     """
-    import scenarios
-
     loaded, seen = [], {}
-    for f in files:
-        s = scenarios.load(f)
+    for entry in suite.entries:
+        s = entry.scenario
         if s.name in seen:
-            raise UsageError(f"{f}: name: scenario name {s.name!r} is also used by {seen[s.name]}")
-        seen[s.name] = f
+            raise UsageError(f"{entry.source}: name: scenario name {s.name!r} is also used by {seen[s.name]}")
+        seen[s.name] = entry.source
         copy = out / "scenarios" / f"{s.name}.json"
-        data = f.read_bytes()
-        if resume and copy.exists() and copy.read_bytes() != data:
-            raise UsageError(f"{f}: scenario {s.name!r} differs from the one the runs in {out} used; "
+        if resume and copy.exists() and copy.read_bytes() != entry.data:
+            raise UsageError(f"{entry.source}: scenario {s.name!r} differs from the one the runs in {out} used; "
                              "use another --out or drop --resume")
-        loaded.append((s, data, copy))
+        loaded.append((s, entry.data, copy))
     return loaded
+
+
+def _write_families(suite, out: Path) -> None:
+    """DIR/families.json: each family's definition, its instances and its skipped seeds (with reasons),
+    read by the report to group runs by family and to list what could not be generated."""
+    import json
+
+    from scenarios import atomic_write_text
+
+    from .report import FAMILIES_FILE
+
+    index = {}
+    for fam in suite.families:
+        index[fam.name] = {
+            "generator": fam.generator, "params": fam.params, "seeds": {"first": fam.first_seed, "count": fam.count},
+            "tags": list(fam.tags), "description": fam.description, "file": fam.source,
+            "instances": {e.scenario.name: e.seed for e in suite.entries if e.family == fam.name},
+            "skipped": [sk.to_json() for sk in suite.skipped if sk.family == fam.name],
+        }
+    if index or (out / FAMILIES_FILE).exists():
+        atomic_write_text(out / FAMILIES_FILE, json.dumps(index, indent=1) + "\n")
 
 
 def _write_copies(loaded: list[tuple]) -> list[tuple]:
@@ -108,11 +130,11 @@ def _write_copies(loaded: list[tuple]) -> list[tuple]:
 def cmd_bench(args) -> int:
     from .report import write_environment, write_report
 
-    files = suite_paths(args.suite)
+    suite = expand_suite(args.suite)
     suite_name = Path(args.suite).name if Path(args.suite).is_dir() else args.suite
     out = Path(args.out or Path("results") / suite_name)
     planners, unavailable = resolve_planners(args.planners)
-    checked = _load_scenarios(files, out, args.resume)  # bad input stops here, before out is touched
+    checked = _load_scenarios(suite, out, args.resume)  # bad input stops here, before out is touched
     for name, why in unavailable.items():
         print(f"wsplan bench: planner {name} not run: {why}", file=sys.stderr)
     if not args.resume:
@@ -124,6 +146,9 @@ def cmd_bench(args) -> int:
             shutil.rmtree(out / d, ignore_errors=True)
     out.mkdir(parents=True, exist_ok=True)
     loaded = _write_copies(checked)
+    _write_families(suite, out)
+    for skip in suite.skipped:
+        print(f"wsplan bench: family {skip.family} seed {skip.seed} skipped: {skip.reason}", file=sys.stderr)
     seeds = list(range(1, args.seeds + 1))
 
     def budget_for(s) -> float:
@@ -132,7 +157,7 @@ def cmd_bench(args) -> int:
     jobs = [Job(s.name, str(copy), p, seed, budget_for(s)) for s, copy in loaded for p in planners for seed in seeds]
     opts = RunnerOptions(jobs=args.jobs, grace_s=args.grace, shuffle_seed=args.shuffle_seed,
                          progress=False if args.quiet else None)
-    write_environment(out, {"suite": suite_name, "suite_files": [str(f) for f in files], "planners": planners,
+    write_environment(out, {"suite": suite_name, "suite_files": [e.source for e in suite.entries if not e.family] + [f.source for f in suite.families], "planners": planners,
                             "unavailable_planners": unavailable, "seeds": seeds, "budget_s": args.budget,
                             "narrow_budget_s": args.narrow_budget, "jobs": args.jobs, "grace_s": args.grace,
                             "shuffle_seed": args.shuffle_seed, "resume": args.resume,
@@ -176,7 +201,7 @@ def cmd_compare(args) -> int:
 def add_commands(sub) -> None:
     b = sub.add_parser("bench", help="run planners on a suite of scenarios and write tables, plots and logs",
                        description="Run every planner on every scenario of a suite, one fresh pinned process per run.")
-    b.add_argument("--suite", required=True, help="bundled suite name (smoke, quick, paper) or a folder of scenario files")
+    b.add_argument("--suite", required=True, help="bundled suite name (smoke, quick, paper, families) or a folder of scenario and family files")
     b.add_argument("--planners", default="all", help="comma-separated planner names, or 'all' (default)")
     b.add_argument("--seeds", type=_positive(int, "--seeds"), default=10, help="runs per planner and scenario, seeds 1..K (default 10)")
     b.add_argument("--budget", type=_positive(float, "--budget"), default=10.0, help="time budget per run in seconds (default 10)")

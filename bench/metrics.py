@@ -142,5 +142,67 @@ def measure(scenario: Scenario, planner: str, seed: int, budget_s: float, result
     return row
 
 
-__all__ = ["METRIC_COLUMNS", "FAILURE_STATUSES", "measure", "failure_row", "base_row", "flatten_stats", "stat_name",
+# ----------------------------------------------------------------------------- intervals over instances
+
+
+BOOTSTRAP_RESAMPLES = 2000
+BOOTSTRAP_SEED = 0  # every interval of a report is drawn with this seed: the same runs give the same report
+Z95 = 1.959963984540054  # standard normal quantile of 0.975
+
+
+def wilson_interval(successes: int, trials: int, z: float = Z95) -> tuple[float, float]:
+    """Wilson score interval of a success rate (95% by default); ``(nan, nan)`` for no trials.
+
+    Unlike the normal approximation it stays inside [0, 1] and is not empty at 0/n or n/n.
+    """
+    if trials <= 0:
+        return math.nan, math.nan
+    p = successes / trials
+    denom = 1.0 + z * z / trials
+    centre = (p + z * z / (2 * trials)) / denom
+    half = z * math.sqrt(p * (1 - p) / trials + z * z / (4 * trials * trials)) / denom
+    # at 0/n and n/n one end is exactly 0 or 1 (rounding would leave 1 - 1e-16)
+    lo = 0.0 if successes == 0 else max(0.0, centre - half)
+    hi = 1.0 if successes == trials else min(1.0, centre + half)
+    return lo, hi
+
+
+def _percentile_interval(samples: np.ndarray, level: float) -> tuple[float, float]:
+    tail = 100 * (1 - level) / 2
+    lo, hi = np.percentile(samples, [tail, 100 - tail], method="nearest")  # no interpolation: samples may be inf
+    return float(lo), float(hi)
+
+
+def bootstrap_median_interval(values, seed: int = BOOTSTRAP_SEED, resamples: int = BOOTSTRAP_RESAMPLES,
+                              level: float = 0.95) -> tuple[float, float]:
+    """Percentile bootstrap interval of the median of ``values``; the same seed gives the same interval."""
+    x = np.asarray(values, dtype=float)
+    x = x[np.isfinite(x)]
+    if not len(x):
+        return math.nan, math.nan
+    rng = np.random.default_rng(seed)
+    medians = np.median(x[rng.integers(0, len(x), (resamples, len(x)))], axis=1)
+    return _percentile_interval(medians, level)
+
+
+def bootstrap_ratio_interval(numerator, denominator, seed: int = BOOTSTRAP_SEED,
+                             resamples: int = BOOTSTRAP_RESAMPLES, level: float = 0.95) -> tuple[float, float, float]:
+    """Ratio of medians ``median(numerator) / median(denominator)`` of paired values (one pair per
+    instance) and its percentile bootstrap interval, resampling instances with their pairs."""
+    a, b = np.asarray(numerator, dtype=float), np.asarray(denominator, dtype=float)
+    keep = np.isfinite(a) & np.isfinite(b)
+    a, b = a[keep], b[keep]
+    if not len(a):
+        return math.nan, math.nan, math.nan
+    rng = np.random.default_rng(seed)
+    idx = rng.integers(0, len(a), (resamples, len(a)))
+    with np.errstate(divide="ignore", invalid="ignore"):  # a zero median denominator: an unbounded ratio (inf)
+        ratio = float(np.divide(np.median(a), np.median(b)))
+        ratios = np.divide(np.median(a[idx], axis=1), np.median(b[idx], axis=1))
+    ratios = np.where(np.isnan(ratios), np.inf, ratios)  # 0 / 0: no bound either
+    lo, hi = _percentile_interval(ratios, level)
+    return ratio, lo, hi
+
+
+__all__ = ["wilson_interval", "bootstrap_median_interval", "bootstrap_ratio_interval", "METRIC_COLUMNS", "FAILURE_STATUSES", "measure", "failure_row", "base_row", "flatten_stats", "stat_name",
            "judged_quality"]

@@ -4,6 +4,8 @@
   counts at its budget (dashed line) and is drawn as a cross.
 * ``success_vs_time.png`` — the share of runs solved by time t, per scenario and over all scenarios.
 * ``quality_boxplots.png`` — quality (sweep length / lower bound) of solved runs.
+* ``families/<family>_solved_within_t.png`` — per family, the fraction of its instances solved
+  within t, one curve per planner.  In the three figures above a family is one panel.
 * ``gallery/<scenario>.png`` — the scenario with the best (lowest-quality) valid path of each
   planner drawn on it, with :mod:`scenarios.plot`.
 """
@@ -79,28 +81,50 @@ def time_boxplots(df: pd.DataFrame, path: Path) -> None:
     save_figure(fig, path)
 
 
+def _solved_curves(ax, g: pd.DataFrame, planners: list[str], colors: dict[str, Any], tmin: float, tmax: float,
+                   ylabel: str = "share solved by t") -> None:
+    """One step curve per planner: the share of the runs of ``g`` solved by time t."""
+    for p in planners:
+        gp = g[g["planner"] == p]
+        if not len(gp):
+            continue
+        t = np.sort(gp.loc[gp["solved"], "time_s"].clip(lower=tmin).to_numpy())
+        share = np.arange(1, len(t) + 1) / len(gp)
+        ax.step(np.r_[tmin, t, tmax], np.r_[0.0, share, share[-1] if len(share) else 0.0], where="post",
+                color=colors[p], label=label(p))
+    ax.set_xscale("log")
+    ax.set_ylim(-0.02, 1.02)
+    ax.set_xlabel("time t [s]")
+    ax.set_ylabel(ylabel)
+
+
+def _time_range(df: pd.DataFrame) -> tuple[float, float]:
+    tmin = max(1e-4, float(df.loc[df["solved"], "time_s"].min()) if df["solved"].any() else 1e-3)
+    return tmin, float(df["budget_s"].max())
+
+
 def success_vs_time(df: pd.DataFrame, path: Path) -> None:
     scen = ["all scenarios"] + sorted(df["scenario"].unique())
     planners = sorted(df["planner"].unique())
     colors = _colors(planners)
     fig, axes = _grid(len(scen))
-    tmin = max(1e-4, float(df.loc[df["solved"], "time_s"].min()) if df["solved"].any() else 1e-3)
-    tmax = float(df["budget_s"].max())
+    tmin, tmax = _time_range(df)
     for ax, s in zip(axes, scen):
-        g = df if s == "all scenarios" else df[df["scenario"] == s]
-        for p in planners:
-            gp = g[g["planner"] == p]
-            if not len(gp):
-                continue
-            t = np.sort(gp.loc[gp["solved"], "time_s"].clip(lower=tmin).to_numpy())
-            share = np.arange(1, len(t) + 1) / len(gp)
-            ax.step(np.r_[tmin, t, tmax], np.r_[0.0, share, share[-1] if len(share) else 0.0], where="post",
-                    color=colors[p], label=label(p))
-        ax.set_xscale("log")
-        ax.set_ylim(-0.02, 1.02)
-        ax.set_xlabel("time t [s]")
-        ax.set_ylabel("share solved by t")
+        _solved_curves(ax, df if s == "all scenarios" else df[df["scenario"] == s], planners, colors, tmin, tmax)
         ax.set_title(s)
+    axes[0].legend(fontsize=7, loc="upper left")
+    fig.tight_layout()
+    save_figure(fig, path)
+
+
+def solved_within_t(df: pd.DataFrame, family: str, path: Path) -> None:
+    """The fraction of a family's instances (runs, with several seeds) solved within t, one curve per planner."""
+    planners = sorted(df["planner"].unique())
+    g = df[df["family"] == family]
+    fig, axes = _grid(1, w=5.0, h=3.6)
+    tmin, tmax = _time_range(df)
+    _solved_curves(axes[0], g, planners, _colors(planners), tmin, tmax, ylabel="fraction of instances solved")
+    axes[0].set_title(f"{family}: solved within t ({g['scenario'].nunique()} instances)")
     axes[0].legend(fontsize=7, loc="upper left")
     fig.tight_layout()
     save_figure(fig, path)
@@ -168,12 +192,24 @@ def gallery(df: pd.DataFrame, out: Path) -> dict[str, str]:
 
 
 def make_plots(df: pd.DataFrame, out_dir: str | Path) -> dict[str, Any]:
+    """Every figure.  Instances of a family are pooled into one panel per family (a family of 50
+    instances is one box, not 50) and its gallery shows one example, the instance of lowest seed."""
     out = Path(out_dir)
     plots = {"time": "time_boxplots.png", "success vs time": "success_vs_time.png", "quality": "quality_boxplots.png"}
-    time_boxplots(df, out / plots["time"])
-    success_vs_time(df, out / plots["success vs time"])
-    quality_boxplots(df, out / plots["quality"])
-    return {"plots": plots, "gallery": gallery(df, out)}
+    family = df["family"].astype(str) if "family" in df else pd.Series("", index=df.index)
+    pooled = df.assign(scenario=family.where(family != "", df["scenario"]))
+    time_boxplots(pooled, out / plots["time"])
+    success_vs_time(pooled, out / plots["success vs time"])
+    quality_boxplots(pooled, out / plots["quality"])
+    per_family, examples = {}, {}
+    for fam in sorted(set(family) - {""}):
+        rel = f"families/{fam}_solved_within_t.png"
+        solved_within_t(df, fam, out / rel)
+        per_family[fam] = rel
+        g = df[family == fam]
+        examples[fam] = str(g.sort_values(["instance_seed", "scenario"]).iloc[0]["scenario"])
+    shown = df[(family == "") | df["scenario"].isin(examples.values())]
+    return {"plots": plots, "gallery": gallery(shown, out), "families": per_family, "family_examples": examples}
 
 
-__all__ = ["make_plots", "time_boxplots", "success_vs_time", "quality_boxplots", "gallery", "label"]
+__all__ = ["make_plots", "time_boxplots", "success_vs_time", "solved_within_t", "quality_boxplots", "gallery", "label"]

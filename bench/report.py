@@ -10,6 +10,11 @@ Statistics: time of an unsolved run counts as its budget (so a planner cannot lo
 failing); quality medians are over solved runs only; the time ratio of a planner is its median
 time divided by the reference planner's (``wsplan``) on the same scenario in the same benchmark,
 and its overall value is the geometric mean of those per-scenario ratios (> 1: the reference is faster).
+
+Families (``DIR/families.json``, written by ``wsplan bench`` for ``*.family.json`` suites) are
+reported by family, not by instance: ``family_summary.csv`` and one table per family with
+intervals (Wilson for success, seeded bootstrap for medians and ratios, :mod:`bench.metrics`),
+a solved-within-t plot, one gallery example and the seeds the generator skipped, with reasons.
 """
 
 from __future__ import annotations
@@ -32,10 +37,11 @@ import pandas as pd
 
 from scenarios import atomic_write_text
 
-from .metrics import METRIC_COLUMNS
+from .metrics import (METRIC_COLUMNS, bootstrap_median_interval, bootstrap_ratio_interval, wilson_interval)
 from .runner import ROOT, RUNS_FILE, THREAD_ENV, available_cores, load_runs
 
 ALL = "ALL"
+FAMILIES_FILE = "families.json"
 FAIL_COLUMNS = ("invalid_path", "timeout", "crash", "error")
 DEFAULT_REFERENCE = "wsplan"
 PACKAGES = ("wsplan", "ompl", "numpy", "scipy", "shapely", "python-fcl", "trimesh", "pandas", "matplotlib", "tqdm")
@@ -54,13 +60,27 @@ def load_frame(out_dir: str | os.PathLike) -> pd.DataFrame:
                     "cspace_length", "min_clearance", "peak_rss_mb", "waypoints"):
             df[col] = pd.to_numeric(df[col], errors="coerce")
         df["time_eff"] = np.where(df["solved"], df["time_s"], df["budget_s"])  # unsolved counts at the budget
+    of_instance = {name: (fam, seed) for fam, info in read_families(out_dir).items()
+                   for name, seed in info.get("instances", {}).items()}
+    df["family"] = [of_instance.get(s, ("", None))[0] for s in df.get("scenario", [])]
+    df["instance_seed"] = pd.array([of_instance.get(s, ("", None))[1] for s in df.get("scenario", [])], dtype="Int64")
+    if len(df):
         df = df.sort_values(["scenario", "planner", "seed", "budget_s"], kind="stable").reset_index(drop=True)
     return df
 
 
+def read_families(out_dir: str | os.PathLike) -> dict[str, Any]:
+    """DIR/families.json written by ``wsplan bench`` ({} for a benchmark of plain scenario files)."""
+    try:
+        return json.loads((Path(out_dir) / FAMILIES_FILE).read_text(encoding="utf-8"))
+    except (OSError, json.JSONDecodeError):
+        return {}
+
+
 def runs_table(df: pd.DataFrame) -> pd.DataFrame:
     stats = sorted(c for c in df.columns if c.startswith("stat_"))
-    return df.reindex(columns=list(METRIC_COLUMNS) + stats)
+    first = list(METRIC_COLUMNS[:1]) + ["family", "instance_seed"]  # family: empty for a plain scenario file
+    return df.reindex(columns=first + list(METRIC_COLUMNS[1:]) + stats)
 
 
 def _group_summary(g: pd.DataFrame) -> dict[str, Any]:
@@ -113,6 +133,41 @@ def summarize(df: pd.DataFrame, reference: str = DEFAULT_REFERENCE) -> pd.DataFr
     return pd.concat([per, pd.DataFrame(overall)], ignore_index=True)
 
 
+def _per_instance(g: pd.DataFrame, col: str) -> pd.Series:
+    """One value per instance (the median over its seeds), indexed by scenario name."""
+    return pd.to_numeric(g[col], errors="coerce").groupby(g["scenario"]).median()
+
+
+def family_summary(df: pd.DataFrame, reference: str = DEFAULT_REFERENCE) -> pd.DataFrame:
+    """Per (family, planner): success with its Wilson 95% interval, median time with a seeded
+    bootstrap 95% interval, median quality and checks, and the time and checks ratios to
+    ``reference`` (ratio of medians over the instances both ran, bootstrap over instances)."""
+    fam = df[df["family"].astype(str) != ""] if "family" in df else df.iloc[0:0]
+    rows = []
+    for (family, planner), g in fam.groupby(["family", "planner"]):
+        n, k = int(len(g)), int(g["solved"].sum())
+        lo, hi = wilson_interval(k, n)
+        t_lo, t_hi = bootstrap_median_interval(g["time_eff"])
+        solved = g[g["solved"]]
+        row = {"family": family, "planner": planner, "instances": int(g["scenario"].nunique()), "runs": n,
+               "solved": k, "success_rate": k / n, "success_lo": lo, "success_hi": hi,
+               "time_median_s": float(g["time_eff"].median()), "time_lo_s": t_lo, "time_hi_s": t_hi,
+               "quality_median": float(solved["quality"].median()) if len(solved) else math.nan,
+               "checks_median": float(g["collision_checks"].median())}
+        ref = fam[(fam["family"] == family) & (fam["planner"] == reference)]
+        for what, col in (("time", "time_eff"), ("checks", "collision_checks")):
+            mine, theirs = _per_instance(g, col), _per_instance(ref, col) if len(ref) else pd.Series(dtype=float)
+            both = mine.index.intersection(theirs.index)
+            r, r_lo, r_hi = bootstrap_ratio_interval(mine[both], theirs[both])
+            row.update({f"{what}_ratio": r, f"{what}_ratio_lo": r_lo, f"{what}_ratio_hi": r_hi})
+        row["time_ratio_at_least"] = row["success_rate"] < 0.5
+        for status in FAIL_COLUMNS:
+            row[status] = int((g["status"] == status).sum())
+        row["late"] = int((solved["time_s"] > solved["budget_s"]).sum())
+        rows.append(row)
+    return pd.DataFrame(rows)
+
+
 # ----------------------------------------------------------------------------- markdown
 
 
@@ -141,6 +196,80 @@ def _fail_text(r) -> str:
     if late:  # counted as solved, but past the budget (the runner's grace): the reader should see it
         parts.append(f"{late} solved late")
     return ", ".join(parts) if parts else "0"
+
+
+def _pct_interval(rate: float, lo: float, hi: float) -> str:
+    return f"{100 * rate:.0f}% [{100 * lo:.0f}–{100 * hi:.0f}]"
+
+
+def _with_interval(v: float, lo: float, hi: float, prefix: str = "") -> str:
+    def bound(x: float) -> str:
+        return "∞" if x == math.inf else _fmt(x)
+
+    if math.isnan(v):
+        return "–"
+    return f"{prefix}{bound(v)} [{bound(lo)}–{bound(hi)}]"
+
+
+def family_table(fsum: pd.DataFrame, family: str, reference: str) -> str:
+    rows = []
+    for _, r in fsum[fsum["family"] == family].iterrows():
+        own = r["planner"] == reference
+        bound = "≥ " if bool(r["time_ratio_at_least"]) else ""
+        rows.append([str(r["planner"]), f"{r['solved']}/{r['runs']}",
+                     _pct_interval(r["success_rate"], r["success_lo"], r["success_hi"]),
+                     _with_interval(r["time_median_s"], r["time_lo_s"], r["time_hi_s"]), _fmt(r["quality_median"]),
+                     _fmt(r["checks_median"]),
+                     "1 (reference)" if own else _with_interval(r["time_ratio"], r["time_ratio_lo"], r["time_ratio_hi"], bound),
+                     "1 (reference)" if own else _with_interval(r["checks_ratio"], r["checks_ratio_lo"], r["checks_ratio_hi"]),
+                     _fail_text(r)])
+    header = ["planner", "solved", "success [95% CI]", "median time s [95% CI]", "median quality", "median checks",
+              f"time ratio to {reference} [95% CI]", f"checks ratio to {reference} [95% CI]", "failures"]
+    return _md_table(header, rows)
+
+
+def families_markdown(df: pd.DataFrame, fsum: pd.DataFrame, families: dict[str, Any], reference: str,
+                      figures: dict[str, Any]) -> list[str]:
+    """The "Families" section: one table per family, its solved-within-t plot, one gallery example
+    and the seeds no instance could be built for."""
+    names = sorted(set(families) | set(fsum["family"] if len(fsum) else []))
+    if not names:
+        return []
+    lines = ["## Families", "",
+             "One row per planner over all instances (× seeds) of a family. Success: Wilson 95% interval. "
+             "Median time (an unsolved run at its budget): percentile bootstrap 95% interval over runs. "
+             f"Ratios to {reference}: median over the family's instances of the planner / of {reference} "
+             "(paired by instance; the median of an instance's seeds), bootstrap 95% interval over instances; "
+             f"\"≥\" where the planner's median run did not solve. Intervals use bootstrap seed 0 "
+             "(the same runs give the same report).", ""]
+    for name in names:
+        info = families.get(name, {})
+        n_inst = len(info.get("instances", {}))
+        skipped = info.get("skipped", [])
+        seeds = info.get("seeds", {})
+        head = f"### {name}"
+        lines += [head, ""]
+        if info:
+            first = seeds.get("first")
+            last = first + seeds.get("count", 0) - 1 if first is not None else None
+            lines.append(f"`{info.get('generator')}` {json.dumps(info.get('params', {}), sort_keys=True)}; seeds "
+                         f"{first}–{last}: {n_inst} instances, {len(skipped)} skipped. {info.get('description', '')}")
+            lines.append("")
+        if len(fsum) and name in set(fsum["family"]):
+            lines += [family_table(fsum, name, reference), ""]
+        else:
+            lines += ["No runs yet.", ""]
+        if skipped:
+            lines.append("Skipped seeds (the generator built no valid instance):")
+            lines += [f"- seed {sk['seed']}: {str(sk['reason']).replace('|', '/')}" for sk in skipped]
+            lines.append("")
+        plot = figures.get("families", {}).get(name)
+        example = figures.get("family_examples", {}).get(name)
+        if plot:
+            lines += [f"![{name}: solved within t]({plot})", ""]
+        if example and example in figures.get("gallery", {}):
+            lines += [f"Example instance `{example}`:", "", f"![{example}]({figures['gallery'][example]})", ""]
+    return lines
 
 
 def overall_table(summary: pd.DataFrame, reference: str = DEFAULT_REFERENCE) -> str:
@@ -185,13 +314,17 @@ def ratio_table(summary: pd.DataFrame, reference: str) -> str:
 
 
 def render_markdown(df: pd.DataFrame, summary: pd.DataFrame, env: dict[str, Any], reference: str,
-                    figures: dict[str, Any], arena: dict[str, Any]) -> str:
+                    figures: dict[str, Any], arena: dict[str, Any], families: dict[str, Any] | None = None,
+                    fsum: pd.DataFrame | None = None) -> str:
     inv = (env.get("invocations") or [{}])[-1]
     machine = env.get("machine", {})
     title = inv.get("suite") or Path(str(env.get("out_dir", "benchmark"))).name
     lines = [f"# Benchmark: {title}", ""]
     budgets = ", ".join(f"{b:g}" for b in sorted(df["budget_s"].unique())) if len(df) else "–"
-    lines.append(f"{len(df)} runs: {df['scenario'].nunique() if len(df) else 0} scenarios × "
+    n_families = df.loc[df["family"].astype(str) != "", "family"].nunique() if len(df) else 0
+    in_families = f" ({df.loc[df['family'].astype(str) != '', 'scenario'].nunique()} of them instances of " \
+                  f"{n_families} families)" if n_families else ""
+    lines.append(f"{len(df)} runs: {df['scenario'].nunique() if len(df) else 0} scenarios{in_families} × "
                  f"{df['planner'].nunique() if len(df) else 0} planners × "
                  f"{df['seed'].nunique() if len(df) else 0} seeds; budget {budgets} s.")
     if machine:
@@ -208,14 +341,19 @@ def render_markdown(df: pd.DataFrame, summary: pd.DataFrame, env: dict[str, Any]
     missing = inv.get("unavailable_planners") or {}
     if missing:
         lines += ["Not run (failed to load): " + "; ".join(f"`{k}` ({v})" for k, v in missing.items()), ""]
+    families = families or {}
+    fsum = pd.DataFrame() if fsum is None else fsum
     if summary.empty:
-        return "\n".join(lines + ["No runs yet.", ""])
+        return "\n".join(lines + ["No runs yet.", ""] + families_markdown(df, fsum, families, reference, figures))
     lines += ["## Overall", "", overall_table(summary, reference), ""]
-    rt = ratio_table(summary, reference)
+    plain = sorted(df.loc[df["family"].astype(str) == "", "scenario"].unique())  # families collapse into their rows
+    rt = ratio_table(summary[summary["scenario"].isin(plain + [ALL])], reference) if plain else ""
     if rt:
         lines += [f"## Time ratio to {reference} per scenario", "", rt, ""]
-    lines += ["## Per scenario", ""]
-    for s in sorted(df["scenario"].unique()):
+    lines += families_markdown(df, fsum, families, reference, figures)
+    if plain:
+        lines += ["## Per scenario", ""]
+    for s in plain:
         lines += [f"### {s}", "", scenario_table(summary, s), ""]
         if s in figures.get("gallery", {}):
             lines += [f"![{s}]({figures['gallery'][s]})", ""]
@@ -247,15 +385,20 @@ def write_report(out_dir: str | os.PathLike, reference: str = DEFAULT_REFERENCE,
     df = load_frame(out)
     env = read_environment(out)
     summary = summarize(df, reference)
+    families = read_families(out)
+    fsum = family_summary(df, reference) if len(df) else pd.DataFrame()
     _write_csv(out / "runs.csv", runs_table(df))
     _write_csv(out / "summary.csv", summary)
+    if len(fsum) or families:
+        _write_csv(out / "family_summary.csv", fsum)
     figures: dict[str, Any] = {}
     if plots and len(df):
         figures = plotting.make_plots(df, out)
     arena_info: dict[str, Any] = {}
     if arena and len(df):
         arena_info = ompl_log.write_logs(df, out, env)
-    atomic_write_text(out / "report.md", render_markdown(df, summary, env, reference, figures, arena_info))
+    atomic_write_text(out / "report.md", render_markdown(df, summary, env, reference, figures, arena_info,
+                                                              families, fsum))
     return {"runs": len(df), "summary": summary, "figures": figures, "arena": arena_info}
 
 
@@ -321,5 +464,5 @@ def write_environment(out_dir: str | os.PathLike, invocation: dict[str, Any]) ->
     return env
 
 
-__all__ = ["load_frame", "runs_table", "summarize", "overall_table", "write_report", "environment_info",
+__all__ = ["load_frame", "runs_table", "summarize", "family_summary", "read_families", "FAMILIES_FILE", "overall_table", "write_report", "environment_info",
            "write_environment", "read_environment", "ALL", "DEFAULT_REFERENCE"]
