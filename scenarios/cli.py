@@ -46,7 +46,8 @@ def add_commands(subparsers) -> None:
     n.add_argument("kind", choices=sorted(GENERATORS), metavar="KIND", help=", ".join(sorted(GENERATORS)))
     n.add_argument("--seed", type=int, required=True)
     n.add_argument("--links", type=int, default=4, help="1 = rigid rod, 4 = 4R, 6 = 6R (default 4)")
-    n.add_argument("--width", type=float, default=0.2, help="link width (default 0.2)")
+    n.add_argument("--width", type=float, default=None,
+                   help="link width (default 0.2, or link_length / 4.5 for links shorter than 0.9)")
     n.add_argument("--base", choices=("mobile", "fixed"), default="mobile")
     n.add_argument("--name", help="scenario name (default <kind>_<links>_s<seed>)")
     n.add_argument("--param", action="append", default=[], metavar="KEY=VALUE",

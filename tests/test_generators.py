@@ -12,7 +12,7 @@ from scenarios import World, disc_roadmap, dumps
 from scenarios.generators import GENERATORS, NARROW_MAX_WIDTHS, GeneratorError, follow_the_leader, generate, regenerate
 from scenarios.suites import load_suite, suite_names, suite_paths
 
-NARROW = ("door", "corridor", "zigzag")
+NARROW = ("door", "corridor", "zigzag", "bugtrap", "rooms")
 CASES = [(kind, links, base) for kind in GENERATORS for links in (1, 4, 6) for base in ("mobile", "fixed")
          if not (kind in NARROW and base == "fixed" and links < 3)]
 
