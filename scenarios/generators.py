@@ -86,6 +86,19 @@ def _narrow_gap(gap: float | None, width: float) -> float:
     return gap
 
 
+def _narrow_setup(kind: str, args: dict[str, Any], gap_name: str = "gap"):
+    """The common start of a narrow-passage generator, from its ``locals()``: provenance params
+    (with the width resolved first, so they record the width used), the seeded RNG, the robot and
+    the checked gap.  A fixed base needs 3 links: the arm threads the passage with its last link."""
+    args["width"] = default_width(args["width"], args["link_length"])
+    params = _params(args)
+    robot = _robot(args["links"], args["width"], args["base"], args["link_length"])
+    gap = _narrow_gap(args[gap_name], robot.width)
+    if args["base"] == "fixed" and args["links"] < 3:
+        raise GeneratorError(f"a fixed-base {kind} task needs at least 3 links (the arm must thread the passage)")
+    return params, np.random.default_rng(args["seed"]), robot, gap
+
+
 def _chain_name(links: int) -> str:
     return "rod" if links == 1 else f"{links}r"
 
@@ -530,13 +543,8 @@ def corridor(seed: int, links: int = 4, width: float | None = None, base: str = 
     Fixed base (>= 3 links): the base stands in the open middle and the goal threads the last
     link into the corridor (no reversal).
     """
-    width = default_width(width, link_length)  # before _params: provenance records the width used
-    params = _params(dict(locals()))
-    rng = np.random.default_rng(seed)
-    robot = _robot(links, width, base, link_length)
-    gap = _narrow_gap(gap, width)
-    if base == "fixed" and links < 3:
-        raise GeneratorError("a fixed-base corridor task needs at least 3 links")
+    params, rng, robot, gap = _narrow_setup("corridor", dict(locals()), "gap")
+    width = robot.width
     r = robot.radius
     C = links * link_length
     Lc = C + 2 * r + 0.6  # corridor length: holds the whole chain
@@ -636,13 +644,8 @@ def zigzag(seed: int, links: int = 4, width: float | None = None, base: str = "m
     ``bend_radius`` for the gap raises :class:`GeneratorError`).  Fixed base (>= 3 links): the goal
     threads the last link into the channel.
     """
-    width = default_width(width, link_length)  # before _params: provenance records the width used
-    params = _params(dict(locals()))
-    rng = np.random.default_rng(seed)
-    robot = _robot(links, width, base, link_length)
-    gap = _narrow_gap(gap, width)
-    if base == "fixed" and links < 3:
-        raise GeneratorError("a fixed-base zigzag task needs at least 3 links")
+    params, rng, robot, gap = _narrow_setup("zigzag", dict(locals()), "gap")
+    width = robot.width
     if bends < 1 or not 0 < turn <= 90:
         raise GeneratorError("zigzag needs bends >= 1 and 0 < turn <= 90 degrees")
     r = robot.radius
@@ -737,13 +740,8 @@ def bugtrap(seed: int, links: int = 4, width: float | None = None, base: str = "
     Fixed base (>= 3 links): the base stands in the cavity and the goal threads the last link out
     through the mouth.
     """
-    width = default_width(width, link_length)  # before _params: provenance records the width used
-    params = _params(dict(locals()))
-    rng = np.random.default_rng(seed)
-    robot = _robot(links, width, base, link_length)
-    mouth = _narrow_gap(mouth, width)
-    if base == "fixed" and links < 3:
-        raise GeneratorError("a fixed-base bugtrap task needs at least 3 links (the arm must thread the mouth)")
+    params, rng, robot, mouth = _narrow_setup("bugtrap", dict(locals()), "mouth")
+    width = robot.width
     if not thickness > 0:
         raise GeneratorError("thickness must be positive")
     r, L, t = robot.radius, float(link_length), float(thickness)
@@ -814,13 +812,8 @@ def rooms(seed: int, links: int = 4, width: float | None = None, base: str = "mo
     certified.  Fixed base (>= 3 links): the base stands in one room and the goal threads the last
     link out through its door.
     """
-    width = default_width(width, link_length)  # before _params: provenance records the width used
-    params = _params(dict(locals()))
-    rng = np.random.default_rng(seed)
-    robot = _robot(links, width, base, link_length)
-    gap = _narrow_gap(gap, width)
-    if base == "fixed" and links < 3:
-        raise GeneratorError("a fixed-base rooms task needs at least 3 links (the arm must thread a door)")
+    params, rng, robot, gap = _narrow_setup("rooms", dict(locals()), "gap")
+    width = robot.width
     if not (isinstance(per_side, (int, np.integer)) and 2 <= per_side <= 5):
         raise GeneratorError(f"per_side must be an integer from 2 to 5, got {per_side!r}")
     if not thickness > 0:
