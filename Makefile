@@ -24,11 +24,11 @@ paper: $(STAMP)
 	MPLBACKEND=Agg $(VENV)/bin/wsplan bench --suite paper --planners $(PAPER_PLANNERS) --seeds 20 --budget 10 --narrow-budget 30 --out results/paper --resume
 	MPLBACKEND=Agg $(PY) -m bench.paper results/paper
 
-# The held-out families suite (13 families x 25 instances, seeds >= 1000), one run per instance and
+# The held-out families suite (12 families x 25 instances, seeds >= 1000), one run per instance and
 # planner; about 60 min on 2 cores (estimated from a sample, see README); --resume continues it.
 FAMILY_PLANNERS := wsplan,rrtconnect,prm,rrtstar
 families: $(STAMP)
-	MPLBACKEND=Agg $(VENV)/bin/wsplan bench --suite families --planners $(FAMILY_PLANNERS) --seeds 1 --budget 5 --grace 3 --out results/families --resume
+	MPLBACKEND=Agg $(VENV)/bin/wsplan bench --suite families --planners $(FAMILY_PLANNERS) --seeds 1 --budget 5 --out results/families --resume
 
 clean:
 	rm -rf $(VENV) build *.egg-info

@@ -93,6 +93,9 @@ def _solved_curves(ax, g: pd.DataFrame, planners: list[str], colors: dict[str, A
         ax.step(np.r_[tmin, t, tmax], np.r_[0.0, share, share[-1] if len(share) else 0.0], where="post",
                 color=colors[p], label=label(p))
     ax.set_xscale("log")
+    from matplotlib.ticker import NullFormatter
+
+    ax.xaxis.set_minor_formatter(NullFormatter())  # under a decade of range, minor labels overlap
     ax.set_ylim(-0.02, 1.02)
     ax.set_xlabel("time t [s]")
     ax.set_ylabel(ylabel)

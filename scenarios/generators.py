@@ -29,7 +29,7 @@ from typing import Any, Callable
 import numpy as np
 import shapely
 
-from .geometry import disc_roadmap
+from .geometry import EPS, QUAD_SEGS, disc_roadmap, grow_radius
 from .model import Robot, Scenario, from_json
 from .robot import PlanarChain, wrap_angle
 from .world import World
@@ -370,6 +370,41 @@ def _place_polygons(rng: np.random.Generator, region: shapely.Polygon, count: in
     return placed
 
 
+def _disc_regions(bounds, obstacles: list[np.ndarray], r: float) -> Callable[[np.ndarray, np.ndarray], bool]:
+    """``same(P, Q)``: whether every disc P[i] can move to Q[i] (the conservative disc roadmap's
+    verdict, without building it).
+
+    The free space of a disc is the box shrunk by r minus the obstacles grown conservatively
+    (:func:`scenarios.geometry.grow_radius`); two points are joined by a disc path exactly when
+    they lie in one connected piece of it.  That equals the roadmap's finite shortest path when
+    no grown obstacle reaches the shrunk box edge (the roadmap does not bend at such contact
+    points), which holds where this is used: ``random_polygons`` keeps every obstacle more than
+    a width from the box edge.
+    """
+    x0, y0, x1, y1 = bounds
+    box = shapely.box(x0 + r, y0 + r, x1 - r, y1 - r)
+    rr = grow_radius(r, True)
+    grown = shapely.union_all([shapely.Polygon(p).buffer(rr, quad_segs=QUAD_SEGS) for p in obstacles])
+    if not grown.is_empty:
+        grown = grown.buffer(-EPS, join_style="mitre")  # touching a grown obstacle is allowed, as in the roadmap
+    pieces = list(shapely.get_parts(box.difference(grown)))
+    for piece in pieces:
+        shapely.prepare(piece)
+
+    def piece_of(p: np.ndarray) -> int:
+        hits = [i for i, piece in enumerate(pieces) if shapely.intersects_xy(piece, p[0], p[1])]
+        return hits[0] if hits else -1
+
+    def same(P: np.ndarray, Q: np.ndarray) -> bool:
+        for p, q in zip(P, Q):
+            i = piece_of(p)
+            if i < 0 or i != piece_of(q):
+                return False
+        return True
+
+    return same
+
+
 def random_polygons(seed: int, links: int = 4, width: float | None = None, base: str = "mobile", *,
                     link_length: float = 0.9, size: tuple[float, float] = (12.0, 12.0), count: int = 12,
                     radius: tuple[float, float] = (0.6, 1.6), nonconvex: float = 0.5, gap: float = 0.8,
@@ -404,7 +439,7 @@ def random_polygons(seed: int, links: int = 4, width: float | None = None, base:
     obstacles = _place_polygons(rng, shapely.box(*bounds), int(count), radius, float(nonconvex), float(gap))
     world = World(_draft("draft", bounds, obstacles, robot))
     chain = world.chain
-    roadmap = disc_roadmap(_draft("draft", bounds, obstacles, robot), conservative=True)
+    same_region = _disc_regions(bounds, obstacles, robot.radius)
     reach = chain.lengths.sum()
     sep = (0.4 * math.hypot(W, H) if min_separation is None else float(min_separation))
     margin = robot.radius + 1e-3
@@ -428,7 +463,7 @@ def random_polygons(seed: int, links: int = 4, width: float | None = None, base:
         if nontrivial and world.check_motion(start, goal):
             continue
         ps, pg = chain.keypoints(start)[0], chain.keypoints(goal)[0]
-        if all(math.isfinite(roadmap.shortest_path(a, b)[0]) for a, b in zip(ps, pg)):
+        if same_region(ps, pg):
             break
     else:
         raise GeneratorError("no connected valid start/goal pair found; the world may be too cluttered")
