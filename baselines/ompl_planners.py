@@ -40,7 +40,8 @@ import ompl.base as ob
 import ompl.geometric as og
 import ompl.util as ou
 
-from scenarios import OptionError, PlanResult, Scenario, finalize, validate_path
+import scenarios.kernel  # noqa: F401 -- compiles (or loads) the collision kernel at import, outside plan()
+from scenarios import OptionError, PlanResult, Scenario, World, finalize, validate_path
 
 from .ompl_problem import OmplProblem
 
@@ -64,6 +65,9 @@ class OmplOptions:
     fmt_samples: FMT only: number of samples of its single batch (OMPL default 1000).
     weights: metric weight of each angle a1..an (None: mean key-point lever, see ompl_problem).
     log_level: OMPL console output: none|error|warn|info|debug.
+    collision_backend: the collision world the planner checks with: kernel (compiled, the
+        default) | shapely | fcl; for measuring what the checker costs.  The judge always
+        uses the default.
     test_coarse_steps: TEST ONLY -- check each motion at this many sub-steps instead of the δ
         rule, to prove the judge catches a loose checker.
     """
@@ -76,6 +80,7 @@ class OmplOptions:
     fmt_samples: int | None = None
     weights: tuple[float, ...] | None = None
     log_level: str = "none"
+    collision_backend: str = "kernel"
     test_coarse_steps: int | None = None
 
     @classmethod
@@ -87,6 +92,8 @@ class OmplOptions:
         opts = cls(**options)
         if opts.log_level not in _LOG_LEVELS:
             raise OptionError(f"log_level must be one of {', '.join(_LOG_LEVELS)}")
+        if opts.collision_backend not in World.BACKENDS:
+            raise OptionError(f"collision_backend must be one of {', '.join(World.BACKENDS)}")
         return opts
 
 
@@ -180,6 +187,7 @@ def _solve_roadmap(planner, problem: OmplProblem, obj, spec: PlannerSpec, deadli
         if problem.pdef.hasExactSolution():
             if "time" not in first:
                 first["time"] = time.perf_counter() - t_start
+                first["checks"] = problem.world.checks
                 first_path = problem.pdef.getSolutionPath()
                 first["cost"] = problem.path_cost(first_path)
                 if spec.optimizing:  # the runner judges it for the first-solution quality
@@ -192,8 +200,14 @@ def _solve_roadmap(planner, problem: OmplProblem, obj, spec: PlannerSpec, deadli
 
 def _python_ptc(planner, problem: OmplProblem, spec: PlannerSpec, deadline: float, first: dict[str, float],
                 t_start: float) -> ob.PlannerTerminationCondition:
-    """Termination at the deadline; optimizing planners' first solution is noted by polling bestCost()."""
+    """Termination at the deadline; optimizing planners' first solution is noted by polling bestCost().
+
+    A planner that needs no polling gets OMPL's C++ timed condition: a Python condition is a
+    callback into the interpreter on every iteration, a cost the planner would not pay natively.
+    """
     polls_best_cost = spec.optimizing and hasattr(planner, "bestCost")
+    if not polls_best_cost:
+        return ob.timedPlannerTerminationCondition(max(0.0, deadline - time.perf_counter()))
 
     def should_stop() -> bool:
         try:
@@ -201,7 +215,7 @@ def _python_ptc(planner, problem: OmplProblem, spec: PlannerSpec, deadline: floa
             if polls_best_cost and "time" not in first:
                 c = planner.bestCost().value()
                 if math.isfinite(c):
-                    first["time"], first["cost"] = now - t_start, c
+                    first["time"], first["cost"], first["checks"] = now - t_start, c, problem.world.checks
             return now >= deadline
         except Exception:  # noqa: BLE001 -- an exception escaping into C++ can kill the process
             problem.counters.errors += 1
@@ -237,7 +251,8 @@ def _plan_with(name: str, scenario: Scenario, budget_s: float, seed: int, keep: 
                              "optimizing": spec.optimizing, "options": {k: v for k, v in asdict(opts).items() if v is not None}}
     wall0, cpu0 = time.perf_counter(), time.process_time()
     try:
-        problem = OmplProblem(scenario, coarse_steps=opts.test_coarse_steps, weights=opts.weights)
+        problem = OmplProblem(scenario, World(scenario, backend=opts.collision_backend),
+                              coarse_steps=opts.test_coarse_steps, weights=opts.weights)
         obj = _objective(spec, problem)
         problem.pdef.setOptimizationObjective(obj)
         planner = keep["planner"] = spec.factory(problem.si)
@@ -298,6 +313,7 @@ def _plan_with(name: str, scenario: Scenario, budget_s: float, seed: int, keep: 
     raw = problem.path_to_waypoints(path)
     stats["first_solution_time_s"] = first.get("time", solve_time)
     stats["first_solution_cost"] = first.get("cost", problem.path_cost(path))
+    stats["first_solution_checks"] = first.get("checks", checks)  # hardware-neutral effort to the first solution
     if "waypoints" in first:  # PRM* only: RRT*/BIT* hand their paths to OMPL only when solve() returns
         stats["first_solution_waypoints"] = first["waypoints"]
     stats["raw_cost"] = problem.path_cost(path)
