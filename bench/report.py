@@ -258,6 +258,7 @@ def families_markdown(df: pd.DataFrame, fsum: pd.DataFrame, families: dict[str, 
     lines = ["## Families", "",
              "One row per planner over all instances (× seeds) of a family. Success: Wilson 95% interval. "
              "Median time (an unsolved run at its budget): percentile bootstrap 95% interval over runs. "
+             "Checks: collision checks to the first solution (all of an unsolved run's). "
              f"Ratios to {reference}: median over the family's instances of the planner / of {reference} "
              "(paired by instance; the median of an instance's seeds), bootstrap 95% interval over instances; "
              f"\"≥\" where the planner's median run did not solve. Intervals use bootstrap seed 0 "

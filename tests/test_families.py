@@ -211,7 +211,8 @@ def test_skipped_seeds_appear_in_the_report(tmp_path):
     write_family(folder, crowded)
     out = tmp_path / "out"
     rc = main(["bench", "--quiet", "--suite", str(folder), "--planners", f"{D}straight_planner", "--seeds", "1",
-               "--budget", "0.3", "--out", str(out), "--reference", f"{D}straight_planner", "--no-plots"])
+               "--budget", "0.3", "--grace", "60", "--out", str(out), "--reference", f"{D}straight_planner",
+               "--no-plots"])  # a generous grace: worker start-up on a loaded machine is no timeout
     assert rc == 0
     report = (out / "report.md").read_text()
     assert "### crowded" in report and "0 instances, 2 skipped" in report
