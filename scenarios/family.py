@@ -136,7 +136,7 @@ def family_from_json(data: Any, source: str | os.PathLike | None = None) -> Fami
     accepted = [p for p in inspect.signature(GENERATORS[generator]).parameters if p not in SET_BY_FAMILY]
     for key in params:
         if key in SET_BY_FAMILY:
-            raise ScenarioError(src, f"params.{key}", f"set by the family (seeds and name), not a parameter")
+            raise ScenarioError(src, f"params.{key}", "set by the family (seeds and name), not a parameter")
         if key not in accepted:
             raise ScenarioError(src, f"params.{key}", f"{generator} has no such parameter (accepted: {', '.join(accepted)})")
     _check_common_params(params, src)
