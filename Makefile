@@ -25,7 +25,9 @@ paper: $(STAMP)
 	MPLBACKEND=Agg $(PY) -m bench.paper results/paper
 
 # The held-out families suite (12 families x 25 instances, seeds >= 1000), one run per instance and
-# planner; about 60 min on 2 cores (estimated from a sample, see README); --resume continues it.
+# planner: 1200 runs, about 60 min on 2 cores (a sample of one instance per family, 48 runs, took
+# 135 s of runs + 4 s expansion + 18 s report on the shared machine: x25 = 56 min of runs);
+# --resume continues an interrupted run.
 FAMILY_PLANNERS := wsplan,rrtconnect,prm,rrtstar
 families: $(STAMP)
 	MPLBACKEND=Agg $(VENV)/bin/wsplan bench --suite families --planners $(FAMILY_PLANNERS) --seeds 1 --budget 5 --out results/families --resume
