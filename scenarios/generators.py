@@ -1,24 +1,27 @@
-"""Seeded scenario generators: random polygon worlds and three narrow-passage families.
+"""Seeded scenario generators: random polygon worlds and five narrow-passage families.
 
-Every generator is ``gen(seed, links=4, width=0.2, base="mobile", *, ...) -> Scenario`` and is
+Every generator is ``gen(seed, links=4, width=None, base="mobile", *, ...) -> Scenario`` and is
 byte-for-byte reproducible: all randomness comes from ``numpy.random.default_rng(seed)``, every
 coordinate and angle is rounded to :data:`DECIMALS` decimals *before* it is checked, and the
 result is passed through :func:`scenarios.model.from_json`, so what a generator returns is
 exactly what its file loads as.  ``provenance`` is ``{"generator", "seed", "params"}`` with
 every argument but the seed, so ``GENERATORS[g](seed=s, **params)`` regenerates the scenario.
 
-Robots follow the paper: ``links`` equal links of length ``link_length`` and one ``width``
-(1 link = rigid rod, 4 = 4R, 6 = 6R).  ``base="fixed"`` pins key point 0 at the start base.
+Robots follow the paper: ``links`` equal links (1 to 20) of length ``link_length`` and one
+``width`` (1 link = rigid rod, 4 = 4R, 6 = 6R); the width defaults to the paper's 0.2, or to
+the same proportion of shorter links (:func:`default_width`).  ``base="fixed"`` pins key point 0
+at the start base.
 
-Narrow passages (``door``, ``corridor``, ``zigzag``) have a free gap of ``gap`` (default
+Narrow passages (``door``, ``corridor``, ``zigzag``, ``bugtrap``, ``rooms``) have a free gap of ``gap`` (default
 2.2 widths; accepted range ``width < gap <= 2.5 * width``).  Solvability is not left to
 chance: each narrow generator builds a *certificate* motion through the narrow part -- the
 chain following its leading key point along the passage's centre line ("follow the leader"),
 or for a fixed base the last link sliding out of the passage while the rest of the arm keeps
 its end on the passage axis -- and checks it densely with the judge's :class:`World`.  Only
 the reconfiguration in the open rooms at either end is not certified (the rooms are sized to
-several chain lengths so that it is easy).  ``random_polygons`` checks that the conservative
-disc roadmap connects every start key point to its goal key point.
+several chain lengths so that it is easy); ``bugtrap`` certifies the whole motion from start to
+goal.  ``random_polygons`` checks that the conservative disc free space connects every start
+key point to its goal key point.
 """
 
 from __future__ import annotations
