@@ -121,7 +121,8 @@ def test_bundled_suites_load_with_expected_content():
     sizes = {name: len(suite_paths(name)) for name in ("smoke", "quick", "paper")}
     assert sizes["smoke"] == 3 and 8 <= sizes["quick"] <= 12 and 5 <= sizes["paper"] <= 10
     for name in suite_names():
-        for path, s in zip(suite_paths(name), load_suite(name)):
+        for path in suite_paths(name):  # plain files; the families suite is tested in test_families.py
+            s = scenarios.load(path)
             assert path.stem == s.name
             assert s.provenance["generator"] in GENERATORS
             xmin, ymin, xmax, ymax = s.bounds
