@@ -59,8 +59,10 @@ def test_tiny_suite_writes_every_file(tiny):
     with open(out / "runs.csv", newline="") as fh:
         rows = list(csv.DictReader(fh))
     header = list(rows[0].keys())
-    assert header[: len(METRIC_COLUMNS)] == list(METRIC_COLUMNS)
-    assert all(c.startswith("stat_") for c in header[len(METRIC_COLUMNS):])
+    first = [METRIC_COLUMNS[0], "family", "instance_seed", *METRIC_COLUMNS[1:]]  # family: of a *.family.json
+    assert header[: len(first)] == first
+    assert all(c.startswith("stat_") for c in header[len(first):])
+    assert all(r["family"] == "" and r["instance_seed"] == "" for r in rows)  # plain scenario files
     assert "stat_iterations" in header and "stat_nested_depth" in header and "stat_ignored_list" not in header
     assert len(rows) == 2 * 2 * 2
     by = {(r["scenario"], r["planner"].split(":")[1]): r for r in rows}
