@@ -12,7 +12,7 @@ from scenarios import World, disc_roadmap, dumps
 from scenarios.generators import GENERATORS, NARROW_MAX_WIDTHS, GeneratorError, follow_the_leader, generate, regenerate
 from scenarios.suites import load_suite, suite_names, suite_paths
 
-NARROW = ("door", "corridor", "zigzag")
+NARROW = ("door", "corridor", "zigzag", "bugtrap", "rooms")
 CASES = [(kind, links, base) for kind in GENERATORS for links in (1, 4, 6) for base in ("mobile", "fixed")
          if not (kind in NARROW and base == "fixed" and links < 3)]
 
@@ -121,7 +121,8 @@ def test_bundled_suites_load_with_expected_content():
     sizes = {name: len(suite_paths(name)) for name in ("smoke", "quick", "paper")}
     assert sizes["smoke"] == 3 and 8 <= sizes["quick"] <= 12 and 5 <= sizes["paper"] <= 10
     for name in suite_names():
-        for path, s in zip(suite_paths(name), load_suite(name)):
+        for path in suite_paths(name):  # plain files; the families suite is tested in test_families.py
+            s = scenarios.load(path)
             assert path.stem == s.name
             assert s.provenance["generator"] in GENERATORS
             xmin, ymin, xmax, ymax = s.bounds
