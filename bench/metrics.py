@@ -28,7 +28,7 @@ import numpy as np
 from scenarios import PlanResult, Scenario, World, lower_bound, path_metrics, sweep_length, validate_path
 
 METRIC_COLUMNS: tuple[str, ...] = (
-    "scenario", "planner", "seed", "budget_s", "solved", "valid", "status", "time_s", "cpu_s", "collision_checks",
+    "scenario", "planner", "seed", "budget_s", "solved", "valid", "certified", "status", "time_s", "cpu_s", "collision_checks",
     "waypoints", "sweep_length", "lower_bound", "quality", "cspace_length", "min_clearance", "peak_rss_mb",
 )
 PATH_COLUMNS = ("sweep_length", "cspace_length", "min_clearance")
@@ -117,11 +117,11 @@ def measure(scenario: Scenario, planner: str, seed: int, budget_s: float, result
         verdict = validate_path(scenario, W, world) if W.size else None
         if verdict is not None and verdict.valid:
             m = path_metrics(scenario, W, world)
-            row.update(solved=True, valid=True, status="ok", reason="")
+            row.update(solved=True, valid=True, certified=True, status="ok", reason="")
             row.update({k: _finite_or_none(m[k]) for k in PATH_COLUMNS})
             row["quality"] = _finite_or_none(m["quality"])
         else:
-            row.update(status="invalid_path", reason=verdict.reason if verdict else "no waypoints")
+            row.update(status="invalid_path", certified=False, reason=verdict.reason if verdict else "no waypoints")
     else:
         row["status"] = result.status if result.status in ("no_solution",) + FAILURE_STATUSES else "no_solution"
 

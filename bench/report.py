@@ -61,6 +61,8 @@ def load_frame(out_dir: str | os.PathLike) -> pd.DataFrame:
     if len(df):
         df["solved"] = df["solved"].fillna(False).astype(bool)
         df["valid"] = df["valid"].fillna(False).astype(bool)
+        # rows judged before the column existed: the judge that wrote them certified every valid path
+        df["certified"] = df["certified"].where(df["certified"].notna(), df["valid"]).astype(bool)
         for col in ("budget_s", "time_s", "cpu_s", "collision_checks", "sweep_length", "lower_bound", "quality",
                     "cspace_length", "min_clearance", "peak_rss_mb", "waypoints"):
             df[col] = pd.to_numeric(df[col], errors="coerce")
@@ -124,6 +126,8 @@ def _group_summary(g: pd.DataFrame) -> dict[str, Any]:
     out["time_iqr_s"] = out["time_q3_s"] - out["time_q1_s"]
     for status in FAIL_COLUMNS:
         out[status] = int((g["status"] == status).sum())
+    # paths valid at the judge's samples that collide or touch between them (certification)
+    out["uncertified"] = int(((g["status"] == "invalid_path") & g["reason"].fillna("").str.contains("is not certified")).sum())
     return out
 
 
@@ -212,6 +216,9 @@ def _ratio_text(r, kind: str = "time") -> str:
 
 def _fail_text(r) -> str:
     parts = [f"{int(r[s])} {s}" for s in FAIL_COLUMNS if int(r[s])]
+    uncertified = int(r.get("uncertified", 0) or 0)
+    if uncertified:  # the change of definition made visible: these were "solved" by the samples alone
+        parts.append(f"{uncertified} of them valid at the samples but not certified")
     late = int(r.get("late", 0) or 0)
     if late:  # counted as solved, but past the budget (the runner's grace): the reader should see it
         parts.append(f"{late} solved late")
@@ -398,7 +405,9 @@ def render_markdown(df: pd.DataFrame, summary: pd.DataFrame, env: dict[str, Any]
               "which depends neither on the machine nor on the checker's speed; "
               "overall, the geometric mean over scenarios; \"≥\" where the planner's median run did not solve "
               "(its time is the budget, so the true ratio is larger). Failures lists the runs that did not solve, by status, and "
-              "the successes that came after the budget (within the runner's grace: \"solved late\").", ""]
+              "the successes that came after the budget (within the runner's grace: \"solved late\"). A path is valid only "
+              "when every motion is certified free of collision (conservative advancement), not only its samples; "
+              "\"valid at the samples but not certified\" counts the invalid paths that the samples alone would have passed.", ""]
     missing = inv.get("unavailable_planners") or {}
     if missing:
         lines += ["Not run (failed to load): " + "; ".join(f"`{k}` ({v})" for k, v in missing.items()), ""]

@@ -210,7 +210,11 @@ def cmd_judge(args) -> int:
                             f"(x, y and {scenario.robot.n_links} angles of {scenario.name}), got {pf.waypoints.shape[1]}")
     verdict = validate_path(scenario, pf.waypoints)
     out = {"scenario": scenario.name, "path": args.path, "planner": pf.planner, "verdict": verdict.to_json(),
-           "metrics": None}
+           "certified": verdict.certified, "min_clearance": None, "metrics": None}
+    if verdict.sample_valid:  # the least clearance over the judge's samples (<= 0 where it collides)
+        from .judge import min_clearance
+
+        out["min_clearance"] = _finite(min_clearance(scenario, pf.waypoints))
     if verdict.valid:
         out["metrics"] = {k: _finite(v) for k, v in path_metrics(scenario, pf.waypoints).items()}
     print(json.dumps(out, indent=1))

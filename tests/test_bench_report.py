@@ -119,6 +119,21 @@ def test_checks_ratio_counts_checks_to_the_first_solution():
     assert s.loc[("a", "wsplan"), "checks_ratio"] == pytest.approx(1.0)
 
 
+def test_report_counts_paths_valid_at_the_samples_but_not_certified(tmp_path):
+    from bench.report import render_markdown
+
+    rows = _runs(5, 0.1, 1.2)
+    bad = next(r for r in rows if r["planner"] == "rrt")
+    bad.update(status="invalid_path", solved=False, valid=False, certified=False,
+               reason="motion 3 -> 4 is not certified: collides at t=0.25 (link 1 against the obstacles and bounds)")
+    df = load_frame(_write(tmp_path / "r", rows))
+    summary = summarize(df).set_index(["scenario", "planner"])
+    assert summary.loc[("a", "rrt"), "uncertified"] == 1 and summary.loc[("a", "wsplan"), "uncertified"] == 0
+    assert df.loc[df["planner"] == "wsplan", "certified"].tolist() == df.loc[df["planner"] == "wsplan", "valid"].tolist()
+    text = render_markdown(df, summarize(df), {}, "wsplan", {}, {})
+    assert "1 invalid_path, 1 of them valid at the samples but not certified" in text
+
+
 def test_report_shows_successes_past_the_budget(tmp_path):
     from bench.report import render_markdown
 

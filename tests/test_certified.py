@@ -140,3 +140,26 @@ def test_certificates_count_their_states_and_need_few_in_open_space():
     world.checks = 0
     assert world.certify_motion(far, far + np.r_[0.5, 0.0, 0.0]).certified
     assert 2 <= world.checks < world.chain.steps_for(far, far + np.r_[0.5, 0.0, 0.0]) + 1
+
+
+def test_the_judge_command_prints_the_certificate_and_fails_an_uncertified_path(tmp_path, capsys):
+    import json
+
+    from bench.cli import main
+    from scenarios import PathFile, save, save_path
+
+    sc, a, b, _ = _corner_scene(0.099, 0.075, 0.075)
+    scen = tmp_path / "corner.json"
+    save(sc, scen)
+    cut = tmp_path / "cut.json"
+    save_path(PathFile(sc.name, "test", True, np.vstack([sc.start, a, b])), cut)
+    assert main(["scenario", "judge", str(scen), str(cut)]) == 1
+    out = json.loads(capsys.readouterr().out)
+    assert out["certified"] is False and out["verdict"]["sample_valid"] is True
+    assert 0 < out["min_clearance"] < 0.03  # positive at the samples, yet the motion collides
+    sc2, a2, b2, _ = _corner_scene(0.12, 0.075, 0.075)
+    save(sc2, scen)
+    save_path(PathFile(sc2.name, "test", True, np.vstack([sc2.start, a2, b2])), cut)
+    assert main(["scenario", "judge", str(scen), str(cut)]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["certified"] is True and 0.02 <= out["min_clearance"] < 0.03  # over the samples
