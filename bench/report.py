@@ -61,8 +61,7 @@ def load_frame(out_dir: str | os.PathLike) -> pd.DataFrame:
     if len(df):
         df["solved"] = df["solved"].fillna(False).astype(bool)
         df["valid"] = df["valid"].fillna(False).astype(bool)
-        # rows judged before the column existed: the judge that wrote them certified every valid path
-        df["certified"] = df["certified"].where(df["certified"].notna(), df["valid"]).astype(bool)
+        # rows judged before the judge certified motions keep certified empty: unknown, not False
         for col in ("budget_s", "time_s", "cpu_s", "collision_checks", "sweep_length", "lower_bound", "quality",
                     "cspace_length", "min_clearance", "peak_rss_mb", "waypoints"):
             df[col] = pd.to_numeric(df[col], errors="coerce")

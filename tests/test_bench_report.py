@@ -129,7 +129,6 @@ def test_report_counts_paths_valid_at_the_samples_but_not_certified(tmp_path):
     df = load_frame(_write(tmp_path / "r", rows))
     summary = summarize(df).set_index(["scenario", "planner"])
     assert summary.loc[("a", "rrt"), "uncertified"] == 1 and summary.loc[("a", "wsplan"), "uncertified"] == 0
-    assert df.loc[df["planner"] == "wsplan", "certified"].tolist() == df.loc[df["planner"] == "wsplan", "valid"].tolist()
     text = render_markdown(df, summarize(df), {}, "wsplan", {}, {})
     assert "1 invalid_path, 1 of them valid at the samples but not certified" in text
 
