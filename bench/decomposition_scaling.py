@@ -56,6 +56,27 @@ def random_world(n: int, seed: int, density: float = 0.2, max_vertices: int = 8,
     return [np.asarray(p.exterior.coords)[:-1] for p in placed], (0.0, 0.0, side, side)
 
 
+def overlapping_world(n: int, seed: int, density: float = 1.5, keep_out: float = 2.0):
+    """n random convex polygons (radius <= 0.8) dropped anywhere in a square sized for the given
+    summed-area / box-area ratio, so most of them overlap others; the corner squares of side
+    ``keep_out`` at the lower left and upper right stay free (room for a start and a goal).
+    Returns (polygons, bounds)."""
+    rng = np.random.default_rng(seed)
+    rad = 0.8
+    side = float(np.sqrt(n * 0.5 * np.pi * rad**2 / density)) + 2 * keep_out
+    corners = shapely.union_all([shapely.box(0, 0, keep_out, keep_out), shapely.box(side - keep_out, side - keep_out, side, side)])
+    placed: list[np.ndarray] = []
+    while len(placed) < n:
+        c = rng.uniform(0, side, 2)
+        k = int(rng.integers(3, 9))
+        pts = c + rng.uniform(-rad, rad, (k, 2))
+        poly = shapely.Polygon(pts).convex_hull
+        if poly.geom_type != "Polygon" or poly.area < 0.02 or poly.intersects(corners):
+            continue
+        placed.append(np.asarray(poly.exterior.coords)[:-1])
+    return placed, (0.0, 0.0, side, side)
+
+
 def world_scenario(polys, bounds):
     return from_json({
         "format": "wsplan-scenario/1", "name": "random", "bounds": list(bounds),

@@ -51,19 +51,25 @@ def random_convex_world(seed, n=6, side=8.0):
 # ----------------------------------------------------------------------------- decomposition
 
 
+C_WALL = [(2, 2), (8, 2), (8, 8), (2, 8), (2, 6.5), (2.2, 6.5), (2.2, 7.8), (7.8, 7.8), (7.8, 2.2), (2.2, 2.2),
+          (2.2, 3.5), (2, 3.5)]  # a thin C-shaped wall (thickness 0.2) opening to the left
+
+
 @pytest.mark.parametrize("obstacles", [
     [],
     [square(5, 5, 1)],
-    [[(2, 2), (6, 2), (6, 6), (5, 6), (5, 3), (3, 3), (3, 6), (2, 6)]],  # a U: its bay is a hull pocket
+    [[(2, 2), (6, 2), (6, 6), (5, 6), (5, 3), (3, 3), (3, 6), (2, 6)]],  # a U: its bay is free space
+    [C_WALL],
     [square(3, 3, 1), square(5, 3, 1), square(8, 8, 0.5)],  # two touching squares merge
+    [square(3, 3, 1), square(3.5, 3.6, 1), [(3, 2), (6, 2), (4, 5)]],  # three overlapping polygons
     [[(-1, 4), (3, 4), (3, 5), (-1, 5)], square(7, 7, 1.5)],  # sticks out of the box
-], ids=["empty", "one", "concave", "touching", "outside"])
+], ids=["empty", "one", "concave", "c_wall", "touching", "overlapping", "outside"])
 def test_triangles_cover_the_free_space_exactly(obstacles):
     s = world(obstacles)
     d = decompose(s)
     box = shapely.box(*s.bounds)
-    hulls = shapely.union_all([shapely.Polygon(p).convex_hull for p in obstacles]) if obstacles else shapely.Polygon()
-    free = box.difference(hulls)  # none of these worlds has a channel through a hull
+    solid = shapely.union_all([shapely.Polygon(p) for p in obstacles]) if obstacles else shapely.Polygon()
+    free = box.difference(solid)  # the free space as it is: no hulls
     assert d.triangle_areas().sum() == pytest.approx(free.area, rel=1e-12, abs=1e-12)
     tri = shapely.union_all(shapely.polygons(d.vertices[d.triangles]))
     assert tri.symmetric_difference(free).area < 1e-9
@@ -71,26 +77,46 @@ def test_triangles_cover_the_free_space_exactly(obstacles):
     P = d.vertices[d.triangles]
     cross = (P[:, 1, 0] - P[:, 0, 0]) * (P[:, 2, 1] - P[:, 0, 1]) - (P[:, 1, 1] - P[:, 0, 1]) * (P[:, 2, 0] - P[:, 0, 0])
     assert (cross > 0).all()
+    # every free point is in a triangle and a region
+    g = build_region_graph(d)
+    rng = np.random.default_rng(0)
+    pts = [p for p in rng.uniform(0, 10, (300, 2)) if free.contains(shapely.Point(p))]
+    assert all(g.locate(p) is not None for p in pts)
+    assert sorted(np.concatenate([r.triangles for r in g.regions]).tolist()) == list(range(d.n_triangles))
 
 
 def test_merging_and_vertex_obstacles():
     s = world([square(3, 3, 1), square(5, 3, 1), square(8, 8, 0.5)])
     d = decompose(s)
     assert d.groups == [(0, 1), (2,)]
-    assert d.hull_ids.tolist() == [0, 2]
-    assert set(d.vertex_obstacle.tolist()) == {-1, 0, 1, 2}  # vertices keep the obstacle they lie on
+    assert d.solid_ids.tolist() == [0, 2]
+    assert d.obstacle_solid.tolist() == [0, 0, 1]
+    assert set(d.vertex_obstacle.tolist()) == {-1, 0, 2}  # a vertex gets the id of the merged obstacle it lies on
     corners = np.array([[0, 0], [10, 0], [10, 10], [0, 10]])
     for c in corners:
         assert d.vertex_obstacle[np.flatnonzero((d.vertices == c).all(1))[0]] == -1
 
 
+def test_overlapping_obstacles_are_one_obstacle():
+    # a cross of two overlapping bars: the notches between the bars are one-obstacle bays, and the
+    # crossing points of the outlines are vertices of the merged obstacle
+    s = world([[(2, 4), (8, 4), (8, 6), (2, 6)], [(4, 2), (6, 2), (6, 8), (4, 8)]])
+    d = decompose(s)
+    assert d.groups == [(0, 1)] and len(d.solids) == 1
+    assert set(d.vertex_obstacle.tolist()) == {-1, 0}
+    for crossing in [(4, 4), (6, 4), (6, 6), (4, 6)]:
+        assert d.vertex_obstacle[np.flatnonzero((d.vertices == crossing).all(1))[0]] == 0
+    g = build_region_graph(d)
+    assert [r.obstacles for r in g.regions] == [(-1, 0)]
+
+
 def test_channel_between_interlocking_obstacles_stays_free():
-    # two combs whose hulls overlap: the channel between them opens at both ends, so it is free
+    # two combs whose hulls overlap: the channel between them is free space like any other
     top = [(3, 10), (3, 5), (5, 5), (5, 7), (7, 7), (7, 5), (9, 5), (9, 10)]
     bottom = [(3, 0), (3, 4), (6, 4), (6, 6), (6.5, 6), (6.5, 4), (9, 4), (9, 0)]
     s = world([top, bottom], start=(1, 5), goal=(9.5, 5))
     d = decompose(s)
-    assert d.groups == [(0, 1)]
+    assert d.groups == [(0,), (1,)]
     assert d.locate((4, 4.5)) >= 0  # in the channel
     g = build_region_graph(d)
     paths = list(topological_paths(g, (1, 5), (9.5, 5), 0.2))
@@ -99,15 +125,31 @@ def test_channel_between_interlocking_obstacles_stays_free():
     assert math.isfinite(length) and clearance_of(s, P) >= 0.1 * (1 - 1e-7)
 
 
-def test_pocket_points_locate_across_the_mouth():
+def test_bay_of_a_concave_obstacle_is_a_region():
     u = [(2, 2), (6, 2), (6, 6), (5, 6), (5, 3), (3, 3), (3, 6), (2, 6)]
     s = world([u])
     g = build_region_graph(decompose(s))
     inside_bay = (4.0, 5.0)
-    assert g.locate(inside_bay) is None
-    r = g.locate_nearest(inside_bay)
-    above_mouth = g.locate((4.0, 6.2))
-    assert r == above_mouth
+    r = g.locate(inside_bay)
+    assert r is not None and r == g.locate_nearest(inside_bay)
+    assert r == g.locate((4.0, 6.2))  # the bay is folded into the region across its mouth
+    assert g.regions[r].obstacles == (-1, 0)
+    assert g.locate((2.5, 4.0)) is None and g.locate_nearest((2.5, 4.0)) is not None  # inside the obstacle
+
+
+def test_start_inside_a_thin_c_wall_has_a_disc_path_out():
+    s = world([C_WALL], start=(5, 5), goal=(9.5, 9.5))
+    g = build_region_graph(decompose(s))
+    start = g.locate((5, 5))
+    assert start is not None
+    assert shapely.Point(5, 5).within(shapely.Polygon(C_WALL).convex_hull)  # what the hulls used to swallow
+    finder = DiscPathFinder(s, graph=g)
+    for corridor in topological_paths(g, (5, 5), (9.5, 9.5), s.robot.width):
+        length, P = finder.path((5, 5), (9.5, 9.5), corridor)
+        if math.isfinite(length):
+            break
+    assert math.isfinite(length) and clearance_of(s, P) >= s.robot.radius * (1 - 1e-7)
+    assert P[:, 0].min() < 2.0  # out through the mouth on the left, not through the wall
 
 
 # ----------------------------------------------------------------------------- labels and regions

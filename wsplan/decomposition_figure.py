@@ -60,7 +60,7 @@ class DecompositionReport:
             },
             "label_coding": "label = 2**k * prod(P[o + 2]) over the k adjacent obstacle ids o "
                             "(-1 = boundary), P = 2, 3, 5, 7, ...",
-            "merged_obstacles": [{"id": int(i), "members": list(m)} for i, m in zip(d.hull_ids, d.groups) if len(m) > 1],
+            "merged_obstacles": [{"id": int(i), "members": list(m)} for i, m in zip(d.solid_ids, d.groups) if len(m) > 1],
             "regions": [{"id": r.id, "label": r.label, "triangles": int(len(r.triangles)),
                          "obstacles": list(r.obstacles)} for r in g.regions],
             "edges": [{"regions": [e.a, e.b], "clearance": float(e.clearance), "segments": int(len(e.segments)),
@@ -126,9 +126,9 @@ def draw_decomposition(scenario, report: DecompositionReport):
         for part in shapely.get_parts(g.corridor_polygon(corridor)):
             for ring in [part.exterior, *part.interiors]:
                 ax.plot(*ring.xy, color=CORRIDOR_COLOR, lw=1.4, zorder=0.6)
-    for hull, members in zip(d.hulls, d.groups):  # dashed where the hull is not the obstacle itself
-        if len(members) > 1 or hull.area > d.obstacles[members[0]].area * (1 + 1e-9):
-            for part in shapely.get_parts(hull):
+    for solid, members in zip(d.solids, d.groups):  # dashed: the outline of obstacles merged into one
+        if len(members) > 1:
+            for part in shapely.get_parts(solid):
                 ax.plot(*part.exterior.xy, ls="--", color="0.2", lw=0.8, zorder=1)
     draw_scenario(ax, scenario, title=False)
 

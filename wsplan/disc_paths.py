@@ -14,9 +14,8 @@ true clearance >= r.
   conservative=True)`` (built once per scenario and radius, O(V^2) visibility tests: slow for
   large worlds, see ``bench/decomposition_scaling.py``).
 * ``corridor=[region ids]``: the shortest path inside the union of the corridor's regions.  The
-  free space of the disc there is ``A = (corridor ∪ hull pockets) ∩ box_r − grown obstacles``
-  (pockets of concave obstacles are never triangulated but are free; they open onto one triangle
-  only, so including them cannot leak out of the corridor).  Shortest paths in a polygonal
+  free space of the disc there is ``A = corridor ∩ box_r − grown obstacles`` (the regions cover
+  the whole free space, the bays of concave obstacles included).  Shortest paths in a polygonal
   domain bend only at reflex vertices of A, so the path is the shortest one on the visibility graph
   of those vertices; it is searched with A* (Euclidean heuristic) whose edges are tested lazily,
   a batch at a time, when the search reaches them, so a query tests a few hundred segments
@@ -28,6 +27,11 @@ true clearance >= r.
   ``[r, R)``, common for states made by pushing key points out of contact) would have no visible
   node; its edges are tested exactly instead (segment distance to the true obstacles >= r),
   so a path exists whenever the end points are free.
+* Obstacles are the decomposition's merged obstacles (the union of the scenario's polygons,
+  computed once there); the grown ones are their buffers, merged where they overlap.
+* Budget: the finder checks its :class:`~wsplan.budget.Deadline` in the search loop and builds a
+  corridor's free space under :meth:`~wsplan.budget.Deadline.bounded` (stage
+  ``topological_search``).
 """
 
 from __future__ import annotations
@@ -42,10 +46,12 @@ import shapely
 
 from scenarios.geometry import QUAD_SEGS, disc_roadmap, grow_radius, turning_vertices
 
+from .budget import NO_DEADLINE, Deadline
 from .decomposition import as_multipolygon, disjoint_union
 from .regions import RegionGraph, region_graph
 
 EMPTY = np.zeros((0, 2))
+STAGE = "topological_search"
 CLEAR_TOL = 1e-9  # relative: distance r * (1 - CLEAR_TOL) counts as clearance r (rounding)
 
 
@@ -72,21 +78,23 @@ class DiscPathFinder:
     """Shortest disc paths in one scenario for one radius; geometry built once, queries are cheap."""
 
     def __init__(self, scenario, r: float | None = None, graph: RegionGraph | None = None,
-                 options: DiscPathOptions = DiscPathOptions()):
+                 options: DiscPathOptions = DiscPathOptions(), deadline: Deadline = NO_DEADLINE):
         self.scenario = scenario
         self.r = float(scenario.robot.radius if r is None else r)
         self.options = options
+        self.deadline = deadline
         self._graph = graph
         xmin, ymin, xmax, ymax = (float(v) for v in scenario.bounds)
         self.box_r = (xmin + self.r, ymin + self.r, xmax - self.r, ymax - self.r)
         self._box_geom = shapely.box(*self.box_r) if self.box_r[0] <= self.box_r[2] and self.box_r[1] <= self.box_r[3] else shapely.Polygon()
-        polys = np.asarray([shapely.Polygon(p) for p in scenario.obstacles], dtype=object)
-        self._obstacles = as_multipolygon(disjoint_union(polys)[0])
+        solids = np.asarray([s for s in self.graph.decomposition.solids if not s.is_empty], dtype=object)
+        self._obstacles = as_multipolygon(solids)
         shapely.prepare(self._obstacles)
         R = grow_radius(self.r, True)
-        grown = shapely.buffer(polys, R, quad_segs=QUAD_SEGS) if len(polys) else polys
+        grown = shapely.buffer(solids, R, quad_segs=QUAD_SEGS) if len(solids) else solids
+        deadline.check(STAGE)
         # grown obstacles that overlap are merged once here, so a corridor only assembles disjoint pieces
-        self._grown = np.asarray(disjoint_union(grown)[0], dtype=object)
+        self._grown = np.asarray(disjoint_union(grown, deadline, STAGE)[0], dtype=object)
         self._grown_tree = shapely.STRtree(self._grown)
         self._roadmap = None
         self._corridors: OrderedDict[tuple[int, ...], _Corridor] = OrderedDict()
@@ -184,14 +192,14 @@ class DiscPathFinder:
         if hit is not None:
             self._corridors.move_to_end(key)
             return hit
-        g = self.graph
-        d = g.decomposition
-        C = g.corridor_polygon(key) if key else shapely.Polygon()
-        if d.pockets and not C.is_empty:
-            pockets = np.asarray(d.pockets, dtype=object)
-            touching = pockets[shapely.intersects(pockets, C)]
-            if len(touching):
-                C = shapely.union_all([C, *touching])
+        entry = self.deadline.bounded(STAGE, lambda: self._build_corridor(key))
+        self._corridors[key] = entry
+        if len(self._corridors) > self.options.cache_size:
+            self._corridors.popitem(last=False)
+        return entry
+
+    def _build_corridor(self, key: tuple[int, ...]) -> _Corridor:
+        C = self.graph.corridor_polygon(key) if key else shapely.Polygon()
         outer = shapely.intersection(C, self._box_geom)
         near = self._grown_tree.query(outer, predicate="intersects") if len(self._grown) else []
         space = shapely.difference(outer, as_multipolygon(self._grown[near])) if len(near) else outer
@@ -199,11 +207,7 @@ class DiscPathFinder:
         prev, nxt = _unit(prev - nodes), _unit(nxt - nodes)
         shapely.prepare(space)
         shapely.prepare(outer)
-        entry = _Corridor(space, outer, nodes, prev, nxt)
-        self._corridors[key] = entry
-        if len(self._corridors) > self.options.cache_size:
-            self._corridors.popitem(last=False)
-        return entry
+        return _Corridor(space, outer, nodes, prev, nxt)
 
     def _corridor_path(self, a: np.ndarray, b: np.ndarray, corridor) -> tuple[float, np.ndarray]:
         regions = set(int(c) for c in corridor)
@@ -250,11 +254,11 @@ class DiscPathFinder:
             return float(np.linalg.norm(b - a)), np.vstack([a, b])
         loose = np.zeros(n + 2, dtype=bool)
         loose[ia], loose[ib] = bool(mode[0]), bool(mode[1])
-        return _lazy_astar(pts, arms, loose, ia, ib, visible, self.options.batch)
+        return _lazy_astar(pts, arms, loose, ia, ib, visible, self.options.batch, self.deadline)
 
 
 def _lazy_astar(pts: np.ndarray, arms: tuple[np.ndarray, np.ndarray], loose: np.ndarray, start: int, goal: int,
-                visible, batch: int) -> tuple[float, np.ndarray]:
+                visible, batch: int, deadline: Deadline = NO_DEADLINE) -> tuple[float, np.ndarray]:
     """A* on the reduced visibility graph of ``pts`` with lazily tested edges.
 
     Reduced: a shortest path leaves (and reaches) a bend vertex along a line that has both ring
@@ -294,6 +298,7 @@ def _lazy_astar(pts: np.ndarray, arms: tuple[np.ndarray, np.ndarray], loose: np.
 
     close(start, 0.0, -1)
     while heap:
+        deadline.check(STAGE)
         _, u, k = heapq.heappop(heap)
         order, f, vis = offers[u]
         if k + 1 < len(order):

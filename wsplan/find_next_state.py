@@ -42,6 +42,7 @@ import shapely
 
 from scenarios import World
 
+from .budget import NO_DEADLINE, Deadline
 from .keypoints import KeypointTree
 
 
@@ -76,7 +77,9 @@ class KeypointSpace:
     ``keypoint_penetration``) so nothing here is a looser notion of "free" than the judge's.
     """
 
-    def __init__(self, world: World, margin: float):
+    def __init__(self, world: World, margin: float, obstacles: shapely.Geometry | None = None):
+        """``obstacles``: the union of the world's polygons when the caller has it already (the
+        union of thousands of overlapping polygons takes seconds); computed here otherwise."""
         self.world = world
         self.r = world.r
         self.margin = float(margin)
@@ -84,7 +87,9 @@ class KeypointSpace:
         xmin, ymin, xmax, ymax = world.bounds
         self.lo = np.array([xmin, ymin]) + self.clear
         self.hi = np.array([xmax, ymax]) - self.clear
-        self.obstacles = shapely.union_all(world.polygons) if world.polygons else None
+        if obstacles is None and world.polygons:
+            obstacles = shapely.union_all(world.polygons)
+        self.obstacles = obstacles
         if self.obstacles is not None:
             shapely.prepare(self.obstacles)
         self.queries = 0  # point and link tests answered (collision checks of this module)
@@ -240,13 +245,16 @@ class StateSequence:
 
 
 def intermediate_states(tree: KeypointTree, P0: np.ndarray, leader_path: np.ndarray, space: KeypointSpace,
-                        opts: FNSOptions, step: float, pinned: dict[int, np.ndarray] | None = None) -> StateSequence:
+                        opts: FNSOptions, step: float, pinned: dict[int, np.ndarray] | None = None,
+                        deadline: Deadline = NO_DEADLINE) -> StateSequence:
     """Repeated FindNextState along the primary's disc path ``leader_path`` (first vertex = its
-    position in ``P0``), one state per resampled path point."""
+    position in ``P0``), one state per resampled path point; the deadline is checked before each
+    (stage ``intermediate_states``)."""
     pts = resample_polyline(leader_path, step)
     states = [np.asarray(P0, dtype=float)]
     oks = [True]
     for q in pts:
+        deadline.check("intermediate_states")
         s, ok = find_next_state(tree, states[-1], q, space, opts, pinned)
         states.append(s)
         oks.append(ok)

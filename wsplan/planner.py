@@ -77,6 +77,7 @@ from scenarios import OptionError, PlanResult, Scenario, World, disc_roadmap, fi
 # the decomposition modules are imported with the planner, as the baselines import ompl: not on
 # the first plan() call, inside the timed region (measured: 16 ms, cached bytecode)
 from . import decomposition, disc_paths, regions, topology  # noqa: F401
+from .budget import BUDGET_EXHAUSTED, NO_DEADLINE, BudgetExhausted, Deadline, exhausted
 from .coordination import CoordinationOptions
 from .find_next_state import FNSOptions, KeypointSpace, intermediate_states
 from .keypoints import KeypointTree, primary_candidates
@@ -150,11 +151,12 @@ class PathSource:
     missing or ``mode="roadmap"``.
     """
 
-    def __init__(self, scenario: Scenario, mode: str = "auto"):
+    def __init__(self, scenario: Scenario, mode: str = "auto", deadline: Deadline = NO_DEADLINE):
         if mode not in ("auto", "decomposition", "roadmap"):
             raise ValueError(f"unknown paths mode {mode!r}; known: auto, decomposition, roadmap")
         self.scenario = scenario
         self.width = scenario.robot.width
+        self.deadline = deadline
         self.mode = "roadmap"
         self._finders: dict[float, Any] = {}
         if mode != "roadmap":
@@ -167,25 +169,40 @@ class PathSource:
                 if mode == "decomposition" or not (exc.name or "").startswith("wsplan."):
                     raise
             else:
-                self.graph = build_region_graph(decompose(scenario))
                 # paths without a corridor (the ends' unrestricted paths, the subdivision's via
                 # points) by the lazy search over every region: the same lengths without the
                 # global roadmap's O(V^2) build, which a fresh process paid on its first such
                 # query (measured, one fresh process per run: paper_rp_4r_1 0.31 -> 0.21 s,
                 # paper_rp_6r 0.42-0.57 -> 0.29-0.42 s, no scenario slower beyond noise)
                 self._disc_options = DiscPathOptions(global_search="lazy")
-                self.finder = DiscPathFinder(scenario, graph=self.graph, options=self._disc_options)
+
+                def build():
+                    graph = build_region_graph(decompose(scenario, deadline), deadline)
+                    return graph, DiscPathFinder(scenario, graph=graph, options=self._disc_options, deadline=deadline)
+
+                self.graph, self.finder = deadline.bounded("decomposition", build)
                 self._topological_paths = topological_paths
                 self.mode = "decomposition"
         if self.mode == "roadmap":
-            self.roadmap = disc_roadmap(scenario, conservative=True)
+            self.roadmap = deadline.bounded("decomposition", lambda: disc_roadmap(scenario, conservative=True))
+
+    @property
+    def solid(self):
+        """The obstacles as one (Multi)Polygon, None without any."""
+        import shapely
+
+        if self.mode == "decomposition":
+            solids = [g for g in self.graph.decomposition.solids if not g.is_empty]
+            return self.graph.decomposition.solid if solids else None
+        polygons = [shapely.Polygon(p) for p in self.scenario.obstacles]
+        return shapely.union_all(polygons) if polygons else None
 
     def corridors(self, a: np.ndarray, b: np.ndarray) -> Iterator[list[int] | None]:
         if self.mode == "roadmap":
             yield None
             return
         any_path = False
-        for corridor in self._topological_paths(self.graph, a, b, self.width):
+        for corridor in self._topological_paths(self.graph, a, b, self.width, self.deadline):
             any_path = True
             yield corridor
         if not any_path:  # the region graph found no sequence: still try the unrestricted disc path
@@ -196,14 +213,16 @@ class PathSource:
         """Shortest disc path (clearance ``radius``, default the robot's r) a -> b in ``corridor``."""
         r = self.width / 2 if radius is None else float(radius)
         if self.mode == "roadmap":
-            rm = self.roadmap if radius is None else disc_roadmap(self.scenario, r, conservative=True)
+            rm = self.roadmap if radius is None else self.deadline.bounded(
+                "topological_search", lambda: disc_roadmap(self.scenario, r, conservative=True))
             return rm.shortest_path(a, b)
         if radius is None:
             return self.finder.path(a, b, corridor)
         if r not in self._finders:
             from .disc_paths import DiscPathFinder
 
-            self._finders[r] = DiscPathFinder(self.scenario, r=r, graph=self.graph, options=self._disc_options)
+            self._finders[r] = self.deadline.bounded("topological_search", lambda: DiscPathFinder(
+                self.scenario, r=r, graph=self.graph, options=self._disc_options, deadline=self.deadline))
         return self._finders[r].path(a, b, corridor)
 
     def free_path(self, a: np.ndarray, b: np.ndarray) -> tuple[float, np.ndarray]:
@@ -224,169 +243,184 @@ def plan(scenario: Scenario, budget_s: float = 10.0, seed: int = 0, **options: A
     t_start, c_start = time.perf_counter(), time.process_time()
     opts = PlannerOptions.from_kwargs(**options)
     deadline = t_start + float(budget_s)
+    budget = Deadline(deadline)
     timers = _Timers()
-    world = World(scenario)
-    chain = world.chain
-    robot = scenario.robot
-    r = robot.radius
-    space = KeypointSpace(world, opts.fns.margin_frac * r)
-    P_start = chain.keypoints(scenario.start)[0]
-    P_goal = chain.keypoints(scenario.goal)[0]
-    tree0 = KeypointTree.chain(robot)
-    fixed_base = robot.base == "fixed"
-    pinned = {0: P_start[0].copy()} if fixed_base else None
-    leader_step = opts.fns.leader_step if opts.fns.leader_step is not None else 0.5 * float(min(robot.links))
     stats: dict[str, Any] = {"seed": int(seed), "options": _jsonable(asdict(opts)), "topological_paths_tried": 0,
                              "primaries_tried": [], "intermediate_states": 0, "optimizer_iterations": [],
                              "subdivisions": 0, "self_collision_fixes": 0, "reversal": None}
     trace: dict[str, Any] = {"disc_paths": [], "intermediate_states": [], "keypoint_paths": None}
+    world = space = None
+    result, reason = None, ""
+    try:
+        # a big world takes long to load into the collision engine: bounded like the decomposition
+        world = budget.bounded("decomposition", lambda: World(scenario))
+        chain = world.chain
+        robot = scenario.robot
+        r = robot.radius
+        P_start = chain.keypoints(scenario.start)[0]
+        P_goal = chain.keypoints(scenario.goal)[0]
+        tree0 = KeypointTree.chain(robot)
+        fixed_base = robot.base == "fixed"
+        pinned = {0: P_start[0].copy()} if fixed_base else None
+        leader_step = opts.fns.leader_step if opts.fns.leader_step is not None else 0.5 * float(min(robot.links))
 
-    t0 = time.perf_counter()
-    source = PathSource(scenario, opts.paths)
-    timers.add("decomposition", t0)
-    stats["path_source"] = source.mode
-
-    result = None
-    reason = "no topological path"
-    ctx = _Context(world, space, source, opts, tree0, pinned, leader_step, timers)
-    if not fixed_base and opts.use_trails:
-        trails = _Trails(scenario, world, source, opts.trail)
-        realizer = Realizer(world, tree0.with_root(0), space, source.free_path, opts.coordination, opts.fns,
-                            opts.subdivision, None, timers, deadline)
-        res = None
-        for k in range(opts.trail.corridors):  # a corridor too tight for the chain: try the next one
-            trails.corridor = k
-            pools = (lambda: _fns_pools(ctx, trails, P_start, P_goal, scenario)) if k == 0 else None
-            res = _trail_solution(trails, scenario, P_start, P_goal, realizer, stats, timers, deadline, pools) or res
-            if (res is not None and res.ok) or time.perf_counter() > deadline:
-                break
-        timers["topological_search"] = timers.get("topological_search", 0.0) + trails.search_s
-        timers["intermediate_states"] = timers.get("intermediate_states", 0.0) - trails.search_s
-        stats["topological_paths_tried"] += len(trails.corridors)
-        if res is not None:
-            stats["pruned_states"] = res.pruned
-            stats["intermediate_states"] = int(len(res.states))
-            stats["optimizer_iterations"] += res.iterations
-            stats["subdivisions"] += res.subdivisions
-            stats["self_collision_fixes"] += res.self_collision_fixes
-            if opts.record_trace:
-                trace["disc_paths"] = res.disc_paths
-                trace["intermediate_states"] = res.states.tolist()
-                trace["keypoint_paths"] = res.keypoint_paths.tolist()
-                trace["waypoints"] = res.waypoints.tolist()
-            if res.ok:
-                result = res
-                stats["solved_by"] = res.how
-            else:
-                reason = f"{res.how}: {res.reason}"
-    attempts = []
-    rival = None  # a trail path the FindNextState pipeline is asked to beat
-    fns_deadline = deadline
-    if result is not None and opts.second_opinion_above and time.perf_counter() < deadline:
-        # the key points' straight moves times the detour of the ends' disc paths: about what a
-        # chain that moves each key point on its own short way sweeps (a trail makes the
-        # followers take the leader's way)
-        est = float(np.linalg.norm(P_goal - P_start, axis=1).sum()) * trails.detour(P_start, P_goal)
-        if trails.must_turn(P_start, P_goal):
-            # and a chain that must turn round sweeps about a half turn more: pi times the key
-            # points' distances from their centroid (the more folded of the start and goal chains)
-            est += math.pi * min(float(np.linalg.norm(P - P.mean(axis=0), axis=1).sum()) for P in (P_start, P_goal))
-        stats["trail_sweep_ratio"] = float(trails.sweep(result.waypoints) / est) if est > 0 else math.inf
-        if stats["trail_sweep_ratio"] > opts.second_opinion_above:
-            rival, result, rival_trace = result, None, dict(trace)
-            # at most as long again as the trails took (at least 0.5 s): a second opinion, not a search
-            now = time.perf_counter()
-            fns_deadline = min(deadline, now + max(0.5, now - t_start))
-    if result is None:  # the FindNextState pipeline: fixed bases, and what the trails did not solve
         t0 = time.perf_counter()
-        ends = sorted({int(e) for e in tree0.ends()} | {tree0.most_neighbours()})
-        # the ends' unrestricted disc paths decide which end leads; a fixed base has one candidate end
-        plain = {} if fixed_base else {k: source.path(P_start[k], P_goal[k])[1] for k in ends}
-        attempts = _attempts(tree0, P_start, P_goal, opts, plain, fixed_base)
-        stats["attempts"] = [f"{kind}:{e}{':reversed' if rev else ''}" for kind, e, rev in attempts]
+        source = PathSource(scenario, opts.paths, budget)
+        timers.add("decomposition", t0)
+        stats["path_source"] = source.mode
+        space = KeypointSpace(world, opts.fns.margin_frac * r, source.solid)
+
+        result = None
+        reason = "no topological path"
+        ctx = _Context(world, space, source, opts, tree0, pinned, leader_step, timers)
+        if not fixed_base and opts.use_trails:
+            trails = _Trails(scenario, world, source, opts.trail)
+            realizer = Realizer(world, tree0.with_root(0), space, source.free_path, opts.coordination, opts.fns,
+                                opts.subdivision, None, timers, deadline)
+            res = None
+            for k in range(opts.trail.corridors):  # a corridor too tight for the chain: try the next one
+                trails.corridor = k
+                pools = (lambda: _fns_pools(ctx, trails, P_start, P_goal, scenario)) if k == 0 else None
+                res = _trail_solution(trails, scenario, P_start, P_goal, realizer, stats, timers, deadline, pools) or res
+                if (res is not None and res.ok) or time.perf_counter() > deadline:
+                    break
+            timers["topological_search"] = timers.get("topological_search", 0.0) + trails.search_s
+            timers["intermediate_states"] = timers.get("intermediate_states", 0.0) - trails.search_s
+            stats["topological_paths_tried"] += len(trails.corridors)
+            if res is not None:
+                stats["pruned_states"] = res.pruned
+                stats["intermediate_states"] = int(len(res.states))
+                stats["optimizer_iterations"] += res.iterations
+                stats["subdivisions"] += res.subdivisions
+                stats["self_collision_fixes"] += res.self_collision_fixes
+                if opts.record_trace:
+                    trace["disc_paths"] = res.disc_paths
+                    trace["intermediate_states"] = res.states.tolist()
+                    trace["keypoint_paths"] = res.keypoint_paths.tolist()
+                    trace["waypoints"] = res.waypoints.tolist()
+                if res.ok:
+                    result = res
+                    stats["solved_by"] = res.how
+                else:
+                    reason = f"{res.how}: {res.reason}"
+        attempts = []
+        rival = None  # a trail path the FindNextState pipeline is asked to beat
+        fns_deadline = deadline
+        if result is not None and opts.second_opinion_above and time.perf_counter() < deadline:
+            # the key points' straight moves times the detour of the ends' disc paths: about what a
+            # chain that moves each key point on its own short way sweeps (a trail makes the
+            # followers take the leader's way)
+            est = float(np.linalg.norm(P_goal - P_start, axis=1).sum()) * trails.detour(P_start, P_goal)
+            if trails.must_turn(P_start, P_goal):
+                # and a chain that must turn round sweeps about a half turn more: pi times the key
+                # points' distances from their centroid (the more folded of the start and goal chains)
+                est += math.pi * min(float(np.linalg.norm(P - P.mean(axis=0), axis=1).sum()) for P in (P_start, P_goal))
+            stats["trail_sweep_ratio"] = float(trails.sweep(result.waypoints) / est) if est > 0 else math.inf
+            if stats["trail_sweep_ratio"] > opts.second_opinion_above:
+                rival, result, rival_trace = result, None, dict(trace)
+                # at most as long again as the trails took (at least 0.5 s): a second opinion, not a search
+                now = time.perf_counter()
+                fns_deadline = min(deadline, now + max(0.5, now - t_start))
+        try:
+            if result is None:  # the FindNextState pipeline: fixed bases, and what the trails did not solve
+                t0 = time.perf_counter()
+                ends = sorted({int(e) for e in tree0.ends()} | {tree0.most_neighbours()})
+                # the ends' unrestricted disc paths decide which end leads; a fixed base has one candidate end
+                plain = {} if fixed_base else {k: source.path(P_start[k], P_goal[k])[1] for k in ends}
+                attempts = _attempts(tree0, P_start, P_goal, opts, plain, fixed_base)
+                stats["attempts"] = [f"{kind}:{e}{':reversed' if rev else ''}" for kind, e, rev in attempts]
+                if rival is not None:
+                    attempts = [a for a in attempts if a[0] == "direct"][:1]  # a second opinion, not a search
+                timers.add("topological_search", t0)
+            for kind, primary, reverse in attempts:
+                if result is not None:
+                    break
+                if time.perf_counter() > fns_deadline:
+                    reason = exhausted("topological_search")
+                    break
+                Ps, Pg = (P_goal, P_start) if reverse else (P_start, P_goal)
+                qs, qg = (scenario.goal, scenario.start) if reverse else (scenario.start, scenario.goal)
+                t0 = time.perf_counter()
+                corridors = source.corridors(Ps[primary], Pg[primary]) if kind == "direct" else iter([None])
+                timers.add("topological_search", t0)
+                for n_corr in range(opts.max_topological_paths):
+                    if time.perf_counter() > fns_deadline:
+                        reason = "time budget exhausted"
+                        break
+                    t0 = time.perf_counter()
+                    corridor = next(corridors, StopIteration)
+                    timers.add("topological_search", t0)
+                    if corridor is StopIteration:
+                        break
+                    stats["topological_paths_tried"] += 1
+                    stats["primaries_tried"].append(int(primary))
+                    t0 = time.perf_counter()
+                    states, why, disc = ctx.states(kind, primary, Ps, Pg, corridor)
+                    timers.add("intermediate_states", t0)
+                    if opts.record_trace:
+                        trace["disc_paths"] = [np.asarray(d).tolist() for d in disc]
+                    if states is None:
+                        reason = f"{kind} {primary}: {why}"
+                        continue
+                    # states FindNextState could not make valid are dropped: the stretch between their valid
+                    # neighbours is coordinated and, where needed, subdivided instead
+                    valid = world.is_valid_batch(chain.from_keypoints(states))
+                    valid[0] = valid[-1] = True
+                    states = states[valid]
+                    stats["dropped_states"] = stats.get("dropped_states", 0) + int((~valid).sum())
+                    tree = tree0.with_root(primary)
+                    realizer = Realizer(world, tree, space, source.free_path, opts.coordination, opts.fns, opts.subdivision,
+                                        pinned, timers, fns_deadline)
+                    res = realizer.run(states, qs, qg)
+                    res = realizer.shortcut(realizer.prune(res, opts.trail.prune_rounds))
+                    stats["intermediate_states"] = int(len(res.states))
+                    stats["optimizer_iterations"] += res.iterations
+                    stats["subdivisions"] += res.subdivisions
+                    stats["self_collision_fixes"] += res.self_collision_fixes
+                    stats["unconverged_coordinations"] = stats.get("unconverged_coordinations", 0) + res.unconverged
+                    if reverse:
+                        res.waypoints = res.waypoints[::-1].copy()
+                        res.keypoint_paths = res.keypoint_paths[::-1].copy()
+                        res.states = res.states[::-1].copy()
+                    if opts.record_trace:  # the last attempt's internals, failed or not
+                        trace["intermediate_states"] = res.states.tolist()
+                        trace["keypoint_paths"] = res.keypoint_paths.tolist()
+                        trace["waypoints"] = res.waypoints.tolist()
+                    if res.ok:
+                        result = res
+                        stats["solved_by"] = f"{kind}:{primary}{':reversed' if reverse else ''}"
+                        stats["reversal"] = ctx.last_turn
+                        break
+                    reason = f"{kind} {primary}{' reversed' if reverse else ''}, corridor {n_corr}: {res.reason}"
+                if result is not None:
+                    break
+        except BudgetExhausted:
+            if rival is None:
+                raise
+            # the budget ran out during the second opinion: the trail path stands
         if rival is not None:
-            attempts = [a for a in attempts if a[0] == "direct"][:1]  # a second opinion, not a search
-        timers.add("topological_search", t0)
-    for kind, primary, reverse in attempts:
-        if result is not None:
-            break
-        if time.perf_counter() > fns_deadline:
-            reason = "time budget exhausted"
-            break
-        Ps, Pg = (P_goal, P_start) if reverse else (P_start, P_goal)
-        qs, qg = (scenario.goal, scenario.start) if reverse else (scenario.start, scenario.goal)
-        t0 = time.perf_counter()
-        corridors = source.corridors(Ps[primary], Pg[primary]) if kind == "direct" else iter([None])
-        timers.add("topological_search", t0)
-        for n_corr in range(opts.max_topological_paths):
-            if time.perf_counter() > fns_deadline:
-                reason = "time budget exhausted"
-                break
-            t0 = time.perf_counter()
-            corridor = next(corridors, StopIteration)
-            timers.add("topological_search", t0)
-            if corridor is StopIteration:
-                break
-            stats["topological_paths_tried"] += 1
-            stats["primaries_tried"].append(int(primary))
-            t0 = time.perf_counter()
-            states, why, disc = ctx.states(kind, primary, Ps, Pg, corridor)
-            timers.add("intermediate_states", t0)
-            if opts.record_trace:
-                trace["disc_paths"] = [np.asarray(d).tolist() for d in disc]
-            if states is None:
-                reason = f"{kind} {primary}: {why}"
-                continue
-            # states FindNextState could not make valid are dropped: the stretch between their valid
-            # neighbours is coordinated and, where needed, subdivided instead
-            valid = world.is_valid_batch(chain.from_keypoints(states))
-            valid[0] = valid[-1] = True
-            states = states[valid]
-            stats["dropped_states"] = stats.get("dropped_states", 0) + int((~valid).sum())
-            tree = tree0.with_root(primary)
-            realizer = Realizer(world, tree, space, source.free_path, opts.coordination, opts.fns, opts.subdivision,
-                                pinned, timers, fns_deadline)
-            res = realizer.run(states, qs, qg)
-            res = realizer.shortcut(realizer.prune(res, opts.trail.prune_rounds))
-            stats["intermediate_states"] = int(len(res.states))
-            stats["optimizer_iterations"] += res.iterations
-            stats["subdivisions"] += res.subdivisions
-            stats["self_collision_fixes"] += res.self_collision_fixes
-            stats["unconverged_coordinations"] = stats.get("unconverged_coordinations", 0) + res.unconverged
-            if reverse:
-                res.waypoints = res.waypoints[::-1].copy()
-                res.keypoint_paths = res.keypoint_paths[::-1].copy()
-                res.states = res.states[::-1].copy()
-            if opts.record_trace:  # the last attempt's internals, failed or not
-                trace["intermediate_states"] = res.states.tolist()
-                trace["keypoint_paths"] = res.keypoint_paths.tolist()
-                trace["waypoints"] = res.waypoints.tolist()
-            if res.ok:
-                result = res
-                stats["solved_by"] = f"{kind}:{primary}{':reversed' if reverse else ''}"
-                stats["reversal"] = ctx.last_turn
-                break
-            reason = f"{kind} {primary}{' reversed' if reverse else ''}, corridor {n_corr}: {res.reason}"
-        if result is not None:
-            break
-    if rival is not None:
-        if result is None or trails.sweep(rival.waypoints) <= trails.sweep(result.waypoints):
-            result, trace = rival, rival_trace
-            stats["solved_by"] = rival.how
-        stats["second_opinion"] = stats["solved_by"]
+            if result is None or trails.sweep(rival.waypoints) <= trails.sweep(result.waypoints):
+                result, trace = rival, rival_trace
+                stats["solved_by"] = rival.how
+            stats["second_opinion"] = stats["solved_by"]
 
+    except BudgetExhausted as exc:
+        result, reason = None, str(exc)
+        stats["budget_exhausted_in"] = exc.stage
+    if result is None and BUDGET_EXHAUSTED in reason:  # a stage that stopped at the deadline without raising
+        stats.setdefault("budget_exhausted_in", reason.split(BUDGET_EXHAUSTED, 1)[1].split()[0])
     # stage accounting: subdivision work is part of "checking"; conversion part of "coordination"
     stage_s = {s: timers.get(s, 0.0) for s in STAGES}
     stage_s["checking"] += timers.get("subdivision", 0.0)
     stage_s["coordination"] += timers.get("conversion", 0.0)
     stats["stage_s"] = stage_s
     stats["dominant_stage"] = max(stage_s, key=stage_s.get)
-    stats["fns_collision_queries"] = space.queries
+    stats["fns_collision_queries"] = space.queries if space is not None else 0
     its = stats["optimizer_iterations"]
     stats["optimizer_iterations_max"] = int(max(its)) if its else 0
     time_s = time.perf_counter() - t_start
     cpu_s = time.process_time() - c_start
-    checks = world.checks + space.queries
+    checks = (world.checks if world is not None else 0) + (space.queries if space is not None else 0)
     if result is None:
         if opts.record_trace:
             stats["trace"] = trace
@@ -490,7 +524,7 @@ class _Context:
 
     def _seq(self, root: int, P0: np.ndarray, path: np.ndarray) -> np.ndarray:
         return intermediate_states(self.tree0.with_root(root), P0, path, self.space, self.opts.fns,
-                                   self.leader_step, self.pinned).states
+                                   self.leader_step, self.pinned, self.source.deadline).states
 
     def states(self, kind: str, e: int, Ps: np.ndarray, Pg: np.ndarray, corridor):
         """(states (M, K, 2) ending at Pg, or None; why not; the disc paths used)."""
@@ -511,7 +545,7 @@ class _Context:
         e2 = ends[1] if e == ends[0] else ends[0]
         half = 0.5 * float(self.tree0.lengths.sum())
         radius = half + 2 * self.world.r
-        spots = turn_spot(self.world, Pg.mean(axis=0), radius, max(self.world.r * 2, radius / 8))
+        spots = turn_spot(self.world, Pg.mean(axis=0), radius, max(self.world.r * 2, radius / 8), self.space.obstacles)
         for c in spots[:4]:
             l1, p1 = self.source.path(Ps[e], c)
             if not math.isfinite(l1) or len(p1) < 2:
@@ -561,14 +595,13 @@ class _Trails:
     motions are checked in one batch, tried leader by leader and clearance by clearance."""
 
     def __init__(self, scenario: Scenario, world: World, source: PathSource, opts: TrailOptions):
-        import shapely
 
         self.world, self.source, self.opts = world, source, opts
         self.chain = world.chain
         self.r = world.r
         self.n = self.chain.n
         self.step = opts.step_frac * scenario.robot.width
-        obst = shapely.union_all(world.polygons) if world.polygons else None
+        obst = source.solid  # the union the decomposition made (thousands of overlapping polygons: seconds)
         self.relaxer = TrailRelaxer(obst, scenario.bounds, opts.clear_frac * self.r, self.step, opts.relax_rounds)
         self.legs = 0
         self._paths: dict[tuple, tuple[float, np.ndarray]] = {}
@@ -656,6 +689,7 @@ class _Trails:
         into_chain = into_chain and P_to is not None
         goal_pt = (P_to[tail] if into_chain else P_to[e]) if P_to is not None else target
         for k in self.opts.radii:
+            self.source.deadline.check("intermediate_states")
             length, path = self.path(P_from[e], goal_pt, k)
             if not math.isfinite(length) or len(path) < 2:
                 continue
@@ -679,6 +713,7 @@ class _Trails:
                   bodies: list) -> _Candidate:
         """The pool checked, with its estimated sweep: that of its linear motions, the invalid
         ones (to be bridged) counted pi/2 times their key points' straight moves (a swing)."""
+        self.source.deadline.check("intermediate_states")
         Q, mo, sweep = self.configs(pool, q_first, q_last)
         chord = np.linalg.norm(np.diff(pool, axis=0), axis=2).sum(axis=1)
         cost = float(sweep[mo].sum() + 0.5 * np.pi * chord[~mo].sum())
@@ -805,7 +840,7 @@ def _turn_pool(trails: _Trails, P_start, P_goal, qs, qg, ends, deadline) -> list
     radius = half + 2 * world.r
     out: list[_Candidate] = []
     spots = [c for near in (P_goal.mean(axis=0), P_start.mean(axis=0))
-             for c in turn_spot(world, near, radius, max(2 * world.r, radius / 8))[:2]]
+             for c in turn_spot(world, near, radius, max(2 * world.r, radius / 8), trails.relaxer.solid)[:2]]
     for e in ends:  # the end that leaves the start best first
         for c in spots:
             if time.perf_counter() > deadline:

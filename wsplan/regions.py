@@ -5,23 +5,28 @@ categorization, we can assign a label to each free region ... construct an adjac
 G_A among the free regions"), steps 1 and 2 of the list that follows.
 
 Regions.  Every triangle of :mod:`wsplan.decomposition` is adjacent to the set of obstacles of
-its three vertices (the boundary is obstacle ``-1``).
+its three vertices (merged obstacles: polygons that touch or overlap count as one; the boundary
+is obstacle ``-1``).
 
 * Triangles adjacent to the same one or two obstacles that share an edge form one region (a
   corridor between two obstacles, or along one obstacle and the wall).
 * Triangles adjacent to three obstacles that share an edge form one region, adjacent to the union
   of their obstacles ("merge these free regions if they share common boundaries"): a junction.
-* Departure: a connected group of one-obstacle triangles (a pocket of a merged, concave obstacle,
-  or a box corner) is folded into the neighbouring region it shares the longest edge with; it is a
-  dead end that says nothing about topology.  Only a world without any other triangle (an empty
-  box) keeps a one-obstacle region.
+* Departure: a connected group of one-obstacle triangles -- the bay of a concave obstacle (the
+  inside of a C-shaped wall, a bug trap's chamber, the notch between two overlapping polygons)
+  or a box corner -- is folded into the neighbouring region it shares the longest edge with: it
+  is a dead end (or, where it opens onto several regions, a passage whose other openings stay
+  portals), so it adds no topology, and the region it joins is adjacent to that obstacle anyway.
+  A group without any neighbouring region (the free space inside a ring of walls, an empty box)
+  is a region of its own.  Every free triangle belongs to exactly one region, so a point in a
+  bay is located in a region like any other.
 * Regions are not cut further: a corridor that closes around an obstacle (one obstacle in a box
   gives a single ring-shaped region) stays one region.  The paper's "approximately convex"
   claim does not hold for such rings; the disc paths of :mod:`wsplan.disc_paths` do not need it.
 
 Labels (Gödel numbering).  A region adjacent to the obstacles ``o_1 < ... < o_k`` (ids as in
 :mod:`wsplan.decomposition`: ``-1`` boundary, else the smallest scenario index of the merged
-obstacle) gets ``label = 2**k * prod_j P[o_j + 2]`` with ``P = (2, 3, 5, 7, 11, ...)``: the count of
+obstacle; a concave obstacle is one obstacle) gets ``label = 2**k * prod_j P[o_j + 2]`` with ``P = (2, 3, 5, 7, 11, ...)``: the count of
 adjacent obstacles in the exponent of 2 and one distinct odd prime per obstacle (boundary -> 3,
 obstacle 0 -> 5, obstacle 1 -> 7, ...).  Unique factorisation makes it decodable (see
 :func:`decode_label`).  Two regions can share a label (two separate corridors between the same
@@ -52,7 +57,8 @@ import shapely
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
-from .decomposition import Decomposition, decompose_polygons
+from .budget import NO_DEADLINE, Deadline
+from .decomposition import STAGE, Decomposition, decompose_polygons
 
 GOLDEN_STEPS = 16
 SAMPLES = 17
@@ -103,13 +109,13 @@ class RegionGraph:
         return None if k is None else self.edges[k]
 
     def locate(self, xy) -> int | None:
-        """Region containing the point, None off the triangulated free space (inside a hull)."""
+        """Region containing the point, None off the free space (inside an obstacle, off the box)."""
         t = self.decomposition.locate(np.asarray(xy, dtype=float))
         return None if t < 0 else int(self.triangle_region[t])
 
     def locate_nearest(self, xy) -> int | None:
-        """Region containing the point; a point in a hull pocket maps to the region across the pocket's
-        mouth, any other point to the region of the nearest triangle.  None only without triangles."""
+        """Region containing the point; a point off the free space maps to the region of the
+        nearest triangle.  None only without triangles."""
         t = self.decomposition.locate_nearest(np.asarray(xy, dtype=float))
         return None if t < 0 else int(self.triangle_region[t])
 
@@ -192,7 +198,9 @@ def nth_prime(i: int) -> int:
     return _PRIMES[i]
 
 
-def build_region_graph(decomposition: Decomposition) -> RegionGraph:
+def build_region_graph(decomposition: Decomposition, deadline: Deadline = NO_DEADLINE) -> RegionGraph:
+    """Regions, labels and portals of a decomposition (module docstring); the deadline is checked
+    between the steps (stage ``decomposition``)."""
     d = decomposition
     T = d.n_triangles
     tri_obs = np.sort(d.triangle_obstacles, axis=1)
@@ -207,6 +215,7 @@ def build_region_graph(decomposition: Decomposition) -> RegionGraph:
     join = same_pair | junction
     comp = _components(T, ta[join], tb[join])
     comp = _absorb_single_obstacle(d, comp, ta, tb, side)
+    deadline.check(STAGE)
 
     # regions numbered by their smallest triangle, so ids are stable for a given triangulation
     _, first = np.unique(comp, return_index=True)
@@ -222,7 +231,9 @@ def build_region_graph(decomposition: Decomposition) -> RegionGraph:
     eu = d.triangles[ta[cut], (side[cut] + 1) % 3]
     ev = d.triangles[ta[cut], (side[cut] + 2) % 3]
     segs = np.stack([d.vertices[eu], d.vertices[ev]], axis=1)  # (E, 2, 2)
+    deadline.check(STAGE)
     seg_clear, seg_centre = _segment_clearance(d, segs)
+    deadline.check(STAGE)
     edges: list[Portal] = []
     adjacency: dict[int, dict[int, int]] = {}
     n_regions = len(order)
@@ -426,15 +437,15 @@ def _golden_max(f, lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarr
 
 
 def _obstacle_edges(d: Decomposition) -> tuple[np.ndarray, np.ndarray]:
-    """Start and end points (m, 2) of every edge of every (true) obstacle."""
-    starts, ends = [], []
-    for poly in d.obstacles:
-        ring = np.asarray(poly.exterior.coords)
-        starts.append(ring[:-1])
-        ends.append(ring[1:])
-    if not starts:
+    """Start and end points (m, 2) of every edge of the merged obstacles (their union's boundary:
+    the nearest obstacle point of a free point lies on it, and edges buried inside overlapping
+    obstacles are left out)."""
+    if not d.solids:
         return np.zeros((0, 2)), np.zeros((0, 2))
-    return np.vstack(starts), np.vstack(ends)
+    rings = shapely.get_rings(shapely.get_parts(np.asarray(d.solids, dtype=object)))
+    xy, ring = shapely.get_coordinates(rings, return_index=True)
+    same = ring[1:] == ring[:-1]  # consecutive coordinates of one ring (closed: last = first)
+    return xy[:-1][same], xy[1:][same]
 
 
 @lru_cache(maxsize=32)

@@ -92,9 +92,10 @@ def rotation_states(world: World, L: np.ndarray, total: float, pivots: list[np.n
     return None
 
 
-def turn_spot(world: World, near: np.ndarray, radius: float, spacing: float) -> list[np.ndarray]:
+def turn_spot(world: World, near: np.ndarray, radius: float, spacing: float, obstacles=None) -> list[np.ndarray]:
     """Points with clearance >= ``radius`` to every obstacle and wall, nearest to ``near`` first
-    (at most 8): where a straight chain of half-length ~radius can turn in place."""
+    (at most 8): where a straight chain of half-length ~radius can turn in place.  ``obstacles``:
+    the union of the world's polygons when the caller has it (else computed here)."""
     import shapely
 
     xmin, ymin, xmax, ymax = world.bounds
@@ -106,7 +107,7 @@ def turn_spot(world: World, near: np.ndarray, radius: float, spacing: float) -> 
     if not len(G):
         return []
     if world.polygons:
-        obst = shapely.union_all(world.polygons)
+        obst = shapely.union_all(world.polygons) if obstacles is None else obstacles
         G = G[shapely.distance(obst, shapely.points(G)) >= radius]
     order = np.argsort(np.linalg.norm(G - near, axis=1))
     return [G[i] for i in order[:8]]

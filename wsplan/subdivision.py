@@ -38,6 +38,7 @@ import numpy as np
 
 from scenarios import World
 
+from .budget import exhausted
 from .coordination import CoordinationOptions, coordinate_stretches
 from .find_next_state import FNSOptions, KeypointSpace, find_next_state
 from .keypoints import KeypointTree
@@ -179,7 +180,7 @@ class Realizer:
             if not bad:
                 break
             if time.perf_counter() > self.deadline:
-                out.reason = "time budget exhausted during subdivision"
+                out.reason = exhausted("checking") + " (subdivision)"
                 return self._assemble(stretches, out, ok=False)
             new: list[_Stretch] = []
             for i, s in enumerate(stretches):

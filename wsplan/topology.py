@@ -16,8 +16,11 @@ not allow a path for the robot, return to step 3 for the next one.
 * Candidates are Yen's k shortest loopless paths, produced lazily: the caller pulls the next one
   only when the previous failed.  Departure: when start and goal lie in the same region the only
   loopless sequence is that region.
-* A point in a hull pocket (a concave obstacle's bay) is mapped to the region across the pocket's
-  mouth (:meth:`~wsplan.regions.RegionGraph.locate_nearest`).
+* A point in a concave obstacle's bay is in a region like any other (the bay is folded into the
+  region across its mouth, :mod:`wsplan.regions`); a point off the free space is mapped to the
+  nearest region (:meth:`~wsplan.regions.RegionGraph.locate_nearest`).
+* Budget: the search checks its :class:`~wsplan.budget.Deadline` once per spur search (stage
+  ``topological_search``).
 """
 
 from __future__ import annotations
@@ -28,10 +31,14 @@ from collections.abc import Iterator
 
 import numpy as np
 
+from .budget import NO_DEADLINE, Deadline
 from .regions import RegionGraph
 
+STAGE = "topological_search"
 
-def topological_paths(graph: RegionGraph, start_xy, goal_xy, width: float) -> Iterator[list[int]]:
+
+def topological_paths(graph: RegionGraph, start_xy, goal_xy, width: float,
+                      deadline: Deadline = NO_DEADLINE) -> Iterator[list[int]]:
     """Region-id sequences start region -> goal region in increasing estimated cost (lazy)."""
     s = graph.locate_nearest(start_xy)
     t = graph.locate_nearest(goal_xy)
@@ -51,7 +58,7 @@ def topological_paths(graph: RegionGraph, start_xy, goal_xy, width: float) -> It
     for u, v, wt in zip(ea.tolist(), eb.tolist(), w.tolist()):
         adj.setdefault(u, {})[v] = wt
         adj.setdefault(v, {})[u] = wt
-    yield from yen(adj, s, t)
+    yield from yen(adj, s, t, deadline)
 
 
 def path_cost(adj: dict[int, dict[int, float]], path: list[int]) -> float:
@@ -87,7 +94,8 @@ def dijkstra(adj: dict[int, dict[int, float]], source: int, target: int,
     return None
 
 
-def yen(adj: dict[int, dict[int, float]], source: int, target: int) -> Iterator[list[int]]:
+def yen(adj: dict[int, dict[int, float]], source: int, target: int,
+        deadline: Deadline = NO_DEADLINE) -> Iterator[list[int]]:
     """Yen's k shortest loopless paths, lazily, in non-decreasing cost (ties: fewer regions first)."""
     first = dijkstra(adj, source, target)
     if first is None:
@@ -100,6 +108,7 @@ def yen(adj: dict[int, dict[int, float]], source: int, target: int) -> Iterator[
     while True:
         last = accepted[-1]
         for i in range(len(last) - 1):
+            deadline.check(STAGE)
             spur, root = last[i], last[: i + 1]
             banned_edges = {(p[i], p[i + 1]) for p in accepted if len(p) > i + 1 and p[: i + 1] == root}
             found = dijkstra(adj, spur, target, set(root[:-1]), banned_edges)
