@@ -1,15 +1,18 @@
-"""Scaling of the workspace decomposition (issue 4): decomposition, region graph and one disc path
-query on random worlds of non-overlapping convex obstacles (3-8 vertices).
+"""Scaling of the workspace decomposition (issues 4, 14): decomposition, region graph and one disc
+path query on random worlds of non-overlapping convex obstacles (3-8 vertices), and on worlds of
+overlapping ones (rows ``5000ov``: 5,000 polygons dropped anywhere, most of them overlapping others;
+the decomposition unions them first).
 
-    .venv/bin/python bench/decomposition_scaling.py [--sizes 10 50 100 1000] [--seeds 5]
+    .venv/bin/python bench/decomposition_scaling.py [--sizes 10 50 100 1000] [--seeds 5] [--overlapping 5000]
 
 A query is: the first topological path from a point near the lower-left corner to one near the
 upper-right corner, then the corridor disc path along it (first query on that corridor, so it
 includes building the corridor's free space).  "setup" is the per-radius part of
 ``DiscPathFinder`` (growing the obstacles).  The global visibility roadmap (``corridor=None``) is
 timed for comparison on the small worlds only (it is O(V^2)).  Times are medians over seeds of
-the best of several runs (the machine is shared), ms.
-The target of the issue: decompose + graph + setup + query <= 20 ms at 50 obstacles.
+the best of several runs (the machine is shared), ms.  A query tries at most 10 topological paths.
+The targets: decompose + graph + setup + query <= 20 ms at 50 obstacles (issue 4); the
+decomposition <= 20 ms at 50 obstacles and <= 1 s at 1000 (issue 14).
 """
 
 from __future__ import annotations
@@ -29,6 +32,7 @@ from wsplan.regions import build_region_graph
 from wsplan.topology import topological_paths
 
 WIDTH = 0.1
+MAX_CORRIDORS = 10  # topological paths a query tries (a world of overlapping polygons may have no way through)
 
 
 def random_world(n: int, seed: int, density: float = 0.2, max_vertices: int = 8, gap: float = 0.25):
@@ -56,9 +60,10 @@ def random_world(n: int, seed: int, density: float = 0.2, max_vertices: int = 8,
     return [np.asarray(p.exterior.coords)[:-1] for p in placed], (0.0, 0.0, side, side)
 
 
-def overlapping_world(n: int, seed: int, density: float = 1.5, keep_out: float = 2.0):
+def overlapping_world(n: int, seed: int, density: float = 0.8, keep_out: float = 2.0):
     """n random convex polygons (radius <= 0.8) dropped anywhere in a square sized for the given
-    summed-area / box-area ratio, so most of them overlap others; the corner squares of side
+    summed-area / box-area ratio (0.8: about 55 % of the box covered, below the ~68 % at which
+    overlapping shapes close the free space off), so most of them overlap others; the corner squares of side
     ``keep_out`` at the lower left and upper right stay free (room for a start and a goal).
     Returns (polygons, bounds)."""
     rng = np.random.default_rng(seed)
@@ -105,8 +110,8 @@ def best_of(fn, repeats: int):
     return best, out
 
 
-def run_one(n: int, seed: int, with_global: bool, repeats: int) -> dict[str, float]:
-    polys, bounds = random_world(n, seed)
+def run_one(n: int, seed: int, with_global: bool, repeats: int, overlapping: bool = False) -> dict[str, float]:
+    polys, bounds = (overlapping_world if overlapping else random_world)(n, seed)
     scenario = world_scenario(polys, bounds)
     side = bounds[2]
     t_dec, dec = best_of(lambda: decompose(scenario), repeats)
@@ -119,9 +124,9 @@ def run_one(n: int, seed: int, with_global: bool, repeats: int) -> dict[str, flo
     def query():
         f = DiscPathFinder(scenario, WIDTH / 2, graph)  # fresh: no corridor cached
         t = time.perf_counter()
-        for corridor in topological_paths(graph, a, b, WIDTH):
+        for k, corridor in enumerate(topological_paths(graph, a, b, WIDTH)):
             length, _ = f.path(a, b, corridor)
-            if np.isfinite(length):
+            if np.isfinite(length) or k + 1 == MAX_CORRIDORS:
                 break
         return time.perf_counter() - t, length, f.segment_tests
 
@@ -146,18 +151,24 @@ def main(argv=None) -> None:
     ap.add_argument("--seeds", type=int, default=5)
     ap.add_argument("--repeats", type=int, default=5, help="best of this many runs per seed")
     ap.add_argument("--global-max", type=int, default=50, help="time the global roadmap up to this many obstacles")
+    ap.add_argument("--overlapping", type=int, nargs="*", default=[5000],
+                    help="sizes of the worlds of overlapping polygons (best of 1 run per seed)")
     args = ap.parse_args(argv)
     head = (f"{'obstacles':>9} {'triangles':>9} {'regions':>7} {'decompose':>9} {'graph':>7} {'setup':>6} "
             f"{'query':>7} {'total':>7} {'seg.tests':>9} {'global VG':>9} {'corr/glob':>9}")
-    print(f"medians over {args.seeds} seeds of the best of {args.repeats} runs (2 at 1000 obstacles), ms, width {WIDTH}")
+    print(f"medians over {args.seeds} seeds of the best of {args.repeats} runs (2 at 1000 obstacles, 1 for overlapping), "
+          f"ms, width {WIDTH}")
     print(head)
-    for n in args.sizes:
-        rows = [run_one(n, s, n <= args.global_max, args.repeats if n < 1000 else 2) for s in range(args.seeds)]
+    cases = [(n, False) for n in args.sizes] + [(n, True) for n in args.overlapping]
+    for n, overlapping in cases:
+        repeats = 1 if overlapping else args.repeats if n < 1000 else 2
+        rows = [run_one(n, s, n <= args.global_max and not overlapping, repeats, overlapping) for s in range(args.seeds)]
         med = {k: statistics.median(r[k] for r in rows) for k in rows[0]}
         ms = {k: 1e3 * med[k] for k in ("decompose", "graph", "setup", "query", "total")}
         glob = f"{1e3 * med['global']:9.1f}" if "global" in med else f"{'-':>9}"
         ratio = f"{med['ratio']:9.3f}" if "ratio" in med else f"{'-':>9}"
-        print(f"{n:9d} {med['triangles']:9.0f} {med['regions']:7.0f} {ms['decompose']:9.2f} {ms['graph']:7.2f} "
+        label = f"{n}ov" if overlapping else f"{n}"
+        print(f"{label:>9} {med['triangles']:9.0f} {med['regions']:7.0f} {ms['decompose']:9.2f} {ms['graph']:7.2f} "
               f"{ms['setup']:6.2f} {ms['query']:7.2f} {ms['total']:7.2f} {med['tests']:9.0f} {glob} {ratio}")
 
 
