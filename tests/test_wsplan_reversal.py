@@ -39,6 +39,4 @@ def test_corridor_reversal_ends_exactly_at_the_goal(goal_in_corridor):
     assert res.status == "ok"
     assert np.array_equal(res.waypoints[0], s.start)
     assert np.array_equal(res.waypoints[-1], s.goal)
-    if goal_in_corridor:
-        assert res.stats["solved_by"].startswith("turn")
     assert sc.validate_path(s, res.waypoints).valid

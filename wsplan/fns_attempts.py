@@ -1,0 +1,150 @@
+"""The FindNextState attempts of the planner (paper Section 4, Algorithm 1): which key point
+leads in which order (:func:`attempt_order`) and the intermediate states of one attempt
+(:class:`AttemptContext`), for fixed bases and for the mobile chains the trails do not solve."""
+
+from __future__ import annotations
+
+import itertools
+import math
+from typing import Any, Iterator
+
+import numpy as np
+
+from .find_next_state import intermediate_states
+from .keypoints import KeypointTree, primary_candidates
+from .reversal import reversal_states, rotation_states, turn_spot
+from .trail import loop_encloses
+
+
+def unit(v: np.ndarray) -> np.ndarray:
+    n = float(np.linalg.norm(v))
+    return v / n if n > 1e-12 else np.zeros_like(v)
+
+
+def attempt_order(tree: KeypointTree, Ps: np.ndarray, Pg: np.ndarray, opts,
+              plain: dict[int, np.ndarray], fixed_base: bool) -> list[tuple[str, int, bool]]:
+    """(kind, primary, reversed) in the order they are tried.
+
+    ``direct``: the primary leads from start to goal (reversal in place at the goal if needed).
+    ``turn``: the end that leads out of the start drags the chain to a turning spot near the goal,
+    the chain turns in place, and the other end leads into the goal.  ``reversed`` plans the
+    problem backwards (goal to start) and reverses the path, so the turn happens near the start.
+    """
+    ends = [int(e) for e in tree.ends()]
+    cands = primary_candidates(tree, Ps, Pg, opts.primary, plain, fixed_base)[: opts.max_primaries]
+    out: list[tuple[str, int, bool]] = []
+    if len(ends) == 2 and not fixed_base and opts.primary == "leading":
+        def dep(e):
+            o = ends[1] if e == ends[0] else ends[0]
+            p = plain.get(e)
+            return -2.0 if p is None or len(p) < 2 else float(unit(Ps[e] - Ps[o]) @ unit(p[1] - p[0]))
+
+        def arr(e):
+            o = ends[1] if e == ends[0] else ends[0]
+            p = plain.get(e)
+            return -2.0 if p is None or len(p) < 2 else float(unit(Pg[e] - Pg[o]) @ unit(p[-1] - p[-2]))
+
+        best = cands[0]
+        e_dep, e_arr = max(ends, key=dep), max(ends, key=arr)
+        if e_dep == e_arr or (dep(best) > 0 and arr(best) > 0):
+            out.append(("direct", best, False))
+        else:
+            out += [("turn", e_dep, False), ("turn", e_arr, True)]
+    for e in cands:
+        if ("direct", e, False) not in out:
+            out.append(("direct", e, False))
+    return out
+
+
+class AttemptContext:
+    """What building the intermediate states of one attempt needs."""
+
+    def __init__(self, world, space, source, opts, tree0, pinned, leader_step, timers):
+        self.world, self.space, self.source, self.opts = world, space, source, opts
+        self.tree0, self.pinned, self.leader_step, self.timers = tree0, pinned, leader_step, timers
+        self.last_turn: dict[str, Any] | None = None
+        self._leader_paths: dict[tuple, tuple[float, np.ndarray]] = {}
+
+    def ranked_corridors(self, e: int, Ps: np.ndarray, Pg: np.ndarray) -> Iterator[list[int] | None]:
+        """End ``e``'s corridors, cheapest first, but those whose leader path the chain cannot join
+        and leave without sweeping an obstacle deferred (lazily: only corridors up to the first
+        good one are looked at).  Dragged by its end, a mobile chain lies along the last chain
+        length of the leader's path before it straightens into the goal chain (and leaves the
+        start chain along the first): where the loop between the two encloses an obstacle -- the
+        path comes round the wrong side of it -- the final stretch must cross it and subdivision
+        cannot help (measured on paper_rp_6r: corridors 0-2 fail after 6 nested subdivisions
+        each, 0.27 s; corridor 3, the first without such a loop, is solved in 0.04 s).  A fixed
+        base is not dragged along the path: its corridors keep their order."""
+        deferred = []
+        for corridor in itertools.islice(self.source.corridors(Ps[e], Pg[e]), self.opts.max_topological_paths):
+            length, path = self.leader_path(e, Ps, Pg, corridor)
+            if (self.pinned is None and self.world.polygons and math.isfinite(length) and len(path) >= 2
+                    and self._end_loops_blocked(e, path, Ps, Pg)):
+                deferred.append(corridor)
+            else:
+                yield corridor
+        yield from deferred
+
+    def leader_path(self, e: int, Ps: np.ndarray, Pg: np.ndarray, corridor) -> tuple[float, np.ndarray]:
+        """End e's disc path Ps[e] -> Pg[e] in ``corridor`` (cached: ranking and placing both ask)."""
+        key = (e, Ps[e].tobytes(), Pg[e].tobytes(), None if corridor is None else tuple(corridor))
+        if key not in self._leader_paths:
+            self._leader_paths[key] = self.source.path(Ps[e], Pg[e], corridor)
+        return self._leader_paths[key]
+
+    def _end_loops_blocked(self, e: int, path: np.ndarray, Ps: np.ndarray, Pg: np.ndarray) -> bool:
+        from .trail import arclength, point_at
+
+        L = float(self.tree0.lengths.sum())
+        c = arclength(path)
+        order = np.arange(len(Ps)) if e == 0 else np.arange(len(Ps))[::-1]  # e first
+        x_in = point_at(path, c, np.array([max(0.0, c[-1] - L)]))[0]
+        x_out = point_at(path, c, np.array([min(c[-1], L)]))[0]
+        loops = [np.vstack([x_in, path[c > c[-1] - L], Pg[order][1:]]),  # into the goal chain
+                 np.vstack([x_out, path[c < L][::-1], Ps[order][1:]])]  # out of the start chain
+        return any(loop_encloses(self.world.polygons, ring) for ring in loops)
+
+    def _seq(self, root: int, P0: np.ndarray, path: np.ndarray) -> np.ndarray:
+        return intermediate_states(self.tree0.with_root(root), P0, path, self.space, self.opts.fns,
+                                   self.leader_step, self.pinned, self.source.deadline).states
+
+    def states(self, kind: str, e: int, Ps: np.ndarray, Pg: np.ndarray, corridor):
+        """(states (M, K, 2) ending at Pg, or None; why not; the disc paths used)."""
+        if kind == "direct":
+            length, leader = self.leader_path(e, Ps, Pg, corridor)
+            if not math.isfinite(length):
+                return None, "no disc path", []
+            states = list(self._seq(e, Ps, leader))
+            rev, info = reversal_states(self.world, states[-1], Pg, self.opts.reversal, self.pinned is not None)
+            if rev is not None:
+                states.extend(rev)
+            self.last_turn = {"kind": "in_place_at_goal" if rev is not None else "none",
+                              "angle": float(info["angle"]), "needed": bool(info["needed"])}
+            states.append(Pg)
+            return np.stack(states), "", [leader]
+        # turn: lead out with e, turn in place at a spot near the goal, lead in with the other end
+        ends = [int(x) for x in self.tree0.ends()]
+        e2 = ends[1] if e == ends[0] else ends[0]
+        half = 0.5 * float(self.tree0.lengths.sum())
+        radius = half + 2 * self.world.r
+        spots = turn_spot(self.world, Pg.mean(axis=0), radius, max(self.world.r * 2, radius / 8), self.space.obstacles)
+        for c in spots[:4]:
+            l1, p1 = self.source.path(Ps[e], c)
+            if not math.isfinite(l1) or len(p1) < 2:
+                continue
+            T = c + half * unit(p1[-1] - p1[-2])  # go past c so the trailing chain straddles it
+            l2, p2 = self.source.path(Ps[e], T)
+            if not math.isfinite(l2):
+                continue
+            s1 = self._seq(e, Ps, p2)
+            L = s1[-1]
+            rot = rotation_states(self.world, L, np.pi, [L.mean(axis=0), c], self.opts.reversal)
+            if rot is None:
+                continue
+            l3, p3 = self.source.path(rot[-1][e2], Pg[e2])
+            if not math.isfinite(l3):
+                continue
+            s2 = self._seq(e2, rot[-1], p3)
+            self.last_turn = {"kind": "turn", "spot": [float(v) for v in c]}
+            return np.concatenate([s1, rot, s2[1:], Pg[None]]), "", [p2, p3]
+        return None, f"no turning spot with clearance {radius:.2f} reachable near the goal", []

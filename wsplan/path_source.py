@@ -1,0 +1,101 @@
+"""Disc shortest paths and topological corridors for the planner: the decomposition modules
+(:mod:`wsplan.decomposition`, :mod:`wsplan.regions`, :mod:`wsplan.topology`,
+:mod:`wsplan.disc_paths`), or the conservative disc roadmap of ``scenarios``."""
+
+from __future__ import annotations
+
+from typing import Any, Iterator
+
+import numpy as np
+
+from scenarios import Scenario, disc_roadmap
+
+from .budget import NO_DEADLINE, Deadline
+
+
+class PathSource:
+    """Disc shortest paths and topological corridors for the planner.
+
+    Codes against the decomposition API of issue 4 (``decompose``, ``build_region_graph``,
+    ``topological_paths``, ``DiscPathFinder``); falls back to ``scenarios.disc_roadmap(...,
+    conservative=True)`` (clearance >= r) with one corridor (``None``) when those modules are
+    missing or ``mode="roadmap"``.
+    """
+
+    def __init__(self, scenario: Scenario, mode: str = "auto", deadline: Deadline = NO_DEADLINE):
+        if mode not in ("auto", "decomposition", "roadmap"):
+            raise ValueError(f"unknown paths mode {mode!r}; known: auto, decomposition, roadmap")
+        self.scenario = scenario
+        self.width = scenario.robot.width
+        self.deadline = deadline
+        self.mode = "roadmap"
+        self._finders: dict[float, Any] = {}
+        if mode != "roadmap":
+            try:
+                from .decomposition import decompose
+                from .disc_paths import DiscPathFinder, DiscPathOptions
+                from .regions import build_region_graph
+                from .topology import topological_paths
+            except ModuleNotFoundError as exc:
+                if mode == "decomposition" or not (exc.name or "").startswith("wsplan."):
+                    raise
+            else:
+                # paths without a corridor (the ends' unrestricted paths, the subdivision's via
+                # points) by the lazy search over every region: the same lengths without the
+                # global roadmap's O(V^2) build, which a fresh process paid on its first such
+                # query (measured, one fresh process per run: paper_rp_4r_1 0.31 -> 0.21 s,
+                # paper_rp_6r 0.42-0.57 -> 0.29-0.42 s, no scenario slower beyond noise)
+                self._disc_options = DiscPathOptions(global_search="lazy")
+
+                def build():
+                    graph = build_region_graph(decompose(scenario, deadline), deadline)
+                    return graph, DiscPathFinder(scenario, graph=graph, options=self._disc_options, deadline=deadline)
+
+                self.graph, self.finder = deadline.bounded("decomposition", build)
+                self._topological_paths = topological_paths
+                self.mode = "decomposition"
+        if self.mode == "roadmap":
+            self.roadmap = deadline.bounded("decomposition", lambda: disc_roadmap(scenario, conservative=True))
+
+    @property
+    def solid(self):
+        """The obstacles as one (Multi)Polygon, None without any."""
+        import shapely
+
+        if self.mode == "decomposition":
+            solids = [g for g in self.graph.decomposition.solids if not g.is_empty]
+            return self.graph.decomposition.solid if solids else None
+        polygons = [shapely.Polygon(p) for p in self.scenario.obstacles]
+        return shapely.union_all(polygons) if polygons else None
+
+    def corridors(self, a: np.ndarray, b: np.ndarray) -> Iterator[list[int] | None]:
+        if self.mode == "roadmap":
+            yield None
+            return
+        any_path = False
+        for corridor in self._topological_paths(self.graph, a, b, self.width, self.deadline):
+            any_path = True
+            yield corridor
+        if not any_path:  # the region graph found no sequence: still try the unrestricted disc path
+            yield None
+
+    def path(self, a: np.ndarray, b: np.ndarray, corridor: list[int] | None = None,
+             radius: float | None = None) -> tuple[float, np.ndarray]:
+        """Shortest disc path (clearance ``radius``, default the robot's r) a -> b in ``corridor``."""
+        r = self.width / 2 if radius is None else float(radius)
+        if self.mode == "roadmap":
+            rm = self.roadmap if radius is None else self.deadline.bounded(
+                "topological_search", lambda: disc_roadmap(self.scenario, r, conservative=True))
+            return rm.shortest_path(a, b)
+        if radius is None:
+            return self.finder.path(a, b, corridor)
+        if r not in self._finders:
+            from .disc_paths import DiscPathFinder
+
+            self._finders[r] = self.deadline.bounded("topological_search", lambda: DiscPathFinder(
+                self.scenario, r=r, graph=self.graph, options=self._disc_options, deadline=self.deadline))
+        return self._finders[r].path(a, b, corridor)
+
+    def free_path(self, a: np.ndarray, b: np.ndarray) -> tuple[float, np.ndarray]:
+        """A disc path ignoring corridors (subdivision's via points)."""
+        return self.path(a, b, None)
