@@ -231,5 +231,6 @@ def test_a_chain_that_must_turn_round_is_not_second_guessed_for_the_turn():
         trails = Trails(s, world, PathSource(s, opts.paths), opts.trail)
         Ps, Pg = world.chain.keypoints(s.start)[0], world.chain.keypoints(s.goal)[0]
         assert trails.must_turn(Ps, Pg) is turns, name
-    res = plan(sc.load("scenarios/suites/quick/quick_rp_narrow_4r.json"), 10.0, 0)
-    assert res.solved and sc.validate_path(s, res.waypoints).valid
+    narrow = sc.load("scenarios/suites/quick/quick_rp_narrow_4r.json")
+    res = plan(narrow, 10.0, 0)
+    assert res.solved and sc.validate_path(narrow, res.waypoints).valid

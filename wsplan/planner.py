@@ -144,6 +144,43 @@ class PlannerOptions:
 # ----------------------------------------------------------------------------- plan
 
 
+@dataclass
+class PlanStats:
+    """What :func:`plan` reports in ``PlanResult.stats`` (as the dict :meth:`as_dict`).
+
+    The first group is always reported; the rest only once set (``None`` = not reported)."""
+
+    seed: int
+    options: dict[str, Any]  # the PlannerOptions used, as JSON
+    topological_paths_tried: int = 0
+    primaries_tried: list[int] = field(default_factory=list)  # primary key point of each FindNextState attempt
+    intermediate_states: int = 0  # states of the last realized sequence
+    optimizer_iterations: list[int] = field(default_factory=list)  # per coordination call
+    subdivisions: int = 0
+    self_collision_fixes: int = 0
+    reversal: dict[str, Any] | None = None  # the turn of the FindNextState attempt that solved (always reported)
+    fns_collision_queries: int = 0  # key-point free-space tests of FindNextState
+    optimizer_iterations_max: int = 0
+    stage_s: dict[str, float] | None = None  # seconds per stage (STAGES)
+    dominant_stage: str | None = None
+    path_source: str | None = None  # "decomposition" | "roadmap"
+    pruned_states: int | None = None  # trail states dropped by pruning
+    solved_by: str | None = None  # the attempt or trail candidate kind that produced the path
+    trail: dict[str, Any] | None = None  # the realized trail candidate (kind, pool size, bad motions, ...)
+    trail_sweep_ratio: float | None = None  # trail sweep / estimate (PlannerOptions.second_opinion_above)
+    attempts: list[str] | None = None  # FindNextState attempts in the order tried
+    dropped_states: int | None = None  # FindNextState states that could not be made valid
+    unconverged_coordinations: int | None = None
+    second_opinion: str | None = None  # what won when the trail path got a second opinion
+    budget_exhausted_in: str | None = None  # the stage in which the budget ran out
+    waypoints: int | None = None
+    trace: dict[str, Any] | None = None  # PlannerOptions.record_trace
+
+    def as_dict(self) -> dict[str, Any]:
+        return {f.name: getattr(self, f.name) for f in fields(self)
+                if getattr(self, f.name) is not None or f.name == "reversal"}
+
+
 class StageTimers(dict):
     def add(self, stage: str, t0: float) -> None:
         self[stage] = self.get(stage, 0.0) + time.perf_counter() - t0
@@ -156,9 +193,7 @@ def plan(scenario: Scenario, budget_s: float = 10.0, seed: int = 0, **options: A
     deadline = t_start + float(budget_s)
     budget = Deadline(deadline)
     timers = StageTimers()
-    stats: dict[str, Any] = {"seed": int(seed), "options": _jsonable(asdict(opts)), "topological_paths_tried": 0,
-                             "primaries_tried": [], "intermediate_states": 0, "optimizer_iterations": [],
-                             "subdivisions": 0, "self_collision_fixes": 0, "reversal": None}
+    stats = PlanStats(int(seed), _jsonable(asdict(opts)))
     trace: dict[str, Any] = {"disc_paths": [], "intermediate_states": [], "keypoint_paths": None}
     world = space = None
     result, reason = None, ""
@@ -178,7 +213,7 @@ def plan(scenario: Scenario, budget_s: float = 10.0, seed: int = 0, **options: A
         t0 = time.perf_counter()
         source = PathSource(scenario, opts.paths, budget)
         timers.add("decomposition", t0)
-        stats["path_source"] = source.mode
+        stats.path_source = source.mode
         space = KeypointSpace(world, opts.fns.margin_frac * r, source.solid)
 
         result = None
@@ -197,13 +232,13 @@ def plan(scenario: Scenario, budget_s: float = 10.0, seed: int = 0, **options: A
                     break
             timers["topological_search"] = timers.get("topological_search", 0.0) + trails.search_s
             timers["intermediate_states"] = timers.get("intermediate_states", 0.0) - trails.search_s
-            stats["topological_paths_tried"] += len(trails.corridors)
+            stats.topological_paths_tried += len(trails.corridors)
             if res is not None:
-                stats["pruned_states"] = res.pruned
-                stats["intermediate_states"] = int(len(res.states))
-                stats["optimizer_iterations"] += res.iterations
-                stats["subdivisions"] += res.subdivisions
-                stats["self_collision_fixes"] += res.self_collision_fixes
+                stats.pruned_states = res.pruned
+                stats.intermediate_states = int(len(res.states))
+                stats.optimizer_iterations += res.iterations
+                stats.subdivisions += res.subdivisions
+                stats.self_collision_fixes += res.self_collision_fixes
                 if opts.record_trace:
                     trace["disc_paths"] = res.disc_paths
                     trace["intermediate_states"] = res.states.tolist()
@@ -211,7 +246,7 @@ def plan(scenario: Scenario, budget_s: float = 10.0, seed: int = 0, **options: A
                     trace["waypoints"] = res.waypoints.tolist()
                 if res.ok:
                     result = res
-                    stats["solved_by"] = res.how
+                    stats.solved_by = res.how
                 else:
                     reason = f"{res.how}: {res.reason}"
         attempts = []
@@ -226,8 +261,8 @@ def plan(scenario: Scenario, budget_s: float = 10.0, seed: int = 0, **options: A
                 # and a chain that must turn round sweeps about a half turn more: pi times the key
                 # points' distances from their centroid (the more folded of the start and goal chains)
                 est += math.pi * min(float(np.linalg.norm(P - P.mean(axis=0), axis=1).sum()) for P in (P_start, P_goal))
-            stats["trail_sweep_ratio"] = float(trails.sweep(result.waypoints) / est) if est > 0 else math.inf
-            if stats["trail_sweep_ratio"] > opts.second_opinion_above:
+            stats.trail_sweep_ratio = float(trails.sweep(result.waypoints) / est) if est > 0 else math.inf
+            if stats.trail_sweep_ratio > opts.second_opinion_above:
                 rival, result, rival_trace = result, None, dict(trace)
                 # at most as long again as the trails took (at least 0.5 s): a second opinion, not a search
                 now = time.perf_counter()
@@ -239,7 +274,7 @@ def plan(scenario: Scenario, budget_s: float = 10.0, seed: int = 0, **options: A
                 # the ends' unrestricted disc paths decide which end leads; a fixed base has one candidate end
                 plain = {} if fixed_base else {k: source.path(P_start[k], P_goal[k])[1] for k in ends}
                 attempts = attempt_order(tree0, P_start, P_goal, opts, plain, fixed_base)
-                stats["attempts"] = [f"{kind}:{e}{':reversed' if rev else ''}" for kind, e, rev in attempts]
+                stats.attempts = [f"{kind}:{e}{':reversed' if rev else ''}" for kind, e, rev in attempts]
                 if rival is not None:
                     attempts = [a for a in attempts if a[0] == "direct"][:1]  # a second opinion, not a search
                 timers.add("topological_search", t0)
@@ -263,8 +298,8 @@ def plan(scenario: Scenario, budget_s: float = 10.0, seed: int = 0, **options: A
                     timers.add("topological_search", t0)
                     if corridor is StopIteration:
                         break
-                    stats["topological_paths_tried"] += 1
-                    stats["primaries_tried"].append(int(primary))
+                    stats.topological_paths_tried += 1
+                    stats.primaries_tried.append(int(primary))
                     t0 = time.perf_counter()
                     states, why, disc = ctx.states(kind, primary, Ps, Pg, corridor)
                     timers.add("intermediate_states", t0)
@@ -278,17 +313,17 @@ def plan(scenario: Scenario, budget_s: float = 10.0, seed: int = 0, **options: A
                     valid = world.is_valid_batch(chain.from_keypoints(states))
                     valid[0] = valid[-1] = True
                     states = states[valid]
-                    stats["dropped_states"] = stats.get("dropped_states", 0) + int((~valid).sum())
+                    stats.dropped_states = (stats.dropped_states or 0) + int((~valid).sum())
                     tree = tree0.with_root(primary)
                     realizer = Realizer(world, tree, space, source.free_path, opts.coordination, opts.fns, opts.subdivision,
                                         pinned, timers, fns_deadline)
                     res = realizer.run(states, qs, qg)
                     res = realizer.shortcut(realizer.prune(res, opts.trail.prune_rounds))
-                    stats["intermediate_states"] = int(len(res.states))
-                    stats["optimizer_iterations"] += res.iterations
-                    stats["subdivisions"] += res.subdivisions
-                    stats["self_collision_fixes"] += res.self_collision_fixes
-                    stats["unconverged_coordinations"] = stats.get("unconverged_coordinations", 0) + res.unconverged
+                    stats.intermediate_states = int(len(res.states))
+                    stats.optimizer_iterations += res.iterations
+                    stats.subdivisions += res.subdivisions
+                    stats.self_collision_fixes += res.self_collision_fixes
+                    stats.unconverged_coordinations = (stats.unconverged_coordinations or 0) + res.unconverged
                     if reverse:
                         res.waypoints = res.waypoints[::-1].copy()
                         res.keypoint_paths = res.keypoint_paths[::-1].copy()
@@ -299,8 +334,8 @@ def plan(scenario: Scenario, budget_s: float = 10.0, seed: int = 0, **options: A
                         trace["waypoints"] = res.waypoints.tolist()
                     if res.ok:
                         result = res
-                        stats["solved_by"] = f"{kind}:{primary}{':reversed' if reverse else ''}"
-                        stats["reversal"] = ctx.last_turn
+                        stats.solved_by = f"{kind}:{primary}{':reversed' if reverse else ''}"
+                        stats.reversal = ctx.last_turn
                         break
                     reason = f"{kind} {primary}{' reversed' if reverse else ''}, corridor {n_corr}: {res.reason}"
                 if result is not None:
@@ -312,37 +347,37 @@ def plan(scenario: Scenario, budget_s: float = 10.0, seed: int = 0, **options: A
         if rival is not None:
             if result is None or trails.sweep(rival.waypoints) <= trails.sweep(result.waypoints):
                 result, trace = rival, rival_trace
-                stats["solved_by"] = rival.how
-            stats["second_opinion"] = stats["solved_by"]
+                stats.solved_by = rival.how
+            stats.second_opinion = stats.solved_by
 
     except BudgetExhausted as exc:
         result, reason = None, str(exc)
-        stats["budget_exhausted_in"] = exc.stage
+        stats.budget_exhausted_in = exc.stage
     if result is None and BUDGET_EXHAUSTED in reason:  # a stage that stopped at the deadline without raising
-        stats.setdefault("budget_exhausted_in", reason.split(BUDGET_EXHAUSTED, 1)[1].split()[0])
+        stats.budget_exhausted_in = stats.budget_exhausted_in or reason.split(BUDGET_EXHAUSTED, 1)[1].split()[0]
     # stage accounting: subdivision work is part of "checking"; conversion part of "coordination"
     stage_s = {s: timers.get(s, 0.0) for s in STAGES}
     stage_s["checking"] += timers.get("subdivision", 0.0)
     stage_s["coordination"] += timers.get("conversion", 0.0)
-    stats["stage_s"] = stage_s
-    stats["dominant_stage"] = max(stage_s, key=stage_s.get)
-    stats["fns_collision_queries"] = space.queries if space is not None else 0
-    its = stats["optimizer_iterations"]
-    stats["optimizer_iterations_max"] = int(max(its)) if its else 0
+    stats.stage_s = stage_s
+    stats.dominant_stage = max(stage_s, key=stage_s.get)
+    stats.fns_collision_queries = space.queries if space is not None else 0
+    its = stats.optimizer_iterations
+    stats.optimizer_iterations_max = int(max(its)) if its else 0
     time_s = time.perf_counter() - t_start
     cpu_s = time.process_time() - c_start
     checks = (world.checks if world is not None else 0) + (space.queries if space is not None else 0)
     if result is None:
         if opts.record_trace:
-            stats["trace"] = trace
+            stats.trace = trace
         # running out of budget is "no_solution", as for OMPL's planners; "timeout" is the
         # runner's word for a run it had to kill
-        return finalize(scenario, False, None, time_s, cpu_s, checks, stats, reason=reason)
+        return finalize(scenario, False, None, time_s, cpu_s, checks, stats.as_dict(), reason=reason)
     W = result.waypoints
     if opts.record_trace:
-        stats["trace"] = trace
-    stats["waypoints"] = int(len(W))
-    return finalize(scenario, True, W, time_s, cpu_s, checks, stats)
+        stats.trace = trace
+    stats.waypoints = int(len(W))
+    return finalize(scenario, True, W, time_s, cpu_s, checks, stats.as_dict())
 
 
 def _jsonable(d: Any) -> Any:

@@ -9,7 +9,6 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 
@@ -181,7 +180,7 @@ class Trails:
 
 
 def trail_solution(trails: Trails, scenario: Scenario, P_start: np.ndarray, P_goal: np.ndarray,
-                    realizer: Realizer, stats: dict[str, Any], timers, deadline: float,
+                    realizer: Realizer, stats, timers, deadline: float,
                     fns_pools=None):
     """The trail pipeline (module docstring, stage 3): legs led by either end, through the start
     and goal chains or leaving out their cusps, and the turn in place (Fig. env1) first when both
@@ -239,7 +238,7 @@ def fns_pools(ctx: "AttemptContext", trails: Trails, P_start: np.ndarray, P_goal
     return out
 
 
-def realize_best(cands: list[Candidate], realizer: Realizer, stats: dict[str, Any], trails: Trails, deadline: float):
+def realize_best(cands: list[Candidate], realizer: Realizer, stats, trails: Trails, deadline: float):
     """Realize the cheapest candidate (by estimate) of each kind -- led by either end, with or
     without the chains' cusps, turned -- cheapest first, and keep the shortest valid result; stop
     once a result is shorter than the next candidate's pool as it stands.  (Realizing shortens a
@@ -258,16 +257,16 @@ def realize_best(cands: list[Candidate], realizer: Realizer, stats: dict[str, An
         r = realize_candidate(cand, realizer, stats, trails)
         length = trails.sweep(r.waypoints) if r.ok else math.inf
         if res is None or length < best_len:
-            res, best_len, kept = r, length, dict(stats["trail"])
+            res, best_len, kept = r, length, dict(stats.trail)
         if time.perf_counter() > deadline:
             break
     if kept is not None:
-        stats["trail"] = kept
+        stats.trail = kept
     return res
 
 
-def realize_candidate(c: Candidate, realizer: Realizer, stats: dict[str, Any], trails: Trails):
-    stats["trail"] = {"solved_by": c.how, "pool_states": int(len(c.pool)), "pool_bad_motions": c.bad,
+def realize_candidate(c: Candidate, realizer: Realizer, stats, trails: Trails):
+    stats.trail = {"solved_by": c.how, "pool_states": int(len(c.pool)), "pool_bad_motions": c.bad,
                       "legs": trails.legs, "corridor": trails.corridor}
     res = realizer.run_pool(c.pool, c.Q, c.motion_ok)
     if trails.opts.prune_rounds:
