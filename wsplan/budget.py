@@ -22,6 +22,7 @@ from typing import Any, Callable
 
 
 BUDGET_EXHAUSTED = "time budget exhausted in stage "
+INLINE_VERTICES = 2000  # Deadline.bounded runs work on at most this many polygon vertices inline
 
 
 def exhausted(stage: str) -> str:
@@ -58,12 +59,16 @@ class Deadline:
         if self.at != math.inf and time.perf_counter() > self.at:
             raise BudgetExhausted(stage)
 
-    def bounded(self, stage: str, work: Callable[[], Any]) -> Any:
+    def bounded(self, stage: str, work: Callable[[], Any], size: float = math.inf) -> Any:
         """``work()``, but raise :class:`BudgetExhausted` for ``stage`` at the deadline even if it
-        is still running (module docstring).  Without a deadline it simply runs here."""
+        is still running (module docstring).  Without a deadline, or for work on at most
+        :data:`INLINE_VERTICES` vertices (``size``: a few milliseconds of GEOS, well within the
+        slack; a worker thread costs ~0.3 ms), it simply runs here and the deadline is checked after."""
         self.check(stage)
-        if self.at == math.inf:
-            return work()
+        if self.at == math.inf or size <= INLINE_VERTICES:
+            out = work()
+            self.check(stage)
+            return out
         outcome: list = []
 
         def run() -> None:

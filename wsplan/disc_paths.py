@@ -96,6 +96,7 @@ class DiscPathFinder:
         # grown obstacles that overlap are merged once here, so a corridor only assembles disjoint pieces
         self._grown = np.asarray(disjoint_union(grown, deadline, STAGE)[0], dtype=object)
         self._grown_tree = shapely.STRtree(self._grown)
+        self._size = int(shapely.get_num_coordinates(self._grown).sum()) if len(self._grown) else 0
         self._roadmap = None
         self._corridors: OrderedDict[tuple[int, ...], _Corridor] = OrderedDict()
         self.segment_tests = 0  # visibility tests made by corridor queries (for benchmarks)
@@ -192,7 +193,7 @@ class DiscPathFinder:
         if hit is not None:
             self._corridors.move_to_end(key)
             return hit
-        entry = self.deadline.bounded(STAGE, lambda: self._build_corridor(key))
+        entry = self.deadline.bounded(STAGE, lambda: self._build_corridor(key), self._size)
         self._corridors[key] = entry
         if len(self._corridors) > self.options.cache_size:
             self._corridors.popitem(last=False)

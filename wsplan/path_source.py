@@ -51,7 +51,8 @@ class PathSource:
                     graph = build_region_graph(decompose(scenario, deadline), deadline)
                     return graph, DiscPathFinder(scenario, graph=graph, options=self._disc_options, deadline=deadline)
 
-                self.graph, self.finder = deadline.bounded("decomposition", build)
+                self.size = sum(len(p) for p in scenario.obstacles)  # polygon vertices, for Deadline.bounded
+                self.graph, self.finder = deadline.bounded("decomposition", build, self.size)
                 self._topological_paths = topological_paths
                 self.mode = "decomposition"
         if self.mode == "roadmap":
@@ -93,7 +94,7 @@ class PathSource:
             from .disc_paths import DiscPathFinder
 
             self._finders[r] = self.deadline.bounded("topological_search", lambda: DiscPathFinder(
-                self.scenario, r=r, graph=self.graph, options=self._disc_options, deadline=self.deadline))
+                self.scenario, r=r, graph=self.graph, options=self._disc_options, deadline=self.deadline), self.size)
         return self._finders[r].path(a, b, corridor)
 
     def free_path(self, a: np.ndarray, b: np.ndarray) -> tuple[float, np.ndarray]:

@@ -199,7 +199,8 @@ def plan(scenario: Scenario, budget_s: float = 10.0, seed: int = 0, **options: A
     result, reason = None, ""
     try:
         # a big world takes long to load into the collision engine: bounded like the decomposition
-        world = budget.bounded("decomposition", lambda: World(scenario))
+        n_vertices = sum(len(p) for p in scenario.obstacles)
+        world = budget.bounded("decomposition", lambda: World(scenario), n_vertices)
         chain = world.chain
         robot = scenario.robot
         r = robot.radius
