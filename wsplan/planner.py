@@ -8,7 +8,8 @@ Pipeline (paper Sections 3-5), with the time of each stage in ``stats["stage_s"]
 2. topological search -- region sequences cheapest first (``wsplan.topology``), and the disc
    shortest path of the leading key point inside the first (``wsplan.disc_paths``);
 3. intermediate states -- for a mobile base, FindNextState's placement along the leader's trail
-   (``wsplan.trail``): the leader's disc path with clearance 2r, 1.6r, ... (first valid wins),
+   (``wsplan.trail``, the pipeline in ``wsplan.trail_pipeline``): the leader's disc path with
+   clearance 2r, 1.6r, ... (first valid wins),
    bent by the trail relaxation until the followers' chords clear the corners, led by either
    chain end; with the start and goal chains as the trail's ends (exact ends) or, where the
    trail would have a cusp there, without them.  When both ends would have a cusp in a narrow
@@ -30,13 +31,20 @@ Pipeline (paper Sections 3-5), with the time of each stage in ``stats["stage_s"]
    repair (``wsplan.subdivision``, ``wsplan.self_collision``).
 
 Fixed bases, and mobile ones the trails do not solve, go through the FindNextState drag
-(``wsplan.find_next_state``) with the next primary candidate, then the next topological path
+(``wsplan.find_next_state``, the attempts in ``wsplan.fns_attempts``) with the next primary candidate, then the next topological path
 (``max_topological_paths``, ``max_primaries``); its paths are pruned and shortened the same way.
 A trail path that sweeps much more than its key points' own short ways (``second_opinion_above``:
 followers forced onto the leader's way when the chain must move sideways; plus a half turn when
 the chain must turn round on its way) gets a second opinion from the first direct FindNextState
 attempt, time-capped; the shorter path wins.  The result always goes through
 ``scenarios.finalize``: the judge decides, a rejected path is ``invalid_path``.
+
+The budget is a hard limit (``wsplan.budget``): every stage checks the deadline, the
+decomposition (and the collision world of a big scene) runs under ``Deadline.bounded``, which
+returns at the deadline even inside a long GEOS call, and a plan that runs out of time is
+``no_solution`` with ``reason`` "time budget exhausted in stage <stage>" and the stage in
+``stats["budget_exhausted_in"]``.  ``plan()`` itself orchestrates: disc paths and corridors come
+from ``wsplan.path_source``, and it fills one :class:`PlanStats`.
 
 Departures from the paper, and why (measured with ``bench/wsplan_targets.py``):
 
