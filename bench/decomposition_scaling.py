@@ -69,7 +69,8 @@ def overlapping_world(n: int, seed: int, density: float = 0.8, keep_out: float =
     rng = np.random.default_rng(seed)
     rad = 0.8
     side = float(np.sqrt(n * 0.5 * np.pi * rad**2 / density)) + 2 * keep_out
-    corners = shapely.union_all([shapely.box(0, 0, keep_out, keep_out), shapely.box(side - keep_out, side - keep_out, side, side)])
+    corners = shapely.union_all([shapely.box(0, 0, keep_out, keep_out),
+                                 shapely.box(side - keep_out, side - keep_out, side, side)])
     placed: list[np.ndarray] = []
     while len(placed) < n:
         c = rng.uniform(0, side, 2)

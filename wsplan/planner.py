@@ -31,8 +31,9 @@ Pipeline (paper Sections 3-5), with the time of each stage in ``stats["stage_s"]
    repair (``wsplan.subdivision``, ``wsplan.self_collision``).
 
 Fixed bases, and mobile ones the trails do not solve, go through the FindNextState drag
-(``wsplan.find_next_state``, the attempts in ``wsplan.fns_attempts``) with the next primary candidate, then the next topological path
-(``max_topological_paths``, ``max_primaries``); its paths are pruned and shortened the same way.
+(``wsplan.find_next_state``, the attempts in ``wsplan.fns_attempts``) with the next primary
+candidate, then the next topological path (``max_topological_paths``, ``max_primaries``); its
+paths are pruned and shortened the same way.
 A trail path that sweeps much more than its key points' own short ways (``second_opinion_above``:
 followers forced onto the leader's way when the chain must move sideways; plus a half turn when
 the chain must turn round on its way) gets a second opinion from the first direct FindNextState
@@ -261,22 +262,23 @@ def plan(scenario: Scenario, budget_s: float = 10.0, seed: int = 0, **options: A
         attempts = []
         rival = None  # a trail path the FindNextState pipeline is asked to beat
         fns_deadline = deadline
-        if result is not None and opts.second_opinion_above and time.perf_counter() < deadline:
-            # the key points' straight moves times the detour of the ends' disc paths: about what a
-            # chain that moves each key point on its own short way sweeps (a trail makes the
-            # followers take the leader's way)
-            est = float(np.linalg.norm(P_goal - P_start, axis=1).sum()) * trails.detour(P_start, P_goal)
-            if trails.must_turn(P_start, P_goal):
-                # and a chain that must turn round sweeps about a half turn more: pi times the key
-                # points' distances from their centroid (the more folded of the start and goal chains)
-                est += math.pi * min(float(np.linalg.norm(P - P.mean(axis=0), axis=1).sum()) for P in (P_start, P_goal))
-            stats.trail_sweep_ratio = float(trails.sweep(result.waypoints) / est) if est > 0 else math.inf
-            if stats.trail_sweep_ratio > opts.second_opinion_above:
-                rival, result, rival_trace = result, None, dict(trace)
-                # at most as long again as the trails took (at least 0.5 s): a second opinion, not a search
-                now = time.perf_counter()
-                fns_deadline = min(deadline, now + max(0.5, now - t_start))
         try:
+            if result is not None and opts.second_opinion_above and time.perf_counter() < deadline:
+                # the key points' straight moves times the detour of the ends' disc paths: about what a
+                # chain that moves each key point on its own short way sweeps (a trail makes the
+                # followers take the leader's way)
+                est = float(np.linalg.norm(P_goal - P_start, axis=1).sum()) * trails.detour(P_start, P_goal)
+                if trails.must_turn(P_start, P_goal):
+                    # and a chain that must turn round sweeps about a half turn more: pi times the key
+                    # points' distances from their centroid (the more folded of the start and goal chains)
+                    est += math.pi * min(float(np.linalg.norm(P - P.mean(axis=0), axis=1).sum())
+                                         for P in (P_start, P_goal))
+                stats.trail_sweep_ratio = float(trails.sweep(result.waypoints) / est) if est > 0 else math.inf
+                if stats.trail_sweep_ratio > opts.second_opinion_above:
+                    rival, result, rival_trace = result, None, dict(trace)
+                    # at most as long again as the trails took (at least 0.5 s): a second opinion, not a search
+                    now = time.perf_counter()
+                    fns_deadline = min(deadline, now + max(0.5, now - t_start))
             if result is None:  # the FindNextState pipeline: fixed bases, and what the trails did not solve
                 t0 = time.perf_counter()
                 ends = sorted({int(e) for e in tree0.ends()} | {tree0.most_neighbours()})
@@ -350,9 +352,9 @@ def plan(scenario: Scenario, budget_s: float = 10.0, seed: int = 0, **options: A
                 if result is not None:
                     break
         except BudgetExhausted:
-            if rival is None:
+            if rival is None and result is None:
                 raise
-            # the budget ran out during the second opinion: the trail path stands
+            # the budget ran out while the trail path was weighed or second-guessed: it stands
         if rival is not None:
             if result is None or trails.sweep(rival.waypoints) <= trails.sweep(result.waypoints):
                 result, trace = rival, rival_trace

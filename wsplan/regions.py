@@ -26,9 +26,9 @@ is obstacle ``-1``).
 
 Labels (Gödel numbering).  A region adjacent to the obstacles ``o_1 < ... < o_k`` (ids as in
 :mod:`wsplan.decomposition`: ``-1`` boundary, else the smallest scenario index of the merged
-obstacle; a concave obstacle is one obstacle) gets ``label = 2**k * prod_j P[o_j + 2]`` with ``P = (2, 3, 5, 7, 11, ...)``: the count of
-adjacent obstacles in the exponent of 2 and one distinct odd prime per obstacle (boundary -> 3,
-obstacle 0 -> 5, obstacle 1 -> 7, ...).  Unique factorisation makes it decodable (see
+obstacle; a concave obstacle is one obstacle) gets ``label = 2**k * prod_j P[o_j + 2]`` with
+``P = (2, 3, 5, 7, 11, ...)``: the count of adjacent obstacles in the exponent of 2 and one
+distinct odd prime per obstacle (boundary -> 3, obstacle 0 -> 5, obstacle 1 -> 7, ...).  Unique factorisation makes it decodable (see
 :func:`decode_label`).  Two regions can share a label (two separate corridors between the same
 two obstacles); the region id is the unique key.  Labels are Python ints of any size.
 
