@@ -38,6 +38,7 @@ import numpy as np
 
 from scenarios import World
 
+from .budget import exhausted
 from .coordination import CoordinationOptions, coordinate_stretches
 from .find_next_state import FNSOptions, KeypointSpace, find_next_state
 from .keypoints import KeypointTree
@@ -179,7 +180,7 @@ class Realizer:
             if not bad:
                 break
             if time.perf_counter() > self.deadline:
-                out.reason = "time budget exhausted during subdivision"
+                out.reason = exhausted("checking") + " (subdivision)"
                 return self._assemble(stretches, out, ok=False)
             new: list[_Stretch] = []
             for i, s in enumerate(stretches):
@@ -258,7 +259,7 @@ class Realizer:
         P_bad = self.chain.keypoints(q_bad)[0]
         hit, ii, jj = crossing_pairs(P_bad[None], self.world.r)
         if hit[0] and not self._collides_obstacle(q_bad):
-            M = unfolded_state(self.world, q_bad, int(ii[0]), int(jj[0]), self.pinned is not None)
+            M = unfolded_state(self.world, q_bad, int(ii[0]), int(jj[0]), self.pinned is not None, deadline=self.deadline)
             if M is not None:
                 return M, "self"
         cands = self._via_candidates(s, q_bad, P_bad)
