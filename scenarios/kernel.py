@@ -444,49 +444,6 @@ def check_motion(qa, qb, F, I):
     return True
 
 
-@nb.njit(cache=True)
-def _clearances(q, F, I, xs, ys, cap, out):
-    """out[0]: clearance to the walls and obstacles (distance of the capsules, r subtracted;
-    <= -r when a link axis meets an obstacle; capped at ``cap``), out[1]: the least distance
-    between non-adjacent capsules (2r subtracted; inf without pairs)."""
-    n = I[N_LINKS]
-    r = F[R]
-    if not _keypoints(q, F, I, xs, ys):
-        out[0] = -np.inf
-        out[1] = -np.inf
-        return
-    c = cap
-    for k in range(n + 1):
-        c = min(c, xs[k] - F[XMIN] - r, F[XMAX] - xs[k] - r, ys[k] - F[YMIN] - r, F[YMAX] - ys[k] - r)
-    if I[N_EDGES] > 0:
-        grow = r + cap
-        if not math.isfinite(grow):
-            grow = (F[XMAX] - F[XMIN]) + (F[YMAX] - F[YMIN])  # every cell
-        best = np.inf
-        for k in range(n):
-            best = min(best, _link_edges_min_d2(xs[k], ys[k], xs[k + 1], ys[k + 1], grow, F, I, -1.0))
-        if best == 0.0 or _inside_any_polygon(xs[0], ys[0], F, I):
-            c = min(c, -r)
-        else:
-            c = min(c, math.sqrt(best) - r)
-    out[0] = c
-    s = np.inf
-    op = I[O_PAIRS]
-    for p in range(I[N_PAIRS]):
-        i, j = I[op + 2 * p], I[op + 2 * p + 1]
-        s = min(s, math.sqrt(segment_distance2(xs[i], ys[i], xs[i + 1], ys[i + 1], xs[j], ys[j], xs[j + 1], ys[j + 1])) - 2.0 * r)
-    out[1] = s
-
-
-@nb.njit(cache=True)
-def clearance_batch(Q, F, I, cap, out):
-    """:func:`_clearances` of every row of ``Q`` into ``out`` (N, 2); counts N checks."""
-    xs, ys = _scratch(F, I)
-    I[COUNT] += Q.shape[0]
-    for s in range(Q.shape[0]):
-        _clearances(Q[s], F, I, xs, ys, cap, out[s])
-
-
 # ---------------------------------------------------------------------------- certified motions
 # out[0] of certify_motion: why a motion is not certified
 CERTIFIED, COLLIDES, TOUCHES, LIMITS, NOT_FINITE = 0, 1, 2, 3, 4
@@ -500,17 +457,21 @@ def _state_clearances(q, F, I, xs, ys, cap, row):
     ``cap``, -r when its axis meets an obstacle); row[n + p]: pair p's distance - 2r."""
     n = I[N_LINKS]
     r = F[R]
-    _keypoints(q, F, I, xs, ys)
+    if not _keypoints(q, F, I, xs, ys):
+        row[:] = -np.inf
+        return
+    # an uncapped search looks at every cell
+    grow = r + min(cap, (F[XMAX] - F[XMIN]) + (F[YMAX] - F[YMIN]))
     inside = I[N_POLYS] > 0 and _inside_any_polygon(xs[0], ys[0], F, I)
     for k in range(n):
         ax, ay, bx, by = xs[k], ys[k], xs[k + 1], ys[k + 1]
         c = min(cap, ax - F[XMIN] - r, F[XMAX] - ax - r, ay - F[YMIN] - r, F[YMAX] - ay - r,
                 bx - F[XMIN] - r, F[XMAX] - bx - r, by - F[YMIN] - r, F[YMAX] - by - r)
         if inside:
-            c = -r
-        elif I[N_EDGES] > 0 and _box_occupied(min(ax, bx) - r - cap, min(ay, by) - r - cap,
-                                              max(ax, bx) + r + cap, max(ay, by) + r + cap, F, I):
-            d2 = _link_edges_min_d2(ax, ay, bx, by, r + cap, F, I, -1.0)
+            c = min(c, -r)
+        elif I[N_EDGES] > 0 and _box_occupied(min(ax, bx) - grow, min(ay, by) - grow,
+                                              max(ax, bx) + grow, max(ay, by) + grow, F, I):
+            d2 = _link_edges_min_d2(ax, ay, bx, by, grow, F, I, -1.0)
             c = min(c, math.sqrt(d2) - r)
         row[k] = c
     op = I[O_PAIRS]
@@ -518,6 +479,21 @@ def _state_clearances(q, F, I, xs, ys, cap, row):
         i, j = I[op + 2 * p], I[op + 2 * p + 1]
         row[n + p] = math.sqrt(segment_distance2(xs[i], ys[i], xs[i + 1], ys[i + 1],
                                                  xs[j], ys[j], xs[j + 1], ys[j + 1])) - 2.0 * r
+
+
+@nb.njit(cache=True)
+def clearance_batch(Q, F, I, cap, out):
+    """Per row of ``Q``: out[s, 0] the clearance to the walls and obstacles (capsule distance, r
+    subtracted; <= -r when a link axis meets an obstacle; capped at ``cap``), out[s, 1] the least
+    distance between non-adjacent capsules (2r subtracted; inf without pairs).  Counts N checks."""
+    xs, ys = _scratch(F, I)
+    n = I[N_LINKS]
+    row = np.empty(n + I[N_PAIRS])
+    I[COUNT] += Q.shape[0]
+    for s in range(Q.shape[0]):
+        _state_clearances(Q[s], F, I, xs, ys, cap, row)
+        out[s, 0] = row[:n].min()
+        out[s, 1] = row[n:].min() if row.shape[0] > n else np.inf
 
 
 @nb.njit(cache=True)

@@ -103,7 +103,6 @@ def test_ompl_callbacks_go_to_the_kernel_and_agree_with_the_world(name, motions)
     if sc.robot.joint_limits is not None:  # OMPL's bounded joints stay inside their bounds
         lo, hi = np.asarray(sc.robot.joint_limits).T
         qa[:, 3:], qb[:, 3:] = np.clip(qa[:, 3:], lo, hi), np.clip(qb[:, 3:], lo, hi)
-    agree_states = agree_motions = 0
     for a, b in zip(qa, qb):
         sa, sb = problem.state(a), problem.state(b)
         a_ompl, b_ompl = problem.layout.to_q(sa), problem.layout.to_q(sb)  # SO2 wrapped to [-pi, pi)
@@ -114,9 +113,7 @@ def test_ompl_callbacks_go_to_the_kernel_and_agree_with_the_world(name, motions)
         if motions == "certified":
             expected = expected and certifier.certify_motion(a_ompl, b_ompl).certified
         assert problem.si.checkMotion(sa, sb) == expected
-        agree_states += 1
-        agree_motions += 1
-    assert problem.counters.errors == 0 and agree_states == agree_motions == 200
+    assert problem.counters.errors == 0 and problem.counters.motions == len(qa)
 
 
 def test_non_finite_and_wrong_length_inputs():
