@@ -629,6 +629,17 @@ def check_motion_certified(qa, qb, F, I, floor, out):
     return certify_motion(qa, qb, F, I, floor, out)
 
 
+@nb.njit(cache=True)
+def certify_motions(QA, QB, F, I, floor, out):
+    """:func:`certify_motion` of every motion ``QA[s] -> QB[s]`` (rows of (N, 2+n) arrays) in one
+    call, each outcome into ``out[s]`` ((N, 3), as ``out`` of :func:`certify_motion`); returns
+    how many are certified.  Counts the states it evaluates."""
+    certified = 0
+    for s in range(QA.shape[0]):
+        certified += certify_motion(QA[s], QB[s], F, I, floor, out[s])
+    return certified
+
+
 def warm_up() -> float:
     """Compile (or load from the cache) every kernel on a tiny world; returns the seconds taken."""
     t0 = time.perf_counter()
@@ -641,6 +652,7 @@ def warm_up() -> float:
     clearance_batch(q[None], F, I, np.inf, np.empty((1, 2)))
     certify_motion(q, q + 0.1, F, I, 1e-9, np.empty(3))
     check_motion_certified(q, q + 0.1, F, I, 1e-9, np.empty(3))
+    certify_motions(q[None], q[None] + 0.1, F, I, 1e-9, np.empty((1, 3)))
     return time.perf_counter() - t0
 
 

@@ -349,6 +349,22 @@ class World:
             part = f"self-contact of links {ii[test - n] + 1} and {jj[test - n] + 1}"
         return MotionCertificate(ok, int(out[0]), part, float(out[2]))
 
+    def certify_motions(self, QA: np.ndarray, QB: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`certify_motion` of every motion ``QA[s] -> QB[s]`` ``(N, 2+n)`` in one kernel call.
+
+        Returns whether each is certified ``(N,)`` bool and, for those that are not, the motion
+        parameter t where the certificate failed ``(N,)`` (0 for certified ones).  Counts the
+        states it evaluates.
+        """
+        F, I = self._pack()
+        QA = np.ascontiguousarray(np.atleast_2d(QA), dtype=float)
+        QB = np.ascontiguousarray(np.atleast_2d(QB), dtype=float)
+        if QA.shape != QB.shape or QA.shape[1] != self._dof:
+            raise ValueError(f"expected two (N, {self._dof}) arrays of configurations, got {QA.shape} and {QB.shape}")
+        out = np.empty((len(QA), 3))
+        self._kernel.certify_motions(QA, QB, F, I, self.floor, out)
+        return out[:, 0] == self._kernel.CERTIFIED, np.where(out[:, 0] == self._kernel.CERTIFIED, 0.0, out[:, 2])
+
     # ------------------------------------------------------------------ validity, batched
     def _collisions(self, Q: np.ndarray, early_exit: bool = False) -> dict[str, np.ndarray]:
         """Per-state boolean arrays of each kind of violation (no counting).

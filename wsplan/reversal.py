@@ -22,6 +22,8 @@ import numpy as np
 
 from scenarios import World
 
+from .motion_check import path_valid
+
 
 @dataclass
 class ReversalOptions:
@@ -64,12 +66,11 @@ def reversal_states(world: World, L: np.ndarray, G: np.ndarray, opts: ReversalOp
     for total in (theta, theta - 2 * np.pi * np.sign(theta)):
         m = int(np.ceil(abs(total) / opts.step_angle))
         for pivot in pivots:
-            # the swept motion checked at the judge's resolution: rigid rotation is linear in q
+            # the swept motion checked by the judge's rule: rigid rotation is linear in q
             states = rotated(L, pivot, total * np.arange(1, m + 1) / m)
             Q = chain.from_keypoints(np.concatenate([L[None], states]))
             Q = chain.unwrap_path(Q)
-            dense = chain.densify(Q)
-            if world.is_valid_batch(dense).all():
+            if path_valid(world, Q):
                 info.update(pivot=pivot.tolist(), turn=float(total))
                 return states, info
     return None, info
@@ -86,8 +87,8 @@ def rotation_states(world: World, L: np.ndarray, total: float, pivots: list[np.n
         for pivot in pivots:
             states = rotated(L, pivot, tot * np.arange(1, m + 1) / m)
             Q = chain.unwrap_path(chain.from_keypoints(np.concatenate([L[None], states])))
-            # densify the rotation finely (rigid rotation is linear in q up to the base's chord)
-            if world.is_valid_batch(chain.densify(Q)).all():
+            # the judge's check of the rotation (rigid rotation is linear in q up to the base's chord)
+            if path_valid(world, Q):
                 return states
     return None
 

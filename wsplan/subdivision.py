@@ -5,9 +5,10 @@ endpoints and add the intermediate collision-free state as a transition").
 
 Coordinated key-point samples become configurations with ``PlanarChain.from_keypoints`` (link
 directions; lengths are the robot's, exactly) and every stretch is checked, batched, with the
-shared World at the judge's resolution (``PlanarChain.densify``), so what is checked here is
-exactly what the judge will check.  A stretch that fails gets an intermediate state at its first
-invalid sample:
+shared World by the judge's rule (:mod:`wsplan.motion_check`: the samples at the judge's
+resolution, then the certificate of each motion), so what is checked here is exactly what the
+judge will check.  A stretch that fails gets an intermediate state where it first fails (its
+first invalid sample, or where a motion's certificate failed):
 
 * self-collision: the unfolded state of :mod:`wsplan.self_collision`;
 * obstacle or wall: candidates are tried in order and the first valid one is kept --
@@ -25,7 +26,7 @@ free makes :meth:`Realizer.run` fail, and the planner asks for the next topologi
 A realized path is then shortened: :meth:`Realizer.prune` drops intermediate states whose
 neighbours a shorter valid stretch joins, and :meth:`Realizer.shortcut` replaces spans of
 waypoints anywhere on the path by one coordinated stretch (the paper's length objective over
-longer spans), keeping a span only if its dense check passes and it sweeps less.
+longer spans), keeping a span only if it passes the judge's check and it sweeps less.
 """
 
 from __future__ import annotations
@@ -42,6 +43,7 @@ from .budget import exhausted
 from .coordination import CoordinationOptions, coordinate_stretches
 from .find_next_state import FNSOptions, KeypointSpace, find_next_state
 from .keypoints import KeypointTree
+from .motion_check import check_paths
 from .self_collision import crossing_pairs, unfolded_state
 
 
@@ -237,20 +239,12 @@ class Realizer:
         self._timed("conversion", t0)
 
     def _check(self, todo: list[_Stretch]) -> None:
-        """Batched check of every new stretch at the judge's resolution."""
+        """Batched check of every new stretch by the judge's rule (:func:`wsplan.motion_check.check_paths`:
+        the δ samples, then the certificate of the motions whose samples pass)."""
         t0 = time.perf_counter()
-        chain = self.chain
-        D, starts = chain.densify_paths([s.Q for s in todo])
-        bad = ~self.world.is_valid_batch(D)
-        for b, s in enumerate(todo):
-            m = np.flatnonzero(bad[starts[b]:starts[b + 1]])
-            if not len(m):
-                s.bad = s.bad_q = None
-                continue
-            # the motion (waypoint index) of the first invalid dense state; the last state belongs to the last motion
-            counts = chain.steps_for(s.Q[:-1], s.Q[1:])
-            s.bad = min(int(np.searchsorted(np.cumsum(counts), m[0], side="right")), len(counts) - 1)
-            s.bad_q = D[starts[b] + m[0]]
+        for s, c in zip(todo, check_paths(self.world, [s.Q for s in todo])):
+            s.bad = c.first_bad
+            s.bad_q = None if s.bad is None else c.bad_q[s.bad]
         self._timed("checking", t0)
 
     def _intermediate(self, s: _Stretch) -> tuple[np.ndarray | None, str]:
@@ -420,7 +414,7 @@ class Realizer:
         stretch ends): spans ``i .. j`` of waypoints on a dyadic ladder (the whole path, halves,
         quarters, ... down to ``min_span`` motions, windows overlapping by half) are each replaced
         by one coordinated stretch P[i] -> P[j] (the paper's length objective), all checked in one
-        batch at the judge's resolution; the non-overlapping valid spans with the largest gain in
+        batch by the judge's rule; the non-overlapping valid spans with the largest gain in
         sweep are applied.  ``rounds`` (default ``shortcut_rounds``) rounds, as a shorter path
         offers new spans.  ``res.stretches`` is left as realized (before the pass)."""
         rounds = self.sub.shortcut_rounds if rounds is None else rounds

@@ -28,6 +28,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .motion_check import check_paths
+
 
 @dataclass
 class TrailOptions:
@@ -286,13 +288,12 @@ class TrailRelaxer:
 
 
 def motions_ok(world, Q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Validity of each linear motion ``Q[i] -> Q[i+1]`` at the judge's resolution (one batch),
-    and the key points' summed path length along each."""
+    """Validity of each linear motion ``Q[i] -> Q[i+1]`` by the judge's rule (the samples at its
+    resolution, then the certificate: :func:`wsplan.motion_check.check_paths`), and the key
+    points' summed path length along each."""
     chain = world.chain
     counts = chain.steps_for(Q[:-1], Q[1:])
     D = chain.densify(Q)
-    ok = world.is_valid_batch(D)
-    starts = np.cumsum(counts) - counts
-    valid = np.minimum.reduceat(ok.astype(np.int8), starts).astype(bool) & ok[starts + counts]
+    valid = check_paths(world, [Q], (D, np.array([0, len(D)])))[0].ok
     step = np.linalg.norm(np.diff(chain.keypoints(D), axis=0), axis=2).sum(axis=1)
-    return valid, np.add.reduceat(step, starts)
+    return valid, np.add.reduceat(step, np.cumsum(counts) - counts)
