@@ -106,6 +106,20 @@ def test_2000_certified_motions_collide_nowhere_under_brute_force_sampling(seed)
     _check_against_brute_force(seed, 1000)
 
 
+def test_batched_certificates_agree_with_one_by_one():
+    sc = random_polygons(4, 10, seed=3)
+    world = World(sc)
+    qa, qb = _near_contact_motions(sc, world, 30, np.random.default_rng(3), scale=0.03)
+    one = [world.certify_motion(a, b) for a, b in zip(qa, qb)]
+    world.checks = 0
+    ok, t = world.certify_motions(qa, qb)
+    assert ok.tolist() == [c.certified for c in one] and 0 < ok.sum() < len(ok)
+    assert np.allclose(t[~ok], [c.t for c in one if not c.certified]) and not t[ok].any()
+    assert world.checks >= 2 * len(qa)  # it counts the states it evaluates
+    with pytest.raises(ValueError, match="configurations"):
+        world.certify_motions(qa, qb[:, :-1])
+
+
 def test_self_collision_certificates_on_folding_motions():
     """A six-link chain folding in free space: a certified fold keeps every pair of non-adjacent
     links apart under brute-force sampling, and folds that pass through self-contact between

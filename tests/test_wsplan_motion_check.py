@@ -1,0 +1,62 @@
+"""wsplan accepts a motion the way the judge does: valid at the δ samples *and* certified.
+
+A constructed corner cut that every sample misses is rejected where it collides; and on a
+tuning instance (seed < 1000) where checking samples alone let the shortening return a path the
+judge rejects, wsplan now returns a certified one.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from reference_geometry import robot_json, scenario_json
+from scenarios import World, from_json, validate_path
+from scenarios.family import build_instance, load_family
+from scenarios.suites import family_paths
+from wsplan.motion_check import check_paths, path_valid
+from wsplan.planner import plan
+
+SQUARE = [[4.0, 2.0], [5.0, 2.0], [5.0, 3.0], [4.0, 3.0]]
+U = np.array([1.0, -1.0]) / math.sqrt(2)  # along the square's corner (5, 3)
+OUT = np.array([1.0, 1.0]) / math.sqrt(2)
+
+
+def _rod_past_corner(gap: float):
+    """A one-link rod whose base passes the corner (5, 3) at distance ``gap`` (r = 0.1) between
+    three waypoints; the middle motion's samples straddle the closest approach."""
+    closest = np.array([5.0, 3.0]) + gap * OUT
+    a, b = closest - 0.075 * U, closest + 0.075 * U
+    h = math.pi / 4
+    start = np.r_[a - 0.3 * U, h]
+    sc = from_json(scenario_json([SQUARE], robot_json([0.5], width=0.2), start.tolist(), [b[0], b[1], h]),
+                   check_states=False)
+    return World(sc), np.vstack([start, np.r_[a, h], np.r_[b, h]]), np.r_[closest, h]
+
+
+def test_a_corner_cut_between_valid_samples_is_rejected_at_its_motion_and_state():
+    world, W, closest = _rod_past_corner(0.099)
+    assert world.is_valid_batch(world.chain.densify(W)).all()  # the samples alone pass
+    c = check_paths(world, [W, W[:2]])
+    assert c[0].ok.tolist() == [True, False] and c[0].first_bad == 1 and c[1].first_bad is None
+    assert not world.is_valid(c[0].bad_q[1])  # the state named collides, near the closest approach
+    assert np.linalg.norm(c[0].bad_q[1][:2] - closest[:2]) < 0.05
+    assert not path_valid(world, W) and path_valid(world, _rod_past_corner(0.12)[1])
+
+
+def test_a_path_invalid_at_a_sample_names_that_sample():
+    world, W, _ = _rod_past_corner(0.05)
+    c = check_paths(world, [W])[0]
+    assert not c.ok[1] and not world.is_valid(c.bad_q[1])
+
+
+def test_wsplan_returns_a_certified_path_where_its_samples_alone_did_not_suffice():
+    # rp_fixed_4r, tuning seed 86: checked at the samples only, the shortening cut a corner and
+    # the judge rejected motion 9 -> 10 ("collides at t=0.72, link 4")
+    family = load_family(next(p for p in family_paths("families") if p.name == "rp_fixed_4r.family.json"))
+    sc = build_instance(family, 86).scenario
+    res = plan(sc, 20.0, 1)
+    assert res.status == "ok", res.reason
+    v = validate_path(sc, res.waypoints)
+    assert v.valid and v.certified and v.sample_valid
