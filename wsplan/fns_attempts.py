@@ -29,6 +29,7 @@ def attempt_order(tree: KeypointTree, Ps: np.ndarray, Pg: np.ndarray, opts,
     ``turn``: the end that leads out of the start drags the chain to a turning spot near the goal,
     the chain turns in place, and the other end leads into the goal.  ``reversed`` plans the
     problem backwards (goal to start) and reverses the path, so the turn happens near the start.
+    Every attempt is also tried reversed, after all of them have been tried forwards.
     """
     ends = [int(e) for e in tree.ends()]
     cands = primary_candidates(tree, Ps, Pg, opts.primary, plain, fixed_base)[: opts.max_primaries]
@@ -53,7 +54,9 @@ def attempt_order(tree: KeypointTree, Ps: np.ndarray, Pg: np.ndarray, opts,
     for e in cands:
         if ("direct", e, False) not in out:
             out.append(("direct", e, False))
-    return out
+    # then the same leads planned backwards: the subdivision that failed one way round (a stretch
+    # folding the chain onto itself, say) meets the obstacles in another order the other way round
+    return out + [(kind, e, not rev) for kind, e, rev in out if (kind, e, not rev) not in out]
 
 
 class AttemptContext:
