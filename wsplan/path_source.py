@@ -73,12 +73,11 @@ class PathSource:
         if self.mode == "roadmap":
             yield None
             return
-        any_path = False
-        for corridor in self._topological_paths(self.graph, a, b, self.width, self.deadline):
-            any_path = True
-            yield corridor
-        if not any_path:  # the region graph found no sequence: still try the unrestricted disc path
-            yield None
+        yield from self._topological_paths(self.graph, a, b, self.width, self.deadline)
+        # then the unrestricted disc path: the region graph found no sequence, or its sequences
+        # hold no disc path (measured: rooms_4r tuning seeds 7 and 11, whose only corridor has
+        # none while the unrestricted path goes through the doors)
+        yield None
 
     def path(self, a: np.ndarray, b: np.ndarray, corridor: list[int] | None = None,
              radius: float | None = None) -> tuple[float, np.ndarray]:
@@ -88,14 +87,20 @@ class PathSource:
             rm = self.roadmap if radius is None else self.deadline.bounded(
                 "topological_search", lambda: disc_roadmap(self.scenario, r, conservative=True))
             return rm.shortest_path(a, b)
-        if radius is None:
-            return self.finder.path(a, b, corridor)
-        if r not in self._finders:
+        if radius is not None and r not in self._finders:
             from .disc_paths import DiscPathFinder
 
             self._finders[r] = self.deadline.bounded("topological_search", lambda: DiscPathFinder(
                 self.scenario, r=r, graph=self.graph, options=self._disc_options, deadline=self.deadline), self.size)
-        return self._finders[r].path(a, b, corridor)
+        finder = self.finder if radius is None else self._finders[r]
+        length, path = finder.path(a, b, corridor)
+        if corridor is not None and not np.isfinite(length):
+            # the disc space of a region sequence can be cut where the way from one region to the
+            # next passes a corner of a third (measured: rooms_4r tuning seed 11, whose only
+            # corridor holds no disc path): the sequence with its neighbours, same way round
+            wider = sorted(set(corridor).union(*(self.graph.neighbors(c) for c in corridor)))
+            length, path = finder.path(a, b, wider)
+        return length, path
 
     def free_path(self, a: np.ndarray, b: np.ndarray) -> tuple[float, np.ndarray]:
         """A disc path ignoring corridors (subdivision's via points)."""
