@@ -19,7 +19,7 @@ Pipeline (paper Sections 3-5), with the time of each stage in ``stats["stage_s"]
    way bends back), then the full pi.  When no trail pool is valid throughout, FindNextState's
    own states (Algorithm 1's drag, led by either end through its first ranked corridor) join
    the candidates as pools of the same kind.  Every candidate's pool of states is checked in one
-   batch at the judge's resolution; the cheapest candidate of each kind (by estimated sweep) is
+   batch by the judge's rule; the cheapest candidate of each kind (by estimated sweep) is
    realized and the shortest result kept;
 4. coordination -- the optimizer between the states kept (``wsplan.coordination``): the pool is
    realized sparsely (one coordinated stretch per run of valid motions, split at the middle
@@ -27,8 +27,8 @@ Pipeline (paper Sections 3-5), with the time of each stage in ``stats["stage_s"]
    states are pruned and the whole path goes through the final shortening pass
    (``Realizer.shortcut``: spans of waypoints replaced by one coordinated stretch where that is
    valid and shorter -- the paper's length objective over longer spans);
-5. checking -- configurations checked at the judge's resolution, subdivision and self-crossing
-   repair (``wsplan.subdivision``, ``wsplan.self_collision``).
+5. checking -- motions checked by the judge's rule (``wsplan.motion_check``: samples, then
+   certificates), subdivision and self-crossing repair (``wsplan.subdivision``, ``wsplan.self_collision``).
 
 Fixed bases, and mobile ones the trails do not solve, go through the FindNextState drag
 (``wsplan.find_next_state``, the attempts in ``wsplan.fns_attempts``) with the next primary
