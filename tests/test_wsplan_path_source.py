@@ -29,9 +29,9 @@ def test_a_corridor_cut_at_a_corner_of_a_third_region_still_yields_its_disc_path
     a, b = world.chain.keypoints(sc.start)[0][2], world.chain.keypoints(sc.goal)[0][2]
     source = PathSource(sc)
     corridors = list(source.corridors(a, b))
-    assert corridors[-1] is None and len(corridors) >= 2  # the unrestricted path comes last
+    assert corridors and None not in corridors
     free, _ = source.path(a, b)
-    for corridor in corridors[:-1]:
+    for corridor in corridors:
         length, path = source.path(a, b, corridor)
         assert math.isfinite(length) and length >= free - 1e-9 and len(path) >= 2
 

@@ -73,11 +73,12 @@ class PathSource:
         if self.mode == "roadmap":
             yield None
             return
-        yield from self._topological_paths(self.graph, a, b, self.width, self.deadline)
-        # then the unrestricted disc path: the region graph found no sequence, or its sequences
-        # hold no disc path (measured: rooms_4r tuning seeds 7 and 11, whose only corridor has
-        # none while the unrestricted path goes through the doors)
-        yield None
+        any_path = False
+        for corridor in self._topological_paths(self.graph, a, b, self.width, self.deadline):
+            any_path = True
+            yield corridor
+        if not any_path:  # the region graph found no sequence: still try the unrestricted disc path
+            yield None
 
     def path(self, a: np.ndarray, b: np.ndarray, corridor: list[int] | None = None,
              radius: float | None = None) -> tuple[float, np.ndarray]:
