@@ -164,6 +164,61 @@ def _sample_state(rng: np.random.Generator, world: World, base_box, keep: Callab
     return None
 
 
+def _norms(V: np.ndarray) -> np.ndarray:
+    """Row norms of ``(N, 2)`` vectors, bit-equal to ``np.linalg.norm`` of each row on its own
+    (that one is a BLAS dot product, which rounds differently from ``sqrt(x*x + y*y)``)."""
+    V = np.ascontiguousarray(V)
+    return np.sqrt(np.vecdot(V, V))
+
+
+def _chord_points(G: np.ndarray, i: np.ndarray, origin: np.ndarray, L: float, window: int, spacing: float):
+    """For leaders at grid indices ``i`` with the previous key point at ``origin`` (``(m, 2)``): the
+    point of the grid polyline behind ``i`` at chord distance ``L`` from ``origin`` and the grid index
+    before it, or ``ok`` False where there is none.
+
+    The crossing is the last grid point at chord >= L within ``window`` points behind ``i`` (chord <=
+    arc, so it is usually there), else within the whole prefix; it is linearly refined towards its
+    successor, then put at exactly chord L.  Grid points are at most ``spacing`` apart, so the k-th
+    point behind ``i`` is within ``|G[i] - origin| + k * spacing`` of the origin: the search starts
+    where that bound reaches L and scans a short block of offsets at a time.
+    """
+    m = len(i)
+    rows = np.arange(m)
+
+    def chord(index):  # == np.linalg.norm(G[index] - origin, axis=-1), the same operations
+        diff = G[np.maximum(index, 0)] - (origin if index.ndim == 1 else origin[:, None, :])
+        return np.sqrt(diff[..., 0] * diff[..., 0] + diff[..., 1] * diff[..., 1])
+
+    first = np.clip(np.floor((L - chord(i)) / spacing).astype(int) - 2, 0, window + 1)  # no hit before
+    back = np.full(m, -1)
+    todo = rows
+    block = 32
+    while len(todo):
+        offsets = first[todo, None] + np.arange(block)[None, :]
+        idx = i[todo, None] - offsets
+        diff = G[np.maximum(idx, 0)] - origin[todo, None, :]
+        d = np.sqrt(diff[..., 0] * diff[..., 0] + diff[..., 1] * diff[..., 1])
+        hit = (d >= L) & (idx >= 0) & (offsets <= window)
+        found = hit.any(axis=1)
+        back[todo[found]] = offsets[found, hit[found].argmax(axis=1)]
+        first[todo] += block
+        todo = todo[~found & (first[todo] <= window) & (first[todo] <= i[todo])]
+        block *= 4
+    ok = back >= 0
+    for k in np.flatnonzero(~ok & (i - window > 0)):  # rare: the crossing lies further back
+        far = np.flatnonzero(np.linalg.norm(G[: i[k] + 1] - origin[k], axis=1)[::-1] >= L)
+        if len(far):
+            ok[k], back[k] = True, far[0]
+    back = np.maximum(back, 0)
+    j = i - back
+    dj, dj1 = chord(j), chord(np.minimum(j + 1, i))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = np.where(dj == dj1, 0.0, np.clip((dj - L) / (dj - dj1), 0, 1))
+    p = G[j] + t[:, None] * (G[np.minimum(j + 1, i)] - G[j])
+    p = origin + (p - origin) * (L / np.maximum(_norms(p - origin), 1e-12))[:, None]
+    return p, j, ok
+
+
 def follow_the_leader(chain: PlanarChain, polyline: np.ndarray, step: float | None = None,
                       lead: str = "tip") -> np.ndarray:
     """States of the chain sliding along ``polyline`` with every key point on it.
@@ -185,37 +240,21 @@ def follow_the_leader(chain: PlanarChain, polyline: np.ndarray, step: float | No
     step = chain.delta if step is None else step
     window_links = 3
     lead_idx = np.unique(np.r_[np.arange(int(round(need / h)), len(G), max(1, int(step / h))), len(G) - 1])
+    # the largest distance between neighbouring grid points (h up to rounding), bounding chords by arcs
+    spacing = max(h, float(np.max(_norms(np.diff(G, axis=0)), initial=0.0))) * (1 + 1e-9)
     states = []
-    for i0 in lead_idx:
-        P = [G[i0]]
-        i = i0
-        for L in lengths:
-            # first point behind at chord >= L: chord <= arc, so it is usually within a few link
-            # lengths of arc; search that window first and the whole prefix only if it is not there
-            lo = max(0, i - int(window_links * L / h))
-            d = np.linalg.norm(G[lo : i + 1] - P[-1], axis=1)
-            far = np.flatnonzero(d[::-1] >= L)
-            if not len(far) and lo > 0:
-                lo = 0
-                d = np.linalg.norm(G[: i + 1] - P[-1], axis=1)
-                far = np.flatnonzero(d[::-1] >= L)
-            if not len(far):
-                P = None
-                break
-            j = i - far[0]
-            # linear refinement between j and j+1 (distance crosses L there)
-            dj, dj1 = d[j - lo], d[min(j + 1, i) - lo]
-            t = 0.0 if dj == dj1 else np.clip((dj - L) / (dj - dj1), 0, 1)
-            p = G[j] + t * (G[min(j + 1, i)] - G[j])
-            p = P[-1] + (p - P[-1]) * (L / max(np.linalg.norm(p - P[-1]), 1e-12))
-            P.append(p)
-            i = j
-        if P is None:
-            continue
-        P = np.asarray(P)
-        states.append(P if lead == "base" else P[::-1])
-    K = np.asarray(states)
-    return chain.unwrap_path(chain.from_keypoints(K))
+    for chunk in np.array_split(lead_idx, max(1, len(lead_idx) // 256)):  # all leaders at once, in chunks
+        P = np.empty((len(chunk), len(lengths) + 1, 2))
+        P[:, 0] = G[chunk]
+        i, alive = chunk, np.ones(len(chunk), dtype=bool)
+        for k, L in enumerate(lengths):
+            P[:, k + 1], i, ok = _chord_points(G, i, P[:, k], L, int(window_links * L / h), spacing)
+            alive &= ok
+        states.append(P[alive])
+    K = np.concatenate(states)
+    if not len(K):
+        return chain.unwrap_path(chain.from_keypoints(np.asarray([])))
+    return chain.unwrap_path(chain.from_keypoints(K if lead == "base" else K[:, ::-1]))
 
 
 def _certified(world: World, states: np.ndarray) -> bool:
