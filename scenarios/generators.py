@@ -340,7 +340,8 @@ def _fixed_base_pair(rng: np.random.Generator, world: World, b: np.ndarray, far:
         return None
     Q = np.asarray(Q)
     P = chain.keypoints(Q)
-    D = np.linalg.norm(P[:, None] - P[None], axis=-1).sum(-1)
+    diff = P[:, None] - P[None]
+    D = np.sqrt(diff[..., 0] * diff[..., 0] + diff[..., 1] * diff[..., 1]).sum(-1)  # == norm(diff, axis=-1).sum(-1)
     parent = np.arange(len(Q))
 
     def root(i: int) -> int:
@@ -349,11 +350,10 @@ def _fixed_base_pair(rng: np.random.Generator, world: World, b: np.ndarray, far:
             i = parent[i]
         return i
 
-    edges = set()
-    for i in range(len(Q)):
-        for j in np.argsort(D[i])[1 : k + 1]:
-            edges.add((min(i, int(j)), max(i, int(j))))
-    for i, j in sorted(edges):
+    near = np.argsort(D, axis=1)[:, 1 : k + 1]
+    mine = np.broadcast_to(np.arange(len(Q))[:, None], near.shape)
+    edges = np.unique(np.minimum(mine, near) * len(Q) + np.maximum(mine, near))  # sorted (i, j) pairs, i < j
+    for i, j in zip((edges // len(Q)).tolist(), (edges % len(Q)).tolist()):
         if root(i) != root(j) and world.check_motion(Q[i], Q[j]):
             parent[root(i)] = root(j)
     roots = np.array([root(i) for i in range(len(Q))])
@@ -372,16 +372,16 @@ def _fixed_base_pair(rng: np.random.Generator, world: World, b: np.ndarray, far:
 def _random_polygon(rng: np.random.Generator, center: np.ndarray, radius: float, convex: bool) -> np.ndarray:
     k = int(rng.integers(5, 9)) if convex else int(rng.integers(6, 11))
     ang = np.sort(rng.uniform(0, 2 * math.pi, k))
-    if np.min(np.diff(np.r_[ang, ang[0] + 2 * math.pi])) < 0.25:  # avoid slivers
+    if np.min(np.diff(np.append(ang, ang[0] + 2 * math.pi))) < 0.25:  # avoid slivers
         ang = np.linspace(0, 2 * math.pi, k, endpoint=False) + rng.uniform(0, 2 * math.pi)
     if convex:
         rad = radius * rng.uniform(0.75, 1.0, k)
     else:  # star-shaped about the centre, hence simple; alternate in/out so it is clearly non-convex
         rad = radius * np.where(np.arange(k) % 2 == 0, rng.uniform(0.8, 1.0, k), rng.uniform(0.3, 0.6, k))
-    pts = center + np.c_[rad * np.cos(ang), rad * np.sin(ang)]
+    pts = center + np.stack([rad * np.cos(ang), rad * np.sin(ang)], axis=1)
     if convex:
-        hull = shapely.Polygon(pts).convex_hull
-        pts = np.asarray(shapely.orient_polygons(hull).exterior.coords)[:-1]
+        hull = shapely.orient_polygons(shapely.convex_hull(shapely.polygons(pts)))
+        pts = shapely.get_coordinates(shapely.get_exterior_ring(hull))[:-1]
     return _rnd(pts)
 
 
@@ -390,8 +390,11 @@ def _place_polygons(rng: np.random.Generator, region: shapely.Polygon, count: in
     """Place ``count`` random polygons inside ``region``, at least ``gap`` from each other, from
     ``existing`` polygons and from the region's boundary, and clear of the ``avoid`` shapes."""
     inner = region.buffer(-gap)
+    shapely.prepare(inner)
+    ix0, iy0, ix1, iy1 = inner.bounds
     placed: list[np.ndarray] = []
     shapes = list(existing)
+    avoid = np.asarray(avoid, dtype=object)
     xmin, ymin, xmax, ymax = region.bounds
     attempts = 0
     while len(placed) < count:
@@ -402,10 +405,13 @@ def _place_polygons(rng: np.random.Generator, region: shapely.Polygon, count: in
         R = rng.uniform(*radius)
         c = np.array([rng.uniform(xmin, xmax), rng.uniform(ymin, ymax)])
         pts = _random_polygon(rng, c, R, convex=bool(rng.random() >= nonconvex))
-        poly = shapely.Polygon(pts)
-        if not poly.is_valid or not inner.contains(poly):
+        x, y = pts[:, 0], pts[:, 1]
+        if x.min() < ix0 or x.max() > ix1 or y.min() < iy0 or y.max() > iy1:  # a vertex outside: not contained
             continue
-        if any(poly.distance(s) < gap for s in shapes) or any(poly.intersects(a) for a in avoid):
+        poly = shapely.polygons(pts)
+        if not shapely.is_valid(poly) or not shapely.contains(inner, poly):
+            continue
+        if (shapely.distance(poly, shapes) < gap).any() or shapely.intersects(poly, avoid).any():
             continue
         placed.append(pts)
         shapes.append(poly)
@@ -502,7 +508,7 @@ def random_polygons(seed: int, links: int = 4, width: float | None = None, base:
             start, goal = pair
         if goal is None:
             continue
-        if nontrivial and world.check_motion(start, goal):
+        if nontrivial and base == "mobile" and world.check_motion(start, goal):  # a fixed-base pair is not direct
             continue
         ps, pg = chain.keypoints(start)[0], chain.keypoints(goal)[0]
         if same_region(ps, pg):
