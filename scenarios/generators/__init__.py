@@ -1,0 +1,79 @@
+"""Seeded scenario generators: random polygon worlds and five narrow-passage families.
+
+Modules: :mod:`~scenarios.generators.common` (shared helpers and certificates),
+:mod:`~scenarios.generators.polygons` (``random_polygons``), :mod:`~scenarios.generators.narrow`
+(``door``, ``corridor``, ``zigzag``) and :mod:`~scenarios.generators.concave` (``bugtrap``,
+``rooms``).  This package holds the registry :data:`GENERATORS` and the checked entry point
+:func:`generate`; every name listed in ``__all__`` is imported from here.
+
+Every generator is ``gen(seed, links=4, width=None, base="mobile", *, ...) -> Scenario`` and is
+byte-for-byte reproducible: all randomness comes from ``numpy.random.default_rng(seed)``, every
+coordinate and angle is rounded to :data:`DECIMALS` decimals *before* it is checked, and the
+result is passed through :func:`scenarios.model.from_json`, so what a generator returns is
+exactly what its file loads as.  ``provenance`` is ``{"generator", "seed", "params"}`` with
+every argument but the seed, so ``GENERATORS[g](seed=s, **params)`` regenerates the scenario.
+
+Robots follow the paper: ``links`` equal links (1 to 20) of length ``link_length`` and one
+``width`` (1 link = rigid rod, 4 = 4R, 6 = 6R); the width defaults to the paper's 0.2, or to
+the same proportion of shorter links (:func:`default_width`).  ``base="fixed"`` pins key point 0
+at the start base.
+
+Narrow passages (``door``, ``corridor``, ``zigzag``, ``bugtrap``, ``rooms``) have a free gap of ``gap`` (default
+2.2 widths; accepted range ``width < gap <= 2.5 * width``).  Solvability is not left to
+chance: each narrow generator builds a *certificate* motion through the narrow part -- the
+chain following its leading key point along the passage's centre line ("follow the leader"),
+or for a fixed base the last link sliding out of the passage while the rest of the arm keeps
+its end on the passage axis -- and checks it densely with the judge's :class:`World`.  Only
+the reconfiguration in the open rooms at either end is not certified (the rooms are sized to
+several chain lengths so that it is easy); ``bugtrap`` certifies the whole motion from start to
+goal.  ``random_polygons`` checks that the conservative disc free space connects every start
+key point to its goal key point.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Callable
+
+from ..model import Scenario
+from .common import DECIMALS, NARROW_MAX_WIDTHS, GeneratorError, default_width, follow_the_leader
+from .concave import bugtrap, rooms
+from .narrow import corridor, door, zigzag
+from .polygons import random_polygons
+
+GENERATORS: dict[str, Callable[..., Scenario]] = {
+    "random_polygons": random_polygons,
+    "door": door,
+    "corridor": corridor,
+    "zigzag": zigzag,
+    "bugtrap": bugtrap,
+    "rooms": rooms,
+}
+"""Generator registry: ``GENERATORS[kind](seed, links=4, width=0.2, base="mobile", **params)``.
+Each function's docstring documents its parameters; :func:`generate` is the checked entry point."""
+
+
+def generate(kind: str, seed: int, **params: Any) -> Scenario:
+    """Run a registered generator; unknown kinds or parameters raise :class:`GeneratorError`."""
+    import inspect
+
+    if kind not in GENERATORS:
+        raise GeneratorError(f"unknown generator {kind!r}; known: {', '.join(GENERATORS)}")
+    fn = GENERATORS[kind]
+    accepted = [p for p in inspect.signature(fn).parameters if p != "seed"]
+    unknown = sorted(set(params) - set(accepted))
+    if unknown:
+        raise GeneratorError(f"{kind} has no parameter {', '.join(unknown)}; accepted: {', '.join(accepted)}")
+    try:
+        return fn(seed, **params)
+    except TypeError as exc:  # e.g. a tuple parameter given as a number
+        raise GeneratorError(f"{kind}: bad parameter value ({exc})") from None
+
+
+def regenerate(scenario: Scenario) -> Scenario:
+    """Rebuild a generated scenario from its provenance (byte-identical when nothing was edited)."""
+    prov = scenario.provenance
+    return generate(prov["generator"], prov["seed"], **prov.get("params", {}))
+
+
+__all__ = ["GENERATORS", "GeneratorError", "generate", "regenerate", "random_polygons", "door", "corridor", "zigzag",
+           "bugtrap", "rooms", "default_width", "follow_the_leader", "DECIMALS", "NARROW_MAX_WIDTHS"]
