@@ -13,6 +13,7 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 DOOR = ROOT / "scenarios" / "suites" / "quick" / "quick_door_4r.json"
+FAMILY = ROOT / "scenarios" / "suites" / "families" / "door_4r.family.json"
 
 # Runs `wsplan ARGS` in a fresh interpreter and prints the top-level modules loaded at exit (last stderr line).
 _REPORT_MODULES = ("import atexit, json, sys\n"
@@ -38,6 +39,9 @@ HEAVY = {"ompl", "fcl", "scipy", "trimesh", "numba", "matplotlib", "pandas"}
     (["plan", "--help"], {"numpy", "shapely"}),
     (["scenario", "list", "quick"], set()),
     (["scenario", "check", str(DOOR)], set()),
+    # family files name their generator and its parameters: checking them imports the generators, not scipy
+    (["scenario", "list", "families"], set()),
+    (["scenario", "check", str(FAMILY)], set()),
 ])
 def test_light_commands_do_not_import_the_planners_or_the_heavy_libraries(args, also_absent):
     r, loaded = modules_loaded_by(*args)

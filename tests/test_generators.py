@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import doctest
+import importlib
 import json
 
 import numpy as np
@@ -105,6 +107,59 @@ def test_follow_the_leader_keeps_link_lengths():
     key = w.chain.keypoints(states)
     assert np.allclose(np.linalg.norm(np.diff(key, axis=1), axis=2), 0.9, atol=1e-9)
     assert not w.is_valid_batch(w.chain.densify(states)).all()
+
+
+def _follow_the_leader_one_by_one(chain, polyline, step):
+    """Reference for :func:`follow_the_leader`: each leader on its own, each chord point found by
+    scanning the whole polyline grid behind the previous one (the batched search skips offsets)."""
+    pts = np.asarray(polyline, dtype=float)
+    arc = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(pts, axis=0), axis=1))]
+    h = 0.002
+    s_grid = np.arange(0.0, arc[-1] + h / 2, h)
+    G = np.c_[np.interp(s_grid, arc, pts[:, 0]), np.interp(s_grid, arc, pts[:, 1])]
+    lengths = chain.lengths[::-1]
+    states = []
+    for i0 in np.unique(np.r_[np.arange(int(round(lengths.sum() / h)), len(G), max(1, int(step / h))), len(G) - 1]):
+        P, i = [G[i0]], i0
+        for L in lengths:
+            d = np.linalg.norm(G[: i + 1] - P[-1], axis=1)
+            far = np.flatnonzero(d[::-1] >= L)
+            if not len(far):
+                break
+            j = i - far[0]
+            dj, dj1 = d[j], d[min(j + 1, i)]
+            t = 0.0 if dj == dj1 else np.clip((dj - L) / (dj - dj1), 0, 1)
+            p = G[j] + t * (G[min(j + 1, i)] - G[j])
+            P.append(P[-1] + (p - P[-1]) * (L / max(np.linalg.norm(p - P[-1]), 1e-12)))
+            i = j
+        else:
+            states.append(np.asarray(P)[::-1])
+    return chain.unwrap_path(chain.from_keypoints(np.asarray(states)))
+
+
+@pytest.mark.parametrize("shape", ["straight", "corner", "arcs", "accordion"])
+def test_follow_the_leader_equals_the_one_by_one_search_bit_for_bit(shape):
+    from scenarios.model import Robot
+    from scenarios.robot import PlanarChain
+
+    chain = PlanarChain(Robot((0.9, 0.6, 0.9), 0.2))
+    t = np.linspace(0.0, 3.0 * np.pi, 40)
+    polyline = {"straight": [[0.0, 0.0], [5.0, 1.0]],
+                "corner": [[0.0, 0.0], [3.0, 0.0], [3.0, 3.0], [0.5, 3.2]],
+                "arcs": np.c_[1.5 * t, 1.2 * np.sin(t)],
+                # zigzags far tighter than a link: the chord reaches a link length only more than
+                # three link lengths of arc behind, so the search must look past its first window
+                "accordion": np.c_[np.arange(60) * 0.05, 0.3 * (np.arange(60) % 2)]}[shape]
+    batched = follow_the_leader(chain, np.asarray(polyline, dtype=float), step=0.03)
+    one_by_one = _follow_the_leader_one_by_one(chain, polyline, step=0.03)
+    assert len(batched) > 10
+    assert batched.tobytes() == one_by_one.tobytes()
+
+
+@pytest.mark.parametrize("module", ["", ".common", ".polygons", ".narrow", ".concave"])
+def test_generator_docstring_examples_run(module):
+    result = doctest.testmod(importlib.import_module("scenarios.generators" + module), optionflags=doctest.ELLIPSIS)
+    assert result.attempted > 0 and result.failed == 0
 
 
 def test_bad_parameters_are_reported():

@@ -53,7 +53,36 @@ Each function's docstring documents its parameters; :func:`generate` is the chec
 
 
 def generate(kind: str, seed: int, **params: Any) -> Scenario:
-    """Run a registered generator; unknown kinds or parameters raise :class:`GeneratorError`."""
+    """Run the registered generator ``kind`` with a seed and its parameters.
+
+    Parameters
+    ----------
+    kind : str
+        A key of :data:`GENERATORS`.
+    seed : int
+        The generator's seed.
+    **params
+        The generator's keyword parameters.
+
+    Returns
+    -------
+    Scenario
+
+    Raises
+    ------
+    GeneratorError
+        For an unknown kind or parameter, a badly typed value, or parameters that describe no
+        valid scenario.
+
+    Examples
+    --------
+    >>> generate("door", 3, links=2).name
+    'door_2r_s3'
+    >>> generate("door", 3, colour="red")
+    Traceback (most recent call last):
+    ...
+    scenarios.generators.common.GeneratorError: door has no parameter colour; accepted: ...
+    """
     import inspect
 
     if kind not in GENERATORS:
@@ -70,7 +99,23 @@ def generate(kind: str, seed: int, **params: Any) -> Scenario:
 
 
 def regenerate(scenario: Scenario) -> Scenario:
-    """Rebuild a generated scenario from its provenance (byte-identical when nothing was edited)."""
+    """Rebuild a generated scenario from its provenance (byte-identical when nothing was edited).
+
+    Parameters
+    ----------
+    scenario : Scenario
+        A scenario whose ``provenance`` names its generator, seed and parameters.
+
+    Returns
+    -------
+    Scenario
+
+    Examples
+    --------
+    >>> s = generate("zigzag", 5, links=2)
+    >>> regenerate(s).to_json() == s.to_json()
+    True
+    """
     prov = scenario.provenance
     return generate(prov["generator"], prov["seed"], **prov.get("params", {}))
 

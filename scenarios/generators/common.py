@@ -39,9 +39,28 @@ def _rnd(x) -> np.ndarray:
 
 
 def default_width(width: float | None, link_length: float) -> float:
-    """The link width to use: ``width`` if given, else the paper's 0.2 for links of 0.9 and longer,
-    and for shorter links the same proportion (a link 4.5 widths long), so long chains of short
-    links stay thin enough to fold."""
+    """The link width to use.
+
+    ``width`` if given, else the paper's 0.2 for links of 0.9 and longer, and for shorter links the
+    same proportion (a link 4.5 widths long), so that long chains of short links stay thin enough
+    to fold.
+
+    Parameters
+    ----------
+    width : float or None
+        The requested width; None for the default.
+    link_length : float
+        Length of one link, > 0.
+
+    Returns
+    -------
+    float
+
+    Examples
+    --------
+    >>> default_width(None, 0.9), default_width(None, 0.45), default_width(0.1, 0.9)
+    (0.2, 0.1, 0.1)
+    """
     if width is not None:
         return width
     if not isinstance(link_length, (int, float)) or isinstance(link_length, bool) or not link_length > 0:
@@ -227,6 +246,30 @@ def follow_the_leader(chain: PlanarChain, polyline: np.ndarray, step: float | No
     polyline in steps of ``step`` (default delta); each following key point is the point of
     the polyline behind the previous one at chord distance equal to the link length.  The first
     state has the whole chain on the polyline's start; the last has the leader at its end.
+
+    Parameters
+    ----------
+    chain : PlanarChain
+        The robot's kinematics.
+    polyline : array (k, 2)
+        The path of the key points, at least one chain length long.
+    step : float, optional
+        Distance the leader moves between states (default the robot's delta).
+    lead : {"tip", "base"}
+        Which end of the chain leads.
+
+    Returns
+    -------
+    array (N, 2 + n)
+        Configurations, angles unwrapped along the path.
+
+    Examples
+    --------
+    >>> from scenarios.model import Robot
+    >>> chain = PlanarChain(Robot((1.0, 1.0), 0.2))
+    >>> Q = follow_the_leader(chain, np.array([[0.0, 0.0], [4.0, 0.0]]), step=0.5)
+    >>> Q[0].round(6).tolist(), Q[-1].round(6).tolist()
+    ([0.0, 0.0, 0.0, 0.0], [2.0, 0.0, 0.0, 0.0])
     """
     pts = np.asarray(polyline, dtype=float)
     seg = np.diff(pts, axis=0)

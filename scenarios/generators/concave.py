@@ -39,6 +39,27 @@ def bugtrap(seed: int, links: int = 4, width: float | None = None, base: str = "
     mouth, round the trap (above or below, at random) to the goal behind it, checked densely.
     Fixed base (>= 3 links): the base stands in the cavity and the goal threads the last link out
     through the mouth.
+
+    Parameters
+    ----------
+    seed, links, width, base, link_length, name, tags
+        As for every generator (:mod:`scenarios.generators`): the seed, 1 to 20 links of
+        ``link_length``, the link width (default :func:`default_width`), ``"mobile"`` or
+        ``"fixed"``, the scenario name (default ``<generator>_<chain>_s<seed>``) and extra tags.
+    mouth : float, optional
+        Width of the trap's mouth (default 2.2 widths; narrow: ``width < mouth <= 2.5 width``).
+    thickness : float
+        Thickness of the trap's walls.
+
+    Returns
+    -------
+    Scenario
+
+    Examples
+    --------
+    >>> s = bugtrap(1, links=2)
+    >>> s.name, s.tags, len(s.obstacles[0])
+    ('bugtrap_2r_s1', ['bugtrap', 'narrow_passage', 'nonconvex'], 12)
     """
     params, rng, robot, mouth = _narrow_setup("bugtrap", dict(locals()), "mouth")
     width = robot.width
@@ -102,6 +123,29 @@ def rooms(seed: int, links: int = 4, width: float | None = None, base: str = "mo
     ``door``, the reconfiguration inside the two rooms (each longer than 1.3 chain lengths) is not
     certified.  Fixed base (>= 3 links): the base stands in one room and the goal threads the last
     link out through its door.
+
+    Parameters
+    ----------
+    seed, links, width, base, link_length, name, tags
+        As for every generator (:mod:`scenarios.generators`): the seed, 1 to 20 links of
+        ``link_length``, the link width (default :func:`default_width`), ``"mobile"`` or
+        ``"fixed"``, the scenario name (default ``<generator>_<chain>_s<seed>``) and extra tags.
+    gap : float, optional
+        Width of every door (default 2.2 widths, at most 2.5).
+    per_side : int
+        Rooms along each of the bottom and the top, 2 to 5.
+    thickness : float
+        Thickness of the walls.
+
+    Returns
+    -------
+    Scenario
+
+    Examples
+    --------
+    >>> s = rooms(1, links=2, per_side=2)
+    >>> s.name, s.tags, len(s.obstacles)
+    ('rooms_2r_s1', ['narrow_passage', 'nonconvex', 'rooms'], 4)
     """
     params, rng, robot, gap = _narrow_setup("rooms", dict(locals()), "gap")
     width = robot.width

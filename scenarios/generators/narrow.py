@@ -27,14 +27,34 @@ def door(seed: int, links: int = 4, width: float | None = None, base: str = "mob
          name: str | None = None, tags: list[str] | None = None) -> Scenario:
     """Two rooms split by a wall across the box, joined by one door of width ``gap``.
 
-    * ``gap``: free width of the door (default 2.2 widths; narrow: ``width < gap <= 2.5 width``).
-      Wider doors are accepted with ``gap > 2.5 width`` (tagged ``open`` instead of
-      ``narrow_passage``) for easy smoke tests.
-    * ``thickness``: wall thickness; ``size``: box (default: rooms 1.3 chain lengths wide).
-
     Mobile base: start in the left room, goal in the right room; certificate = the straight
     chain sliding through the door.  Fixed base (>= 3 links): the goal reaches through the door
     with the last link.
+
+    Parameters
+    ----------
+    seed, links, width, base, link_length, name, tags
+        As for every generator (:mod:`scenarios.generators`): the seed, 1 to 20 links of
+        ``link_length``, the link width (default :func:`default_width`), ``"mobile"`` or
+        ``"fixed"``, the scenario name (default ``<generator>_<chain>_s<seed>``) and extra tags.
+    gap : float, optional
+        Free width of the door (default 2.2 widths; narrow: ``width < gap <= 2.5 width``).  Wider
+        doors are accepted with ``gap > 2.5 width`` (tagged ``open`` instead of
+        ``narrow_passage``) for easy smoke tests.
+    thickness : float
+        Wall thickness.
+    size : (float, float), optional
+        The box (default: rooms 1.3 chain lengths wide).
+
+    Returns
+    -------
+    Scenario
+
+    Examples
+    --------
+    >>> s = door(3, links=2)
+    >>> s.name, s.tags, len(s.obstacles)
+    ('door_2r_s3', ['door', 'narrow_passage'], 2)
     """
     params, rng, robot, gap = _narrow_setup("door", dict(locals()), wide_ok=True)
     width = robot.width
@@ -97,6 +117,31 @@ def corridor(seed: int, links: int = 4, width: float | None = None, base: str = 
 
     Fixed base (>= 3 links): the base stands in the open middle and the goal threads the last
     link into the corridor (no reversal).
+
+    Parameters
+    ----------
+    seed, links, width, base, link_length, name, tags
+        As for every generator (:mod:`scenarios.generators`): the seed, 1 to 20 links of
+        ``link_length``, the link width (default :func:`default_width`), ``"mobile"`` or
+        ``"fixed"``, the scenario name (default ``<generator>_<chain>_s<seed>``) and extra tags.
+    gap : float, optional
+        Width of the corridor and of the slot (default 2.2 widths, at most 2.5).
+    clutter : int
+        Number of random polygons in the middle.
+    clutter_gap : float, optional
+        Their distance from everything (default 3 widths).
+    size : (float, float), optional
+        The box (default: long enough for the corridor, the slot and a turn).
+
+    Returns
+    -------
+    Scenario
+
+    Examples
+    --------
+    >>> s = corridor(2, links=2, clutter=0)
+    >>> s.tags, s.start[2:].round(4).tolist()
+    (['corridor', 'narrow_passage', 'reversal'], [3.1416, 0.0])
     """
     params, rng, robot, gap = _narrow_setup("corridor", dict(locals()), "gap")
     width = robot.width
@@ -182,17 +227,42 @@ def zigzag(seed: int, links: int = 4, width: float | None = None, base: str = "m
            room: float | None = None, name: str | None = None, tags: list[str] | None = None) -> Scenario:
     """An S-shaped channel of width ``gap`` between two rooms.
 
-    * ``bends``: number of arcs; the first and the last turn by ``turn`` degrees (0 < turn <= 90),
-      the ones between by ``2 * turn``, alternating left and right (the first side is random),
-      so the channel enters and leaves horizontally: 2 bends make a step, 3 a zigzag.
-    * ``bend_radius``: radius of the arcs (default 1.5 link lengths: a link's chord must fit the
-      channel's curvature); straight pieces between arcs are 1.2-2.2 link lengths (random).
-    * ``room``: width of each end room (default 1.2 chain lengths, at least 3).
+    Parameters
+    ----------
+    seed, links, width, base, link_length, name, tags
+        As for every generator (:mod:`scenarios.generators`): the seed, 1 to 20 links of
+        ``link_length``, the link width (default :func:`default_width`), ``"mobile"`` or
+        ``"fixed"``, the scenario name (default ``<generator>_<chain>_s<seed>``) and extra tags.
+    gap : float, optional
+        Width of the channel (default 2.2 widths, at most 2.5).
+    bends : int
+        Number of arcs; the first and the last turn by ``turn`` degrees, the ones between by
+        ``2 * turn``, alternating left and right (the first side is random), so the channel enters
+        and leaves horizontally: 2 bends make a step, 3 a zigzag.
+    turn : float
+        Degrees, 0 < turn <= 90.
+    bend_radius : float, optional
+        Radius of the arcs (default 1.5 link lengths: a link's chord must fit the channel's
+        curvature); straight pieces between arcs are 1.2-2.2 link lengths (random).
+    room : float, optional
+        Width of each end room (default 1.2 chain lengths, at least 3).
 
+    Returns
+    -------
+    Scenario
+
+    Notes
+    -----
     The channel is cut out of obstacles above and below it that touch the box edges.
     Certificate: follow-the-leader through the whole channel, tip first (a too sharp
     ``bend_radius`` for the gap raises :class:`GeneratorError`).  Fixed base (>= 3 links): the goal
     threads the last link into the channel.
+
+    Examples
+    --------
+    >>> s = zigzag(4, links=2, bends=2)
+    >>> s.name, len(s.obstacles), bool(s.start[0] < 3.0 < s.goal[0])
+    ('zigzag_2r_s4', 2, True)
     """
     params, rng, robot, gap = _narrow_setup("zigzag", dict(locals()), "gap")
     width = robot.width

@@ -159,19 +159,46 @@ def random_polygons(seed: int, links: int = 4, width: float | None = None, base:
                     name: str | None = None, tags: list[str] | None = None) -> Scenario:
     """A box of ``size`` with ``count`` random polygons (the paper's random polygonal worlds).
 
-    * ``radius``: (min, max) circumradius of an obstacle.
-    * ``nonconvex``: probability that an obstacle is a non-convex star polygon (else convex).
-    * ``gap``: minimum distance between any two obstacles and between obstacles and the box
-      edge, i.e. the narrowest free gap of the world; ``gap <= 2.5 * width`` tags the scenario
-      ``narrow_passage``, a sparse world (``count <= 4``, wide gaps) is tagged ``open``.
-    * ``min_separation``: minimum distance between start and goal base (default: 0.4 of the box
-      diagonal; for a fixed base, the tips must be at least one chain length apart instead).
-    * ``nontrivial``: reject start/goal pairs whose direct linear motion is already valid.
+    Parameters
+    ----------
+    seed, links, width, base, link_length, name, tags
+        As for every generator (:mod:`scenarios.generators`): the seed, 1 to 20 links of
+        ``link_length``, the link width (default :func:`default_width`), ``"mobile"`` or
+        ``"fixed"``, the scenario name (default ``<generator>_<chain>_s<seed>``) and extra tags.
+    size : (float, float)
+        Width and height of the box.
+    count : int
+        Number of obstacles.
+    radius : (float, float)
+        (min, max) circumradius of an obstacle.
+    nonconvex : float
+        Probability that an obstacle is a non-convex star polygon (else convex).
+    gap : float
+        Minimum distance between any two obstacles and between obstacles and the box edge, i.e.
+        the narrowest free gap of the world; ``gap <= 2.5 * width`` tags the scenario
+        ``narrow_passage``, a sparse world (``count <= 4``, wide gaps) is tagged ``open``.
+    min_separation : float, optional
+        Minimum distance between start and goal base (default: 0.4 of the box diagonal; for a
+        fixed base, the tips must be at least one chain length apart instead).
+    nontrivial : bool
+        Reject start/goal pairs whose direct linear motion is already valid.
 
+    Returns
+    -------
+    Scenario
+
+    Notes
+    -----
     Start and goal are random valid states (relative joint angles within +-0.9 rad) whose key
     points the conservative disc roadmap connects pairwise.  With a fixed base (placed at least
     0.3 chain lengths from the box edge) they are moreover connected by a small certificate
     roadmap of valid motions (:func:`_fixed_base_pair`).
+
+    Examples
+    --------
+    >>> s = random_polygons(1, links=1, size=(8.0, 8.0), count=3, gap=1.0)
+    >>> s.name, len(s.obstacles), s.tags
+    ('random_polygons_rod_s1', 3, ['open', 'random_polygons'])
     """
     params, rng, robot = _setup(dict(locals()))
     width = robot.width
