@@ -1,4 +1,4 @@
-"""Seeded scenario generators: random polygon worlds and five narrow-passage families.
+"""Seeded scenario generators: random polygon worlds, narrow passages and concave worlds.
 
 Modules: :mod:`~scenarios.generators.common` (shared helpers and certificates),
 :mod:`~scenarios.generators.polygons` (``random_polygons``), :mod:`~scenarios.generators.narrow`
@@ -16,7 +16,8 @@ every argument but the seed, so ``GENERATORS[g](seed=s, **params)`` regenerates 
 Robots follow the paper: ``links`` equal links (1 to 20) of length ``link_length`` and one
 ``width`` (1 link = rigid rod, 4 = 4R, 6 = 6R); the width defaults to the paper's 0.2, or to
 the same proportion of shorter links (:func:`default_width`).  ``base="fixed"`` pins key point 0
-at the start base.
+at the start base.  Every generator also takes ``name`` (default
+``<generator>_<chain>_s<seed>``, e.g. ``door_4r_s3``) and ``tags`` (added to its own).
 
 Narrow passages (``door``, ``corridor``, ``zigzag``, ``bugtrap``, ``rooms``) have a free gap of ``gap`` (default
 2.2 widths; accepted range ``width < gap <= 2.5 * width``).  Solvability is not left to

@@ -43,9 +43,7 @@ def bugtrap(seed: int, links: int = 4, width: float | None = None, base: str = "
     Parameters
     ----------
     seed, links, width, base, link_length, name, tags
-        As for every generator (:mod:`scenarios.generators`): the seed, 1 to 20 links of
-        ``link_length``, the link width (default :func:`default_width`), ``"mobile"`` or
-        ``"fixed"``, the scenario name (default ``<generator>_<chain>_s<seed>``) and extra tags.
+        The parameters every generator takes (:mod:`scenarios.generators`).
     mouth : float, optional
         Width of the trap's mouth (default 2.2 widths; narrow: ``width < mouth <= 2.5 width``).
     thickness : float
@@ -127,9 +125,7 @@ def rooms(seed: int, links: int = 4, width: float | None = None, base: str = "mo
     Parameters
     ----------
     seed, links, width, base, link_length, name, tags
-        As for every generator (:mod:`scenarios.generators`): the seed, 1 to 20 links of
-        ``link_length``, the link width (default :func:`default_width`), ``"mobile"`` or
-        ``"fixed"``, the scenario name (default ``<generator>_<chain>_s<seed>``) and extra tags.
+        The parameters every generator takes (:mod:`scenarios.generators`).
     gap : float, optional
         Width of every door (default 2.2 widths, at most 2.5).
     per_side : int

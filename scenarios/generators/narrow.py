@@ -34,9 +34,7 @@ def door(seed: int, links: int = 4, width: float | None = None, base: str = "mob
     Parameters
     ----------
     seed, links, width, base, link_length, name, tags
-        As for every generator (:mod:`scenarios.generators`): the seed, 1 to 20 links of
-        ``link_length``, the link width (default :func:`default_width`), ``"mobile"`` or
-        ``"fixed"``, the scenario name (default ``<generator>_<chain>_s<seed>``) and extra tags.
+        The parameters every generator takes (:mod:`scenarios.generators`).
     gap : float, optional
         Free width of the door (default 2.2 widths; narrow: ``width < gap <= 2.5 width``).  Wider
         doors are accepted with ``gap > 2.5 width`` (tagged ``open`` instead of
@@ -121,9 +119,7 @@ def corridor(seed: int, links: int = 4, width: float | None = None, base: str = 
     Parameters
     ----------
     seed, links, width, base, link_length, name, tags
-        As for every generator (:mod:`scenarios.generators`): the seed, 1 to 20 links of
-        ``link_length``, the link width (default :func:`default_width`), ``"mobile"`` or
-        ``"fixed"``, the scenario name (default ``<generator>_<chain>_s<seed>``) and extra tags.
+        The parameters every generator takes (:mod:`scenarios.generators`).
     gap : float, optional
         Width of the corridor and of the slot (default 2.2 widths, at most 2.5).
     clutter : int
@@ -230,9 +226,7 @@ def zigzag(seed: int, links: int = 4, width: float | None = None, base: str = "m
     Parameters
     ----------
     seed, links, width, base, link_length, name, tags
-        As for every generator (:mod:`scenarios.generators`): the seed, 1 to 20 links of
-        ``link_length``, the link width (default :func:`default_width`), ``"mobile"`` or
-        ``"fixed"``, the scenario name (default ``<generator>_<chain>_s<seed>``) and extra tags.
+        The parameters every generator takes (:mod:`scenarios.generators`).
     gap : float, optional
         Width of the channel (default 2.2 widths, at most 2.5).
     bends : int

@@ -162,9 +162,7 @@ def random_polygons(seed: int, links: int = 4, width: float | None = None, base:
     Parameters
     ----------
     seed, links, width, base, link_length, name, tags
-        As for every generator (:mod:`scenarios.generators`): the seed, 1 to 20 links of
-        ``link_length``, the link width (default :func:`default_width`), ``"mobile"`` or
-        ``"fixed"``, the scenario name (default ``<generator>_<chain>_s<seed>``) and extra tags.
+        The parameters every generator takes (:mod:`scenarios.generators`).
     size : (float, float)
         Width and height of the box.
     count : int
