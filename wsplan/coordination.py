@@ -87,6 +87,11 @@ class Stretches:
     violations: list[float] = field(default_factory=list)  # largest violation after each iteration
     initial_violation: float = 0.0
     converged: bool = False
+    # per stretch: the iteration after which its own violation first fell below tol (0 = born
+    # converged; the stretches of a batch never interact, so it is the count the stretch would
+    # take alone), and whether it did at all (an unconverged stretch reports ``iterations``)
+    stretch_iterations: np.ndarray | None = None
+    stretch_converged: np.ndarray | None = None
 
     def stretch(self, b: int) -> np.ndarray:
         s = self.start[b]
@@ -215,14 +220,27 @@ def coordinate(S: Stretches, tree: KeypointTree, delta: float, opts: Coordinatio
     ea, eb = tree.edges[:, 0], tree.edges[:, 1]
     solve_rows = np.flatnonzero(~S.fixed.all(axis=1))  # samples with something free
 
-    def violation() -> float:
-        dl = np.abs(np.linalg.norm(P[:, ea] - P[:, eb], axis=-1) - tree.lengths).max() if len(ea) else 0.0
-        dv = np.linalg.norm(P[pairs + 1] - P[pairs], axis=-1)
-        vlim = vmax[b_of[pairs]][:, None] * (1 + 1e-9)
-        ve = float(np.maximum(dv - vlim, 0).max()) if len(pairs) else 0.0
-        return float(max(dl, ve))
+    def violation() -> np.ndarray:
+        """The largest violation (link length error, velocity excess) of each stretch."""
+        per = np.zeros(nb)
+        if len(ea):
+            dl = np.abs(np.linalg.norm(P[:, ea] - P[:, eb], axis=-1) - tree.lengths).max(axis=1)
+            per = np.maximum.reduceat(dl, S.start)
+        if len(pairs):
+            dv = np.linalg.norm(P[pairs + 1] - P[pairs], axis=-1)
+            ve = np.maximum(dv - vmax[b_of[pairs]][:, None] * (1 + 1e-9), 0).max(axis=1)
+            np.maximum.at(per, b_of[pairs], ve)
+        return per
 
-    S.initial_violation = violation()
+    def record(v: np.ndarray, it: int) -> float:
+        newly = (v < tol) & ~S.stretch_converged
+        S.stretch_iterations[newly] = it
+        S.stretch_converged |= newly
+        return float(v.max()) if len(v) else 0.0
+
+    S.stretch_iterations = np.zeros(nb, dtype=int)
+    S.stretch_converged = np.zeros(nb, dtype=bool)
+    S.initial_violation = record(violation(), 0)
     S.violations = []
     if S.initial_violation < tol:
         S.converged = True
@@ -248,11 +266,12 @@ def coordinate(S: Stretches, tree: KeypointTree, delta: float, opts: Coordinatio
         if push_out is not None:
             free = ~S.fixed
             P[free] = push_out(P[free])
-        S.violations.append(violation())
+        S.violations.append(record(violation(), it + 1))
         S.iterations = it + 1
         if S.violations[-1] < tol:
             S.converged = True
             break
+    S.stretch_iterations[~S.stretch_converged] = S.iterations
     return S
 
 

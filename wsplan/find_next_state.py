@@ -69,6 +69,10 @@ class FNSOptions:
     max_rotation: float = np.pi
     fixed_passes: int = 3
 
+    def leader_step_for(self, links) -> float:
+        """:attr:`leader_step` for a robot with these link lengths (``None``: half the shortest)."""
+        return self.leader_step if self.leader_step is not None else 0.5 * float(min(links))
+
 
 class KeypointSpace:
     """Batched free-space tests for key-point discs and link capsules, with a safety margin.

@@ -90,10 +90,14 @@ class KeypointTree:
 
     def most_neighbours(self) -> int:
         """The paper's primary key point: most neighbours; ties go to the most central point."""
+        return self.most_neighbour_points()[0]
+
+    def most_neighbour_points(self) -> list[int]:
+        """Every key point with the most neighbours (the paper's primary candidates), most central
+        (smallest eccentricity in hops) first, then by index."""
         deg = np.array([len(x) for x in self.neighbours])
-        cand = np.flatnonzero(deg == deg.max())
-        ecc = [int(np.max(_hops(self, c))) for c in cand]
-        return int(cand[int(np.argmin(ecc))])
+        cand = [int(c) for c in np.flatnonzero(deg == deg.max())]
+        return sorted(cand, key=lambda c: (int(np.max(_hops(self, c))), c))
 
     def ends(self) -> np.ndarray:
         """Key points with one neighbour (the two chain ends)."""

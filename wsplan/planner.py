@@ -158,11 +158,14 @@ class PlanStats:
     primaries_tried: list[int] = field(default_factory=list)  # primary key point of each FindNextState attempt
     intermediate_states: int = 0  # states of the last realized sequence
     optimizer_iterations: list[int] = field(default_factory=list)  # per coordination call
+    stretch_iterations: list[int] = field(default_factory=list)  # per coordinated stretch of every realization (claim 3)
+    unconverged_stretches: int = 0  # of those, stopped at the iteration cap
     subdivisions: int = 0
     self_collision_fixes: int = 0
     reversal: dict[str, Any] | None = None  # the turn of the FindNextState attempt that solved (always reported)
     fns_collision_queries: int = 0  # key-point free-space tests of FindNextState
     optimizer_iterations_max: int = 0
+    stretch_iterations_max: int = 0
     stage_s: dict[str, float] | None = None  # seconds per stage (STAGES)
     dominant_stage: str | None = None
     path_source: str | None = None  # "decomposition" | "roadmap"
@@ -177,6 +180,14 @@ class PlanStats:
     budget_exhausted_in: str | None = None  # the stage in which the budget ran out
     waypoints: int | None = None
     trace: dict[str, Any] | None = None  # PlannerOptions.record_trace
+
+    def record_realization(self, res) -> None:
+        """Add the counters of one realized sequence (:class:`wsplan.subdivision.Realized`)."""
+        self.optimizer_iterations += res.iterations
+        self.stretch_iterations += res.stretch_iterations
+        self.unconverged_stretches += res.unconverged_stretches
+        self.subdivisions += res.subdivisions
+        self.self_collision_fixes += res.self_collision_fixes
 
     def as_dict(self) -> dict[str, Any]:
         return {f.name: getattr(self, f.name) for f in fields(self)
@@ -211,7 +222,7 @@ def plan(scenario: Scenario, budget_s: float = 10.0, seed: int = 0, **options: A
         tree0 = KeypointTree.chain(robot)
         fixed_base = robot.base == "fixed"
         pinned = {0: P_start[0].copy()} if fixed_base else None
-        leader_step = opts.fns.leader_step if opts.fns.leader_step is not None else 0.5 * float(min(robot.links))
+        leader_step = opts.fns.leader_step_for(robot.links)
 
         t0 = time.perf_counter()
         source = PathSource(scenario, opts.paths, budget)
@@ -239,9 +250,7 @@ def plan(scenario: Scenario, budget_s: float = 10.0, seed: int = 0, **options: A
             if res is not None:
                 stats.pruned_states = res.pruned
                 stats.intermediate_states = int(len(res.states))
-                stats.optimizer_iterations += res.iterations
-                stats.subdivisions += res.subdivisions
-                stats.self_collision_fixes += res.self_collision_fixes
+                stats.record_realization(res)
                 if opts.record_trace:
                     trace["disc_paths"] = res.disc_paths
                     trace["intermediate_states"] = res.states.tolist()
@@ -324,9 +333,7 @@ def plan(scenario: Scenario, budget_s: float = 10.0, seed: int = 0, **options: A
                     res = realizer.run(states, qs, qg)
                     res = realizer.shortcut(realizer.prune(res, opts.trail.prune_rounds))
                     stats.intermediate_states = int(len(res.states))
-                    stats.optimizer_iterations += res.iterations
-                    stats.subdivisions += res.subdivisions
-                    stats.self_collision_fixes += res.self_collision_fixes
+                    stats.record_realization(res)
                     stats.unconverged_coordinations = (stats.unconverged_coordinations or 0) + res.unconverged
                     if reverse:
                         res.waypoints = res.waypoints[::-1].copy()
@@ -357,6 +364,17 @@ def plan(scenario: Scenario, budget_s: float = 10.0, seed: int = 0, **options: A
     except BudgetExhausted as exc:
         result, reason = None, str(exc)
         stats.budget_exhausted_in = exc.stage
+    return finish(scenario, result, reason, stats, timers, world, space, trace if opts.record_trace else None,
+                  t_start, c_start)
+
+
+def finish(scenario: Scenario, result, reason: str, stats: PlanStats, timers: StageTimers, world, space,
+           trace: dict[str, Any] | None, t_start: float, c_start: float) -> PlanResult:
+    """The end of a plan: stage times, counters and the judge's verdict (``scenarios.finalize``).
+
+    ``result``: the realized path (``.waypoints``) or None with ``reason``; ``trace``: what
+    ``record_trace`` kept (None when off).  Shared by :func:`plan` and ``wsplan.paper_pipeline``.
+    """
     if result is None and BUDGET_EXHAUSTED in reason:  # a stage that stopped at the deadline without raising
         stats.budget_exhausted_in = stats.budget_exhausted_in or reason.split(BUDGET_EXHAUSTED, 1)[1].split()[0]
     # stage accounting: subdivision work is part of "checking"; conversion part of "coordination"
@@ -368,17 +386,18 @@ def plan(scenario: Scenario, budget_s: float = 10.0, seed: int = 0, **options: A
     stats.fns_collision_queries = space.queries if space is not None else 0
     its = stats.optimizer_iterations
     stats.optimizer_iterations_max = int(max(its)) if its else 0
+    stats.stretch_iterations_max = int(max(stats.stretch_iterations, default=0))
     time_s = time.perf_counter() - t_start
     cpu_s = time.process_time() - c_start
     checks = (world.checks if world is not None else 0) + (space.queries if space is not None else 0)
     if result is None:
-        if opts.record_trace:
+        if trace is not None:
             stats.trace = trace
         # running out of budget is "no_solution", as for OMPL's planners; "timeout" is the
         # runner's word for a run it had to kill
         return finalize(scenario, False, None, time_s, cpu_s, checks, stats.as_dict(), reason=reason)
     W = result.waypoints
-    if opts.record_trace:
+    if trace is not None:
         stats.trace = trace
     stats.waypoints = int(len(W))
     return finalize(scenario, True, W, time_s, cpu_s, checks, stats.as_dict())

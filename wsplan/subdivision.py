@@ -110,6 +110,8 @@ class Realized:
     coordinations: int = 0
     iterations: list[int] = field(default_factory=list)  # optimizer iterations per coordination call
     unconverged: int = 0
+    stretch_iterations: list[int] = field(default_factory=list)  # per realized stretch (not shortening)
+    unconverged_stretches: int = 0  # of those, left unconverged at the iteration cap
     pruned: int = 0  # intermediate states dropped by :meth:`Realizer.prune`
     how: str = ""  # what produced the states (the planner's attempt kind)
     disc_paths: list = field(default_factory=list, repr=False)  # the leaders' paths (figures)
@@ -174,7 +176,9 @@ class Realizer:
         while True:
             todo = [s for s in stretches if s.P is None]
             if todo:
-                self._coordinate(todo, out)
+                S = self._coordinate(todo, out)
+                out.stretch_iterations += S.stretch_iterations.tolist()
+                out.unconverged_stretches += int((~S.stretch_converged).sum())
                 self._check(todo)
             bad = [i for i, s in enumerate(stretches) if s.bad is not None]
             if not bad:
@@ -218,7 +222,9 @@ class Realizer:
         return self._assemble(stretches, out, ok=True)
 
     # ------------------------------------------------------------------ steps
-    def _coordinate(self, todo: list[_Stretch], out: Realized, coord: CoordinationOptions | None = None) -> None:
+    def _coordinate(self, todo: list[_Stretch], out: Realized, coord: CoordinationOptions | None = None):
+        """Coordinate the stretches ``todo`` as one batch (their samples and configurations set in
+        place); returns the optimizer's :class:`~wsplan.coordination.Stretches`."""
         t0 = time.perf_counter()
         A = np.stack([s.A for s in todo])
         B = np.stack([s.B for s in todo])
@@ -235,6 +241,7 @@ class Realizer:
             Q[0], Q[-1] = s.qA, s.qB
             s.Q = Q
         self._timed("conversion", t0)
+        return S
 
     def _check(self, todo: list[_Stretch]) -> None:
         """Batched check of every new stretch at the judge's resolution."""

@@ -1,0 +1,240 @@
+"""``wsplan_paper``: the paper's pipeline and nothing else, as its own planner.
+
+The default ``wsplan`` (:mod:`wsplan.planner`) adds trails, a second opinion, corridor ranking,
+pool realization and a global shortening pass to the paper's method.  This planner runs the
+paper's steps alone, in the paper's order, through the same step modules, so that a benchmark
+can tell the method from our additions.  Paper: Wang & Li, "Planning through Workspace
+Constraint Satisfaction and Optimization" (``/work/shared/paper``).
+
+Steps (section of the paper -> module):
+
+1. **Decomposition** (Section 3, "Workspace Initial Paths": triangulation, free regions
+   labelled by their adjacent obstacles, the adjacency graph) -> :mod:`wsplan.decomposition`,
+   :mod:`wsplan.regions`, through :class:`wsplan.path_source.PathSource` in ``decomposition``
+   mode.
+2. **Topological paths** (Section 3, the enumerated steps 3-4: "select a path on the adjacency
+   graph ... with a low estimated cost; test if the sequence of free regions can allow a path
+   for the robot; if not, return to step three") -> :mod:`wsplan.topology`, cheapest first; a
+   sequence whose realization fails hands over to the next one (at most
+   ``max_topological_paths``), then the next primary key point.
+3. **Disc paths** (Section 3, step 5: "collision-free visibility path for the key-point with
+   most neighbors") -> :mod:`wsplan.disc_paths`, the primary's shortest path with clearance r
+   inside the region sequence.
+4. **FindNextState** (Section 3, Algorithm 1) -> :func:`wsplan.find_next_state.intermediate_states`
+   through :meth:`wsplan.fns_attempts.AttemptContext.states`: the primary moves to the next
+   point of its disc path, the others are placed breadth-first at their link length towards
+   their previous position and adjusted out of collision.
+5. **Coordination** (Section 4.1) -> :mod:`wsplan.coordination` through
+   :meth:`wsplan.subdivision.Realizer.run`: straight-line initial paths between consecutive
+   states, the three-point length objective (Eq. minlengthObj_alt) with a constant small step
+   alpha (``coordination.alpha_decay = 1``: the paper has no decay), the velocity limit
+   (Eq. velLimit) and the distance-constraint projection (Eq. updatep).
+6. **Collision-triggered subdivision** (Sections 1 and 5: "the paths are then checked for
+   collisions and further sub-divided", Fig. env1: "find the visibility path between two
+   endpoints and add the intermediate collision-free state") -> :class:`wsplan.subdivision.Realizer`.
+7. **Self-collision intermediate states** (Section 4.1, Fig. self-intersection, "the unfolding
+   of the carpenter's rule") -> :func:`wsplan.self_collision.unfolded_state`, called by the
+   subdivision wherever non-adjacent links touch and no obstacle does.
+8. **In-place reversal** (Section 5, Fig. env1: "the entire orientation ... is inverted.
+   Therefore, a rotation in place is needed") -> :func:`wsplan.reversal.reversal_states` after
+   the last FindNextState state, at the goal; and, where the chain must turn round but the goal
+   has no room (a dead end), the same rigid rotation at the nearest spot with room
+   (``turn`` attempts of :func:`wsplan.fns_attempts.attempt_order`).
+
+Not used (the default planner's departures): trails (:mod:`wsplan.trail`), the second opinion,
+corridor ranking and blocked-pool tests, pool realization (``Realizer.run_pool``), pruning and
+the shortening pass (``Realizer.prune``, ``Realizer.shortcut``), the decaying objective step.
+
+Where the paper is silent or its literal reading fails, what we chose (measured on the paper
+suite, budget 10 s, ``python -m bench.experiments.ablations``; each choice is an option):
+
+* *Primary key point* (``primary``).  The paper's "most neighbors" is a tie on a chain (every
+  interior key point has two); trying the ties most central first (``most_neighbours``) solves
+  none of the six paper scenarios: dragged by its middle a chain folds both halves in a narrow
+  passage.  The default (``leading``) is the default wsplan's order: the chain end that leads
+  along its disc path, the other end, then the middle (:func:`wsplan.keypoints.primary_candidates`),
+  with the turn attempts of step 8.  4 of 6 solved.
+* *A FindNextState state that stays in collision* (``invalid_states``).  The paper: "if a
+  collision cannot be avoided, we will choose another topological path" (``next_path``); with
+  it no scenario is solved, since some state of every corridor stays in collision.  The default
+  (``drop``) leaves the state out and lets the subdivision bridge its neighbours.
+* *"Next point q on the shortest point path"*.  Jumping vertex to vertex (``fns.leader_step =
+  inf``) drags the chain straight along long jumps and cuts corners (3 of 6 solved, paper_door_4r
+  lost); by default the path is resampled at half the shortest link (vertices kept).
+* *How a state is judged*: by the shared World (the whole robot, the judge's notion).
+* *Coordination parameters* (discretization, alpha's scale, the velocity bound, the tolerance)
+  are those of :class:`wsplan.coordination.CoordinationOptions`; the paper gives none.
+* *Subdivision*: the paper's via state (disc path between the stretch's end positions of the
+  colliding link's key points, FindNextState towards its bend) is tried first; when it is not
+  valid, two more candidates of the same module (push-out by penetration depth, FindNextState
+  re-placement at the colliding sample) are tried, nesting at most ``subdivision.max_depth``.
+* *Which way the chain turns* and about which pivot: the first rigid rotation whose swept
+  motion is valid (:mod:`wsplan.reversal`).
+* The budget is a hard limit (:mod:`wsplan.budget`), as for every planner; the path goes through
+  ``scenarios.finalize`` (the judge).
+
+Known failures: the two dead-end corridors (paper_corridor_6r, paper_env1_4r) -- the chain
+must turn round and FindNextState's drag into and out of the corridor leaves stretches that
+still self-collide or touch the corridor walls after ``subdivision.max_depth`` nested
+subdivisions (the default wsplan solves them with trails and a turn at a roomy spot).
+
+wsplan_paper is deterministic; ``seed`` is recorded only.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import asdict, dataclass, field
+from typing import Any
+
+import numpy as np
+
+import scenarios.kernel  # noqa: F401 -- compiles (or loads) the collision kernel at import, outside plan()
+from scenarios import PlanResult, Scenario, World, declare
+from scenarios.options import AT_LEAST_ONE, build_options, option
+
+from .budget import BudgetExhausted, Deadline, exhausted
+from .coordination import CoordinationOptions
+from .find_next_state import FNSOptions, KeypointSpace
+from .fns_attempts import AttemptContext, attempt_order
+from .keypoints import KeypointTree
+from .path_source import PathSource
+from .planner import PlanStats, StageTimers, _jsonable, finish, plot_extras  # noqa: F401 (plot hook)
+from .reversal import ReversalOptions
+from .subdivision import Realizer, SubdivisionOptions
+
+
+@dataclass
+class PaperOptions:
+    """Options of the ``wsplan_paper`` planner (defaults: the paper's choices, module docstring).
+
+    primary: the key points tried as FindNextState's primary, in order: ``most_neighbours`` (the
+        paper's rule; on a chain the interior points, most central first) or ``leading`` (the
+        default wsplan's order: the chain end that leads along its disc path, the other end, then
+        the middle; :func:`wsplan.keypoints.primary_candidates`).
+    max_topological_paths: region sequences tried per primary key point before the next one.
+    max_primaries: primary key points tried with ``primary="leading"``.
+    invalid_states: what a FindNextState state that stays in collision does: ``next_path`` (the
+        paper: "we will choose another topological path") or ``drop`` (leave it out and let the
+        subdivision bridge its neighbours).
+    record_trace: keep disc paths, intermediate states and key-point paths in ``stats["trace"]``.
+    fns: FindNextState options (``fns.leader_step = inf`` for the paper's vertex-to-vertex jumps).
+    coordination: optimizer options (default: constant step, ``alpha_decay = 1``).
+    subdivision: subdivision options (only ``max_depth`` and ``max_subdivisions`` are used).
+    reversal: options of the in-place reversal at the goal.
+    """
+
+    primary: str = option("leading", choices=("most_neighbours", "leading"))
+    max_topological_paths: int = option(4, bounds=AT_LEAST_ONE)
+    max_primaries: int = option(3, bounds=AT_LEAST_ONE)
+    invalid_states: str = option("drop", choices=("next_path", "drop"))
+    record_trace: bool = False
+    fns: FNSOptions = field(default_factory=FNSOptions)
+    coordination: CoordinationOptions = field(default_factory=lambda: CoordinationOptions(alpha_decay=1.0))
+    subdivision: SubdivisionOptions = field(default_factory=SubdivisionOptions)
+    reversal: ReversalOptions = field(default_factory=ReversalOptions)
+
+    @classmethod
+    def from_kwargs(cls, **kw: Any) -> "PaperOptions":
+        return build_options(cls, kw, "wsplan_paper")
+
+
+def plan(scenario: Scenario, budget_s: float = 10.0, seed: int = 0, **options: Any) -> PlanResult:
+    """Plan with the paper's pipeline alone (module docstring); the judge has the last word."""
+    t_start, c_start = time.perf_counter(), time.process_time()
+    opts = PaperOptions.from_kwargs(**options)
+    deadline = t_start + float(budget_s)
+    budget = Deadline(deadline)
+    timers = StageTimers()
+    stats = PlanStats(int(seed), _jsonable(asdict(opts)))
+    trace: dict[str, Any] = {"disc_paths": [], "intermediate_states": [], "keypoint_paths": None}
+    world = space = result = None
+    reason = "no topological path"
+    try:
+        n_vertices = sum(len(p) for p in scenario.obstacles)
+        world = budget.bounded("decomposition", lambda: World(scenario), n_vertices)
+        chain, robot = world.chain, scenario.robot
+        P_start = chain.keypoints(scenario.start)[0]
+        P_goal = chain.keypoints(scenario.goal)[0]
+        tree0 = KeypointTree.chain(robot)
+        fixed_base = robot.base == "fixed"
+        pinned = {0: P_start[0].copy()} if fixed_base else None
+
+        t0 = time.perf_counter()  # 1. the decomposition
+        source = PathSource(scenario, "decomposition", budget)
+        timers.add("decomposition", t0)
+        stats.path_source = source.mode
+        space = KeypointSpace(world, opts.fns.margin_frac * robot.radius, source.solid)
+        ctx = AttemptContext(world, space, source, opts, tree0, pinned, opts.fns.leader_step_for(robot.links), timers)
+        if opts.primary == "leading":  # the default wsplan's order, turns included (module docstring)
+            ends = sorted({int(e) for e in tree0.ends()} | {tree0.most_neighbours()})
+            plain = {} if fixed_base else {k: source.path(P_start[k], P_goal[k])[1] for k in ends}
+            attempts = attempt_order(tree0, P_start, P_goal, opts, plain, fixed_base)
+        else:
+            attempts = [("direct", k, False) for k in tree0.most_neighbour_points() if not (fixed_base and k == 0)]
+        stats.attempts = [f"{kind}:{e}{':reversed' if rev else ''}" for kind, e, rev in attempts]
+        for kind, primary, reverse in attempts:
+            Ps, Pg = (P_goal, P_start) if reverse else (P_start, P_goal)
+            qs, qg = (scenario.goal, scenario.start) if reverse else (scenario.start, scenario.goal)
+            how = f"{kind}:{primary}{':reversed' if reverse else ''}"
+            t0 = time.perf_counter()  # 2. topological paths of the primary, cheapest first
+            corridors = source.corridors(Ps[primary], Pg[primary]) if kind == "direct" else iter([None])
+            timers.add("topological_search", t0)
+            for n_corr in range(opts.max_topological_paths):
+                budget.check("topological_search")
+                t0 = time.perf_counter()
+                corridor = next(corridors, StopIteration)
+                timers.add("topological_search", t0)
+                if corridor is StopIteration:
+                    break
+                stats.topological_paths_tried += 1
+                stats.primaries_tried.append(primary)
+                t0 = time.perf_counter()  # 3.-4. disc path, FindNextState; 8. the reversal
+                states, why, disc = ctx.states(kind, primary, Ps, Pg, corridor)
+                timers.add("intermediate_states", t0)
+                if opts.record_trace:
+                    trace["disc_paths"] = [np.asarray(d).tolist() for d in disc]
+                if states is None:
+                    reason = f"{how}, corridor {n_corr}: {why}"
+                    continue
+                valid = world.is_valid_batch(chain.from_keypoints(states))
+                valid[0] = valid[-1] = True
+                if not valid.all():
+                    if opts.invalid_states == "next_path":
+                        reason = f"{how}, corridor {n_corr}: {int((~valid).sum())} FindNextState states stay in collision"
+                        continue
+                    states = states[valid]
+                    stats.dropped_states = (stats.dropped_states or 0) + int((~valid).sum())
+                # 5.-7. coordination, collision-triggered subdivision, self-collision unfolding
+                realizer = Realizer(world, tree0.with_root(primary), space, source.free_path, opts.coordination,
+                                    opts.fns, opts.subdivision, pinned, timers, deadline)
+                res = realizer.run(states, qs, qg)
+                stats.intermediate_states = int(len(res.states))
+                stats.record_realization(res)
+                stats.unconverged_coordinations = (stats.unconverged_coordinations or 0) + res.unconverged
+                if reverse:
+                    res.waypoints = res.waypoints[::-1].copy()
+                if opts.record_trace:
+                    trace["intermediate_states"] = (res.states[::-1] if reverse else res.states).tolist()
+                    trace["keypoint_paths"] = (res.keypoint_paths[::-1] if reverse else res.keypoint_paths).tolist()
+                    trace["waypoints"] = res.waypoints.tolist()
+                if res.ok:
+                    result = res
+                    stats.solved_by = f"{how}:corridor{n_corr}"
+                    stats.reversal = ctx.last_turn
+                    break
+                reason = f"{how}, corridor {n_corr}: {res.reason}"
+                if time.perf_counter() > deadline:
+                    raise BudgetExhausted("checking")
+            if result is not None:
+                break
+    except BudgetExhausted as exc:
+        result, reason = None, exhausted(exc.stage)
+        stats.budget_exhausted_in = exc.stage
+    return finish(scenario, result, reason, stats, timers, world, space, trace if opts.record_trace else None,
+                  t_start, c_start)
+
+
+declare(plan, "wsplan_paper", PaperOptions, optimizing=False, deterministic=True)
+
+PLOT_OPTIONS = {"record_trace": True}  # `wsplan plan --plot`: the same layers as wsplan's (plot_extras)
