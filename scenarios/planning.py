@@ -151,7 +151,8 @@ def get_planner(name: str) -> Planner:
 
     A *variant* fixes options in the name: ``"prm+max_samples=4000"`` is ``prm`` called with
     ``max_samples=4000`` (values parsed as JSON when they can be), so a benchmark can run and
-    label several settings of one planner side by side.
+    label several settings of one planner side by side.  A dotted key sets one field of a nested
+    options dataclass: ``"wsplan+coordination.alpha_decay=1"``.
     """
     base, *settings = name.split("+")
     if settings:
@@ -160,7 +161,13 @@ def get_planner(name: str) -> Planner:
             key, sep, value = item.partition("=")
             if not sep or not key:
                 raise KeyError(f"planner variant {name!r}: expected NAME+key=value[+key=value...]")
-            options[key] = parse_value(value)
+            *outer, leaf = key.split(".")  # "trail.radii=..." sets a field of a nested options dataclass
+            nested = options
+            for part in outer:
+                nested = nested.setdefault(part, {})
+                if not isinstance(nested, dict):
+                    raise KeyError(f"planner variant {name!r}: {part} is set both whole and by field")
+            nested[leaf] = parse_value(value)
         planner = get_planner(base)
         check_options(planner, options)
         return functools.partial(planner, **options)

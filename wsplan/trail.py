@@ -50,6 +50,14 @@ class TrailOptions:
         tight for the chain.  Default 1 (measured on paper_rp_6r: the trails fail in corridor 0
         and solve corridors 1-3 at quality 1.30-1.70; FindNextState's pool in its first ranked
         corridor solves it at quality 1.11 in the same candidate round).
+    rank_corridors: FindNextState's pool takes its first *ranked* corridor
+        (:meth:`wsplan.fns_attempts.AttemptContext.ranked_corridors`) and pools whose bridge must
+        sweep an obstacle are not realized (:func:`loop_encloses`); false = cheapest corridor
+        first, every pool realized (an ablation switch).
+    realize_pools: realize a pool sparsely, splitting at its middle state down to its own linear
+        motions (:meth:`wsplan.subdivision.Realizer.run_pool`); false = coordinate and subdivide
+        every consecutive pair of its states as the paper does (:meth:`~wsplan.subdivision.Realizer.run`;
+        an ablation switch).
     """
 
     radii: tuple[float, ...] = (2.0, 1.6, 1.3, 1.0)
@@ -60,6 +68,8 @@ class TrailOptions:
     realize: int = 3
     prune_rounds: int = 3
     corridors: int = 1
+    rank_corridors: bool = True
+    realize_pools: bool = True
 
 
 def clean_polyline(T: np.ndarray, eps: float = 1e-12) -> np.ndarray:

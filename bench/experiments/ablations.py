@@ -1,0 +1,144 @@
+"""Ablations of the default wsplan, and the paper's own pipeline (issue 16, part 3).
+
+Runs the default ``wsplan``, each departure from the paper switched off one at a time, and
+``wsplan_paper`` (:mod:`wsplan.paper_pipeline`) through the ordinary benchmark runner
+(``wsplan bench``: one fresh pinned process per run, every path judged by ``scenarios.finalize``
+and re-judged by the runner), then writes a markdown table per suite: success, median CPU time
+(an unsolved run counts at its budget, as in ``wsplan report``) and median quality (sweep over
+the lower bound, solved runs only), and the per-scenario comparison of wsplan and wsplan_paper.
+
+    python -m bench.experiments.ablations [--suite paper] [--suite DIR ...] [--seeds 3] [--budget 10] [--out DIR]
+
+The variants are planner specs (:data:`VARIANTS`), so each can also be run by hand, e.g.
+``wsplan bench --suite paper --planners wsplan,wsplan+use_trails=false``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+import pandas as pd
+
+from scenarios import atomic_write_text
+
+# (label, planner spec, the departure it removes); the first is the reference
+VARIANTS: tuple[tuple[str, str, str], ...] = (
+    ("wsplan", "wsplan", "default (every departure on)"),
+    ("no trails", "wsplan+use_trails=false", "follow-the-leader trails (and the turn pools)"),
+    ("no second opinion", "wsplan+second_opinion_above=0", "FindNextState second opinion on long trail paths"),
+    ("no corridor ranking", "wsplan+trail.rank_corridors=false", "ranked corridors and blocked-pool test"),
+    ("no pool realization", "wsplan+trail.realize_pools=false", "sparse pool realization (run_pool)"),
+    ("no shortening", "wsplan+subdivision.shortcut_rounds=0", "final shortening pass (Realizer.shortcut)"),
+    ("no alpha decay", "wsplan+coordination.alpha_decay=1", "decaying objective step (alpha_decay 0.5)"),
+    ("wsplan_paper", "wsplan_paper", "the paper's pipeline alone"),
+)
+
+
+def run_suite(suite: str, out: Path, seeds: int, budget: float) -> pd.DataFrame:
+    """``wsplan bench`` of every variant on ``suite`` into ``out``; its runs.csv."""
+    from bench.cli import main
+
+    args = ["bench", "--suite", suite, "--planners", ",".join(spec for _, spec, _ in VARIANTS),
+            "--seeds", str(seeds), "--budget", str(budget), "--jobs", "1", "--out", str(out), "--no-plots", "--quiet"]
+    code = main(args)
+    if code not in (0, None):
+        raise SystemExit(f"ablations: wsplan bench {suite} exited with {code}")
+    return pd.read_csv(out / "runs.csv")
+
+
+def _cpu_eff(runs: pd.DataFrame) -> pd.Series:
+    """CPU seconds of each run, an unsolved one counted at its budget."""
+    cpu = pd.to_numeric(runs["cpu_s"], errors="coerce")
+    return cpu.where(runs["solved"].astype(bool), pd.to_numeric(runs["budget_s"], errors="coerce"))
+
+
+def _fmt(x: float, digits: int = 3) -> str:
+    return "—" if pd.isna(x) else f"{x:.{digits}g}" if digits else str(x)
+
+
+def variant_table(runs: pd.DataFrame) -> str:
+    """Success, median CPU time and median quality per variant, over all scenarios of the runs."""
+    runs = runs.assign(cpu_eff=_cpu_eff(runs))
+    lines = ["| variant | planner spec | removes | solved | scenarios solved in ≥ 95% of runs | median CPU s | "
+             "median quality |", "|---|---|---|---|---|---|---|"]
+    for label, spec, removes in VARIANTS:
+        g = runs[runs["planner"] == spec]
+        if g.empty:
+            continue
+        solved = g[g["solved"].astype(bool)]
+        per = g.groupby("scenario")["solved"].mean()
+        lines.append(f"| {label} | `{spec}` | {removes} | {int(g['solved'].sum())}/{len(g)} | "
+                     f"{int((per >= 0.95).sum())}/{len(per)} | {_fmt(g['cpu_eff'].median())} | "
+                     f"{_fmt(pd.to_numeric(solved['quality']).median())} |")
+    return "\n".join(lines)
+
+
+def scenario_table(runs: pd.DataFrame, planners: tuple[str, ...] = ("wsplan", "wsplan_paper")) -> str:
+    """Per scenario: success, median CPU time, median quality and what produced the path, for each
+    of ``planners``."""
+    runs = runs.assign(cpu_eff=_cpu_eff(runs))
+    head = "| scenario | " + " | ".join(f"{p} solved | {p} CPU s | {p} quality | {p} solved by" for p in planners) + " |"
+    lines = [head, "|---|" + "---|" * (4 * len(planners))]
+    for scen, g in runs.groupby("scenario"):
+        row = [str(scen)]
+        for p in planners:
+            h = g[g["planner"] == p]
+            if h.empty:
+                row += ["—"] * 4
+                continue
+            ok = h[h["solved"].astype(bool)]
+            how = ok["stat_solved_by"].dropna().astype(str).value_counts() if "stat_solved_by" in ok else pd.Series()
+            why = h.loc[~h["solved"].astype(bool), "reason"].dropna().astype(str)
+            by = ", ".join(f"{k} ×{v}" for k, v in how.items()) or (why.iloc[0][:80].replace("|", "/") if len(why) else "—")
+            row += [f"{int(h['solved'].sum())}/{len(h)}", _fmt(h["cpu_eff"].median()),
+                    _fmt(pd.to_numeric(ok["quality"]).median()), by]
+        lines.append("| " + " | ".join(row) + " |")
+    return "\n".join(lines)
+
+
+def render(results: dict[str, pd.DataFrame], seeds: int, budget: float) -> str:
+    out = ["# Ablations of wsplan and the paper's pipeline (`python -m bench.experiments.ablations`)", "",
+           f"{seeds} seeds per scenario and variant (every planner here is deterministic: seeds repeat the "
+           f"timing), budget {budget:g} s, one fresh process per run, `--jobs 1`. Success is the judge's "
+           "(`scenarios.finalize`, re-judged by the runner). CPU time is the planning call's process time; an "
+           "unsolved run counts at its budget. Quality is sweep length over the lower bound, solved runs only.", ""]
+    for suite, runs in results.items():
+        out += [f"## Suite `{suite}`", "", variant_table(runs), "", f"### wsplan vs wsplan_paper per scenario ({suite})",
+                "", scenario_table(runs), ""]
+    return "\n".join(out)
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m bench.experiments.ablations", description=__doc__.split("\n\n")[0])
+    ap.add_argument("--suite", action="append", default=None,
+                    help="suite name or folder (repeatable; default: paper)")
+    ap.add_argument("--seeds", type=int, default=3, help="runs per variant and scenario (default 3)")
+    ap.add_argument("--budget", type=float, default=10.0, help="time budget per run, s (default 10)")
+    ap.add_argument("--out", default="/tmp/wsplan-ablations",
+                    help="output folder: one `wsplan bench` folder per suite and ablations.md (default /tmp/wsplan-ablations)")
+    ap.add_argument("--report-only", action="store_true", help="re-read the runs.csv files already in --out")
+    args = ap.parse_args(argv)
+    if args.seeds < 1 or args.budget <= 0:
+        print("ablations: --seeds must be >= 1 and --budget > 0", file=sys.stderr)
+        return 2
+    out = Path(args.out)
+    results = {}
+    for suite in args.suite or ["paper"]:
+        d = out / Path(suite).name
+        if args.report_only:
+            if not (d / "runs.csv").is_file():
+                print(f"ablations: {d / 'runs.csv'}: missing (run without --report-only first)", file=sys.stderr)
+                return 2
+            results[suite] = pd.read_csv(d / "runs.csv")
+        else:
+            results[suite] = run_suite(suite, d, args.seeds, args.budget)
+    text = render(results, args.seeds, args.budget)
+    atomic_write_text(out / "ablations.md", text + "\n")
+    sys.stdout.write(text + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
