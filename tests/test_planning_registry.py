@@ -37,3 +37,12 @@ def test_variant_options_are_checked_before_planning():
 def test_unknown_or_malformed_names_raise_keyerror(name):
     with pytest.raises(KeyError):
         get_planner(name)
+
+
+def test_dotted_variant_keys_set_fields_of_nested_options():
+    p = get_planner("wsplan+coordination.alpha_decay=1+trail.rank_corridors=false+trail.realize_pools=false")
+    assert p.keywords == {"coordination": {"alpha_decay": 1}, "trail": {"rank_corridors": False, "realize_pools": False}}
+    with pytest.raises(scenarios.OptionError, match="coordination.nosuch"):
+        get_planner("wsplan+coordination.nosuch=1")
+    with pytest.raises(KeyError, match="both whole and by field"):
+        get_planner('wsplan+trail=1+trail.radii=[1]')

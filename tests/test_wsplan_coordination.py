@@ -55,3 +55,18 @@ def test_batched_stretches_match_single_ones():
     S1 = coordinate_stretches(A[:1], B[:1], tree, robot.delta, CoordinationOptions())
     assert S.stretch(0).shape == S1.stretch(0).shape
     assert tree.violation(S.P).max() < 0.05 * robot.delta
+
+
+def test_per_stretch_iterations_are_those_each_stretch_takes_alone():
+    robot, chain, tree = _chain(4)
+    qa = np.r_[1.0, 1.0, 0.0, 0.2, 0.2, 0.2]
+    qb = np.r_[3.0, 2.0, 1.0, -0.2, 0.1, 0.3]
+    qc = np.r_[3.0, 2.0, 2.5, 0.9, -0.8, 0.6]
+    A = chain.keypoints(np.stack([qa, qa, qb]))
+    B = chain.keypoints(np.stack([qa, qb, qc]))  # a standing stretch is born converged
+    opts = CoordinationOptions(alpha_decay=1.0)
+    S = coordinate_stretches(A, B, tree, robot.delta, opts)
+    alone = [coordinate_stretches(A[b:b + 1], B[b:b + 1], tree, robot.delta, opts) for b in range(3)]
+    assert S.stretch_iterations.tolist() == [s.iterations for s in alone]
+    assert S.stretch_converged.tolist() == [s.converged for s in alone]
+    assert S.stretch_iterations[0] == 0 and S.stretch_iterations.max() == S.iterations > 0
