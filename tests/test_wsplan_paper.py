@@ -97,7 +97,7 @@ def test_ablation_tables_from_runs():
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("name", ["paper_door_4r", "paper_rp_4r_1", "paper_rp_4r_2", "paper_rp_6r"])
+@pytest.mark.parametrize("name", ["paper_door_4r", "paper_env1_4r", "paper_rp_4r_1", "paper_rp_4r_2", "paper_rp_6r"])
 def test_paper_scenarios_it_solves(name):
     s = sc.load(PAPER[name])
     res = paper_pipeline.plan(s, 20.0, 0)

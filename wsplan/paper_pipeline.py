@@ -53,14 +53,17 @@ suite, budget 10 s, ``python -m bench.experiments.ablations``; each choice is an
   none of the six paper scenarios: dragged by its middle a chain folds both halves in a narrow
   passage.  The default (``leading``) is the default wsplan's order: the chain end that leads
   along its disc path, the other end, then the middle (:func:`wsplan.keypoints.primary_candidates`),
-  with the turn attempts of step 8.  4 of 6 solved.
+  with the turn attempts of step 8 (5 of 6 with the other defaults).
 * *A FindNextState state that stays in collision* (``invalid_states``).  The paper: "if a
   collision cannot be avoided, we will choose another topological path" (``next_path``); with
   it no scenario is solved, since some state of every corridor stays in collision.  The default
   (``drop``) leaves the state out and lets the subdivision bridge its neighbours.
 * *"Next point q on the shortest point path"*.  Jumping vertex to vertex (``fns.leader_step =
   inf``) drags the chain straight along long jumps and cuts corners (3 of 6 solved, paper_door_4r
-  lost); by default the path is resampled at half the shortest link (vertices kept).
+  lost); the default wsplan's resampling at half the shortest link solves 4 (not the dead end of
+  paper_env1_4r); by default the path is resampled at one key-point radius
+  (``leader_step_radii``, vertices kept): the followers then trail closely enough behind the
+  leader to leave a corridor without cutting its mouth's corners (5 of 6).
 * *How a state is judged*: by the shared World (the whole robot, the judge's notion).
 * *Coordination parameters* (discretization, alpha's scale, the velocity bound, the tolerance)
   are those of :class:`wsplan.coordination.CoordinationOptions`; the paper gives none.
@@ -73,10 +76,11 @@ suite, budget 10 s, ``python -m bench.experiments.ablations``; each choice is an
 * The budget is a hard limit (:mod:`wsplan.budget`), as for every planner; the path goes through
   ``scenarios.finalize`` (the judge).
 
-Known failures: the two dead-end corridors (paper_corridor_6r, paper_env1_4r) -- the chain
-must turn round and FindNextState's drag into and out of the corridor leaves stretches that
-still self-collide or touch the corridor walls after ``subdivision.max_depth`` nested
-subdivisions (the default wsplan solves them with trails and a turn at a roomy spot).
+Known failure: the dead-end corridor of paper_corridor_6r (a 6R chain that must leave one
+corridor and turn round into another): FindNextState's drag leaves states that stay in self-
+or wall collision, and every attempt ends in a stretch that still self-collides after the
+unfolding and ``subdivision.max_depth`` nested subdivisions (the default wsplan solves it with
+trails and a turn at a roomy spot).
 
 wsplan_paper is deterministic; ``seed`` is recorded only.
 """
@@ -91,7 +95,7 @@ import numpy as np
 
 import scenarios.kernel  # noqa: F401 -- compiles (or loads) the collision kernel at import, outside plan()
 from scenarios import PlanResult, Scenario, World, declare
-from scenarios.options import AT_LEAST_ONE, build_options, option
+from scenarios.options import AT_LEAST_ONE, POSITIVE, build_options, option
 
 from .budget import BudgetExhausted, Deadline, exhausted
 from .coordination import CoordinationOptions
@@ -112,19 +116,23 @@ class PaperOptions:
         paper's rule; on a chain the interior points, most central first) or ``leading`` (the
         default wsplan's order: the chain end that leads along its disc path, the other end, then
         the middle; :func:`wsplan.keypoints.primary_candidates`).
+    leader_step_radii: spacing at which the primary's disc path is resampled for FindNextState, in
+        key-point radii (vertices kept); ``fns.leader_step``, when set, overrides it (``inf``: the
+        paper's vertex-to-vertex jumps).
     max_topological_paths: region sequences tried per primary key point before the next one.
     max_primaries: primary key points tried with ``primary="leading"``.
     invalid_states: what a FindNextState state that stays in collision does: ``next_path`` (the
         paper: "we will choose another topological path") or ``drop`` (leave it out and let the
         subdivision bridge its neighbours).
     record_trace: keep disc paths, intermediate states and key-point paths in ``stats["trace"]``.
-    fns: FindNextState options (``fns.leader_step = inf`` for the paper's vertex-to-vertex jumps).
+    fns: FindNextState options.
     coordination: optimizer options (default: constant step, ``alpha_decay = 1``).
     subdivision: subdivision options (only ``max_depth`` and ``max_subdivisions`` are used).
     reversal: options of the in-place reversal at the goal.
     """
 
     primary: str = option("leading", choices=("most_neighbours", "leading"))
+    leader_step_radii: float = option(1.0, bounds=POSITIVE)
     max_topological_paths: int = option(4, bounds=AT_LEAST_ONE)
     max_primaries: int = option(3, bounds=AT_LEAST_ONE)
     invalid_states: str = option("drop", choices=("next_path", "drop"))
@@ -165,7 +173,8 @@ def plan(scenario: Scenario, budget_s: float = 10.0, seed: int = 0, **options: A
         timers.add("decomposition", t0)
         stats.path_source = source.mode
         space = KeypointSpace(world, opts.fns.margin_frac * robot.radius, source.solid)
-        ctx = AttemptContext(world, space, source, opts, tree0, pinned, opts.fns.leader_step_for(robot.links), timers)
+        leader_step = opts.fns.leader_step if opts.fns.leader_step is not None else opts.leader_step_radii * robot.radius
+        ctx = AttemptContext(world, space, source, opts, tree0, pinned, leader_step, timers)
         if opts.primary == "leading":  # the default wsplan's order, turns included (module docstring)
             ends = sorted({int(e) for e in tree0.ends()} | {tree0.most_neighbours()})
             plain = {} if fixed_base else {k: source.path(P_start[k], P_goal[k])[1] for k in ends}
