@@ -6,13 +6,16 @@ from __future__ import annotations
 
 import itertools
 import math
-from typing import Any, Iterator
+import time
+from typing import Any, Callable, Iterator
 
 import numpy as np
 
+from .budget import BUDGET_EXHAUSTED, exhausted
 from .find_next_state import intermediate_states
 from .keypoints import KeypointTree, primary_candidates
 from .reversal import reversal_states, rotation_states, turn_spot
+from .subdivision import Realized, Realizer
 from .trail import loop_encloses
 
 
@@ -57,13 +60,93 @@ def attempt_order(tree: KeypointTree, Ps: np.ndarray, Pg: np.ndarray, opts,
 
 
 class AttemptContext:
-    """What building the intermediate states of one attempt needs."""
+    """What building the intermediate states of one attempt needs, and realizing attempts in turn
+    (:meth:`realize`).  ``opts`` has the planner's ``fns``, ``reversal``, ``coordination``,
+    ``subdivision``, ``primary``, ``max_primaries`` and ``max_topological_paths`` options."""
 
     def __init__(self, world, space, source, opts, tree0, pinned, leader_step, timers):
         self.world, self.space, self.source, self.opts = world, space, source, opts
         self.tree0, self.pinned, self.leader_step, self.timers = tree0, pinned, leader_step, timers
         self.last_turn: dict[str, Any] | None = None
         self._leader_paths: dict[tuple, tuple[float, np.ndarray]] = {}
+
+    def leading_attempts(self, Ps: np.ndarray, Pg: np.ndarray) -> list[tuple[str, int, bool]]:
+        """:func:`attempt_order` for this problem: the ends' unrestricted disc paths decide which end
+        leads (a fixed base has one candidate end)."""
+        ends = sorted({int(e) for e in self.tree0.ends()} | {self.tree0.most_neighbours()})
+        plain = {} if self.pinned else {k: self.source.path(Ps[k], Pg[k])[1] for k in ends}
+        return attempt_order(self.tree0, Ps, Pg, self.opts, plain, self.pinned is not None)
+
+    def realize(self, attempts: list[tuple[str, int, bool]], scenario, stats, deadline: float,
+                trace: dict[str, Any] | None = None, drop_invalid: bool = True,
+                polish: Callable[[Realizer, Realized], Realized] | None = None) -> tuple[Realized | None, str]:
+        """Realize the attempts in order, each through its topological paths cheapest first (at most
+        ``max_topological_paths``; a ``turn`` has one), until one gives a valid path.
+
+        A state FindNextState could not make valid is dropped (the stretch between its valid
+        neighbours is coordinated and, where needed, subdivided instead) or, without
+        ``drop_invalid``, sends the attempt on to its next topological path.  ``polish(realizer,
+        res)`` post-processes each realized sequence (the default wsplan prunes and shortens).
+        ``stats`` (a :class:`wsplan.planner.PlanStats`) is updated; ``trace`` keeps the last
+        attempt's internals.  Returns the path (None if none) and why the last attempt failed."""
+        world, chain, timers = self.world, self.world.chain, self.timers
+        P_start, P_goal = chain.keypoints(scenario.start)[0], chain.keypoints(scenario.goal)[0]
+        reason = "no topological path"
+        for kind, primary, reverse in attempts:
+            how = f"{kind}:{primary}{':reversed' if reverse else ''}"
+            Ps, Pg = (P_goal, P_start) if reverse else (P_start, P_goal)
+            qs, qg = (scenario.goal, scenario.start) if reverse else (scenario.start, scenario.goal)
+            t0 = time.perf_counter()
+            corridors = self.source.corridors(Ps[primary], Pg[primary]) if kind == "direct" else iter([None])
+            timers.add("topological_search", t0)
+            for n_corr in range(self.opts.max_topological_paths):
+                if time.perf_counter() > deadline:
+                    return None, reason if BUDGET_EXHAUSTED in reason else exhausted("topological_search")
+                t0 = time.perf_counter()
+                corridor = next(corridors, StopIteration)
+                timers.add("topological_search", t0)
+                if corridor is StopIteration:
+                    break
+                stats.topological_paths_tried += 1
+                stats.primaries_tried.append(int(primary))
+                t0 = time.perf_counter()
+                states, why, disc = self.states(kind, primary, Ps, Pg, corridor)
+                timers.add("intermediate_states", t0)
+                if trace is not None:
+                    trace["disc_paths"] = [np.asarray(d).tolist() for d in disc]
+                if states is None:
+                    reason = f"{how}, corridor {n_corr}: {why}"
+                    continue
+                valid = world.is_valid_batch(chain.from_keypoints(states))
+                valid[0] = valid[-1] = True
+                if not valid.all() and not drop_invalid:
+                    reason = f"{how}, corridor {n_corr}: {int((~valid).sum())} FindNextState states stay in collision"
+                    continue
+                states = states[valid]
+                stats.dropped_states = (stats.dropped_states or 0) + int((~valid).sum())
+                o = self.opts
+                realizer = Realizer(world, self.tree0.with_root(primary), self.space, self.source.free_path,
+                                    o.coordination, o.fns, o.subdivision, self.pinned, timers, deadline)
+                res = realizer.run(states, qs, qg)
+                if polish is not None:
+                    res = polish(realizer, res)
+                stats.intermediate_states = int(len(res.states))
+                stats.record_realization(res)
+                stats.unconverged_coordinations = (stats.unconverged_coordinations or 0) + res.unconverged
+                if reverse:
+                    res.waypoints = res.waypoints[::-1].copy()
+                    res.keypoint_paths = res.keypoint_paths[::-1].copy()
+                    res.states = res.states[::-1].copy()
+                if trace is not None:  # the last attempt's internals, failed or not
+                    trace["intermediate_states"] = res.states.tolist()
+                    trace["keypoint_paths"] = res.keypoint_paths.tolist()
+                    trace["waypoints"] = res.waypoints.tolist()
+                if res.ok:
+                    stats.solved_by = how
+                    stats.reversal = self.last_turn
+                    return res, ""
+                reason = f"{how}, corridor {n_corr}: {res.reason}"
+        return None, reason
 
     def ranked_corridors(self, e: int, Ps: np.ndarray, Pg: np.ndarray) -> Iterator[list[int] | None]:
         """End ``e``'s corridors, cheapest first, but those whose leader path the chain cannot join

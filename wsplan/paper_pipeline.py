@@ -88,24 +88,21 @@ wsplan_paper is deterministic; ``seed`` is recorded only.
 from __future__ import annotations
 
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 from typing import Any
 
-import numpy as np
-
 import scenarios.kernel  # noqa: F401 -- compiles (or loads) the collision kernel at import, outside plan()
-from scenarios import PlanResult, Scenario, World, declare
+from scenarios import PlanResult, Scenario, declare
 from scenarios.options import AT_LEAST_ONE, POSITIVE, build_options, option
 
-from .budget import BudgetExhausted, Deadline, exhausted
+from .budget import BudgetExhausted, exhausted
 from .coordination import CoordinationOptions
 from .find_next_state import FNSOptions, KeypointSpace
-from .fns_attempts import AttemptContext, attempt_order
-from .keypoints import KeypointTree
+from .fns_attempts import AttemptContext
 from .path_source import PathSource
-from .planner import PlanStats, StageTimers, _jsonable, finish, plot_extras  # noqa: F401 (plot hook)
+from .planner import PlanRun, plot_extras  # noqa: F401 (plot_extras: the `wsplan plan --plot` hook)
 from .reversal import ReversalOptions
-from .subdivision import Realizer, SubdivisionOptions
+from .subdivision import SubdivisionOptions
 
 
 @dataclass
@@ -149,24 +146,13 @@ class PaperOptions:
 
 def plan(scenario: Scenario, budget_s: float = 10.0, seed: int = 0, **options: Any) -> PlanResult:
     """Plan with the paper's pipeline alone (module docstring); the judge has the last word."""
-    t_start, c_start = time.perf_counter(), time.process_time()
-    opts = PaperOptions.from_kwargs(**options)
-    deadline = t_start + float(budget_s)
-    budget = Deadline(deadline)
-    timers = StageTimers()
-    stats = PlanStats(int(seed), _jsonable(asdict(opts)))
-    trace: dict[str, Any] = {"disc_paths": [], "intermediate_states": [], "keypoint_paths": None}
+    run = PlanRun(PaperOptions, options, seed, budget_s)
+    opts, budget, timers, stats = run.opts, run.budget, run.timers, run.stats
     world = space = result = None
     reason = "no topological path"
     try:
-        n_vertices = sum(len(p) for p in scenario.obstacles)
-        world = budget.bounded("decomposition", lambda: World(scenario), n_vertices)
-        chain, robot = world.chain, scenario.robot
-        P_start = chain.keypoints(scenario.start)[0]
-        P_goal = chain.keypoints(scenario.goal)[0]
-        tree0 = KeypointTree.chain(robot)
-        fixed_base = robot.base == "fixed"
-        pinned = {0: P_start[0].copy()} if fixed_base else None
+        world, P_start, P_goal, tree0, pinned = run.chain_problem(scenario)
+        robot = scenario.robot
 
         t0 = time.perf_counter()  # 1. the decomposition
         source = PathSource(scenario, "decomposition", budget)
@@ -176,72 +162,18 @@ def plan(scenario: Scenario, budget_s: float = 10.0, seed: int = 0, **options: A
         leader_step = opts.fns.leader_step if opts.fns.leader_step is not None else opts.leader_step_radii * robot.radius
         ctx = AttemptContext(world, space, source, opts, tree0, pinned, leader_step, timers)
         if opts.primary == "leading":  # the default wsplan's order, turns included (module docstring)
-            ends = sorted({int(e) for e in tree0.ends()} | {tree0.most_neighbours()})
-            plain = {} if fixed_base else {k: source.path(P_start[k], P_goal[k])[1] for k in ends}
-            attempts = attempt_order(tree0, P_start, P_goal, opts, plain, fixed_base)
+            attempts = ctx.leading_attempts(P_start, P_goal)
         else:
-            attempts = [("direct", k, False) for k in tree0.most_neighbour_points() if not (fixed_base and k == 0)]
+            attempts = [("direct", k, False) for k in tree0.most_neighbour_points() if not (pinned and k in pinned)]
         stats.attempts = [f"{kind}:{e}{':reversed' if rev else ''}" for kind, e, rev in attempts]
-        for kind, primary, reverse in attempts:
-            Ps, Pg = (P_goal, P_start) if reverse else (P_start, P_goal)
-            qs, qg = (scenario.goal, scenario.start) if reverse else (scenario.start, scenario.goal)
-            how = f"{kind}:{primary}{':reversed' if reverse else ''}"
-            t0 = time.perf_counter()  # 2. topological paths of the primary, cheapest first
-            corridors = source.corridors(Ps[primary], Pg[primary]) if kind == "direct" else iter([None])
-            timers.add("topological_search", t0)
-            for n_corr in range(opts.max_topological_paths):
-                budget.check("topological_search")
-                t0 = time.perf_counter()
-                corridor = next(corridors, StopIteration)
-                timers.add("topological_search", t0)
-                if corridor is StopIteration:
-                    break
-                stats.topological_paths_tried += 1
-                stats.primaries_tried.append(primary)
-                t0 = time.perf_counter()  # 3.-4. disc path, FindNextState; 8. the reversal
-                states, why, disc = ctx.states(kind, primary, Ps, Pg, corridor)
-                timers.add("intermediate_states", t0)
-                if opts.record_trace:
-                    trace["disc_paths"] = [np.asarray(d).tolist() for d in disc]
-                if states is None:
-                    reason = f"{how}, corridor {n_corr}: {why}"
-                    continue
-                valid = world.is_valid_batch(chain.from_keypoints(states))
-                valid[0] = valid[-1] = True
-                if not valid.all():
-                    if opts.invalid_states == "next_path":
-                        reason = f"{how}, corridor {n_corr}: {int((~valid).sum())} FindNextState states stay in collision"
-                        continue
-                    states = states[valid]
-                    stats.dropped_states = (stats.dropped_states or 0) + int((~valid).sum())
-                # 5.-7. coordination, collision-triggered subdivision, self-collision unfolding
-                realizer = Realizer(world, tree0.with_root(primary), space, source.free_path, opts.coordination,
-                                    opts.fns, opts.subdivision, pinned, timers, deadline)
-                res = realizer.run(states, qs, qg)
-                stats.intermediate_states = int(len(res.states))
-                stats.record_realization(res)
-                stats.unconverged_coordinations = (stats.unconverged_coordinations or 0) + res.unconverged
-                if reverse:
-                    res.waypoints = res.waypoints[::-1].copy()
-                if opts.record_trace:
-                    trace["intermediate_states"] = (res.states[::-1] if reverse else res.states).tolist()
-                    trace["keypoint_paths"] = (res.keypoint_paths[::-1] if reverse else res.keypoint_paths).tolist()
-                    trace["waypoints"] = res.waypoints.tolist()
-                if res.ok:
-                    result = res
-                    stats.solved_by = f"{how}:corridor{n_corr}"
-                    stats.reversal = ctx.last_turn
-                    break
-                reason = f"{how}, corridor {n_corr}: {res.reason}"
-                if time.perf_counter() > deadline:
-                    raise BudgetExhausted("checking")
-            if result is not None:
-                break
+        # 2. topological paths cheapest first, 3.-4. disc paths and FindNextState, 8. the reversal,
+        # 5.-7. coordination, collision-triggered subdivision and the self-collision unfolding
+        result, reason = ctx.realize(attempts, scenario, stats, run.deadline, run.trace if opts.record_trace else None,
+                                     drop_invalid=opts.invalid_states == "drop")
     except BudgetExhausted as exc:
         result, reason = None, exhausted(exc.stage)
         stats.budget_exhausted_in = exc.stage
-    return finish(scenario, result, reason, stats, timers, world, space, trace if opts.record_trace else None,
-                  t_start, c_start)
+    return run.finish(scenario, result, reason, world, space, opts.record_trace)
 
 
 declare(plan, "wsplan_paper", PaperOptions, optimizing=False, deterministic=True)

@@ -87,10 +87,10 @@ from scenarios.options import AT_LEAST_ONE, Range, build_options, option
 # the decomposition modules are imported with the planner, as the baselines import ompl: not on
 # the first plan() call, inside the timed region (measured: 16 ms, cached bytecode)
 from . import decomposition, disc_paths, regions, topology  # noqa: F401
-from .budget import BUDGET_EXHAUSTED, BudgetExhausted, Deadline, exhausted
+from .budget import BUDGET_EXHAUSTED, BudgetExhausted, Deadline
 from .coordination import CoordinationOptions
 from .find_next_state import FNSOptions, KeypointSpace
-from .fns_attempts import AttemptContext, attempt_order
+from .fns_attempts import AttemptContext
 from .keypoints import KeypointTree
 from .path_source import PathSource
 from .reversal import ReversalOptions
@@ -199,29 +199,48 @@ class StageTimers(dict):
         self[stage] = self.get(stage, 0.0) + time.perf_counter() - t0
 
 
+class PlanRun:
+    """What one ``plan()`` call starts with (shared by :func:`plan` and ``wsplan.paper_pipeline``):
+    its clocks (``t_start`` wall, ``c_start`` CPU), options, ``deadline`` (perf_counter time) and
+    ``budget`` (:class:`~wsplan.budget.Deadline`), stage timers, stats and trace."""
+
+    def __init__(self, options_cls: type, options: dict[str, Any], seed: int, budget_s: float):
+        self.t_start, self.c_start = time.perf_counter(), time.process_time()
+        self.opts = options_cls.from_kwargs(**options)
+        self.deadline = self.t_start + float(budget_s)
+        self.budget = Deadline(self.deadline)
+        self.timers = StageTimers()
+        self.stats = PlanStats(int(seed), _jsonable(asdict(self.opts)))
+        self.trace: dict[str, Any] = {"disc_paths": [], "intermediate_states": [], "keypoint_paths": None}
+
+    def chain_problem(self, scenario: Scenario):
+        """(world, start key points, goal key points, key-point tree, pinned key points or None)."""
+        # a big world takes long to load into the collision engine: bounded like the decomposition
+        n_vertices = sum(len(p) for p in scenario.obstacles)
+        world = self.budget.bounded("decomposition", lambda: World(scenario), n_vertices)
+        P_start = world.chain.keypoints(scenario.start)[0]
+        P_goal = world.chain.keypoints(scenario.goal)[0]
+        pinned = {0: P_start[0].copy()} if scenario.robot.base == "fixed" else None
+        return world, P_start, P_goal, KeypointTree.chain(scenario.robot), pinned
+
+    def finish(self, scenario: Scenario, result, reason: str, world, space, record_trace: bool) -> PlanResult:
+        """:func:`finish` with this call's stats, timers, trace and clocks."""
+        return finish(scenario, result, reason, self.stats, self.timers, world, space,
+                      self.trace if record_trace else None, self.t_start, self.c_start)
+
+
 def plan(scenario: Scenario, budget_s: float = 10.0, seed: int = 0, **options: Any) -> PlanResult:
     """Plan a path for ``scenario`` with the paper's workspace pipeline (see the module docstring)."""
-    t_start, c_start = time.perf_counter(), time.process_time()
-    opts = PlannerOptions.from_kwargs(**options)
-    deadline = t_start + float(budget_s)
-    budget = Deadline(deadline)
-    timers = StageTimers()
-    stats = PlanStats(int(seed), _jsonable(asdict(opts)))
-    trace: dict[str, Any] = {"disc_paths": [], "intermediate_states": [], "keypoint_paths": None}
+    run = PlanRun(PlannerOptions, options, seed, budget_s)
+    opts, t_start, deadline, budget, timers, stats, trace = (run.opts, run.t_start, run.deadline, run.budget,
+                                                             run.timers, run.stats, run.trace)
     world = space = None
     result, reason = None, ""
     try:
-        # a big world takes long to load into the collision engine: bounded like the decomposition
-        n_vertices = sum(len(p) for p in scenario.obstacles)
-        world = budget.bounded("decomposition", lambda: World(scenario), n_vertices)
-        chain = world.chain
+        world, P_start, P_goal, tree0, pinned = run.chain_problem(scenario)
         robot = scenario.robot
         r = robot.radius
-        P_start = chain.keypoints(scenario.start)[0]
-        P_goal = chain.keypoints(scenario.goal)[0]
-        tree0 = KeypointTree.chain(robot)
-        fixed_base = robot.base == "fixed"
-        pinned = {0: P_start[0].copy()} if fixed_base else None
+        fixed_base = pinned is not None
         leader_step = opts.fns.leader_step_for(robot.links)
 
         t0 = time.perf_counter()
@@ -283,74 +302,15 @@ def plan(scenario: Scenario, budget_s: float = 10.0, seed: int = 0, **options: A
                     fns_deadline = min(deadline, now + max(0.5, now - t_start))
             if result is None:  # the FindNextState pipeline: fixed bases, and what the trails did not solve
                 t0 = time.perf_counter()
-                ends = sorted({int(e) for e in tree0.ends()} | {tree0.most_neighbours()})
-                # the ends' unrestricted disc paths decide which end leads; a fixed base has one candidate end
-                plain = {} if fixed_base else {k: source.path(P_start[k], P_goal[k])[1] for k in ends}
-                attempts = attempt_order(tree0, P_start, P_goal, opts, plain, fixed_base)
+                attempts = ctx.leading_attempts(P_start, P_goal)
                 stats.attempts = [f"{kind}:{e}{':reversed' if rev else ''}" for kind, e, rev in attempts]
                 if rival is not None:
                     attempts = [a for a in attempts if a[0] == "direct"][:1]  # a second opinion, not a search
                 timers.add("topological_search", t0)
-            for kind, primary, reverse in attempts:
-                if result is not None:
-                    break
-                if time.perf_counter() > fns_deadline:
-                    reason = exhausted("topological_search")
-                    break
-                Ps, Pg = (P_goal, P_start) if reverse else (P_start, P_goal)
-                qs, qg = (scenario.goal, scenario.start) if reverse else (scenario.start, scenario.goal)
-                t0 = time.perf_counter()
-                corridors = source.corridors(Ps[primary], Pg[primary]) if kind == "direct" else iter([None])
-                timers.add("topological_search", t0)
-                for n_corr in range(opts.max_topological_paths):
-                    if time.perf_counter() > fns_deadline:
-                        reason = "time budget exhausted"
-                        break
-                    t0 = time.perf_counter()
-                    corridor = next(corridors, StopIteration)
-                    timers.add("topological_search", t0)
-                    if corridor is StopIteration:
-                        break
-                    stats.topological_paths_tried += 1
-                    stats.primaries_tried.append(int(primary))
-                    t0 = time.perf_counter()
-                    states, why, disc = ctx.states(kind, primary, Ps, Pg, corridor)
-                    timers.add("intermediate_states", t0)
-                    if opts.record_trace:
-                        trace["disc_paths"] = [np.asarray(d).tolist() for d in disc]
-                    if states is None:
-                        reason = f"{kind} {primary}: {why}"
-                        continue
-                    # states FindNextState could not make valid are dropped: the stretch between their valid
-                    # neighbours is coordinated and, where needed, subdivided instead
-                    valid = world.is_valid_batch(chain.from_keypoints(states))
-                    valid[0] = valid[-1] = True
-                    states = states[valid]
-                    stats.dropped_states = (stats.dropped_states or 0) + int((~valid).sum())
-                    tree = tree0.with_root(primary)
-                    realizer = Realizer(world, tree, space, source.free_path, opts.coordination, opts.fns, opts.subdivision,
-                                        pinned, timers, fns_deadline)
-                    res = realizer.run(states, qs, qg)
-                    res = realizer.shortcut(realizer.prune(res, opts.trail.prune_rounds))
-                    stats.intermediate_states = int(len(res.states))
-                    stats.record_realization(res)
-                    stats.unconverged_coordinations = (stats.unconverged_coordinations or 0) + res.unconverged
-                    if reverse:
-                        res.waypoints = res.waypoints[::-1].copy()
-                        res.keypoint_paths = res.keypoint_paths[::-1].copy()
-                        res.states = res.states[::-1].copy()
-                    if opts.record_trace:  # the last attempt's internals, failed or not
-                        trace["intermediate_states"] = res.states.tolist()
-                        trace["keypoint_paths"] = res.keypoint_paths.tolist()
-                        trace["waypoints"] = res.waypoints.tolist()
-                    if res.ok:
-                        result = res
-                        stats.solved_by = f"{kind}:{primary}{':reversed' if reverse else ''}"
-                        stats.reversal = ctx.last_turn
-                        break
-                    reason = f"{kind} {primary}{' reversed' if reverse else ''}, corridor {n_corr}: {res.reason}"
-                if result is not None:
-                    break
+                result, why = ctx.realize(
+                    attempts, scenario, stats, fns_deadline, trace if opts.record_trace else None,
+                    polish=lambda realizer, res: realizer.shortcut(realizer.prune(res, opts.trail.prune_rounds)))
+                reason = why if attempts and result is None else reason
         except BudgetExhausted:
             if rival is None and result is None:
                 raise
@@ -364,8 +324,7 @@ def plan(scenario: Scenario, budget_s: float = 10.0, seed: int = 0, **options: A
     except BudgetExhausted as exc:
         result, reason = None, str(exc)
         stats.budget_exhausted_in = exc.stage
-    return finish(scenario, result, reason, stats, timers, world, space, trace if opts.record_trace else None,
-                  t_start, c_start)
+    return run.finish(scenario, result, reason, world, space, opts.record_trace)
 
 
 def finish(scenario: Scenario, result, reason: str, stats: PlanStats, timers: StageTimers, world, space,
