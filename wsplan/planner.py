@@ -67,6 +67,11 @@ Departures from the paper, and why (measured with ``bench/wsplan_targets.py``):
 * The length objective also runs over long spans of the finished path (the shortening pass), not
   only between consecutive states; it is what brings the quality within ~10 % of the lower bound.
 
+Each departure can be switched off for an ablation (``python -m bench.experiments.ablations``):
+``use_trails=false``, ``second_opinion_above=0``, ``trail.rank_corridors=false``,
+``trail.realize_pools=false``, ``subdivision.shortcut_rounds=0``, ``coordination.alpha_decay=1``;
+``wsplan_paper`` (:mod:`wsplan.paper_pipeline`) is the paper's pipeline without any of them.
+
 wsplan is deterministic; ``seed`` is accepted for the interface and recorded (no randomness is
 used anywhere in the pipeline, so every seed gives the same path).
 """
