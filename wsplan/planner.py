@@ -171,6 +171,8 @@ class PlanStats:
     fns_collision_queries: int = 0  # key-point free-space tests of FindNextState
     optimizer_iterations_max: int = 0
     stretch_iterations_max: int = 0
+    stretch_iterations_median: float | None = None  # over stretch_iterations (None: no stretch coordinated)
+    coordinated_stretches: int = 0  # len(stretch_iterations)
     stage_s: dict[str, float] | None = None  # seconds per stage (STAGES)
     dominant_stage: str | None = None
     path_source: str | None = None  # "decomposition" | "roadmap"
@@ -351,6 +353,9 @@ def finish(scenario: Scenario, result, reason: str, stats: PlanStats, timers: St
     its = stats.optimizer_iterations
     stats.optimizer_iterations_max = int(max(its)) if its else 0
     stats.stretch_iterations_max = int(max(stats.stretch_iterations, default=0))
+    stats.coordinated_stretches = len(stats.stretch_iterations)
+    if stats.stretch_iterations:
+        stats.stretch_iterations_median = float(np.median(stats.stretch_iterations))
     time_s = time.perf_counter() - t_start
     cpu_s = time.process_time() - c_start
     checks = (world.checks if world is not None else 0) + (space.queries if space is not None else 0)

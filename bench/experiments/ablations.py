@@ -36,8 +36,13 @@ VARIANTS: tuple[tuple[str, str, str], ...] = (
 )
 
 
+def read_runs(out: Path) -> pd.DataFrame:
+    """The rows of a ``wsplan bench`` folder (runs.jsonl: it keeps each failure's reason)."""
+    return pd.read_json(out / "runs.jsonl", lines=True)
+
+
 def run_suite(suite: str, out: Path, seeds: int, budget: float) -> pd.DataFrame:
-    """``wsplan bench`` of every variant on ``suite`` into ``out``; its runs.csv."""
+    """``wsplan bench`` of every variant on ``suite`` into ``out``; its rows."""
     from bench.cli import main
 
     args = ["bench", "--suite", suite, "--planners", ",".join(spec for _, spec, _ in VARIANTS),
@@ -45,7 +50,7 @@ def run_suite(suite: str, out: Path, seeds: int, budget: float) -> pd.DataFrame:
     code = main(args)
     if code not in (0, None):
         raise SystemExit(f"ablations: wsplan bench {suite} exited with {code}")
-    return pd.read_csv(out / "runs.csv")
+    return read_runs(out)
 
 
 def _cpu_eff(runs: pd.DataFrame) -> pd.Series:
@@ -118,7 +123,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--budget", type=float, default=10.0, help="time budget per run, s (default 10)")
     ap.add_argument("--out", default="/tmp/wsplan-ablations",
                     help="output folder: one `wsplan bench` folder per suite and ablations.md (default /tmp/wsplan-ablations)")
-    ap.add_argument("--report-only", action="store_true", help="re-read the runs.csv files already in --out")
+    ap.add_argument("--report-only", action="store_true", help="re-read the runs already in --out")
     args = ap.parse_args(argv)
     if args.seeds < 1 or args.budget <= 0:
         print("ablations: --seeds must be >= 1 and --budget > 0", file=sys.stderr)
@@ -128,10 +133,10 @@ def main(argv: list[str] | None = None) -> int:
     for suite in args.suite or ["paper"]:
         d = out / Path(suite).name
         if args.report_only:
-            if not (d / "runs.csv").is_file():
-                print(f"ablations: {d / 'runs.csv'}: missing (run without --report-only first)", file=sys.stderr)
+            if not (d / "runs.jsonl").is_file():
+                print(f"ablations: {d / 'runs.jsonl'}: missing (run without --report-only first)", file=sys.stderr)
                 return 2
-            results[suite] = pd.read_csv(d / "runs.csv")
+            results[suite] = read_runs(d)
         else:
             results[suite] = run_suite(suite, d, args.seeds, args.budget)
     text = render(results, args.seeds, args.budget)
