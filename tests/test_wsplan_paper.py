@@ -82,7 +82,7 @@ def test_ablation_variants_are_valid_planner_specs():
 def test_ablation_tables_from_runs():
     import pandas as pd
 
-    from bench.experiments.ablations import scenario_table, variant_table
+    from bench.experiments.ablations import matrix_table, scenario_table, variant_table
 
     runs = pd.DataFrame({
         "scenario": ["a", "a", "b", "b"], "planner": ["wsplan", "wsplan_paper"] * 2,
@@ -92,6 +92,8 @@ def test_ablation_tables_from_runs():
     v = variant_table(runs)
     assert "| wsplan | `wsplan` |" in v and "| 2/2 | 2/2 | 0.2 | 1.2 |" in v
     assert "| 1/2 | 1/2 | 5.1 | 1.2 |" in v  # the unsolved run counts at its budget: median of 0.2 and 10
+    m = matrix_table(runs)
+    assert "| wsplan_paper | 1/1 · q 1.2 · 0.2 s | 0/1 · q — · 10 s |" in m
     t = scenario_table(runs)
     assert "| b | 1/1 | 0.3 | 1.3 | turn ×1 | 0/1 | 10 | — | primary 4: no disc path |" in t
 

@@ -80,6 +80,25 @@ def variant_table(runs: pd.DataFrame) -> str:
     return "\n".join(lines)
 
 
+def matrix_table(runs: pd.DataFrame) -> str:
+    """Variant x scenario: solved/runs, median quality and median CPU s of each cell."""
+    runs = runs.assign(cpu_eff=_cpu_eff(runs))
+    scenarios = sorted(runs["scenario"].unique())
+    lines = ["| variant | " + " | ".join(scenarios) + " |", "|---|" + "---|" * len(scenarios)]
+    for label, spec, _ in VARIANTS:
+        g = runs[runs["planner"] == spec]
+        if g.empty:
+            continue
+        cells = []
+        for scen in scenarios:
+            h = g[g["scenario"] == scen]
+            ok = h[h["solved"].astype(bool)]
+            cells.append(f"{int(h['solved'].sum())}/{len(h)} · q {_fmt(pd.to_numeric(ok['quality']).median())} · "
+                         f"{_fmt(h['cpu_eff'].median())} s" if len(h) else "—")
+        lines.append(f"| {label} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
 def scenario_table(runs: pd.DataFrame, planners: tuple[str, ...] = ("wsplan", "wsplan_paper")) -> str:
     """Per scenario: success, median CPU time, median quality and what produced the path, for each
     of ``planners``."""
@@ -110,7 +129,8 @@ def render(results: dict[str, pd.DataFrame], seeds: int, budget: float) -> str:
            "(`scenarios.finalize`, re-judged by the runner). CPU time is the planning call's process time; an "
            "unsolved run counts at its budget. Quality is sweep length over the lower bound, solved runs only.", ""]
     for suite, runs in results.items():
-        out += [f"## Suite `{suite}`", "", variant_table(runs), "", f"### wsplan vs wsplan_paper per scenario ({suite})",
+        out += [f"## Suite `{suite}`", "", variant_table(runs), "", f"### Per scenario ({suite}): solved · median quality · "
+                "median CPU s", "", matrix_table(runs), "", f"### wsplan vs wsplan_paper per scenario ({suite})",
                 "", scenario_table(runs), ""]
     return "\n".join(out)
 
