@@ -104,3 +104,16 @@ def test_paper_scenarios_it_solves(name):
     s = sc.load(PAPER[name])
     res = paper_pipeline.plan(s, 20.0, 0)
     assert res.solved, res.reason
+
+
+def test_ablation_switches_take_the_machinery_they_name_out_of_wsplan(monkeypatch):
+    from wsplan.fns_attempts import AttemptContext
+    from wsplan.planner import plan as wsplan_plan
+
+    s = sc.load(PAPER["paper_door_4r"])  # solved by FindNextState's pool among the trail candidates
+    _forbid(monkeypatch, "run_pool")
+    monkeypatch.setattr(AttemptContext, "ranked_corridors", lambda *a: (_ for _ in ()).throw(AssertionError("ranked")))
+    res = wsplan_plan(s, 10.0, 0, trail={"realize_pools": False, "rank_corridors": False})
+    assert res.solved, res.reason
+    with pytest.raises(AssertionError):
+        wsplan_plan(s, 10.0, 0, trail={"realize_pools": False})  # ranking still on: ranked_corridors runs

@@ -110,7 +110,7 @@ class Realized:
     coordinations: int = 0
     iterations: list[int] = field(default_factory=list)  # optimizer iterations per coordination call
     unconverged: int = 0
-    stretch_iterations: list[int] = field(default_factory=list)  # per realized stretch (not shortening)
+    stretch_iterations: list[int] = field(default_factory=list)  # per stretch of run / run_pool (not prune, shortcut)
     unconverged_stretches: int = 0  # of those, left unconverged at the iteration cap
     pruned: int = 0  # intermediate states dropped by :meth:`Realizer.prune`
     how: str = ""  # what produced the states (the planner's attempt kind)
