@@ -122,14 +122,16 @@ def scenario_table(runs: pd.DataFrame, planners: tuple[str, ...] = ("wsplan", "w
     return "\n".join(lines)
 
 
-def render(results: dict[str, pd.DataFrame], seeds: int, budget: float) -> str:
+def render(results: dict[str, pd.DataFrame], budget: float) -> str:
     out = ["# Ablations of wsplan and the paper's pipeline (`python -m bench.experiments.ablations`)", "",
-           f"{seeds} seeds per scenario and variant (every planner here is deterministic: seeds repeat the "
-           f"timing), budget {budget:g} s, one fresh process per run, `--jobs 1`. Success is the judge's "
+           f"Seeds per scenario and variant as stated per suite (every planner here is deterministic: seeds repeat "
+           f"the timing), budget {budget:g} s, one fresh process per run, `--jobs 1`. Success is the judge's "
            "(`scenarios.finalize`, re-judged by the runner). CPU time is the planning call's process time; an "
            "unsolved run counts at its budget. Quality is sweep length over the lower bound, solved runs only.", ""]
     for suite, runs in results.items():
-        out += [f"## Suite `{suite}`", "", variant_table(runs), "", f"### Per scenario ({suite}): solved · median quality · "
+        n_seeds = int(runs.groupby(["scenario", "planner"]).size().max())
+        out += [f"## Suite `{suite}` ({runs['scenario'].nunique()} scenarios, {n_seeds} seeds)", "",
+                variant_table(runs), "", f"### Per scenario ({suite}): solved · median quality · "
                 "median CPU s", "", matrix_table(runs), "", f"### wsplan vs wsplan_paper per scenario ({suite})",
                 "", scenario_table(runs), ""]
     return "\n".join(out)
@@ -159,7 +161,7 @@ def main(argv: list[str] | None = None) -> int:
             results[suite] = read_runs(d)
         else:
             results[suite] = run_suite(suite, d, args.seeds, args.budget)
-    text = render(results, args.seeds, args.budget)
+    text = render(results, args.budget)
     atomic_write_text(out / "ablations.md", text + "\n")
     sys.stdout.write(text + "\n")
     return 0
