@@ -129,7 +129,7 @@ def _write_copies(loaded: list[tuple]) -> list[tuple]:
     import scenarios
 
     for _, data, copy in loaded:
-        scenarios.model.atomic_write_bytes(copy, data)
+        scenarios.atomic_write_bytes(copy, data)
     return [(s, copy.resolve()) for s, _, copy in loaded]
 
 

@@ -26,20 +26,15 @@ from typing import Any
 import numpy as np
 
 from scenarios import PlanResult, Scenario, World, lower_bound, path_metrics, sweep_length, validate_path
+from scenarios.io import jsonable  # a non-finite number is None (null), as in every file
+from scenarios.planning import NO_RESULT_STATUSES
 
 METRIC_COLUMNS: tuple[str, ...] = (
     "scenario", "planner", "seed", "budget_s", "solved", "valid", "certified", "status", "time_s", "cpu_s", "collision_checks",
     "waypoints", "sweep_length", "lower_bound", "quality", "cspace_length", "min_clearance", "peak_rss_mb",
 )
 PATH_COLUMNS = ("sweep_length", "cspace_length", "min_clearance")
-FAILURE_STATUSES = ("timeout", "crash", "error")
 MAX_STAT_STRING = 64  # longer strings are not "scalars" worth a column
-
-
-def _finite_or_none(v: Any) -> Any:
-    if isinstance(v, float) and not math.isfinite(v):
-        return None
-    return v
 
 
 def stat_name(name: str) -> str:
@@ -60,7 +55,7 @@ def flatten_stats(stats: dict[str, Any], prefix: str = "") -> dict[str, Any]:
         if isinstance(value, bool) or isinstance(value, int):
             out[stat_name(name)] = value
         elif isinstance(value, float):
-            out[stat_name(name)] = _finite_or_none(value)
+            out[stat_name(name)] = jsonable(value)
         elif isinstance(value, str) and len(value) <= MAX_STAT_STRING:
             out[stat_name(name)] = value
     return out
@@ -77,7 +72,7 @@ def base_row(scenario_name: str, planner: str, seed: int, budget_s: float) -> di
 def failure_row(scenario_name: str, planner: str, seed: int, budget_s: float, status: str, reason: str,
                 time_s: float | None = None) -> dict[str, Any]:
     """The row of a run that produced no result (timeout, crash, or an error before planning)."""
-    assert status in FAILURE_STATUSES, status
+    assert status in NO_RESULT_STATUSES, status
     row = base_row(scenario_name, planner, seed, budget_s)
     row.update(status=status, time_s=time_s, reason=reason)
     return row
@@ -111,19 +106,19 @@ def measure(scenario: Scenario, planner: str, seed: int, budget_s: float, result
     claimed = bool(result.solved) or result.status in ("ok", "invalid_path")
     lb = lower_bound(scenario)
     row.update(time_s=call_wall_s, cpu_s=call_cpu_s, collision_checks=int(result.collision_checks),
-               waypoints=int(len(W)) if W.ndim == 2 else 0, lower_bound=_finite_or_none(lb),
+               waypoints=int(len(W)) if W.ndim == 2 else 0, lower_bound=jsonable(lb),
                peak_rss_mb=peak_rss_mb, reason=result.reason or "")
     if claimed:
         verdict = validate_path(scenario, W, world) if W.size else None
         if verdict is not None and verdict.valid:
             m = path_metrics(scenario, W, world)
             row.update(solved=True, valid=True, certified=True, status="ok", reason="")
-            row.update({k: _finite_or_none(m[k]) for k in PATH_COLUMNS})
-            row["quality"] = _finite_or_none(m["quality"])
+            row.update({k: jsonable(m[k]) for k in PATH_COLUMNS})
+            row["quality"] = jsonable(m["quality"])
         else:
             row.update(status="invalid_path", certified=False, reason=verdict.reason if verdict else "no waypoints")
     else:
-        row["status"] = result.status if result.status in ("no_solution",) + FAILURE_STATUSES else "no_solution"
+        row["status"] = result.status if result.status in ("no_solution",) + NO_RESULT_STATUSES else "no_solution"
 
     fst = _number(stats.get("first_solution_time_s"))
     row["stat_call_time_s"] = call_wall_s
@@ -204,5 +199,5 @@ def bootstrap_ratio_interval(numerator, denominator, seed: int = BOOTSTRAP_SEED,
     return ratio, lo, hi
 
 
-__all__ = ["wilson_interval", "bootstrap_median_interval", "bootstrap_ratio_interval", "METRIC_COLUMNS", "FAILURE_STATUSES", "measure", "failure_row", "base_row", "flatten_stats", "stat_name",
+__all__ = ["wilson_interval", "bootstrap_median_interval", "bootstrap_ratio_interval", "METRIC_COLUMNS", "measure", "failure_row", "base_row", "flatten_stats", "stat_name",
            "judged_quality"]

@@ -12,6 +12,10 @@ file written is named on stdout (``wrote path FILE``), before the summary line.
 ``--help-options`` lists the planner's declared options (:class:`scenarios.PlannerDeclaration`)
 with their defaults, what each expects and what it means.  Options are checked against that
 declaration before anything runs; a bad one is bad input (exit 2).
+
+``wsplan planners [NAME ...]`` lists every registered planner (or the ones named) the same way:
+whether it optimizes and is deterministic, then its options with defaults, ranges and choices,
+all read from the declarations.
 """
 
 from __future__ import annotations
@@ -46,6 +50,13 @@ def add_commands(subparsers) -> None:
     p.add_argument("--plot", metavar="OUT.png", help="draw the scenario and the path")
     p.add_argument("--animate", metavar="OUT.gif", help="write an animation of the robot along the path")
     p.set_defaults(func=run)
+
+    q = subparsers.add_parser("planners", help="list the registered planners with their options and capabilities",
+                              description="List every registered planner (or the ones named): whether it optimizes "
+                                          "and is deterministic, and its options with their defaults, ranges and "
+                                          "choices, as each planner declares them.")
+    q.add_argument("names", nargs="*", metavar="NAME", help="planners to list (default: every registered one)")
+    q.set_defaults(func=list_planners)
 
 
 def parse_options(items: list[str]) -> dict[str, Any]:
@@ -102,6 +113,18 @@ def options_help(name: str) -> str:
     if fixed:
         lines.append(f"{name} fixes: " + ", ".join(f"{k}={v!r}" for k, v in fixed.items()))
     return "\n".join(lines)
+
+
+def list_planners(args: argparse.Namespace) -> int:
+    """``wsplan planners``: :func:`options_help` of every registered planner (or of those named)."""
+    from scenarios import planner_names
+
+    names = args.names or planner_names()
+    blocks = [options_help(name) for name in names]  # an unknown or unloadable name: UsageError, exit 2
+    print(f"{len(names)} planner{'s' if len(names) != 1 else ''}; run one with "
+          f"wsplan plan SCENARIO --planner NAME [-o KEY=VALUE ...]\n")
+    print("\n\n".join(blocks))
+    return 0
 
 
 def _planner_module(planner: Callable) -> Any:

@@ -38,6 +38,7 @@ import numpy as np
 import pandas as pd
 
 from scenarios import atomic_write_text
+from scenarios.planning import FAILED_STATUSES
 
 from .metrics import METRIC_COLUMNS, bootstrap_median_interval, bootstrap_ratio_interval, wilson_interval
 from .runner import RUNS_FILE, THREAD_ENV, available_cores, cpu_model, load_runs
@@ -46,7 +47,6 @@ from .version import version_string
 
 ALL = "ALL"
 FAMILIES_FILE = "families.json"
-FAIL_COLUMNS = ("invalid_path", "timeout", "crash", "error")
 DEFAULT_REFERENCE = "wsplan"
 PACKAGES = ("wsplan", "ompl", "numpy", "numba", "scipy", "shapely", "python-fcl", "trimesh", "pandas", "matplotlib",
             "tqdm")
@@ -123,7 +123,7 @@ def _group_summary(g: pd.DataFrame) -> dict[str, Any]:
         "late": late,
     }
     out["time_iqr_s"] = out["time_q3_s"] - out["time_q1_s"]
-    for status in FAIL_COLUMNS:
+    for status in FAILED_STATUSES:
         out[status] = int((g["status"] == status).sum())
     # paths valid at the judge's samples that collide or touch between them (certification)
     out["uncertified"] = int(((g["status"] == "invalid_path") & g["reason"].fillna("").str.contains("is not certified")).sum())
@@ -182,7 +182,7 @@ def family_summary(df: pd.DataFrame, reference: str = DEFAULT_REFERENCE) -> pd.D
             r, r_lo, r_hi = bootstrap_ratio_interval(mine[both], theirs[both])
             row.update({f"{what}_ratio": r, f"{what}_ratio_lo": r_lo, f"{what}_ratio_hi": r_hi})
         row["time_ratio_at_least"] = row["success_rate"] < 0.5
-        for status in FAIL_COLUMNS:
+        for status in FAILED_STATUSES:
             row[status] = int((g["status"] == status).sum())
         row["late"] = int((solved["time_s"] > solved["budget_s"]).sum())
         rows.append(row)
@@ -214,7 +214,7 @@ def _ratio_text(r, kind: str = "time") -> str:
 
 
 def _fail_text(r) -> str:
-    parts = [f"{int(r[s])} {s}" for s in FAIL_COLUMNS if int(r[s])]
+    parts = [f"{int(r[s])} {s}" for s in FAILED_STATUSES if int(r[s])]
     uncertified = int(r.get("uncertified", 0) or 0)
     if uncertified:  # the change of definition made visible: these were "solved" by the samples alone
         parts.append(f"{uncertified} of them valid at the samples but not certified")
@@ -437,7 +437,7 @@ def render_markdown(df: pd.DataFrame, summary: pd.DataFrame, env: dict[str, Any]
                 lines += ([f"Host class **{label}**:", ""] if label else []) + [scenario_table(part, s), ""]
         if s in figures.get("gallery", {}):
             lines += [f"![{s}]({figures['gallery'][s]})", ""]
-    bad = df[df["status"].isin(FAIL_COLUMNS)]
+    bad = df[df["status"].isin(FAILED_STATUSES)]
     if len(bad):
         lines += ["## Failures", ""]
         for _, r in bad.head(40).iterrows():

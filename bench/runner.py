@@ -37,11 +37,13 @@ from functools import lru_cache
 from pathlib import Path
 from typing import Any, Callable, Iterable
 
+from scenarios.io import dumps_json
+from scenarios.planning import FAILED_STATUSES
+
 ROOT = Path(__file__).resolve().parents[1]  # repository root, put on the workers' PYTHONPATH (tests.planner_doubles)
 RUNS_FILE = "runs.jsonl"
 THREAD_ENV = {name: "1" for name in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS",
                                       "NUMEXPR_NUM_THREADS", "VECLIB_MAXIMUM_THREADS")}
-FAILED_STATUSES = ("invalid_path", "timeout", "crash", "error")
 REASON_CHARS = 400
 
 
@@ -140,7 +142,7 @@ class RunLog:
         key = row_key(row)
         if key in self.keys:
             return False
-        self._fh.write(json.dumps(_json_safe(row), sort_keys=False) + "\n")
+        self._fh.write(dumps_json(row) + "\n")
         self._fh.flush()
         os.fsync(self._fh.fileno())
         self.keys.add(key)
@@ -148,18 +150,6 @@ class RunLog:
 
     def close(self) -> None:
         self._fh.close()
-
-
-def _json_safe(v: Any) -> Any:
-    if isinstance(v, float):
-        return v if math.isfinite(v) else None
-    if isinstance(v, dict):
-        return {k: _json_safe(x) for k, x in v.items()}
-    if isinstance(v, (list, tuple)):
-        return [_json_safe(x) for x in v]
-    if hasattr(v, "item"):  # numpy scalar
-        return _json_safe(v.item())
-    return v
 
 
 # ----------------------------------------------------------------------------- parent side
@@ -517,7 +507,7 @@ def worker_main(job_path: str, result_path: str) -> int:
         row["affinity"] = sorted(os.sched_getaffinity(0))
     except AttributeError:
         pass
-    scenarios.atomic_write_text(result_path, json.dumps(_json_safe(row)))
+    scenarios.atomic_write_text(result_path, dumps_json(row))
     return 0
 
 

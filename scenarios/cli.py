@@ -155,7 +155,7 @@ def cmd_expand(args) -> int:
     from pathlib import Path
 
     from .family import expand, load_family
-    from .model import atomic_write_text
+    from .io import atomic_write_text
 
     family = load_family(args.family)  # a bad file stops here, before anything is written
     result = expand(family)

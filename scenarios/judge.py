@@ -24,7 +24,8 @@ from typing import Any
 import numpy as np
 
 from .geometry import disc_roadmap
-from .model import Scenario, ScenarioError, atomic_write_text
+from .io import atomic_write_text, dumps_json
+from .model import Scenario, ScenarioError
 from .robot import wrap_angle
 from .world import World
 
@@ -170,15 +171,8 @@ class PathFile:
 
 
 def save_path(path_file: PathFile, path: str | os.PathLike) -> None:
-    atomic_write_text(path, json.dumps(path_file.to_json(), default=_json_default) + "\n")
-
-
-def _json_default(o):
-    if isinstance(o, np.generic):
-        return o.item()
-    if isinstance(o, np.ndarray):
-        return o.tolist()
-    return str(o)
+    """Write a ``wsplan-path/1`` file atomically (non-finite stats as null, :mod:`scenarios.io`)."""
+    atomic_write_text(path, dumps_json(path_file.to_json()) + "\n")
 
 
 def load_path(path: str | os.PathLike) -> PathFile:

@@ -2,9 +2,10 @@
 
 Every problem with a file is reported as one :class:`ScenarioError` whose message names
 the file, the field (``obstacles[2].polygon``) and the problem, so that a CLI can print it
-on one line and exit with status 2.  Geometric checks of the start and goal (collision,
-self-collision, joint limits) are done here too, with the same :class:`~scenarios.world.World`
-that judges paths, so a file that loads is a problem some planner can be asked to solve.
+on one line and exit with status 2.  Loading also checks the start and goal (collision,
+self-collision, joint limits) with :func:`scenarios.world.check_endpoints`, the same
+:class:`~scenarios.world.World` that judges paths, so a file that loads is a problem some
+planner can be asked to solve.  Files are written atomically (:mod:`scenarios.io`).
 """
 
 from __future__ import annotations
@@ -12,13 +13,14 @@ from __future__ import annotations
 import json
 import math
 import os
-import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import shapely
+
+from .io import atomic_write_text
 
 FORMAT = "wsplan-scenario/1"
 ROBOT_KINDS = ("planar_chain",)
@@ -257,20 +259,10 @@ def from_json(data: Any, source: str | os.PathLike | None = None, check_states: 
     if robot.base == "fixed" and not np.allclose(start[:2], goal[:2]):
         raise ScenarioError(src, "goal.base", "a fixed base must have the same base position in start and goal")
     if check_states:
+        from .world import check_endpoints  # the judge's own checker, imported only when states are checked
+
         check_endpoints(scenario)
     return scenario
-
-
-def check_endpoints(scenario: Scenario) -> None:
-    """Raise :class:`ScenarioError` if the start or the goal is not a valid state (and say why)."""
-    from .world import World  # the judge's own checker; imported here to keep module import light
-
-    # the shapely backend: two states need no compiled kernel (`wsplan scenario check` starts fast)
-    world = World(scenario, backend="shapely")
-    for which, q in (("start", scenario.start), ("goal", scenario.goal)):
-        reason = world.invalid_reason(q)
-        if reason is not None:
-            raise ScenarioError(scenario.source, which, f"invalid {which} state: {reason}")
 
 
 def loads(text: str | bytes, source: str | os.PathLike | None = None) -> Scenario:
@@ -302,30 +294,6 @@ def load(path: str | os.PathLike) -> Scenario:
 def dumps(scenario: Scenario) -> str:
     # repr-exact floats: json writes the shortest representation that round-trips exactly.
     return json.dumps(scenario.to_json(), indent=1) + "\n"
-
-
-def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> None:
-    """Write to a temp file in the same folder, fsync, then rename: readers never see half a file."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        umask = os.umask(0)
-        os.umask(umask)
-        os.fchmod(fd, 0o666 & ~umask)  # mkstemp makes 0600; give the file ordinary permissions
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-
-
-def atomic_write_text(path: str | os.PathLike, text: str) -> None:
-    atomic_write_bytes(path, text.encode("utf-8"))
 
 
 def save(scenario: Scenario, path: str | os.PathLike) -> None:

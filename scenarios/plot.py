@@ -10,7 +10,8 @@ from typing import Any
 
 import numpy as np
 
-from .model import Scenario, atomic_write_bytes
+from .io import atomic_write_bytes
+from .model import Scenario
 from .robot import PlanarChain
 
 START_COLOR = "tab:green"

@@ -38,7 +38,7 @@ from math import ceil, cos, hypot, pi, sin, tau
 import numpy as np
 import shapely
 
-from .model import Scenario
+from .model import Scenario, ScenarioError
 from .robot import PlanarChain
 
 # check_motion: motions of more than this many steps check their interior in numpy batches
@@ -742,3 +742,13 @@ class World:
         if inside:
             return self.r + d, (near[e] - p) / d
         return max(self.r - d, 0.0), (p - near[e]) / d
+
+
+def check_endpoints(scenario: Scenario) -> None:
+    """Raise :class:`ScenarioError` if the start or the goal is not a valid state (and say why)."""
+    # the shapely backend: two states need no compiled kernel (`wsplan scenario check` starts fast)
+    world = World(scenario, backend="shapely")
+    for which, q in (("start", scenario.start), ("goal", scenario.goal)):
+        reason = world.invalid_reason(q)
+        if reason is not None:
+            raise ScenarioError(scenario.source, which, f"invalid {which} state: {reason}")

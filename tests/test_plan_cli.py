@@ -75,3 +75,28 @@ def test_bad_scenario_file_exits_2_without_traceback(tmp_path):
     assert r.returncode == 2 and "bad.json" in r.stderr and "Traceback" not in r.stderr
     r = wsplan("plan", str(tmp_path / "missing.json"), "--planner", "rrt")
     assert r.returncode == 2 and "Traceback" not in r.stderr
+
+
+def test_planners_command_lists_each_registered_planner_with_its_declared_capabilities_and_options(capsys):
+    from bench.cli import main
+    from scenarios.options import iter_options
+
+    assert main(["planners"]) == 0
+    header, *blocks = capsys.readouterr().out.strip().split("\n\n")
+    names = scenarios.planner_names()
+    assert header.startswith(f"{len(names)} planners")
+    listed = {block.split(":", 1)[0]: block for block in blocks}
+    assert sorted(listed) == names
+    for name in names:
+        declaration, _ = scenarios.declaration_of(scenarios.get_planner(name))
+        first = listed[name].splitlines()[0]
+        assert ("optimizing" in first) == declaration.optimizing, first
+        assert ("deterministic for a seed" in first) == declaration.deterministic, first
+        for option, default, expects, _ in iter_options(declaration.options):
+            assert f"  {option} = {json.dumps(default)}  ({expects})" in listed[name], (name, option)
+
+
+def test_planners_command_with_an_unknown_name_is_one_line_and_exit_2():
+    r = wsplan("planners", "rrt", "no_such_planner")
+    assert r.returncode == 2 and r.stdout == ""
+    assert r.stderr.count("\n") == 1 and "unknown planner 'no_such_planner'" in r.stderr

@@ -81,7 +81,7 @@ from typing import Any
 import numpy as np
 
 import scenarios.kernel  # noqa: F401 -- compiles (or loads) the collision kernel at import, outside plan()
-from scenarios import PlanResult, Scenario, World, declare, finalize
+from scenarios import PlanResult, Scenario, World, declare, finalize, jsonable
 from scenarios.options import AT_LEAST_ONE, Range, build_options, option
 
 # the decomposition modules are imported with the planner, as the baselines import ompl: not on
@@ -108,8 +108,9 @@ class PlannerOptions:
     primary: which key point leads the FindNextState fallback (``leading`` | ``middle`` | ``base``
         | ``tip``; see :mod:`wsplan.keypoints`).
     use_trails: solve mobile bases with the trail pipeline first (:mod:`wsplan.trail`).
-    paths: where disc paths come from: ``auto`` (the decomposition modules when present, else the
-        roadmap), ``decomposition``, ``roadmap``.
+    paths: where disc paths come from: ``decomposition`` (the free-region graph, Section 3 of
+        the paper), ``roadmap`` (the shared conservative disc roadmap of ``scenarios``, one
+        corridor), or ``auto``, which is ``decomposition``.
     max_topological_paths: region sequences tried before giving up.
     max_primaries: primary key points tried per region sequence.
     second_opinion_above: when a trail path sweeps more than this times the summed straight
@@ -195,7 +196,7 @@ def plan(scenario: Scenario, budget_s: float = 10.0, seed: int = 0, **options: A
     deadline = t_start + float(budget_s)
     budget = Deadline(deadline)
     timers = StageTimers()
-    stats = PlanStats(int(seed), _jsonable(asdict(opts)))
+    stats = PlanStats(int(seed), jsonable(asdict(opts)))
     trace: dict[str, Any] = {"disc_paths": [], "intermediate_states": [], "keypoint_paths": None}
     world = space = None
     result, reason = None, ""
@@ -382,14 +383,6 @@ def plan(scenario: Scenario, budget_s: float = 10.0, seed: int = 0, **options: A
         stats.trace = trace
     stats.waypoints = int(len(W))
     return finalize(scenario, True, W, time_s, cpu_s, checks, stats.as_dict())
-
-
-def _jsonable(d: Any) -> Any:
-    if isinstance(d, dict):
-        return {k: _jsonable(v) for k, v in d.items()}
-    if isinstance(d, float) and not math.isfinite(d):
-        return str(d)
-    return d
 
 
 # the one declaration of this planner: ``scenarios.check_options`` and ``wsplan plan --help-options`` read it

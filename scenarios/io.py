@@ -1,0 +1,109 @@
+"""Writing files: the atomic write and the one JSON rule every output file follows.
+
+* :func:`atomic_write_bytes` / :func:`atomic_write_text`: write a temp file in the same folder,
+  fsync, then rename over the target, so a reader (or an interrupted run) never sees half a file.
+* :func:`jsonable` / :func:`dumps_json`: numpy scalars and arrays become plain numbers and lists,
+  tuples become lists, and a non-finite float (inf, -inf, nan) becomes ``null``, the one rule for
+  infinity in every file the project writes (JSON has no infinity; ``json.dumps`` would write the
+  invalid token ``Infinity``).
+
+Files written before this rule may hold the string ``"inf"`` (wsplan's recorded options) or the
+token ``Infinity`` (path files' stats); ``json.loads`` reads both (as a string and as a float),
+and no reader of those files relies on them being numbers, so old files load unchanged.
+
+Standard library only (numpy is recognised without being imported), so the command line can
+write files without paying for numpy.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import tempfile
+from pathlib import Path
+from typing import Any
+
+
+def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> None:
+    """Write ``data`` to ``path`` atomically: temp file in the same folder, fsync, rename.
+
+    The folder is created if missing.  If the write fails or is interrupted, ``path`` keeps its
+    old content and no temp file is left behind.
+
+    Examples
+    --------
+    >>> import pathlib, tempfile
+    >>> target = pathlib.Path(tempfile.mkdtemp()) / "out.bin"
+    >>> atomic_write_bytes(target, b"abc")
+    >>> target.read_bytes()
+    b'abc'
+    """
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        umask = os.umask(0)
+        os.umask(umask)
+        os.fchmod(fd, 0o666 & ~umask)  # mkstemp makes 0600; give the file ordinary permissions
+        with os.fdopen(fd, "wb") as fh:
+            fh.write(data)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+def atomic_write_text(path: str | os.PathLike, text: str) -> None:
+    """Write ``text`` (UTF-8) to ``path`` atomically, like :func:`atomic_write_bytes`.
+
+    Examples
+    --------
+    >>> import pathlib, tempfile
+    >>> target = pathlib.Path(tempfile.mkdtemp()) / "sub" / "note.txt"
+    >>> atomic_write_text(target, "héllo\\n")
+    >>> target.read_text(encoding="utf-8")
+    'héllo\\n'
+    """
+    atomic_write_bytes(path, text.encode("utf-8"))
+
+
+def jsonable(value: Any) -> Any:
+    """``value`` made of JSON types only; a non-finite float becomes None (``null``).
+
+    Dicts (keys as strings), lists and tuples are converted recursively; numpy scalars and
+    arrays become Python numbers and lists; an object JSON cannot represent becomes its ``str``.
+
+    Examples
+    --------
+    >>> jsonable({"a": float("inf"), "b": (1, 2.5, float("nan")), "c": None})
+    {'a': None, 'b': [1, 2.5, None], 'c': None}
+    """
+    if isinstance(value, float):
+        return value if math.isfinite(value) else None
+    if value is None or isinstance(value, (bool, int, str)):
+        return value
+    if isinstance(value, dict):
+        return {str(k): jsonable(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [jsonable(v) for v in value]
+    if hasattr(value, "tolist") and type(value).__module__ == "numpy":  # numpy scalar or array
+        return jsonable(value.tolist())
+    return str(value)
+
+
+def dumps_json(value: Any, **kwargs: Any) -> str:
+    """``json.dumps`` of :func:`jsonable` ``(value)``: always valid JSON (keyword arguments passed on).
+
+    Examples
+    --------
+    >>> dumps_json({"ratio": float("inf"), "n": 3})
+    '{"ratio": null, "n": 3}'
+    """
+    return json.dumps(jsonable(value), allow_nan=False, **kwargs)
+
+
+__all__ = ["atomic_write_bytes", "atomic_write_text", "jsonable", "dumps_json"]
