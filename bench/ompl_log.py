@@ -21,7 +21,6 @@ import math
 import numbers
 import os
 import re
-import tempfile
 import time
 from pathlib import Path
 from typing import Any
@@ -29,6 +28,7 @@ from typing import Any
 import pandas as pd
 
 from scenarios import atomic_write_text
+from scenarios.io import replacing
 from scenarios.planning import STATUSES
 
 LOG_DIR = "ompl"
@@ -159,18 +159,9 @@ def build_db(logs: list[Path], db_path: str | os.PathLike) -> None:
 
     from ompl import _benchmark_statistics as obs  # shipped with the ompl wheel
 
-    db_path = Path(db_path)
-    fd, tmp = tempfile.mkstemp(dir=db_path.parent, prefix=f".{db_path.name}.", suffix=".tmp")
-    os.close(fd)
-    os.unlink(tmp)  # sqlite creates it
-    try:
-        with contextlib.redirect_stdout(io.StringIO()):  # the parser prints a line per planner
-            obs.readBenchmarkLog(tmp, [str(p) for p in logs], False)
-            obs.computeViews(tmp, False)
-        os.replace(tmp, db_path)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
+    with replacing(db_path) as tmp, contextlib.redirect_stdout(io.StringIO()):  # it prints a line per planner
+        obs.readBenchmarkLog(str(tmp), [str(p) for p in logs], False)  # sqlite creates the temp file
+        obs.computeViews(str(tmp), False)
 
 
 __all__ = ["experiment_log", "write_logs", "build_db", "LOG_DIR", "DB_FILE"]

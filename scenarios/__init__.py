@@ -16,7 +16,7 @@ _NAMES = {
     "geometry": ("DiscRoadmap", "disc_roadmap"),
     "judge": ("PathFile", "Verdict", "cspace_length", "keypoint_lower_bounds", "load_path", "lower_bound",
               "min_clearance", "path_metrics", "save_path", "sweep_length", "validate_path"),
-    "io": ("atomic_write_bytes", "atomic_write_text", "dumps_json", "jsonable"),
+    "io": ("atomic_write_bytes", "atomic_write_text", "dumps_json", "jsonable", "replacing"),
     "model": ("FORMAT", "Robot", "Scenario", "ScenarioError", "dumps", "from_json", "load", "loads", "save"),
     "options": ("OptionError",),
     "planning": ("STATUSES", "FAILED_STATUSES", "NO_RESULT_STATUSES", "Planner", "PlannerDeclaration", "PlanResult", "check_options", "declaration_of",

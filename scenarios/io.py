@@ -1,7 +1,8 @@
 """Writing files: the atomic write and the one JSON rule every output file follows.
 
 * :func:`atomic_write_bytes` / :func:`atomic_write_text`: write a temp file in the same folder,
-  fsync, then rename over the target, so a reader (or an interrupted run) never sees half a file.
+  fsync, then rename over the target, so a reader (or an interrupted run) never sees half a file;
+  :func:`replacing` is the same for a writer that creates the file itself (sqlite).
 * :func:`jsonable` / :func:`dumps_json`: numpy scalars and arrays become plain numbers and lists,
   tuples become lists, and a non-finite float (inf, -inf, nan) becomes ``null``, the one rule for
   infinity in every file the project writes (JSON has no infinity; ``json.dumps`` would write the
@@ -20,9 +21,38 @@ from __future__ import annotations
 import json
 import math
 import os
-import tempfile
+import uuid
+from contextlib import contextmanager
 from pathlib import Path
-from typing import Any
+from typing import Any, Iterator
+
+
+@contextmanager
+def replacing(path: str | os.PathLike) -> Iterator[Path]:
+    """A fresh temp path beside ``path``, renamed over ``path`` when the block ends without error.
+
+    For writers that must create the file themselves (sqlite); :func:`atomic_write_bytes` is
+    this with a plain write.  The folder is created if missing.  If the block raises (or is
+    interrupted), ``path`` keeps its old content and the temp file is removed.
+
+    Examples
+    --------
+    >>> import pathlib, tempfile
+    >>> target = pathlib.Path(tempfile.mkdtemp()) / "table.txt"
+    >>> with replacing(target) as tmp:
+    ...     _ = tmp.write_text("rows")
+    >>> target.read_text(), sorted(p.name for p in target.parent.iterdir())
+    ('rows', ['table.txt'])
+    """
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.parent / f".{path.name}.{os.getpid()}-{uuid.uuid4().hex[:12]}.tmp"
+    try:
+        yield tmp
+        os.replace(tmp, path)
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
 
 
 def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> None:
@@ -39,22 +69,10 @@ def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> None:
     >>> target.read_bytes()
     b'abc'
     """
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        umask = os.umask(0)
-        os.umask(umask)
-        os.fchmod(fd, 0o666 & ~umask)  # mkstemp makes 0600; give the file ordinary permissions
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+    with replacing(path) as tmp, open(tmp, "xb") as fh:  # "x": a fresh file, ordinary permissions
+        fh.write(data)
+        fh.flush()
+        os.fsync(fh.fileno())
 
 
 def atomic_write_text(path: str | os.PathLike, text: str) -> None:
@@ -106,4 +124,4 @@ def dumps_json(value: Any, **kwargs: Any) -> str:
     return json.dumps(jsonable(value), allow_nan=False, **kwargs)
 
 
-__all__ = ["atomic_write_bytes", "atomic_write_text", "jsonable", "dumps_json"]
+__all__ = ["replacing", "atomic_write_bytes", "atomic_write_text", "jsonable", "dumps_json"]

@@ -88,10 +88,32 @@ def test_round_trip_keeps_awkward_floats_bit_for_bit(tmp_path):
     assert s1.start.tobytes() == s2.start.tobytes() and s2.robot.joint_limits == s1.robot.joint_limits
 
 
-def test_save_is_atomic_and_leaves_no_temp_files(tmp_path):
+def test_save_creates_the_folder_and_leaves_no_temp_files(tmp_path):
     s = load(DOOR)
     save(s, tmp_path / "sub" / "x.json")
     assert [p.name for p in (tmp_path / "sub").iterdir()] == ["x.json"]
+    assert load(tmp_path / "sub" / "x.json").name == s.name
+
+
+def test_interrupted_save_leaves_the_old_file_intact_and_no_temp_file(tmp_path, monkeypatch):
+    import scenarios.io
+
+    target = tmp_path / "x.json"
+    save(load(DOOR), target)
+    old = target.read_bytes()
+    moved = dumps(load(DOOR)).replace('"door', '"moved_door')
+    seen = []
+
+    def interrupted_fsync(fd):  # the new text is written to the temp file, not yet renamed
+        seen.append(target.read_bytes())
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(scenarios.io.os, "fsync", interrupted_fsync)
+    with pytest.raises(KeyboardInterrupt):
+        scenarios.io.atomic_write_text(target, moved)
+    assert seen == [old]  # while the new content was being written, readers saw the old file
+    assert target.read_bytes() == old
+    assert [p.name for p in tmp_path.iterdir()] == ["x.json"]
 
 
 # ----------------------------------------------------------------------------- the file itself
