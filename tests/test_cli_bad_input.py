@@ -62,7 +62,7 @@ def test_usage_errors_are_one_line_with_status_2(argv, capsys):
 
 
 def test_ab_trees_refuses_a_folder_that_is_no_checkout(tmp_path, capsys):
-    from bench.ab_trees import main as ab_main
+    from bench.experiments.ab_trees import main as ab_main
 
     assert ab_main([str(tmp_path), str(Path(__file__).resolve().parents[1])]) == 2
     err = capsys.readouterr().err.strip().splitlines()

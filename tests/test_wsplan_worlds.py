@@ -116,7 +116,7 @@ def test_sixteen_link_fixed_base_chain_through_a_door():
 
 
 def test_budget_is_a_hard_limit_on_5000_overlapping_polygons():
-    from bench.decomposition_scaling import overlapping_world
+    from bench.experiments.decomposition_scaling import overlapping_world
 
     polys, bounds = overlapping_world(5000, 0)
     side = bounds[2]

@@ -47,7 +47,7 @@ returns at the deadline even inside a long GEOS call, and a plan that runs out o
 ``stats["budget_exhausted_in"]``.  ``plan()`` itself orchestrates: disc paths and corridors come
 from ``wsplan.path_source``, and it fills one :class:`PlanStats`.
 
-Departures from the paper, and why (measured with ``bench/wsplan_targets.py``):
+Departures from the paper, and why (measured with ``python -m bench.experiments.wsplan_targets``):
 
 * The primary key point is the chain end that leads along the path, not the point "with most
   neighbors": dragging a chain by its middle folds both halves in a narrow passage.

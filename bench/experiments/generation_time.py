@@ -1,6 +1,6 @@
 """Instance generation time of a suite's families (the issue's target: median <= 50 ms per instance).
 
-    python -m bench.generation_time [--suite families] [--seeds K]
+    python -m bench.experiments.generation_time [--suite families] [--seeds K]
 
 Measures, for every seed of every ``*.family.json`` of the suite (or its first K seeds), the wall
 time of :func:`scenarios.family.build_instance` in this one process: the generator with every

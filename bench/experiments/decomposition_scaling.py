@@ -3,7 +3,7 @@ path query on random worlds of non-overlapping convex obstacles (3-8 vertices), 
 overlapping ones (rows ``5000ov``: 5,000 polygons dropped anywhere, most of them overlapping others;
 the decomposition unions them first).
 
-    .venv/bin/python bench/decomposition_scaling.py [--sizes 10 50 100 1000] [--seeds 5] [--overlapping 5000]
+    .venv/bin/python -m bench.experiments.decomposition_scaling [--sizes 10 50 100 1000] [--seeds 5] [--overlapping 5000]
 
 A query is: the first topological path from a point near the lower-left corner to one near the
 upper-right corner, then the corridor disc path along it (first query on that corridor, so it

@@ -11,7 +11,7 @@ Python checker the baselines used before it), in one process, it measures:
 * ``rrtconnect``, ``prm``: the checks per second of planning time of one run of each (budget
   5 x S; a run that solves early measures a shorter stretch).
 
-Usage: ``python -m bench.ompl_checks_rate [SCENARIO.json|SUITE ...] [--seconds S]``
+Usage: ``python -m bench.experiments.ompl_checks_rate [SCENARIO.json|SUITE ...] [--seconds S]``
 (default: the ``smoke`` suite, 2 s per measurement).  Prints one table row per scenario and
 backend, then the kernel/shapely ratio of each column's median.
 """

@@ -1,8 +1,8 @@
 """A/B of two code trees of the project on the same scenarios, interleaved (the machine is shared
 and noisy: only ratios measured in the same run mean anything).
 
-    .venv/bin/python -m bench.ab_trees OLD_TREE NEW_TREE                 # quick + paper, warm
-    .venv/bin/python -m bench.ab_trees OLD_TREE NEW_TREE --fresh --suites paper
+    .venv/bin/python -m bench.experiments.ab_trees OLD_TREE NEW_TREE                 # quick + paper, warm
+    .venv/bin/python -m bench.experiments.ab_trees OLD_TREE NEW_TREE --fresh --suites paper
 
 OLD_TREE / NEW_TREE are checkouts (e.g. ``git worktree add /tmp/old HEAD~1``); each tree runs in
 its own child processes with ``PYTHONPATH`` and the working directory set to it, the two trees
@@ -56,7 +56,7 @@ def _run_tree(tree: Path, reps: int, paths: list[str]) -> dict[str, list]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m bench.ab_trees", description=__doc__.split("\n\n")[0])
+    ap = argparse.ArgumentParser(prog="python -m bench.experiments.ab_trees", description=__doc__.split("\n\n")[0])
     ap.add_argument("old", type=Path)
     ap.add_argument("new", type=Path)
     ap.add_argument("--suites", default="quick,paper", help="comma-separated bundled suites or folders")

@@ -1,7 +1,7 @@
 """Re-judge the saved paths of a benchmark folder with today's judge, counting per planner the
 paths that are valid at the judge's samples but not certified between them.
 
-    .venv/bin/python -m bench.rejudge DIR [DIR ...]
+    .venv/bin/python -m bench.experiments.rejudge DIR [DIR ...]
 
 Reads ``DIR/paths/<scenario>/<planner>-s<seed>-b<budget>.json`` and ``DIR/scenarios/*.json``
 (both written by ``wsplan bench``) and prints, per planner: paths, sample-valid ones, certified

@@ -7,7 +7,7 @@ interleaved (A B A B ...) so machine load drifts onto all of them alike; the med
 ``--runs`` runs is reported, with the fastest and slowest run, and the median CPU time (user +
 system) of the process, which a loaded machine inflates less than the wall time.
 
-    python -m bench.startup_times /tmp/old /work/wt19 --runs 15
+    python -m bench.experiments.startup_times /tmp/old /work/wt19 --runs 15
 
 Each tree is put first on PYTHONPATH; nothing else of the environment changes.
 """
@@ -57,7 +57,7 @@ def measure(python: str, trees: list[Path], runs: int) -> dict[tuple[str, Path],
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m bench.startup_times", description=__doc__.split("\n\n")[0])
+    ap = argparse.ArgumentParser(prog="python -m bench.experiments.startup_times", description=__doc__.split("\n\n")[0])
     ap.add_argument("trees", nargs="+", type=Path, help="source trees (checkouts) to compare")
     ap.add_argument("--runs", type=int, default=15, help="runs per command and tree (default 15)")
     ap.add_argument("--python", default=sys.executable, help="interpreter (default: this one)")

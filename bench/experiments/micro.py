@@ -18,7 +18,7 @@ the shapely backend (the checker before the kernel) in the same run:
 Timings are process CPU time (steadier than wall time on a shared machine).
 
 Each figure is the median over ``--repeats`` timed passes of microseconds per state.
-``python bench/micro.py`` runs in well under a minute.
+``python -m bench.experiments.micro`` runs in well under a minute.
 """
 
 from __future__ import annotations

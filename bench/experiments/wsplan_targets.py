@@ -1,8 +1,8 @@
 """wsplan against its targets (issue 5): per scenario success, median time, median quality and the
 stage that dominates the time.
 
-    .venv/bin/python -m bench.wsplan_targets quick            # a bundled suite, or a folder
-    .venv/bin/python -m bench.wsplan_targets quick --seeds 3 --option primary=middle
+    .venv/bin/python -m bench.experiments.wsplan_targets quick            # a bundled suite, or a folder
+    .venv/bin/python -m bench.experiments.wsplan_targets quick --seeds 3 --option primary=middle
 
 Runs in this process, one scenario after the other (one core; the timings are wall time and
 process CPU time of the ``plan()`` call, judge included as ``plan`` returns through it; on a
@@ -27,7 +27,7 @@ import numpy as np
 import scenarios as sc
 from scenarios.suites import suite_paths
 
-from .cli import UsageError
+from ..cli import UsageError
 
 
 def _parse_option(text: str) -> tuple[str, object]:
@@ -94,7 +94,7 @@ def print_table(rows: list[dict], out=sys.stdout) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m bench.wsplan_targets", description=__doc__.split("\n\n")[0])
+    ap = argparse.ArgumentParser(prog="python -m bench.experiments.wsplan_targets", description=__doc__.split("\n\n")[0])
     ap.add_argument("suite", help="bundled suite name or folder of scenario files")
     ap.add_argument("--seeds", type=int, default=1)
     ap.add_argument("--budget", type=float, default=10.0)

@@ -1,0 +1,15 @@
+"""One-off measurements behind the project's design choices, apart from the product.
+
+Each module is a script, run as ``python -m bench.experiments.NAME --help``:
+
+* ``ab_trees`` -- two checkouts interleaved on the same scenarios: the ratio a change makes;
+* ``micro`` -- collision checks per state of the world's backends;
+* ``ompl_checks_rate`` -- checks per second through OMPL, kernel and shapely in one run;
+* ``decomposition_scaling`` -- the workspace decomposition's time against the obstacle count;
+* ``wsplan_targets`` -- wsplan per scenario against issue 5's targets, in one process;
+* ``startup_times`` -- start-up time of the ``wsplan`` command, per code tree;
+* ``generation_time`` -- instance generation time of a suite's families;
+* ``rejudge`` -- a benchmark folder's saved paths re-judged with today's judge.
+
+The product (``wsplan bench``, ``report``, ``compare``, the paper reproduction) never imports them.
+"""
