@@ -24,12 +24,9 @@ PLANNERS = ["prm", "prmstar", "rrt", "rrtconnect", "rrtstar", "bitstar", "inform
 
 
 def smoke_paths() -> list[Path]:
-    try:
-        from scenarios.suites import suite_paths
+    from scenarios.suites import suite_paths
 
-        return list(suite_paths("smoke"))
-    except (ImportError, FileNotFoundError, KeyError):
-        return [ROOT / "tests" / "door_4r.json"]
+    return list(suite_paths("smoke"))  # a missing suite raises ScenarioError: the test fails, it does not shrink
 
 
 def run_plan(scenario_file: Path, planner: str, budget: float, seed: int = 1, options: dict | None = None) -> dict:

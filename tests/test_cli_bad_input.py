@@ -61,6 +61,24 @@ def test_usage_errors_are_one_line_with_status_2(argv, capsys):
     assert len(err) == 1 and "Traceback" not in err[0]
 
 
+def test_a_missing_or_empty_suite_is_one_line_and_exit_2_in_the_cli_and_an_error_in_the_api(tmp_path, capsys):
+    from scenarios import ScenarioError
+    from scenarios.suites import expand_suite, suite_paths
+
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    for suite, says in (("no_such_suite", "no such suite or folder"), (str(empty), "holds no *.json")):
+        for argv in (["bench", "--suite", suite, "--out", str(tmp_path / "out")], ["scenario", "list", suite]):
+            assert main(argv) == 2, argv
+            captured = capsys.readouterr()
+            err = captured.err.strip().splitlines()
+            assert len(err) == 1 and suite in err[0] and says in err[0], (argv, err)
+        for api in (suite_paths, expand_suite):
+            with pytest.raises(ScenarioError, match=says.replace("*", r"\*")):
+                api(suite)
+    assert not (tmp_path / "out").exists()
+
+
 def test_ab_trees_refuses_a_folder_that_is_no_checkout(tmp_path, capsys):
     from bench.experiments.ab_trees import main as ab_main
 

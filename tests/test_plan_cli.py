@@ -18,8 +18,7 @@ DOOR = ROOT / "tests" / "door_4r.json"
 
 
 def smoke_door() -> Path:
-    p = ROOT / "scenarios" / "suites" / "smoke" / "smoke_door_4r.json"
-    return p if p.exists() else DOOR
+    return ROOT / "scenarios" / "suites" / "smoke" / "smoke_door_4r.json"  # missing: load() fails the test
 
 
 def wsplan(*args: str, timeout: float = 120) -> subprocess.CompletedProcess:

@@ -394,11 +394,11 @@ def test_non_finite_states_are_invalid_not_errors():
 
 
 def _bundled():
-    try:
-        from scenarios.suites import suite_names, suite_paths
-    except ImportError:  # the suites module is another helper's; nothing to check without it
-        return []
-    return [p for name in suite_names() for p in suite_paths(name)]
+    from scenarios.suites import suite_names, suite_paths
+
+    paths = [p for name in suite_names() for p in suite_paths(name)]
+    assert len(paths) >= 15, "the bundled suites are missing"  # smoke + quick + paper: collected, not skipped
+    return paths
 
 
 @pytest.mark.parametrize("path", _bundled(), ids=lambda p: p.stem)

@@ -44,14 +44,20 @@ def test_open_space_converges_in_fewer_than_10_iterations(n):
     assert max(iters) < 10, iters
 
 
-def test_batched_stretches_match_single_ones():
+def test_batched_stretches_equal_single_ones_after_the_same_iterations():
     robot, chain, tree = _chain(4)
     qa = np.r_[1.0, 1.0, 0.0, 0.2, 0.2, 0.2]
     qb = np.r_[3.0, 2.0, 1.0, -0.2, 0.1, 0.3]
     qc = np.r_[4.0, 4.0, 2.0, 0.0, 0.0, 0.0]
     A = chain.keypoints(np.stack([qa, qb]))
     B = chain.keypoints(np.stack([qb, qc]))
-    S = coordinate_stretches(A, B, tree, robot.delta, CoordinationOptions())
-    S1 = coordinate_stretches(A[:1], B[:1], tree, robot.delta, CoordinationOptions())
-    assert S.stretch(0).shape == S1.stretch(0).shape
-    assert tree.violation(S.P).max() < 0.05 * robot.delta
+    # tol_frac=0: every run does exactly max_iter iterations, so a batch and its members take the same steps
+    same_steps = CoordinationOptions(tol_frac=0.0, max_iter=3)
+    S = coordinate_stretches(A, B, tree, robot.delta, same_steps)
+    assert S.iterations == 3
+    for b in range(2):
+        single = coordinate_stretches(A[b:b + 1], B[b:b + 1], tree, robot.delta, same_steps)
+        assert single.iterations == 3
+        np.testing.assert_allclose(S.stretch(b), single.stretch(0), rtol=0, atol=1e-12)
+    converged = coordinate_stretches(A, B, tree, robot.delta, CoordinationOptions())
+    assert converged.converged and tree.violation(converged.P).max() < 0.05 * robot.delta

@@ -1,10 +1,13 @@
 """FindNextState (Algorithm 1) on hand-made cases: exact link lengths, key points out of collision."""
 
+from pathlib import Path
 import numpy as np
 
 import scenarios as sc
 from wsplan.find_next_state import FNSOptions, KeypointSpace, find_next_state, intermediate_states
 from wsplan.keypoints import KeypointTree
+
+DOOR = Path(__file__).with_name("door_4r.json")
 
 
 def _scenario(obstacles, start, goal, links=(0.9, 0.9, 0.9, 0.9), bounds=(0, 0, 12, 8)):
@@ -16,7 +19,7 @@ def _scenario(obstacles, start, goal, links=(0.9, 0.9, 0.9, 0.9), bounds=(0, 0, 
 
 
 def test_drag_through_a_door_keeps_lengths_and_clearance():
-    s = sc.load("tests/door_4r.json")
+    s = sc.load(DOOR)
     world = sc.World(s)
     chain = world.chain
     space = KeypointSpace(world, 0.01)

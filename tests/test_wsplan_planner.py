@@ -1,5 +1,6 @@
 """The wsplan planner behind the shared interface; every path it reports as solved passes the judge."""
 
+from pathlib import Path
 import numpy as np
 import pytest
 
@@ -7,9 +8,11 @@ import scenarios as sc
 from scenarios.suites import suite_paths
 from wsplan.planner import PlannerOptions, plan
 
+DOOR = Path(__file__).with_name("door_4r.json")
+
 
 def test_door_is_solved_and_judged():
-    s = sc.load("tests/door_4r.json")
+    s = sc.load(DOOR)
     res = plan(s, 10.0, 0)
     assert res.solved and res.status == "ok", res.reason
     assert np.array_equal(res.waypoints[0], s.start) and np.array_equal(res.waypoints[-1], s.goal)
@@ -24,7 +27,7 @@ def test_door_is_solved_and_judged():
 
 
 def test_deterministic_for_any_seed():
-    s = sc.load("tests/door_4r.json")
+    s = sc.load(DOOR)
     a, b = plan(s, 10.0, 0), plan(s, 10.0, 5)
     assert np.array_equal(a.waypoints, b.waypoints)
 
@@ -35,7 +38,7 @@ def test_unknown_option_is_rejected():
 
 
 def test_tiny_budget_is_not_solved_silently():
-    s = sc.load("tests/door_4r.json")
+    s = sc.load(DOOR)
     res = plan(s, 0.0, 0)
     assert not res.solved and res.status == "no_solution" and "time budget" in res.reason
 

@@ -2,6 +2,7 @@
 trail, the relaxation clears the chords that cut a door's jambs, the pool realization and the
 final shortening pass (wsplan.subdivision.Realizer.shortcut)."""
 
+from pathlib import Path
 import time
 
 import numpy as np
@@ -14,9 +15,12 @@ from wsplan.keypoints import KeypointTree
 from wsplan.subdivision import Realized, Realizer, SubdivisionOptions
 from wsplan.trail import TrailRelaxer, arclength, behind, leg_states, motions_ok, point_at
 
+DOOR = Path(__file__).with_name("door_4r.json")
+QUICK = Path(__file__).resolve().parents[1] / "scenarios" / "suites" / "quick"
+
 
 def _door():
-    s = sc.load("tests/door_4r.json")
+    s = sc.load(DOOR)
     world = sc.World(s)
     chain = world.chain
     return s, world, chain, chain.keypoints(s.start)[0], chain.keypoints(s.goal)[0]
@@ -226,11 +230,11 @@ def test_a_chain_that_must_turn_round_is_not_second_guessed_for_the_turn():
 
     opts = PlannerOptions()
     for name, turns in (("quick_rp_narrow_4r", True), ("quick_rp_4r_a", False)):
-        s = sc.load(f"scenarios/suites/quick/{name}.json")
+        s = sc.load(QUICK / f"{name}.json")
         world = sc.World(s)
         trails = Trails(s, world, PathSource(s, opts.paths), opts.trail)
         Ps, Pg = world.chain.keypoints(s.start)[0], world.chain.keypoints(s.goal)[0]
         assert trails.must_turn(Ps, Pg) is turns, name
-    narrow = sc.load("scenarios/suites/quick/quick_rp_narrow_4r.json")
+    narrow = sc.load(QUICK / "quick_rp_narrow_4r.json")
     res = plan(narrow, 10.0, 0)
     assert res.solved and sc.validate_path(narrow, res.waypoints).valid
