@@ -5,6 +5,20 @@ metrics, the planner interface and registry, scenario generators and the bundled
 
 The names below are imported on first use (a module ``__getattr__``), so a command that only
 reads a scenario file does not pay for the collision engine, scipy or the generators.
+
+Examples
+--------
+A scenario, the collision world every planner and the judge share, and the judge's verdict:
+
+>>> import numpy as np
+>>> import scenarios
+>>> s = scenarios.load(scenarios.suite_paths("smoke")[0])
+>>> world = scenarios.World(s)
+>>> world.is_valid(s.start), world.is_valid(s.goal)
+(True, True)
+>>> straight = np.vstack([s.start, s.goal])
+>>> scenarios.validate_path(s, straight).valid  # the door's wall is in the way
+False
 """
 
 from __future__ import annotations

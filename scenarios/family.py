@@ -113,7 +113,19 @@ def _check_common_params(params: dict[str, Any], src) -> None:
 
 
 def family_from_json(data: Any, source: str | os.PathLike | None = None) -> Family:
-    """Validate a decoded family file field by field; raises :class:`ScenarioError`."""
+    """Validate a decoded family file field by field; raises :class:`ScenarioError`.
+
+    Examples
+    --------
+    >>> family = family_from_json({"format": FAMILY_FORMAT, "name": "open_2r", "generator": "random_polygons",
+    ...                              "params": {"links": 2, "count": 2}, "seeds": {"first": 0, "count": 2}})
+    >>> family.seeds, family.instance_name(1)
+    (range(0, 2), 'open_2r_1')
+    >>> family_from_json({"format": FAMILY_FORMAT, "name": "x", "generator": "nope"}, "x.family.json")
+    Traceback (most recent call last):
+    ...
+    scenarios.model.ScenarioError: x.family.json: generator: unknown generator 'nope' (known: ...)
+    """
     from .generators import GENERATORS
 
     src = str(source) if source is not None else "<family>"
@@ -165,7 +177,15 @@ def family_from_json(data: Any, source: str | os.PathLike | None = None) -> Fami
 
 
 def load_family(path: str | os.PathLike) -> Family:
-    """Load and validate a family file; raises :class:`ScenarioError` for any problem."""
+    """Load and validate a family file; raises :class:`ScenarioError` for any problem.
+
+    Examples
+    --------
+    >>> from scenarios.suites import SUITES_DIR
+    >>> family = load_family(SUITES_DIR / "families" / "rp_open_4r.family.json")
+    >>> family.generator, family.params["links"], len(family.seeds)
+    ('random_polygons', 4, 25)
+    """
     try:
         text = Path(path).read_text(encoding="utf-8")
     except OSError as exc:
@@ -180,6 +200,13 @@ def load_family(path: str | os.PathLike) -> Family:
 
 
 def is_family_file(path: str | os.PathLike) -> bool:
+    """Whether ``path`` names a family file (``*.family.json``) rather than a scenario file.
+
+    Examples
+    --------
+    >>> is_family_file("suite/rp_open_4r.family.json"), is_family_file("suite/door_4r.json")
+    (True, False)
+    """
     return str(path).endswith(FAMILY_SUFFIX)
 
 
@@ -187,7 +214,16 @@ def is_family_file(path: str | os.PathLike) -> bool:
 
 
 def build_instance(family: Family, seed: int) -> Instance | SkippedSeed:
-    """Seed ``seed`` of ``family``: the instance, or why the generator could not build one."""
+    """Seed ``seed`` of ``family``: the instance, or why the generator could not build one.
+
+    Examples
+    --------
+    >>> family = family_from_json({"format": FAMILY_FORMAT, "name": "open_2r", "generator": "random_polygons",
+    ...                              "params": {"links": 2, "count": 2}, "seeds": {"first": 0, "count": 2}})
+    >>> instance = build_instance(family, 0)
+    >>> instance.scenario.name, instance.scenario.provenance["family"], instance.text == dumps(instance.scenario)
+    ('open_2r_0', 'open_2r', True)
+    """
     from .generators import GeneratorError, generate
 
     params = dict(family.params)
@@ -201,7 +237,16 @@ def build_instance(family: Family, seed: int) -> Instance | SkippedSeed:
 
 
 def expand(family: Family, seeds: range | None = None) -> Expansion:
-    """Every seed of the family (or the given sub-range) in order: built instances and skipped seeds."""
+    """Every seed of the family (or the given sub-range) in order: built instances and skipped seeds.
+
+    Examples
+    --------
+    >>> family = family_from_json({"format": FAMILY_FORMAT, "name": "open_2r", "generator": "random_polygons",
+    ...                              "params": {"links": 2, "count": 2}, "seeds": {"first": 0, "count": 2}})
+    >>> expansion = expand(family)
+    >>> [i.scenario.name for i in expansion.instances], expansion.skipped
+    (['open_2r_0', 'open_2r_1'], [])
+    """
     out = Expansion()
     for seed in family.seeds if seeds is None else seeds:
         item = build_instance(family, seed)

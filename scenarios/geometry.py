@@ -30,6 +30,13 @@ EPS = 1e-9
 
 
 def grow_radius(r: float, conservative: bool, quad_segs: int = QUAD_SEGS) -> float:
+    """The radius obstacles are grown by for a disc of radius ``r`` (see the module docstring).
+
+    Examples
+    --------
+    >>> grow_radius(0.1, conservative=False), round(grow_radius(0.1, conservative=True), 5)
+    (0.1, 0.10824)
+    """
     return r / math.cos(3 * math.pi / (8 * quad_segs)) if conservative else r
 
 
@@ -111,6 +118,12 @@ def turning_vertices(geom: shapely.Geometry, left: bool) -> tuple[np.ndarray, np
 
     Left turns of obstacle rings are their convex corners; right turns of a free-space polygon
     are its reflex corners.  Either way they are the only places a shortest path bends.
+
+    Examples
+    --------
+    >>> vertices, previous, following = turning_vertices(shapely.box(0, 0, 1, 1), left=True)
+    >>> vertices.tolist()  # the square's four corners, counter-clockwise
+    [[1.0, 0.0], [1.0, 1.0], [0.0, 1.0], [0.0, 0.0]]
     """
     out, before, after = [], [], []
     for poly in shapely.get_parts(geom):
@@ -134,7 +147,14 @@ def turning_vertices(geom: shapely.Geometry, left: bool) -> tuple[np.ndarray, np
 
 def visible(obstacles: shapely.Geometry, box: shapely.Polygon, a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Whether each segment a[i] -> b[i] stays in the (closed) box and clear of ``obstacles``
-    (the eroded grown obstacles, so sliding along an edge counts as clear)."""
+    (the eroded grown obstacles, so sliding along an edge counts as clear).
+
+    Examples
+    --------
+    >>> a, b = np.array([[0.5, 0.5], [0.5, 0.5]]), np.array([[2.5, 0.5], [2.5, 2.5]])
+    >>> visible(shapely.box(1, 1, 2, 2), shapely.box(0, 0, 3, 3), a, b)  # the diagonal crosses the obstacle
+    array([ True, False])
+    """
     a = np.atleast_2d(a)
     b = np.atleast_2d(b)
     lines = shapely.linestrings(np.stack([a, b], axis=1))
@@ -154,7 +174,17 @@ def _cached_roadmap(key) -> DiscRoadmap:
 
 
 def disc_roadmap(scenario, r: float | None = None, conservative: bool = False) -> DiscRoadmap:
-    """The (cached) visibility roadmap of a scenario's free space for a disc of radius r."""
+    """The (cached) visibility roadmap of a scenario's free space for a disc of radius r.
+
+    Examples
+    --------
+    >>> from scenarios import Robot, Scenario
+    >>> wall = np.array([[1.8, 0.0], [2.2, 0.0], [2.2, 1.5], [1.8, 1.5]])
+    >>> s = Scenario("wall", (0, 0, 4, 2), [wall], Robot((0.5,), 0.2), np.r_[0.5, 0.5, 0], np.r_[3.5, 0.5, 0])
+    >>> length, polyline = disc_roadmap(s).shortest_path(np.r_[0.5, 0.5], np.r_[3.5, 0.5])
+    >>> round(length, 3), len(polyline) > 2  # round the wall's top, longer than the straight 3.0
+    (3.816, True)
+    """
     r = scenario.robot.radius if r is None else r
     key = (tuple(tuple(map(tuple, p)) for p in scenario.obstacles), tuple(scenario.bounds), float(r), bool(conservative))
     return _cached_roadmap(key)

@@ -58,13 +58,34 @@ class Verdict:
 
 
 def same_state(world: World, qa: np.ndarray, qb: np.ndarray, tol: float = ENDPOINT_TOL) -> bool:
-    """Equal configurations, angles that wrap compared modulo 2 pi."""
+    """Equal configurations, angles that wrap compared modulo 2 pi.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from scenarios import Robot, Scenario
+    >>> s = Scenario("open", (0, 0, 4, 2), [], Robot((0.5, 0.5), 0.2), np.r_[0.5, 1, 0, 0], np.r_[2.5, 1, 0, 0])
+    >>> from scenarios import World
+    >>> same_state(World(s), s.start, s.start + np.r_[0, 0, 2 * np.pi, 0])  # one full turn of link 1
+    True
+    """
     return bool(np.max(np.abs(world.chain.motion_delta(qa, qb))) <= tol)
 
 
 def validate_path(scenario: Scenario, waypoints, world: World | None = None) -> Verdict:
     """Judge a path: shape, endpoints (start first, goal last), fixed base, every dense state
-    valid, every motion certified."""
+    valid, every motion certified.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from scenarios import Robot, Scenario
+    >>> s = Scenario("open", (0, 0, 4, 2), [], Robot((0.5, 0.5), 0.2), np.r_[0.5, 1, 0, 0], np.r_[2.5, 1, 0, 0])
+    >>> validate_path(s, [s.start, s.goal]).valid
+    True
+    >>> validate_path(s, [s.start, s.start]).reason
+    'last waypoint is not the goal'
+    """
     world = world or World(scenario)
     try:
         W = np.asarray(waypoints, dtype=float)
@@ -105,14 +126,32 @@ def validate_path(scenario: Scenario, waypoints, world: World | None = None) -> 
 
 
 def sweep_length(scenario: Scenario, waypoints, world: World | None = None) -> float:
-    """Sum over key points of the distance each travels along the densely interpolated path."""
+    """Sum over key points of the distance each travels along the densely interpolated path.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from scenarios import Robot, Scenario
+    >>> s = Scenario("open", (0, 0, 4, 2), [], Robot((0.5, 0.5), 0.2), np.r_[0.5, 1, 0, 0], np.r_[2.5, 1, 0, 0])
+    >>> round(sweep_length(s, [s.start, s.goal]), 9)  # three key points, 2 units each
+    6.0
+    """
     world = world or World(scenario)
     P = world.chain.keypoints(world.chain.densify(waypoints))
     return float(np.linalg.norm(np.diff(P, axis=0), axis=2).sum())
 
 
 def keypoint_lower_bounds(scenario: Scenario) -> np.ndarray:
-    """Per key point, the shortest path length of its disc (radius width/2) from start to goal."""
+    """Per key point, the shortest path length of its disc (radius width/2) from start to goal.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from scenarios import Robot, Scenario
+    >>> s = Scenario("open", (0, 0, 4, 2), [], Robot((0.5, 0.5), 0.2), np.r_[0.5, 1, 0, 0], np.r_[2.5, 1, 0, 0])
+    >>> keypoint_lower_bounds(s).round(9)
+    array([2., 2., 2.])
+    """
     chain = World(scenario).chain
     ps = chain.keypoints(scenario.start)[0]
     pg = chain.keypoints(scenario.goal)[0]
@@ -121,12 +160,30 @@ def keypoint_lower_bounds(scenario: Scenario) -> np.ndarray:
 
 
 def lower_bound(scenario: Scenario) -> float:
-    """A true lower bound on ``sweep_length`` of any valid path (inf when some disc cannot reach)."""
+    """A true lower bound on ``sweep_length`` of any valid path (inf when some disc cannot reach).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from scenarios import Robot, Scenario
+    >>> s = Scenario("open", (0, 0, 4, 2), [], Robot((0.5, 0.5), 0.2), np.r_[0.5, 1, 0, 0], np.r_[2.5, 1, 0, 0])
+    >>> round(lower_bound(s), 9)
+    6.0
+    """
     return float(keypoint_lower_bounds(scenario).sum())
 
 
 def cspace_length(scenario: Scenario, waypoints, world: World | None = None) -> float:
-    """Euclidean length in configuration space (wrapping angles the short way round)."""
+    """Euclidean length in configuration space (wrapping angles the short way round).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from scenarios import Robot, Scenario
+    >>> s = Scenario("open", (0, 0, 4, 2), [], Robot((0.5, 0.5), 0.2), np.r_[0.5, 1, 0, 0], np.r_[2.5, 1, 0, 0])
+    >>> round(cspace_length(s, [s.start, s.goal]), 9)
+    2.0
+    """
     world = world or World(scenario)
     W = np.atleast_2d(np.asarray(waypoints, dtype=float))
     if len(W) < 2:
@@ -135,12 +192,32 @@ def cspace_length(scenario: Scenario, waypoints, world: World | None = None) -> 
 
 
 def min_clearance(scenario: Scenario, waypoints, world: World | None = None) -> float:
+    """Smallest signed clearance of the robot over the densely interpolated path (< 0: it collides).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from scenarios import Robot, Scenario
+    >>> s = Scenario("open", (0, 0, 4, 2), [], Robot((0.5, 0.5), 0.2), np.r_[0.5, 1, 0, 0], np.r_[2.5, 1, 0, 0])
+    >>> round(min_clearance(s, [s.start, s.goal]), 6)  # at the start: the base is 0.5 from the wall x = 0
+    0.4
+    """
     world = world or World(scenario)
     return float(np.min(world.clearance_batch(world.chain.densify(waypoints))))
 
 
 def path_metrics(scenario: Scenario, waypoints, world: World | None = None) -> dict[str, float]:
-    """The per-path metrics of DESIGN.md for a judged-valid path."""
+    """The per-path metrics of DESIGN.md for a judged-valid path.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from scenarios import Robot, Scenario
+    >>> s = Scenario("open", (0, 0, 4, 2), [], Robot((0.5, 0.5), 0.2), np.r_[0.5, 1, 0, 0], np.r_[2.5, 1, 0, 0])
+    >>> m = path_metrics(s, [s.start, s.goal])
+    >>> round(m["quality"], 6), m["waypoints"]
+    (1.0, 2)
+    """
     world = world or World(scenario)
     sweep = sweep_length(scenario, waypoints, world)
     lb = lower_bound(scenario)
@@ -171,12 +248,32 @@ class PathFile:
 
 
 def save_path(path_file: PathFile, path: str | os.PathLike) -> None:
-    """Write a ``wsplan-path/1`` file atomically (non-finite stats as null, :mod:`scenarios.io`)."""
+    """Write a ``wsplan-path/1`` file atomically (non-finite stats as null, :mod:`scenarios.io`).
+
+    Examples
+    --------
+    >>> import pathlib, tempfile
+    >>> file = pathlib.Path(tempfile.mkdtemp()) / "p.json"
+    >>> save_path(PathFile("open", "rrt", True, np.array([[0.5, 1, 0, 0], [2.5, 1, 0, 0]]), {"ratio": float("inf")}), file)
+    >>> load_path(file).stats  # non-finite numbers are written as null
+    {'ratio': None}
+    """
     atomic_write_text(path, dumps_json(path_file.to_json()) + "\n")
 
 
 def load_path(path: str | os.PathLike) -> PathFile:
-    """Load a ``wsplan-path/1`` file; raises :class:`ScenarioError` naming file and field."""
+    """Load a ``wsplan-path/1`` file; raises :class:`ScenarioError` naming file and field.
+
+    Examples
+    --------
+    >>> import pathlib, tempfile
+    >>> file = pathlib.Path(tempfile.mkdtemp()) / "p.json"
+    >>> _ = file.write_text('{"format": "wsplan-path/1", "waypoints": [[0, 0, 0]], "solved": "yes"}')
+    >>> load_path(file)
+    Traceback (most recent call last):
+    ...
+    scenarios.model.ScenarioError: .../p.json: solved: expected true or false
+    """
     try:
         text = open(path, "rb").read().decode("utf-8")
         data = json.loads(text)

@@ -217,7 +217,20 @@ def _parse_state(value: Any, src, fld: str, n: int) -> np.ndarray:
 
 
 def from_json(data: Any, source: str | os.PathLike | None = None, check_states: bool = True) -> Scenario:
-    """Build and validate a scenario from parsed JSON.  Raises :class:`ScenarioError`."""
+    """Build and validate a scenario from parsed JSON.  Raises :class:`ScenarioError`.
+
+    Examples
+    --------
+    >>> s = from_json({"format": FORMAT, "name": "open", "bounds": [0, 0, 4, 2], "obstacles": [],
+    ...                "robot": {"kind": "planar_chain", "links": [0.5, 0.5], "width": 0.2},
+    ...                "start": {"base": [0.5, 1], "angles": [0, 0]}, "goal": {"base": [2.5, 1], "angles": [0, 0]}})
+    >>> s.robot.dof, s.goal.tolist()
+    (4, [2.5, 1.0, 0.0, 0.0])
+    >>> from_json({"format": FORMAT, "bounds": [0, 0, 4]}, "x.json")
+    Traceback (most recent call last):
+    ...
+    scenarios.model.ScenarioError: x.json: bounds: ...
+    """
     src = source
     if not isinstance(data, dict):
         raise ScenarioError(src, "", "top level must be a JSON object")
@@ -266,6 +279,19 @@ def from_json(data: Any, source: str | os.PathLike | None = None, check_states: 
 
 
 def loads(text: str | bytes, source: str | os.PathLike | None = None) -> Scenario:
+    """Parse and validate the text of a scenario file (``source`` names it in messages); raises :class:`ScenarioError`.
+
+    Examples
+    --------
+    >>> loads('{"format": "wsplan-scenario/1", "name": "open", "bounds": [0, 0, 4, 2], "obstacles": [],'
+    ...       ' "robot": {"kind": "planar_chain", "links": [1.0], "width": 0.2}, "start": {"base": [0.5, 1], "angles": [0]},'
+    ...       ' "goal": {"base": [2.5, 1], "angles": [3.14]}}').robot
+    Robot(links=(1.0,), width=0.2, base='mobile', joint_limits=None, self_collision=True, kind='planar_chain')
+    >>> loads("{", "broken.json")
+    Traceback (most recent call last):
+    ...
+    scenarios.model.ScenarioError: broken.json: not valid JSON (line 1, column 2: ...)
+    """
     if isinstance(text, bytes):
         try:
             text = text.decode("utf-8")
@@ -283,7 +309,15 @@ def loads(text: str | bytes, source: str | os.PathLike | None = None) -> Scenari
 
 
 def load(path: str | os.PathLike) -> Scenario:
-    """Load and validate a scenario file; raises :class:`ScenarioError` for any problem."""
+    """Load and validate a scenario file; raises :class:`ScenarioError` for any problem.
+
+    Examples
+    --------
+    >>> from scenarios.suites import SUITES_DIR
+    >>> s = load(SUITES_DIR / "smoke" / "smoke_door_4r.json")
+    >>> s.name, s.robot.n_links, s.tags
+    ('smoke_door_4r', 4, ['door', 'open'])
+    """
     try:
         raw = Path(path).read_bytes()
     except OSError as exc:
@@ -292,10 +326,27 @@ def load(path: str | os.PathLike) -> Scenario:
 
 
 def dumps(scenario: Scenario) -> str:
+    """The file text of ``scenario``: indented JSON, floats written so that they read back exactly.
+
+    Examples
+    --------
+    >>> from scenarios.suites import SUITES_DIR
+    >>> s = load(SUITES_DIR / "smoke" / "smoke_open_rod.json")
+    >>> loads(dumps(s)).to_json() == s.to_json()  # exact round trip
+    True
+    """
     # repr-exact floats: json writes the shortest representation that round-trips exactly.
     return json.dumps(scenario.to_json(), indent=1) + "\n"
 
 
 def save(scenario: Scenario, path: str | os.PathLike) -> None:
-    """Write a scenario file atomically; ``load(save(s))`` reproduces ``s`` exactly."""
+    """Write a scenario file atomically; ``load(save(s))`` reproduces ``s`` exactly.
+
+    Examples
+    --------
+    >>> import pathlib, tempfile
+    >>> from scenarios.suites import SUITES_DIR
+    >>> s = load(SUITES_DIR / "smoke" / "smoke_open_rod.json")
+    >>> save(s, pathlib.Path(tempfile.mkdtemp()) / "copy.json")
+    """
     atomic_write_text(path, dumps(scenario))

@@ -59,13 +59,30 @@ UNIT_INTERVAL = Range(0.0, 1.0)
 
 def option(default: Any = dataclasses.MISSING, *, bounds: Range | None = None, choices: tuple | None = None,
            default_factory: Any = dataclasses.MISSING) -> Any:
-    """A dataclass field with a declared range (``bounds``) or set of ``choices``."""
+    """A dataclass field with a declared range (``bounds``) or set of ``choices``.
+
+    Examples
+    --------
+    >>> from dataclasses import dataclass, fields
+    >>> @dataclass
+    ... class Options:
+    ...     "rate: samples per second."
+    ...     rate: float = option(10.0, bounds=POSITIVE)
+    >>> fields(Options)[0].metadata["bounds"]
+    Range(low=0.0, high=None, low_open=True, high_open=False)
+    """
     meta = {k: v for k, v in (("bounds", bounds), ("choices", choices)) if v is not None}
     return dataclasses.field(default=default, default_factory=default_factory, metadata=meta)
 
 
 def parse_value(text: str) -> Any:
-    """A command-line option value: JSON when it parses (``4000``, ``false``, ``[1, 2]``), else the string."""
+    """A command-line option value: JSON when it parses (``4000``, ``false``, ``[1, 2]``), else the string.
+
+    Examples
+    --------
+    >>> parse_value("4000"), parse_value("false"), parse_value("[1, 2]"), parse_value("leading")
+    (4000, False, [1, 2], 'leading')
+    """
     try:
         return json.loads(text)
     except json.JSONDecodeError:
@@ -176,6 +193,25 @@ def build_options(cls: type, options: dict[str, Any], what: str = "planner", pre
     ------
     OptionError
         One line naming the option and what it expects.
+
+    Examples
+    --------
+    >>> from dataclasses import dataclass
+    >>> @dataclass
+    ... class Options:
+    ...     "rate: samples per second; mode: how."
+    ...     rate: float = option(10.0, bounds=POSITIVE)
+    ...     mode: str = option("fast", choices=("fast", "exact"))
+    >>> build_options(Options, {"rate": 2})
+    Options(rate=2, mode='fast')
+    >>> build_options(Options, {"rate": -1}, "demo")
+    Traceback (most recent call last):
+    ...
+    scenarios.options.OptionError: demo option rate: expected a number > 0, got -1
+    >>> build_options(Options, {"speed": 1}, "demo")
+    Traceback (most recent call last):
+    ...
+    scenarios.options.OptionError: unknown demo option speed; known: rate, mode
     """
     known = {f.name: f for f in fields(cls) if f.init}
     unknown = [k for k in options if k not in known]
@@ -199,6 +235,18 @@ def option_docs(cls: type) -> dict[str, str]:
 
     An entry may name several fields (``a, b: meaning``) and several entries may share a line
     separated by ``;`` (``max_depth: ...; max_subdivisions: ...``).
+
+    Examples
+    --------
+    >>> from dataclasses import dataclass
+    >>> @dataclass
+    ... class Options:
+    ...     "rate, burst: samples per second; mode: how."
+    ...     rate: float = 1.0
+    ...     burst: float = 2.0
+    ...     mode: str = "fast"
+    >>> option_docs(Options)
+    {'rate': 'samples per second', 'burst': 'samples per second', 'mode': 'how.'}
     """
     names = {f.name for f in fields(cls)}
     docs: dict[str, str] = {}
@@ -221,7 +269,19 @@ def _default(f: dataclasses.Field) -> Any:
 
 
 def iter_options(cls: type, prefix: str = "") -> Iterator[tuple[str, Any, str, str]]:
-    """``(name, default, expects, meaning)`` of every option, nested options as ``outer.inner``."""
+    """``(name, default, expects, meaning)`` of every option, nested options as ``outer.inner``.
+
+    Examples
+    --------
+    >>> from dataclasses import dataclass
+    >>> @dataclass
+    ... class Options:
+    ...     "rate: per second; depth: how deep."
+    ...     rate: float | None = None
+    ...     depth: int = option(3, bounds=AT_LEAST_ONE)
+    >>> list(iter_options(Options))
+    [('rate', None, 'a number, or null', 'per second'), ('depth', 3, 'an integer >= 1', 'how deep.')]
+    """
     hints, docs = _hints(cls), option_docs(cls)
     for f in fields(cls):
         if not f.init:
@@ -234,7 +294,19 @@ def iter_options(cls: type, prefix: str = "") -> Iterator[tuple[str, Any, str, s
 
 
 def describe_options(cls: type) -> str:
-    """The options of ``cls`` as text: ``name = default`` (what it expects), then its meaning."""
+    """The options of ``cls`` as text: ``name = default`` (what it expects), then its meaning.
+
+    Examples
+    --------
+    >>> from dataclasses import dataclass
+    >>> @dataclass
+    ... class Options:
+    ...     "rate: samples per second."
+    ...     rate: float = option(10.0, bounds=POSITIVE)
+    >>> print(describe_options(Options))
+      rate = 10.0  (a number > 0)
+          samples per second.
+    """
     lines = []
     for name, default, expects, meaning in iter_options(cls):
         try:

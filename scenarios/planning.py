@@ -65,6 +65,17 @@ def finalize(scenario: Scenario, claimed: bool, waypoints, time_s: float, cpu_s:
 
     The judge's own checks do not count toward ``collision_checks`` (they are the referee's,
     the same for every planner).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from scenarios import Robot, Scenario
+    >>> s = Scenario("open", (0, 0, 4, 2), [], Robot((0.5, 0.5), 0.2), np.r_[0.5, 1, 0, 0], np.r_[2.5, 1, 0, 0])
+    >>> finalize(s, True, [s.start, s.goal], 0.1, 0.1, 10).status  # the judge accepts the straight path
+    'ok'
+    >>> r = finalize(s, True, [s.start, s.start], 0.1, 0.1, 10)  # a claim the judge rejects
+    >>> r.solved, r.status, r.reason
+    (False, 'invalid_path', 'last waypoint is not the goal')
     """
     from .judge import validate_path
     from .world import World
@@ -110,14 +121,35 @@ class PlannerDeclaration:
 
 def declare(function: Callable[..., PlanResult], name: str, options: type, *, optimizing: bool,
             deterministic: bool) -> PlannerDeclaration:
-    """Declare ``function`` as the planner ``name`` (attached as ``function.declaration``)."""
+    """Declare ``function`` as the planner ``name`` (attached as ``function.declaration``).
+
+    Examples
+    --------
+    >>> from dataclasses import dataclass
+    >>> @dataclass
+    ... class DemoOptions:
+    ...     "tries: attempts."
+    ...     tries: int = 1
+    >>> def demo(scenario, budget_s, seed, **options):
+    ...     return finalize(scenario, False, None, 0.0, 0.0, 0)
+    >>> declaration = declare(demo, "demo", DemoOptions, optimizing=False, deterministic=True)
+    >>> demo.declaration is declaration, declaration.check({"tries": 3})
+    (True, DemoOptions(tries=3))
+    """
     declaration = PlannerDeclaration(name, function, options, optimizing, deterministic)
     function.declaration = declaration
     return declaration
 
 
 def declaration_of(planner: Planner) -> tuple[PlannerDeclaration | None, dict[str, Any]]:
-    """The declaration behind ``planner`` (None if it has none) and the options a variant fixes."""
+    """The declaration behind ``planner`` (None if it has none) and the options a variant fixes.
+
+    Examples
+    --------
+    >>> declaration, fixed = declaration_of(get_planner("rrtconnect+range=0.5"))
+    >>> declaration.name, declaration.optimizing, fixed
+    ('rrtconnect', False, {'range': 0.5})
+    """
     fixed: dict[str, Any] = {}
     while isinstance(planner, functools.partial):
         fixed = {**planner.keywords, **fixed}
@@ -131,7 +163,21 @@ _EXTRA: dict[str, Planner] = {}
 
 
 def register(name: str, planner: Planner) -> None:
-    """Register a planner in this process (entry points are the persistent way)."""
+    """Register a planner in this process (entry points are the persistent way).
+
+    Examples
+    --------
+    >>> from dataclasses import dataclass
+    >>> @dataclass
+    ... class DemoOptions:
+    ...     "tries: attempts."
+    ...     tries: int = 1
+    >>> def demo(scenario, budget_s, seed, **options):
+    ...     return finalize(scenario, False, None, 0.0, 0.0, 0)
+    >>> register("demo_planner", demo)
+    >>> get_planner("demo_planner") is demo, "demo_planner" in planner_names()
+    (True, True)
+    """
     _EXTRA[name] = planner
 
 
@@ -141,6 +187,14 @@ def check_options(planner: Planner, options: dict[str, Any]) -> None:
     A declared planner's options are checked against its declaration (name, type, range, see
     :func:`declare`); an undeclared one (a test double, ``module:function``) accepts whatever it
     is given.
+
+    Examples
+    --------
+    >>> check_options(get_planner("rrt"), {"range": 0.5})
+    >>> check_options(get_planner("rrt"), {"range": -1})
+    Traceback (most recent call last):
+    ...
+    scenarios.options.OptionError: rrt option range: expected a number > 0, or null, got -1
     """
     declaration, fixed = declaration_of(planner)
     if declaration is not None:
@@ -148,6 +202,13 @@ def check_options(planner: Planner, options: dict[str, Any]) -> None:
 
 
 def planner_names() -> list[str]:
+    """The registered planner names (entry points of the group ``wsplan.planners`` and :func:`register`), sorted.
+
+    Examples
+    --------
+    >>> {"wsplan", "rrtconnect", "prm"} <= set(planner_names())
+    True
+    """
     names = {ep.name for ep in entry_points(group="wsplan.planners")} | set(_EXTRA)
     return sorted(names)
 
@@ -158,6 +219,15 @@ def get_planner(name: str) -> Planner:
     A *variant* fixes options in the name: ``"prm+max_samples=4000"`` is ``prm`` called with
     ``max_samples=4000`` (values parsed as JSON when they can be), so a benchmark can run and
     label several settings of one planner side by side.
+
+    Examples
+    --------
+    >>> get_planner("rrtconnect").declaration.name
+    'rrtconnect'
+    >>> get_planner("nope")
+    Traceback (most recent call last):
+    ...
+    KeyError: "unknown planner 'nope'; known: ..."
     """
     base, *settings = name.split("+")
     if settings:

@@ -20,6 +20,21 @@ OBSTACLE_COLOR = "0.35"
 
 
 def new_axes(scenario: Scenario, width_in: float = 7.0):
+    """A figure and axes sized to the scenario's bounds (Agg backend unless one is chosen).
+
+    Examples
+    --------
+    >>> import pathlib, tempfile
+    >>> from scenarios import load
+    >>> from scenarios.suites import SUITES_DIR
+    >>> s = load(SUITES_DIR / "smoke" / "smoke_open_rod.json")
+    >>> folder = pathlib.Path(tempfile.mkdtemp())
+    >>> fig, ax = new_axes(s)
+    >>> draw_scenario(ax, s)
+    >>> save_figure(fig, folder / "scene.png")
+    >>> (folder / "scene.png").read_bytes()[:4]
+    b'\x89PNG'
+    """
     import matplotlib
 
     matplotlib.use("Agg", force=False)
@@ -32,7 +47,20 @@ def new_axes(scenario: Scenario, width_in: float = 7.0):
 
 
 def draw_scenario(ax, scenario: Scenario, title: bool = True) -> None:
-    """Bounds, obstacles, start (green) and goal (red) robots."""
+    """Bounds, obstacles, start (green) and goal (red) robots.
+
+    Examples
+    --------
+    >>> import pathlib, tempfile
+    >>> from scenarios import load
+    >>> from scenarios.suites import SUITES_DIR
+    >>> s = load(SUITES_DIR / "smoke" / "smoke_open_rod.json")
+    >>> folder = pathlib.Path(tempfile.mkdtemp())
+    >>> fig, ax = new_axes(s)
+    >>> draw_scenario(ax, s, title=False)
+    >>> len(ax.patches) >= 1 + len(s.obstacles)  # the bounds, then every obstacle
+    True
+    """
     from matplotlib.patches import Polygon as MplPolygon
     from matplotlib.patches import Rectangle
 
@@ -52,7 +80,21 @@ def draw_scenario(ax, scenario: Scenario, title: bool = True) -> None:
 
 
 def draw_robot(ax, chain: PlanarChain, q, color: Any, alpha: float = 1.0, label: str | None = None, lw_scale: float = 1.0) -> None:
-    """One robot state: links as thick lines of the true width (in data units), joints as dots."""
+    """One robot state: links as thick lines of the true width (in data units), joints as dots.
+
+    Examples
+    --------
+    >>> import pathlib, tempfile
+    >>> from scenarios import load
+    >>> from scenarios.suites import SUITES_DIR
+    >>> s = load(SUITES_DIR / "smoke" / "smoke_open_rod.json")
+    >>> folder = pathlib.Path(tempfile.mkdtemp())
+    >>> from scenarios import PlanarChain
+    >>> fig, ax = new_axes(s)
+    >>> draw_robot(ax, PlanarChain(s.robot), s.start, "tab:green", label="start")
+    >>> [line.get_label() for line in ax.lines][:1]
+    ['start']
+    """
     P = chain.keypoints(q)[0]
     width_pts = _data_to_points(ax, chain.robot.width) * lw_scale
     ax.plot(P[:, 0], P[:, 1], "-", color=color, lw=max(width_pts, 1.0), alpha=alpha * 0.6, solid_capstyle="round",
@@ -64,7 +106,20 @@ def draw_robot(ax, chain: PlanarChain, q, color: Any, alpha: float = 1.0, label:
 def draw_path(ax, scenario: Scenario, waypoints, poses: int = 6, keypoint_trails: bool = True, color="tab:blue",
               cmap: str = "viridis", label_trails: bool = False) -> None:
     """Trails of every key point along the densely interpolated path (one colour per key point,
-    labelled "key point k" with ``label_trails``), plus ``poses`` robot poses along it."""
+    labelled "key point k" with ``label_trails``), plus ``poses`` robot poses along it.
+
+    Examples
+    --------
+    >>> import pathlib, tempfile
+    >>> from scenarios import load
+    >>> from scenarios.suites import SUITES_DIR
+    >>> s = load(SUITES_DIR / "smoke" / "smoke_open_rod.json")
+    >>> folder = pathlib.Path(tempfile.mkdtemp())
+    >>> fig, ax = new_axes(s)
+    >>> draw_path(ax, s, [s.start, s.goal], poses=2)  # an illustration: the straight path need not be valid
+    >>> len(ax.lines) > 2  # key-point trails and poses
+    True
+    """
     import matplotlib.pyplot as plt
 
     W = np.atleast_2d(np.asarray(waypoints, dtype=float))
@@ -83,7 +138,19 @@ def draw_path(ax, scenario: Scenario, waypoints, poses: int = 6, keypoint_trails
 
 
 def animate_path(scenario: Scenario, waypoints, out, frames: int = 80, fps: int = 15) -> None:
-    """A GIF of the robot moving along the densely interpolated path (Pillow writer), written atomically."""
+    """A GIF of the robot moving along the densely interpolated path (Pillow writer), written atomically.
+
+    Examples
+    --------
+    >>> import pathlib, tempfile
+    >>> from scenarios import load
+    >>> from scenarios.suites import SUITES_DIR
+    >>> s = load(SUITES_DIR / "smoke" / "smoke_open_rod.json")
+    >>> folder = pathlib.Path(tempfile.mkdtemp())
+    >>> animate_path(s, [s.start, s.goal], folder / "path.gif", frames=3)
+    >>> (folder / "path.gif").read_bytes()[:6]
+    b'GIF89a'
+    """
     import os
     import tempfile
 
@@ -128,7 +195,20 @@ def _data_to_points(ax, length: float) -> float:
 
 
 def save_figure(fig, path, dpi: int = 130) -> None:
-    """Save a figure atomically (PNG by the file's suffix)."""
+    """Save a figure atomically (PNG by the file's suffix).
+
+    Examples
+    --------
+    >>> import pathlib, tempfile
+    >>> from scenarios import load
+    >>> from scenarios.suites import SUITES_DIR
+    >>> s = load(SUITES_DIR / "smoke" / "smoke_open_rod.json")
+    >>> folder = pathlib.Path(tempfile.mkdtemp())
+    >>> fig, ax = new_axes(s)
+    >>> save_figure(fig, folder / "empty.png")
+    >>> sorted(p.name for p in folder.iterdir())  # written atomically: no temp file is left
+    ['empty.png']
+    """
     import matplotlib.pyplot as plt
 
     buf = io.BytesIO()

@@ -14,12 +14,28 @@ from .model import Robot
 
 
 def wrap_angle(a: np.ndarray | float) -> np.ndarray:
-    """Map angles to [-pi, pi)."""
+    """Map angles to [-pi, pi).
+
+    Examples
+    --------
+    >>> wrap_angle(np.array([0.0, np.pi, 1.5 * np.pi])).round(4)
+    array([ 0.    , -3.1416, -1.5708])
+    """
     return (np.asarray(a) + np.pi) % (2 * np.pi) - np.pi
 
 
 class PlanarChain:
-    """Kinematics of a :class:`~scenarios.model.Robot` of kind ``planar_chain``."""
+    """Kinematics of a :class:`~scenarios.model.Robot` of kind ``planar_chain``.
+
+    Examples
+    --------
+    >>> from scenarios import Robot
+    >>> chain = PlanarChain(Robot((1.0, 1.0), 0.2))
+    >>> chain.keypoints(np.r_[0.0, 0.0, 0.0, np.pi / 2]).round(9).tolist()  # base, elbow, tip
+    [[[0.0, 0.0], [1.0, 0.0], [1.0, 1.0]]]
+    >>> len(chain.densify(np.array([[0, 0, 0, 0], [1, 0, 0, 0]])))  # key points move <= width / 4 per step
+    21
+    """
 
     def __init__(self, robot: Robot):
         self.robot = robot

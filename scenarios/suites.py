@@ -20,14 +20,30 @@ SUITES_DIR = Path(__file__).resolve().parent / "suites"
 
 
 def suite_names() -> list[str]:
-    """Names of the bundled suites (folders of ``scenarios/suites`` holding scenario or family files)."""
+    """Names of the bundled suites (folders of ``scenarios/suites`` holding scenario or family files).
+
+    Examples
+    --------
+    >>> {"smoke", "quick", "paper", "families"} <= set(suite_names())
+    True
+    """
     if not SUITES_DIR.is_dir():
         return []
     return sorted(p.name for p in SUITES_DIR.iterdir() if p.is_dir() and any(p.glob("*.json")))
 
 
 def suite_dir(name_or_dir: str | os.PathLike) -> Path:
-    """The folder of a bundled suite name, or ``name_or_dir`` itself when it is a folder."""
+    """The folder of a bundled suite name, or ``name_or_dir`` itself when it is a folder.
+
+    Examples
+    --------
+    >>> suite_dir("smoke") == SUITES_DIR / "smoke"
+    True
+    >>> suite_dir("no_such_suite")
+    Traceback (most recent call last):
+    ...
+    scenarios.model.ScenarioError: no_such_suite: no such suite or folder (bundled suites: ...)
+    """
     text = str(name_or_dir)
     if (SUITES_DIR / text).is_dir() and os.sep not in text and "/" not in text:
         return SUITES_DIR / text
@@ -47,12 +63,24 @@ def _files(name_or_dir: str | os.PathLike) -> tuple[list[Path], list[Path]]:
 
 
 def suite_paths(name_or_dir: str | os.PathLike) -> list[Path]:
-    """The plain scenario files of a suite, sorted by file name (family files are :func:`family_paths`)."""
+    """The plain scenario files of a suite, sorted by file name (family files are :func:`family_paths`).
+
+    Examples
+    --------
+    >>> [p.name for p in suite_paths("smoke")]
+    ['smoke_door_4r.json', 'smoke_open_4r.json', 'smoke_open_rod.json']
+    """
     return _files(name_or_dir)[0]
 
 
 def family_paths(name_or_dir: str | os.PathLike) -> list[Path]:
-    """The ``*.family.json`` files of a suite, sorted by file name."""
+    """The ``*.family.json`` files of a suite, sorted by file name.
+
+    Examples
+    --------
+    >>> len(family_paths("families")), family_paths("smoke")
+    (12, [])
+    """
     return _files(name_or_dir)[1]
 
 
@@ -80,6 +108,12 @@ def expand_suite(name_or_dir: str | os.PathLike) -> Suite:
     """Load every plain scenario and expand every family of a suite (bad files raise ScenarioError).
 
     Family files are all validated before any instance is generated, so a bad family fails fast.
+
+    Examples
+    --------
+    >>> suite = expand_suite("smoke")
+    >>> [entry.scenario.name for entry in suite.entries], suite.skipped
+    (['smoke_door_4r', 'smoke_open_4r', 'smoke_open_rod'], [])
     """
     plain, family_files = _files(name_or_dir)
     families = [load_family(p) for p in family_files]
@@ -96,7 +130,13 @@ def expand_suite(name_or_dir: str | os.PathLike) -> Suite:
 
 
 def load_suite(name_or_dir: str | os.PathLike) -> list[Scenario]:
-    """Every scenario of a suite, families expanded (skipped seeds: :func:`expand_suite`)."""
+    """Every scenario of a suite, families expanded (skipped seeds: :func:`expand_suite`).
+
+    Examples
+    --------
+    >>> [s.robot.n_links for s in load_suite("smoke")]
+    [4, 4, 1]
+    """
     return [e.scenario for e in expand_suite(name_or_dir).entries]
 
 

@@ -745,7 +745,17 @@ class World:
 
 
 def check_endpoints(scenario: Scenario) -> None:
-    """Raise :class:`ScenarioError` if the start or the goal is not a valid state (and say why)."""
+    """Raise :class:`ScenarioError` if the start or the goal is not a valid state (and say why).
+
+    Examples
+    --------
+    >>> from scenarios import Robot, Scenario
+    >>> s = Scenario("open", (0, 0, 4, 2), [], Robot((0.5, 0.5), 0.2), np.r_[0.5, 1, 0, 0], np.r_[3.5, 1, 0, 0])
+    >>> check_endpoints(s)
+    Traceback (most recent call last):
+    ...
+    scenarios.model.ScenarioError: <scenario>: goal: invalid goal state: the robot leaves the bounds ...
+    """
     # the shapely backend: two states need no compiled kernel (`wsplan scenario check` starts fast)
     world = World(scenario, backend="shapely")
     for which, q in (("start", scenario.start), ("goal", scenario.goal)):
