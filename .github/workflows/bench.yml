@@ -1,4 +1,4 @@
-# The test suite, the smoke benchmark, and its comparison with the committed baseline results/ci-baseline/.
+# The linter, the test suite, the smoke benchmark, and its comparison with the committed baseline results/ci-baseline/.
 # The gates of `wsplan compare` are hardware-neutral by default (success, quality, collision checks to a
 # solution): CI machines differ in speed from run to run, so times are reported but not gated.
 name: bench
@@ -24,6 +24,9 @@ jobs:
           python-version: "3.11"
           cache: pip
           cache-dependency-path: pyproject.toml
+
+      - name: make lint
+        run: make lint
 
       - name: make test
         run: make test
