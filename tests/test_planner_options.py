@@ -38,7 +38,7 @@ class Outer:
 
 
 def test_good_options_are_converted_to_the_declared_types():
-    opts = build_options(Outer, {"rate": 1, "sizes": [2, 3.5], "inner": {"count": 4}, "rate": None})
+    opts = build_options(Outer, {"sizes": [2, 3.5], "inner": {"count": 4}, "rate": None})  # None: an optional
     assert opts.rate is None and opts.sizes == (2, 3.5) and isinstance(opts.sizes, tuple)
     assert opts.inner == Inner(0.5, 4)
     assert build_options(Outer, {"rate": 1}).rate == 1  # an integer is a number
