@@ -76,15 +76,15 @@ def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> None:
 
 
 def atomic_write_text(path: str | os.PathLike, text: str) -> None:
-    """Write ``text`` (UTF-8) to ``path`` atomically, like :func:`atomic_write_bytes`.
+    r"""Write ``text`` (UTF-8) to ``path`` atomically, like :func:`atomic_write_bytes`.
 
     Examples
     --------
     >>> import pathlib, tempfile
     >>> target = pathlib.Path(tempfile.mkdtemp()) / "sub" / "note.txt"
-    >>> atomic_write_text(target, "héllo\\n")
+    >>> atomic_write_text(target, "héllo\n")
     >>> target.read_text(encoding="utf-8")
-    'héllo\\n'
+    'héllo\n'
     """
     atomic_write_bytes(path, text.encode("utf-8"))
 

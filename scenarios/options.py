@@ -63,13 +63,11 @@ def option(default: Any = dataclasses.MISSING, *, bounds: Range | None = None, c
 
     Examples
     --------
-    >>> from dataclasses import dataclass, fields
-    >>> @dataclass
-    ... class Options:
-    ...     "rate: samples per second."
-    ...     rate: float = option(10.0, bounds=POSITIVE)
-    >>> fields(Options)[0].metadata["bounds"]
-    Range(low=0.0, high=None, low_open=True, high_open=False)
+    >>> from dataclasses import fields, make_dataclass
+    >>> Search = make_dataclass("Search", [("mode", str, option("greedy", choices=("greedy", "exhaustive"))),
+    ...                                    ("rate", float, option(10.0, bounds=POSITIVE))])
+    >>> [dict(f.metadata) for f in fields(Search)]
+    [{'choices': ('greedy', 'exhaustive')}, {'bounds': Range(low=0.0, high=None, low_open=True, high_open=False)}]
     """
     meta = {k: v for k, v in (("bounds", bounds), ("choices", choices)) if v is not None}
     return dataclasses.field(default=default, default_factory=default_factory, metadata=meta)
@@ -298,14 +296,12 @@ def describe_options(cls: type) -> str:
 
     Examples
     --------
-    >>> from dataclasses import dataclass
-    >>> @dataclass
-    ... class Options:
-    ...     "rate: samples per second."
-    ...     rate: float = option(10.0, bounds=POSITIVE)
-    >>> print(describe_options(Options))
-      rate = 10.0  (a number > 0)
-          samples per second.
+    >>> from dataclasses import make_dataclass
+    >>> Sampler = make_dataclass("Sampler", [("samples", int, option(100, bounds=AT_LEAST_ONE))])
+    >>> Sampler.__doc__ = "samples: states drawn per batch."
+    >>> print(describe_options(Sampler))
+      samples = 100  (an integer >= 1)
+          states drawn per batch.
     """
     lines = []
     for name, default, expects, meaning in iter_options(cls):

@@ -125,11 +125,8 @@ def declare(function: Callable[..., PlanResult], name: str, options: type, *, op
 
     Examples
     --------
-    >>> from dataclasses import dataclass
-    >>> @dataclass
-    ... class DemoOptions:
-    ...     "tries: attempts."
-    ...     tries: int = 1
+    >>> from dataclasses import make_dataclass
+    >>> DemoOptions = make_dataclass("DemoOptions", [("tries", int, 1)])
     >>> def demo(scenario, budget_s, seed, **options):
     ...     return finalize(scenario, False, None, 0.0, 0.0, 0)
     >>> declaration = declare(demo, "demo", DemoOptions, optimizing=False, deterministic=True)
@@ -167,16 +164,12 @@ def register(name: str, planner: Planner) -> None:
 
     Examples
     --------
-    >>> from dataclasses import dataclass
-    >>> @dataclass
-    ... class DemoOptions:
-    ...     "tries: attempts."
-    ...     tries: int = 1
     >>> def demo(scenario, budget_s, seed, **options):
     ...     return finalize(scenario, False, None, 0.0, 0.0, 0)
     >>> register("demo_planner", demo)
     >>> get_planner("demo_planner") is demo, "demo_planner" in planner_names()
     (True, True)
+    >>> del _EXTRA["demo_planner"]  # this example's clean-up
     """
     _EXTRA[name] = planner
 

@@ -20,15 +20,13 @@ OBSTACLE_COLOR = "0.35"
 
 
 def new_axes(scenario: Scenario, width_in: float = 7.0):
-    """A figure and axes sized to the scenario's bounds (Agg backend unless one is chosen).
+    r"""A figure and axes sized to the scenario's bounds (Agg backend unless one is chosen).
 
     Examples
     --------
     >>> import pathlib, tempfile
-    >>> from scenarios import load
-    >>> from scenarios.suites import SUITES_DIR
-    >>> s = load(SUITES_DIR / "smoke" / "smoke_open_rod.json")
-    >>> folder = pathlib.Path(tempfile.mkdtemp())
+    >>> from scenarios import load, suite_paths
+    >>> s, folder = load(suite_paths("smoke")[2]), pathlib.Path(tempfile.mkdtemp())
     >>> fig, ax = new_axes(s)
     >>> draw_scenario(ax, s)
     >>> save_figure(fig, folder / "scene.png")
@@ -51,11 +49,8 @@ def draw_scenario(ax, scenario: Scenario, title: bool = True) -> None:
 
     Examples
     --------
-    >>> import pathlib, tempfile
-    >>> from scenarios import load
-    >>> from scenarios.suites import SUITES_DIR
-    >>> s = load(SUITES_DIR / "smoke" / "smoke_open_rod.json")
-    >>> folder = pathlib.Path(tempfile.mkdtemp())
+    >>> from scenarios import load, suite_paths
+    >>> s = load(suite_paths("smoke")[2])
     >>> fig, ax = new_axes(s)
     >>> draw_scenario(ax, s, title=False)
     >>> len(ax.patches) >= 1 + len(s.obstacles)  # the bounds, then every obstacle
@@ -84,11 +79,8 @@ def draw_robot(ax, chain: PlanarChain, q, color: Any, alpha: float = 1.0, label:
 
     Examples
     --------
-    >>> import pathlib, tempfile
-    >>> from scenarios import load
-    >>> from scenarios.suites import SUITES_DIR
-    >>> s = load(SUITES_DIR / "smoke" / "smoke_open_rod.json")
-    >>> folder = pathlib.Path(tempfile.mkdtemp())
+    >>> from scenarios import load, suite_paths
+    >>> s = load(suite_paths("smoke")[2])
     >>> from scenarios import PlanarChain
     >>> fig, ax = new_axes(s)
     >>> draw_robot(ax, PlanarChain(s.robot), s.start, "tab:green", label="start")
@@ -110,11 +102,8 @@ def draw_path(ax, scenario: Scenario, waypoints, poses: int = 6, keypoint_trails
 
     Examples
     --------
-    >>> import pathlib, tempfile
-    >>> from scenarios import load
-    >>> from scenarios.suites import SUITES_DIR
-    >>> s = load(SUITES_DIR / "smoke" / "smoke_open_rod.json")
-    >>> folder = pathlib.Path(tempfile.mkdtemp())
+    >>> from scenarios import load, suite_paths
+    >>> s = load(suite_paths("smoke")[2])
     >>> fig, ax = new_axes(s)
     >>> draw_path(ax, s, [s.start, s.goal], poses=2)  # an illustration: the straight path need not be valid
     >>> len(ax.lines) > 2  # key-point trails and poses
@@ -143,10 +132,8 @@ def animate_path(scenario: Scenario, waypoints, out, frames: int = 80, fps: int 
     Examples
     --------
     >>> import pathlib, tempfile
-    >>> from scenarios import load
-    >>> from scenarios.suites import SUITES_DIR
-    >>> s = load(SUITES_DIR / "smoke" / "smoke_open_rod.json")
-    >>> folder = pathlib.Path(tempfile.mkdtemp())
+    >>> from scenarios import load, suite_paths
+    >>> s, folder = load(suite_paths("smoke")[2]), pathlib.Path(tempfile.mkdtemp())
     >>> animate_path(s, [s.start, s.goal], folder / "path.gif", frames=3)
     >>> (folder / "path.gif").read_bytes()[:6]
     b'GIF89a'
@@ -200,10 +187,8 @@ def save_figure(fig, path, dpi: int = 130) -> None:
     Examples
     --------
     >>> import pathlib, tempfile
-    >>> from scenarios import load
-    >>> from scenarios.suites import SUITES_DIR
-    >>> s = load(SUITES_DIR / "smoke" / "smoke_open_rod.json")
-    >>> folder = pathlib.Path(tempfile.mkdtemp())
+    >>> from scenarios import load, suite_paths
+    >>> s, folder = load(suite_paths("smoke")[2]), pathlib.Path(tempfile.mkdtemp())
     >>> fig, ax = new_axes(s)
     >>> save_figure(fig, folder / "empty.png")
     >>> sorted(p.name for p in folder.iterdir())  # written atomically: no temp file is left
