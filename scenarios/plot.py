@@ -186,11 +186,9 @@ def save_figure(fig, path, dpi: int = 130) -> None:
 
     Examples
     --------
-    >>> import pathlib, tempfile
-    >>> from scenarios import load, suite_paths
-    >>> s, folder = load(suite_paths("smoke")[2]), pathlib.Path(tempfile.mkdtemp())
-    >>> fig, ax = new_axes(s)
-    >>> save_figure(fig, folder / "empty.png")
+    >>> import matplotlib.pyplot as plt, pathlib, tempfile
+    >>> folder = pathlib.Path(tempfile.mkdtemp())
+    >>> save_figure(plt.figure(figsize=(1, 1)), folder / "empty.png")
     >>> sorted(p.name for p in folder.iterdir())  # written atomically: no temp file is left
     ['empty.png']
     """
