@@ -1,8 +1,9 @@
 """OMPL baselines: every planner solves the smoke scenarios through the judge; seeding; no-solution
 timing; a loose motion checker is caught by the judge; the OMPL problem mirrors the scenario.
 
-Each planning run happens in a fresh process (OMPL's RNG is process-global), through
-``wsplan plan`` or a tiny ``python -c`` driver.
+Planning runs happen in fresh processes (OMPL's RNG is process-global) through a tiny
+``python -c`` driver: one run per process where seeding matters, all planners in one process for the
+fast check that each solves a scenario.
 """
 
 from __future__ import annotations
@@ -29,20 +30,29 @@ def smoke_paths() -> list[Path]:
     return list(suite_paths("smoke"))  # a missing suite raises ScenarioError: the test fails, it does not shrink
 
 
-def run_plan(scenario_file: Path, planner: str, budget: float, seed: int = 1, options: dict | None = None) -> dict:
-    """Plan in a fresh process; returns the result as JSON (waypoints included)."""
+def run_plans(scenario_file: Path, runs: list[tuple[str, float, dict | None]], seed: int = 1) -> list[dict]:
+    """Plan each ``(planner, budget, options)`` one after the other in one fresh process; the results
+    as JSON (waypoints included)."""
     code = (
         "import json, sys, scenarios\n"
         "from baselines import ompl_planners as op\n"
         "sc = scenarios.load(sys.argv[1])\n"
-        "r = getattr(op, 'plan_' + sys.argv[2])(sc, float(sys.argv[3]), int(sys.argv[4]), **json.loads(sys.argv[5]))\n"
-        "print('RESULT' + json.dumps(r.to_json(), default=float))\n"
+        "for planner, budget, options in json.loads(sys.argv[3]):\n"
+        "    r = getattr(op, 'plan_' + planner)(sc, budget, int(sys.argv[2]), **(options or {}))\n"
+        "    print('RESULT' + json.dumps(r.to_json(), default=float))\n"
     )
-    out = subprocess.run([sys.executable, "-c", code, str(scenario_file), planner, str(budget), str(seed),
-                          json.dumps(options or {})], capture_output=True, text=True, timeout=budget * 3 + 60, cwd=ROOT)
+    timeout = sum(budget for _, budget, _ in runs) * 3 + 60
+    out = subprocess.run([sys.executable, "-c", code, str(scenario_file), str(seed), json.dumps(runs)],
+                         capture_output=True, text=True, timeout=timeout, cwd=ROOT)
     assert out.returncode == 0, out.stderr[-2000:]
-    line = [ln for ln in out.stdout.splitlines() if ln.startswith("RESULT")][-1]
-    return json.loads(line[len("RESULT"):])
+    results = [json.loads(ln[len("RESULT"):]) for ln in out.stdout.splitlines() if ln.startswith("RESULT")]
+    assert len(results) == len(runs)
+    return results
+
+
+def run_plan(scenario_file: Path, planner: str, budget: float, seed: int = 1, options: dict | None = None) -> dict:
+    """Plan in a fresh process; returns the result as JSON (waypoints included)."""
+    return run_plans(scenario_file, [(planner, budget, options)], seed)[0]
 
 
 def write_scenario(tmp_path: Path, name: str, obstacles: list, start, goal, links=(0.8, 0.8), base="mobile") -> Path:
@@ -64,27 +74,45 @@ def walled_off(tmp_path) -> Path:
                           [1.0, 2.5, 0.0, 0.0], [6.0, 2.5, 0.0, 0.0])
 
 
-@pytest.mark.parametrize("planner", PLANNERS)
-def test_every_planner_solves_the_smoke_scenarios(planner):
+def _budget_and_options(planner: str, optimizing_budget: float) -> tuple[str, float, dict | None]:
     from baselines.ompl_planners import SPECS
 
-    budget = 1.0 if SPECS[planner].optimizing else 5.0  # optimizing planners always use all of it
+    budget = optimizing_budget if SPECS[planner].optimizing else 5.0  # optimizing planners always use all of it
+    return planner, budget, {"fmt_samples": 300} if planner == "fmt" else None
+
+
+def assert_solved_and_judged(path: Path, r: dict, budget: float) -> None:
+    """A solved run: the judge accepts its path and its raw path; the stats say how it was found."""
+    sc = scenarios.load(path)
+    assert r["solved"] and r["status"] == "ok", (path.name, r["status"], r["reason"])
+    W = np.asarray(r["waypoints"])
+    assert np.array_equal(W[0], sc.start) and np.array_equal(W[-1], sc.goal)
+    assert validate_path(sc, W).valid
+    st = r["stats"]
+    assert st["raw_valid"] and validate_path(sc, np.asarray(st["raw_path"])).valid
+    assert st["graph_vertices"] >= 2 and st["checker_errors"] == 0 and not st["approximate"]
+    assert 0 < st["first_solution_time_s"] <= r["time_s"] + 1e-9
+    assert r["collision_checks"] > 0 and st["simplify_time_s"] >= 0
+    if st["optimizing"]:  # optimizing planners use the whole budget
+        assert r["time_s"] >= budget * 0.95
+    else:
+        assert st["first_solution_time_s"] == pytest.approx(st["solve_time_s"], abs=0.01)
+
+
+def test_every_planner_solves_the_smoke_door_in_one_process():
+    """The fast form of the sweep below: all planners on one scenario, one process (one start-up)."""
+    path = smoke_paths()[0]
+    runs = [_budget_and_options(planner, 0.5) for planner in PLANNERS]
+    for (planner, budget, _), r in zip(runs, run_plans(path, runs)):
+        assert_solved_and_judged(path, r, budget)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("planner", PLANNERS)
+def test_every_planner_solves_every_smoke_scenario_in_fresh_processes(planner):
     for path in smoke_paths():
-        sc = scenarios.load(path)
-        r = run_plan(path, planner, budget, options={"fmt_samples": 300} if planner == "fmt" else None)
-        assert r["solved"] and r["status"] == "ok", (path.name, r["status"], r["reason"])
-        W = np.asarray(r["waypoints"])
-        assert np.array_equal(W[0], sc.start) and np.array_equal(W[-1], sc.goal)
-        assert validate_path(sc, W).valid
-        st = r["stats"]
-        assert st["raw_valid"] and validate_path(sc, np.asarray(st["raw_path"])).valid
-        assert st["graph_vertices"] >= 2 and st["checker_errors"] == 0 and not st["approximate"]
-        assert 0 < st["first_solution_time_s"] <= r["time_s"] + 1e-9
-        assert r["collision_checks"] > 0 and st["simplify_time_s"] >= 0
-        if st["optimizing"]:  # optimizing planners use the whole budget
-            assert r["time_s"] >= budget * 0.95
-        else:
-            assert st["first_solution_time_s"] == pytest.approx(st["solve_time_s"], abs=0.01)
+        _, budget, options = _budget_and_options(planner, 1.0)
+        assert_solved_and_judged(path, run_plan(path, planner, budget, options=options), budget)
 
 
 def test_same_seed_same_rrt_result_in_fresh_processes():

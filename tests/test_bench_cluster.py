@@ -15,7 +15,7 @@ pytest.importorskip("distributed")
 from bench.cli import main  # noqa: E402
 from bench.cluster import Cluster  # noqa: E402
 from bench.runner import RUNS_FILE, Job, RunnerOptions, load_runs, row_key, run_benchmark  # noqa: E402
-from tests.test_bench_runner import OPEN  # noqa: E402
+from tests.test_bench_runner import OPEN, make_suite  # noqa: E402
 
 VERDICT = ("status", "solved", "valid")
 
@@ -32,21 +32,28 @@ def _keys_in_file(path) -> list[tuple]:
     return [row_key(json.loads(line)) for line in path.read_text().splitlines() if line.strip()]
 
 
-def test_a_two_worker_cluster_gives_the_rows_of_the_local_runner(tmp_path, cluster):
+@pytest.mark.parametrize("suite, planner, runs", [
+    ("tiny", "tests.planner_doubles:straight_planner", 2),  # the command's whole path, fast
     # a budget far above wsplan's time here (~0.3 s): its verdicts must not depend on how loaded the machine is
-    args = ["bench", "--quiet", "--no-plots", "--suite", "smoke", "--planners", "wsplan", "--seeds", "1", "--budget", "10"]
+    pytest.param("smoke", "wsplan", 3, marks=pytest.mark.slow),
+])
+def test_a_two_worker_cluster_gives_the_rows_of_the_local_runner(tmp_path, cluster, suite, planner, runs):
+    if suite == "tiny":
+        suite = str(make_suite(tmp_path / "suite"))
+    args = ["bench", "--quiet", "--no-plots", "--suite", suite, "--planners", planner, "--seeds", "1", "--budget", "10"]
     assert main(args + ["--out", str(tmp_path / "local")]) == 0
     address = cluster.client.scheduler.address
     assert address.startswith("tcp://127.0.0.1:")
     assert main(args + ["--out", str(tmp_path / "cluster"), "--cluster", address]) == 0
     local = {row_key(r): r for r in load_runs(tmp_path / "local" / RUNS_FILE)}
     cluster = {row_key(r): r for r in load_runs(tmp_path / "cluster" / RUNS_FILE)}
-    assert len(local) == 3 and set(cluster) == set(local)
+    assert len(local) == runs and set(cluster) == set(local)
     assert all(r["host"] and r["host_class"] for r in [*local.values(), *cluster.values()])
     for key, row in cluster.items():
         assert [row[c] for c in VERDICT] == [local[key][c] for c in VERDICT], key
-        # wsplan is deterministic: the same path, judged the same, after the same checks
-        assert row["quality"] == pytest.approx(local[key]["quality"], rel=1e-9)
+        # both planners are deterministic: the same path, judged the same, after the same checks
+        expected = local[key]["quality"]  # None for a path the judge rejects
+        assert row["quality"] == (expected if expected is None else pytest.approx(expected, rel=1e-9))
         assert row["collision_checks"] == local[key]["collision_checks"]
         assert row["worker"].startswith("tcp://127.0.0.1:") and len(row["affinity"]) == 1
     inv = json.loads((tmp_path / "cluster" / "environment.json").read_text())["invocations"][-1]

@@ -202,6 +202,7 @@ def test_every_generator_takes_long_and_short_chains():
 # ----------------------------------------------------------------------------- the report
 
 
+@pytest.mark.slow  # a whole benchmark of a family suite; tests/test_bench_runner.py runs the fast ones
 def test_skipped_seeds_appear_in_the_report(tmp_path):
     folder = tmp_path / "suite"
     empty = {"links": 1, "size": [8.0, 8.0], "count": 0, "nontrivial": False}  # the straight line solves these

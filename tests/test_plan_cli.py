@@ -27,20 +27,37 @@ def wsplan(*args: str, timeout: float = 120) -> subprocess.CompletedProcess:
                           timeout=timeout, env=env)
 
 
+def assert_solved_run_wrote(stdout: str, scenario_file: Path, files: list[tuple[str, Path]]) -> None:
+    """The summary line last, each file named before it, and a path file the judge accepts."""
+    *wrote, line = stdout.strip().splitlines()
+    assert line.startswith("rrtconnect on ") and ": ok" in line and "sweep_length" in line and "checks" in line
+    assert wrote == [f"wrote {what} {file}" for what, file in files]
+    pf = load_path(files[0][1])
+    sc = scenarios.load(scenario_file)
+    assert pf.solved and pf.planner == "rrtconnect" and validate_path(sc, pf.waypoints).valid
+    assert pf.stats["status"] == "ok" and pf.stats["metrics"]["quality"] >= 1.0 - 1e-9
+    assert pf.stats["stats"]["raw_waypoints"] >= 2
+    assert files[1][1].stat().st_size > 1000  # the plot
+
+
+def test_solved_run_in_process_writes_a_judged_path_file_and_a_plot(tmp_path, capsys):
+    from bench.cli import main
+
+    rod = ROOT / "scenarios" / "suites" / "smoke" / "smoke_open_rod.json"
+    out, png = tmp_path / "p.json", tmp_path / "p.png"
+    assert main(["plan", str(rod), "--planner", "rrtconnect", "--budget", "2", "--seed", "3",
+                 "--out", str(out), "--plot", str(png)]) == 0
+    assert_solved_run_wrote(capsys.readouterr().out, rod, [("path", out), ("plot", png)])
+
+
+@pytest.mark.slow
 def test_solved_run_writes_a_judged_path_file_plot_and_animation(tmp_path):
     out, png, gif = tmp_path / "p.json", tmp_path / "p.png", tmp_path / "p.gif"
     r = wsplan("plan", str(smoke_door()), "--planner", "rrtconnect", "--budget", "5", "--seed", "3",
                "--out", str(out), "--plot", str(png), "--animate", str(gif))
     assert r.returncode == 0, r.stderr
-    *wrote, line = r.stdout.strip().splitlines()
-    assert line.startswith("rrtconnect on ") and ": ok" in line and "sweep_length" in line and "checks" in line
-    assert wrote == [f"wrote path {out}", f"wrote plot {png}", f"wrote animation {gif}"]
-    pf = load_path(out)
-    sc = scenarios.load(smoke_door())
-    assert pf.solved and pf.planner == "rrtconnect" and validate_path(sc, pf.waypoints).valid
-    assert pf.stats["status"] == "ok" and pf.stats["metrics"]["quality"] >= 1.0 - 1e-9
-    assert pf.stats["stats"]["raw_waypoints"] >= 2
-    assert png.stat().st_size > 1000 and gif.read_bytes()[:3] == b"GIF"
+    assert_solved_run_wrote(r.stdout, smoke_door(), [("path", out), ("plot", png), ("animation", gif)])
+    assert gif.read_bytes()[:3] == b"GIF"
 
 
 def test_unsolved_run_exits_1_and_still_writes_a_loadable_file(tmp_path):
@@ -62,9 +79,15 @@ def test_unsolved_run_exits_1_and_still_writes_a_loadable_file(tmp_path):
     (["--planner", "rrt", "-o", "bogus=1"], "bogus"),
     (["--planner", "rrt", "-o", "novalue"], "KEY=VALUE"),
 ])
-def test_bad_input_exits_2_without_traceback(args, message):
-    r = wsplan("plan", str(DOOR), *args)
-    assert r.returncode == 2 and message in r.stderr and "Traceback" not in r.stderr
+def test_bad_input_exits_2_with_one_line_naming_the_problem(args, message, capsys):
+    from bench.cli import main
+
+    try:
+        rc = main(["plan", str(DOOR), *args])
+    except SystemExit as exc:  # argparse's own errors exit from inside parse_args
+        rc = exc.code
+    err = capsys.readouterr().err.strip().splitlines()
+    assert rc == 2 and len(err) == 1 and message in err[0]
 
 
 def test_bad_scenario_file_exits_2_without_traceback(tmp_path):
@@ -95,7 +118,9 @@ def test_planners_command_lists_each_registered_planner_with_its_declared_capabi
             assert f"  {option} = {json.dumps(default)}  ({expects})" in listed[name], (name, option)
 
 
-def test_planners_command_with_an_unknown_name_is_one_line_and_exit_2():
-    r = wsplan("planners", "rrt", "no_such_planner")
-    assert r.returncode == 2 and r.stdout == ""
-    assert r.stderr.count("\n") == 1 and "unknown planner 'no_such_planner'" in r.stderr
+def test_planners_command_with_an_unknown_name_is_one_line_and_exit_2(capsys):
+    from bench.cli import main
+
+    assert main(["planners", "rrt", "no_such_planner"]) == 2
+    captured = capsys.readouterr()
+    assert captured.out == "" and captured.err.count("\n") == 1 and "unknown planner 'no_such_planner'" in captured.err
