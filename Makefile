@@ -12,8 +12,9 @@ $(STAMP): pyproject.toml
 	$(PY) -m pip install -q -e '.[test,dask]'
 	touch $(STAMP)
 
+# two test processes (pytest-xdist), a test file per process at a time: its module fixtures are built once
 test: $(STAMP)
-	OPENBLAS_NUM_THREADS=1 OMP_NUM_THREADS=1 MPLBACKEND=Agg $(PY) -m pytest -q
+	OPENBLAS_NUM_THREADS=1 OMP_NUM_THREADS=1 MPLBACKEND=Agg $(PY) -m pytest -q -n 2 --dist loadfile
 
 # ruff as configured in pyproject.toml (pyflakes, pycodestyle, import order, docstring layout)
 lint: $(STAMP)
