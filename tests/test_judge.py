@@ -213,7 +213,7 @@ def _path_json(**over):
     (_path_json().replace("[2, 2, 0, 0]", "[2, 1e999, 0, 0]"), "waypoints[1][1]", "finite"),
     (_path_json(solved="yes"), "solved", "true or false"),
 ])
-def test_bad_path_files(tmp_path, content, field, words):
+def test_each_bad_path_file_is_rejected_naming_its_field(tmp_path, content, field, words):
     p = tmp_path / "bad.json"
     p.write_bytes(content if isinstance(content, bytes) else content.encode())
     with pytest.raises(ScenarioError) as info:

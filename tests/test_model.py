@@ -119,25 +119,25 @@ def test_interrupted_save_leaves_the_old_file_intact_and_no_temp_file(tmp_path, 
 # ----------------------------------------------------------------------------- the file itself
 
 
-def test_not_json(tmp_path):
+def test_text_that_is_not_json_is_rejected_naming_the_line(tmp_path):
     rejected(tmp_path, '{"format": "wsplan-scenario/1", ', "", "not valid JSON", "line 1")
 
 
-def test_empty(tmp_path):
+def test_an_empty_or_blank_file_is_rejected(tmp_path):
     rejected(tmp_path, "", "", "empty")
     rejected(tmp_path, "  \n\t ", "", "empty")
 
 
-def test_not_utf8(tmp_path):
+def test_bytes_that_are_not_utf8_are_rejected(tmp_path):
     rejected(tmp_path, b'{"name": "\xff\xfe"}', "", "not UTF-8")
 
 
-def test_not_an_object(tmp_path):
+def test_json_that_is_not_an_object_is_rejected(tmp_path):
     rejected(tmp_path, "[1, 2, 3]", "", "JSON object")
     rejected(tmp_path, '"wsplan"', "", "JSON object")
 
 
-def test_unreadable(tmp_path):
+def test_a_missing_file_or_a_folder_cannot_be_read(tmp_path):
     p = tmp_path / "missing.json"
     with pytest.raises(ScenarioError, match="cannot read"):
         load(p)
@@ -151,7 +151,7 @@ def test_deeply_nested_json(tmp_path):
 
 @pytest.mark.parametrize("fmt, words", [(None, ["missing", FORMAT]), ("wsplan-scenario/2", ["unknown format"]),
                                         (1, ["unknown format"])])
-def test_format(tmp_path, fmt, words):
+def test_a_missing_or_unknown_format_is_rejected_naming_the_field(tmp_path, fmt, words):
     d = base()
     if fmt is None:
         del d["format"]
@@ -163,7 +163,7 @@ def test_format(tmp_path, fmt, words):
 # ----------------------------------------------------------------------------- bounds
 
 
-def test_bounds_missing(tmp_path):
+def test_missing_bounds_are_rejected(tmp_path):
     rejected(tmp_path, edit(lambda d: d.pop("bounds")), "bounds", "missing")
 
 
@@ -248,7 +248,7 @@ def test_polygons_either_orientation_and_non_convex_accepted(tmp_path):
 # ----------------------------------------------------------------------------- robot
 
 
-def test_robot_missing(tmp_path):
+def test_a_missing_or_non_object_robot_is_rejected(tmp_path):
     rejected(tmp_path, edit(lambda d: d.pop("robot")), "robot", "missing")
     rejected(tmp_path, edit(lambda d: d.update(robot=[1])), "robot", "object")
 
@@ -273,7 +273,7 @@ def test_robot_missing(tmp_path):
     ("joint_limits", [[-1, 1], [-1, "x"], [-1, 1]], "robot.joint_limits[1][1]", "number"),
     ("self_collision", "yes", "robot.self_collision", "true or false"),
 ])
-def test_robot_rejections(tmp_path, key, value, field, word):
+def test_each_bad_robot_field_is_rejected_by_name(tmp_path, key, value, field, word):
     d = base()
     d["robot"][key] = value
     rejected(tmp_path, d, field, word)
@@ -339,7 +339,7 @@ def test_fixed_base_must_not_move(tmp_path):
     assert load(_write(tmp_path, d)).robot.base == "fixed"
 
 
-def test_other_fields(tmp_path):
+def test_bad_name_tags_description_or_provenance_are_rejected(tmp_path):
     rejected(tmp_path, edit(lambda d: d.update(name="")), "name", "non-empty string")
     rejected(tmp_path, edit(lambda d: d.update(tags="a")), "tags", "list of strings")
     rejected(tmp_path, edit(lambda d: d.update(description=3)), "description", "string")

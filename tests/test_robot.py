@@ -64,7 +64,7 @@ def test_from_keypoints_inverts_forward_kinematics():
     assert wrap_angle(c.from_keypoints(P)[0, 2:] - Q[0, 2:]) == pytest.approx(np.zeros(4), abs=1e-9)
 
 
-def test_joint_limits():
+def test_joint_limits_hold_inclusively_and_never_limit_the_heading():
     c = chain((1.0, 1.0, 1.0), limits=((-1.0, 1.0), (0.0, 2.0)))
     Q = np.array([[0, 0, 5.0, 0.0, 1.0],  # a1 is never limited
                   [0, 0, 0.0, -1.0, 2.0],  # on the limits: inside
