@@ -125,7 +125,7 @@ def test_same_seed_same_rrt_result_in_fresh_processes():
     assert c["waypoints"] != a["waypoints"]
 
 
-@pytest.mark.parametrize("planner", ["rrtconnect", "prm"])
+@pytest.mark.parametrize("planner", ["rrtconnect", pytest.param("prm", marks=pytest.mark.slow)])
 def test_no_solution_returns_unsolved_within_budget(walled_off, planner):
     budget = 1.5
     t0 = time.perf_counter()

@@ -65,6 +65,7 @@ def test_a_two_worker_cluster_gives_the_rows_of_the_local_runner(tmp_path, clust
     assert f"Cluster `{address}`: 2 workers on 1 host(s)" in (tmp_path / "cluster" / "report.md").read_text()
 
 
+@pytest.mark.slow  # kills a dask worker mid-run; the fast cluster path is the command test above
 def test_a_worker_killed_mid_run_and_every_run_recorded_once(tmp_path, cluster):
     scenario_file = tmp_path / "open.json"
     scenario_file.write_text(json.dumps(OPEN))
@@ -115,6 +116,7 @@ def test_an_unreachable_scheduler_is_one_line_exit_2_and_writes_nothing(tmp_path
     assert not out.exists()
 
 
+@pytest.mark.slow  # a cluster of its own whose workers die over and over
 def test_a_run_whose_workers_keep_dying_is_lost_not_recorded(tmp_path):
     import dask
 

@@ -95,9 +95,10 @@ def _check_against_brute_force(seed: int, count: int) -> None:
     assert 0.3 * count < certified < count  # both outcomes occur near obstacles
 
 
-@pytest.mark.parametrize("seed", [1, pytest.param(2, marks=pytest.mark.slow)])
-def test_certified_motions_collide_nowhere_under_brute_force_sampling(seed):
-    _check_against_brute_force(seed, 150)
+@pytest.mark.parametrize("seed, count", [(1, 60), pytest.param(1, 150, marks=pytest.mark.slow),
+                                         pytest.param(2, 150, marks=pytest.mark.slow)])
+def test_certified_motions_collide_nowhere_under_brute_force_sampling(seed, count):
+    _check_against_brute_force(seed, count)
 
 
 @pytest.mark.slow
