@@ -27,7 +27,7 @@ import numpy as np
 
 from scenarios import PlanResult, Scenario, World, lower_bound, path_metrics, sweep_length, validate_path
 from scenarios.io import jsonable  # a non-finite number is None (null), as in every file
-from scenarios.planning import NO_RESULT_STATUSES
+from scenarios.status import NO_RESULT_STATUSES
 
 METRIC_COLUMNS: tuple[str, ...] = (
     "scenario", "planner", "seed", "budget_s", "solved", "valid", "certified", "status", "time_s", "cpu_s", "collision_checks",

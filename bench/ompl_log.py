@@ -29,7 +29,7 @@ import pandas as pd
 
 from scenarios import atomic_write_text
 from scenarios.io import replacing
-from scenarios.planning import STATUSES
+from scenarios.status import STATUSES
 
 LOG_DIR = "ompl"
 DB_FILE = "bench.db"

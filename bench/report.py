@@ -38,7 +38,7 @@ import numpy as np
 import pandas as pd
 
 from scenarios import atomic_write_text
-from scenarios.planning import FAILED_STATUSES
+from scenarios.status import FAILED_STATUSES
 
 from .metrics import METRIC_COLUMNS, bootstrap_median_interval, bootstrap_ratio_interval, wilson_interval
 from .runner import RUNS_FILE, THREAD_ENV, available_cores, cpu_model, load_runs

@@ -38,7 +38,7 @@ from pathlib import Path
 from typing import Any, Callable, Iterable
 
 from scenarios.io import dumps_json
-from scenarios.planning import FAILED_STATUSES
+from scenarios.status import FAILED_STATUSES
 
 ROOT = Path(__file__).resolve().parents[1]  # repository root, put on the workers' PYTHONPATH (tests.planner_doubles)
 RUNS_FILE = "runs.jsonl"

@@ -27,13 +27,6 @@ if TYPE_CHECKING:
     from .model import Scenario
     from .world import World
 
-# The status of a run, the one definition the planners, the runner, the metrics and the report share.
-STATUSES = ("ok", "no_solution", "invalid_path", "timeout", "crash", "error")
-# a run that failed (as opposed to one that ran and found no solution): the report counts each
-FAILED_STATUSES = ("invalid_path", "timeout", "crash", "error")
-# a run that returned no result at all (killed, crashed, or an error before planning): the
-# benchmark writes its row itself (``bench.metrics.failure_row``)
-NO_RESULT_STATUSES = ("timeout", "crash", "error")
 
 
 @dataclass
@@ -45,7 +38,7 @@ class PlanResult:
     time_s: float  # wall time of the planning call
     cpu_s: float = 0.0
     collision_checks: int = 0
-    status: str = "ok"  # one of STATUSES
+    status: str = "ok"  # one of scenarios.status.STATUSES
     reason: str = ""
     stats: dict[str, Any] = field(default_factory=dict)
 

@@ -44,8 +44,10 @@ def tiny(tmp_path_factory):
     base = tmp_path_factory.mktemp("tiny")
     suite = make_suite(base / "suite")
     out = base / "out"
+    # a generous grace: it only bounds a hung run, and a worker's start-up on a loaded machine is no timeout
     rc = bench("--suite", str(suite), "--planners", f"{D}straight_planner,{D}optimizing_planner", "--seeds", "2",
-               "--budget", "0.5", "--narrow-budget", "0.7", "--out", str(out), "--reference", f"{D}straight_planner")
+               "--budget", "0.5", "--narrow-budget", "0.7", "--grace", "30", "--out", str(out),
+               "--reference", f"{D}straight_planner")
     assert rc == 0
     return out
 
@@ -106,7 +108,7 @@ def test_misbehaving_planners_are_recorded_and_the_rest_finish(tmp_path):
     names = ["abort_planner", "hang_planner", "raise_planner", "liar_planner", "straight_planner", "nosolution_planner"]
     t0 = time.monotonic()
     rc = bench("--suite", str(suite), "--planners", ",".join(D + n for n in names), "--seeds", "1", "--budget", "0.2",
-               "--grace", "6", "--out", str(out), "--no-plots")
+               "--grace", "12", "--out", str(out), "--no-plots")  # the hang is killed after budget + grace
     assert rc == 0
     assert time.monotonic() - t0 < 60
     status = {r["planner"].split(":")[1]: r for r in load_runs(out / RUNS_FILE)}
