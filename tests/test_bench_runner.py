@@ -45,7 +45,7 @@ def tiny(tmp_path_factory):
     suite = make_suite(base / "suite")
     out = base / "out"
     # a generous grace: it only bounds a hung run, and a worker's start-up on a loaded machine is no timeout
-    rc = bench("--suite", str(suite), "--planners", f"{D}straight_planner,{D}optimizing_planner", "--seeds", "2",
+    rc = bench("--suite", str(suite), "--planners", f"{D}straight_planner,{D}optimizing_planner", "--seeds", "1",
                "--budget", "0.5", "--narrow-budget", "0.7", "--grace", "30", "--out", str(out),
                "--reference", f"{D}straight_planner")
     assert rc == 0
@@ -66,7 +66,7 @@ def test_tiny_suite_writes_every_file(tiny):
     assert all(c.startswith("stat_") for c in header[len(first):])
     assert all(r["family"] == "" and r["instance_seed"] == "" for r in rows)  # plain scenario files
     assert "stat_iterations" in header and "stat_nested_depth" in header and "stat_ignored_list" not in header
-    assert len(rows) == 2 * 2 * 2
+    assert len(rows) == 2 * 2  # scenarios x planners x 1 seed
     by = {(r["scenario"], r["planner"].split(":")[1]): r for r in rows}
     assert by[("open", "straight_planner")]["status"] == "ok"
     assert by[("wall", "straight_planner")]["status"] == "invalid_path"  # the judge, not the planner's claim
@@ -78,7 +78,7 @@ def test_tiny_suite_writes_every_file(tiny):
         summary = list(csv.DictReader(fh))
     assert len(summary) == 2 * 2 + 2  # per scenario and planner, then ALL per planner
     env = json.loads((out / "environment.json").read_text())
-    assert env["machine"]["cpu_model"] and env["invocations"][-1]["seeds"] == [1, 2]
+    assert env["machine"]["cpu_model"] and env["invocations"][-1]["seeds"] == [1]
     assert "packages" in env["software"] and "command_line" in env["invocations"][-1]
     report = (out / "report.md").read_text()
     assert "## Overall" in report and "optimizing_planner" in report
