@@ -120,7 +120,14 @@ def list_planners(args: argparse.Namespace) -> int:
     from scenarios import planner_names
 
     names = args.names or planner_names()
-    blocks = [options_help(name) for name in names]  # an unknown or unloadable name: UsageError, exit 2
+    blocks = []
+    for name in names:
+        try:
+            blocks.append(options_help(name))
+        except UsageError as exc:
+            if args.names:  # a name asked for that is unknown or cannot be loaded: bad input, exit 2
+                raise
+            blocks.append(f"{name}: {exc}")  # a registered planner that does not load (e.g. a missing package)
     print(f"{len(names)} planner{'s' if len(names) != 1 else ''}; run one with "
           f"wsplan plan SCENARIO --planner NAME [-o KEY=VALUE ...]\n")
     print("\n\n".join(blocks))

@@ -110,6 +110,8 @@ def test_planners_command_lists_each_registered_planner_with_its_declared_capabi
     listed = {block.split(":", 1)[0]: block for block in blocks}
     assert sorted(listed) == names
     for name in names:
+        if listed[name].startswith(f"{name}: planner {name!r} cannot be loaded"):
+            continue  # an entry point of another checkout of the project; listed with its reason, not skipped
         declaration, _ = scenarios.declaration_of(scenarios.get_planner(name))
         first = listed[name].splitlines()[0]
         assert ("optimizing" in first) == declaration.optimizing, first
