@@ -2,7 +2,7 @@ VENV ?= .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: test bench paper families venv clean
+.PHONY: test lint bench paper families venv clean
 
 venv: $(STAMP)
 
@@ -12,8 +12,13 @@ $(STAMP): pyproject.toml
 	$(PY) -m pip install -q -e '.[test,dask]'
 	touch $(STAMP)
 
+# two test processes (pytest-xdist), a test file per process at a time: its module fixtures are built once
 test: $(STAMP)
-	OPENBLAS_NUM_THREADS=1 OMP_NUM_THREADS=1 MPLBACKEND=Agg $(PY) -m pytest -q
+	OPENBLAS_NUM_THREADS=1 OMP_NUM_THREADS=1 MPLBACKEND=Agg $(PY) -m pytest -q -n 2 --dist loadfile
+
+# ruff as configured in pyproject.toml (pyflakes, pycodestyle, import order, docstring layout)
+lint: $(STAMP)
+	$(VENV)/bin/ruff check .
 
 bench: $(STAMP)
 	MPLBACKEND=Agg $(VENV)/bin/wsplan bench --suite quick --seeds 2 --budget 1 --grace 3 --out results/quick

@@ -5,6 +5,20 @@ metrics, the planner interface and registry, scenario generators and the bundled
 
 The names below are imported on first use (a module ``__getattr__``), so a command that only
 reads a scenario file does not pay for the collision engine, scipy or the generators.
+
+Examples
+--------
+A scenario, the collision world every planner and the judge share, and the judge's verdict:
+
+>>> import numpy as np
+>>> import scenarios
+>>> s = scenarios.load(scenarios.suite_paths("smoke")[0])
+>>> world = scenarios.World(s)
+>>> world.is_valid(s.start), world.is_valid(s.goal)
+(True, True)
+>>> straight = np.vstack([s.start, s.goal])
+>>> scenarios.validate_path(s, straight).valid  # the door's wall is in the way
+False
 """
 
 from __future__ import annotations
@@ -16,10 +30,11 @@ _NAMES = {
     "geometry": ("DiscRoadmap", "disc_roadmap"),
     "judge": ("PathFile", "Verdict", "cspace_length", "keypoint_lower_bounds", "load_path", "lower_bound",
               "min_clearance", "path_metrics", "save_path", "sweep_length", "validate_path"),
-    "model": ("FORMAT", "Robot", "Scenario", "ScenarioError", "atomic_write_text", "dumps", "from_json", "load",
-              "loads", "save"),
+    "io": ("atomic_write_bytes", "atomic_write_text", "dumps_json", "jsonable", "replacing"),
+    "model": ("FORMAT", "Robot", "Scenario", "ScenarioError", "dumps", "from_json", "load", "loads", "save"),
     "options": ("OptionError",),
-    "planning": ("STATUSES", "Planner", "PlannerDeclaration", "PlanResult", "check_options", "declaration_of",
+    "status": ("STATUSES", "FAILED_STATUSES", "NO_RESULT_STATUSES"),
+    "planning": ("Planner", "PlannerDeclaration", "PlanResult", "check_options", "declaration_of",
                  "declare", "finalize", "get_planner", "planner_names", "register"),
     "robot": ("PlanarChain", "wrap_angle"),
     "world": ("Contact", "World", "segment_distances"),

@@ -38,7 +38,7 @@ from math import ceil, cos, hypot, pi, sin, tau
 import numpy as np
 import shapely
 
-from .model import Scenario
+from .model import Scenario, ScenarioError
 from .robot import PlanarChain
 
 # check_motion: motions of more than this many steps check their interior in numpy batches
@@ -758,3 +758,23 @@ class World:
         if inside:
             return self.r + d, (near[e] - p) / d
         return max(self.r - d, 0.0), (p - near[e]) / d
+
+
+def check_endpoints(scenario: Scenario) -> None:
+    """Raise :class:`ScenarioError` if the start or the goal is not a valid state (and say why).
+
+    Examples
+    --------
+    >>> from scenarios import Robot, Scenario
+    >>> s = Scenario("open", (0, 0, 4, 2), [], Robot((0.5, 0.5), 0.2), np.r_[0.5, 1, 0, 0], np.r_[3.5, 1, 0, 0])
+    >>> check_endpoints(s)
+    Traceback (most recent call last):
+    ...
+    scenarios.model.ScenarioError: <scenario>: goal: invalid goal state: the robot leaves the bounds ...
+    """
+    # the shapely backend: two states need no compiled kernel (`wsplan scenario check` starts fast)
+    world = World(scenario, backend="shapely")
+    for which, q in (("start", scenario.start), ("goal", scenario.goal)):
+        reason = world.invalid_reason(q)
+        if reason is not None:
+            raise ScenarioError(scenario.source, which, f"invalid {which} state: {reason}")

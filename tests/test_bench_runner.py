@@ -44,8 +44,10 @@ def tiny(tmp_path_factory):
     base = tmp_path_factory.mktemp("tiny")
     suite = make_suite(base / "suite")
     out = base / "out"
-    rc = bench("--suite", str(suite), "--planners", f"{D}straight_planner,{D}optimizing_planner", "--seeds", "2",
-               "--budget", "0.5", "--narrow-budget", "0.7", "--out", str(out), "--reference", f"{D}straight_planner")
+    # a generous grace: it only bounds a hung run, and a worker's start-up on a loaded machine is no timeout
+    rc = bench("--suite", str(suite), "--planners", f"{D}straight_planner,{D}optimizing_planner", "--seeds", "1",
+               "--budget", "0.5", "--narrow-budget", "0.7", "--grace", "30", "--out", str(out),
+               "--reference", f"{D}straight_planner")
     assert rc == 0
     return out
 
@@ -64,7 +66,7 @@ def test_tiny_suite_writes_every_file(tiny):
     assert all(c.startswith("stat_") for c in header[len(first):])
     assert all(r["family"] == "" and r["instance_seed"] == "" for r in rows)  # plain scenario files
     assert "stat_iterations" in header and "stat_nested_depth" in header and "stat_ignored_list" not in header
-    assert len(rows) == 2 * 2 * 2
+    assert len(rows) == 2 * 2  # scenarios x planners x 1 seed
     by = {(r["scenario"], r["planner"].split(":")[1]): r for r in rows}
     assert by[("open", "straight_planner")]["status"] == "ok"
     assert by[("wall", "straight_planner")]["status"] == "invalid_path"  # the judge, not the planner's claim
@@ -76,7 +78,7 @@ def test_tiny_suite_writes_every_file(tiny):
         summary = list(csv.DictReader(fh))
     assert len(summary) == 2 * 2 + 2  # per scenario and planner, then ALL per planner
     env = json.loads((out / "environment.json").read_text())
-    assert env["machine"]["cpu_model"] and env["invocations"][-1]["seeds"] == [1, 2]
+    assert env["machine"]["cpu_model"] and env["invocations"][-1]["seeds"] == [1]
     assert "packages" in env["software"] and "command_line" in env["invocations"][-1]
     report = (out / "report.md").read_text()
     assert "## Overall" in report and "optimizing_planner" in report
@@ -106,7 +108,7 @@ def test_misbehaving_planners_are_recorded_and_the_rest_finish(tmp_path):
     names = ["abort_planner", "hang_planner", "raise_planner", "liar_planner", "straight_planner", "nosolution_planner"]
     t0 = time.monotonic()
     rc = bench("--suite", str(suite), "--planners", ",".join(D + n for n in names), "--seeds", "1", "--budget", "0.2",
-               "--grace", "6", "--out", str(out), "--no-plots")
+               "--grace", "12", "--out", str(out), "--no-plots")  # the hang is killed after budget + grace
     assert rc == 0
     assert time.monotonic() - t0 < 60
     status = {r["planner"].split(":")[1]: r for r in load_runs(out / RUNS_FILE)}

@@ -88,34 +88,56 @@ def test_round_trip_keeps_awkward_floats_bit_for_bit(tmp_path):
     assert s1.start.tobytes() == s2.start.tobytes() and s2.robot.joint_limits == s1.robot.joint_limits
 
 
-def test_save_is_atomic_and_leaves_no_temp_files(tmp_path):
+def test_save_creates_the_folder_and_leaves_no_temp_files(tmp_path):
     s = load(DOOR)
     save(s, tmp_path / "sub" / "x.json")
     assert [p.name for p in (tmp_path / "sub").iterdir()] == ["x.json"]
+    assert load(tmp_path / "sub" / "x.json").name == s.name
+
+
+def test_interrupted_save_leaves_the_old_file_intact_and_no_temp_file(tmp_path, monkeypatch):
+    import scenarios.io
+
+    target = tmp_path / "x.json"
+    save(load(DOOR), target)
+    old = target.read_bytes()
+    moved = dumps(load(DOOR)).replace('"door', '"moved_door')
+    seen = []
+
+    def interrupted_fsync(fd):  # the new text is written to the temp file, not yet renamed
+        seen.append(target.read_bytes())
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(scenarios.io.os, "fsync", interrupted_fsync)
+    with pytest.raises(KeyboardInterrupt):
+        scenarios.io.atomic_write_text(target, moved)
+    assert seen == [old]  # while the new content was being written, readers saw the old file
+    assert target.read_bytes() == old
+    assert [p.name for p in tmp_path.iterdir()] == ["x.json"]
 
 
 # ----------------------------------------------------------------------------- the file itself
 
 
-def test_not_json(tmp_path):
+def test_text_that_is_not_json_is_rejected_naming_the_line(tmp_path):
     rejected(tmp_path, '{"format": "wsplan-scenario/1", ', "", "not valid JSON", "line 1")
 
 
-def test_empty(tmp_path):
+def test_an_empty_or_blank_file_is_rejected(tmp_path):
     rejected(tmp_path, "", "", "empty")
     rejected(tmp_path, "  \n\t ", "", "empty")
 
 
-def test_not_utf8(tmp_path):
+def test_bytes_that_are_not_utf8_are_rejected(tmp_path):
     rejected(tmp_path, b'{"name": "\xff\xfe"}', "", "not UTF-8")
 
 
-def test_not_an_object(tmp_path):
+def test_json_that_is_not_an_object_is_rejected(tmp_path):
     rejected(tmp_path, "[1, 2, 3]", "", "JSON object")
     rejected(tmp_path, '"wsplan"', "", "JSON object")
 
 
-def test_unreadable(tmp_path):
+def test_a_missing_file_or_a_folder_cannot_be_read(tmp_path):
     p = tmp_path / "missing.json"
     with pytest.raises(ScenarioError, match="cannot read"):
         load(p)
@@ -129,7 +151,7 @@ def test_deeply_nested_json(tmp_path):
 
 @pytest.mark.parametrize("fmt, words", [(None, ["missing", FORMAT]), ("wsplan-scenario/2", ["unknown format"]),
                                         (1, ["unknown format"])])
-def test_format(tmp_path, fmt, words):
+def test_a_missing_or_unknown_format_is_rejected_naming_the_field(tmp_path, fmt, words):
     d = base()
     if fmt is None:
         del d["format"]
@@ -141,7 +163,7 @@ def test_format(tmp_path, fmt, words):
 # ----------------------------------------------------------------------------- bounds
 
 
-def test_bounds_missing(tmp_path):
+def test_missing_bounds_are_rejected(tmp_path):
     rejected(tmp_path, edit(lambda d: d.pop("bounds")), "bounds", "missing")
 
 
@@ -226,7 +248,7 @@ def test_polygons_either_orientation_and_non_convex_accepted(tmp_path):
 # ----------------------------------------------------------------------------- robot
 
 
-def test_robot_missing(tmp_path):
+def test_a_missing_or_non_object_robot_is_rejected(tmp_path):
     rejected(tmp_path, edit(lambda d: d.pop("robot")), "robot", "missing")
     rejected(tmp_path, edit(lambda d: d.update(robot=[1])), "robot", "object")
 
@@ -251,7 +273,7 @@ def test_robot_missing(tmp_path):
     ("joint_limits", [[-1, 1], [-1, "x"], [-1, 1]], "robot.joint_limits[1][1]", "number"),
     ("self_collision", "yes", "robot.self_collision", "true or false"),
 ])
-def test_robot_rejections(tmp_path, key, value, field, word):
+def test_each_bad_robot_field_is_rejected_by_name(tmp_path, key, value, field, word):
     d = base()
     d["robot"][key] = value
     rejected(tmp_path, d, field, word)
@@ -317,7 +339,7 @@ def test_fixed_base_must_not_move(tmp_path):
     assert load(_write(tmp_path, d)).robot.base == "fixed"
 
 
-def test_other_fields(tmp_path):
+def test_bad_name_tags_description_or_provenance_are_rejected(tmp_path):
     rejected(tmp_path, edit(lambda d: d.update(name="")), "name", "non-empty string")
     rejected(tmp_path, edit(lambda d: d.update(tags="a")), "tags", "list of strings")
     rejected(tmp_path, edit(lambda d: d.update(description=3)), "description", "string")

@@ -17,7 +17,7 @@ discretized into S steps.  One iteration, vectorized over all stretches, steps a
 
 It stops when the largest violation (link length error, velocity excess) is below ``tol``.
 
-Choices the paper leaves open, and what we chose (measured in tests and bench/wsplan_targets.py):
+Choices the paper leaves open, and what we chose (measured in tests and bench/experiments/wsplan_targets.py):
 
 * Order of the projections.  The paper's Jacobi update ("the updates between different points
   are independent") moves a key point shared by two links twice per step and converges slowly on

@@ -12,7 +12,7 @@ true clearance >= r.
 
 * ``corridor=None``: the global shortest path on ``scenarios.geometry.disc_roadmap(scenario, r,
   conservative=True)`` (built once per scenario and radius, O(V^2) visibility tests: slow for
-  large worlds, see ``bench/decomposition_scaling.py``).
+  large worlds, see ``bench/experiments/decomposition_scaling.py``).
 * ``corridor=[region ids]``: the shortest path inside the union of the corridor's regions.  The
   free space of the disc there is ``A = corridor ∩ box_r − grown obstacles`` (the regions cover
   the whole free space, the bays of concave obstacles included).  Shortest paths in a polygonal

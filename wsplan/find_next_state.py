@@ -21,7 +21,7 @@ Departures from the paper, and why:
 * "Next point on the shortest point path": the paper jumps vertex to vertex.  Long jumps drag
   the whole chain straight along the jump and leave the coordination long, corner-cutting
   stretches, so by default the path is resampled at ``leader_step`` (vertices kept);
-  ``leader_step=inf`` is the paper's vertex-to-vertex rule.  Measured in bench/wsplan_targets.py.
+  ``leader_step=inf`` is the paper's vertex-to-vertex rule.  Measured in bench/experiments/wsplan_targets.py.
 * With the previous positions on the leader's own trail the same placement rule slides every
   follower along that trail; :mod:`wsplan.trail` applies it exactly and is what the planner uses
   for mobile bases (this module's drag lets followers cut the corners of narrow passages:

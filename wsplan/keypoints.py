@@ -12,7 +12,7 @@ makes both halves trail behind it and fold onto each other in a narrow passage, 
 is ``primary="leading"``: the chain end that leads along the path, i.e. the end whose disc path
 leaves the start pointing away from the rest of the chain and arrives at the goal with the rest
 of the chain behind it.  The planner falls back to the other candidates when the first one
-fails.  ``bench/wsplan_targets.py --primary ...`` measures the choices.
+fails.  ``bench/experiments/wsplan_targets.py --primary ...`` measures the choices.
 """
 
 from __future__ import annotations

@@ -47,7 +47,7 @@ returns at the deadline even inside a long GEOS call, and a plan that runs out o
 ``stats["budget_exhausted_in"]``.  ``plan()`` itself orchestrates: disc paths and corridors come
 from ``wsplan.path_source``, and it fills one :class:`PlanStats`.
 
-Departures from the paper, and why (measured with ``bench/wsplan_targets.py``):
+Departures from the paper, and why (measured with ``python -m bench.experiments.wsplan_targets``):
 
 * The primary key point is the chain end that leads along the path, not the point "with most
   neighbors": dragging a chain by its middle folds both halves in a narrow passage.
@@ -86,7 +86,7 @@ from typing import Any
 import numpy as np
 
 import scenarios.kernel  # noqa: F401 -- compiles (or loads) the collision kernel at import, outside plan()
-from scenarios import PlanResult, Scenario, World, declare, finalize
+from scenarios import PlanResult, Scenario, World, declare, finalize, jsonable
 from scenarios.options import AT_LEAST_ONE, Range, build_options, option
 
 # the decomposition modules are imported with the planner, as the baselines import ompl: not on
@@ -113,8 +113,9 @@ class PlannerOptions:
     primary: which key point leads the FindNextState fallback (``leading`` | ``middle`` | ``base``
         | ``tip``; see :mod:`wsplan.keypoints`).
     use_trails: solve mobile bases with the trail pipeline first (:mod:`wsplan.trail`).
-    paths: where disc paths come from: ``auto`` (the decomposition modules when present, else the
-        roadmap), ``decomposition``, ``roadmap``.
+    paths: where disc paths come from: ``decomposition`` (the free-region graph, Section 3 of
+        the paper), ``roadmap`` (the shared conservative disc roadmap of ``scenarios``, one
+        corridor), or ``auto``, which is ``decomposition``.
     max_topological_paths: region sequences tried before giving up.
     max_primaries: primary key points tried per region sequence.
     second_opinion_above: when a trail path sweeps more than this times the summed straight
@@ -217,7 +218,7 @@ class PlanRun:
         self.deadline = self.t_start + float(budget_s)
         self.budget = Deadline(self.deadline)
         self.timers = StageTimers()
-        self.stats = PlanStats(int(seed), _jsonable(asdict(self.opts)))
+        self.stats = PlanStats(int(seed), jsonable(asdict(self.opts)))
         self.trace: dict[str, Any] = {"disc_paths": [], "intermediate_states": [], "keypoint_paths": None}
 
     def chain_problem(self, scenario: Scenario):
@@ -370,14 +371,6 @@ def finish(scenario: Scenario, result, reason: str, stats: PlanStats, timers: St
         stats.trace = trace
     stats.waypoints = int(len(W))
     return finalize(scenario, True, W, time_s, cpu_s, checks, stats.as_dict())
-
-
-def _jsonable(d: Any) -> Any:
-    if isinstance(d, dict):
-        return {k: _jsonable(v) for k, v in d.items()}
-    if isinstance(d, float) and not math.isfinite(d):
-        return str(d)
-    return d
 
 
 # the one declaration of this planner: ``scenarios.check_options`` and ``wsplan plan --help-options`` read it

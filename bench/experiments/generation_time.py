@@ -1,6 +1,6 @@
 """Instance generation time of a suite's families (the issue's target: median <= 50 ms per instance).
 
-    python -m bench.generation_time [--suite families] [--seeds K] [--family NAME ...] [--cpu]
+    python -m bench.experiments.generation_time [--suite families] [--seeds K] [--family NAME ...] [--cpu]
 
 Measures, for every seed of every ``*.family.json`` of the suite (or its first K seeds; or only the
 families named), the wall time (with ``--cpu`` the CPU time of this process, which other work on a
