@@ -289,7 +289,8 @@ def _plan_with(name: str, scenario: Scenario, budget_s: float, seed: int, keep: 
     ompl_seed, seed_applied = _seed(seed)
     stats: dict[str, Any] = {"ompl_planner": name, "seed": int(seed), "ompl_seed": ompl_seed,
                              "seed_applied": seed_applied, "budget_s": float(budget_s), "approximate": False,
-                             "optimizing": spec.optimizing, "options": {k: v for k, v in asdict(opts).items() if v is not None}}
+                             "optimizing": spec.optimizing,
+                             "options": {k: v for k, v in asdict(opts).items() if v is not None}}
     wall0, cpu0 = time.perf_counter(), time.process_time()
     try:
         problem = OmplProblem(scenario, World(scenario, backend=opts.collision_backend, motions=opts.motion_check),
@@ -393,7 +394,8 @@ def _entry(name: str):
         return plan_with(name, scenario, budget_s, seed, **options)
 
     plan.__name__ = plan.__qualname__ = f"plan_{name}"
-    plan.__doc__ = f"OMPL {name} on a scenario (see :mod:`baselines.ompl_planners`; options: :class:`{spec.options.__name__}`)."
+    plan.__doc__ = (f"OMPL {name} on a scenario (see :mod:`baselines.ompl_planners`; "
+                    f"options: :class:`{spec.options.__name__}`).")
     declare(plan, name, spec.options, optimizing=spec.optimizing, deterministic=spec.deterministic)
     return plan
 

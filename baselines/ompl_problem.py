@@ -25,10 +25,11 @@ edge.  With the world's compiled kernel (the default) a callback does two things
 ``[x, y, a1..an]`` (a fixed base: ``[a1..an]``), into a preallocated numpy buffer, and one
 kernel call checks it (a motion: interpolates and checks inside the kernel, stopping at the
 first invalid state).  That is ~0.1 us of conversion instead of ~4 us for reading the
-subspaces one by one (:meth:`Layout.to_q`, kept for paths and for other backends).  (The ompl 2.0.1 trampoline forwards the ``lastValid`` variant of
-``checkMotion`` to the plain one without filling ``lastValid``; planners that use it, e.g.
-KPIECE1, then simply never keep a partial motion.)  The longest-valid-segment fraction is also
-set from δ, for the few OMPL internals that interpolate without the validator.
+subspaces one by one (:meth:`Layout.to_q`, kept for paths and for other backends).  (The ompl
+2.0.1 trampoline forwards the ``lastValid`` variant of ``checkMotion`` to the plain one without
+filling ``lastValid``; planners that use it, e.g. KPIECE1, then simply never keep a partial
+motion.)  The longest-valid-segment fraction is also set from δ, for the few OMPL internals that
+interpolate without the validator.
 
 A Python exception inside a callback that C++ calls can kill the process, so every callback
 catches everything, counts it in ``OmplProblem.counters.errors`` and answers "invalid".
@@ -259,7 +260,8 @@ class OmplProblem:
         wraps = tuple(bool(w) for w in self.chain.wraps)
         self.layout = Layout(mobile, n, wraps, (float(scenario.start[0]), float(scenario.start[1])))
         self.counters = Counters()
-        self.angle_weights = np.asarray(weights, dtype=float) if weights is not None else keypoint_weights(self.chain.lengths)
+        self.angle_weights = (np.asarray(weights, dtype=float) if weights is not None
+                              else keypoint_weights(self.chain.lengths))
         if self.angle_weights.shape != (n,) or np.any(self.angle_weights <= 0):
             raise ValueError(f"weights must be {n} positive numbers, one per angle")
 
@@ -334,7 +336,8 @@ class OmplProblem:
 
     def projection(self, cells: int = 20) -> KeypointProjection:
         xmin, ymin, xmax, ymax = self.scenario.bounds
-        return KeypointProjection(self.space, self.layout, self.chain, max(xmax - xmin, ymax - ymin) / cells, self.counters)
+        cell = max(xmax - xmin, ymax - ymin) / cells
+        return KeypointProjection(self.space, self.layout, self.chain, cell, self.counters)
 
     def graph_size(self, planner) -> tuple[int, int]:
         """Vertices and edges of the planner's graph (``PlannerData``)."""

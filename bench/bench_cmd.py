@@ -55,7 +55,8 @@ def resolve_planners(spec: str) -> tuple[list[str], dict[str, str]]:
             except Exception as exc:  # noqa: BLE001 - a planner that cannot load is reported, not fatal
                 failed[name] = f"{type(exc).__name__}: {exc}"
         if not names:
-            raise UsageError("--planners all: no planner could be loaded (" + "; ".join(f"{k}: {v}" for k, v in failed.items()) + ")")
+            reasons = "; ".join(f"{k}: {v}" for k, v in failed.items())
+            raise UsageError(f"--planners all: no planner could be loaded ({reasons})")
         return names, failed
     names = [n.strip() for n in spec.split(",") if n.strip()]
     if not names:
@@ -177,7 +178,8 @@ def _bench(args, suite, suite_name, out, planners, unavailable, checked, cluster
     grace = RunnerOptions.grace_s if args.grace is None else args.grace
     opts = RunnerOptions(jobs=args.jobs, grace_s=grace, shuffle_seed=args.shuffle_seed,
                          progress=False if args.quiet else None)
-    write_environment(out, {"suite": suite_name, "suite_files": [e.source for e in suite.entries if not e.family] + [f.source for f in suite.families], "planners": planners,
+    suite_files = [e.source for e in suite.entries if not e.family] + [f.source for f in suite.families]
+    write_environment(out, {"suite": suite_name, "suite_files": suite_files, "planners": planners,
                             "unavailable_planners": unavailable, "seeds": seeds, "budget_s": args.budget,
                             "narrow_budget_s": args.narrow_budget, "jobs": args.jobs, "grace_s": grace,
                             "shuffle_seed": args.shuffle_seed, "resume": args.resume,
@@ -230,13 +232,17 @@ def cmd_compare(args) -> int:
 def add_commands(sub) -> None:
     b = sub.add_parser("bench", help="run planners on a suite of scenarios and write tables, plots and logs",
                        description="Run every planner on every scenario of a suite, one fresh pinned process per run.")
-    b.add_argument("--suite", required=True, help="bundled suite name (smoke, quick, paper, families) or a folder of scenario and family files")
+    b.add_argument("--suite", required=True,
+                   help="bundled suite name (smoke, quick, paper, families) or a folder of scenario and family files")
     b.add_argument("--planners", default="all", help="comma-separated planner names, or 'all' (default)")
-    b.add_argument("--seeds", type=_positive(int, "--seeds"), default=10, help="runs per planner and scenario, seeds 1..K (default 10)")
-    b.add_argument("--budget", type=_positive(float, "--budget"), default=10.0, help="time budget per run in seconds (default 10)")
+    b.add_argument("--seeds", type=_positive(int, "--seeds"), default=10,
+                   help="runs per planner and scenario, seeds 1..K (default 10)")
+    b.add_argument("--budget", type=_positive(float, "--budget"), default=10.0,
+                   help="time budget per run in seconds (default 10)")
     b.add_argument("--narrow-budget", type=_positive(float, "--narrow-budget"), default=None,
                    help=f"budget for scenarios tagged {NARROW_TAG} (default: --budget)")
-    b.add_argument("--jobs", type=_positive(int, "--jobs"), default=2, help="runs at once, each pinned to its own core (default 2)")
+    b.add_argument("--jobs", type=_positive(int, "--jobs"), default=2,
+                   help="runs at once, each pinned to its own core (default 2)")
     b.add_argument("--cluster", default=None, metavar="ADDRESS",
                    help="run on a Dask cluster: tcp://HOST:PORT of a running scheduler, or local:N for N local "
                         "single-threaded workers (needs the dask extra; --jobs is then ignored)")
@@ -248,7 +254,8 @@ def add_commands(sub) -> None:
     b.add_argument("--shuffle-seed", type=int, default=0, help="seed of the shuffled run order (default 0)")
     b.add_argument("--reference", default="wsplan", help="planner the time ratios are relative to (default wsplan)")
     b.add_argument("--no-plots", action="store_true", help="tables and logs only")
-    b.add_argument("--quiet", action="store_true", help="no progress bar (it is off anyway when stderr is not a terminal)")
+    b.add_argument("--quiet", action="store_true",
+                   help="no progress bar (it is off anyway when stderr is not a terminal)")
     b.set_defaults(func=cmd_bench)
 
     r = sub.add_parser("report", help="regenerate tables, plots and logs of a benchmark folder from its runs.jsonl")
@@ -264,7 +271,8 @@ def add_commands(sub) -> None:
     c.add_argument("old")
     c.add_argument("new")
     c.add_argument("--reference", default="wsplan", help="planner whose regressions are checked (default wsplan)")
-    c.add_argument("--max-success-drop", type=float, default=0.2, help="allowed absolute drop of success rate (default 0.2)")
+    c.add_argument("--max-success-drop", type=float, default=0.2,
+                   help="allowed absolute drop of success rate (default 0.2)")
     c.add_argument("--max-quality-increase", type=float, default=0.10,
                    help="allowed relative increase of median quality (default 0.10)")
     c.add_argument("--max-checks-increase", type=float, default=0.25,
@@ -274,6 +282,7 @@ def add_commands(sub) -> None:
     c.add_argument("--max-time-increase", type=float, default=1.5,
                    help="with --time-gates: allowed growth factor of median time (default 1.5)")
     c.add_argument("--max-time-ratio-increase", type=float, default=2.0,
-                   help="with --time-gates: allowed growth factor of the reference/planner median-time ratio (default 2)")
+                   help="with --time-gates: allowed growth factor of the reference/planner median-time ratio "
+                        "(default 2)")
     c.add_argument("--check-all", action="store_true", help="flag regressions of every planner, not only the reference")
     c.set_defaults(func=cmd_compare)

@@ -34,8 +34,18 @@ from pathlib import Path
 from typing import Any, Callable, Iterator
 
 from .cli import UsageError
-from .runner import (Job, RunnerOptions, RunStats, _is_main_thread, _progress, _raise_interrupt, available_cores,
-                     open_log, record_row, run_one)
+from .runner import (
+    Job,
+    RunnerOptions,
+    RunStats,
+    _is_main_thread,
+    _progress,
+    _raise_interrupt,
+    available_cores,
+    open_log,
+    record_row,
+    run_one,
+)
 
 LOCAL_PREFIX = "local:"
 TCP_PREFIX = "tcp://"

@@ -10,7 +10,8 @@ Optimizing planners (PRM*, RRT*, BIT*, or any planner whose stats carry
 budget.  To compare like with like, ``time_s`` of a solved run of such a planner is the time to
 its first solution *as seen from outside*: the measured wall time of the call minus the time the
 planner says it spent in ``solve()`` after its first solution (``solve_time_s -
-first_solution_time_s``), so setup costs count the same for every planner.  The whole call is kept as ``stat_call_time_s``.
+first_solution_time_s``), so setup costs count the same for every planner.  The whole call is kept
+as ``stat_call_time_s``.
 ``quality`` is the quality of the final path (end of the budget);
 ``stat_first_solution_quality`` is that of the first solution, computed by the judge from the
 stats ``first_solution_waypoints`` (judged; empty when invalid or not reported — OMPL's RRT* and
@@ -30,8 +31,9 @@ from scenarios.io import jsonable  # a non-finite number is None (null), as in e
 from scenarios.status import NO_RESULT_STATUSES
 
 METRIC_COLUMNS: tuple[str, ...] = (
-    "scenario", "planner", "seed", "budget_s", "solved", "valid", "certified", "status", "time_s", "cpu_s", "collision_checks",
-    "waypoints", "sweep_length", "lower_bound", "quality", "cspace_length", "min_clearance", "peak_rss_mb",
+    "scenario", "planner", "seed", "budget_s", "solved", "valid", "certified", "status", "time_s", "cpu_s",
+    "collision_checks", "waypoints", "sweep_length", "lower_bound", "quality", "cspace_length", "min_clearance",
+    "peak_rss_mb",
 )
 PATH_COLUMNS = ("sweep_length", "cspace_length", "min_clearance")
 MAX_STAT_STRING = 64  # longer strings are not "scalars" worth a column
@@ -199,5 +201,5 @@ def bootstrap_ratio_interval(numerator, denominator, seed: int = BOOTSTRAP_SEED,
     return ratio, lo, hi
 
 
-__all__ = ["wilson_interval", "bootstrap_median_interval", "bootstrap_ratio_interval", "METRIC_COLUMNS", "measure", "failure_row", "base_row", "flatten_stats", "stat_name",
-           "judged_quality"]
+__all__ = ["wilson_interval", "bootstrap_median_interval", "bootstrap_ratio_interval", "METRIC_COLUMNS", "measure",
+           "failure_row", "base_row", "flatten_stats", "stat_name", "judged_quality"]

@@ -27,8 +27,21 @@ import numpy as np
 from scenarios import atomic_write_text
 from scenarios.plot import save_figure
 from wsplan.coordination import CoordinationOptions
-from wsplan.nonholonomic import (Case, CaseSummary, NonholonomicOptions, NonholonomicRun, Verdict, body, decide,
-                                 flip_backs, linearized_growth, run_case, single_step_fan, standard_cases, summarize)
+from wsplan.nonholonomic import (
+    Case,
+    CaseSummary,
+    NonholonomicOptions,
+    NonholonomicRun,
+    Verdict,
+    body,
+    decide,
+    flip_backs,
+    linearized_growth,
+    run_case,
+    single_step_fan,
+    standard_cases,
+    summarize,
+)
 
 VARIANTS = {
     "paper": "the update as derived (dC/dy1_dot = x1 - x2 - x2_dot dt)",
@@ -92,7 +105,8 @@ def figure(results: dict, path: Path) -> None:
     fig.colorbar(sc, ax=ax, label="initial slip angle (deg)")
     _control_box(ax)
     ax.plot([1], [0], "k+", ms=12, mew=2, zorder=4, label="before the update (any angle: ω = 0)")
-    ax.set_title("(a) one side-slip update of one step (paper Fig. arm_opt):\nupdated (v, ω) per initial slip angle", fontsize=10)
+    ax.set_title("(a) one side-slip update of one step (paper Fig. arm_opt):\nupdated (v, ω) per initial slip angle",
+                 fontsize=10)
     ax.legend(fontsize=7, loc="lower left")
 
     shown = ["translation + noise 0.1", "off-axis 5 deg", "off-axis 20 deg", "goal turned 30 deg", "sideways by 2 l"]
@@ -118,7 +132,8 @@ def figure(results: dict, path: Path) -> None:
     fig.colorbar(sm, ax=axes[1, 1], label="iteration")
 
     ax = axes[1, 2]
-    for name, color in (("off-axis 20 deg", "tab:blue"), ("goal turned 30 deg", "tab:green"), ("sideways by 2 l", "tab:purple")):
+    for name, color in (("off-axis 20 deg", "tab:blue"), ("goal turned 30 deg", "tab:green"),
+                        ("sideways by 2 l", "tab:purple")):
         r = runs[[c.name for c in cases].index(name)]
         P = r.paths[-1]
         ax.plot(P[:, 0, 0], P[:, 0, 1], "-", color=color, lw=1.2, label=f"{name}: p1")
@@ -235,14 +250,16 @@ def markdown(results: dict, iterations: int) -> str:
         f"here, {_f(flips('printed'))} with the gradient as printed, {_f(flips('no objective'))} without the length "
         f"objective ({compare[flips('no objective') < flips('paper')]} than with it).",
         "",
-        "| variant | case | deviation first -> last (x) | ends/middle turn | rotation-dominated steps | largest slip first -> last (where) | flip-back iterations | last change |",
+        "| variant | case | deviation first -> last (x) | ends/middle turn | rotation-dominated steps "
+        "| largest slip first -> last (where) | flip-back iterations | last change |",
         "|---|---|---|---|---|---|---|---|",
     ]
     for vname, (_, _, summ, _, _) in results.items():
         for s in summ:
-            lines.append(f"| {vname} | {s.name} | {_f(s.deviation_first)} -> {_f(s.deviation_last)} (x{_f(s.amplification)}) | "
-                         f"{_f(s.ends_to_middle_last)} | {_pct(s.rotation_share_last)} | {_f(s.slip_first)} -> "
-                         f"{_f(s.slip_last)} ({_f(s.slip_position_last)}) | {_pct(s.flip_back_share)} | {_f(s.change_last)} |")
+            lines.append(f"| {vname} | {s.name} | {_f(s.deviation_first)} -> {_f(s.deviation_last)} "
+                         f"(x{_f(s.amplification)}) | {_f(s.ends_to_middle_last)} | {_pct(s.rotation_share_last)} | "
+                         f"{_f(s.slip_first)} -> {_f(s.slip_last)} ({_f(s.slip_position_last)}) | "
+                         f"{_pct(s.flip_back_share)} | {_f(s.change_last)} |")
     lines += ["", "Variants: " + "; ".join(f"*{k}*: {v}" for k, v in VARIANTS.items()) + ".  "
               "The paper prints dC/dy1_dot = x1 - x2 + x2_dot dt; differentiating its C gives - x2_dot dt.", ""]
     return "\n".join(lines)
@@ -259,7 +276,8 @@ def main(argv: list[str] | None = None) -> int:
     args.out.mkdir(parents=True, exist_ok=True)
     figure(results, args.out / "fig_nonholonomic.png")
     atomic_write_text(args.out / "nonholonomic.md", markdown(results, args.iterations))
-    print(f"wrote {args.out / 'fig_nonholonomic.png'} and {args.out / 'nonholonomic.md'}: {results['paper'][3].agreement}")
+    print(f"wrote {args.out / 'fig_nonholonomic.png'} and {args.out / 'nonholonomic.md'}: "
+          f"{results['paper'][3].agreement}")
     return 0
 
 

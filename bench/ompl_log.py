@@ -80,7 +80,8 @@ def _numeric_stats(g: pd.DataFrame) -> list[str]:
     return cols
 
 
-def experiment_log(scenario: str, df: pd.DataFrame, env: dict[str, Any], scenario_info: dict[str, Any] | None = None) -> str:
+def experiment_log(scenario: str, df: pd.DataFrame, env: dict[str, Any],
+                   scenario_info: dict[str, Any] | None = None) -> str:
     """The log text of one experiment (one scenario, every planner that ran on it)."""
     machine = env.get("machine", {})
     inv = (env.get("invocations") or [{}])[-1]

@@ -17,7 +17,7 @@ import numpy as np
 import pandas as pd
 
 import scenarios as sc
-from scenarios.plot import draw_robot, draw_scenario, new_axes, save_figure
+from scenarios.plot import draw_robot, draw_scenario, save_figure
 
 PRM_SAMPLES = "prm+max_samples=4000"
 SAMPLING = ("prm", "prmstar", "rrt", "rrtconnect")
@@ -76,13 +76,15 @@ def claims(runs: pd.DataFrame, scen: dict[str, sc.Scenario]) -> list[str]:
     ws = runs[runs["planner"] == "wsplan"]
     env1 = [n for n, s in scen.items() if "env1" in s.tags]
     # 1. narrow passage, env1
-    out.append("### 1. Narrow passage (Fig. env1): PRM with 4000 samples finds no path; the workspace method takes a fraction of a second\n")
+    out.append("### 1. Narrow passage (Fig. env1): PRM with 4000 samples finds no path; the workspace method takes "
+               "a fraction of a second\n")
     for name in env1:
         prm = runs[(runs["planner"] == PRM_SAMPLES) & (runs["scenario"] == name)]
         w = ws[ws["scenario"] == name]
         ps, wsum = summary(prm), summary(w)
         milestones = _col(prm, "stat_graph_vertices")
-        out.append(f"* `{name}`, PRM stopped at 4000 milestones or its {prm['budget_s'].max() if len(prm) else '–'} s budget: "
+        prm_budget = prm["budget_s"].max() if len(prm) else "–"
+        out.append(f"* `{name}`, PRM stopped at 4000 milestones or its {prm_budget} s budget: "
                    f"solved {_pct(ps['success'])} of {ps['runs']} runs, median milestones {_fmt(milestones.median())}, "
                    f"median time {_fmt(ps['time'])} s.")
         out.append(f"* wsplan on `{name}`: solved {_pct(wsum['success'])} of {wsum['runs']} runs, median time "
@@ -91,12 +93,13 @@ def claims(runs: pd.DataFrame, scen: dict[str, sc.Scenario]) -> list[str]:
             d = summary(runs[(runs["planner"] == p) & (runs["scenario"] == name)])
             out.append(f"  * {p}: solved {_pct(d['success'])} of {d['runs']}, median time {_fmt(d['time'])} s")
         agree = (ps["success"] < 0.5) and (wsum["success"] >= 0.5) and (wsum["time"] < 1.0)
-        out.append(f"* **Verdict:** {'agrees' if agree else 'does not agree'} — see `time_boxplots.png`, `fig_env1.png`. "
-                   "Note the paper's 'many minutes' for 4000 samples: with our batched checker PRM places them in "
-                   f"{_fmt(_col(prm, 'time_s').median())} s (median).\n")
+        out.append(f"* **Verdict:** {'agrees' if agree else 'does not agree'} — see `time_boxplots.png`, "
+                   "`fig_env1.png`. Note the paper's 'many minutes' for 4000 samples: with our batched checker PRM "
+                   f"places them in {_fmt(_col(prm, 'time_s').median())} s (median).\n")
     # 2. open space
     openw = runs[~runs["narrow"]]
-    out.append("### 2. Open space: sampling planners find a solution fast; PRM* needs time to reach the workspace method's quality\n")
+    out.append("### 2. Open space: sampling planners find a solution fast; PRM* needs time to reach the workspace "
+               "method's quality\n")
     out.append("| planner | runs | success | median time s | median quality (end of budget) |")
     out.append("|---|---|---|---|---|")
     for p in ("wsplan",) + SAMPLING:
@@ -105,10 +108,16 @@ def claims(runs: pd.DataFrame, scen: dict[str, sc.Scenario]) -> list[str]:
     pstar = openw[openw["planner"] == "prmstar"]
     first_t = _col(pstar, "stat_first_solution_time_s").median()
     wq, pq = summary(openw[openw["planner"] == "wsplan"])["quality"], summary(pstar)["quality"]
-    out.append(f"\nPRM*'s median first solution comes after {_fmt(first_t)} s; after its full budget its median quality is "
-               f"{_fmt(pq)} against wsplan's {_fmt(wq)} (lower is better, 1 = the per-key-point disc lower bound). "
-               f"**Verdict:** {'agrees' if (math.isfinite(pq) and math.isfinite(wq) and pq >= wq * 0.97) else 'partly: PRM* reaches a better quality than wsplan' if math.isfinite(pq) else 'not measured'}"
-               " — see `quality_boxplots.png`.\n")
+    if not math.isfinite(pq):
+        verdict = "not measured"
+    elif math.isfinite(wq) and pq >= wq * 0.97:
+        verdict = "agrees"
+    else:
+        verdict = "partly: PRM* reaches a better quality than wsplan"
+    out.append(f"\nPRM*'s median first solution comes after {_fmt(first_t)} s; after its full budget its median "
+               f"quality is {_fmt(pq)} against wsplan's {_fmt(wq)} (lower is better, 1 = the per-key-point disc "
+               "lower bound). "
+               f"**Verdict:** {verdict} — see `quality_boxplots.png`.\n")
     # 3. convergence
     out.append("### 3. The coordination converges in fewer than 10 iterations for 4R and 6R arms (Fig. x-r-path)\n")
     its = _col(ws, "stat_optimizer_iterations_max")
@@ -118,7 +127,8 @@ def claims(runs: pd.DataFrame, scen: dict[str, sc.Scenario]) -> list[str]:
             out.append(f"* {int(n)} links: the slowest stretch of each run needed median {_fmt(sel.median())}, "
                        f"max {_fmt(sel.max())} iterations over {len(sel)} runs.")
     conv = _col(ws, "stat_unconverged_coordinations")
-    out.append(f"* Stretches left unconverged (then subdivided): median {_fmt(conv.median())}, max {_fmt(conv.max())} per run.")
+    out.append(f"* Stretches left unconverged (then subdivided): median {_fmt(conv.median())}, "
+               f"max {_fmt(conv.max())} per run.")
     ok = len(its.dropna()) and its.max() < 10
     verdict = ("agrees" if ok else
                "agrees for the straight-line stretches between close intermediate states (the paper's setting, "
@@ -129,12 +139,14 @@ def claims(runs: pd.DataFrame, scen: dict[str, sc.Scenario]) -> list[str]:
     out.append(f"* **Verdict:** {verdict}.\n")
     # 4. intermediate states vs samples
     out.append("### 4. The workspace method needs far fewer intermediate states than PRM/RRT need samples\n")
-    out.append("| scenario | wsplan intermediate states (median) | " + " | ".join(f"{p} graph vertices" for p in ("prm", "rrt", "rrtconnect")) + " |")
+    graphs = " | ".join(f"{p} graph vertices" for p in ("prm", "rrt", "rrtconnect"))
+    out.append(f"| scenario | wsplan intermediate states (median) | {graphs} |")
     out.append("|---|---|" + "---|" * 3)
     for name in sorted(runs["scenario"].unique()):
         row = [_fmt(_col(ws[ws["scenario"] == name], "stat_intermediate_states").median())]
         for p in ("prm", "rrt", "rrtconnect"):
-            row.append(_fmt(_col(runs[(runs["planner"] == p) & (runs["scenario"] == name)], "stat_graph_vertices").median()))
+            mine = runs[(runs["planner"] == p) & (runs["scenario"] == name)]
+            row.append(_fmt(_col(mine, "stat_graph_vertices").median()))
         out.append(f"| {name} | " + " | ".join(row) + " |")
     out.append("\nA tree of 1 or 2 vertices after the whole budget means that no motion out of the start (or goal) was "
                "ever valid: the chain sits in a corridor where only motions along the corridor axis are free.\n")
@@ -145,9 +157,11 @@ def claims(runs: pd.DataFrame, scen: dict[str, sc.Scenario]) -> list[str]:
         how = _col(w, "stat_solved_by").dropna().astype(str).value_counts().to_dict()
         turns = sum(v for k, v in how.items() if k.startswith("turn"))
         out.append(f"* `{name}`: wsplan solved {_pct(summary(w)['success'])}; solved with an in-place turn in "
-                   f"{turns} of {len(w)} runs (`stat_solved_by`: " + ", ".join(f"{k} × {v}" for k, v in how.items()) + ")")
+                   f"{turns} of {len(w)} runs (`stat_solved_by`: "
+                   + ", ".join(f"{k} × {v}" for k, v in how.items()) + ")")
     out.append("* The paper turns the chain in place at the goal; ours turns at a roomy spot on the way, because the "
-               "goal of a dead-end corridor has no room to turn (the env1-like goal slot here is closed at its far end). "
+               "goal of a dead-end corridor has no room to turn (the env1-like goal slot here is closed at its far "
+               "end). "
                "The path and its intermediate states: `fig_env1.png`.\n")
     return out
 
@@ -180,10 +194,10 @@ def fig_env1(scen: dict[str, sc.Scenario], out: Path) -> None:
 
 def fig_convergence(out: Path) -> None:
     """4R and 6R optimized paths from straight-line initial paths, and the violation per iteration."""
+    import matplotlib.pyplot as plt
+
     from wsplan.coordination import CoordinationOptions, coordinate_stretches
     from wsplan.keypoints import KeypointTree
-
-    import matplotlib.pyplot as plt
 
     fig, axes = plt.subplots(1, 3, figsize=(15, 4.6))
     for ax, n in zip(axes[:2], (4, 6)):
@@ -206,7 +220,8 @@ def fig_convergence(out: Path) -> None:
         for i in np.linspace(0, len(P) - 1, 6).astype(int):
             q = chain.from_keypoints(P[i])[0]
             draw_robot(ax, chain, q, "tab:blue", alpha=0.4, lw_scale=0.4)
-        ax.set_title(f"{n}R: straight lines (dotted) → optimized\n{S.iterations} iterations, {len(P)} samples", fontsize=10)
+        ax.set_title(f"{n}R: straight lines (dotted) → optimized\n{S.iterations} iterations, {len(P)} samples",
+                     fontsize=10)
         axes[2].semilogy(range(len(S.violations) + 1), [S.initial_violation] + S.violations, "o-", label=f"{n}R")
     axes[2].axhline(CoordinationOptions().tol_frac * 0.05, color="0.5", ls="--", lw=0.8, label="tolerance")
     axes[2].set_xlabel("iteration")
@@ -218,10 +233,10 @@ def fig_convergence(out: Path) -> None:
 
 def fig_self_crossing(out: Path) -> None:
     """A folded 3-link arm: straight-line coordination crosses links; wsplan's unfolded state avoids it."""
+    import matplotlib.pyplot as plt
+
     from wsplan.coordination import CoordinationOptions, coordinate_stretches
     from wsplan.keypoints import KeypointTree
-
-    import matplotlib.pyplot as plt
 
     s = sc.from_json({
         "format": "wsplan-scenario/1", "name": "folded", "bounds": [0, 0, 8, 8], "obstacles": [],
@@ -234,9 +249,10 @@ def fig_self_crossing(out: Path) -> None:
                              s.robot.delta, CoordinationOptions())
     before = chain.from_keypoints(S.P, reference=s.start)
     bad = ~world.is_valid_batch(before)
+    import time
+
     from wsplan.find_next_state import FNSOptions, KeypointSpace
     from wsplan.subdivision import Realizer, SubdivisionOptions
-    import time
 
     # the subdivision stage on this one stretch, as the planner runs it: it detects the crossing
     # and inserts an unfolded intermediate state (carpenter's-rule style)
@@ -248,7 +264,8 @@ def fig_self_crossing(out: Path) -> None:
     fig, axes = plt.subplots(1, 2, figsize=(11, 5))
     for ax, (Q, title) in zip(axes, ((before, f"straight-line coordination: {int(bad.sum())} self-crossing states"),
                                      (sc.PlanarChain(s.robot).densify(result.waypoints) if result.solved else before,
-                                      f"wsplan: {result.status}, {result.stats.get('self_collision_fixes', 0)} unfolded state(s) added"))):
+                                      f"wsplan: {result.status}, {result.stats.get('self_collision_fixes', 0)} "
+                                      "unfolded state(s) added"))):
         draw_scenario(ax, s, title=False)
         for i in np.linspace(0, len(Q) - 1, 9).astype(int):
             color = "tab:red" if not world.is_valid(Q[i]) else "tab:blue"
@@ -282,19 +299,21 @@ def invocations(dirpath: Path) -> list[str]:
 def write(dirpath: Path, figures: bool = True, note: str = "") -> Path:
     runs, scen = load(dirpath)
     lines = ["# Reproducing the paper's comparison", "",
-             "Wang & Li, *Planning through Workspace Constraint Satisfaction and Optimization*: each claim of the paper "
-             "beside what this benchmark measured. Every number below is computed by `bench/paper.py` from `runs.csv` "
-             "in this folder; the full tables are in `report.md`.", "",
+             "Wang & Li, *Planning through Workspace Constraint Satisfaction and Optimization*: each claim of the "
+             "paper beside what this benchmark measured. Every number below is computed by `bench/paper.py` from "
+             "`runs.csv` in this folder; the full tables are in `report.md`.", "",
              f"{len(runs)} runs: {runs['scenario'].nunique()} scenarios × {runs['planner'].nunique()} planners × up to "
              f"{runs['seed'].nunique()} seeds; budgets {sorted(runs['budget_s'].unique().tolist())} s "
              "(30 s for scenarios tagged `narrow_passage`).", "",
-             "Regenerate: `make paper` (runs `wsplan bench --suite paper ... --resume`, then `python -m bench.paper results/paper`).",
+             "Regenerate: `make paper` (runs `wsplan bench --suite paper ... --resume`, then "
+             "`python -m bench.paper results/paper`).",
              ""]
     how = invocations(dirpath)
     caveats = dirpath / "caveats.md"  # what the runs cannot tell about themselves, kept with them
     if note:
         sc.atomic_write_text(caveats, note.strip() + "\n")
-    notes = [f"* {line.strip()}" for line in caveats.read_text().splitlines() if line.strip()] if caveats.is_file() else []
+    caveat_lines = caveats.read_text().splitlines() if caveats.is_file() else []
+    notes = [f"* {line.strip()}" for line in caveat_lines if line.strip()]
     if how or notes:
         lines += ["## How these runs were made", ""] + how + notes + [""]
     lines += ["## Headline (success · median time, unsolved counted at the budget · median quality)", ""]
@@ -320,7 +339,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--note", default="", help="a caveat about how the runs were made; kept in DIR/caveats.md")
     args = ap.parse_args(argv)
     if not (args.dir / "runs.csv").is_file():
-        print(f"python -m bench.paper: {args.dir / 'runs.csv'}: missing (run wsplan bench --suite paper first)", file=sys.stderr)
+        print(f"python -m bench.paper: {args.dir / 'runs.csv'}: missing (run wsplan bench --suite paper first)",
+              file=sys.stderr)
         return 2
     print(f"wrote {write(args.dir, not args.no_figures, args.note)}")
     return 0

@@ -59,7 +59,8 @@ def time_boxplots(df: pd.DataFrame, path: Path) -> None:
     for ax, s in zip(axes, scen):
         g = df[df["scenario"] == s]
         data = [g.loc[g["planner"] == p, "time_eff"].dropna().clip(lower=1e-4).to_numpy() for p in planners]
-        ax.boxplot([d if len(d) else [np.nan] for d in data], tick_labels=[label(p) for p in planners], showfliers=False)
+        ax.boxplot([d if len(d) else [np.nan] for d in data], tick_labels=[label(p) for p in planners],
+                   showfliers=False)
         rng = np.random.default_rng(0)
         for i, p in enumerate(planners, start=1):
             gp = g[g["planner"] == p]

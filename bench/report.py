@@ -70,7 +70,8 @@ def load_frame(out_dir: str | os.PathLike) -> pd.DataFrame:
     df["family"] = [of_instance.get(s, ("", None))[0] for s in df.get("scenario", [])]
     df["instance_seed"] = pd.array([of_instance.get(s, ("", None))[1] for s in df.get("scenario", [])], dtype="Int64")
     if len(df):
-        df = with_effort(df).sort_values(["scenario", "planner", "seed", "budget_s"], kind="stable").reset_index(drop=True)
+        df = with_effort(df).sort_values(["scenario", "planner", "seed", "budget_s"], kind="stable")
+        df = df.reset_index(drop=True)
     return df
 
 
@@ -126,7 +127,8 @@ def _group_summary(g: pd.DataFrame) -> dict[str, Any]:
     for status in FAILED_STATUSES:
         out[status] = int((g["status"] == status).sum())
     # paths valid at the judge's samples that collide or touch between them (certification)
-    out["uncertified"] = int(((g["status"] == "invalid_path") & g["reason"].fillna("").str.contains("is not certified")).sum())
+    uncertified = g["reason"].fillna("").str.contains("is not certified")
+    out["uncertified"] = int(((g["status"] == "invalid_path") & uncertified).sum())
     return out
 
 
@@ -246,8 +248,10 @@ def family_table(fsum: pd.DataFrame, family: str, reference: str) -> str:
                      _pct_interval(r["success_rate"], r["success_lo"], r["success_hi"]),
                      _with_interval(r["time_median_s"], r["time_lo_s"], r["time_hi_s"]), _fmt(r["quality_median"]),
                      _fmt(r["checks_median"]),
-                     "1 (reference)" if own else _with_interval(r["time_ratio"], r["time_ratio_lo"], r["time_ratio_hi"], bound),
-                     "1 (reference)" if own else _with_interval(r["checks_ratio"], r["checks_ratio_lo"], r["checks_ratio_hi"], bound),
+                     "1 (reference)" if own else _with_interval(r["time_ratio"], r["time_ratio_lo"],
+                                                                 r["time_ratio_hi"], bound),
+                     "1 (reference)" if own else _with_interval(r["checks_ratio"], r["checks_ratio_lo"],
+                                                                 r["checks_ratio_hi"], bound),
                      _fail_text(r)])
     header = ["planner", "solved", "success [95% CI]", "median time s [95% CI]", "median quality",
               "median checks to solution",
@@ -306,7 +310,8 @@ def overall_table(summary: pd.DataFrame, reference: str = DEFAULT_REFERENCE) -> 
         is_ref = r["planner"] == reference
         rows.append([str(r["planner"]), str(r["runs"]), f"{100 * r['success_rate']:.0f}%", _fmt(r["time_median_s"]),
                      f"{_fmt(r['time_q1_s'])}–{_fmt(r['time_q3_s'])}", _fmt(r["quality_median"]),
-                     _fmt(r["raw_quality_median"]), _fmt(r["first_quality_median"]), _fmt(r["checks_to_solution_median"]),
+                     _fmt(r["raw_quality_median"]), _fmt(r["first_quality_median"]),
+                     _fmt(r["checks_to_solution_median"]),
                      _fmt(r["peak_rss_mb_median"]), "1 (reference)" if is_ref else _ratio_text(r),
                      "1 (reference)" if is_ref else _ratio_text(r, "checks"), _fail_text(r)])
     header = ["planner", "runs", "success", "median time s", "IQR time s", "median quality", "raw quality",
@@ -320,7 +325,8 @@ def scenario_table(summary: pd.DataFrame, scenario: str) -> str:
     for _, r in summary[summary["scenario"] == scenario].iterrows():
         rows.append([str(r["planner"]), f"{r['solved']}/{r['runs']}", _fmt(r["time_median_s"]),
                      f"{_fmt(r['time_q1_s'])}–{_fmt(r['time_q3_s'])}", _fmt(r["quality_median"]),
-                     _fmt(r["raw_quality_median"]), _fmt(r["first_quality_median"]), _fmt(r["checks_to_solution_median"]),
+                     _fmt(r["raw_quality_median"]), _fmt(r["first_quality_median"]),
+                     _fmt(r["checks_to_solution_median"]),
                      _fmt(r["peak_rss_mb_median"]), _ratio_text(r), _ratio_text(r, "checks"), _fail_text(r)])
     header = ["planner", "solved", "median time s", "IQR time s", "median quality", "raw quality", "first-sol. quality",
               "median checks to solution", "median RSS MB", "time ratio", "checks ratio", "failures"]
@@ -391,22 +397,24 @@ def render_markdown(df: pd.DataFrame, summary: pd.DataFrame, env: dict[str, Any]
                  f"{df['planner'].nunique() if len(df) else 0} planners × "
                  f"{df['seed'].nunique() if len(df) else 0} seeds; budget {budgets} s.")
     if machine:
-        lines.append(f"Machine: {machine.get('cpu_model', '?')}, {machine.get('cores_available', '?')} cores available; "
-                     f"{inv.get('jobs', '?')} workers pinned to their own core: {inv.get('pinned', '?')}; "
+        lines.append(f"Machine: {machine.get('cpu_model', '?')}, {machine.get('cores_available', '?')} cores "
+                     f"available; {inv.get('jobs', '?')} workers pinned to their own core: {inv.get('pinned', '?')}; "
                      f"commit {str(env.get('software', {}).get('git_commit', '?'))[:12]}.")
     if inv.get("cluster"):
         lines.append(cluster_line(inv))
     lines += ["", "Time counts an unsolved run at its budget; time of optimizing planners is to their first solution. "
               "Quality = sweep length / lower bound (1 is optimal), median over solved runs, of the path the planner "
               "returns (OMPL's: simplified); raw quality = OMPL's path before simplification. "
-              f"Time ratio = the planner's median time / {reference}'s on the same scenario (> 1: {reference} is faster); "
+              f"Time ratio = the planner's median time / {reference}'s on the same scenario (> 1: {reference} is "
+              "faster); "
               "checks ratio = the same with collision checks to the first solution (all of an unsolved run's checks), "
               "which depends neither on the machine nor on the checker's speed; "
               "overall, the geometric mean over scenarios; \"≥\" where the planner's median run did not solve "
-              "(its time is the budget, so the true ratio is larger). Failures lists the runs that did not solve, by status, and "
-              "the successes that came after the budget (within the runner's grace: \"solved late\"). A path is valid only "
-              "when every motion is certified free of collision (conservative advancement), not only its samples; "
-              "\"valid at the samples but not certified\" counts the invalid paths that the samples alone would have passed.", ""]
+              "(its time is the budget, so the true ratio is larger). Failures lists the runs that did not solve, "
+              "by status, and the successes that came after the budget (within the runner's grace: \"solved late\"). "
+              "A path is valid only when every motion is certified free of collision (conservative advancement), not "
+              "only its samples; \"valid at the samples but not certified\" counts the invalid paths that the samples "
+              "alone would have passed.", ""]
     missing = inv.get("unavailable_planners") or {}
     if missing:
         lines += ["Not run (failed to load): " + "; ".join(f"`{k}` ({v})" for k, v in missing.items()), ""]
@@ -450,7 +458,8 @@ def render_markdown(df: pd.DataFrame, summary: pd.DataFrame, env: dict[str, Any]
         lines += ["## Plots", ""] + [f"![{name}]({path})" for name, path in figures["plots"].items()] + [""]
     if arena:
         lines += ["## Planner Arena", "", f"OMPL benchmark logs, one experiment per scenario: `{arena['logs_dir']}/`. ",
-                  f"SQLite database for plannerarena.org: `{arena.get('db') or 'not built (' + arena.get('db_error', '') + ')'}` "
+                  "SQLite database for plannerarena.org: "
+                  f"`{arena.get('db') or 'not built (' + arena.get('db_error', '') + ')'}` "
                   f"(rebuild with `ompl_benchmark_statistics {arena['logs_dir']}/*.log -d bench.db`).", ""]
     return "\n".join(lines) + "\n"
 
@@ -534,5 +543,5 @@ def write_environment(out_dir: str | os.PathLike, invocation: dict[str, Any]) ->
     return env
 
 
-__all__ = ["load_frame", "runs_table", "summarize", "family_summary", "read_families", "FAMILIES_FILE", "overall_table", "write_report", "environment_info",
-           "write_environment", "read_environment", "ALL", "DEFAULT_REFERENCE"]
+__all__ = ["load_frame", "runs_table", "summarize", "family_summary", "read_families", "FAMILIES_FILE", "overall_table",
+           "write_report", "environment_info", "write_environment", "read_environment", "ALL", "DEFAULT_REFERENCE"]

@@ -21,11 +21,10 @@
 from __future__ import annotations
 
 import json
-import math
 import os
+import platform
 import random
 import shutil
-import platform
 import signal
 import socket
 import subprocess
@@ -337,7 +336,8 @@ def run_one(job: Job, core: int | None, opts: RunnerOptions, tmp_dir: str | os.P
 
 
 def _finish(r: _Running, rc: int | None, opts: RunnerOptions) -> dict[str, Any]:
-    """The row of a run that exited with status ``rc``, or (``rc is None``) that ran past its hard limit and is killed now."""
+    """The row of a run that exited with status ``rc``, or (``rc is None``) that ran past its hard limit and
+    is killed now."""
     now = time.monotonic()
     if rc is None:  # hung: kill its whole session
         _kill(r)
@@ -488,7 +488,8 @@ def worker_main(job_path: str, result_path: str) -> int:
             result = planner(scenario, budget, seed)
         except Exception as exc:  # noqa: BLE001 - includes MemoryError
             wall, cpu = time.perf_counter() - t0, time.process_time() - c0
-            row = failure_row(name, planner_name, seed, budget, "error", f"{type(exc).__name__}: {exc}"[:REASON_CHARS], wall)
+            reason = f"{type(exc).__name__}: {exc}"[:REASON_CHARS]
+            row = failure_row(name, planner_name, seed, budget, "error", reason, wall)
             row.update(cpu_s=cpu, peak_rss_mb=resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0)
         else:
             wall, cpu = time.perf_counter() - t0, time.process_time() - c0
@@ -496,7 +497,8 @@ def worker_main(job_path: str, result_path: str) -> int:
             try:
                 row = measure(scenario, planner_name, seed, budget, result, wall, cpu, rss_mb)
             except Exception as exc:  # noqa: BLE001 - a result the judge cannot read is the planner's error
-                row = failure_row(name, planner_name, seed, budget, "error", f"metrics: {type(exc).__name__}: {exc}", wall)
+                reason = f"metrics: {type(exc).__name__}: {exc}"
+                row = failure_row(name, planner_name, seed, budget, "error", reason, wall)
             else:
                 import numpy as np
 

@@ -68,7 +68,8 @@ def add_commands(subparsers) -> None:
     e.add_argument("--out", required=True, metavar="DIR")
     e.set_defaults(func=cmd_expand)
 
-    ls = sub.add_parser("list", help="bundled suites, their scenarios with tags and their families with instance counts")
+    ls = sub.add_parser("list",
+                        help="bundled suites, their scenarios with tags and their families with instance counts")
     ls.add_argument("suites", nargs="*", metavar="SUITE", help="suite names or folders (default: all bundled)")
     ls.set_defaults(func=cmd_list)
 
@@ -207,7 +208,8 @@ def cmd_judge(args) -> int:
     pf = load_path(args.path)
     if pf.waypoints.shape[1] != scenario.robot.dof:  # a file for another robot is bad input, not a bad path
         raise ScenarioError(args.path, "waypoints[0]", f"expected {scenario.robot.dof} numbers per configuration "
-                            f"(x, y and {scenario.robot.n_links} angles of {scenario.name}), got {pf.waypoints.shape[1]}")
+                            f"(x, y and {scenario.robot.n_links} angles of {scenario.name}), "
+                            f"got {pf.waypoints.shape[1]}")
     verdict = validate_path(scenario, pf.waypoints)
     out = {"scenario": scenario.name, "path": args.path, "planner": pf.planner, "verdict": verdict.to_json(),
            "certified": verdict.certified, "min_clearance": None, "metrics": None}

@@ -27,7 +27,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from .model import ScenarioError, Scenario, dumps
+from .model import Scenario, ScenarioError, dumps
 
 FAMILY_FORMAT = "wsplan-family/1"
 FAMILY_SUFFIX = ".family.json"
@@ -150,7 +150,8 @@ def family_from_json(data: Any, source: str | os.PathLike | None = None) -> Fami
         if key in SET_BY_FAMILY:
             raise ScenarioError(src, f"params.{key}", "set by the family (seeds and name), not a parameter")
         if key not in accepted:
-            raise ScenarioError(src, f"params.{key}", f"{generator} has no such parameter (accepted: {', '.join(accepted)})")
+            raise ScenarioError(src, f"params.{key}",
+                                f"{generator} has no such parameter (accepted: {', '.join(accepted)})")
     _check_common_params(params, src)
     if "tags" in params and not (isinstance(params["tags"], list) and all(isinstance(t, str) for t in params["tags"])):
         raise ScenarioError(src, "params.tags", "expected a list of strings")

@@ -135,7 +135,8 @@ def turning_vertices(geom: shapely.Geometry, left: bool) -> tuple[np.ndarray, np
             if len(pts) < 3:
                 continue
             prev, nxt = np.roll(pts, 1, axis=0), np.roll(pts, -1, axis=0)
-            cross = (pts[:, 0] - prev[:, 0]) * (nxt[:, 1] - pts[:, 1]) - (pts[:, 1] - prev[:, 1]) * (nxt[:, 0] - pts[:, 0])
+            back, ahead = pts - prev, nxt - pts
+            cross = back[:, 0] * ahead[:, 1] - back[:, 1] * ahead[:, 0]
             keep = cross > 1e-12 if left else cross < -1e-12
             out.append(pts[keep])
             before.append(prev[keep])
@@ -186,5 +187,6 @@ def disc_roadmap(scenario, r: float | None = None, conservative: bool = False) -
     (3.816, True)
     """
     r = scenario.robot.radius if r is None else r
-    key = (tuple(tuple(map(tuple, p)) for p in scenario.obstacles), tuple(scenario.bounds), float(r), bool(conservative))
+    obstacles = tuple(tuple(map(tuple, p)) for p in scenario.obstacles)
+    key = (obstacles, tuple(scenario.bounds), float(r), bool(conservative))
     return _cached_roadmap(key)

@@ -254,7 +254,8 @@ def save_path(path_file: PathFile, path: str | os.PathLike) -> None:
     --------
     >>> import pathlib, tempfile
     >>> file = pathlib.Path(tempfile.mkdtemp()) / "p.json"
-    >>> save_path(PathFile("open", "rrt", True, np.array([[0.5, 1, 0, 0], [2.5, 1, 0, 0]]), {"ratio": float("inf")}), file)
+    >>> W = np.array([[0.5, 1, 0, 0], [2.5, 1, 0, 0]])
+    >>> save_path(PathFile("open", "rrt", True, W, {"ratio": float("inf")}), file)
     >>> load_path(file).stats  # non-finite numbers are written as null
     {'ratio': None}
     """

@@ -165,7 +165,8 @@ def _parse_robot(value: Any, src) -> Robot:
         raise ScenarioError(src, "robot", "missing or not an object")
     kind = value.get("kind")
     if kind not in ROBOT_KINDS:
-        raise ScenarioError(src, "robot.kind", f"unknown robot kind {json.dumps(kind)}; known: {', '.join(ROBOT_KINDS)}")
+        raise ScenarioError(src, "robot.kind",
+                            f"unknown robot kind {json.dumps(kind)}; known: {', '.join(ROBOT_KINDS)}")
     links = value.get("links")
     if not isinstance(links, list) or not links:
         raise ScenarioError(src, "robot.links", "expected a non-empty list of link lengths")
@@ -284,7 +285,8 @@ def loads(text: str | bytes, source: str | os.PathLike | None = None) -> Scenari
     Examples
     --------
     >>> loads('{"format": "wsplan-scenario/1", "name": "open", "bounds": [0, 0, 4, 2], "obstacles": [],'
-    ...       ' "robot": {"kind": "planar_chain", "links": [1.0], "width": 0.2}, "start": {"base": [0.5, 1], "angles": [0]},'
+    ...       ' "robot": {"kind": "planar_chain", "links": [1.0], "width": 0.2},'
+    ...       ' "start": {"base": [0.5, 1], "angles": [0]},'
     ...       ' "goal": {"base": [2.5, 1], "angles": [3.14]}}').robot
     Robot(links=(1.0,), width=0.2, base='mobile', joint_limits=None, self_collision=True, kind='planar_chain')
     >>> loads("{", "broken.json")

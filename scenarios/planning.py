@@ -21,7 +21,7 @@ from typing import TYPE_CHECKING, Any, Callable, Protocol
 
 import numpy as np
 
-from .options import OptionError, build_options, parse_value
+from .options import build_options, parse_value
 
 if TYPE_CHECKING:
     from .model import Scenario
@@ -74,7 +74,8 @@ def finalize(scenario: Scenario, claimed: bool, waypoints, time_s: float, cpu_s:
     from .world import World
 
     stats = dict(stats or {})
-    W = np.asarray(waypoints, dtype=float) if waypoints is not None and len(waypoints) else np.zeros((0, scenario.robot.dof))
+    empty = waypoints is None or not len(waypoints)
+    W = np.zeros((0, scenario.robot.dof)) if empty else np.asarray(waypoints, dtype=float)
     if not claimed:
         return PlanResult(False, W, time_s, cpu_s, collision_checks, "no_solution", reason or "no solution", stats)
     judge_world = World(scenario)

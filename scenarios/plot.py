@@ -74,7 +74,8 @@ def draw_scenario(ax, scenario: Scenario, title: bool = True) -> None:
         ax.set_title(scenario.name)
 
 
-def draw_robot(ax, chain: PlanarChain, q, color: Any, alpha: float = 1.0, label: str | None = None, lw_scale: float = 1.0) -> None:
+def draw_robot(ax, chain: PlanarChain, q, color: Any, alpha: float = 1.0, label: str | None = None,
+               lw_scale: float = 1.0) -> None:
     """One robot state: links as thick lines of the true width (in data units), joints as dots.
 
     Examples

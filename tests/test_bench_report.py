@@ -5,8 +5,6 @@ from __future__ import annotations
 import json
 
 import numpy as np
-
-from scenarios import sweep_length
 import pytest
 
 from bench.cli import main
@@ -15,7 +13,7 @@ from bench.metrics import failure_row, flatten_stats, measure
 from bench.ompl_log import experiment_log
 from bench.report import load_frame, summarize, with_effort
 from bench.runner import RunLog, load_runs
-from scenarios import PlanResult, from_json
+from scenarios import PlanResult, from_json, sweep_length
 from tests import planner_doubles as doubles
 from tests.test_bench_runner import OPEN
 
@@ -207,7 +205,8 @@ def test_report_groups_times_by_host_class_when_cpus_differ(tmp_path):
     from bench.report import render_markdown
 
     fast = [dict(r, host="a1", host_class="CPU A") for r in _runs(5, 0.1, 1.2)]
-    slow = [dict(r, seed=r["seed"] + 5, time_s=r["time_s"] * 3, host="b1", host_class="CPU B") for r in _runs(5, 0.1, 1.2)]
+    slow = [dict(r, seed=r["seed"] + 5, time_s=r["time_s"] * 3, host="b1", host_class="CPU B")
+            for r in _runs(5, 0.1, 1.2)]
     df = load_frame(_write(tmp_path / "mixed", fast + slow))
     text = render_markdown(df, summarize(df), {}, "wsplan", {}, {})
     assert "Runs come from 2 host classes" in text and "**CPU A** (10 runs on a1)" in text

@@ -114,7 +114,8 @@ def test_misbehaving_planners_are_recorded_and_the_rest_finish(tmp_path):
     status = {r["planner"].split(":")[1]: r for r in load_runs(out / RUNS_FILE)}
     assert status["abort_planner"]["status"] == "crash" and "SIGABRT" in status["abort_planner"]["reason"]
     assert status["hang_planner"]["status"] == "timeout"
-    assert status["raise_planner"]["status"] == "error" and "double raised on purpose" in status["raise_planner"]["reason"]
+    assert status["raise_planner"]["status"] == "error"
+    assert "double raised on purpose" in status["raise_planner"]["reason"]
     assert status["liar_planner"]["status"] == "invalid_path" and not status["liar_planner"]["solved"]
     assert status["straight_planner"]["status"] == "ok" and status["straight_planner"]["solved"]
     assert status["nosolution_planner"]["status"] == "no_solution"

@@ -11,8 +11,8 @@ import math
 
 import numpy as np
 import pytest
-
 from reference_geometry import random_polygons, robot_json, scenario_json
+
 from scenarios import World, from_json, validate_path
 
 SQUARE = [[4.0, 2.0], [5.0, 2.0], [5.0, 3.0], [4.0, 3.0]]
@@ -26,8 +26,9 @@ def _corner_scene(gap: float, before: float, after: float):
     closest = np.array([5.0, 3.0]) + gap * OUT
     a, b = closest - before * U, closest + after * U
     heading = math.pi / 4
-    sc = from_json(scenario_json([SQUARE], robot_json([0.5], width=0.2), [a[0] - 0.3 * U[0], a[1] - 0.3 * U[1], heading],
-                                 [b[0], b[1], heading]), check_states=False)
+    start = [a[0] - 0.3 * U[0], a[1] - 0.3 * U[1], heading]
+    sc = from_json(scenario_json([SQUARE], robot_json([0.5], width=0.2), start, [b[0], b[1], heading]),
+                   check_states=False)
     return sc, np.r_[a, heading], np.r_[b, heading], np.r_[closest, heading]
 
 

@@ -46,13 +46,15 @@ HEAVY = {"ompl", "fcl", "scipy", "trimesh", "numba", "matplotlib", "pandas"}
 def test_light_commands_do_not_import_the_planners_or_the_heavy_libraries(args, also_absent):
     r, loaded = modules_loaded_by(*args)
     assert r.returncode == 0, r.stderr
-    assert not loaded & (HEAVY | also_absent), f"wsplan {' '.join(args)} imported {sorted(loaded & (HEAVY | also_absent))}"
+    unwanted = loaded & (HEAVY | also_absent)
+    assert not unwanted, f"wsplan {' '.join(args)} imported {sorted(unwanted)}"
 
 
 def test_scenario_check_still_checks_the_start_and_goal_states(tmp_path):
     data = json.loads(DOOR.read_text())
     x, y = data["start"]["base"]  # a small square obstacle on the start's base point
-    data["obstacles"].append({"polygon": [[x - 0.1, y - 0.1], [x + 0.1, y - 0.1], [x + 0.1, y + 0.1], [x - 0.1, y + 0.1]]})
+    square = [[x - 0.1, y - 0.1], [x + 0.1, y - 0.1], [x + 0.1, y + 0.1], [x - 0.1, y + 0.1]]
+    data["obstacles"].append({"polygon": square})
     bad = tmp_path / "start_in_obstacle.json"
     bad.write_text(json.dumps(data))
     r, loaded = modules_loaded_by("scenario", "check", str(bad))

@@ -75,7 +75,8 @@ def test_triangles_cover_the_free_space_exactly(obstacles):
     assert tri.symmetric_difference(free).area < 1e-9
     # every triangle is in the free space and counter-clockwise
     P = d.vertices[d.triangles]
-    cross = (P[:, 1, 0] - P[:, 0, 0]) * (P[:, 2, 1] - P[:, 0, 1]) - (P[:, 1, 1] - P[:, 0, 1]) * (P[:, 2, 0] - P[:, 0, 0])
+    u, v = P[:, 1] - P[:, 0], P[:, 2] - P[:, 0]
+    cross = u[:, 0] * v[:, 1] - u[:, 1] * v[:, 0]
     assert (cross > 0).all()
     # every free point is in a triangle and a region
     g = build_region_graph(d)
@@ -407,7 +408,8 @@ def test_decompose_command(tmp_path, capsys):
         assert r["label"] == godel_label(r["obstacles"]) and r["triangles"] >= 1
     path = data["topological_path"]
     assert path and all(any(sorted(e["regions"]) == sorted(p) for e in data["edges"]) for p in zip(path, path[1:]))
-    for poly, (a, b) in zip(data["keypoint_paths"], [(s.start[:2], s.goal[:2]), (s.start[:2] + [0.3, 0], s.goal[:2] + [0.3, 0])]):
+    ends = [(s.start[:2], s.goal[:2]), (s.start[:2] + [0.3, 0], s.goal[:2] + [0.3, 0])]
+    for poly, (a, b) in zip(data["keypoint_paths"], ends):
         assert np.allclose(poly[0], a) and np.allclose(poly[-1], b)
 
 

@@ -8,10 +8,24 @@ import math
 import numpy as np
 import pytest
 import shapely
-
 from reference_geometry import door, ref_keypoints, ref_margin, robot_json, scenario_json
-from scenarios import (PathFile, ScenarioError, World, cspace_length, disc_roadmap, from_json, keypoint_lower_bounds,
-                       load_path, lower_bound, min_clearance, path_metrics, save_path, sweep_length, validate_path)
+
+from scenarios import (
+    PathFile,
+    ScenarioError,
+    World,
+    cspace_length,
+    disc_roadmap,
+    from_json,
+    keypoint_lower_bounds,
+    load_path,
+    lower_bound,
+    min_clearance,
+    path_metrics,
+    save_path,
+    sweep_length,
+    validate_path,
+)
 from scenarios.geometry import grow_radius
 
 
@@ -100,7 +114,9 @@ def test_single_waypoint_path_when_start_is_goal():
 
 def _open_scenario(rng, n=4):
     """Open space with start and goal far from the walls (so every straight disc path is free)."""
-    q = lambda: np.r_[rng.uniform(20, 30, 2), rng.uniform(-math.pi, math.pi), rng.uniform(-1.0, 1.0, n - 1)]
+    def q():
+        return np.r_[rng.uniform(20, 30, 2), rng.uniform(-math.pi, math.pi), rng.uniform(-1.0, 1.0, n - 1)]
+
     return from_json(scenario_json([], robot_json([0.7] * n), q(), q(), bounds=(0, 0, 50, 50)))
 
 

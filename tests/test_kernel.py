@@ -15,8 +15,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
 from reference_geometry import random_polygons, robot_json, scenario_json, star_polygons
+
 from scenarios import World, from_json, kernel
 
 ROOT = Path(__file__).resolve().parents[1]

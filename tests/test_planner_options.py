@@ -7,8 +7,16 @@ from dataclasses import dataclass, field
 import pytest
 
 from scenarios import OptionError, declaration_of, get_planner, planner_names
-from scenarios.options import (AT_LEAST_ONE, POSITIVE, UNIT_INTERVAL, Range, build_options, iter_options, option,
-                               option_docs)
+from scenarios.options import (
+    AT_LEAST_ONE,
+    POSITIVE,
+    UNIT_INTERVAL,
+    Range,
+    build_options,
+    iter_options,
+    option,
+    option_docs,
+)
 
 
 @dataclass

@@ -7,8 +7,8 @@ import math
 
 import numpy as np
 import pytest
-
 from reference_geometry import door, ref_keypoints
+
 from scenarios import PlanarChain, Robot, World, wrap_angle
 
 TAU = 2 * math.pi

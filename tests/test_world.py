@@ -17,9 +17,16 @@ from functools import lru_cache
 import numpy as np
 import pytest
 import shapely
+from reference_geometry import (
+    door,
+    random_polygons,
+    ref_disc_penetration,
+    ref_margin,
+    robot_json,
+    scenario_json,
+    star_polygons,
+)
 
-from reference_geometry import (door, random_polygons, ref_disc_penetration, ref_margin, robot_json, scenario_json,
-                                star_polygons)
 from scenarios import World, from_json, segment_distances
 
 EXACT_TOL = 1e-6

@@ -1,6 +1,7 @@
 """FindNextState (Algorithm 1) on hand-made cases: exact link lengths, key points out of collision."""
 
 from pathlib import Path
+
 import numpy as np
 
 import scenarios as sc

@@ -10,8 +10,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-
 from reference_geometry import robot_json, scenario_json
+
 from scenarios import World, from_json, validate_path
 from scenarios.family import build_instance, load_family
 from scenarios.suites import family_paths

@@ -8,8 +8,20 @@ import numpy as np
 import pytest
 
 from bench.nonholonomic import markdown, run_all
-from wsplan.nonholonomic import (NonholonomicOptions, _Iteration, analyse, body, controls, decide, linearized_growth,
-                                 run_case, side_slip_residual, side_slip_update, standard_cases, summarize)
+from wsplan.nonholonomic import (
+    NonholonomicOptions,
+    _Iteration,
+    analyse,
+    body,
+    controls,
+    decide,
+    linearized_growth,
+    run_case,
+    side_slip_residual,
+    side_slip_update,
+    standard_cases,
+    summarize,
+)
 
 
 def paper_constraint(x1, y1, x2, y2, vx1, vy1, vx2, vy2, dt):
@@ -62,7 +74,8 @@ def test_controls_of_an_arc_and_of_a_turn_in_place():
     heading = th - dth / 2  # heading(i + 1) = the direction of the chord p1(i) -> p1(i + 1)
     P = np.stack([p1, p1 + link * np.stack([np.cos(heading), np.sin(heading)], axis=1)], axis=1)
     c = controls(P, v_ref=1.0, link=link)
-    assert np.allclose(c.omega, dth) and np.allclose(c.v, 2 * R * math.sin(dth / 2)) and np.allclose(c.slip, 0, atol=1e-12)
+    assert np.allclose(c.omega, dth) and np.allclose(c.v, 2 * R * math.sin(dth / 2))
+    assert np.allclose(c.slip, 0, atol=1e-12)
     assert np.allclose(side_slip_residual(P), 0.0, atol=1e-12)
     spin = np.stack([np.zeros((6, 2)), np.stack([np.cos(th), np.sin(th)], axis=1)], axis=1)
     c = controls(spin, v_ref=0.5, link=link)

@@ -1,6 +1,7 @@
 """The wsplan planner behind the shared interface; every path it reports as solved passes the judge."""
 
 from pathlib import Path
+
 import numpy as np
 import pytest
 

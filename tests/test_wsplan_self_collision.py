@@ -6,6 +6,7 @@ import time
 import numpy as np
 import pytest
 import shapely
+from reference_geometry import ref_keypoints
 
 import scenarios as sc
 from wsplan.coordination import CoordinationOptions, coordinate_stretches
@@ -13,8 +14,6 @@ from wsplan.find_next_state import FNSOptions, KeypointSpace
 from wsplan.keypoints import KeypointTree
 from wsplan.self_collision import crossing_pairs, self_gaps, unfold, unfolded_state
 from wsplan.subdivision import Realizer, SubdivisionOptions
-
-from reference_geometry import ref_keypoints
 
 
 def folded_scenario():
@@ -29,7 +28,8 @@ def folded_scenario():
 def chain_scenario(links, q_start, q_goal=None, obstacles=(), base="mobile"):
     q_goal = q_start if q_goal is None else q_goal
     return sc.from_json({
-        "format": "wsplan-scenario/1", "name": "chain", "bounds": [0, 0, 20, 20], "obstacles": [{"polygon": [list(v) for v in o]} for o in obstacles],
+        "format": "wsplan-scenario/1", "name": "chain", "bounds": [0, 0, 20, 20],
+        "obstacles": [{"polygon": [list(v) for v in o]} for o in obstacles],
         "robot": {"kind": "planar_chain", "links": list(map(float, links)), "width": 0.2, "base": base},
         "start": {"base": list(map(float, q_start[:2])), "angles": list(map(float, q_start[2:]))},
         "goal": {"base": list(map(float, q_goal[:2])), "angles": list(map(float, q_goal[2:]))}})

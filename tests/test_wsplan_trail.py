@@ -2,8 +2,8 @@
 trail, the relaxation clears the chords that cut a door's jambs, the pool realization and the
 final shortening pass (wsplan.subdivision.Realizer.shortcut)."""
 
-from pathlib import Path
 import time
+from pathlib import Path
 
 import numpy as np
 import shapely
@@ -123,8 +123,8 @@ def test_shortening_pass_keeps_the_ends_and_validity_and_never_lengthens():
 
 def test_trails_take_the_chosen_corridor_and_none_past_the_last():
     from wsplan.path_source import PathSource
-    from wsplan.trail_pipeline import Trails
     from wsplan.trail import TrailOptions
+    from wsplan.trail_pipeline import Trails
 
     s, world, chain, Ps, Pg = _door()  # the door: a single corridor
     source = PathSource(s)

@@ -74,7 +74,8 @@ def bug_trap(mouth: float = 0.5):
     t = 0.3
     parts = [shapely.box(4, 2, 10, 2 + t), shapely.box(4, 8 - t, 10, 8), shapely.box(4, 2, 4 + t, 8),
              shapely.box(10 - t, 2, 10, 5 - mouth / 2), shapely.box(10 - t, 5 + mouth / 2, 10, 8),
-             shapely.box(8.9, 5 - mouth / 2 - t, 10, 5 - mouth / 2), shapely.box(8.9, 5 + mouth / 2, 10, 5 + mouth / 2 + t)]
+             shapely.box(8.9, 5 - mouth / 2 - t, 10, 5 - mouth / 2),
+             shapely.box(8.9, 5 + mouth / 2, 10, 5 + mouth / 2 + t)]
     trap = shapely.union_all(parts)
     assert trap.geom_type == "Polygon" and not trap.interiors  # one non-convex obstacle
     return scene("bug_trap", (0, 0, 14, 10), [np.asarray(trap.exterior.coords)[:-1]], [0.9] * 4, 0.2,

@@ -20,7 +20,6 @@ import time
 from dataclasses import dataclass
 from typing import Any, Callable
 
-
 BUDGET_EXHAUSTED = "time budget exhausted in stage "
 INLINE_VERTICES = 2000  # Deadline.bounded runs work on at most this many polygon vertices inline
 

@@ -3,7 +3,8 @@ path query on random worlds of non-overlapping convex obstacles (3-8 vertices), 
 overlapping ones (rows ``5000ov``: 5,000 polygons dropped anywhere, most of them overlapping others;
 the decomposition unions them first).
 
-    .venv/bin/python -m bench.experiments.decomposition_scaling [--sizes 10 50 100 1000] [--seeds 5] [--overlapping 5000]
+    .venv/bin/python -m bench.experiments.decomposition_scaling [--sizes 10 50 100 1000] [--seeds 5] \
+        [--overlapping 5000]
 
 A query is: the first topological path from a point near the lower-left corner to one near the
 upper-right corner, then the corridor disc path along it (first query on that corridor, so it
@@ -157,13 +158,14 @@ def main(argv=None) -> None:
     args = ap.parse_args(argv)
     head = (f"{'obstacles':>9} {'triangles':>9} {'regions':>7} {'decompose':>9} {'graph':>7} {'setup':>6} "
             f"{'query':>7} {'total':>7} {'seg.tests':>9} {'global VG':>9} {'corr/glob':>9}")
-    print(f"medians over {args.seeds} seeds of the best of {args.repeats} runs (2 at 1000 obstacles, 1 for overlapping), "
-          f"ms, width {WIDTH}")
+    print(f"medians over {args.seeds} seeds of the best of {args.repeats} runs (2 at 1000 obstacles, "
+          f"1 for overlapping), ms, width {WIDTH}")
     print(head)
     cases = [(n, False) for n in args.sizes] + [(n, True) for n in args.overlapping]
     for n, overlapping in cases:
         repeats = 1 if overlapping else args.repeats if n < 1000 else 2
-        rows = [run_one(n, s, n <= args.global_max and not overlapping, repeats, overlapping) for s in range(args.seeds)]
+        with_global = n <= args.global_max and not overlapping
+        rows = [run_one(n, s, with_global, repeats, overlapping) for s in range(args.seeds)]
         med = {k: statistics.median(r[k] for r in rows) for k in rows[0]}
         ms = {k: 1e3 * med[k] for k in ("decompose", "graph", "setup", "query", "total")}
         glob = f"{1e3 * med['global']:9.1f}" if "global" in med else f"{'-':>9}"

@@ -140,7 +140,10 @@ def measure(scenario, opts: MicroOptions, backend: str = "kernel") -> dict[str, 
         for a, b in zip(A, B):
             world.check_motion(a, b)
         checked = world.checks - before
-        run = lambda A=A, B=B: [world.check_motion(a, b) for a, b in zip(A, B)]
+
+        def run(A=A, B=B):
+            return [world.check_motion(a, b) for a, b in zip(A, B)]
+
         per_state.append(_median_us(run, checked, opts.repeats))
         per_call.append(_median_us(run, len(A), opts.repeats))
     out["motion"] = tuple(per_state)
@@ -151,7 +154,10 @@ def measure(scenario, opts: MicroOptions, backend: str = "kernel") -> dict[str, 
         calls = []
         for sel in (free, ~free):
             A, B = qa[sel][:200], qb[sel][:200]
-            run = lambda A=A, B=B: [cworld.certify_motion(a, b) for a, b in zip(A, B)]
+
+            def run(A=A, B=B):
+                return [cworld.certify_motion(a, b) for a, b in zip(A, B)]
+
             calls.append(_median_us(run, len(A), opts.repeats) if len(A) else math.nan)
         before = cworld.checks
         for a, b in zip(qa[free][:200], qb[free][:200]):
@@ -179,8 +185,8 @@ def main(argv: list[str] | None = None) -> int:
             res = {b: measure(scenario, opts, b) for b in ("kernel", "shapely")}
             for b, row in res.items():
                 print(f"{scenario.name:<14}{b:>9}" + "".join(f"{row[c][0]:>8.2f} /{row[c][1]:>7.2f} " for c in cols)
-                      + (f"   states/motion certified {row['states/motion'][0]:.1f} vs sampled {row['states/motion'][1]:.1f}"
-                         if "states/motion" in row else ""))
+                      + (f"   states/motion certified {row['states/motion'][0]:.1f} "
+                         f"vs sampled {row['states/motion'][1]:.1f}" if "states/motion" in row else ""))
             for c in ratios:
                 ratios[c] += [res["shapely"][c][k] / res["kernel"][c][k] for k in (0, 1)
                               if math.isfinite(res["shapely"][c][k] / res["kernel"][c][k])]

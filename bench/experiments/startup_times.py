@@ -40,7 +40,8 @@ def run_once(python: str, tree: Path, args: list[str]) -> tuple[float, float]:
                        stderr=subprocess.PIPE, text=True)
     elapsed, cpu = time.perf_counter() - t0, _children_cpu() - cpu0
     if r.returncode != 0:
-        raise SystemExit(f"startup_times: {tree}: `wsplan {' '.join(args)}` failed ({r.returncode}): {r.stderr.strip()}")
+        raise SystemExit(f"startup_times: {tree}: `wsplan {' '.join(args)}` failed ({r.returncode}): "
+                         f"{r.stderr.strip()}")
     return elapsed, cpu
 
 

@@ -9,8 +9,9 @@ process CPU time of the ``plan()`` call, judge included as ``plan`` returns thro
 shared machine the CPU time is the steadier number).  Anything a planner caches per process
 is warm after the first run of a scenario, which a fresh process per run (``wsplan bench``)
 does not have: the benchmark's times are the reference (wsplan's global disc roadmap, now
-replaced by the lazy search, made the first run of paper_rp_4r_1 0.31 s and the others 0.18 s).  wsplan is deterministic, so extra seeds only measure timing
-noise.  Success counts only judge-accepted paths; quality = sweep_length / lower_bound.
+replaced by the lazy search, made the first run of paper_rp_4r_1 0.31 s and the others 0.18 s).
+wsplan is deterministic, so extra seeds only measure timing noise.  Success counts only
+judge-accepted paths; quality = sweep_length / lower_bound.
 Targets: narrow-passage success >= 95 %, median time <= 0.25 s, median quality <= 1.15.
 """
 
@@ -94,7 +95,8 @@ def print_table(rows: list[dict], out=sys.stdout) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m bench.experiments.wsplan_targets", description=__doc__.split("\n\n")[0])
+    ap = argparse.ArgumentParser(prog="python -m bench.experiments.wsplan_targets",
+                                 description=__doc__.split("\n\n")[0])
     ap.add_argument("suite", help="bundled suite name or folder of scenario files")
     ap.add_argument("--seeds", type=int, default=1)
     ap.add_argument("--budget", type=float, default=10.0)

@@ -12,9 +12,19 @@ import shapely
 
 from ..model import Scenario
 from ..world import World
-from .common import (NARROW_MAX_WIDTHS, GeneratorError, _chain_name, _draft, _finish, _narrow_setup, _polygon_pieces,
-                     _rnd, _room_states, _slide, _threaded_fixed)
-
+from .common import (
+    NARROW_MAX_WIDTHS,
+    GeneratorError,
+    _chain_name,
+    _draft,
+    _finish,
+    _narrow_setup,
+    _polygon_pieces,
+    _rnd,
+    _room_states,
+    _slide,
+    _threaded_fixed,
+)
 
 
 def _clearance(link_length: float, r: float) -> float:

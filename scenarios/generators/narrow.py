@@ -16,10 +16,21 @@ import shapely
 
 from ..model import Scenario
 from ..world import World
-from .common import (NARROW_MAX_WIDTHS, GeneratorError, _certified, _chain_name, _draft, _finish, _narrow_setup,
-                     _polygon_pieces, _rnd, _room_states, _slide, _threaded_fixed)
+from .common import (
+    NARROW_MAX_WIDTHS,
+    GeneratorError,
+    _certified,
+    _chain_name,
+    _draft,
+    _finish,
+    _narrow_setup,
+    _polygon_pieces,
+    _rnd,
+    _room_states,
+    _slide,
+    _threaded_fixed,
+)
 from .polygons import _place_polygons
-
 
 
 def door(seed: int, links: int = 4, width: float | None = None, base: str = "mobile", *, link_length: float = 0.9,

@@ -16,9 +16,17 @@ import shapely
 
 from ..model import Scenario
 from ..world import World
-from .common import (MAX_TRIES, NARROW_MAX_WIDTHS, GeneratorError, _chain_name, _draft, _finish, _rnd, _sample_state,
-                     _setup)
-
+from .common import (
+    MAX_TRIES,
+    NARROW_MAX_WIDTHS,
+    GeneratorError,
+    _chain_name,
+    _draft,
+    _finish,
+    _rnd,
+    _sample_state,
+    _setup,
+)
 
 
 def _fixed_base_pair(rng: np.random.Generator, world: World, b: np.ndarray, far: float, nontrivial: bool,
