@@ -40,11 +40,12 @@ import numpy as np
 
 _T0 = time.perf_counter()
 
-import numba as nb
+import numba as nb  # noqa: E402 -- after _T0, so that compile_seconds() counts numba's import
 
 # --- I header (int64)
 N_LINKS, N_PAIRS, N_EDGES, N_POLYS, NX, NY, COUNT = 0, 1, 2, 3, 4, 5, 6
-O_PAIRS, O_CELL_EDGE_START, O_CELL_EDGES, O_CELL_POLY_START, O_CELL_POLYS, O_POLY_EDGE_START, O_WRAPS = 7, 8, 9, 10, 11, 12, 13
+O_PAIRS, O_CELL_EDGE_START, O_CELL_EDGES, O_CELL_POLY_START, O_CELL_POLYS, O_POLY_EDGE_START, O_WRAPS = (
+    7, 8, 9, 10, 11, 12, 13)
 HAS_LIMITS, O_SAT, O_STAMP, QUERY = 14, 15, 16, 17
 I_HEADER = 18
 # --- F header (float64)
@@ -57,7 +58,8 @@ LIMIT_TOL = 1e-9
 
 
 def pack(lengths: np.ndarray, radius: float, delta: float, bounds: np.ndarray, polygons: list[np.ndarray],
-         pairs: np.ndarray, wraps: np.ndarray, limits: np.ndarray | None, max_cells: int = 4096) -> tuple[np.ndarray, np.ndarray]:
+         pairs: np.ndarray, wraps: np.ndarray, limits: np.ndarray | None,
+         max_cells: int = 4096) -> tuple[np.ndarray, np.ndarray]:
     """Pack one world into the kernel's ``(F, I)`` arrays.
 
     Parameters
@@ -100,7 +102,8 @@ def pack(lengths: np.ndarray, radius: float, delta: float, bounds: np.ndarray, p
     # the last part is scratch space for the key points (xs, ys), so that no call allocates
     fparts = [np.asarray(lengths, dtype=float), lo, hi, E.ravel(), poly_box.ravel(), np.zeros(2 * (n + 1))]
     F = np.zeros(F_HEADER + sum(len(p) for p in fparts))
-    F[[R, DELTA, XMIN, YMIN, XMAX, YMAX, GX0, GY0, INV_C]] = [radius, delta, xmin, ymin, xmax, ymax, xmin, ymin, 1.0 / c]
+    F[[R, DELTA, XMIN, YMIN, XMAX, YMAX, GX0, GY0, INV_C]] = [radius, delta, xmin, ymin, xmax, ymax, xmin, ymin,
+                                                              1.0 / c]
     off = F_HEADER
     for slot, part in zip((O_LENGTHS, O_LO, O_HI, O_EDGES, O_POLY_BOX, O_SCRATCH), fparts):
         F[slot] = off
@@ -126,7 +129,8 @@ def pack(lengths: np.ndarray, radius: float, delta: float, bounds: np.ndarray, p
     return F, I
 
 
-def _cells_of_boxes(boxes: np.ndarray, x0: float, y0: float, inv_c: float, nx: int, ny: int) -> tuple[np.ndarray, np.ndarray]:
+def _cells_of_boxes(boxes: np.ndarray, x0: float, y0: float, inv_c: float, nx: int,
+                    ny: int) -> tuple[np.ndarray, np.ndarray]:
     """CSR lists of the boxes (index) meeting each grid cell (row-major, clamped to the grid)."""
     if len(boxes) == 0:
         return np.zeros(nx * ny + 1, dtype=np.int64), np.zeros(0, dtype=np.int64)
@@ -237,7 +241,8 @@ def _self_ok(xs, ys, F, I):
         i, j = I[op + 2 * p], I[op + 2 * p + 1]
         # boxes farther apart than 2r cannot touch
         if (min(xs[i], xs[i + 1]) - max(xs[j], xs[j + 1]) > g or min(xs[j], xs[j + 1]) - max(xs[i], xs[i + 1]) > g
-                or min(ys[i], ys[i + 1]) - max(ys[j], ys[j + 1]) > g or min(ys[j], ys[j + 1]) - max(ys[i], ys[i + 1]) > g):
+                or min(ys[i], ys[i + 1]) - max(ys[j], ys[j + 1]) > g
+                or min(ys[j], ys[j + 1]) - max(ys[i], ys[i + 1]) > g):
             continue
         if segment_distance2(xs[i], ys[i], xs[i + 1], ys[i + 1], xs[j], ys[j], xs[j + 1], ys[j + 1]) <= d2:
             return False
@@ -307,7 +312,8 @@ def _inside_any_polygon(px, py, F, I):
     i, _ = _cell_range(px, px, F[GX0], F[INV_C], nx)
     j, _ = _cell_range(py, py, F[GY0], F[INV_C], ny)
     cell = j * nx + i
-    cs, cp, pes, oe, ob = I[O_CELL_POLY_START], I[O_CELL_POLYS], I[O_POLY_EDGE_START], int(F[O_EDGES]), int(F[O_POLY_BOX])
+    cs, cp, pes, oe, ob = (I[O_CELL_POLY_START], I[O_CELL_POLYS], I[O_POLY_EDGE_START], int(F[O_EDGES]),
+                           int(F[O_POLY_BOX]))
     for k in range(I[cs + cell], I[cs + cell + 1]):
         m = I[cp + k]
         b = ob + 4 * m

@@ -594,7 +594,8 @@ class World:
         P = self.chain.keypoints(Q)
         r = self.r
         xmin, ymin, xmax, ymax = self.bounds
-        wall = np.min(np.stack([P[..., 0] - xmin, xmax - P[..., 0], P[..., 1] - ymin, ymax - P[..., 1]]), axis=(0, 2)) - r
+        wall = np.min(np.stack([P[..., 0] - xmin, xmax - P[..., 0], P[..., 1] - ymin, ymax - P[..., 1]]),
+                      axis=(0, 2)) - r
         out = wall
         if self.polygons:
             N, n = len(P), self.chain.n
@@ -636,7 +637,8 @@ class World:
         self._fcl_manager = fcl.DynamicAABBTreeCollisionManager()
         self._fcl_manager.registerObjects([o for _, _, o in self._fcl_obstacles])
         self._fcl_manager.setup()
-        self._link_objects = [fcl.CollisionObject(fcl.Capsule(self.r, float(l)), fcl.Transform()) for l in self.chain.lengths]
+        self._link_objects = [fcl.CollisionObject(fcl.Capsule(self.r, float(l)), fcl.Transform())
+                              for l in self.chain.lengths]
         self._fcl_ready = True
 
     def _fcl_obstacle_hits(self, P: np.ndarray) -> np.ndarray:

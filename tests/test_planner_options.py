@@ -88,8 +88,8 @@ def test_docstring_entries_document_each_field():
     assert names == ["rate", "sizes", "mode", "level", "inner.step", "inner.count"]
 
 
-@pytest.mark.parametrize("name", ["wsplan", "wsplan_paper", "prm", "prmstar", "rrt", "rrtconnect", "rrtstar", "informedrrtstar",
-                                  "bitstar", "kpiece1", "fmt"])
+@pytest.mark.parametrize("name", ["wsplan", "wsplan_paper", "prm", "prmstar", "rrt", "rrtconnect", "rrtstar",
+                                  "informedrrtstar", "bitstar", "kpiece1", "fmt"])
 def test_every_registered_planner_declares_documented_options(name):
     assert name in planner_names()
     planner = get_planner(name)

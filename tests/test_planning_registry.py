@@ -41,7 +41,8 @@ def test_unknown_or_malformed_names_raise_keyerror(name):
 
 def test_dotted_variant_keys_set_fields_of_nested_options():
     p = get_planner("wsplan+coordination.alpha_decay=1+trail.rank_corridors=false+trail.realize_pools=false")
-    assert p.keywords == {"coordination": {"alpha_decay": 1}, "trail": {"rank_corridors": False, "realize_pools": False}}
+    assert p.keywords == {"coordination": {"alpha_decay": 1},
+                          "trail": {"rank_corridors": False, "realize_pools": False}}
     with pytest.raises(scenarios.OptionError, match="coordination.nosuch"):
         get_planner("wsplan+coordination.nosuch=1")
     with pytest.raises(KeyError, match="both whole and by field"):

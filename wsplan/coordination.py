@@ -252,7 +252,8 @@ def coordinate(S: Stretches, tree: KeypointTree, delta: float, opts: Coordinatio
             d2 = P[interior + 1] - P[interior]
             n1 = np.linalg.norm(d1, axis=-1, keepdims=True)
             n2 = np.linalg.norm(d2, axis=-1, keepdims=True)
-            g = np.where(n1 > 1e-12, d1 / np.maximum(n1, 1e-12), 0) - np.where(n2 > 1e-12, d2 / np.maximum(n2, 1e-12), 0)
+            g = (np.where(n1 > 1e-12, d1 / np.maximum(n1, 1e-12), 0)
+                 - np.where(n2 > 1e-12, d2 / np.maximum(n2, 1e-12), 0))
             P[interior] -= (opts.alpha_decay ** it) * alpha[..., None] * g
         # 2. velocity limit as a distance constraint between consecutive samples (<= v)
         vmax = speed_limit()

@@ -189,11 +189,13 @@ def decompose_polygons(polygons: list[np.ndarray], bounds, deadline: Deadline = 
         rings = shapely.get_coordinates(shapely.get_exterior_ring(tri_geoms)).reshape(len(tri_geoms), 4, 2)[:, :3]
         # CDT vertices are the input vertices bit for bit, so exact row matching finds the shared ones
         flat = np.ascontiguousarray(rings.reshape(-1, 2))
-        _, first, inverse = np.unique(flat.view(np.dtype((np.void, 16))).ravel(), return_index=True, return_inverse=True)
+        _, first, inverse = np.unique(flat.view(np.dtype((np.void, 16))).ravel(), return_index=True,
+                                      return_inverse=True)
         vertices = flat[first]
         triangles = inverse.reshape(-1, 3).astype(int)
         P = vertices[triangles]
-        cross = (P[:, 1, 0] - P[:, 0, 0]) * (P[:, 2, 1] - P[:, 0, 1]) - (P[:, 1, 1] - P[:, 0, 1]) * (P[:, 2, 0] - P[:, 0, 0])
+        cross = ((P[:, 1, 0] - P[:, 0, 0]) * (P[:, 2, 1] - P[:, 0, 1])
+                 - (P[:, 1, 1] - P[:, 0, 1]) * (P[:, 2, 0] - P[:, 0, 0]))
         triangles[cross < 0] = triangles[cross < 0][:, ::-1]
         tri_geoms = shapely.polygons(vertices[triangles])
     else:

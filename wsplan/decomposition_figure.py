@@ -60,7 +60,8 @@ class DecompositionReport:
             },
             "label_coding": "label = 2**k * prod(P[o + 2]) over the k adjacent obstacle ids o "
                             "(-1 = boundary), P = 2, 3, 5, 7, ...",
-            "merged_obstacles": [{"id": int(i), "members": list(m)} for i, m in zip(d.solid_ids, d.groups) if len(m) > 1],
+            "merged_obstacles": [{"id": int(i), "members": list(m)}
+                                 for i, m in zip(d.solid_ids, d.groups) if len(m) > 1],
             "regions": [{"id": r.id, "label": r.label, "triangles": int(len(r.triangles)),
                          "obstacles": list(r.obstacles)} for r in g.regions],
             "edges": [{"regions": [e.a, e.b], "clearance": float(e.clearance), "segments": int(len(e.segments)),

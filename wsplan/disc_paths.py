@@ -86,7 +86,8 @@ class DiscPathFinder:
         self._graph = graph
         xmin, ymin, xmax, ymax = (float(v) for v in scenario.bounds)
         self.box_r = (xmin + self.r, ymin + self.r, xmax - self.r, ymax - self.r)
-        self._box_geom = shapely.box(*self.box_r) if self.box_r[0] <= self.box_r[2] and self.box_r[1] <= self.box_r[3] else shapely.Polygon()
+        self._box_geom = (shapely.box(*self.box_r) if self.box_r[0] <= self.box_r[2] and self.box_r[1] <= self.box_r[3]
+                          else shapely.Polygon())
         solids = np.asarray([s for s in self.graph.decomposition.solids if not s.is_empty], dtype=object)
         self._obstacles = as_multipolygon(solids)
         shapely.prepare(self._obstacles)

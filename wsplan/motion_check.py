@@ -39,7 +39,8 @@ class PathCheck:
         return int(bad[0]) if len(bad) else None
 
 
-def check_paths(world: World, paths: list[np.ndarray], dense: tuple[np.ndarray, np.ndarray] | None = None) -> list[PathCheck]:
+def check_paths(world: World, paths: list[np.ndarray],
+                dense: tuple[np.ndarray, np.ndarray] | None = None) -> list[PathCheck]:
     """Check every motion of every waypoint path as the judge does (see the module docstring).
 
     ``dense``: the paths' ``chain.densify_paths`` when the caller has it already.

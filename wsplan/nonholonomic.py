@@ -255,7 +255,8 @@ class Case:
     name: str
     goal: np.ndarray  # (2, 2)
     noise: float = 0.0
-    kind: str = "translation"  # "translation" (a perturbed fixed point) or "off-axis" (straight path not along the body)
+    # "translation" (a perturbed fixed point) or "off-axis" (straight path not along the body)
+    kind: str = "translation"
 
 
 def standard_cases(link: float = 1.0, travel: float = 6.0) -> list[Case]:
@@ -384,4 +385,5 @@ def single_step_fan(angles: np.ndarray, step: float, link: float = 1.0, printed_
     fixed[0] = True
     out = np.stack([side_slip_update(p, fixed, printed_gradient) for p in P])
     cs = [controls(p, step, link) for p in out]
-    return Controls(np.array([c.v[0] for c in cs]), np.array([c.omega[0] for c in cs]), np.array([c.slip[0] for c in cs]))
+    return Controls(np.array([c.v[0] for c in cs]), np.array([c.omega[0] for c in cs]),
+                    np.array([c.slip[0] for c in cs]))

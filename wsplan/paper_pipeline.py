@@ -159,7 +159,8 @@ def plan(scenario: Scenario, budget_s: float = 10.0, seed: int = 0, **options: A
         timers.add("decomposition", t0)
         stats.path_source = source.mode
         space = KeypointSpace(world, opts.fns.margin_frac * robot.radius, source.solid)
-        leader_step = opts.fns.leader_step if opts.fns.leader_step is not None else opts.leader_step_radii * robot.radius
+        leader_step = (opts.fns.leader_step if opts.fns.leader_step is not None
+                       else opts.leader_step_radii * robot.radius)
         ctx = AttemptContext(world, space, source, opts, tree0, pinned, leader_step, timers)
         if opts.primary == "leading":  # the default wsplan's order, turns included (module docstring)
             attempts = ctx.leading_attempts(P_start, P_goal)

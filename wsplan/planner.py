@@ -56,9 +56,9 @@ Departures from the paper, and why (measured with ``python -m bench.experiments.
   corners in corridors, and repairing that took 30-290 subdivisions and failed in most of them.
 * Topological paths are not always taken cheapest first: FindNextState's pool among the trail
   candidates takes the first corridor along which the dragged chain does not meet its goal (or
-  leave its start) round the wrong side of an obstacle (:meth:`wsplan.fns_attempts.AttemptContext.ranked_corridors`), and a
-  trail pool whose bridge would have to sweep an obstacle is not realized
-  (``wsplan.trail.loop_encloses``): cheap polygon tests in place of failed subdivisions
+  leave its start) round the wrong side of an obstacle
+  (:meth:`wsplan.fns_attempts.AttemptContext.ranked_corridors`), and a trail pool whose bridge would have to sweep an
+  obstacle is not realized (``wsplan.trail.loop_encloses``): cheap polygon tests in place of failed subdivisions
   (paper_rp_6r: 1.1-1.3 s -> 0.3-0.45 s).  The test is a heuristic -- on paper_rp_4r_1 it flags a
   corridor FindNextState does solve -- so the FindNextState attempts themselves (second opinion
   and fallback) keep the cheapest-first order.
@@ -164,7 +164,8 @@ class PlanStats:
     primaries_tried: list[int] = field(default_factory=list)  # primary key point of each FindNextState attempt
     intermediate_states: int = 0  # states of the last realized sequence
     optimizer_iterations: list[int] = field(default_factory=list)  # per coordination call
-    stretch_iterations: list[int] = field(default_factory=list)  # per coordinated stretch of every realization (claim 3)
+    # per coordinated stretch of every realization (claim 3)
+    stretch_iterations: list[int] = field(default_factory=list)
     unconverged_stretches: int = 0  # of those, stopped at the iteration cap
     subdivisions: int = 0
     self_collision_fixes: int = 0

@@ -28,8 +28,8 @@ Labels (Gödel numbering).  A region adjacent to the obstacles ``o_1 < ... < o_k
 :mod:`wsplan.decomposition`: ``-1`` boundary, else the smallest scenario index of the merged
 obstacle; a concave obstacle is one obstacle) gets ``label = 2**k * prod_j P[o_j + 2]`` with
 ``P = (2, 3, 5, 7, 11, ...)``: the count of adjacent obstacles in the exponent of 2 and one
-distinct odd prime per obstacle (boundary -> 3, obstacle 0 -> 5, obstacle 1 -> 7, ...).  Unique factorisation makes it decodable (see
-:func:`decode_label`).  Two regions can share a label (two separate corridors between the same
+distinct odd prime per obstacle (boundary -> 3, obstacle 0 -> 5, obstacle 1 -> 7, ...).  Unique factorisation makes it
+decodable (see :func:`decode_label`).  Two regions can share a label (two separate corridors between the same
 two obstacles); the region id is the unique key.  Labels are Python ints of any size.
 
 Portals and clearance.  Two regions are adjacent when a triangle of one shares an edge with a
@@ -210,7 +210,8 @@ def build_region_graph(decomposition: Decomposition, deadline: Deadline = NO_DEA
     nb = d.neighbors.ravel()
     half = nb > t_idx
     ta, tb, side = t_idx[half], nb[half], np.tile(np.arange(3), T)[half]
-    same_pair = (cls[ta] <= 2) & (cls[tb] <= 2) & (tri_obs[ta, 0] == tri_obs[tb, 0]) & (tri_obs[ta, 2] == tri_obs[tb, 2])
+    same_pair = ((cls[ta] <= 2) & (cls[tb] <= 2) & (tri_obs[ta, 0] == tri_obs[tb, 0])
+                 & (tri_obs[ta, 2] == tri_obs[tb, 2]))
     junction = (cls[ta] == 3) & (cls[tb] == 3)
     join = same_pair | junction
     comp = _components(T, ta[join], tb[join])
@@ -247,7 +248,8 @@ def build_region_graph(decomposition: Decomposition, deadline: Deadline = NO_DEA
             i, j = bounds[k], bounds[k + 1]
             members = korder[i:j]
             a, b = lo_l[i], hi_l[i]
-            edges.append(Portal(a, b, segs[members], seg_clear[members], seg_centre[members[0]], float(seg_clear[members[0]])))
+            edges.append(Portal(a, b, segs[members], seg_clear[members], seg_centre[members[0]],
+                                float(seg_clear[members[0]])))
             adjacency.setdefault(a, {})[b] = k
             adjacency.setdefault(b, {})[a] = k
 

@@ -26,8 +26,8 @@ Both terms are non-increasing in every vertex distance, and a capsule gap is the
 vertex-to-link distances, none of which an expansive motion shrinks (with the link's length fixed
 and both distances to its ends growing, the height over it grows while the foot is inside it,
 else the distance is one of those), so the expansive-motion argument applies to E (the capsule
-term is only piecewise smooth: "critical" in the sense of no descent direction).  The descent is in the joint angles of the links to
-unfold (the rest of the chain moves rigidly with its end), by central-difference gradients.
+term is only piecewise smooth: "critical" in the sense of no descent direction).  The descent is in the joint angles of
+the links to unfold (the rest of the chain moves rigidly with its end), by central-difference gradients.
 
 Safety does not rest on the theory: every step from a valid state qa to qb is accepted only when
 
@@ -272,7 +272,8 @@ def unfold(world: World, q0: np.ndarray, joints: np.ndarray | None = None, ancho
         ok = Et < E
         if ok and first_valid is not None:
             d = float(chain.sweep_bound(q, qt))
-            ok = gap + gt > (2 + opts.certificate_margin) * d and bool(world.is_valid_batch(chain.interpolate(q, qt)).all())
+            ok = (gap + gt > (2 + opts.certificate_margin) * d
+                  and bool(world.is_valid_batch(chain.interpolate(q, qt)).all()))
         if not ok:
             budget = step * opts.shrink
             continue

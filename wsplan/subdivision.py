@@ -260,7 +260,8 @@ class Realizer:
         P_bad = self.chain.keypoints(q_bad)[0]
         hit, ii, jj = crossing_pairs(P_bad[None], self.world.r)
         if hit[0] and not self._collides_obstacle(q_bad):
-            M = unfolded_state(self.world, q_bad, int(ii[0]), int(jj[0]), self.pinned is not None, deadline=self.deadline)
+            M = unfolded_state(self.world, q_bad, int(ii[0]), int(jj[0]), self.pinned is not None,
+                               deadline=self.deadline)
             if M is not None:
                 return M, "self"
         cands = self._via_candidates(s, q_bad, P_bad)
@@ -385,8 +386,8 @@ class Realizer:
         """Drop intermediate states whose neighbours are joined by a valid and shorter coordinated
         stretch (the paper's objective, the sum of key-point path lengths); each round
         coordinates and checks every skip-one candidate in one batch and applies the best
-        non-overlapping ones (skipping two as well was measured: no shorter paths, more time).  Bridges and pool motions leave detours that a longer stretch
-        across them straightens."""
+        non-overlapping ones (skipping two as well was measured: no shorter paths, more time).  Bridges and pool
+        motions leave detours that a longer stretch across them straightens."""
         if not res.ok:
             return res
         st = list(res.stretches)

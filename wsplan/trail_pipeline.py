@@ -229,7 +229,8 @@ def fns_pools(ctx: "AttemptContext", trails: Trails, P_start: np.ndarray, P_goal
     of the same kind as the trails' (their linear motions checked, their sweep estimated)."""
     out = []
     for e in (0, trails.n):
-        ranked = ctx.ranked_corridors if trails.opts.rank_corridors else lambda e, a, b: ctx.source.corridors(a[e], b[e])
+        ranked = (ctx.ranked_corridors if trails.opts.rank_corridors
+                  else lambda e, a, b: ctx.source.corridors(a[e], b[e]))
         corridor = next(ranked(e, P_start, P_goal), StopIteration)
         if corridor is StopIteration:
             continue
@@ -247,7 +248,8 @@ def realize_best(cands: list[Candidate], realizer: Realizer, stats, trails: Trai
     1.20, at 1.5-2x the time.)"""
     kinds: dict[str, Candidate] = {}
     for c in cands:
-        if c.blocked and trails.opts.rank_corridors:  # measured on paper_rp_6r: such a bridge fails after 6 nested subdivisions (0.16 s)
+        # measured on paper_rp_6r: such a bridge fails after 6 nested subdivisions (0.16 s)
+        if c.blocked and trails.opts.rank_corridors:
             continue
         if c.how not in kinds or c.cost < kinds[c.how].cost:
             kinds[c.how] = c
@@ -269,7 +271,8 @@ def realize_best(cands: list[Candidate], realizer: Realizer, stats, trails: Trai
 def realize_candidate(c: Candidate, realizer: Realizer, stats, trails: Trails):
     stats.trail = {"solved_by": c.how, "pool_states": int(len(c.pool)), "pool_bad_motions": c.bad,
                       "legs": trails.legs, "corridor": trails.corridor}
-    res = realizer.run_pool(c.pool, c.Q, c.motion_ok) if trails.opts.realize_pools else realizer.run(c.pool, c.Q[0], c.Q[-1])
+    res = (realizer.run_pool(c.pool, c.Q, c.motion_ok) if trails.opts.realize_pools
+           else realizer.run(c.pool, c.Q[0], c.Q[-1]))
     if trails.opts.prune_rounds:
         res = realizer.prune(res, trails.opts.prune_rounds)
     res = realizer.shortcut(res)

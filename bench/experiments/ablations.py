@@ -103,7 +103,8 @@ def scenario_table(runs: pd.DataFrame, planners: tuple[str, ...] = ("wsplan", "w
     """Per scenario: success, median CPU time, median quality and what produced the path, for each
     of ``planners``."""
     runs = runs.assign(cpu_eff=_cpu_eff(runs))
-    head = "| scenario | " + " | ".join(f"{p} solved | {p} CPU s | {p} quality | {p} solved by" for p in planners) + " |"
+    head = ("| scenario | "
+            + " | ".join(f"{p} solved | {p} CPU s | {p} quality | {p} solved by" for p in planners) + " |")
     lines = [head, "|---|" + "---|" * (4 * len(planners))]
     for scen, g in runs.groupby("scenario"):
         row = [str(scen)]
@@ -113,9 +114,11 @@ def scenario_table(runs: pd.DataFrame, planners: tuple[str, ...] = ("wsplan", "w
                 row += ["—"] * 4
                 continue
             ok = h[h["solved"].astype(bool)]
-            how = ok["stat_solved_by"].dropna().astype(str).value_counts() if "stat_solved_by" in ok else pd.Series()
+            how = (ok["stat_solved_by"].dropna().astype(str).value_counts() if "stat_solved_by" in ok
+                   else pd.Series())
             why = h.loc[~h["solved"].astype(bool), "reason"].dropna().astype(str)
-            by = ", ".join(f"{k} ×{v}" for k, v in how.items()) or (why.iloc[0][:80].replace("|", "/") if len(why) else "—")
+            by = ", ".join(f"{k} ×{v}" for k, v in how.items()) or (
+                why.iloc[0][:80].replace("|", "/") if len(why) else "—")
             row += [f"{int(h['solved'].sum())}/{len(h)}", _fmt(h["cpu_eff"].median()),
                     _fmt(pd.to_numeric(ok["quality"]).median()), by]
         lines.append("| " + " | ".join(row) + " |")
@@ -144,7 +147,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--seeds", type=int, default=3, help="runs per variant and scenario (default 3)")
     ap.add_argument("--budget", type=float, default=10.0, help="time budget per run, s (default 10)")
     ap.add_argument("--out", default="/tmp/wsplan-ablations",
-                    help="output folder: one `wsplan bench` folder per suite and ablations.md (default /tmp/wsplan-ablations)")
+                    help="output folder: one `wsplan bench` folder per suite and ablations.md "
+                         "(default /tmp/wsplan-ablations)")
     ap.add_argument("--report-only", action="store_true", help="re-read the runs already in --out")
     args = ap.parse_args(argv)
     if args.seeds < 1 or args.budget <= 0:

@@ -158,7 +158,8 @@ def _headings_to_q(base: np.ndarray, headings: np.ndarray) -> np.ndarray:
     return np.r_[base, rel]
 
 
-def _sample_state(rng: np.random.Generator, world: World, base_box, keep: Callable[[np.ndarray], np.ndarray] | None = None,
+def _sample_state(rng: np.random.Generator, world: World, base_box,
+                  keep: Callable[[np.ndarray], np.ndarray] | None = None,
                   bend: float = 0.9, batch: int = 256, tries: int = 60) -> np.ndarray | None:
     """A random valid configuration with its base in ``base_box`` (a point for a fixed base).
 
@@ -318,7 +319,8 @@ def _room_states(rng: np.random.Generator, world: World, rooms) -> tuple[np.ndar
     """A random valid start and goal, one in each of two ``rooms`` given as ``(box, keep)``: the base
     inside the box ``(x0, y0, x1, y1)`` shrunk by a radius, every key point accepted by ``keep``."""
     m = world.chain.radius + 1e-3
-    states = [_sample_state(rng, world, (x0 + m, y0 + m, x1 - m, y1 - m), keep=keep) for (x0, y0, x1, y1), keep in rooms]
+    states = [_sample_state(rng, world, (x0 + m, y0 + m, x1 - m, y1 - m), keep=keep)
+              for (x0, y0, x1, y1), keep in rooms]
     if any(s is None for s in states):
         raise GeneratorError("no valid start or goal in the rooms")
     return states[0], states[1]

@@ -101,7 +101,8 @@ def bugtrap(seed: int, links: int = 4, width: float | None = None, base: str = "
         if not inside(world.chain.keypoints(start)[None])[0]:
             raise GeneratorError("the start does not fit inside the trap")
     else:
-        start, goal = _threaded_fixed(rng, world, np.array([X1 - t, ym]), np.array([1.0, 0.0]), inside, "out of the trap")
+        start, goal = _threaded_fixed(rng, world, np.array([X1 - t, ym]), np.array([1.0, 0.0]), inside,
+                                      "out of the trap")
     hull = shapely.Polygon(trap).convex_hull
     if not shapely.contains_xy(hull, *world.chain.keypoints(_rnd(start)).T).all():
         raise GeneratorError("the trap's convex hull does not enclose the start")

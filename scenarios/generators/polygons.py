@@ -91,7 +91,8 @@ def _random_polygon(rng: np.random.Generator, center: np.ndarray, radius: float,
 
 
 def _place_polygons(rng: np.random.Generator, region: shapely.Polygon, count: int, radius, nonconvex: float,
-                    gap: float, avoid: list[shapely.Geometry] = (), existing: list[shapely.Polygon] = ()) -> list[np.ndarray]:
+                    gap: float, avoid: list[shapely.Geometry] = (),
+                    existing: list[shapely.Polygon] = ()) -> list[np.ndarray]:
     """Place ``count`` random polygons inside ``region``, at least ``gap`` from each other, from
     ``existing`` polygons and from the region's boundary, and clear of the ``avoid`` shapes."""
     inner = region.buffer(-gap)
