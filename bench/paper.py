@@ -296,6 +296,32 @@ def invocations(dirpath: Path) -> list[str]:
     return out
 
 
+def companion_sections(dirpath: Path) -> list[str]:
+    """README sections for the reports other scripts write into this folder, so regenerating the
+    README keeps them: ``nonholonomic.md`` (``python -m bench.nonholonomic``: linked, with its
+    verdict lines) and ``ablations.md`` (``python -m bench.experiments.ablations``: embedded, its
+    headings one level down)."""
+    lines: list[str] = []
+    nonholonomic = dirpath / "nonholonomic.md"
+    if nonholonomic.is_file():
+        text = nonholonomic.read_text().splitlines()
+        verdicts = [t for t in text if t.startswith("**Verdict")] + [""]
+        verdicts += [t.split(" (rule:")[0] for t in text if t.startswith("* *")]
+        lines += ["## Section 4.2: the nonholonomic constraint", "",
+                  "Reproduced in [`nonholonomic.md`](nonholonomic.md) (figure `fig_nonholonomic.png`, made by "
+                  "`python -m bench.nonholonomic --out results/paper`; every verdict there is computed from the runs "
+                  "by a stated rule).", ""] + verdicts + [""]
+    ablations = dirpath / "ablations.md"
+    if ablations.is_file():
+        body = ablations.read_text().splitlines()
+        if body and body[0].startswith("# "):
+            body = body[1:]
+        lines += ["## Ablations", "",
+                  "From [`ablations.md`](ablations.md): the `ablations.md` that `python -m bench.experiments.ablations "
+                  "--out DIR` writes, copied here."] + [("#" + t) if t.startswith("#") else t for t in body] + [""]
+    return lines
+
+
 def write(dirpath: Path, figures: bool = True, note: str = "") -> Path:
     runs, scen = load(dirpath)
     lines = ["# Reproducing the paper's comparison", "",
@@ -324,6 +350,7 @@ def write(dirpath: Path, figures: bool = True, note: str = "") -> Path:
         fig_env1(scen, dirpath)
         fig_convergence(dirpath)
         fig_self_crossing(dirpath)
+    lines += companion_sections(dirpath)
     shown = [f for f in ("fig_env1.png", "fig_convergence.png", "fig_self_crossing.png") if (dirpath / f).is_file()]
     if shown:
         lines += ["## Figures", ""] + [f"![{f[4:-4]}]({f})\n" for f in shown]

@@ -22,3 +22,17 @@ def test_claims_readme_numbers_come_from_runs_csv(tmp_path):
         assert share in text, (planner, share)
     assert "### 5. The corridor case" in text and "## Headline" in text
     assert (d / "caveats.md").read_text().strip().split()[0] in text  # the kept caveat is printed
+
+
+def test_regenerated_readme_keeps_the_nonholonomic_and_ablation_reports(tmp_path):
+    d = tmp_path / "paper"
+    shutil.copytree(RESULTS, d, ignore=shutil.ignore_patterns("gallery", "*.png", "ompl"))
+    (d / "ablations.md").write_text("# Ablations\n\n## Suite `paper`\n\n| variant | solved |\n|---|---|\n"
+                                    "| no trails | 5/6 |\n")
+    text = paper.write(d, figures=False).read_text()
+    assert "## Section 4.2: the nonholonomic constraint" in text
+    verdict = next(t for t in (d / "nonholonomic.md").read_text().splitlines() if t.startswith("**Verdict"))
+    assert verdict in text
+    assert "## Ablations" in text and "### Suite `paper`" in text and "| no trails | 5/6 |" in text
+    (d / "ablations.md").unlink()
+    assert "## Ablations" not in paper.write(d, figures=False).read_text()
