@@ -24,7 +24,7 @@ bench: $(STAMP)
 	MPLBACKEND=Agg $(VENV)/bin/wsplan bench --suite quick --seeds 2 --budget 1 --grace 3 --out results/quick
 
 # The paper reproduction (about 80 min on 2 cores); --resume continues an interrupted run.
-PAPER_PLANNERS := wsplan,prm,prmstar,rrt,rrtconnect,prm+max_samples=4000
+PAPER_PLANNERS := wsplan,wsplan_paper,prm,prmstar,rrt,rrtconnect,prm+max_samples=4000
 paper: $(STAMP)
 	MPLBACKEND=Agg $(VENV)/bin/wsplan bench --suite paper --planners $(PAPER_PLANNERS) --seeds 20 --budget 10 --narrow-budget 30 --out results/paper --resume
 	MPLBACKEND=Agg $(PY) -m bench.paper results/paper
