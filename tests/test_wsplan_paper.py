@@ -90,8 +90,10 @@ def test_ablation_tables_from_runs():
         "quality": [1.1, 1.2, 1.3, None], "stat_solved_by": ["trail:0", "direct:4:corridor0", "turn", None],
         "reason": ["", "", "", "primary 4: no disc path"]})
     v = variant_table(runs)
-    assert "| wsplan | `wsplan` |" in v and "| 2/2 | 2/2 | 0.2 | 1.2 |" in v
-    assert "| 1/2 | 1/2 | 5.1 | 1.2 |" in v  # the unsolved run counts at its budget: median of 0.2 and 10
+    assert "| wsplan | `wsplan` |" in v and "| 2/2 | 2/2 | 0.2 | 1.2 | — |" in v
+    # the unsolved run counts at its budget (median of 0.2 and 10); the default solves one more run, is
+    # 5.1 / 0.2 = 25.5x faster, and its quality on scenario a is 1.2 - 1.1 = 0.1 better
+    assert "| 1/2 | 1/2 | 5.1 | 1.2 | +1 solved; CPU ×25.50 faster; quality 0.10 better on a |" in v
     m = matrix_table(runs)
     assert "| wsplan_paper | 1/1 · q 1.2 · 0.2 s | 0/1 · q — · 10 s |" in m
     t = scenario_table(runs)

@@ -64,20 +64,44 @@ def _fmt(x: float, digits: int = 3) -> str:
 
 
 def variant_table(runs: pd.DataFrame) -> str:
-    """Success, median CPU time and median quality per variant, over all scenarios of the runs."""
+    """Success, median CPU time and median quality per variant, over all scenarios of the runs, and
+    what the default gains against each ablation (:func:`departure_gain`)."""
     runs = runs.assign(cpu_eff=_cpu_eff(runs))
+    reference = runs[runs["planner"] == VARIANTS[0][1]]
     lines = ["| variant | planner spec | removes | solved | scenarios solved in ≥ 95% of runs | median CPU s | "
-             "median quality |", "|---|---|---|---|---|---|---|"]
+             "median quality | the default's gain from it |", "|---|---|---|---|---|---|---|---|"]
     for label, spec, removes in VARIANTS:
         g = runs[runs["planner"] == spec]
         if g.empty:
             continue
         solved = g[g["solved"].astype(bool)]
         per = g.groupby("scenario")["solved"].mean()
+        gain = "—" if spec == VARIANTS[0][1] or reference.empty else departure_gain(reference, g)
         lines.append(f"| {label} | `{spec}` | {removes} | {int(g['solved'].sum())}/{len(g)} | "
                      f"{int((per >= 0.95).sum())}/{len(per)} | {_fmt(g['cpu_eff'].median())} | "
-                     f"{_fmt(pd.to_numeric(solved['quality']).median())} |")
+                     f"{_fmt(pd.to_numeric(solved['quality']).median())} | {gain} |")
     return "\n".join(lines)
+
+
+def departure_gain(default: pd.DataFrame, ablated: pd.DataFrame) -> str:
+    """What the default planner gains over the ablated one, measured: more runs solved, the median
+    CPU time ratio (ablated / default, > 1: the default is faster), and the largest drop of a
+    scenario's median quality; "none" when it gains in none of the three."""
+    def per_scenario_quality(g: pd.DataFrame) -> pd.Series:
+        ok = g[g["solved"].astype(bool)]
+        return pd.to_numeric(ok["quality"]).groupby(ok["scenario"]).median()
+
+    parts = []
+    more = int(default["solved"].sum()) - int(ablated["solved"].sum())
+    if more > 0:
+        parts.append(f"+{more} solved")
+    ratio = ablated["cpu_eff"].median() / default["cpu_eff"].median()
+    if ratio > 1.0:
+        parts.append(f"CPU ×{ratio:.2f} faster")
+    drop = (per_scenario_quality(ablated) - per_scenario_quality(default)).dropna()
+    if len(drop) and drop.max() > 0.005:
+        parts.append(f"quality {drop.max():.2f} better on {drop.idxmax()}")
+    return "; ".join(parts) or "none"
 
 
 def matrix_table(runs: pd.DataFrame) -> str:
