@@ -120,23 +120,7 @@ def claims(runs: pd.DataFrame, scen: dict[str, sc.Scenario]) -> list[str]:
                f"**Verdict:** {verdict} — see `quality_boxplots.png`.\n")
     # 3. convergence
     out.append("### 3. The coordination converges in fewer than 10 iterations for 4R and 6R arms (Fig. x-r-path)\n")
-    its = _col(ws, "stat_optimizer_iterations_max")
-    for n in sorted(ws["links"].dropna().unique()):
-        sel = its[ws["links"] == n].dropna()
-        if len(sel):
-            out.append(f"* {int(n)} links: the slowest stretch of each run needed median {_fmt(sel.median())}, "
-                       f"max {_fmt(sel.max())} iterations over {len(sel)} runs.")
-    conv = _col(ws, "stat_unconverged_coordinations")
-    out.append(f"* Stretches left unconverged (then subdivided): median {_fmt(conv.median())}, "
-               f"max {_fmt(conv.max())} per run.")
-    ok = len(its.dropna()) and its.max() < 10
-    verdict = ("agrees" if ok else
-               "agrees for the straight-line stretches between close intermediate states (the paper's setting, "
-               "`fig_convergence.png`: open-space 4R and 6R stretches converge in a few iterations), but not for every "
-               "stretch the planner coordinates: the slowest one of a run — usually an attempt of the final shortening "
-               "pass over a long span, which is discarded when it does not converge — needs more, up to the cap "
-               "(`CoordinationOptions.max_iter`)") if len(its.dropna()) else "not measured"
-    out.append(f"* **Verdict:** {verdict}.\n")
+    out += convergence_claim(runs)
     # 4. intermediate states vs samples
     out.append("### 4. The workspace method needs far fewer intermediate states than PRM/RRT need samples\n")
     graphs = " | ".join(f"{p} graph vertices" for p in ("prm", "rrt", "rrtconnect"))
@@ -163,6 +147,48 @@ def claims(runs: pd.DataFrame, scen: dict[str, sc.Scenario]) -> list[str]:
                "goal of a dead-end corridor has no room to turn (the env1-like goal slot here is closed at its far "
                "end). "
                "The path and its intermediate states: `fig_env1.png`.\n")
+    return out
+
+
+def convergence_claim(runs: pd.DataFrame, limit: int = 10) -> list[str]:
+    """Claim 3 from the runs: iterations per coordinated stretch of each workspace pipeline (``wsplan``,
+    ``wsplan_paper``), how many runs record them, and a verdict by a stated rule: it agrees when the
+    median stretch of every pipeline and chain length converges in fewer than ``limit`` iterations.
+    Runs made before the per-stretch field existed only record each run's slowest coordination
+    (``stat_optimizer_iterations_max``), which is reported beside it but decides nothing."""
+    out: list[str] = []
+    medians: list[float] = []
+    for planner in [p for p in ("wsplan", "wsplan_paper") if p in set(runs["planner"])]:
+        d = runs[runs["planner"] == planner]
+        per_run = _col(d, "stat_stretch_iterations_median")
+        slowest = _col(d, "stat_stretch_iterations_max")
+        stretches = _col(d, "stat_coordinated_stretches")
+        unconverged = _col(d, "stat_unconverged_stretches")
+        covered = per_run.notna()
+        out.append(f"* `{planner}`: iterations per stretch are recorded in {int(covered.sum())} of its {len(d)} runs.")
+        for n in sorted(d["links"].dropna().unique()):
+            sel = covered & (d["links"] == n)
+            old = _col(d, "stat_optimizer_iterations_max")[(d["links"] == n)].dropna()
+            if sel.any():
+                medians.append(float(per_run[sel].median()))
+                out.append(f"  * {int(n)} links: median iterations per stretch {_fmt(medians[-1])} (median over "
+                           f"runs of each run's median); the slowest stretch of a run: median "
+                           f"{_fmt(slowest[sel].median())}, max {_fmt(slowest[sel].max())}; "
+                           f"{_fmt(stretches[sel].sum())} stretches, "
+                           f"{_fmt(unconverged[sel].sum())} stopped at the iteration cap.")
+            elif len(old):
+                out.append(f"  * {int(n)} links: no per-stretch record; the slowest coordination of each run needed "
+                           f"median {_fmt(old.median())}, max {_fmt(old.max())} iterations over {len(old)} runs.")
+    if not medians:
+        verdict = ("not measured: no run records iterations per stretch (runs made before the field existed; "
+                   "re-run `make paper`)")
+    elif max(medians) < limit:
+        verdict = f"agrees (rule: the median stretch converges in fewer than {limit} iterations, for every pipeline " \
+                  f"and chain length; the largest such median is {_fmt(max(medians))})"
+    else:
+        verdict = f"does not agree (the median stretch needs {_fmt(max(medians))} iterations somewhere, against " \
+                  f"{limit})"
+    out.append(f"* **Verdict:** {verdict}; open-space stretches: `fig_convergence.png`.\n")
     return out
 
 

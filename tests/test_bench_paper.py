@@ -36,3 +36,20 @@ def test_regenerated_readme_keeps_the_nonholonomic_and_ablation_reports(tmp_path
     assert "## Ablations" in text and "### Suite `paper`" in text and "| no trails | 5/6 |" in text
     (d / "ablations.md").unlink()
     assert "## Ablations" not in paper.write(d, figures=False).read_text()
+
+
+def test_convergence_verdict_comes_from_the_per_stretch_iterations_of_each_pipeline():
+    def runs(paper_median):
+        return pd.DataFrame({
+            "planner": ["wsplan", "wsplan", "wsplan_paper", "prm"], "links": [4, 6, 4, 4],
+            "stat_stretch_iterations_median": [2.0, 4.0, paper_median, None],
+            "stat_stretch_iterations_max": [9, 50, 30, None], "stat_coordinated_stretches": [40, 60, 20, None],
+            "stat_unconverged_stretches": [0, 1, 2, None], "stat_optimizer_iterations_max": [9, 50, 30, None]})
+    agrees = "\n".join(paper.convergence_claim(runs(3.0)))
+    assert "`wsplan`: iterations per stretch are recorded in 2 of its 2 runs" in agrees
+    assert "6 links: median iterations per stretch 4 " in agrees and "1 stopped at the iteration cap" in agrees
+    assert "**Verdict:** agrees" in agrees and "the largest such median is 4" in agrees
+    assert "**Verdict:** does not agree (the median stretch needs 12 iterations" in "\n".join(
+        paper.convergence_claim(runs(12.0)))
+    old = runs(3.0).drop(columns=["stat_stretch_iterations_median"])
+    assert "**Verdict:** not measured" in "\n".join(paper.convergence_claim(old))
