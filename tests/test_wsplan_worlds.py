@@ -146,3 +146,13 @@ def test_bounded_work_stops_at_the_deadline():
     with pytest.raises(BudgetExhausted) as err:
         Deadline.after(5).bounded("decomposition", lambda: Deadline(0.0).check("topological_search"))
     assert err.value.stage == "decomposition"
+
+
+def test_a_plan_out_of_budget_names_the_stage_that_spent_it():
+    s = sc.load_suite("paper")[0]  # paper_corridor_6r: without trails it cannot be solved in 0.05 s
+    res = plan(s, 0.05, use_trails=False)
+    assert not res.solved and res.status == "no_solution"
+    noticed, spent = res.stats["budget_exhausted_in"], res.stats["dominant_stage"]
+    assert f"time budget exhausted in stage {noticed}" in res.reason
+    assert f"most of the time in {spent}: " in res.reason
+    assert res.stats["stage_s"][spent] == max(res.stats["stage_s"].values())

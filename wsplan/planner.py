@@ -186,7 +186,7 @@ class PlanStats:
     dropped_states: int | None = None  # FindNextState states that could not be made valid
     unconverged_coordinations: int | None = None
     second_opinion: str | None = None  # what won when the trail path got a second opinion
-    budget_exhausted_in: str | None = None  # the stage in which the budget ran out
+    budget_exhausted_in: str | None = None  # the stage that noticed the deadline (dominant_stage: where time went)
     waypoints: int | None = None
     trace: dict[str, Any] | None = None  # PlannerOptions.record_trace
 
@@ -351,6 +351,9 @@ def finish(scenario: Scenario, result, reason: str, stats: PlanStats, timers: St
     stage_s["coordination"] += timers.get("conversion", 0.0)
     stats.stage_s = stage_s
     stats.dominant_stage = max(stage_s, key=stage_s.get)
+    if result is None and stats.budget_exhausted_in:
+        # the stage that noticed the deadline is often not the one that spent the budget: say both
+        reason = f"{reason} (most of the time in {stats.dominant_stage}: {stage_s[stats.dominant_stage]:.2f} s)"
     stats.fns_collision_queries = space.queries if space is not None else 0
     its = stats.optimizer_iterations
     stats.optimizer_iterations_max = int(max(its)) if its else 0
