@@ -74,3 +74,18 @@ def test_fixed_base_drag_keeps_the_base_and_reaches_the_target_within_the_margin
         assert np.array_equal(new, find_next_state(tree, P, np.array(target), space, FNSOptions(fixed_passes=40),
                                                    pinned)[0])
         P = new
+
+
+def test_single_link_test_agrees_with_the_batched_one():
+    # free_link is free_links' one-segment fast path: it must give the same answer, obstacles or not,
+    # for segments inside, across and outside the box and the door's walls
+    for s in (sc.load(DOOR), _scenario([], [4.0, 4.0, 0.0, 0.0, 0.0, 0.0], [8.0, 4.0, 0.0, 0.0, 0.0, 0.0])):
+        space = KeypointSpace(sc.World(s), 0.01)
+        xmin, ymin, xmax, ymax = s.bounds
+        rng = np.random.default_rng(3)
+        a = rng.uniform([xmin - 0.5, ymin - 0.5], [xmax + 0.5, ymax + 0.5], size=(400, 2))
+        b = a + rng.normal(scale=0.8, size=a.shape)
+        batched = space.free_links(a, b)
+        single = np.array([space.free_link(p, q) for p, q in zip(a, b)])
+        assert np.array_equal(single, batched)
+        assert batched.any() and not batched.all()

@@ -120,6 +120,18 @@ class KeypointSpace:
             ok[idx] = ~shapely.dwithin(self.obstacles, lines, self.clear)
         return ok
 
+    def free_link(self, a: np.ndarray, b: np.ndarray) -> bool:
+        """:meth:`free_links` for one segment ``a``-``b`` (2-vectors), without the batching overhead:
+        the same box comparisons and the same shapely test, so the same answer."""
+        self.queries += 1
+        (ax, ay), (bx, by) = a.tolist(), b.tolist()
+        (lox, loy), (hix, hiy) = self.lo.tolist(), self.hi.tolist()
+        if not (lox < ax < hix and loy < ay < hiy and lox < bx < hix and loy < by < hiy):
+            return False
+        if self.obstacles is None:
+            return True
+        return not shapely.dwithin(self.obstacles, shapely.linestrings([[ax, ay], [bx, by]]), self.clear)
+
     def push(self, pts: np.ndarray) -> np.ndarray:
         """Push discs out of collision: along the World's penetration direction by depth + margin.
 
@@ -157,18 +169,21 @@ def _place_child(pc: np.ndarray, p_prev: np.ndarray, fallback_dir: np.ndarray, l
                  space: KeypointSpace, opts: FNSOptions) -> tuple[np.ndarray, bool]:
     """Place a key point at distance l from its placed neighbour pc, collision-free if possible."""
     d = p_prev - pc
-    if np.linalg.norm(d) < 1e-9 * max(l, 1.0):
+    d_norm = np.linalg.norm(d)
+    if d_norm < 1e-9 * max(l, 1.0):
         d = fallback_dir
-    p = pc + l * d / np.linalg.norm(d)
+        d_norm = np.linalg.norm(d)
+    p = pc + l * d / d_norm
     for _ in range(opts.push_iters + 1):
         # a free link capsule (its end p included) implies a free disc at p: one test does both
-        if space.free_links(pc, p)[0]:
+        if space.free_link(pc, p):
             return p, True
         p2 = space.push(p)[0]
         v = p2 - pc
-        if np.linalg.norm(v) < 1e-12:
+        v_norm = np.linalg.norm(v)
+        if v_norm < 1e-12:
             break
-        p = pc + l * v / np.linalg.norm(v)
+        p = pc + l * v / v_norm
     # rotation search about pc: nearest free direction on either side of the wanted one
     base = np.arctan2(d[1], d[0])
     k = opts.rotation_samples
