@@ -89,3 +89,15 @@ def test_single_link_test_agrees_with_the_batched_one():
         single = np.array([space.free_link(p, q) for p, q in zip(a, b)])
         assert np.array_equal(single, batched)
         assert batched.any() and not batched.all()
+
+
+def test_single_point_test_agrees_with_the_batched_one():
+    # free_points answers one point by free_point's fast path: the same answer as in a batch
+    for s in (sc.load(DOOR), _scenario([], [4.0, 4.0, 0.0, 0.0, 0.0, 0.0], [8.0, 4.0, 0.0, 0.0, 0.0, 0.0])):
+        space = KeypointSpace(sc.World(s), 0.01)
+        xmin, ymin, xmax, ymax = s.bounds
+        pts = np.random.default_rng(4).uniform([xmin - 0.5, ymin - 0.5], [xmax + 0.5, ymax + 0.5], size=(400, 2))
+        batched = space.free_points(pts)
+        assert np.array_equal(np.array([space.free_point(p) for p in pts]), batched)
+        assert np.array_equal(np.concatenate([space.free_points(p) for p in pts]), batched)
+        assert batched.any() and not batched.all()

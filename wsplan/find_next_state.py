@@ -103,6 +103,8 @@ class KeypointSpace:
 
     def free_points(self, pts: np.ndarray) -> np.ndarray:
         pts = np.atleast_2d(pts)
+        if len(pts) == 1:  # FindNextState's common case: skip the batching overhead
+            return np.array([self.free_point(pts[0])])
         self.queries += len(pts)
         ok = self._in_box(pts)
         if self.obstacles is not None and ok.any():
@@ -119,6 +121,16 @@ class KeypointSpace:
             lines = shapely.linestrings(np.stack([a[idx], b[idx]], axis=1))
             ok[idx] = ~shapely.dwithin(self.obstacles, lines, self.clear)
         return ok
+
+    def free_point(self, p: np.ndarray) -> bool:
+        """:meth:`free_points` for one point ``p`` (a 2-vector): the same box comparisons and the same
+        shapely test, so the same answer."""
+        self.queries += 1
+        x, y = p.tolist()
+        (lox, loy), (hix, hiy) = self.lo.tolist(), self.hi.tolist()
+        if not (lox < x < hix and loy < y < hiy):
+            return False
+        return self.obstacles is None or not shapely.dwithin(self.obstacles, shapely.points([x, y]), self.clear)
 
     def free_link(self, a: np.ndarray, b: np.ndarray) -> bool:
         """:meth:`free_links` for one segment ``a``-``b`` (2-vectors), without the batching overhead:
