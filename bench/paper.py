@@ -19,19 +19,13 @@ import pandas as pd
 import scenarios as sc
 from scenarios.plot import draw_robot, draw_scenario, save_figure
 
+from .report import fmt as _fmt
+
 PRM_SAMPLES = "prm+max_samples=4000"
 SAMPLING = ("prm", "prmstar", "rrt", "rrtconnect")
 
 
 # ----------------------------------------------------------------------------- helpers
-
-
-def _fmt(x, digits: int = 3) -> str:
-    if x is None or (isinstance(x, float) and not math.isfinite(x)):
-        return "–"
-    if isinstance(x, (int, np.integer)):
-        return str(int(x))
-    return f"{x:.{digits}g}"
 
 
 def _pct(x) -> str:

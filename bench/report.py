@@ -194,9 +194,11 @@ def family_summary(df: pd.DataFrame, reference: str = DEFAULT_REFERENCE) -> pd.D
 # ----------------------------------------------------------------------------- markdown
 
 
-def _fmt(v: Any, digits: int = 3) -> str:
+def fmt(v: Any, digits: int = 3, missing: str = "–") -> str:
+    """A table cell: ``digits`` significant digits, integers as they are, ``missing`` for None and
+    non-finite numbers (NaN, inf)."""
     if v is None or (isinstance(v, float) and not math.isfinite(v)):
-        return "–"
+        return missing
     if isinstance(v, (int, np.integer)):
         return str(int(v))
     return f"{float(v):.{digits}g}"
@@ -212,7 +214,7 @@ def _ratio_text(r, kind: str = "time") -> str:
     """A time or checks ratio; "≥" where the median run did not solve (its cost is a lower bound)."""
     value = r.get(f"{kind}_ratio", math.nan)
     bound = bool(r.get("time_ratio_at_least", False)) and math.isfinite(float(value))
-    return ("≥ " if bound else "") + _fmt(value)
+    return ("≥ " if bound else "") + fmt(value)
 
 
 def _fail_text(r) -> str:
@@ -232,7 +234,7 @@ def _pct_interval(rate: float, lo: float, hi: float) -> str:
 
 def _with_interval(v: float, lo: float, hi: float, prefix: str = "") -> str:
     def bound(x: float) -> str:
-        return "∞" if x == math.inf else _fmt(x)
+        return "∞" if x == math.inf else fmt(x)
 
     if math.isnan(v):
         return "–"
@@ -246,8 +248,8 @@ def family_table(fsum: pd.DataFrame, family: str, reference: str) -> str:
         bound = "≥ " if bool(r["time_ratio_at_least"]) else ""
         rows.append([str(r["planner"]), f"{r['solved']}/{r['runs']}",
                      _pct_interval(r["success_rate"], r["success_lo"], r["success_hi"]),
-                     _with_interval(r["time_median_s"], r["time_lo_s"], r["time_hi_s"]), _fmt(r["quality_median"]),
-                     _fmt(r["checks_median"]),
+                     _with_interval(r["time_median_s"], r["time_lo_s"], r["time_hi_s"]), fmt(r["quality_median"]),
+                     fmt(r["checks_median"]),
                      "1 (reference)" if own else _with_interval(r["time_ratio"], r["time_ratio_lo"],
                                                                  r["time_ratio_hi"], bound),
                      "1 (reference)" if own else _with_interval(r["checks_ratio"], r["checks_ratio_lo"],
@@ -308,11 +310,11 @@ def overall_table(summary: pd.DataFrame, reference: str = DEFAULT_REFERENCE) -> 
     rows = []
     for _, r in summary[summary["scenario"] == ALL].iterrows():
         is_ref = r["planner"] == reference
-        rows.append([str(r["planner"]), str(r["runs"]), f"{100 * r['success_rate']:.0f}%", _fmt(r["time_median_s"]),
-                     f"{_fmt(r['time_q1_s'])}–{_fmt(r['time_q3_s'])}", _fmt(r["quality_median"]),
-                     _fmt(r["raw_quality_median"]), _fmt(r["first_quality_median"]),
-                     _fmt(r["checks_to_solution_median"]),
-                     _fmt(r["peak_rss_mb_median"]), "1 (reference)" if is_ref else _ratio_text(r),
+        rows.append([str(r["planner"]), str(r["runs"]), f"{100 * r['success_rate']:.0f}%", fmt(r["time_median_s"]),
+                     f"{fmt(r['time_q1_s'])}–{fmt(r['time_q3_s'])}", fmt(r["quality_median"]),
+                     fmt(r["raw_quality_median"]), fmt(r["first_quality_median"]),
+                     fmt(r["checks_to_solution_median"]),
+                     fmt(r["peak_rss_mb_median"]), "1 (reference)" if is_ref else _ratio_text(r),
                      "1 (reference)" if is_ref else _ratio_text(r, "checks"), _fail_text(r)])
     header = ["planner", "runs", "success", "median time s", "IQR time s", "median quality", "raw quality",
               "first-sol. quality", "median checks to solution", "median RSS MB", f"time ratio to {reference}",
@@ -323,11 +325,11 @@ def overall_table(summary: pd.DataFrame, reference: str = DEFAULT_REFERENCE) -> 
 def scenario_table(summary: pd.DataFrame, scenario: str) -> str:
     rows = []
     for _, r in summary[summary["scenario"] == scenario].iterrows():
-        rows.append([str(r["planner"]), f"{r['solved']}/{r['runs']}", _fmt(r["time_median_s"]),
-                     f"{_fmt(r['time_q1_s'])}–{_fmt(r['time_q3_s'])}", _fmt(r["quality_median"]),
-                     _fmt(r["raw_quality_median"]), _fmt(r["first_quality_median"]),
-                     _fmt(r["checks_to_solution_median"]),
-                     _fmt(r["peak_rss_mb_median"]), _ratio_text(r), _ratio_text(r, "checks"), _fail_text(r)])
+        rows.append([str(r["planner"]), f"{r['solved']}/{r['runs']}", fmt(r["time_median_s"]),
+                     f"{fmt(r['time_q1_s'])}–{fmt(r['time_q3_s'])}", fmt(r["quality_median"]),
+                     fmt(r["raw_quality_median"]), fmt(r["first_quality_median"]),
+                     fmt(r["checks_to_solution_median"]),
+                     fmt(r["peak_rss_mb_median"]), _ratio_text(r), _ratio_text(r, "checks"), _fail_text(r)])
     header = ["planner", "solved", "median time s", "IQR time s", "median quality", "raw quality", "first-sol. quality",
               "median checks to solution", "median RSS MB", "time ratio", "checks ratio", "failures"]
     return _md_table(header, rows)

@@ -21,6 +21,7 @@ from pathlib import Path
 
 import pandas as pd
 
+from bench.report import fmt
 from scenarios import atomic_write_text
 
 # (label, planner spec, the departure it removes); the first is the reference
@@ -59,8 +60,8 @@ def _cpu_eff(runs: pd.DataFrame) -> pd.Series:
     return cpu.where(runs["solved"].astype(bool), pd.to_numeric(runs["budget_s"], errors="coerce"))
 
 
-def _fmt(x: float, digits: int = 3) -> str:
-    return "—" if pd.isna(x) else f"{x:.{digits}g}" if digits else str(x)
+def _fmt(x: float) -> str:
+    return fmt(x, missing="—")
 
 
 def variant_table(runs: pd.DataFrame) -> str:
