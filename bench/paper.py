@@ -23,6 +23,8 @@ from .report import fmt as _fmt
 
 PRM_SAMPLES = "prm+max_samples=4000"
 SAMPLING = ("prm", "prmstar", "rrt", "rrtconnect")
+WORKSPACE = ("wsplan", "wsplan_paper")  # the default planner and the paper's pipeline alone
+FAR_FEWER = 10  # claim 4: "far fewer" read as at least this many times fewer
 
 
 # ----------------------------------------------------------------------------- helpers
@@ -53,6 +55,11 @@ def load(dirpath: Path) -> tuple[pd.DataFrame, dict[str, sc.Scenario]]:
     return runs, scen
 
 
+def _workspace(runs: pd.DataFrame) -> list[str]:
+    """The workspace pipelines that have rows, default first."""
+    return [p for p in WORKSPACE if p in set(runs["planner"])]
+
+
 def summary(df: pd.DataFrame) -> dict[str, float]:
     return {
         "runs": len(df),
@@ -67,28 +74,31 @@ def summary(df: pd.DataFrame) -> dict[str, float]:
 
 def claims(runs: pd.DataFrame, scen: dict[str, sc.Scenario]) -> list[str]:
     out: list[str] = []
-    ws = runs[runs["planner"] == "wsplan"]
     env1 = [n for n, s in scen.items() if "env1" in s.tags]
     # 1. narrow passage, env1
     out.append("### 1. Narrow passage (Fig. env1): PRM with 4000 samples finds no path; the workspace method takes "
                "a fraction of a second\n")
     for name in env1:
         prm = runs[(runs["planner"] == PRM_SAMPLES) & (runs["scenario"] == name)]
-        w = ws[ws["scenario"] == name]
-        ps, wsum = summary(prm), summary(w)
+        ps = summary(prm)
         milestones = _col(prm, "stat_graph_vertices")
         prm_budget = prm["budget_s"].max() if len(prm) else "–"
         out.append(f"* `{name}`, PRM stopped at 4000 milestones or its {prm_budget} s budget: "
                    f"solved {_pct(ps['success'])} of {ps['runs']} runs, median milestones {_fmt(milestones.median())}, "
                    f"median time {_fmt(ps['time'])} s.")
-        out.append(f"* wsplan on `{name}`: solved {_pct(wsum['success'])} of {wsum['runs']} runs, median time "
-                   f"{_fmt(wsum['time'])} s, median quality {_fmt(wsum['quality'])}.")
+        verdicts = []
+        for w_name in _workspace(runs):
+            wsum = summary(runs[(runs["planner"] == w_name) & (runs["scenario"] == name)])
+            out.append(f"* {w_name} on `{name}`: solved {_pct(wsum['success'])} of {wsum['runs']} runs, median time "
+                       f"{_fmt(wsum['time'])} s, median quality {_fmt(wsum['quality'])}.")
+            agree = (ps["success"] < 0.5) and (wsum["success"] >= 0.5) and (wsum["time"] < 1.0)
+            verdicts.append(f"{w_name} {'agrees' if agree else 'does not agree'}")
         for p in SAMPLING:
             d = summary(runs[(runs["planner"] == p) & (runs["scenario"] == name)])
             out.append(f"  * {p}: solved {_pct(d['success'])} of {d['runs']}, median time {_fmt(d['time'])} s")
-        agree = (ps["success"] < 0.5) and (wsum["success"] >= 0.5) and (wsum["time"] < 1.0)
-        out.append(f"* **Verdict:** {'agrees' if agree else 'does not agree'} — see `time_boxplots.png`, "
-                   "`fig_env1.png`. Note the paper's 'many minutes' for 4000 samples: with our batched checker PRM "
+        out.append(f"* **Verdict:** {'; '.join(verdicts)} (rule: PRM with 4000 samples solves under half of the runs, "
+                   "the workspace pipeline at least half, in a median under 1 s) — see `time_boxplots.png`, "
+                   "`fig_env1.png`. Note the paper's 'many minutes' for 4000 samples: with our compiled checker PRM "
                    f"places them in {_fmt(_col(prm, 'time_s').median())} s (median).\n")
     # 2. open space
     openw = runs[~runs["narrow"]]
@@ -96,7 +106,7 @@ def claims(runs: pd.DataFrame, scen: dict[str, sc.Scenario]) -> list[str]:
                "method's quality\n")
     out.append("| planner | runs | success | median time s | median quality (end of budget) |")
     out.append("|---|---|---|---|---|")
-    for p in ("wsplan",) + SAMPLING:
+    for p in _workspace(runs) + list(SAMPLING):
         d = summary(openw[openw["planner"] == p])
         out.append(f"| {p} | {d['runs']} | {_pct(d['success'])} | {_fmt(d['time'])} | {_fmt(d['quality'])} |")
     pstar = openw[openw["planner"] == "prmstar"]
@@ -115,33 +125,126 @@ def claims(runs: pd.DataFrame, scen: dict[str, sc.Scenario]) -> list[str]:
     # 3. convergence
     out.append("### 3. The coordination converges in fewer than 10 iterations for 4R and 6R arms (Fig. x-r-path)\n")
     out += convergence_claim(runs)
-    # 4. intermediate states vs samples
-    out.append("### 4. The workspace method needs far fewer intermediate states than PRM/RRT need samples\n")
-    graphs = " | ".join(f"{p} graph vertices" for p in ("prm", "rrt", "rrtconnect"))
-    out.append(f"| scenario | wsplan intermediate states (median) | {graphs} |")
-    out.append("|---|---|" + "---|" * 3)
+    out += states_claim(runs)
+    out += reversal_claim(runs, scen)
+    return out
+
+
+def states_claim(runs: pd.DataFrame) -> list[str]:
+    """Claim 4 from the runs: the workspace pipelines' intermediate states against the sampling
+    planners' graph vertices, with a verdict by a stated rule.  What a sampling planner *needed* is
+    its vertex count in solved runs; an unsolved run's count is a lower bound, kept when the
+    planner solved nothing; a tree of at most 2 vertices (no motion out of the start was ever
+    valid) says nothing about samples and is left out.  It agrees where every workspace pipeline
+    uses at least ``FAR_FEWER`` times fewer states than every such sampling count."""
+    out = ["### 4. The workspace method needs far fewer intermediate states than PRM/RRT need samples\n"]
+    mine = _workspace(runs)
+    graphs = ("prm", "rrt", "rrtconnect")
+    out.append("| scenario | " + " | ".join(f"{p} intermediate states (median)" for p in mine) + " | "
+               + " | ".join(f"{p} graph vertices (median of solved runs)" for p in graphs)
+               + " | samples / states |")
+    out.append("|---|" + "---|" * (len(mine) + len(graphs) + 1))
+    ratios: dict[str, float] = {}
     for name in sorted(runs["scenario"].unique()):
-        row = [_fmt(_col(ws[ws["scenario"] == name], "stat_intermediate_states").median())]
-        for p in ("prm", "rrt", "rrtconnect"):
-            mine = runs[(runs["planner"] == p) & (runs["scenario"] == name)]
-            row.append(_fmt(_col(mine, "stat_graph_vertices").median()))
+        here = runs[runs["scenario"] == name]
+        states = [_col(here[here["planner"] == p], "stat_intermediate_states").median() for p in mine]
+        needed = []
+        row = [_fmt(x) for x in states]
+        for p in graphs:
+            d = here[here["planner"] == p]
+            v = _col(d, "stat_graph_vertices")
+            solved_v = v[d["solved"]].dropna()
+            if len(solved_v):
+                needed.append(float(solved_v.median()))
+                row.append(_fmt(needed[-1]))
+            elif len(v.dropna()) and v.median() > 2:
+                needed.append(float(v.median()))
+                row.append(f"≥ {_fmt(needed[-1])} (none solved)")
+            else:
+                row.append(f"{_fmt(v.median())} (tree never grew)")
+        finite = [x for x in states if math.isfinite(x)]
+        if finite and needed:
+            ratios[name] = min(needed) / max(max(finite), 1.0)
+        row.append(f"{_fmt(ratios[name])}×" if name in ratios else "–")
         out.append(f"| {name} | " + " | ".join(row) + " |")
-    out.append("\nA tree of 1 or 2 vertices after the whole budget means that no motion out of the start (or goal) was "
-               "ever valid: the chain sits in a corridor where only motions along the corridor axis are free.\n")
-    # 5. reversal
-    out.append("### 5. The corridor case needs an in-place reversal near the goal\n")
-    for name in [n for n, s in scen.items() if "reversal" in s.tags]:
-        w = ws[ws["scenario"] == name]
-        how = _col(w, "stat_solved_by").dropna().astype(str).value_counts().to_dict()
-        turns = sum(v for k, v in how.items() if k.startswith("turn"))
-        out.append(f"* `{name}`: wsplan solved {_pct(summary(w)['success'])}; solved with an in-place turn in "
-                   f"{turns} of {len(w)} runs (`stat_solved_by`: "
-                   + ", ".join(f"{k} × {v}" for k, v in how.items()) + ")")
-    out.append("* The paper turns the chain in place at the goal; ours turns at a roomy spot on the way, because the "
-               "goal of a dead-end corridor has no room to turn (the env1-like goal slot here is closed at its far "
-               "end). "
+    far = sorted(n for n, r in ratios.items() if r >= FAR_FEWER)
+    near = sorted(n for n, r in ratios.items() if r < FAR_FEWER)
+    if not ratios:
+        verdict = "not measured (no scenario has both counts)"
+    elif not near:
+        verdict = "agrees"
+    elif far:
+        verdict = f"partly: at least {FAR_FEWER}× fewer on {', '.join(far)}; not on {', '.join(near)}"
+    else:
+        verdict = "does not agree"
+    out.append(f"\nThe ratio is the sampling planners' smallest count over the workspace pipelines' largest. "
+               f"**Verdict:** {verdict} (rule: at least {FAR_FEWER}× fewer states than samples on every scenario). "
+               "A tree of 1 or 2 vertices after the whole budget means that no motion out of the start (or goal) "
+               "was ever valid: the chain sits in a corridor where only motions along the corridor axis are free.\n")
+    return out
+
+
+def _reversed(d: pd.DataFrame, planner: str) -> pd.Series:
+    """Which solved runs of a workspace pipeline turned the chain around: the default planner's
+    path came from a turn (``stat_solved_by`` ``turn...``), the paper pipeline's from its in-place
+    reversal at the goal (``stat_reversal_kind``)."""
+    if planner == "wsplan_paper":
+        return _col(d, "stat_reversal_kind").astype(str).eq("in_place_at_goal") & d["solved"]
+    return _col(d, "stat_solved_by").astype(str).str.startswith("turn") & d["solved"]
+
+
+def reversal_claim(runs: pd.DataFrame, scen: dict[str, sc.Scenario]) -> list[str]:
+    """Claim 5 from the runs: on the scenarios tagged ``reversal``, how many runs of each workspace
+    pipeline solve them and how many of those turn the chain around.  It agrees when every pipeline
+    solves each such scenario in at least half of its runs and every solved run turns."""
+    out = ["### 5. The corridor case needs an in-place reversal near the goal\n"]
+    verdicts = []
+    corridors = [n for n, s in scen.items() if "reversal" in s.tags]
+    for planner in _workspace(runs):
+        agree, seen = True, False
+        for name in corridors:
+            d = runs[(runs["planner"] == planner) & (runs["scenario"] == name)]
+            if not len(d):
+                continue
+            seen = True
+            turned, solved = int(_reversed(d, planner).sum()), int(d["solved"].sum())
+            how = _col(d, "stat_solved_by").dropna().astype(str).value_counts().to_dict()
+            out.append(f"* `{name}`, {planner}: solved {solved} of {len(d)} runs, {turned} of them turning the chain "
+                       "around (`stat_solved_by`: " + (", ".join(f"{k} × {v}" for k, v in how.items()) or "–") + ")")
+            agree &= solved >= len(d) / 2 and turned == solved
+        if seen:
+            verdicts.append(f"{planner} {'agrees' if agree else 'does not agree'}")
+    verdict = "; ".join(verdicts) or "not measured"
+    out.append(f"* **Verdict:** {verdict} (rule, per pipeline: it solves each corridor case in at least half of its "
+               "runs, and every solved run turns the chain around). The paper turns the chain in place at the "
+               "goal, as `wsplan_paper` does; the default planner turns at a roomy spot on the way, because the goal "
+               "of a dead-end corridor has no room to turn (the env1-like goal slot here is closed at its far end). "
                "The path and its intermediate states: `fig_env1.png`.\n")
     return out
+
+
+NOT_MEASURED = (
+    ("Lemma 1: a link whose end points follow collision-free simple paths sweeps no obstacle (2D)",
+     "not relied on: the judge certifies every motion of every path by conservative advancement instead, so the "
+     "lemma's conclusion is checked on each path rather than assumed"),
+    ("The coordinated paths are smooth curves (Fig. x-r-path)",
+     "no smoothness measure is recorded; `fig_convergence.png` shows the 4R and 6R paths for a visual check only"),
+    ("The Hessian of the Lagrangian stays positive semi-definite, so the process always converges",
+     "not computed; claim 3 reports how many stretches stop at the iteration cap instead"),
+    ("\"Without consuming much memory\"",
+     "each run's peak RSS is recorded (`peak_rss_mb` in `runs.csv`) but is dominated by the interpreter and the "
+     "libraries loaded in its fresh process, so it does not measure the planner's own memory"),
+    ("The 3D discussion (visibility-like shortest paths, swept surfaces)",
+     "the benchmark is planar: every scenario is a 2D workspace"),
+    ("Velocity and smoothness constraints beyond the distance constraint (Section 4)",
+     "the experiments of the paper and of this benchmark use the distance constraints only; the no-side-slip "
+     "velocity constraint is reproduced separately (Section 4.2 below)"),
+)
+
+
+def not_measured() -> list[str]:
+    """The paper's claims this benchmark does not re-measure, each with its reason."""
+    return (["## Claims not re-measured", ""] + [f"* **{claim}**: {why}." for claim, why in NOT_MEASURED] + [""])
 
 
 def convergence_claim(runs: pd.DataFrame, limit: int = 10) -> list[str]:
@@ -187,7 +290,7 @@ def convergence_claim(runs: pd.DataFrame, limit: int = 10) -> list[str]:
 
 
 def headline(runs: pd.DataFrame) -> list[str]:
-    planners = [p for p in ("wsplan",) + SAMPLING + (PRM_SAMPLES,) if p in set(runs["planner"])]
+    planners = [p for p in WORKSPACE + SAMPLING + (PRM_SAMPLES,) if p in set(runs["planner"])]
     lines = ["| scenario | " + " | ".join(planners) + " |", "|---|" + "---|" * len(planners)]
     for name in sorted(runs["scenario"].unique()):
         cells = []
@@ -366,6 +469,7 @@ def write(dirpath: Path, figures: bool = True, note: str = "") -> Path:
     lines += headline(runs)
     lines += ["", "## The claims", ""]
     lines += claims(runs, scen)
+    lines += not_measured()
     if figures:
         fig_env1(scen, dirpath)
         fig_convergence(dirpath)

@@ -53,3 +53,34 @@ def test_convergence_verdict_comes_from_the_per_stretch_iterations_of_each_pipel
         paper.convergence_claim(runs(12.0)))
     old = runs(3.0).drop(columns=["stat_stretch_iterations_median"])
     assert "**Verdict:** not measured" in "\n".join(paper.convergence_claim(old))
+
+
+def _states_runs(states, vertices, solved):
+    planners = ["wsplan", "prm", "rrt", "rrtconnect"]
+    return pd.DataFrame({"scenario": ["s"] * 4, "planner": planners, "solved": [True] + solved,
+                         "stat_intermediate_states": [states, None, None, None],
+                         "stat_graph_vertices": [None] + vertices})
+
+
+def test_states_verdict_counts_samples_of_solved_runs_and_skips_trees_that_never_grew():
+    far = "\n".join(paper.states_claim(_states_runs(10.0, [900.0, 400.0, 2.0], [True, False, False])))
+    assert "**Verdict:** agrees" in far and "≥ 400 (none solved)" in far and "(tree never grew)" in far
+    assert "| 40× |" in far  # 400 samples (the fewest that count) over 10 states
+    near = "\n".join(paper.states_claim(_states_runs(10.0, [900.0, 400.0, 30.0], [True, True, True])))
+    assert "**Verdict:** does not agree" in near and "| 3× |" in near
+
+
+def test_reversal_verdict_is_per_pipeline_and_needs_every_solved_run_to_turn():
+    import scenarios as sc
+
+    scen = {"c": sc.load(RESULTS / "scenarios" / "paper_corridor_6r.json")}
+    runs = pd.DataFrame({"scenario": ["c"] * 4, "planner": ["wsplan", "wsplan", "wsplan_paper", "wsplan_paper"],
+                         "solved": [True, True, True, False],
+                         "stat_solved_by": ["turn:0", "turn:1", "direct:3", None],
+                         "stat_reversal_kind": [None, None, "in_place_at_goal", None]})
+    text = "\n".join(paper.reversal_claim(runs, scen))
+    assert "**Verdict:** wsplan agrees; wsplan_paper agrees" in text
+    runs.loc[1, "stat_solved_by"] = "trail:0"  # a solved run that never turned
+    runs.loc[2, "stat_reversal_kind"] = "none"
+    assert "**Verdict:** wsplan does not agree; wsplan_paper does not agree" in "\n".join(
+        paper.reversal_claim(runs, scen))
