@@ -274,7 +274,8 @@ class Realizer:
         good = np.flatnonzero(ok & far)
         if not len(good):
             return None, "obstacle" if not hit[0] else "self"
-        return C[self._best_split(s, C[good])], "obstacle"
+        # _best_split indexes the valid candidates, not all of them
+        return C[good[self._best_split(s, C[good])]], "obstacle"
 
     def _best_split(self, s: _Stretch, C: np.ndarray) -> int:
         """Look one step ahead: coordinate A -> M -> B for every candidate M at once and keep the one
