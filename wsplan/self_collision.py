@@ -65,6 +65,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
+from typing import Callable
 
 import numpy as np
 
@@ -212,16 +213,20 @@ class _Energy:
 
 
 def unfold(world: World, q0: np.ndarray, joints: np.ndarray | None = None, anchor: str = "base",
-           opts: UnfoldOptions | None = None, deadline: float | None = None) -> Unfolding:
+           opts: UnfoldOptions | None = None, deadline: float | None = None,
+           valid: Callable[[np.ndarray], np.ndarray] | None = None) -> Unfolding:
     """Unfold ``q0`` by energy descent on the joints ``joints`` (key-point indices 1..n-1, default
     all), the chain anchored at its ``"base"`` or ``"tip"``; see the module docstring.
 
     From the first valid state on, every linear motion between consecutive returned states is
     certified free of self-collision and accepted by ``world`` at the judge's resolution.
     ``deadline`` (a ``time.perf_counter()`` value) ends the descent early ("deadline").
+    ``valid``: the validity test of a batch of configurations in place of
+    ``world.is_valid_batch`` (:func:`self_valid` unfolds as if there were no obstacles).
     """
     opts = opts or UnfoldOptions()
     chain, r = world.chain, world.r
+    valid = valid or world.is_valid_batch
     q0 = np.asarray(q0, dtype=float)
     joints = np.arange(1, chain.n) if joints is None else np.asarray(joints, dtype=int)
     view = _AnchoredChain(chain, q0, joints, anchor)
@@ -232,10 +237,10 @@ def unfold(world: World, q0: np.ndarray, joints: np.ndarray | None = None, ancho
     P = view.keypoints(bend[None])[0]
     q = q0.copy()
     gap = float(self_gaps(P[None], r)[0])
-    valid = bool(world.is_valid_batch(q[None])[0])
-    gap_floor = 0.0 if valid else min(gap, 0.0) - 0.5 * r
+    is_valid = bool(valid(q[None])[0])
+    gap_floor = 0.0 if is_valid else min(gap, 0.0) - 0.5 * r
     states, folds, gaps = [q], [float(view.fold(bend[None])[0])], [gap]
-    first_valid = 0 if valid else None
+    first_valid = 0 if is_valid else None
     fold0 = folds[0]
     budget = opts.step_frac * length
     E = float(energy(P[None], gap_floor)[0][0])
@@ -273,7 +278,7 @@ def unfold(world: World, q0: np.ndarray, joints: np.ndarray | None = None, ancho
         if ok and first_valid is not None:
             d = float(chain.sweep_bound(q, qt))
             ok = (gap + gt > (2 + opts.certificate_margin) * d
-                  and bool(world.is_valid_batch(chain.interpolate(q, qt)).all()))
+                  and bool(valid(chain.interpolate(q, qt)).all()))
         if not ok:
             budget = step * opts.shrink
             continue
@@ -282,7 +287,7 @@ def unfold(world: World, q0: np.ndarray, joints: np.ndarray | None = None, ancho
         folds.append(float(view.fold(bend[None])[0]))
         gaps.append(gap)
         budget = min(budget * opts.grow, opts.step_frac * length)
-        if first_valid is None and world.is_valid_batch(q[None])[0]:
+        if first_valid is None and valid(q[None])[0]:
             # separation done: from here on the true gaps, the certified motions
             first_valid = len(states) - 1
             gap_floor = 0.0
@@ -322,3 +327,36 @@ def unfolded_state(world: World, q_bad: np.ndarray, i: int, j: int, pinned_base:
         if u.reason == "straight":
             break
     return None if best is None else world.chain.keypoints(best)[0]
+
+
+def self_valid(world: World) -> Callable[[np.ndarray], np.ndarray]:
+    """The validity test of the chain alone (no self-contact, joint limits kept; obstacles and walls
+    ignored), for :func:`unfold`'s ``valid``."""
+    chain, r = world.chain, world.r
+
+    def valid(Q: np.ndarray) -> np.ndarray:
+        Q = np.atleast_2d(Q)
+        return (self_gaps(chain.keypoints(Q), r) > 0) & chain.within_limits(Q)
+    return valid
+
+
+def free_unfoldings(world: World, q_bad: np.ndarray, i: int, j: int, pinned_base: bool,
+                    amplitudes: tuple[float, ...], opts: UnfoldOptions | None = None,
+                    deadline: float | None = None) -> list[tuple[np.ndarray, str]]:
+    """Unfoldings of links i..j at ``q_bad`` as if the chain were alone (:func:`self_valid`), for
+    when the obstacles stop :func:`unfolded_state`: for each anchor (the base only when it is
+    pinned), the states of the descent where the fold first falls to each fraction in
+    ``amplitudes`` of its start (1 = the descent's end).  They may meet obstacles; the caller
+    re-places the chain around them.  Returns (key points ``(K, 2)``, anchor) pairs."""
+    opts = opts or UnfoldOptions()
+    joints = np.arange(i + 1, j + 1)
+    out = []
+    for anchor in ("base",) if pinned_base else ("base", "tip"):
+        u = unfold(world, q_bad, joints, anchor, opts, deadline, valid=self_valid(world))
+        if u.first_valid is None or len(u.states) - 1 <= u.first_valid:
+            continue
+        fold, start = u.fold[u.first_valid:], u.first_valid
+        picks = {len(u.states) - 1 if a >= 1 else start + int(np.argmax(fold <= (1 - a) * u.fold[0] + a * fold[-1]))
+                 for a in amplitudes}
+        out += [(world.chain.keypoints(u.states[k])[0], anchor) for k in sorted(picks, reverse=True)]
+    return out

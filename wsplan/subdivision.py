@@ -44,7 +44,7 @@ from .coordination import CoordinationOptions, coordinate_stretches
 from .find_next_state import FNSOptions, KeypointSpace, find_next_state
 from .keypoints import KeypointTree
 from .motion_check import check_paths
-from .self_collision import crossing_pairs, unfolded_state
+from .self_collision import crossing_pairs, free_unfoldings, unfolded_state
 
 
 def motion_gaps(motion_ok: np.ndarray) -> list[tuple[int, int]]:
@@ -64,6 +64,10 @@ class SubdivisionOptions:
     """Options of the subdivision and of the final shortening pass (:meth:`Realizer.shortcut`).
 
     max_depth: subdivisions of one original stretch, nested; max_subdivisions: in total.
+    unfold_amplitudes: where obstacles stop the unfolding of a self-crossing, the crossing links
+        are unfolded as if the chain were alone and the chain re-placed around the obstacles
+        (:meth:`Realizer._unfolded_candidates`); these fractions of the way from the crossing's
+        fold to the straight sub-chain are the candidates (the look-ahead picks one).
     shortcut_rounds: rounds of the shortening pass (0 = off).
     shortcut_min_gain: spans whose sweep exceeds their key points' straight moves by less than
         this fraction of the whole path's sweep are not tried (they cannot gain more).
@@ -79,6 +83,7 @@ class SubdivisionOptions:
 
     max_depth: int = 6
     max_subdivisions: int = 80
+    unfold_amplitudes: tuple[float, ...] = (1.0, 0.5)
     shortcut_rounds: int = 4
     shortcut_min_gain: float = 0.002
     shortcut_max_turn: float = np.pi / 2
@@ -188,6 +193,7 @@ class Realizer:
             if time.perf_counter() > self.deadline:
                 out.reason = exhausted("checking") + " (subdivision)"
                 return self._assemble(stretches, out, ok=False)
+            self._joint_motions([s for s in stretches if s.bad is not None and s.pool is None])
             new: list[_Stretch] = []
             for i, s in enumerate(stretches):
                 if s.bad is None:
@@ -259,12 +265,14 @@ class Realizer:
         q_bad = s.bad_q
         P_bad = self.chain.keypoints(q_bad)[0]
         hit, ii, jj = crossing_pairs(P_bad[None], self.world.r)
+        unfolded = []
         if hit[0] and not self._collides_obstacle(q_bad):
             M = unfolded_state(self.world, q_bad, int(ii[0]), int(jj[0]), self.pinned is not None,
                                deadline=self.deadline)
             if M is not None:
                 return M, "self"
-        cands = self._via_candidates(s, q_bad, P_bad)
+            unfolded = self._unfolded_candidates(q_bad, P_bad, int(ii[0]), int(jj[0])) + self._joint_space_states(s)
+        cands = unfolded + self._via_candidates(s, q_bad, P_bad)
         if not cands:
             return None, "obstacle"
         C = np.stack(cands)
@@ -275,7 +283,52 @@ class Realizer:
         if not len(good):
             return None, "obstacle" if not hit[0] else "self"
         # _best_split indexes the valid candidates, not all of them
-        return C[good[self._best_split(s, C[good])]], "obstacle"
+        best = int(good[self._best_split(s, C[good])])
+        return C[best], "self" if best < len(unfolded) else "obstacle"
+
+    def _joint_motions(self, failing: list[_Stretch]) -> None:
+        """Stretches that fail by a self-crossing alone become the joint-space motion between their
+        ends (one motion, the judge's own interpolation) where that is valid: moving in joint
+        angles no link passes through zero length, which is what folds the coordinated key points
+        onto themselves.  Checked in one batch; the others are left to the subdivision."""
+        t0 = time.perf_counter()
+        crossing = [s for s in failing if crossing_pairs(self.chain.keypoints(s.bad_q), self.world.r)[0][0]
+                    and not self._collides_obstacle(s.bad_q)]
+        if crossing:
+            for s, c in zip(crossing, check_paths(self.world, [np.stack([s.qA, s.qB]) for s in crossing])):
+                if c.first_bad is None:
+                    s.P, s.Q, s.bad, s.bad_q = np.stack([s.A, s.B]), np.stack([s.qA, s.qB]), None, None
+        self._timed("subdivision", t0)
+
+    def _joint_space_states(self, s: _Stretch) -> list[np.ndarray]:
+        """States on the joint-space motion qA -> qB (the judge's own interpolation), where the
+        stretch first fails and half-way: moving in joint angles, no link passes through zero
+        length, which is what folds coordinated key points onto themselves."""
+        t = s.bad / max(len(s.Q) - 1, 1)
+        d = self.chain.motion_delta(s.qA, s.qB)
+        return list(self.chain.keypoints(np.stack([s.qA + f * d for f in dict.fromkeys((t, 0.5))])))
+
+    def _unfolded_candidates(self, q_bad: np.ndarray, P_bad: np.ndarray, i: int, j: int) -> list[np.ndarray]:
+        """Intermediate states for a crossing of links i < j that obstacles keep
+        :func:`~wsplan.self_collision.unfolded_state` from unfolding: links i..j unfolded as if the
+        chain were alone (:func:`~wsplan.self_collision.free_unfoldings`, at the amplitudes of
+        ``unfold_amplitudes``), and the chain re-placed around the obstacles by FindNextState with
+        the unfolded links as the previous positions of key points i..j+1 and the crossing state
+        as those of the rest: the far end of the unfolded links leads, so the rest of the chain
+        trails back towards where it was instead of swinging with the unfolded links (which is
+        what drives a long chain's rigid remainder into the obstacles)."""
+        out = []
+        for P_unf, anchor in free_unfoldings(self.world, q_bad, i, j, self.pinned is not None,
+                                             self.sub.unfold_amplitudes, deadline=self.deadline):
+            lead = j + 1 if anchor == "base" else i
+            if self.pinned and lead in self.pinned:
+                continue
+            trailing = P_bad.copy()
+            trailing[i:j + 2] = P_unf[i:j + 2]
+            for prev in (trailing, P_unf):
+                out.append(find_next_state(self.tree.with_root(lead), prev, P_unf[lead], self.space, self.fns,
+                                           self.pinned)[0])
+        return out
 
     def _best_split(self, s: _Stretch, C: np.ndarray) -> int:
         """Look one step ahead: coordinate A -> M -> B for every candidate M at once and keep the one
