@@ -94,3 +94,27 @@ def test_lazy_choice_of_shortening_spans_is_the_greedy_choice_over_checked_ones(
     cand = [SimpleNamespace(k=k, bad=None) for k in range(3)]
     assert Realizer._choose_valid(whole, cand, np.array([3.0, 1.0, 1.0]), np.array([[0, 4], [0, 2], [2, 4]]), 4) == [0]
     assert whole.checked == [0]
+
+
+def test_the_intermediate_state_is_the_best_valid_candidate_not_an_invalid_one(monkeypatch):
+    """The look-ahead ranks the valid candidates only; the state it picks must be one of them even
+    when an invalid candidate comes first (an invalid intermediate state makes every stretch out
+    of it fail: "no collision-free intermediate state (self)")."""
+    from wsplan.subdivision import _Stretch
+
+    s = corner_scenario()
+    world = sc.World(s)
+    chain = world.chain
+    tree = KeypointTree.chain(s.robot).with_root(2)
+    realizer = Realizer(world, tree, KeypointSpace(world, 0.01), sc.disc_roadmap(s, conservative=True).shortest_path,
+                        CoordinationOptions(), FNSOptions(), SubdivisionOptions(), None, {}, time.perf_counter() + 10)
+    q_in_obstacle = np.r_[4.2, 5.0, 0.0, 0.0]
+    q_free = np.r_[2.0, 2.0, 0.3, 0.2]
+    assert not world.is_valid(q_in_obstacle) and world.is_valid(q_free)
+    candidates = [chain.keypoints(q_in_obstacle)[0], chain.keypoints(q_free)[0]]
+    monkeypatch.setattr(realizer, "_via_candidates", lambda *args: candidates)
+    stretch = _Stretch(chain.keypoints(s.start)[0], chain.keypoints(s.goal)[0], s.start, s.goal, bad_q=q_in_obstacle)
+    M, kind = realizer._intermediate(stretch)
+    assert kind == "obstacle"
+    assert np.allclose(M, candidates[1])
+    assert world.is_valid(chain.from_keypoints(M)[0])

@@ -206,7 +206,7 @@ class _Energy:
             return -straight, np.full(len(P), np.inf)
         gaps = segment_distances(P[:, self.ii], P[:, self.ii + 1], P[:, self.jj], P[:, self.jj + 1]) - 2 * self.r
         s = gaps - gap_floor
-        with np.errstate(divide="ignore"):
+        with np.errstate(divide="ignore", over="ignore"):  # a gap of ~0 repels with +inf
             rep = np.where(s > 0, (self.r / np.maximum(s, 1e-300) - self.r / self.g) ** 2, np.inf)
         rep = np.where(s < self.g, rep, 0.0).sum(axis=1)
         return rep - straight, gaps.min(axis=1)

@@ -10,7 +10,11 @@ resolution, then the certificate of each motion), so what is checked here is exa
 judge will check.  A stretch that fails gets an intermediate state where it first fails (its
 first invalid sample, or where a motion's certificate failed):
 
-* self-collision: the unfolded state of :mod:`wsplan.self_collision`;
+* self-collision: the unfolded state of :mod:`wsplan.self_collision`; where obstacles stop that
+  unfolding, candidates chosen like the obstacle ones below: the crossing links unfolded as if
+  the chain were alone with the chain re-placed around the obstacles by FindNextState, and the
+  states of the joint-space motion between the stretch's ends (no link passes through zero
+  length there), then the obstacle candidates;
 * obstacle or wall: candidates are tried in order and the first valid one is kept --
   (1) the paper's via point: the disc shortest path between the stretch's end positions of the
   colliding link's key points (and of the primary); where it bends, FindNextState from the
@@ -193,7 +197,6 @@ class Realizer:
             if time.perf_counter() > self.deadline:
                 out.reason = exhausted("checking") + " (subdivision)"
                 return self._assemble(stretches, out, ok=False)
-            self._joint_motions([s for s in stretches if s.bad is not None and s.pool is None])
             new: list[_Stretch] = []
             for i, s in enumerate(stretches):
                 if s.bad is None:
@@ -286,20 +289,6 @@ class Realizer:
         best = int(good[self._best_split(s, C[good])])
         return C[best], "self" if best < len(unfolded) else "obstacle"
 
-    def _joint_motions(self, failing: list[_Stretch]) -> None:
-        """Stretches that fail by a self-crossing alone become the joint-space motion between their
-        ends (one motion, the judge's own interpolation) where that is valid: moving in joint
-        angles no link passes through zero length, which is what folds the coordinated key points
-        onto themselves.  Checked in one batch; the others are left to the subdivision."""
-        t0 = time.perf_counter()
-        crossing = [s for s in failing if crossing_pairs(self.chain.keypoints(s.bad_q), self.world.r)[0][0]
-                    and not self._collides_obstacle(s.bad_q)]
-        if crossing:
-            for s, c in zip(crossing, check_paths(self.world, [np.stack([s.qA, s.qB]) for s in crossing])):
-                if c.first_bad is None:
-                    s.P, s.Q, s.bad, s.bad_q = np.stack([s.A, s.B]), np.stack([s.qA, s.qB]), None, None
-        self._timed("subdivision", t0)
-
     def _joint_space_states(self, s: _Stretch) -> list[np.ndarray]:
         """States on the joint-space motion qA -> qB (the judge's own interpolation), where the
         stretch first fails and half-way: moving in joint angles, no link passes through zero
@@ -312,11 +301,12 @@ class Realizer:
         """Intermediate states for a crossing of links i < j that obstacles keep
         :func:`~wsplan.self_collision.unfolded_state` from unfolding: links i..j unfolded as if the
         chain were alone (:func:`~wsplan.self_collision.free_unfoldings`, at the amplitudes of
-        ``unfold_amplitudes``), and the chain re-placed around the obstacles by FindNextState with
-        the unfolded links as the previous positions of key points i..j+1 and the crossing state
-        as those of the rest: the far end of the unfolded links leads, so the rest of the chain
-        trails back towards where it was instead of swinging with the unfolded links (which is
-        what drives a long chain's rigid remainder into the obstacles)."""
+        ``unfold_amplitudes``), and the chain re-placed around the obstacles by FindNextState led
+        by the far end of the unfolded links, with two sets of previous positions: the unfolded
+        links and, for the rest, the crossing state (the rest trails back towards where it was
+        instead of swinging rigidly with the unfolded links, which is what drives a long chain's
+        remainder into the obstacles), or the free unfolding throughout (the rest pushed off the
+        obstacles where it swung into them).  Self-contact is left to the caller's check."""
         out = []
         for P_unf, anchor in free_unfoldings(self.world, q_bad, i, j, self.pinned is not None,
                                              self.sub.unfold_amplitudes, deadline=self.deadline):
