@@ -12,7 +12,7 @@ import scenarios as sc
 from wsplan.coordination import CoordinationOptions, coordinate_stretches
 from wsplan.find_next_state import FNSOptions, KeypointSpace
 from wsplan.keypoints import KeypointTree
-from wsplan.self_collision import crossing_pairs, self_gaps, unfold, unfolded_state
+from wsplan.self_collision import crossing_pairs, free_unfoldings, self_gaps, unfold, unfolded_state
 from wsplan.subdivision import Realizer, SubdivisionOptions
 
 
@@ -124,6 +124,26 @@ def test_unfolding_stops_at_an_obstacle_with_every_motion_valid():
     assert u.fold[-1] < 0.5 * u.fold[0]  # but it unfolded as far as the wall let it
     verdict = sc.validate_path(chain_scenario(links, u.states[0], u.states[-1], obstacles=[wall]), u.states)
     assert verdict.valid, verdict.reason
+
+
+def test_free_unfoldings_ignore_the_obstacle_that_stops_the_unfolding():
+    # the wall of the test above: the unfolding as if the chain were alone gets past it, the
+    # amplitudes come in order (the full unfolding first), each state without self-contact
+    links, q0 = zigzag(8)
+    wall = [(15.0, 0.5), (15.5, 0.5), (15.5, 19.5), (15.0, 19.5)]
+    world = sc.World(chain_scenario(links, q0, obstacles=[wall]))
+    stopped = unfold(world, q0, anchor="base")
+    free = free_unfoldings(world, q0, 0, len(links) - 1, True, (1.0, 0.5))
+    assert [anchor for _, anchor in free] == ["base", "base"]
+    folds = []
+    for P, _ in free:
+        q = world.chain.from_keypoints(P, reference=q0)[0]
+        assert np.allclose(P[:2], world.chain.keypoints(q0)[0][:2])  # pinned: base and first link kept
+        assert self_gaps(P[None], world.r)[0] > 0
+        folds.append(np.abs(sc.wrap_angle(q[3:])).sum())
+    assert folds[0] < folds[1] < np.abs(q0[3:]).sum()
+    assert folds[0] < stopped.fold[-1]
+    assert not world.is_valid(world.chain.from_keypoints(free[0][0])[0])  # straight through the wall
 
 
 def test_unfolding_from_a_self_colliding_state_separates_first():
