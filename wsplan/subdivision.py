@@ -10,11 +10,12 @@ resolution, then the certificate of each motion), so what is checked here is exa
 judge will check.  A stretch that fails gets an intermediate state where it first fails (its
 first invalid sample, or where a motion's certificate failed):
 
-* self-collision: the unfolded state of :mod:`wsplan.self_collision`; where obstacles stop that
-  unfolding, candidates chosen like the obstacle ones below: the crossing links unfolded as if
-  the chain were alone with the chain re-placed around the obstacles by FindNextState, and the
-  states of the joint-space motion between the stretch's ends (no link passes through zero
-  length there), then the obstacle candidates;
+* self-collision: first the joint-space motion between the stretch's ends, where it is valid
+  (:meth:`Realizer._joint_motions`); else the unfolded state of :mod:`wsplan.self_collision`;
+  where obstacles stop that unfolding, candidates chosen like the obstacle ones below: the
+  crossing links unfolded as if the chain were alone with the chain re-placed around the
+  obstacles by FindNextState, the states of the joint-space motion between the stretch's ends
+  (no link passes through zero length there), then the obstacle candidates;
 * obstacle or wall: candidates are tried in order and the first valid one is kept --
   (1) the paper's via point: the disc shortest path between the stretch's end positions of the
   colliding link's key points (and of the primary); where it bends, FindNextState from the
@@ -197,6 +198,7 @@ class Realizer:
             if time.perf_counter() > self.deadline:
                 out.reason = exhausted("checking") + " (subdivision)"
                 return self._assemble(stretches, out, ok=False)
+            self._joint_motions([s for s in stretches if s.bad is not None and s.pool is None])
             new: list[_Stretch] = []
             for i, s in enumerate(stretches):
                 if s.bad is None:
@@ -288,6 +290,21 @@ class Realizer:
         # _best_split indexes the valid candidates, not all of them
         best = int(good[self._best_split(s, C[good])])
         return C[best], "self" if best < len(unfolded) else "obstacle"
+
+    def _joint_motions(self, failing: list[_Stretch]) -> None:
+        """Stretches that fail by a self-crossing alone become the joint-space motion between their
+        ends (one motion, the judge's own interpolation) where that is valid: moving in joint
+        angles no link passes through zero length, which is what folds the coordinated key points
+        onto themselves (measured, chain16_fixed seeds 0 and 6: 2.5 and 2.2 s -> 0.2 and 0.4 s of
+        CPU).  Checked in one batch; the others are subdivided."""
+        t0 = time.perf_counter()
+        crossing = [s for s in failing if crossing_pairs(self.chain.keypoints(s.bad_q), self.world.r)[0][0]
+                    and not self._collides_obstacle(s.bad_q)]
+        if crossing:
+            for s, c in zip(crossing, check_paths(self.world, [np.stack([s.qA, s.qB]) for s in crossing])):
+                if c.first_bad is None:
+                    s.P, s.Q, s.bad, s.bad_q = np.stack([s.A, s.B]), np.stack([s.qA, s.qB]), None, None
+        self._timed("subdivision", t0)
 
     def _joint_space_states(self, s: _Stretch) -> list[np.ndarray]:
         """States on the joint-space motion qA -> qB (the judge's own interpolation), where the
