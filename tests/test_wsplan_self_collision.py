@@ -1,19 +1,16 @@
 """Self-crossing (paper Fig. self-crossing): detected along a stretch and removed by an unfolded state,
 the unfolding being the energy-descent carpenter's-rule construction of wsplan.self_collision."""
 
-import time
-
 import numpy as np
 import pytest
 import shapely
 from reference_geometry import ref_keypoints
+from test_wsplan_subdivision import realizer_for
 
 import scenarios as sc
 from wsplan.coordination import CoordinationOptions, coordinate_stretches
-from wsplan.find_next_state import FNSOptions, KeypointSpace
 from wsplan.keypoints import KeypointTree
 from wsplan.self_collision import crossing_pairs, free_unfoldings, self_gaps, unfold, unfolded_state
-from wsplan.subdivision import Realizer, SubdivisionOptions
 
 
 def folded_scenario():
@@ -181,11 +178,8 @@ def test_unfolded_state_straightens_the_crossing_sub_chain():
 
 def test_self_collision_is_removed():
     s = folded_scenario()
-    world = sc.World(s)
-    chain = world.chain
-    tree = KeypointTree.chain(s.robot).with_root(0)
-    realizer = Realizer(world, tree, KeypointSpace(world, 0.01), sc.disc_roadmap(s, conservative=True).shortest_path,
-                        CoordinationOptions(), FNSOptions(), SubdivisionOptions(), None, {}, time.perf_counter() + 10)
+    realizer = realizer_for(s, 0)
+    chain = realizer.chain
     res = realizer.run(chain.keypoints(np.stack([s.start, s.goal])), s.start, s.goal)
     assert res.ok, res.reason
     assert res.self_collision_fixes >= 1

@@ -20,6 +20,14 @@ def corner_scenario():
         "goal": {"base": [3.75, 4.4], "angles": [np.pi / 2, 0.0]}})
 
 
+def realizer_for(s, root: int) -> Realizer:
+    """A Realizer for scenario ``s`` at default options, its tree rooted at key point ``root``."""
+    world = sc.World(s)
+    return Realizer(world, KeypointTree.chain(s.robot).with_root(root), KeypointSpace(world, 0.01),
+                    sc.disc_roadmap(s, conservative=True).shortest_path, CoordinationOptions(), FNSOptions(),
+                    SubdivisionOptions(), None, {}, time.perf_counter() + 10)
+
+
 def test_subdivision_fixes_a_stretch_that_cuts_a_corner():
     s = corner_scenario()
     world = sc.World(s)
@@ -103,11 +111,8 @@ def test_the_intermediate_state_is_the_best_valid_candidate_not_an_invalid_one(m
     from wsplan.subdivision import _Stretch
 
     s = corner_scenario()
-    world = sc.World(s)
-    chain = world.chain
-    tree = KeypointTree.chain(s.robot).with_root(2)
-    realizer = Realizer(world, tree, KeypointSpace(world, 0.01), sc.disc_roadmap(s, conservative=True).shortest_path,
-                        CoordinationOptions(), FNSOptions(), SubdivisionOptions(), None, {}, time.perf_counter() + 10)
+    realizer = realizer_for(s, 2)
+    world, chain = realizer.world, realizer.chain
     q_in_obstacle = np.r_[4.2, 5.0, 0.0, 0.0]
     q_free = np.r_[2.0, 2.0, 0.3, 0.2]
     assert not world.is_valid(q_in_obstacle) and world.is_valid(q_free)
