@@ -184,3 +184,20 @@ def test_self_collision_is_removed():
     assert res.ok, res.reason
     assert res.self_collision_fixes >= 1
     assert sc.validate_path(s, res.waypoints).valid
+
+
+@pytest.mark.slow  # a 16-link fixed-base chain among 8 polygons: seconds of planning
+def test_a_long_chain_whose_stretches_fold_onto_themselves_near_obstacles_is_solved():
+    """chain16_fixed at seed 28 (a tuning seed, < 1000): its last attempts used to end in
+    "no collision-free intermediate state (self)" -- an invalid obstacle via state chosen as the
+    intermediate state, and self-crossings whose unfolding the obstacles stopped."""
+    from scenarios.family import expand, load_family
+    from scenarios.suites import family_paths
+    from wsplan.planner import plan
+
+    family = next(load_family(p) for p in family_paths("families") if load_family(p).name == "chain16_fixed")
+    scenario = expand(family, seeds=range(28, 29)).instances[0].scenario
+    result = plan(scenario, 120.0, 0)  # a generous wall budget: this is about success, not speed
+    assert result.solved, result.reason
+    assert sc.validate_path(scenario, result.waypoints).valid
+    assert result.stats["self_collision_fixes"] >= 1
