@@ -52,7 +52,10 @@ Where we depart from the paper / the theorem:
   (the self-collision certificate cannot hold for a motion that starts in collision); the
   certified unfolding starts at the first valid state reached.
 * Obstacles are not part of E: a step into an obstacle is shrunk, so near an obstacle the
-  unfolding ends early, at the straightest valid state it reached.
+  unfolding ends early, at the straightest valid state it reached.  The subdivision then also
+  unfolds as if the chain were alone (:func:`free_unfoldings`) and lets FindNextState re-place
+  the chain around the obstacles (``wsplan.subdivision.Realizer``); that state is only checked,
+  not reached by a certified unfolding motion (the stretches into and out of it are checked).
 * Joint limits are not part of E either; a step past a limit is rejected by the World check.
 
 The intermediate state for the subdivision (:func:`unfolded_state`) is the end of that unfolding,
