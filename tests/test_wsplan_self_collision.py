@@ -1,19 +1,16 @@
 """Self-crossing (paper Fig. self-crossing): detected along a stretch and removed by an unfolded state,
 the unfolding being the energy-descent carpenter's-rule construction of wsplan.self_collision."""
 
-import time
-
 import numpy as np
 import pytest
 import shapely
 from reference_geometry import ref_keypoints
+from test_wsplan_subdivision import realizer_for
 
 import scenarios as sc
 from wsplan.coordination import CoordinationOptions, coordinate_stretches
-from wsplan.find_next_state import FNSOptions, KeypointSpace
 from wsplan.keypoints import KeypointTree
-from wsplan.self_collision import crossing_pairs, self_gaps, unfold, unfolded_state
-from wsplan.subdivision import Realizer, SubdivisionOptions
+from wsplan.self_collision import crossing_pairs, free_unfoldings, self_gaps, unfold, unfolded_state
 
 
 def folded_scenario():
@@ -126,6 +123,26 @@ def test_unfolding_stops_at_an_obstacle_with_every_motion_valid():
     assert verdict.valid, verdict.reason
 
 
+def test_free_unfoldings_ignore_the_obstacle_that_stops_the_unfolding():
+    # the wall of the test above: the unfolding as if the chain were alone gets past it, the
+    # amplitudes come in order (the full unfolding first), each state without self-contact
+    links, q0 = zigzag(8)
+    wall = [(15.0, 0.5), (15.5, 0.5), (15.5, 19.5), (15.0, 19.5)]
+    world = sc.World(chain_scenario(links, q0, obstacles=[wall]))
+    stopped = unfold(world, q0, anchor="base")
+    free = free_unfoldings(world, q0, 0, len(links) - 1, True, (1.0, 0.5))
+    assert [anchor for _, anchor in free] == ["base", "base"]
+    folds = []
+    for P, _ in free:
+        q = world.chain.from_keypoints(P, reference=q0)[0]
+        assert np.allclose(P[:2], world.chain.keypoints(q0)[0][:2])  # pinned: base and first link kept
+        assert self_gaps(P[None], world.r)[0] > 0
+        folds.append(np.abs(sc.wrap_angle(q[3:])).sum())
+    assert folds[0] < folds[1] < np.abs(q0[3:]).sum()
+    assert folds[0] < stopped.fold[-1]
+    assert not world.is_valid(world.chain.from_keypoints(free[0][0])[0])  # straight through the wall
+
+
 def test_unfolding_from_a_self_colliding_state_separates_first():
     # the near-contact fold pushed into contact: link 5 overlaps link 1's capsule
     links, q0 = near_contact(eps=-0.02)
@@ -161,12 +178,26 @@ def test_unfolded_state_straightens_the_crossing_sub_chain():
 
 def test_self_collision_is_removed():
     s = folded_scenario()
-    world = sc.World(s)
-    chain = world.chain
-    tree = KeypointTree.chain(s.robot).with_root(0)
-    realizer = Realizer(world, tree, KeypointSpace(world, 0.01), sc.disc_roadmap(s, conservative=True).shortest_path,
-                        CoordinationOptions(), FNSOptions(), SubdivisionOptions(), None, {}, time.perf_counter() + 10)
+    realizer = realizer_for(s, 0)
+    chain = realizer.chain
     res = realizer.run(chain.keypoints(np.stack([s.start, s.goal])), s.start, s.goal)
     assert res.ok, res.reason
     assert res.self_collision_fixes >= 1
     assert sc.validate_path(s, res.waypoints).valid
+
+
+@pytest.mark.slow  # a 16-link fixed-base chain among 8 polygons: seconds of planning
+def test_a_long_chain_whose_stretches_fold_onto_themselves_near_obstacles_is_solved():
+    """chain16_fixed at seed 28 (a tuning seed, < 1000): its last attempts used to end in
+    "no collision-free intermediate state (self)" -- an invalid obstacle via state chosen as the
+    intermediate state, and self-crossings whose unfolding the obstacles stopped."""
+    from scenarios.family import expand, load_family
+    from scenarios.suites import family_paths
+    from wsplan.planner import plan
+
+    family = next(load_family(p) for p in family_paths("families") if load_family(p).name == "chain16_fixed")
+    scenario = expand(family, seeds=range(28, 29)).instances[0].scenario
+    result = plan(scenario, 120.0, 0)  # a generous wall budget: this is about success, not speed
+    assert result.solved, result.reason
+    assert sc.validate_path(scenario, result.waypoints).valid
+    assert result.stats["self_collision_fixes"] >= 1
