@@ -82,9 +82,17 @@ class AttemptContext:
 
     def realize(self, attempts: list[tuple[str, int, bool]], scenario, stats, deadline: float,
                 trace: dict[str, Any] | None = None, drop_invalid: bool = True,
-                polish: Callable[[Realizer, Realized], Realized] | None = None) -> tuple[Realized | None, str]:
-        """Realize the attempts in order, each through its topological paths cheapest first (at most
+                polish: Callable[[Realizer, Realized], Realized] | None = None,
+                corridors_first: bool = False) -> tuple[Realized | None, str]:
+        """Realize the attempts, each through its topological paths cheapest first (at most
         ``max_topological_paths``; a ``turn`` has one), until one gives a valid path.
+
+        ``corridors_first``: every attempt in its cheapest corridor before any attempt in its
+        second, and so on (:meth:`candidates`); else each attempt through all its corridors
+        before the next attempt (the paper's order: "choose another topological path").
+        A corridor whose leader path is that of a corridor the same attempt tried already (two
+        region sequences widened to the same regions, :meth:`wsplan.path_source.PathSource.path`)
+        would give the same states and the same failure: it is skipped.
 
         A state FindNextState could not make valid is dropped (the stretch between its valid
         neighbours is coordinated and, where needed, subdivided instead) or, without
@@ -95,61 +103,105 @@ class AttemptContext:
         world, chain, timers = self.world, self.world.chain, self.timers
         P_start, P_goal = chain.keypoints(scenario.start)[0], chain.keypoints(scenario.goal)[0]
         reason = "no topological path"
-        for kind, primary, reverse in attempts:
+        tried: set[tuple] = set()  # (attempt, leader path) pairs realized
+        for (kind, primary, reverse), n_corr, corridor in self.candidates(attempts, P_start, P_goal, corridors_first):
+            if time.perf_counter() > deadline:
+                return None, reason if BUDGET_EXHAUSTED in reason else exhausted("topological_search")
             how = f"{kind}:{primary}{':reversed' if reverse else ''}"
             Ps, Pg = (P_goal, P_start) if reverse else (P_start, P_goal)
             qs, qg = (scenario.goal, scenario.start) if reverse else (scenario.start, scenario.goal)
-            t0 = time.perf_counter()
-            corridors = self.source.corridors(Ps[primary], Pg[primary]) if kind == "direct" else iter([None])
-            timers.add("topological_search", t0)
-            for n_corr in range(self.opts.max_topological_paths):
-                if time.perf_counter() > deadline:
-                    return None, reason if BUDGET_EXHAUSTED in reason else exhausted("topological_search")
+            if kind == "direct":
                 t0 = time.perf_counter()
-                corridor = next(corridors, StopIteration)
-                timers.add("topological_search", t0)
-                if corridor is StopIteration:
-                    break
-                stats.topological_paths_tried += 1
-                stats.primaries_tried.append(int(primary))
-                t0 = time.perf_counter()
-                states, why, disc = self.states(kind, primary, Ps, Pg, corridor)
+                leader = self.leader_path(primary, Ps, Pg, corridor)[1]  # cached: states() takes it from there
                 timers.add("intermediate_states", t0)
-                if trace is not None:
-                    trace["disc_paths"] = [np.asarray(d).tolist() for d in disc]
-                if states is None:
-                    reason = f"{how}, corridor {n_corr}: {why}"
+                key = (how, np.asarray(leader).tobytes())
+                if key in tried:
+                    stats.duplicate_corridors = (stats.duplicate_corridors or 0) + 1
                     continue
-                valid = world.is_valid_batch(chain.from_keypoints(states))
-                valid[0] = valid[-1] = True
-                if not valid.all() and not drop_invalid:
-                    reason = f"{how}, corridor {n_corr}: {int((~valid).sum())} FindNextState states stay in collision"
-                    continue
-                states = states[valid]
-                stats.dropped_states = (stats.dropped_states or 0) + int((~valid).sum())
-                o = self.opts
-                realizer = Realizer(world, self.tree0.with_root(primary), self.space, self.source.free_path,
-                                    o.coordination, o.fns, o.subdivision, self.pinned, timers, deadline)
-                res = realizer.run(states, qs, qg)
-                if polish is not None:
-                    res = polish(realizer, res)
-                stats.intermediate_states = int(len(res.states))
-                stats.record_realization(res)
-                stats.unconverged_coordinations = (stats.unconverged_coordinations or 0) + res.unconverged
-                if reverse:
-                    res.waypoints = res.waypoints[::-1].copy()
-                    res.keypoint_paths = res.keypoint_paths[::-1].copy()
-                    res.states = res.states[::-1].copy()
-                if trace is not None:  # the last attempt's internals, failed or not
-                    trace["intermediate_states"] = res.states.tolist()
-                    trace["keypoint_paths"] = res.keypoint_paths.tolist()
-                    trace["waypoints"] = res.waypoints.tolist()
-                if res.ok:
-                    stats.solved_by = how
-                    stats.reversal = self.last_turn
-                    return res, ""
-                reason = f"{how}, corridor {n_corr}: {res.reason}"
+                tried.add(key)
+            stats.topological_paths_tried += 1
+            stats.primaries_tried.append(int(primary))
+            t0 = time.perf_counter()
+            states, why, disc = self.states(kind, primary, Ps, Pg, corridor)
+            timers.add("intermediate_states", t0)
+            if trace is not None:
+                trace["disc_paths"] = [np.asarray(d).tolist() for d in disc]
+            if states is None:
+                reason = f"{how}, corridor {n_corr}: {why}"
+                continue
+            valid = world.is_valid_batch(chain.from_keypoints(states))
+            valid[0] = valid[-1] = True
+            if not valid.all() and not drop_invalid:
+                reason = f"{how}, corridor {n_corr}: {int((~valid).sum())} FindNextState states stay in collision"
+                continue
+            states = states[valid]
+            stats.dropped_states = (stats.dropped_states or 0) + int((~valid).sum())
+            o = self.opts
+            realizer = Realizer(world, self.tree0.with_root(primary), self.space, self.source.free_path,
+                                o.coordination, o.fns, o.subdivision, self.pinned, timers, deadline)
+            res = realizer.run(states, qs, qg)
+            if polish is not None:
+                res = polish(realizer, res)
+            stats.intermediate_states = int(len(res.states))
+            stats.record_realization(res)
+            stats.unconverged_coordinations = (stats.unconverged_coordinations or 0) + res.unconverged
+            if reverse:
+                res.waypoints = res.waypoints[::-1].copy()
+                res.keypoint_paths = res.keypoint_paths[::-1].copy()
+                res.states = res.states[::-1].copy()
+            if trace is not None:  # the last attempt's internals, failed or not
+                trace["intermediate_states"] = res.states.tolist()
+                trace["keypoint_paths"] = res.keypoint_paths.tolist()
+                trace["waypoints"] = res.waypoints.tolist()
+            if res.ok:
+                stats.solved_by = how
+                stats.reversal = self.last_turn
+                return res, ""
+            reason = f"{how}, corridor {n_corr}: {res.reason}"
         return None, reason
+
+    def candidates(self, attempts: list[tuple[str, int, bool]], P_start: np.ndarray, P_goal: np.ndarray,
+                   corridors_first: bool) -> Iterator[tuple[tuple[str, int, bool], int, list[int] | None]]:
+        """(attempt, corridor number, corridor) in the order :meth:`realize` tries them, lazily:
+        a corridor is searched for only when its turn comes (time: ``topological_search``).
+
+        Attempt after attempt, each through its corridors; or, ``corridors_first``, corridor
+        number 0 of every attempt, then number 1 of those that have one, and so on.  (Measured on
+        corridor_4r tuning seeds 6, 7, 46, 48, 54 and 56: the turns and the forward leads fail
+        in all four of their corridors, 0.1-0.8 s each, before the backward lead solves in its
+        first, in 0.03-0.05 s; FindNextState solved in a corridor beyond the first of its
+        attempt in 3 of 19 runs on tuning seeds of six families.)"""
+        def corridors(attempt):
+            kind, primary, reverse = attempt
+            Ps, Pg = (P_goal, P_start) if reverse else (P_start, P_goal)
+            inner = self.source.corridors(Ps[primary], Pg[primary]) if kind == "direct" else iter([None])
+            for corridor in itertools.islice(inner, self.opts.max_topological_paths):
+                yield corridor
+
+        def timed(it):
+            while True:
+                t0 = time.perf_counter()
+                item = next(it, StopIteration)
+                self.timers.add("topological_search", t0)
+                if item is StopIteration:
+                    return
+                yield item
+
+        if not corridors_first:
+            for attempt in attempts:
+                for n_corr, corridor in enumerate(timed(corridors(attempt))):
+                    yield attempt, n_corr, corridor
+            return
+        live = [(attempt, timed(corridors(attempt))) for attempt in attempts]
+        n_corr = 0
+        while live:
+            still = []
+            for attempt, it in live:
+                corridor = next(it, StopIteration)
+                if corridor is not StopIteration:
+                    still.append((attempt, it))
+                    yield attempt, n_corr, corridor
+            live, n_corr = still, n_corr + 1
 
     def ranked_corridors(self, e: int, Ps: np.ndarray, Pg: np.ndarray) -> Iterator[list[int] | None]:
         """End ``e``'s corridors, cheapest first, but those whose leader path the chain cannot join

@@ -118,6 +118,9 @@ class PlannerOptions:
         corridor), or ``auto``, which is ``decomposition``.
     max_topological_paths: region sequences tried before giving up.
     max_primaries: primary key points tried per region sequence.
+    corridors_first: the FindNextState attempts each in their cheapest corridor before any in
+        its second, and so on (:meth:`wsplan.fns_attempts.AttemptContext.candidates`); off = each
+        attempt through all its corridors before the next (the paper's order).
     second_opinion_above: when a trail path sweeps more than this times the summed straight
         key-point moves (followers forced onto the leader's way, e.g. a chain that must move
         sideways) times the ends' detour, plus a half turn when the chain must turn round
@@ -135,6 +138,7 @@ class PlannerOptions:
     use_trails: bool = True
     max_topological_paths: int = option(4, bounds=AT_LEAST_ONE)
     max_primaries: int = option(3, bounds=AT_LEAST_ONE)
+    corridors_first: bool = True
     second_opinion_above: float = option(1.35, bounds=Range(0.0))
     record_trace: bool = False
     trail: TrailOptions = field(default_factory=TrailOptions)
@@ -183,6 +187,7 @@ class PlanStats:
     trail: dict[str, Any] | None = None  # the realized trail candidate (kind, pool size, bad motions, ...)
     trail_sweep_ratio: float | None = None  # trail sweep / estimate (PlannerOptions.second_opinion_above)
     attempts: list[str] | None = None  # FindNextState attempts in the order tried
+    duplicate_corridors: int | None = None  # corridors skipped: an attempt's leader path as in one it tried
     dropped_states: int | None = None  # FindNextState states that could not be made valid
     unconverged_coordinations: int | None = None
     second_opinion: str | None = None  # what won when the trail path got a second opinion
@@ -318,7 +323,8 @@ def plan(scenario: Scenario, budget_s: float = 10.0, seed: int = 0, **options: A
                 timers.add("topological_search", t0)
                 result, why = ctx.realize(
                     attempts, scenario, stats, fns_deadline, trace if opts.record_trace else None,
-                    polish=lambda realizer, res: realizer.shortcut(realizer.prune(res, opts.trail.prune_rounds)))
+                    polish=lambda realizer, res: realizer.shortcut(realizer.prune(res, opts.trail.prune_rounds)),
+                    corridors_first=opts.corridors_first)
                 reason = why if attempts and result is None else reason
         except BudgetExhausted:
             if rival is None and result is None:
