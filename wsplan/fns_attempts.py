@@ -7,6 +7,7 @@ from __future__ import annotations
 import itertools
 import math
 import time
+from dataclasses import replace
 from typing import Any, Callable, Iterator
 
 import numpy as np
@@ -83,7 +84,8 @@ class AttemptContext:
     def realize(self, attempts: list[tuple[str, int, bool]], scenario, stats, deadline: float,
                 trace: dict[str, Any] | None = None, drop_invalid: bool = True,
                 polish: Callable[[Realizer, Realized], Realized] | None = None,
-                corridors_first: bool = False) -> tuple[Realized | None, str]:
+                corridors_first: bool = False, quick_subdivisions: int = 0,
+                max_corridors: int | None = None, retry: bool = True) -> tuple[Realized | None, str]:
         """Realize the attempts, each through its topological paths cheapest first (at most
         ``max_topological_paths``; a ``turn`` has one), until one gives a valid path.
 
@@ -93,6 +95,12 @@ class AttemptContext:
         A corridor whose leader path is that of a corridor the same attempt tried already (two
         region sequences widened to the same regions, :meth:`wsplan.path_source.PathSource.path`)
         would give the same states and the same failure: it is skipped.
+        ``quick_subdivisions`` (0 = off): every candidate is first realized with at most this many
+        subdivisions; those that run out of them (and no others: the realization is
+        deterministic, a candidate that failed otherwise fails the same way with more) are
+        realized again with the full ``subdivision.max_subdivisions``, in the same order, once
+        every candidate has had its quick try (not at all without ``retry``).
+        ``max_corridors``: corridors per attempt (default ``max_topological_paths``).
 
         A state FindNextState could not make valid is dropped (the stretch between its valid
         neighbours is coordinated and, where needed, subdivided instead) or, without
@@ -102,19 +110,23 @@ class AttemptContext:
         attempt's internals.  Returns the path (None if none) and why the last attempt failed."""
         world, chain, timers = self.world, self.world.chain, self.timers
         P_start, P_goal = chain.keypoints(scenario.start)[0], chain.keypoints(scenario.goal)[0]
+        full = self.opts.subdivision
+        quick = (replace(full, max_subdivisions=quick_subdivisions)
+                 if 0 < quick_subdivisions < full.max_subdivisions else full)
         reason = "no topological path"
         tried: set[tuple] = set()  # (attempt, leader path) pairs realized
-        for (kind, primary, reverse), n_corr, corridor in self.candidates(attempts, P_start, P_goal, corridors_first):
+        deferred: list[tuple] = []  # candidates that ran out of quick subdivisions, as realize_states takes them
+        for (kind, primary, reverse), n_corr, corridor in self.candidates(attempts, P_start, P_goal, corridors_first,
+                                                                           max_corridors):
             if time.perf_counter() > deadline:
                 return None, reason if BUDGET_EXHAUSTED in reason else exhausted("topological_search")
             how = f"{kind}:{primary}{':reversed' if reverse else ''}"
             Ps, Pg = (P_goal, P_start) if reverse else (P_start, P_goal)
-            qs, qg = (scenario.goal, scenario.start) if reverse else (scenario.start, scenario.goal)
             if kind == "direct":
                 t0 = time.perf_counter()
                 leader = self.leader_path(primary, Ps, Pg, corridor)[1]  # cached: states() takes it from there
                 timers.add("intermediate_states", t0)
-                key = (how, np.asarray(leader).tobytes())
+                key = (kind, primary, reverse, np.asarray(leader).tobytes())
                 if key in tried:
                     stats.duplicate_corridors = (stats.duplicate_corridors or 0) + 1
                     continue
@@ -134,34 +146,54 @@ class AttemptContext:
             if not valid.all() and not drop_invalid:
                 reason = f"{how}, corridor {n_corr}: {int((~valid).sum())} FindNextState states stay in collision"
                 continue
-            states = states[valid]
             stats.dropped_states = (stats.dropped_states or 0) + int((~valid).sum())
-            o = self.opts
-            realizer = Realizer(world, self.tree0.with_root(primary), self.space, self.source.free_path,
-                                o.coordination, o.fns, o.subdivision, self.pinned, timers, deadline)
-            res = realizer.run(states, qs, qg)
-            if polish is not None:
-                res = polish(realizer, res)
-            stats.intermediate_states = int(len(res.states))
-            stats.record_realization(res)
-            stats.unconverged_coordinations = (stats.unconverged_coordinations or 0) + res.unconverged
-            if reverse:
-                res.waypoints = res.waypoints[::-1].copy()
-                res.keypoint_paths = res.keypoint_paths[::-1].copy()
-                res.states = res.states[::-1].copy()
-            if trace is not None:  # the last attempt's internals, failed or not
-                trace["intermediate_states"] = res.states.tolist()
-                trace["keypoint_paths"] = res.keypoint_paths.tolist()
-                trace["waypoints"] = res.waypoints.tolist()
+            cand = (how, primary, reverse, states[valid], self.last_turn)
+            res = self.realize_states(*cand, scenario, stats, deadline, trace, polish, quick)
             if res.ok:
-                stats.solved_by = how
-                stats.reversal = self.last_turn
                 return res, ""
             reason = f"{how}, corridor {n_corr}: {res.reason}"
+            if res.out_of_subdivisions and quick is not full and retry:
+                deferred.append((n_corr, cand))
+        for n_corr, cand in deferred:
+            if time.perf_counter() > deadline:
+                return None, reason if BUDGET_EXHAUSTED in reason else exhausted("checking") + " (subdivision)"
+            res = self.realize_states(*cand, scenario, stats, deadline, trace, polish, full)
+            if res.ok:
+                return res, ""
+            reason = f"{cand[0]}, corridor {n_corr}: {res.reason}"
         return None, reason
 
+    def realize_states(self, how: str, primary: int, reverse: bool, states: np.ndarray, turn, scenario, stats,
+                       deadline: float, trace, polish, subdivision) -> Realized:
+        """Coordinate, check and subdivide one candidate's states (:meth:`realize`), with primary
+        ``primary``, planned backwards when ``reverse``; on success ``stats.solved_by`` is
+        ``how`` and ``stats.reversal`` the candidate's ``turn``."""
+        o = self.opts
+        qs, qg = (scenario.goal, scenario.start) if reverse else (scenario.start, scenario.goal)
+        realizer = Realizer(self.world, self.tree0.with_root(primary), self.space, self.source.free_path,
+                            o.coordination, o.fns, subdivision, self.pinned, self.timers, deadline)
+        res = realizer.run(states, qs, qg)
+        if polish is not None:
+            res = polish(realizer, res)
+        stats.intermediate_states = int(len(res.states))
+        stats.record_realization(res)
+        stats.unconverged_coordinations = (stats.unconverged_coordinations or 0) + res.unconverged
+        if reverse:
+            res.waypoints = res.waypoints[::-1].copy()
+            res.keypoint_paths = res.keypoint_paths[::-1].copy()
+            res.states = res.states[::-1].copy()
+        if trace is not None:  # the last attempt's internals, failed or not
+            trace["intermediate_states"] = res.states.tolist()
+            trace["keypoint_paths"] = res.keypoint_paths.tolist()
+            trace["waypoints"] = res.waypoints.tolist()
+        if res.ok:
+            stats.solved_by = how
+            stats.reversal = turn
+        return res
+
     def candidates(self, attempts: list[tuple[str, int, bool]], P_start: np.ndarray, P_goal: np.ndarray,
-                   corridors_first: bool) -> Iterator[tuple[tuple[str, int, bool], int, list[int] | None]]:
+                   corridors_first: bool, max_corridors: int | None = None
+                   ) -> Iterator[tuple[tuple[str, int, bool], int, list[int] | None]]:
         """(attempt, corridor number, corridor) in the order :meth:`realize` tries them, lazily:
         a corridor is searched for only when its turn comes (time: ``topological_search``).
 
@@ -170,12 +202,15 @@ class AttemptContext:
         corridor_4r tuning seeds 6, 7, 46, 48, 54 and 56: the turns and the forward leads fail
         in all four of their corridors, 0.1-0.8 s each, before the backward lead solves in its
         first, in 0.03-0.05 s; FindNextState solved in a corridor beyond the first of its
-        attempt in 3 of 19 runs on tuning seeds of six families.)"""
+        attempt in 3 of 19 runs on tuning seeds of six families.)  At most ``max_corridors``
+        (default ``max_topological_paths``) per attempt."""
+        n_max = self.opts.max_topological_paths if max_corridors is None else max_corridors
+
         def corridors(attempt):
             kind, primary, reverse = attempt
             Ps, Pg = (P_goal, P_start) if reverse else (P_start, P_goal)
             inner = self.source.corridors(Ps[primary], Pg[primary]) if kind == "direct" else iter([None])
-            for corridor in itertools.islice(inner, self.opts.max_topological_paths):
+            for corridor in itertools.islice(inner, n_max):
                 yield corridor
 
         def timed(it):

@@ -121,6 +121,11 @@ class PlannerOptions:
     corridors_first: the FindNextState attempts each in their cheapest corridor before any in
         its second, and so on (:meth:`wsplan.fns_attempts.AttemptContext.candidates`); off = each
         attempt through all its corridors before the next (the paper's order).
+    quick_subdivisions: FindNextState candidates get at most this many subdivisions first; those
+        that run out of them are realized again with ``subdivision.max_subdivisions`` once every
+        candidate has had its quick try (0 = off; :meth:`wsplan.fns_attempts.AttemptContext.realize`).
+        Measured on tuning seeds of six families: FindNextState's successful realizations
+        took 0-7 subdivisions (one 19), its failures up to 45, at 10-20 ms each.
     second_opinion_above: when a trail path sweeps more than this times the summed straight
         key-point moves (followers forced onto the leader's way, e.g. a chain that must move
         sideways) times the ends' detour, plus a half turn when the chain must turn round
@@ -139,6 +144,7 @@ class PlannerOptions:
     max_topological_paths: int = option(4, bounds=AT_LEAST_ONE)
     max_primaries: int = option(3, bounds=AT_LEAST_ONE)
     corridors_first: bool = True
+    quick_subdivisions: int = option(12, bounds=Range(0))
     second_opinion_above: float = option(1.35, bounds=Range(0.0))
     record_trace: bool = False
     trail: TrailOptions = field(default_factory=TrailOptions)
@@ -321,10 +327,14 @@ def plan(scenario: Scenario, budget_s: float = 10.0, seed: int = 0, **options: A
                 if rival is not None:
                     attempts = [a for a in attempts if a[0] == "direct"][:1]  # a second opinion, not a search
                 timers.add("topological_search", t0)
+                # a second opinion, not a search: the first direct attempt in its first corridor, its
+                # quick subdivisions only (measured on tuning seeds of nine families and the bundled
+                # suites: every second opinion that won did so there; 15 of 15 on bugtrap_4r lost)
                 result, why = ctx.realize(
                     attempts, scenario, stats, fns_deadline, trace if opts.record_trace else None,
                     polish=lambda realizer, res: realizer.shortcut(realizer.prune(res, opts.trail.prune_rounds)),
-                    corridors_first=opts.corridors_first)
+                    corridors_first=opts.corridors_first, quick_subdivisions=opts.quick_subdivisions,
+                    max_corridors=1 if rival is not None else None, retry=rival is None)
                 reason = why if attempts and result is None else reason
         except BudgetExhausted:
             if rival is None and result is None:

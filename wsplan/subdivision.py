@@ -115,6 +115,8 @@ class Realized:
     stretch_iterations: list[int] = field(default_factory=list)  # per stretch of run / run_pool (not prune, shortcut)
     unconverged_stretches: int = 0  # of those, left unconverged at the iteration cap
     pruned: int = 0  # intermediate states dropped by :meth:`Realizer.prune`
+    # failed at ``max_subdivisions`` with a stretch not yet at ``max_depth``: more might have freed it
+    out_of_subdivisions: bool = False
     how: str = ""  # what produced the states (the planner's attempt kind)
     disc_paths: list = field(default_factory=list, repr=False)  # the leaders' paths (figures)
     stretches: list = field(default_factory=list, repr=False)  # the realized stretches, in order
@@ -206,7 +208,9 @@ class Realizer:
                     out.subdivisions += 1
                     continue
                 if s.depth >= self.sub.max_depth or out.subdivisions >= self.sub.max_subdivisions:
-                    out.reason = (f"stretch {i} still collides after {s.depth} nested subdivisions "
+                    out.out_of_subdivisions = s.depth < self.sub.max_depth
+                    out.reason = (f"stretch {i} still collides after {s.depth} nested subdivisions"
+                                  f"{' (all %d used)' % out.subdivisions if out.out_of_subdivisions else ''} "
                                   f"({self.world.invalid_reason(s.bad_q)})")
                     return self._assemble(stretches, out, ok=False)
                 t0 = time.perf_counter()

@@ -110,14 +110,46 @@ def point_at(T: np.ndarray, c: np.ndarray, s: np.ndarray) -> np.ndarray:
     return T[i] + t[:, None] * (T[i + 1] - T[i])
 
 
+BEHIND_WINDOW = 8  # segments :func:`behind` searches first, back from each predecessor's own
+
+
 def behind(T: np.ndarray, c: np.ndarray, p: np.ndarray, sp: np.ndarray, l: float) -> np.ndarray:
     """For each predecessor at ``p[m]`` (trail parameter ``sp[m]``), the largest parameter
     ``s < sp[m]`` with ``|T(s) - p[m]| = l`` (circle-segment intersections, all at once); 0 (the
-    trail's start) when there is none."""
+    trail's start) when there is none.
+
+    The answer lies on the nearest segment back from ``sp[m]`` that the circle meets, almost
+    always a link length or so back: each predecessor first searches the
+    :data:`BEHIND_WINDOW` segments before its own (and the next one), and only those with no
+    intersection strictly inside that window search the whole trail.  The same roots by the
+    same formulas, so the same answer, at a fraction of the (M, S) work on a long trail."""
     a, d = T[:-1], np.diff(T, axis=0)  # (S, 2)
-    f = a[None] - p[:, None]  # (M, S, 2)
-    A = np.einsum("sj,sj->s", d, d)[None]  # (1, S)
-    B = 2 * np.einsum("msj,sj->ms", f, d)
+    A = np.einsum("sj,sj->s", d, d)
+    n_seg = len(d)
+    if n_seg <= BEHIND_WINDOW + 2:
+        return _behind_in(a, d, A, c, p, sp, l, None)
+    j0 = np.clip(np.searchsorted(c, sp, side="right") - 1, 0, n_seg - 1)
+    lo = np.maximum(j0 - BEHIND_WINDOW + 1, 0)
+    J = np.minimum(lo[:, None] + np.arange(BEHIND_WINDOW + 2)[None], n_seg - 1)  # (M, W + 2)
+    best = _behind_in(a, d, A, c, p, sp, l, J)
+    # a root at the window's first vertex might be matched by one just before it; no root: look further
+    redo = np.flatnonzero((lo > 0) & ~(best > c[lo] + 1e-9 * l))
+    if len(redo):
+        best[redo] = _behind_in(a, d, A, c, p[redo], sp[redo], l, None)
+    return best
+
+
+def _behind_in(a: np.ndarray, d: np.ndarray, A: np.ndarray, c: np.ndarray, p: np.ndarray, sp: np.ndarray,
+               l: float, J: np.ndarray | None) -> np.ndarray:
+    """:func:`behind` over segments ``J[m]`` ``(M, W)`` of each predecessor (None: every segment)."""
+    if J is None:
+        f = a[None] - p[:, None]  # (M, S, 2)
+        B = 2 * np.einsum("msj,sj->ms", f, d)
+        A, c0 = A[None], c[None, :-1]
+    else:
+        f = a[J] - p[:, None]  # (M, W, 2)
+        B = 2 * np.einsum("msj,msj->ms", f, d[J])
+        A, c0 = A[J], c[:-1][J]
     C = np.einsum("msj,msj->ms", f, f) - l * l
     disc = B * B - 4 * A * C
     ok = disc >= 0
@@ -126,7 +158,7 @@ def behind(T: np.ndarray, c: np.ndarray, p: np.ndarray, sp: np.ndarray, l: float
     best = np.full(len(p), -np.inf)
     for sgn in (1.0, -1.0):
         t = (-B + sgn * sq) / (2 * A)
-        s = c[None, :-1] + t * seglen
+        s = c0 + t * seglen
         good = ok & (t >= -1e-12) & (t <= 1 + 1e-12) & (s < sp[:, None] - 1e-9 * l)
         best = np.maximum(best, np.where(good, s, -np.inf).max(axis=1))
     return np.where(np.isfinite(best), np.maximum(best, 0.0), 0.0)

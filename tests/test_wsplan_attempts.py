@@ -1,0 +1,114 @@
+"""The FindNextState attempt loop (wsplan.fns_attempts.AttemptContext.realize): which candidate
+(attempt, corridor) comes when, and that a hopeless candidate cannot spend the budget."""
+
+import time
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+import scenarios as sc
+from scenarios.generators import generate
+from wsplan.coordination import CoordinationOptions
+from wsplan.find_next_state import FNSOptions, KeypointSpace
+from wsplan.fns_attempts import AttemptContext
+from wsplan.keypoints import KeypointTree
+from wsplan.planner import StageTimers, plan
+from wsplan.subdivision import Realizer, SubdivisionOptions
+
+
+class _Corridors:
+    """A path source whose query from key point k's start offers corridors ``[k, 0], [k, 1], ...``
+    (``counts[k]`` of them), recording the queries it answers lazily."""
+
+    def __init__(self, counts):
+        self.counts, self.pulled = counts, []
+
+    def corridors(self, a, b):
+        k = int(a[0])
+        for i in range(self.counts[k]):
+            self.pulled.append((k, i))
+            yield [k, i]
+
+
+def _context(counts, max_paths=4):
+    source = _Corridors(counts)
+    opts = SimpleNamespace(max_topological_paths=max_paths)
+    return AttemptContext(None, None, source, opts, None, None, 0.1, StageTimers()), source
+
+
+def _ends():
+    P = np.array([[0.0, 0.0], [1.0, 0.0], [2.0, 0.0]])  # key point k sits at x = k
+    return P, P + 5.0
+
+
+def test_corridors_first_tries_every_attempts_cheapest_corridor_before_any_second_one():
+    ctx, source = _context({0: 3, 2: 2})
+    attempts = [("direct", 0, False), ("turn", 2, False), ("direct", 2, False)]
+    got = [(a, n, c) for a, n, c in ctx.candidates(attempts, *_ends(), corridors_first=True)]
+    assert [(a[0], a[1], n) for a, n, _ in got] == [
+        ("direct", 0, 0), ("turn", 2, 0), ("direct", 2, 0),  # every attempt in its cheapest corridor
+        ("direct", 0, 1), ("direct", 2, 1),  # a turn has a single candidate
+        ("direct", 0, 2)]
+    assert [c for a, _, c in got if a[0] == "direct" and a[1] == 0] == [[0, 0], [0, 1], [0, 2]]
+    assert [c for a, _, c in got if a[0] == "turn"] == [None]
+
+
+def test_attempt_by_attempt_is_the_papers_order_and_corridors_are_searched_lazily():
+    ctx, source = _context({0: 3, 2: 2}, max_paths=2)
+    attempts = [("direct", 0, False), ("direct", 2, False)]
+    it = ctx.candidates(attempts, *_ends(), corridors_first=False)
+    assert next(it)[1:] == (0, [0, 0]) and source.pulled == [(0, 0)]  # nothing searched ahead
+    assert [(a[1], n) for a, n, _ in it] == [(0, 1), (2, 0), (2, 1)]  # at most max_topological_paths each
+    assert list(ctx.candidates(attempts, *_ends(), corridors_first=True, max_corridors=1)) == [
+        (attempts[0], 0, [0, 0]), (attempts[1], 0, [2, 0])]
+
+
+def _corner():
+    return sc.from_json({
+        "format": "wsplan-scenario/1", "name": "corner", "bounds": [0, 0, 8, 8],
+        "obstacles": [{"polygon": [[4, 4], [6, 4], [6, 6], [4, 6]]}],
+        "robot": {"kind": "planar_chain", "links": [1.0, 1.0], "width": 0.2, "base": "mobile"},
+        "start": {"base": [2.0, 3.75], "angles": [0.0, 0.0]},
+        "goal": {"base": [3.75, 4.4], "angles": [np.pi / 2, 0.0]}})
+
+
+def test_a_realization_says_whether_it_ran_out_of_subdivisions_or_of_depth():
+    s = _corner()  # its one stretch sweeps a link across the obstacle's corner: it needs a subdivision
+    world = sc.World(s)
+    states = np.concatenate([world.chain.keypoints(s.start), world.chain.keypoints(s.goal)])
+    rm = sc.disc_roadmap(s, conservative=True)
+
+    def run(sub):
+        realizer = Realizer(world, KeypointTree.chain(s.robot).with_root(2), KeypointSpace(world, 0.01),
+                            rm.shortest_path, CoordinationOptions(push_keypoints=True), FNSOptions(), sub,
+                            None, {}, time.perf_counter() + 30)
+        return realizer.run(states, s.start, s.goal)
+
+    out_of_total = run(SubdivisionOptions(max_subdivisions=0))
+    assert not out_of_total.ok and out_of_total.out_of_subdivisions and "all 0 used" in out_of_total.reason
+    out_of_depth = run(SubdivisionOptions(max_depth=0))
+    assert not out_of_depth.ok and not out_of_depth.out_of_subdivisions
+    full = run(SubdivisionOptions())
+    assert full.ok and not full.out_of_subdivisions, full.reason
+
+
+def test_dead_end_corridor_whose_forward_leads_fail_in_every_corridor_is_solved_without_trying_them_all():
+    # corridor tuning seed 6: the trails fail, and so do the turns and the forward leads, in each of
+    # their four corridors (0.1-0.6 s apiece); the old attempt-by-attempt loop realized 17 candidates
+    # with 262 subdivisions (4 CPU s, the budget of a loaded machine) before the backward lead solved
+    # in its cheapest corridor with 4
+    s = generate("corridor", 6, links=4, width=0.2, link_length=0.9)
+    res = plan(s, 60.0, 0)
+    assert res.solved, res.reason
+    assert sc.validate_path(s, res.waypoints).valid
+    assert res.stats["subdivisions"] < 130, res.stats["subdivisions"]
+
+
+@pytest.mark.slow  # 3-4 CPU s: most candidates are realized twice
+def test_a_candidate_out_of_quick_subdivisions_is_realized_again_with_all_of_them():
+    s = generate("corridor", 6, links=4, width=0.2, link_length=0.9)
+    # with at most one quick subdivision most candidates need the second, full pass
+    res = plan(s, 60.0, 0, quick_subdivisions=1)
+    assert res.solved, res.reason
+    assert sc.validate_path(s, res.waypoints).valid
