@@ -43,37 +43,46 @@ def check_paths(world: World, paths: list[np.ndarray],
                 dense: tuple[np.ndarray, np.ndarray] | None = None) -> list[PathCheck]:
     """Check every motion of every waypoint path as the judge does (see the module docstring).
 
-    ``dense``: the paths' ``chain.densify_paths`` when the caller has it already.
+    ``dense``: the paths' ``chain.densify_paths`` when the caller has it already.  Every motion of
+    every path is handled in one set of array operations (a motion's samples are
+    ``D[first : first + count + 1]``, its end sample the next motion's first).
     """
     chain = world.chain
     D, starts = dense if dense is not None else chain.densify_paths(paths)
     state_ok = world.is_valid_batch(D) if len(D) else np.zeros(0, dtype=bool)
-    checks: list[PathCheck] = []
-    QA, QB, where = [], [], []  # the motions whose samples pass: certified below, in one call
-    for k, Q in enumerate(paths):
-        Q = np.atleast_2d(Q)
-        if len(Q) < 2:
-            checks.append(PathCheck(np.zeros(0, dtype=bool), np.zeros((0, Q.shape[1]))))
-            continue
-        seg = state_ok[starts[k] : starts[k + 1]]
-        counts = chain.steps_for(Q[:-1], Q[1:])
-        first = np.cumsum(counts) - counts  # each motion's first sample in seg; its last is first + count
-        ok = np.minimum.reduceat(seg[:-1].astype(np.int8), first).astype(bool) & seg[first + counts]
-        bad_q = np.empty((len(Q) - 1, Q.shape[1]))
-        for i in np.flatnonzero(~ok).tolist():
-            bad_q[i] = D[starts[k] + first[i] + int(np.argmin(seg[first[i] : first[i] + counts[i] + 1]))]
-        checks.append(PathCheck(ok, bad_q))
-        survivors = np.flatnonzero(ok)
-        QA.append(Q[:-1][survivors])
-        QB.append(Q[1:][survivors])
-        where += [(k, i) for i in survivors.tolist()]
-    if where:
-        QA, QB = np.concatenate(QA), np.concatenate(QB)
-        certified, t = world.certify_motions(QA, QB)
+    paths = [np.atleast_2d(Q) for Q in paths]
+    moving = [k for k, Q in enumerate(paths) if len(Q) >= 2]
+    checks = [PathCheck(np.zeros(0, dtype=bool), np.zeros((0, Q.shape[1]))) for Q in paths]
+    if not moving:
+        return checks
+    QA = np.concatenate([paths[k][:-1] for k in moving])
+    QB = np.concatenate([paths[k][1:] for k in moving])
+    n_motions = np.array([len(paths[k]) - 1 for k in moving])
+    counts = chain.steps_for(QA, QB)
+    path_of = np.repeat(np.arange(len(moving)), n_motions)
+    before = np.cumsum(counts) - counts  # samples before each motion, over all paths
+    first = starts[np.asarray(moving)][path_of] + before - before[np.cumsum(n_motions) - n_motions][path_of]
+    last = first + counts
+    # minima over each motion's samples but its end one: reduceat on (first, last) pairs, every other result
+    bounds = np.stack([first, last], axis=1).ravel()
+    ok = np.minimum.reduceat(state_ok.astype(np.int8), bounds)[0::2].astype(bool) & state_ok[last]
+    # the first invalid sample of each failing motion (its end sample when no earlier one fails)
+    invalid_at = np.where(state_ok, len(D), np.arange(len(D)))
+    bad_q = np.empty((len(QA), QA.shape[1]))
+    failing = np.flatnonzero(~ok)
+    if len(failing):
+        where = np.minimum(np.minimum.reduceat(invalid_at, bounds)[0::2][failing], invalid_at[last[failing]])
+        bad_q[failing] = D[where]
+    survivors = np.flatnonzero(ok)  # the motions whose samples pass: certified in one call
+    if len(survivors):
+        certified, t = world.certify_motions(QA[survivors], QB[survivors])
         for m in np.flatnonzero(~certified).tolist():
-            k, i = where[m]
-            checks[k].ok[i] = False
-            checks[k].bad_q[i] = QA[m] + t[m] * chain.motion_delta(QA[m], QB[m])
+            i = survivors[m]
+            ok[i] = False
+            bad_q[i] = QA[i] + t[m] * chain.motion_delta(QA[i], QB[i])
+    for k, ok_k, bad_k in zip(moving, np.split(ok, np.cumsum(n_motions)[:-1]),
+                              np.split(bad_q, np.cumsum(n_motions)[:-1])):
+        checks[k] = PathCheck(ok_k, bad_k)
     return checks
 
 
