@@ -6,6 +6,7 @@ from types import SimpleNamespace
 
 import numpy as np
 import pytest
+from test_wsplan_subdivision import corner_scenario
 
 import scenarios as sc
 from scenarios.generators import generate
@@ -64,17 +65,8 @@ def test_attempt_by_attempt_is_the_papers_order_and_corridors_are_searched_lazil
         (attempts[0], 0, [0, 0]), (attempts[1], 0, [2, 0])]
 
 
-def _corner():
-    return sc.from_json({
-        "format": "wsplan-scenario/1", "name": "corner", "bounds": [0, 0, 8, 8],
-        "obstacles": [{"polygon": [[4, 4], [6, 4], [6, 6], [4, 6]]}],
-        "robot": {"kind": "planar_chain", "links": [1.0, 1.0], "width": 0.2, "base": "mobile"},
-        "start": {"base": [2.0, 3.75], "angles": [0.0, 0.0]},
-        "goal": {"base": [3.75, 4.4], "angles": [np.pi / 2, 0.0]}})
-
-
 def test_a_realization_says_whether_it_ran_out_of_subdivisions_or_of_depth():
-    s = _corner()  # its one stretch sweeps a link across the obstacle's corner: it needs a subdivision
+    s = corner_scenario()  # its one stretch sweeps a link across the obstacle's corner: it needs a subdivision
     world = sc.World(s)
     states = np.concatenate([world.chain.keypoints(s.start), world.chain.keypoints(s.goal)])
     rm = sc.disc_roadmap(s, conservative=True)
