@@ -73,6 +73,7 @@ class AttemptContext:
         self.tree0, self.pinned, self.leader_step, self.timers = tree0, pinned, leader_step, timers
         self.last_turn: dict[str, Any] | None = None
         self._leader_paths: dict[tuple, tuple[float, np.ndarray]] = {}
+        self._states: dict[tuple, tuple] = {}  # states(): (its answer, last_turn) per query
 
     def leading_attempts(self, Ps: np.ndarray, Pg: np.ndarray) -> list[tuple[str, int, bool]]:
         """:func:`attempt_order` for this problem: the ends' unrestricted disc paths decide which end
@@ -282,7 +283,19 @@ class AttemptContext:
                                    self.leader_step, self.pinned, self.source.deadline).states
 
     def states(self, kind: str, e: int, Ps: np.ndarray, Pg: np.ndarray, corridor):
-        """(states (M, K, 2) ending at Pg, or None; why not; the disc paths used)."""
+        """(states (M, K, 2) ending at Pg, or None; why not; the disc paths used), and
+        :attr:`last_turn` set for them.  Cached: FindNextState's pools among the trail candidates
+        (:func:`wsplan.trail_pipeline.fns_pools`) and the attempts after them ask for the same
+        ones (deterministic, so the same states; a copy each time)."""
+        key = (kind, e, Ps.tobytes(), Pg.tobytes(), None if corridor is None else tuple(corridor))
+        if key not in self._states:
+            self.last_turn = None
+            out = self._states_of(kind, e, Ps, Pg, corridor)
+            self._states[key] = (out, self.last_turn)
+        (states, why, disc), self.last_turn = self._states[key]
+        return (None if states is None else states.copy()), why, disc
+
+    def _states_of(self, kind: str, e: int, Ps: np.ndarray, Pg: np.ndarray, corridor):
         if kind == "direct":
             length, leader = self.leader_path(e, Ps, Pg, corridor)
             if not math.isfinite(length):
