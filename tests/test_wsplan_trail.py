@@ -9,6 +9,7 @@ import numpy as np
 import shapely
 
 import scenarios as sc
+from wsplan import trail
 from wsplan.coordination import CoordinationOptions
 from wsplan.find_next_state import FNSOptions, KeypointSpace
 from wsplan.keypoints import KeypointTree
@@ -47,6 +48,22 @@ def test_behind_is_the_nearest_point_back_along_the_trail():
     p = point_at(T, c, np.array([3.0]))
     s = behind(T, c, p, np.array([3.0]), 1.0)
     assert np.isclose(s[0], 2.0)  # (1, 1), not (0, 0) on the first leg
+
+
+def test_behind_searching_near_first_answers_as_the_search_of_the_whole_trail():
+    # a long wiggly trail of short segments with hairpins: most answers lie a few segments back,
+    # some (a circle larger than the hairpin's way back, a point near the start) far back or none
+    rng = np.random.default_rng(3)
+    heading = np.cumsum(rng.normal(scale=0.5, size=300)) + np.where(np.arange(300) % 60 < 3, np.pi / 3, 0.0)
+    T = np.cumsum(0.2 * np.stack([np.cos(heading), np.sin(heading)], axis=1), axis=0)
+    c = arclength(T)
+    sp = np.r_[0.0, rng.uniform(0.0, c[-1], 200), c[-1]]
+    p = point_at(T, c, sp)
+    a, d = T[:-1], np.diff(T, axis=0)
+    for link in (0.2, 0.9, 3.0, 40.0):
+        whole = trail._behind_in(a, d, np.einsum("sj,sj->s", d, d), c, p, sp, link, None)
+        assert np.array_equal(behind(T, c, p, sp, link), whole)
+    assert (whole == 0.0).any()  # some predecessors have no point that far back
 
 
 def diagonal_door():
