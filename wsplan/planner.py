@@ -31,9 +31,12 @@ Pipeline (paper Sections 3-5), with the time of each stage in ``stats["stage_s"]
    certificates), subdivision and self-crossing repair (``wsplan.subdivision``, ``wsplan.self_collision``).
 
 Fixed bases, and mobile ones the trails do not solve, go through the FindNextState drag
-(``wsplan.find_next_state``, the attempts in ``wsplan.fns_attempts``) with the next primary
-candidate, then the next topological path (``max_topological_paths``, ``max_primaries``); its
-paths are pruned and shortened the same way.
+(``wsplan.find_next_state``, the attempts in ``wsplan.fns_attempts``): every attempt (lead,
+turn, either way round; ``max_primaries``) in its cheapest topological path before any in its
+next (``corridors_first``, ``max_topological_paths``), each first with a few subdivisions only
+(``quick_subdivisions``; those that run out of them get the full number once all have had their
+quick try), so that no hopeless candidate spends the budget; its paths are pruned and shortened
+the same way.
 A trail path that sweeps much more than its key points' own short ways (``second_opinion_above``:
 followers forced onto the leader's way when the chain must move sideways; plus a half turn when
 the chain must turn round on its way) gets a second opinion from the first direct FindNextState
@@ -62,6 +65,11 @@ Departures from the paper, and why (measured with ``python -m bench.experiments.
   (paper_rp_6r: 1.1-1.3 s -> 0.3-0.45 s).  The test is a heuristic -- on paper_rp_4r_1 it flags a
   corridor FindNextState does solve -- so the FindNextState attempts themselves (second opinion
   and fallback) keep the cheapest-first order.
+* The FindNextState attempts take every lead's cheapest corridor first and get a few
+  subdivisions before the full number (the paper: the next topological path of the same primary):
+  on dead-end corridors the forward leads fail in all their corridors, 0.1-0.8 s each, before
+  the backward lead solves in its first (corridor_4r tuning seeds 6, 7, 46, 48, 54, 56:
+  4.5-6.6 s -> 1.6-2.9 s CPU).
 * The reversal of Fig. env1 is an in-place turn at a roomy spot on the way, not at the goal itself
   (the goal of a dead-end corridor has no room to turn).
 * The length objective also runs over long spans of the finished path (the shortening pass), not
@@ -69,7 +77,8 @@ Departures from the paper, and why (measured with ``python -m bench.experiments.
 
 Each departure can be switched off for an ablation (``python -m bench.experiments.ablations``):
 ``use_trails=false``, ``second_opinion_above=0``, ``trail.rank_corridors=false``,
-``trail.realize_pools=false``, ``subdivision.shortcut_rounds=0``, ``coordination.alpha_decay=1``;
+``trail.realize_pools=false``, ``subdivision.shortcut_rounds=0``, ``coordination.alpha_decay=1``,
+``corridors_first=false``, ``quick_subdivisions=0``;
 ``wsplan_paper`` (:mod:`wsplan.paper_pipeline`) is the paper's pipeline without any of them.
 
 wsplan is deterministic; ``seed`` is accepted for the interface and recorded (no randomness is
