@@ -7,6 +7,7 @@ from __future__ import annotations
 import itertools
 import math
 import time
+from dataclasses import replace
 from typing import Any, Callable, Iterator
 
 import numpy as np
@@ -72,6 +73,7 @@ class AttemptContext:
         self.tree0, self.pinned, self.leader_step, self.timers = tree0, pinned, leader_step, timers
         self.last_turn: dict[str, Any] | None = None
         self._leader_paths: dict[tuple, tuple[float, np.ndarray]] = {}
+        self._states: dict[tuple, tuple] = {}  # states(): (its answer, last_turn) per query
 
     def leading_attempts(self, Ps: np.ndarray, Pg: np.ndarray) -> list[tuple[str, int, bool]]:
         """:func:`attempt_order` for this problem: the ends' unrestricted disc paths decide which end
@@ -82,9 +84,24 @@ class AttemptContext:
 
     def realize(self, attempts: list[tuple[str, int, bool]], scenario, stats, deadline: float,
                 trace: dict[str, Any] | None = None, drop_invalid: bool = True,
-                polish: Callable[[Realizer, Realized], Realized] | None = None) -> tuple[Realized | None, str]:
-        """Realize the attempts in order, each through its topological paths cheapest first (at most
+                polish: Callable[[Realizer, Realized], Realized] | None = None,
+                corridors_first: bool = False, quick_subdivisions: int = 0,
+                max_corridors: int | None = None, retry: bool = True) -> tuple[Realized | None, str]:
+        """Realize the attempts, each through its topological paths cheapest first (at most
         ``max_topological_paths``; a ``turn`` has one), until one gives a valid path.
+
+        ``corridors_first``: every attempt in its cheapest corridor before any attempt in its
+        second, and so on (:meth:`candidates`); else each attempt through all its corridors
+        before the next attempt (the paper's order: "choose another topological path").
+        A corridor whose leader path is that of a corridor the same attempt tried already (two
+        region sequences widened to the same regions, :meth:`wsplan.path_source.PathSource.path`)
+        would give the same states and the same failure: it is skipped.
+        ``quick_subdivisions`` (0 = off): every candidate is first realized with at most this many
+        subdivisions; those that run out of them (and no others: the realization is
+        deterministic, a candidate that failed otherwise fails the same way with more) are
+        realized again with the full ``subdivision.max_subdivisions``, in the same order, once
+        every candidate has had its quick try (not at all without ``retry``).
+        ``max_corridors``: corridors per attempt (default ``max_topological_paths``).
 
         A state FindNextState could not make valid is dropped (the stretch between its valid
         neighbours is coordinated and, where needed, subdivided instead) or, without
@@ -94,62 +111,133 @@ class AttemptContext:
         attempt's internals.  Returns the path (None if none) and why the last attempt failed."""
         world, chain, timers = self.world, self.world.chain, self.timers
         P_start, P_goal = chain.keypoints(scenario.start)[0], chain.keypoints(scenario.goal)[0]
+        full = self.opts.subdivision
+        quick = (replace(full, max_subdivisions=quick_subdivisions)
+                 if 0 < quick_subdivisions < full.max_subdivisions else full)
         reason = "no topological path"
-        for kind, primary, reverse in attempts:
+        tried: set[tuple] = set()  # (attempt, leader path) pairs realized
+        deferred: list[tuple] = []  # candidates that ran out of quick subdivisions, as realize_states takes them
+        for (kind, primary, reverse), n_corr, corridor in self.candidates(attempts, P_start, P_goal, corridors_first,
+                                                                           max_corridors):
+            if time.perf_counter() > deadline:
+                return None, reason if BUDGET_EXHAUSTED in reason else exhausted("topological_search")
             how = f"{kind}:{primary}{':reversed' if reverse else ''}"
             Ps, Pg = (P_goal, P_start) if reverse else (P_start, P_goal)
-            qs, qg = (scenario.goal, scenario.start) if reverse else (scenario.start, scenario.goal)
-            t0 = time.perf_counter()
-            corridors = self.source.corridors(Ps[primary], Pg[primary]) if kind == "direct" else iter([None])
-            timers.add("topological_search", t0)
-            for n_corr in range(self.opts.max_topological_paths):
-                if time.perf_counter() > deadline:
-                    return None, reason if BUDGET_EXHAUSTED in reason else exhausted("topological_search")
+            if kind == "direct":
                 t0 = time.perf_counter()
-                corridor = next(corridors, StopIteration)
-                timers.add("topological_search", t0)
-                if corridor is StopIteration:
-                    break
-                stats.topological_paths_tried += 1
-                stats.primaries_tried.append(int(primary))
-                t0 = time.perf_counter()
-                states, why, disc = self.states(kind, primary, Ps, Pg, corridor)
+                leader = self.leader_path(primary, Ps, Pg, corridor)[1]  # cached: states() takes it from there
                 timers.add("intermediate_states", t0)
-                if trace is not None:
-                    trace["disc_paths"] = [np.asarray(d).tolist() for d in disc]
-                if states is None:
-                    reason = f"{how}, corridor {n_corr}: {why}"
+                key = (kind, primary, reverse, np.asarray(leader).tobytes())
+                if key in tried:
+                    stats.duplicate_corridors = (stats.duplicate_corridors or 0) + 1
                     continue
-                valid = world.is_valid_batch(chain.from_keypoints(states))
-                valid[0] = valid[-1] = True
-                if not valid.all() and not drop_invalid:
-                    reason = f"{how}, corridor {n_corr}: {int((~valid).sum())} FindNextState states stay in collision"
-                    continue
-                states = states[valid]
-                stats.dropped_states = (stats.dropped_states or 0) + int((~valid).sum())
-                o = self.opts
-                realizer = Realizer(world, self.tree0.with_root(primary), self.space, self.source.free_path,
-                                    o.coordination, o.fns, o.subdivision, self.pinned, timers, deadline)
-                res = realizer.run(states, qs, qg)
-                if polish is not None:
-                    res = polish(realizer, res)
-                stats.intermediate_states = int(len(res.states))
-                stats.record_realization(res)
-                stats.unconverged_coordinations = (stats.unconverged_coordinations or 0) + res.unconverged
-                if reverse:
-                    res.waypoints = res.waypoints[::-1].copy()
-                    res.keypoint_paths = res.keypoint_paths[::-1].copy()
-                    res.states = res.states[::-1].copy()
-                if trace is not None:  # the last attempt's internals, failed or not
-                    trace["intermediate_states"] = res.states.tolist()
-                    trace["keypoint_paths"] = res.keypoint_paths.tolist()
-                    trace["waypoints"] = res.waypoints.tolist()
-                if res.ok:
-                    stats.solved_by = how
-                    stats.reversal = self.last_turn
-                    return res, ""
-                reason = f"{how}, corridor {n_corr}: {res.reason}"
+                tried.add(key)
+            stats.topological_paths_tried += 1
+            stats.primaries_tried.append(int(primary))
+            t0 = time.perf_counter()
+            states, why, disc = self.states(kind, primary, Ps, Pg, corridor)
+            timers.add("intermediate_states", t0)
+            if trace is not None:
+                trace["disc_paths"] = [np.asarray(d).tolist() for d in disc]
+            if states is None:
+                reason = f"{how}, corridor {n_corr}: {why}"
+                continue
+            valid = world.is_valid_batch(chain.from_keypoints(states))
+            valid[0] = valid[-1] = True
+            if not valid.all() and not drop_invalid:
+                reason = f"{how}, corridor {n_corr}: {int((~valid).sum())} FindNextState states stay in collision"
+                continue
+            stats.dropped_states = (stats.dropped_states or 0) + int((~valid).sum())
+            cand = (how, primary, reverse, states[valid], self.last_turn)
+            res = self.realize_states(*cand, scenario, stats, deadline, trace, polish, quick)
+            if res.ok:
+                return res, ""
+            reason = f"{how}, corridor {n_corr}: {res.reason}"
+            if res.out_of_subdivisions and quick is not full and retry:
+                deferred.append((n_corr, cand))
+        for n_corr, cand in deferred:
+            if time.perf_counter() > deadline:
+                return None, reason if BUDGET_EXHAUSTED in reason else exhausted("checking") + " (subdivision)"
+            res = self.realize_states(*cand, scenario, stats, deadline, trace, polish, full)
+            if res.ok:
+                return res, ""
+            reason = f"{cand[0]}, corridor {n_corr}: {res.reason}"
         return None, reason
+
+    def realize_states(self, how: str, primary: int, reverse: bool, states: np.ndarray, turn, scenario, stats,
+                       deadline: float, trace, polish, subdivision) -> Realized:
+        """Coordinate, check and subdivide one candidate's states (:meth:`realize`), with primary
+        ``primary``, planned backwards when ``reverse``; on success ``stats.solved_by`` is
+        ``how`` and ``stats.reversal`` the candidate's ``turn``."""
+        o = self.opts
+        qs, qg = (scenario.goal, scenario.start) if reverse else (scenario.start, scenario.goal)
+        realizer = Realizer(self.world, self.tree0.with_root(primary), self.space, self.source.free_path,
+                            o.coordination, o.fns, subdivision, self.pinned, self.timers, deadline)
+        res = realizer.run(states, qs, qg)
+        if polish is not None:
+            res = polish(realizer, res)
+        stats.intermediate_states = int(len(res.states))
+        stats.record_realization(res)
+        stats.unconverged_coordinations = (stats.unconverged_coordinations or 0) + res.unconverged
+        if reverse:
+            res.waypoints = res.waypoints[::-1].copy()
+            res.keypoint_paths = res.keypoint_paths[::-1].copy()
+            res.states = res.states[::-1].copy()
+        if trace is not None:  # the last attempt's internals, failed or not
+            trace["intermediate_states"] = res.states.tolist()
+            trace["keypoint_paths"] = res.keypoint_paths.tolist()
+            trace["waypoints"] = res.waypoints.tolist()
+        if res.ok:
+            stats.solved_by = how
+            stats.reversal = turn
+        return res
+
+    def candidates(self, attempts: list[tuple[str, int, bool]], P_start: np.ndarray, P_goal: np.ndarray,
+                   corridors_first: bool, max_corridors: int | None = None
+                   ) -> Iterator[tuple[tuple[str, int, bool], int, list[int] | None]]:
+        """(attempt, corridor number, corridor) in the order :meth:`realize` tries them, lazily:
+        a corridor is searched for only when its turn comes (time: ``topological_search``).
+
+        Attempt after attempt, each through its corridors; or, ``corridors_first``, corridor
+        number 0 of every attempt, then number 1 of those that have one, and so on.  (Measured on
+        corridor_4r tuning seeds 6, 7, 46, 48, 54 and 56: the turns and the forward leads fail
+        in all four of their corridors, 0.1-0.8 s each, before the backward lead solves in its
+        first, in 0.03-0.05 s; FindNextState solved in a corridor beyond the first of its
+        attempt in 3 of 19 runs on tuning seeds of six families.)  At most ``max_corridors``
+        (default ``max_topological_paths``) per attempt."""
+        n_max = self.opts.max_topological_paths if max_corridors is None else max_corridors
+
+        def corridors(attempt):
+            kind, primary, reverse = attempt
+            Ps, Pg = (P_goal, P_start) if reverse else (P_start, P_goal)
+            inner = self.source.corridors(Ps[primary], Pg[primary]) if kind == "direct" else iter([None])
+            for corridor in itertools.islice(inner, n_max):
+                yield corridor
+
+        def timed(it):
+            while True:
+                t0 = time.perf_counter()
+                item = next(it, StopIteration)
+                self.timers.add("topological_search", t0)
+                if item is StopIteration:
+                    return
+                yield item
+
+        if not corridors_first:
+            for attempt in attempts:
+                for n_corr, corridor in enumerate(timed(corridors(attempt))):
+                    yield attempt, n_corr, corridor
+            return
+        live = [(attempt, timed(corridors(attempt))) for attempt in attempts]
+        n_corr = 0
+        while live:
+            still = []
+            for attempt, it in live:
+                corridor = next(it, StopIteration)
+                if corridor is not StopIteration:
+                    still.append((attempt, it))
+                    yield attempt, n_corr, corridor
+            live, n_corr = still, n_corr + 1
 
     def ranked_corridors(self, e: int, Ps: np.ndarray, Pg: np.ndarray) -> Iterator[list[int] | None]:
         """End ``e``'s corridors, cheapest first, but those whose leader path the chain cannot join
@@ -195,7 +283,19 @@ class AttemptContext:
                                    self.leader_step, self.pinned, self.source.deadline).states
 
     def states(self, kind: str, e: int, Ps: np.ndarray, Pg: np.ndarray, corridor):
-        """(states (M, K, 2) ending at Pg, or None; why not; the disc paths used)."""
+        """(states (M, K, 2) ending at Pg, or None; why not; the disc paths used), and
+        :attr:`last_turn` set for them.  Cached: FindNextState's pools among the trail candidates
+        (:func:`wsplan.trail_pipeline.fns_pools`) and the attempts after them ask for the same
+        ones (deterministic, so the same states; a copy each time)."""
+        key = (kind, e, Ps.tobytes(), Pg.tobytes(), None if corridor is None else tuple(corridor))
+        if key not in self._states:
+            self.last_turn = None
+            out = self._states_of(kind, e, Ps, Pg, corridor)
+            self._states[key] = (out, self.last_turn)
+        (states, why, disc), self.last_turn = self._states[key]
+        return (None if states is None else states.copy()), why, disc
+
+    def _states_of(self, kind: str, e: int, Ps: np.ndarray, Pg: np.ndarray, corridor):
         if kind == "direct":
             length, leader = self.leader_path(e, Ps, Pg, corridor)
             if not math.isfinite(length):
