@@ -98,6 +98,21 @@ def test_ablation_tables_from_runs():
     assert "| wsplan_paper | 1/1 · q 1.2 · 0.2 s | 0/1 · q — · 10 s |" in m
     t = scenario_table(runs)
     assert "| b | 1/1 | 0.3 | 1.3 | turn ×1 | 0/1 | 10 | — | primary 4: no disc path |" in t
+    # instances of a family are reported by family
+    t = scenario_table(runs.assign(group="door_4r"))
+    assert "| door_4r | 2/2 | 0.2 | 1.2 | trail:0 ×1, turn ×1 | 1/2 | 5.1 | 1.2 |" in t
+    assert "| variant | door_4r |" in matrix_table(runs.assign(group="door_4r"))
+
+
+def test_ablation_runs_of_a_family_suite_are_grouped_by_family(tmp_path):
+    import json
+
+    from bench.experiments.ablations import read_runs
+
+    rows = [{"scenario": name, "planner": "wsplan", "solved": True} for name in ("door_4r_1000", "plain")]
+    (tmp_path / "runs.jsonl").write_text("".join(json.dumps(r) + "\n" for r in rows))
+    (tmp_path / "families.json").write_text(json.dumps({"door_4r": {"instances": {"door_4r_1000": 1000}}}))
+    assert read_runs(tmp_path)["group"].tolist() == ["door_4r", "plain"]
 
 
 @pytest.mark.slow

@@ -21,7 +21,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from bench.report import fmt
+from bench.report import fmt, read_families
 from scenarios import atomic_write_text
 
 # (label, planner spec, the departure it removes); the first is the reference
@@ -41,8 +41,11 @@ VARIANTS: tuple[tuple[str, str, str], ...] = (
 
 
 def read_runs(out: Path) -> pd.DataFrame:
-    """The rows of a ``wsplan bench`` folder (runs.jsonl: it keeps each failure's reason)."""
-    return pd.read_json(out / "runs.jsonl", lines=True)
+    """The rows of a ``wsplan bench`` folder (runs.jsonl: it keeps each failure's reason), with
+    ``group``: the run's family for an instance of one (``DIR/families.json``), else its scenario."""
+    runs = pd.read_json(out / "runs.jsonl", lines=True)
+    family_of = {name: family for family, info in read_families(out).items() for name in info.get("instances", {})}
+    return runs.assign(group=[family_of.get(s, s) for s in runs["scenario"]])
 
 
 def run_suite(suite: str, out: Path, seeds: int, budget: float) -> pd.DataFrame:
@@ -61,6 +64,12 @@ def _cpu_eff(runs: pd.DataFrame) -> pd.Series:
     """CPU seconds of each run, an unsolved one counted at its budget."""
     cpu = pd.to_numeric(runs["cpu_s"], errors="coerce")
     return cpu.where(runs["solved"].astype(bool), pd.to_numeric(runs["budget_s"], errors="coerce"))
+
+
+def _with_group(runs: pd.DataFrame) -> pd.DataFrame:
+    """``runs`` with ``cpu_eff`` (:func:`_cpu_eff`) and ``group`` (scenario, where :func:`read_runs`
+    gave none)."""
+    return runs.assign(cpu_eff=_cpu_eff(runs), group=runs["group"] if "group" in runs else runs["scenario"])
 
 
 def _fmt(x: float) -> str:
@@ -109,9 +118,10 @@ def departure_gain(default: pd.DataFrame, ablated: pd.DataFrame) -> str:
 
 
 def matrix_table(runs: pd.DataFrame) -> str:
-    """Variant x scenario: solved/runs, median quality and median CPU s of each cell."""
-    runs = runs.assign(cpu_eff=_cpu_eff(runs))
-    scenarios = sorted(runs["scenario"].unique())
+    """Variant x scenario (x family, for a suite of families): solved/runs, median quality and
+    median CPU s of each cell."""
+    runs = _with_group(runs)
+    scenarios = sorted(runs["group"].unique())
     lines = ["| variant | " + " | ".join(scenarios) + " |", "|---|" + "---|" * len(scenarios)]
     for label, spec, _ in VARIANTS:
         g = runs[runs["planner"] == spec]
@@ -119,7 +129,7 @@ def matrix_table(runs: pd.DataFrame) -> str:
             continue
         cells = []
         for scen in scenarios:
-            h = g[g["scenario"] == scen]
+            h = g[g["group"] == scen]
             ok = h[h["solved"].astype(bool)]
             cells.append(f"{int(h['solved'].sum())}/{len(h)} · q {_fmt(pd.to_numeric(ok['quality']).median())} · "
                          f"{_fmt(h['cpu_eff'].median())} s" if len(h) else "—")
@@ -128,13 +138,13 @@ def matrix_table(runs: pd.DataFrame) -> str:
 
 
 def scenario_table(runs: pd.DataFrame, planners: tuple[str, ...] = ("wsplan", "wsplan_paper")) -> str:
-    """Per scenario: success, median CPU time, median quality and what produced the path, for each
-    of ``planners``."""
-    runs = runs.assign(cpu_eff=_cpu_eff(runs))
+    """Per scenario (per family, for a suite of families): success, median CPU time, median quality
+    and what produced the path, for each of ``planners``."""
+    runs = _with_group(runs)
     head = ("| scenario | "
             + " | ".join(f"{p} solved | {p} CPU s | {p} quality | {p} solved by" for p in planners) + " |")
     lines = [head, "|---|" + "---|" * (4 * len(planners))]
-    for scen, g in runs.groupby("scenario"):
+    for scen, g in runs.groupby("group"):
         row = [str(scen)]
         for p in planners:
             h = g[g["planner"] == p]
@@ -153,17 +163,22 @@ def scenario_table(runs: pd.DataFrame, planners: tuple[str, ...] = ("wsplan", "w
     return "\n".join(lines)
 
 
-def render(results: dict[str, pd.DataFrame], budget: float) -> str:
+def render(results: dict[str, pd.DataFrame]) -> str:
+    """ablations.md: per suite, :func:`variant_table`, :func:`matrix_table` and :func:`scenario_table`;
+    seeds and budgets are read from the runs (a suite may have been run with its own)."""
     out = ["# Ablations of wsplan and the paper's pipeline (`python -m bench.experiments.ablations`)", "",
-           f"Seeds per scenario and variant as stated per suite (every planner here is deterministic: seeds repeat "
-           f"the timing), budget {budget:g} s, one fresh process per run, `--jobs 1`. Success is the judge's "
+           "Seeds per scenario and variant and the budget as stated per suite (every planner here is deterministic: "
+           "seeds repeat the timing), one fresh process per run, `--jobs 1`. Success is the judge's "
            "(`scenarios.finalize`, re-judged by the runner). CPU time is the planning call's process time; an "
            "unsolved run counts at its budget. Quality is sweep length over the lower bound, solved runs only.", ""]
     for suite, runs in results.items():
+        name = Path(suite).name
         n_seeds = int(runs.groupby(["scenario", "planner"]).size().max())
-        out += [f"## Suite `{suite}` ({runs['scenario'].nunique()} scenarios, {n_seeds} seeds)", "",
-                variant_table(runs), "", f"### Per scenario ({suite}): solved · median quality · "
-                "median CPU s", "", matrix_table(runs), "", f"### wsplan vs wsplan_paper per scenario ({suite})",
+        budgets = ", ".join(f"{b:g}" for b in sorted(pd.to_numeric(runs["budget_s"]).unique()))
+        out += [f"## Suite `{name}` ({runs['scenario'].nunique()} scenarios, {n_seeds} seeds, "
+                f"budget {budgets} s)", "",
+                variant_table(runs), "", f"### Per scenario ({name}): solved · median quality · "
+                "median CPU s", "", matrix_table(runs), "", f"### wsplan vs wsplan_paper per scenario ({name})",
                 "", scenario_table(runs), ""]
     return "\n".join(out)
 
@@ -193,7 +208,7 @@ def main(argv: list[str] | None = None) -> int:
             results[suite] = read_runs(d)
         else:
             results[suite] = run_suite(suite, d, args.seeds, args.budget)
-    text = render(results, args.budget)
+    text = render(results)
     atomic_write_text(out / "ablations.md", text + "\n")
     sys.stdout.write(text + "\n")
     return 0
