@@ -96,10 +96,15 @@ def variant_table(runs: pd.DataFrame) -> str:
     return "\n".join(lines)
 
 
+# a CPU ratio under this is no gain: the same deterministic runs of one variant spread by about
+# as much on this machine (paired per-scenario ratios of variants with identical paths: 0.78-1.79)
+CPU_GAIN_AT_LEAST = 1.10
+
+
 def departure_gain(default: pd.DataFrame, ablated: pd.DataFrame) -> str:
     """What the default planner gains over the ablated one, measured: more runs solved, the median
-    CPU time ratio (ablated / default, > 1: the default is faster), and the largest drop of a
-    scenario's median quality; "none" when it gains in none of the three."""
+    CPU time ratio (ablated / default, at least :data:`CPU_GAIN_AT_LEAST`: the default is faster),
+    and the largest drop of a scenario's median quality; "none" when it gains in none of the three."""
     def per_scenario_quality(g: pd.DataFrame) -> pd.Series:
         ok = g[g["solved"].astype(bool)]
         return pd.to_numeric(ok["quality"]).groupby(ok["scenario"]).median()
@@ -109,7 +114,7 @@ def departure_gain(default: pd.DataFrame, ablated: pd.DataFrame) -> str:
     if more > 0:
         parts.append(f"+{more} solved")
     ratio = ablated["cpu_eff"].median() / default["cpu_eff"].median()
-    if ratio > 1.0:
+    if ratio >= CPU_GAIN_AT_LEAST:
         parts.append(f"CPU ×{ratio:.2f} faster")
     drop = (per_scenario_quality(ablated) - per_scenario_quality(default)).dropna()
     if len(drop) and drop.max() > 0.005:
@@ -170,7 +175,10 @@ def render(results: dict[str, pd.DataFrame]) -> str:
            "Seeds per scenario and variant and the budget as stated per suite (every planner here is deterministic: "
            "seeds repeat the timing), one fresh process per run, `--jobs 1`. Success is the judge's "
            "(`scenarios.finalize`, re-judged by the runner). CPU time is the planning call's process time; an "
-           "unsolved run counts at its budget. Quality is sweep length over the lower bound, solved runs only.", ""]
+           "unsolved run counts at its budget. Quality is sweep length over the lower bound, solved runs only. "
+           "The default's gain from a departure: more runs solved, a median CPU time at least "
+           f"×{CPU_GAIN_AT_LEAST:.2f} lower (smaller ratios are within this machine's timing noise), or a scenario's "
+           "median quality better by more than 0.005; \"none\" when it gains in none of the three.", ""]
     for suite, runs in results.items():
         name = Path(suite).name
         n_seeds = int(runs.groupby(["scenario", "planner"]).size().max())
