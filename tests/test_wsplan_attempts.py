@@ -5,7 +5,6 @@ import time
 from types import SimpleNamespace
 
 import numpy as np
-import pytest
 from test_wsplan_subdivision import corner_scenario
 
 import scenarios as sc
@@ -95,12 +94,3 @@ def test_dead_end_corridor_whose_forward_leads_fail_in_every_corridor_is_solved_
     assert res.solved, res.reason
     assert sc.validate_path(s, res.waypoints).valid
     assert res.stats["subdivisions"] < 130, res.stats["subdivisions"]
-
-
-@pytest.mark.slow  # 3-4 CPU s: most candidates are realized twice
-def test_a_candidate_out_of_quick_subdivisions_is_realized_again_with_all_of_them():
-    s = generate("corridor", 6, links=4, width=0.2, link_length=0.9)
-    # with at most one quick subdivision most candidates need the second, full pass
-    res = plan(s, 60.0, 0, quick_subdivisions=1)
-    assert res.solved, res.reason
-    assert sc.validate_path(s, res.waypoints).valid

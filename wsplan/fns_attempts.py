@@ -7,7 +7,6 @@ from __future__ import annotations
 import itertools
 import math
 import time
-from dataclasses import replace
 from typing import Any, Callable, Iterator
 
 import numpy as np
@@ -85,8 +84,8 @@ class AttemptContext:
     def realize(self, attempts: list[tuple[str, int, bool]], scenario, stats, deadline: float,
                 trace: dict[str, Any] | None = None, drop_invalid: bool = True,
                 polish: Callable[[Realizer, Realized], Realized] | None = None,
-                corridors_first: bool = False, quick_subdivisions: int = 0,
-                max_corridors: int | None = None, retry: bool = True) -> tuple[Realized | None, str]:
+                corridors_first: bool = False,
+                max_corridors: int | None = None) -> tuple[Realized | None, str]:
         """Realize the attempts, each through its topological paths cheapest first (at most
         ``max_topological_paths``; a ``turn`` has one), until one gives a valid path.
 
@@ -96,11 +95,6 @@ class AttemptContext:
         A corridor whose leader path is that of a corridor the same attempt tried already (two
         region sequences widened to the same regions, :meth:`wsplan.path_source.PathSource.path`)
         would give the same states and the same failure: it is skipped.
-        ``quick_subdivisions`` (0 = off): every candidate is first realized with at most this many
-        subdivisions; those that run out of them (and no others: the realization is
-        deterministic, a candidate that failed otherwise fails the same way with more) are
-        realized again with the full ``subdivision.max_subdivisions``, in the same order, once
-        every candidate has had its quick try (not at all without ``retry``).
         ``max_corridors``: corridors per attempt (default ``max_topological_paths``).
 
         A state FindNextState could not make valid is dropped (the stretch between its valid
@@ -111,12 +105,8 @@ class AttemptContext:
         attempt's internals.  Returns the path (None if none) and why the last attempt failed."""
         world, chain, timers = self.world, self.world.chain, self.timers
         P_start, P_goal = chain.keypoints(scenario.start)[0], chain.keypoints(scenario.goal)[0]
-        full = self.opts.subdivision
-        quick = (replace(full, max_subdivisions=quick_subdivisions)
-                 if 0 < quick_subdivisions < full.max_subdivisions else full)
         reason = "no topological path"
         tried: set[tuple] = set()  # (attempt, leader path) pairs realized
-        deferred: list[tuple] = []  # candidates that ran out of quick subdivisions, as realize_states takes them
         for (kind, primary, reverse), n_corr, corridor in self.candidates(attempts, P_start, P_goal, corridors_first,
                                                                            max_corridors):
             if time.perf_counter() > deadline:
@@ -148,31 +138,22 @@ class AttemptContext:
                 reason = f"{how}, corridor {n_corr}: {int((~valid).sum())} FindNextState states stay in collision"
                 continue
             stats.dropped_states = (stats.dropped_states or 0) + int((~valid).sum())
-            cand = (how, primary, reverse, states[valid], self.last_turn)
-            res = self.realize_states(*cand, scenario, stats, deadline, trace, polish, quick)
+            res = self.realize_states(how, primary, reverse, states[valid], self.last_turn, scenario, stats,
+                                      deadline, trace, polish)
             if res.ok:
                 return res, ""
             reason = f"{how}, corridor {n_corr}: {res.reason}"
-            if res.out_of_subdivisions and quick is not full and retry:
-                deferred.append((n_corr, cand))
-        for n_corr, cand in deferred:
-            if time.perf_counter() > deadline:
-                return None, reason if BUDGET_EXHAUSTED in reason else exhausted("checking") + " (subdivision)"
-            res = self.realize_states(*cand, scenario, stats, deadline, trace, polish, full)
-            if res.ok:
-                return res, ""
-            reason = f"{cand[0]}, corridor {n_corr}: {res.reason}"
         return None, reason
 
     def realize_states(self, how: str, primary: int, reverse: bool, states: np.ndarray, turn, scenario, stats,
-                       deadline: float, trace, polish, subdivision) -> Realized:
+                       deadline: float, trace, polish) -> Realized:
         """Coordinate, check and subdivide one candidate's states (:meth:`realize`), with primary
         ``primary``, planned backwards when ``reverse``; on success ``stats.solved_by`` is
         ``how`` and ``stats.reversal`` the candidate's ``turn``."""
         o = self.opts
         qs, qg = (scenario.goal, scenario.start) if reverse else (scenario.start, scenario.goal)
         realizer = Realizer(self.world, self.tree0.with_root(primary), self.space, self.source.free_path,
-                            o.coordination, o.fns, subdivision, self.pinned, self.timers, deadline)
+                            o.coordination, o.fns, o.subdivision, self.pinned, self.timers, deadline)
         res = realizer.run(states, qs, qg)
         if polish is not None:
             res = polish(realizer, res)

@@ -33,10 +33,8 @@ Pipeline (paper Sections 3-5), with the time of each stage in ``stats["stage_s"]
 Fixed bases, and mobile ones the trails do not solve, go through the FindNextState drag
 (``wsplan.find_next_state``, the attempts in ``wsplan.fns_attempts``): every attempt (lead,
 turn, either way round; ``max_primaries``) in its cheapest topological path before any in its
-next (``corridors_first``, ``max_topological_paths``), each first with a few subdivisions only
-(``quick_subdivisions``; those that run out of them get the full number once all have had their
-quick try), so that no hopeless candidate spends the budget; its paths are pruned and shortened
-the same way.
+next (``corridors_first``, ``max_topological_paths``), so that no attempt spends the budget in
+corridors it cannot use before another is tried; its paths are pruned and shortened the same way.
 A trail path that sweeps much more than its key points' own short ways (``second_opinion_above``:
 followers forced onto the leader's way when the chain must move sideways; plus a half turn when
 the chain must turn round on its way) gets a second opinion from the first direct FindNextState
@@ -65,11 +63,10 @@ Departures from the paper, and why (measured with ``python -m bench.experiments.
   (paper_rp_6r: 1.1-1.3 s -> 0.3-0.45 s).  The test is a heuristic -- on paper_rp_4r_1 it flags a
   corridor FindNextState does solve -- so the FindNextState attempts themselves (second opinion
   and fallback) keep the cheapest-first order.
-* The FindNextState attempts take every lead's cheapest corridor first and get a few
-  subdivisions before the full number (the paper: the next topological path of the same primary):
-  on dead-end corridors the forward leads fail in all their corridors, 0.1-0.8 s each, before
-  the backward lead solves in its first (corridor_4r tuning seeds 6, 7, 46, 48, 54, 56:
-  4.5-6.6 s -> 1.6-2.9 s CPU).
+* The FindNextState attempts take every lead's cheapest corridor first (the paper: the next
+  topological path of the same primary): on dead-end corridors the forward leads fail in all
+  their corridors, 0.1-0.8 s each, before the backward lead solves in its first (corridor_4r
+  tuning seeds 6, 7, 46, 48, 54, 56: 3.8-8.1 s -> 1.8-3.7 s CPU).
 * The reversal of Fig. env1 is an in-place turn at a roomy spot on the way, not at the goal itself
   (the goal of a dead-end corridor has no room to turn).
 * The length objective also runs over long spans of the finished path (the shortening pass), not
@@ -78,7 +75,7 @@ Departures from the paper, and why (measured with ``python -m bench.experiments.
 Each departure can be switched off for an ablation (``python -m bench.experiments.ablations``):
 ``use_trails=false``, ``second_opinion_above=0``, ``trail.rank_corridors=false``,
 ``trail.realize_pools=false``, ``subdivision.shortcut_rounds=0``, ``coordination.alpha_decay=1``,
-``corridors_first=false``, ``quick_subdivisions=0``;
+``corridors_first=false``;
 ``wsplan_paper`` (:mod:`wsplan.paper_pipeline`) is the paper's pipeline without any of them.
 
 wsplan is deterministic; ``seed`` is accepted for the interface and recorded (no randomness is
@@ -130,11 +127,6 @@ class PlannerOptions:
     corridors_first: the FindNextState attempts each in their cheapest corridor before any in
         its second, and so on (:meth:`wsplan.fns_attempts.AttemptContext.candidates`); off = each
         attempt through all its corridors before the next (the paper's order).
-    quick_subdivisions: FindNextState candidates get at most this many subdivisions first; those
-        that run out of them are realized again with ``subdivision.max_subdivisions`` once every
-        candidate has had its quick try (0 = off; :meth:`wsplan.fns_attempts.AttemptContext.realize`).
-        Measured on tuning seeds of six families: FindNextState's successful realizations
-        took 0-7 subdivisions (one 19), its failures up to 45, at 10-20 ms each.
     second_opinion_above: when a trail path sweeps more than this times the summed straight
         key-point moves (followers forced onto the leader's way, e.g. a chain that must move
         sideways) times the ends' detour, plus a half turn when the chain must turn round
@@ -153,7 +145,6 @@ class PlannerOptions:
     max_topological_paths: int = option(4, bounds=AT_LEAST_ONE)
     max_primaries: int = option(3, bounds=AT_LEAST_ONE)
     corridors_first: bool = True
-    quick_subdivisions: int = option(12, bounds=Range(0))
     second_opinion_above: float = option(1.35, bounds=Range(0.0))
     record_trace: bool = False
     trail: TrailOptions = field(default_factory=TrailOptions)
@@ -336,14 +327,13 @@ def plan(scenario: Scenario, budget_s: float = 10.0, seed: int = 0, **options: A
                 if rival is not None:
                     attempts = [a for a in attempts if a[0] == "direct"][:1]  # a second opinion, not a search
                 timers.add("topological_search", t0)
-                # a second opinion, not a search: the first direct attempt in its first corridor, its
-                # quick subdivisions only (measured on tuning seeds of nine families and the bundled
-                # suites: every second opinion that won did so there; 15 of 15 on bugtrap_4r lost)
+                # a second opinion, not a search: the first direct attempt in its first corridor
+                # (measured on tuning seeds of nine families and the bundled suites: every second
+                # opinion that won did so there; 15 of 15 on bugtrap_4r lost)
                 result, why = ctx.realize(
                     attempts, scenario, stats, fns_deadline, trace if opts.record_trace else None,
                     polish=lambda realizer, res: realizer.shortcut(realizer.prune(res, opts.trail.prune_rounds)),
-                    corridors_first=opts.corridors_first, quick_subdivisions=opts.quick_subdivisions,
-                    max_corridors=1 if rival is not None else None, retry=rival is None)
+                    corridors_first=opts.corridors_first, max_corridors=1 if rival is not None else None)
                 reason = why if attempts and result is None else reason
         except BudgetExhausted:
             if rival is None and result is None:

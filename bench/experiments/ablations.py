@@ -35,7 +35,6 @@ VARIANTS: tuple[tuple[str, str, str], ...] = (
     ("no alpha decay", "wsplan+coordination.alpha_decay=1", "decaying objective step (alpha_decay 0.5)"),
     ("no corridors first", "wsplan+corridors_first=false",
      "FindNextState attempts each in their cheapest corridor first"),
-    ("no quick subdivisions", "wsplan+quick_subdivisions=0", "FindNextState candidates first with 12 subdivisions"),
     ("wsplan_paper", "wsplan_paper", "the paper's pipeline alone"),
 )
 
