@@ -37,6 +37,15 @@ def label(planner: str) -> str:
     return str(planner).split(":")[-1]
 
 
+def _slanted_labels(ax) -> None:
+    """Planner names under a box plot, slanted and ending at their tick (long specs such as
+    ``prm+max_samples=4000`` then do not run over their neighbours)."""
+    for t in ax.get_xticklabels():
+        t.set_rotation(40)
+        t.set_ha("right")
+        t.set_rotation_mode("anchor")
+
+
 def _colors(planners: list[str]) -> dict[str, Any]:
     cmap = _plt().get_cmap("tab10")
     return {p: cmap(i % 10) for i, p in enumerate(planners)}
@@ -77,7 +86,7 @@ def time_boxplots(df: pd.DataFrame, path: Path) -> None:
             ax.set_ylim(min(t_all.min(), g["budget_s"].max() / 10) / 1.5, max(t_all.max(), g["budget_s"].max()) * 1.5)
         ax.set_title(s)
         ax.set_ylabel("time [s]")
-        ax.tick_params(axis="x", rotation=45)
+        _slanted_labels(ax)
     fig.tight_layout()
     save_figure(fig, path)
 
@@ -145,7 +154,7 @@ def quality_boxplots(df: pd.DataFrame, path: Path) -> None:
         ax.axhline(1.0, ls="--", lw=0.8, color="0.5")
         ax.set_title(s)
         ax.set_ylabel("quality (sweep / lower bound)")
-        ax.tick_params(axis="x", rotation=45)
+        _slanted_labels(ax)
     fig.tight_layout()
     save_figure(fig, path)
 
