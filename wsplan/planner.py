@@ -325,11 +325,11 @@ def plan(scenario: Scenario, budget_s: float = 10.0, seed: int = 0, **options: A
                 attempts = ctx.leading_attempts(P_start, P_goal)
                 stats.attempts = [f"{kind}:{e}{':reversed' if rev else ''}" for kind, e, rev in attempts]
                 if rival is not None:
-                    attempts = [a for a in attempts if a[0] == "direct"][:1]  # a second opinion, not a search
+                    # a second opinion, not a search: the first direct attempt, in its first corridor
+                    # only (measured on tuning seeds of nine families and the bundled suites: every
+                    # second opinion that won did so there; 15 of 15 on bugtrap_4r lost)
+                    attempts = [a for a in attempts if a[0] == "direct"][:1]
                 timers.add("topological_search", t0)
-                # a second opinion, not a search: the first direct attempt in its first corridor
-                # (measured on tuning seeds of nine families and the bundled suites: every second
-                # opinion that won did so there; 15 of 15 on bugtrap_4r lost)
                 result, why = ctx.realize(
                     attempts, scenario, stats, fns_deadline, trace if opts.record_trace else None,
                     polish=lambda realizer, res: realizer.shortcut(realizer.prune(res, opts.trail.prune_rounds)),
