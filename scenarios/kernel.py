@@ -372,12 +372,15 @@ def _scratch(F, I):
     return F[o : o + m], F[o + m : o + 2 * m]
 
 
-@nb.njit(cache=True)
+# One exact signature: the dispatcher then rejects (TypeError) anything but a C-contiguous
+# float64 vector instead of compiling a new specialization, so a caller may pass its argument
+# unchecked and convert only on that error.
+@nb.njit(nb.boolean(nb.float64[::1], nb.float64[::1], nb.int64[::1]), cache=True)
 def valid_one(q, F, I):
-    """Validity of one configuration ``q`` (2+n); counts one check."""
-    I[COUNT] += 1
+    """Validity of one configuration ``q`` (2+n); counts one check.  A wrong length raises ValueError."""
     if q.shape[0] != 2 + I[N_LINKS]:
-        return False
+        raise ValueError("wrong configuration length")
+    I[COUNT] += 1
     xs, ys = _scratch(F, I)
     return _valid(q, F, I, xs, ys)
 

@@ -424,11 +424,13 @@ class World:
     def is_valid(self, q: np.ndarray) -> bool:
         """Validity of one configuration: the call OMPL makes per sample (fast path, no batching)."""
         if self._F is not None:
-            if type(q) is not np.ndarray or q.dtype != np.float64 or q.ndim != 1 or not q.flags.c_contiguous:
+            try:  # the kernel takes a C-contiguous float64 vector as it is: no Python-side checks
+                return self._kernel.valid_one(q, self._F, self._I)
+            except (TypeError, ValueError):
                 q = np.ascontiguousarray(q, dtype=float).ravel()
-            if q.shape[0] != self._dof:
-                raise ValueError(f"expected a configuration of length {self._dof}, got {q.shape[0]}")
-            return self._kernel.valid_one(q, self._F, self._I)
+                if q.shape[0] != self._dof:
+                    raise ValueError(f"expected a configuration of length {self._dof}, got {q.shape[0]}") from None
+                return self._kernel.valid_one(q, self._F, self._I)
         if self.backend != "shapely":
             return bool(self.is_valid_batch(q)[0])
         self.checks += 1

@@ -14,3 +14,17 @@ Each module is a script, run as ``python -m bench.experiments.NAME --help``:
 
 The product (``wsplan bench``, ``report``, ``compare``, the paper reproduction) never imports them.
 """
+
+from __future__ import annotations
+
+from pathlib import Path
+
+
+def scenario_paths(items: list[str], default: str = "smoke") -> list[Path]:
+    """Scenario files named on a command line: ``.json`` files as given, anything else a suite."""
+    from scenarios.suites import suite_paths
+
+    out: list[Path] = []
+    for item in items or [default]:
+        out.extend([Path(item)] if item.endswith(".json") else suite_paths(item))
+    return out

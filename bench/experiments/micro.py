@@ -18,7 +18,8 @@ the shapely backend (the checker before the kernel) in the same run:
 Timings are process CPU time (steadier than wall time on a shared machine).
 
 Each figure is the median over ``--repeats`` timed passes of microseconds per state.
-``python -m bench.experiments.micro`` runs in well under a minute.
+``python -m bench.experiments.micro`` runs in well under a minute; ``... micro quick`` measures
+the scenes of a suite (or scenario files) instead.
 """
 
 from __future__ import annotations
@@ -173,24 +174,36 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--states", type=int, default=MicroOptions.states)
     ap.add_argument("--repeats", type=int, default=MicroOptions.repeats)
     ap.add_argument("--seed", type=int, default=MicroOptions.seed)
+    ap.add_argument("items", nargs="*",
+                    help="scenario files or suite names (default: the door and random-polygon worlds, 4R and 6R)")
     args = ap.parse_args(argv)
     opts = MicroOptions(states=args.states, repeats=args.repeats, seed=args.seed)
+    if args.items:
+        from bench.experiments import scenario_paths
+        from scenarios import load
+
+        worlds = [load(p) for p in scenario_paths(args.items)]
+    else:
+        worlds = [build(n) for build in (door_scenario, random_world) for n in (4, 6)]
     cols = ["is_valid", "batch", "fcl", "motion", "motion/call", "certified/call"]
     print(f"us per state (motion/call: per check_motion call; median of {opts.repeats}); each cell valid / invalid")
     print(f"{'scenario':<14}{'backend':>9}" + "".join(f"{c:>18}" for c in cols))
     ratios: dict[str, list[float]] = {c: [] for c in cols if c not in ("fcl", "certified/call")}
-    for build in (door_scenario, random_world):
-        for n in (4, 6):
-            scenario = build(n)
-            res = {b: measure(scenario, opts, b) for b in ("kernel", "shapely")}
-            for b, row in res.items():
-                print(f"{scenario.name:<14}{b:>9}" + "".join(f"{row[c][0]:>8.2f} /{row[c][1]:>7.2f} " for c in cols)
-                      + (f"   states/motion certified {row['states/motion'][0]:.1f} "
-                         f"vs sampled {row['states/motion'][1]:.1f}" if "states/motion" in row else ""))
-            for c in ratios:
-                ratios[c] += [res["shapely"][c][k] / res["kernel"][c][k] for k in (0, 1)
-                              if math.isfinite(res["shapely"][c][k] / res["kernel"][c][k])]
-            sys.stdout.flush()
+    kernel_rows: list[dict[str, tuple[float, float]]] = []
+    for scenario in worlds:
+        res = {b: measure(scenario, opts, b) for b in ("kernel", "shapely")}
+        kernel_rows.append(res["kernel"])
+        for b, row in res.items():
+            print(f"{scenario.name:<14}{b:>9}" + "".join(f"{row[c][0]:>8.2f} /{row[c][1]:>7.2f} " for c in cols)
+                  + (f"   states/motion certified {row['states/motion'][0]:.1f} "
+                     f"vs sampled {row['states/motion'][1]:.1f}" if "states/motion" in row else ""))
+        for c in ratios:
+            ratios[c] += [res["shapely"][c][k] / res["kernel"][c][k] for k in (0, 1)
+                          if math.isfinite(res["shapely"][c][k] / res["kernel"][c][k])]
+        sys.stdout.flush()
+    print("kernel, median over scenarios (valid / invalid): " + ", ".join(
+        f"{c} {statistics.median(r[c][0] for r in kernel_rows):.2f} / "
+        f"{statistics.median(r[c][1] for r in kernel_rows):.2f} us" for c in ("is_valid", "batch")))
     print("speed-up of the kernel over shapely (median over scenarios and valid/invalid): "
           + ", ".join(f"{c} {statistics.median(v):.1f}x" for c, v in ratios.items() if v))
     return 0

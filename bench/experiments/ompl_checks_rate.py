@@ -25,15 +25,7 @@ from pathlib import Path
 import numpy as np
 
 import scenarios
-
-
-def _paths(items: list[str]) -> list[Path]:
-    from scenarios.suites import suite_paths
-
-    out: list[Path] = []
-    for item in items or ["smoke"]:
-        out.extend([Path(item)] if item.endswith(".json") else suite_paths(item))
-    return out
+from bench.experiments import scenario_paths
 
 
 def _timed(fn, seconds: float) -> tuple[int, float]:
@@ -98,7 +90,7 @@ def main(argv: list[str] | None = None) -> int:
     print("checks per second (states_per_motion: states checked per motion)")
     print(f"{'scenario':24s} {'backend':>8s} " + " ".join(f"{c:>17s}" for c in cols))
     rows: dict[str, list[dict[str, float]]] = {"kernel": [], "shapely": []}
-    for path in _paths(args.items):
+    for path in scenario_paths(args.items):
         for backend in rows:
             row = measure(path, args.seconds, backend)
             rows[backend].append(row)
