@@ -22,6 +22,11 @@ box meets clears a box in four look-ups.  A chain whose box grown by r meets no 
 touches no obstacle; otherwise each link whose grown box meets one looks at the edges of the
 cells it covers (grown by r + cap for capped clearances).
 
+Inlining: the small helpers of the validity test are ``inline="always"`` (numba does not inline
+across its functions by itself; this halves the cost of a valid state on an open world with no
+compile-time cost).  ``_valid`` and the edge query are not: inlined at their seven call sites they
+would make a cold compile three to six times longer.
+
 Every state checked adds one to ``I[COUNT]``, which :attr:`World.checks` reads, so counting
 costs nothing on the Python side.
 
@@ -191,7 +196,7 @@ def segment_distance2(ax, ay, bx, by, cx, cy, dx, dy):
     return min(d, _point_segment_d2(dx, dy, ax, ay, bx, by))
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, inline="always")
 def _keypoints(q, F, I, xs, ys):
     """Forward kinematics into xs, ys (n+1); False when a coordinate is not finite."""
     n = I[N_LINKS]
@@ -206,7 +211,7 @@ def _keypoints(q, F, I, xs, ys):
     return math.isfinite(x) and math.isfinite(y) and math.isfinite(q[0]) and math.isfinite(q[1])
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, inline="always")
 def _limits_ok(q, F, I):
     if I[HAS_LIMITS] == 0:
         return True
@@ -219,7 +224,7 @@ def _limits_ok(q, F, I):
     return True
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, inline="always")
 def _walls_ok(xs, ys, n, F):
     r = F[R]
     x0, y0, x1, y1 = F[XMIN] + r, F[YMIN] + r, F[XMAX] - r, F[YMAX] - r
@@ -229,7 +234,7 @@ def _walls_ok(xs, ys, n, F):
     return True
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, inline="always")
 def _self_ok(xs, ys, F, I):
     P = I[N_PAIRS]
     if P == 0:
@@ -249,14 +254,14 @@ def _self_ok(xs, ys, F, I):
     return True
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, inline="always")
 def _cell_range(a0, a1, g0, inv_c, m):
     i0 = int(math.floor((a0 - g0) * inv_c))
     i1 = int(math.floor((a1 - g0) * inv_c))
     return max(0, min(m - 1, i0)), max(0, min(m - 1, i1))
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, inline="always")
 def _box_occupied(x0, y0, x1, y1, F, I):
     """Whether the box meets a grid cell that some obstacle's box meets (summed-area table)."""
     nx, ny = I[NX], I[NY]
@@ -269,14 +274,19 @@ def _box_occupied(x0, y0, x1, y1, F, I):
 @nb.njit(cache=True)
 def _link_edges_min_d2(ax, ay, bx, by, grow, F, I, stop_d2):
     """Least squared distance from segment ab to the edges listed in the cells its box grown by
-    ``grow`` covers (inf when none is listed); returns early once below ``stop_d2``.
+    ``grow`` covers, when it is at most ``grow**2`` (else a value above it, inf when no edge
+    comes that close); returns early once below ``stop_d2``.
 
-    An edge listed in several of those cells is tested once (a stamp per edge), and only when
-    its box meets the grown box."""
+    An edge listed in several of those cells is tested once (a stamp per edge), only when its
+    box meets the grown box, and only when it could come closer than both ``grow`` and the best
+    so far: an edge whose two ends lie on one side of ab's line, both farther from it than that,
+    is skipped on two cross products."""
     best = np.inf
     if I[N_EDGES] == 0:
         return best
     nx, ny = I[NX], I[NY]
+    ux, uy = bx - ax, by - ay
+    L2, g2 = ux * ux + uy * uy, grow * grow
     x0, x1, y0, y1 = min(ax, bx) - grow, max(ax, bx) + grow, min(ay, by) - grow, max(ay, by) + grow
     i0, i1 = _cell_range(x0, x1, F[GX0], F[INV_C], nx)
     j0, j1 = _cell_range(y0, y1, F[GY0], F[INV_C], ny)
@@ -294,6 +304,10 @@ def _link_edges_min_d2(ax, ay, bx, by, grow, F, I, stop_d2):
                 e = oe + 4 * edge
                 ex0, ey0, ex1, ey1 = F[e], F[e + 1], F[e + 2], F[e + 3]
                 if min(ex0, ex1) > x1 or max(ex0, ex1) < x0 or min(ey0, ey1) > y1 or max(ey0, ey1) < y0:
+                    continue
+                o1 = ux * (ey0 - ay) - uy * (ex0 - ax)  # |o| / |ab|: an end's distance to ab's line
+                o2 = ux * (ey1 - ay) - uy * (ex1 - ax)
+                if o1 * o2 > 0.0 and min(o1 * o1, o2 * o2) > min(best, g2) * L2:
                     continue
                 d2 = segment_distance2(ax, ay, bx, by, ex0, ey0, ex1, ey1)
                 if d2 < best:
@@ -331,13 +345,25 @@ def _inside_any_polygon(px, py, F, I):
     return False
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, inline="always")
+def _chain_box(xs, ys, n):
+    """Bounding box of the key points 0..n (a loop: numba's ``.min()`` on a view costs ~25 ns)."""
+    x0 = x1 = xs[0]
+    y0 = y1 = ys[0]
+    for k in range(1, n + 1):
+        x0, x1 = min(x0, xs[k]), max(x1, xs[k])
+        y0, y1 = min(y0, ys[k]), max(y1, ys[k])
+    return x0, y0, x1, y1
+
+
+@nb.njit(cache=True, inline="always")
 def _obstacles_ok(xs, ys, n, F, I):
     if I[N_POLYS] == 0:
         return True
     r = F[R]
     r2 = r * r
-    if not _box_occupied(xs.min() - r, ys.min() - r, xs.max() + r, ys.max() + r, F, I):
+    x0, y0, x1, y1 = _chain_box(xs, ys, n)
+    if not _box_occupied(x0 - r, y0 - r, x1 + r, y1 + r, F, I):
         return True
     for k in range(n):
         ax, ay, bx, by = xs[k], ys[k], xs[k + 1], ys[k + 1]
