@@ -9,7 +9,12 @@ Python checker the baselines used before it), in one process, it measures:
 * ``ompl_motions``: ``SpaceInformation.checkMotion`` on random pairs from C++-allocated states
   through the Python ``WorldMotionValidator`` (dense δ batches), reported in states per second;
 * ``rrtconnect``, ``prm``: the checks per second of planning time of one run of each (budget
-  5 x S; a run that solves early measures a shorter stretch).
+  5 x S; a run that solves early measures a shorter stretch);
+* ``rrtc_cb``: the share of that RRTConnect run spent inside the Python callbacks (validity and
+  motion, timed by wrappers, their overhead included), and ``rrtc_limit``: the rate the run
+  would reach with a checker that costs nothing, ``checks / (time - callback time)`` -- the
+  ceiling set by OMPL's own work (nearest neighbours, metric, allocation), which no checker
+  can lift (``inf`` when the run is nearly all callbacks, e.g. solved within milliseconds).
 
 Usage: ``python -m bench.experiments.ompl_checks_rate [SCENARIO.json|SUITE ...] [--seconds S]``
 (default: the ``smoke`` suite, 2 s per measurement).  Prints one table row per scenario and
@@ -20,6 +25,7 @@ from __future__ import annotations
 
 import argparse
 import time
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
@@ -76,9 +82,45 @@ def measure(path: Path, seconds: float, backend: str) -> dict[str, float]:
     row["states_per_motion"] = (world.checks - c0) / max(n, 1)
 
     for name, planner in (("rrtconnect", plan_rrtconnect), ("prm", plan_prm)):
-        r = planner(sc, seconds * 5, 1, collision_backend=backend)
-        row[name] = r.collision_checks / max(r.stats.get("solve_time_s", r.time_s), 1e-9)
+        with _timed_callbacks() as spent:
+            r = planner(sc, seconds * 5, 1, collision_backend=backend)
+        solve = max(r.stats.get("solve_time_s", r.time_s), 1e-9)
+        row[name] = r.collision_checks / solve
+        if name == "rrtconnect":
+            row["rrtc_cb"] = min(1.0, spent[0] / solve)
+            own = solve - spent[0]  # OMPL's own work; under 2 % of a run is within the timers' noise
+            row["rrtc_limit"] = r.collision_checks / own if own > 0.02 * solve else float("inf")
     return row
+
+
+@contextmanager
+def _timed_callbacks():
+    """Time every validity and motion callback OMPL makes while the block runs (a one-element list
+    of seconds); the OMPL problem module is patched for the block and restored after it."""
+    from baselines import ompl_problem
+
+    spent = [0.0]
+    make_checker, check_motion = ompl_problem.state_validity_checker, ompl_problem.WorldMotionValidator.checkMotion
+
+    def timed(fn):
+        def wrapper(*args):
+            t0 = time.perf_counter()
+            try:
+                return fn(*args)
+            finally:
+                spent[0] += time.perf_counter() - t0
+        return wrapper
+
+    ompl_problem.state_validity_checker = lambda *a, **k: timed(make_checker(*a, **k))
+    ompl_problem.WorldMotionValidator.checkMotion = timed(check_motion)
+    try:
+        yield spent
+    finally:
+        ompl_problem.state_validity_checker, ompl_problem.WorldMotionValidator.checkMotion = make_checker, check_motion
+
+
+def _cell(v: float) -> str:
+    return f"{v:17.2f}" if v <= 1.0 else f"{v:17.0f}"
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -86,7 +128,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("items", nargs="*", help="scenario files or suite names (default: smoke)")
     ap.add_argument("--seconds", type=float, default=2.0, help="time per measurement (default 2)")
     args = ap.parse_args(argv)
-    cols = ["direct", "ompl_states", "ompl_motions", "states_per_motion", "rrtconnect", "prm"]
+    cols = ["direct", "ompl_states", "ompl_motions", "states_per_motion", "rrtconnect", "prm", "rrtc_cb",
+            "rrtc_limit"]
     print("checks per second (states_per_motion: states checked per motion)")
     print(f"{'scenario':24s} {'backend':>8s} " + " ".join(f"{c:>17s}" for c in cols))
     rows: dict[str, list[dict[str, float]]] = {"kernel": [], "shapely": []}
@@ -94,12 +137,13 @@ def main(argv: list[str] | None = None) -> int:
         for backend in rows:
             row = measure(path, args.seconds, backend)
             rows[backend].append(row)
-            print(f"{path.stem:24s} {backend:>8s} " + " ".join(f"{row[c]:17.0f}" for c in cols), flush=True)
+            print(f"{path.stem:24s} {backend:>8s} " + " ".join(_cell(row[c]) for c in cols), flush=True)
     med = {b: {c: float(np.median([r[c] for r in rs])) for c in cols} for b, rs in rows.items()}
     for b in rows:
-        print(f"{'median':24s} {b:>8s} " + " ".join(f"{med[b][c]:17.0f}" for c in cols))
+        print(f"{'median':24s} {b:>8s} " + " ".join(_cell(med[b][c]) for c in cols))
+    rated = [c for c in cols if c not in ("states_per_motion", "rrtc_cb", "rrtc_limit")]
     print("kernel / shapely (medians): " + ", ".join(f"{c} {med['kernel'][c] / med['shapely'][c]:.1f}x"
-                                                      for c in cols if c != "states_per_motion"))
+                                                      for c in rated))
     return 0
 
 
