@@ -37,7 +37,7 @@ _NAMES = {
     "planning": ("Planner", "PlannerDeclaration", "PlanResult", "check_options", "declaration_of",
                  "declare", "finalize", "get_planner", "planner_names", "register"),
     "robot": ("PlanarChain", "wrap_angle"),
-    "world": ("Contact", "World", "segment_distances"),
+    "world": ("Contact", "World", "link_distances", "segment_distances"),
     "generators": ("GENERATORS", "GeneratorError", "generate"),
     "suites": ("load_suite", "suite_names", "suite_paths"),
 }

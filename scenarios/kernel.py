@@ -4,7 +4,8 @@ One world is packed into two flat arrays, ``F`` (float64) and ``I`` (int64), so 
 from Python passes three arrays and nothing else: numba's dispatcher costs ~0.1 us per
 argument, more than the check itself on an open world.  :func:`pack` builds them;
 :class:`scenarios.World` (backend ``"kernel"``, the default) holds them and calls
-:func:`valid_one`, :func:`valid_batch`, :func:`check_motion` and :func:`clearance_batch`.
+:func:`valid_one`, :func:`valid_batch`, :func:`check_motion` and :func:`clearance_batch`;
+:func:`link_distances` serves planners that measure gaps between a chain's own links.
 
 The predicate is exactly the one of DESIGN.md and of the shapely backend:
 
@@ -675,6 +676,17 @@ def certify_motions(QA, QB, F, I, floor, out):
     return certified
 
 
+@nb.njit(cache=True)
+def link_distances(P, ii, jj, out):
+    """out[t, p]: the distance between the axes of links ii[p] and jj[p] of the chain whose key
+    points are P[t] (T, K, 2) -- the exact segment distance of the validity test, batched."""
+    for t in range(P.shape[0]):
+        for p in range(ii.shape[0]):
+            i, j = ii[p], jj[p]
+            out[t, p] = math.sqrt(segment_distance2(P[t, i, 0], P[t, i, 1], P[t, i + 1, 0], P[t, i + 1, 1],
+                                                    P[t, j, 0], P[t, j, 1], P[t, j + 1, 0], P[t, j + 1, 1]))
+
+
 def warm_up() -> float:
     """Compile (or load from the cache) every kernel on a tiny world; returns the seconds taken."""
     t0 = time.perf_counter()
@@ -688,6 +700,7 @@ def warm_up() -> float:
     certify_motion(q, q + 0.1, F, I, 1e-9, np.empty(3))
     check_motion_certified(q, q + 0.1, F, I, 1e-9, np.empty(3))
     certify_motions(q[None], q[None] + 0.1, F, I, 1e-9, np.empty((1, 3)))
+    link_distances(np.zeros((1, 3, 2)), np.zeros(1, dtype=np.int64), np.ones(1, dtype=np.int64), np.empty((1, 1)))
     return time.perf_counter() - t0
 
 

@@ -80,6 +80,31 @@ def segment_distances(a0: np.ndarray, a1: np.ndarray, b0: np.ndarray, b1: np.nda
     return np.linalg.norm(p - q, axis=-1)
 
 
+def link_distances(P: np.ndarray, ii: np.ndarray, jj: np.ndarray) -> np.ndarray:
+    """Distance between the axes of links ``ii[p]`` and ``jj[p]`` of each chain of key points
+    ``P`` ``(T, n+1, 2)`` -> ``(T, len(ii))``, computed by the compiled kernel.
+
+    The same distances as ``segment_distances(P[:, ii], P[:, ii + 1], P[:, jj], P[:, jj + 1])``
+    (to rounding) at a fraction of the cost, for planners; the shapely and fcl backends keep the
+    numpy version so that they stay independent of the kernel.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> P = np.array([[[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]]])  # three links, a U
+    >>> link_distances(P, np.array([0]), np.array([2])).round(6).tolist()
+    [[1.0]]
+    """
+    from . import kernel
+
+    P = np.ascontiguousarray(P, dtype=float)
+    ii = np.ascontiguousarray(ii, dtype=np.int64)
+    jj = np.ascontiguousarray(jj, dtype=np.int64)
+    out = np.empty((P.shape[0], len(ii)))
+    kernel.link_distances(P, ii, jj, out)
+    return out
+
+
 def _point_segment_d2(px: float, py: float, ax: float, ay: float, bx: float, by: float) -> float:
     """Squared distance from point p to segment ab (ab of non-zero length)."""
     ux, uy = bx - ax, by - ay

@@ -27,7 +27,7 @@ from reference_geometry import (
     star_polygons,
 )
 
-from scenarios import World, from_json, segment_distances
+from scenarios import World, from_json, link_distances, segment_distances
 
 EXACT_TOL = 1e-6
 FCL_TOL = 1e-6  # measured worst: 3.3e-7
@@ -325,6 +325,17 @@ def test_segment_distances_against_shapely():
     ref = [shapely.LineString([p, q]).distance(shapely.LineString([s, t]) if np.any(s != t) else shapely.Point(s))
            for p, q, s, t in zip(a0, a1, b0, b1)]
     assert d == pytest.approx(ref, abs=1e-12)
+
+
+def test_link_distances_agree_with_segment_distances():
+    rng = np.random.default_rng(12)
+    P = rng.uniform(0, 3, (400, 7, 2))  # six links, random (crossing) chains
+    P[:50, 3] = P[:50, 2]  # a zero-length link
+    P[50:100, 4] = P[50:100, 1] + 0.5 * (P[50:100, 2] - P[50:100, 1])  # a key point on another link
+    ii, jj = np.triu_indices(6, k=2)
+    ref = segment_distances(P[:, ii], P[:, ii + 1], P[:, jj], P[:, jj + 1])
+    assert link_distances(P, ii, jj) == pytest.approx(ref, abs=1e-12)
+    assert link_distances(P[:, ::-1], ii, jj).shape == (400, len(ii))  # any layout in, C order inside
 
 
 def test_checks_counter_counts_every_state():

@@ -72,7 +72,7 @@ from typing import Callable
 
 import numpy as np
 
-from scenarios import PlanarChain, World, segment_distances
+from scenarios import PlanarChain, World, link_distances
 
 
 def crossing_pairs(P: np.ndarray, r: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -86,7 +86,7 @@ def crossing_pairs(P: np.ndarray, r: float) -> tuple[np.ndarray, np.ndarray, np.
     if not len(ii):
         z = np.zeros(len(P), dtype=int)
         return np.zeros(len(P), dtype=bool), z, z
-    d = segment_distances(P[:, ii], P[:, ii + 1], P[:, jj], P[:, jj + 1])  # (T, pairs)
+    d = link_distances(P, ii, jj)  # (T, pairs)
     k = np.argmin(d, axis=1)
     hit = d[np.arange(len(P)), k] <= 2 * r
     return hit, ii[k], jj[k]
@@ -99,7 +99,7 @@ def self_gaps(P: np.ndarray, r: float) -> np.ndarray:
     ii, jj = np.triu_indices(n, k=2)
     if not len(ii):
         return np.full(len(P), np.inf)
-    return segment_distances(P[:, ii], P[:, ii + 1], P[:, jj], P[:, jj + 1]).min(axis=1) - 2 * r
+    return link_distances(P, ii, jj).min(axis=1) - 2 * r
 
 
 @dataclass
@@ -207,7 +207,7 @@ class _Energy:
         straight = np.linalg.norm(P[:, self.va] - P[:, self.vb], axis=-1).sum(axis=1) / self.L
         if not len(self.ii):
             return -straight, np.full(len(P), np.inf)
-        gaps = segment_distances(P[:, self.ii], P[:, self.ii + 1], P[:, self.jj], P[:, self.jj + 1]) - 2 * self.r
+        gaps = link_distances(P, self.ii, self.jj) - 2 * self.r
         s = gaps - gap_floor
         with np.errstate(divide="ignore", over="ignore"):  # a gap of ~0 repels with +inf
             rep = np.where(s > 0, (self.r / np.maximum(s, 1e-300) - self.r / self.g) ** 2, np.inf)
