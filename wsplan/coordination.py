@@ -35,9 +35,11 @@ Choices the paper leaves open, and what we chose (measured in tests and bench/ex
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Callable
 
+import numba as nb
 import numpy as np
 
 from .keypoints import KeypointTree
@@ -121,27 +123,77 @@ def initial_paths(A: np.ndarray, B: np.ndarray, steps: np.ndarray, pinned: np.nd
     return Stretches(P, start, steps, fixed)
 
 
-def _project_pairs(P: np.ndarray, wa: np.ndarray, wb: np.ndarray, ia, ib, target: np.ndarray,
-                   upper_only: bool) -> None:
-    """Project ``||P[ia] - P[ib]|| = target`` (or ``<= target``) in place; weights 1 = free, 0 = fixed.
-
-    With both ends free each moves (l - d)/2 along the constraint gradient: the paper's rule.
-    """
-    d_vec = P[ia] - P[ib]
-    d = np.linalg.norm(d_vec, axis=-1)
-    err = target - d
-    if upper_only:
-        err = np.minimum(err, 0.0)
-    wsum = wa + wb
-    with np.errstate(invalid="ignore", divide="ignore"):
-        u = np.where(d[..., None] > 1e-12, d_vec / d[..., None], 0.0)
-        s = np.where(wsum > 0, err / np.where(wsum > 0, wsum, 1), 0.0)
-    corr = s[..., None] * u
-    P[ia] += (wa[..., None]) * corr
-    P[ib] -= (wb[..., None]) * corr
+@nb.njit(cache=True)
+def _speed_limits(P, pairs, b_of, steps, v_factor):
+    """v_factor * the largest key-point path length of each stretch / its steps: always feasible."""
+    K = P.shape[1]
+    length = np.zeros((len(steps), K))
+    for i in pairs:
+        for k in range(K):
+            length[b_of[i], k] += math.hypot(P[i + 1, k, 0] - P[i, k, 0], P[i + 1, k, 1] - P[i, k, 1])
+    v = np.empty(len(steps))
+    for b in range(len(steps)):
+        v[b] = v_factor * length[b].max() / steps[b]
+    return v
 
 
-def _project_links(P: np.ndarray, w: np.ndarray, tree: KeypointTree, rows: np.ndarray) -> None:
+@nb.njit(cache=True)
+def _objective_step(P, interior, alpha, scale):
+    """Three-point length objective: every interior sample steps along ``-(u(i-1 -> i) - u(i -> i+1))``,
+    all from the same positions (a Jacobi step)."""
+    K = P.shape[1]
+    g = np.zeros((len(interior), K, 2))
+    for j in range(len(interior)):
+        i = interior[j]
+        for k in range(K):
+            d1x, d1y = P[i, k, 0] - P[i - 1, k, 0], P[i, k, 1] - P[i - 1, k, 1]
+            d2x, d2y = P[i + 1, k, 0] - P[i, k, 0], P[i + 1, k, 1] - P[i, k, 1]
+            n1, n2 = math.hypot(d1x, d1y), math.hypot(d2x, d2y)
+            if n1 > 1e-12:
+                g[j, k, 0] += d1x / n1
+                g[j, k, 1] += d1y / n1
+            if n2 > 1e-12:
+                g[j, k, 0] -= d2x / n2
+                g[j, k, 1] -= d2y / n2
+    for j in range(len(interior)):
+        i = interior[j]
+        for k in range(K):
+            a = scale * alpha[j, k]
+            P[i, k, 0] -= a * g[j, k, 0]
+            P[i, k, 1] -= a * g[j, k, 1]
+
+
+@nb.njit(cache=True)
+def _velocity_step(P, w, idx, vmax, b_of):
+    """Project ``||P[i+1] - P[i]|| <= vmax`` for the pairs (i, i+1) of ``idx`` (no two share a
+    sample); weights 1 = free, 0 = fixed, the paper's rule: both ends free, each moves half."""
+    K = P.shape[1]
+    for i in idx:
+        v = vmax[b_of[i]]
+        for k in range(K):
+            dx, dy = P[i, k, 0] - P[i + 1, k, 0], P[i, k, 1] - P[i + 1, k, 1]
+            d = math.hypot(dx, dy)
+            wsum = w[i, k] + w[i + 1, k]
+            if d <= v or d <= 1e-12 or wsum <= 0:
+                continue
+            s = (v - d) / wsum / d
+            P[i, k, 0] += w[i, k] * s * dx
+            P[i, k, 1] += w[i, k] * s * dy
+            P[i + 1, k, 0] -= w[i + 1, k] * s * dx
+            P[i + 1, k, 1] -= w[i + 1, k] * s * dy
+
+
+@nb.njit(cache=True)
+def _worst_link_error(X, ea, eb, lengths):
+    worst = 0.0
+    for e in range(len(ea)):
+        a, b = ea[e], eb[e]
+        worst = max(worst, abs(math.hypot(X[a, 0] - X[b, 0], X[a, 1] - X[b, 1]) - lengths[e]))
+    return worst
+
+
+@nb.njit(cache=True)
+def _link_step(P, w, ea, eb, lengths, rows):
     """Least-norm step onto the linearized link constraints of every sample in ``rows``, in place.
 
     Per sample: ``Delta p = W J^T (J W J^T)^{-1} (l - d)``, J the Jacobian of the link lengths
@@ -151,34 +203,102 @@ def _project_links(P: np.ndarray, w: np.ndarray, tree: KeypointTree, rows: np.nd
     single-link rule link by link only diffuses the error along the chain (measured: 4R with a
     collinear, compressed middle state needs > 14 sweeps, the joint step 2-3).
     """
-    ea, eb = tree.edges[:, 0], tree.edges[:, 1]
     E, K = len(ea), P.shape[1]
-    Pr = P[rows]
-    wr = w[rows]
-    dv = Pr[:, ea] - Pr[:, eb]  # (R, E, 2)
-    d = np.linalg.norm(dv, axis=-1)
-    u = dv / np.maximum(d, 1e-12)[..., None]
-    err = tree.lengths[None, :] - d
-    J = np.zeros((len(rows), E, K, 2))
-    e_idx = np.arange(E)
-    J[:, e_idx, ea] = u
-    J[:, e_idx, eb] = -u
-    M = np.einsum("reki,rfki,rk->ref", J, J, wr)
-    M[:, e_idx, e_idx] += 1e-12
-    lam = np.linalg.solve(M, err[..., None])[..., 0]  # (R, E)
-    step = wr[..., None] * np.einsum("re,reki->rki", lam, J)
-    # Backtracking per sample: far from the constraint manifold (a nearly folded link) the
-    # linearized step can overshoot; halve it until the sample's worst link error does not grow.
-    before = np.abs(err).max(axis=1)
-    scale = np.ones(len(rows))
-    for _ in range(4):
-        trial = Pr + scale[:, None, None] * step
-        after = np.abs(np.linalg.norm(trial[:, ea] - trial[:, eb], axis=-1) - tree.lengths).max(axis=1)
-        worse = after > before
-        if not worse.any():
-            break
-        scale[worse] *= 0.5
-    P[rows] = Pr + scale[:, None, None] * step
+    u = np.empty((E, 2))
+    err = np.empty(E)
+    M = np.empty((E, E))
+    step = np.empty((K, 2))
+    trial = np.empty((K, 2))
+    for r in rows:
+        X, wr = P[r], w[r]
+        before = 0.0
+        for e in range(E):
+            dx, dy = X[ea[e], 0] - X[eb[e], 0], X[ea[e], 1] - X[eb[e], 1]
+            d = math.hypot(dx, dy)
+            dm = max(d, 1e-12)
+            u[e, 0], u[e, 1] = dx / dm, dy / dm
+            err[e] = lengths[e] - d
+            before = max(before, abs(err[e]))
+        # M = J W J^T: links e and f meet where they share a key point, with the signs of their ends
+        for e in range(E):
+            for f in range(E):
+                c = 0.0
+                if ea[e] == ea[f]:
+                    c += wr[ea[e]]
+                if eb[e] == eb[f]:
+                    c += wr[eb[e]]
+                if ea[e] == eb[f]:
+                    c -= wr[ea[e]]
+                if eb[e] == ea[f]:
+                    c -= wr[eb[e]]
+                M[e, f] = c * (u[e, 0] * u[f, 0] + u[e, 1] * u[f, 1])
+            M[e, e] += 1e-12
+        lam = _solve(M, err)
+        step[:] = 0.0
+        for e in range(E):
+            a, b = ea[e], eb[e]
+            step[a, 0] += wr[a] * lam[e] * u[e, 0]
+            step[a, 1] += wr[a] * lam[e] * u[e, 1]
+            step[b, 0] -= wr[b] * lam[e] * u[e, 0]
+            step[b, 1] -= wr[b] * lam[e] * u[e, 1]
+        # Backtracking: far from the constraint manifold (a nearly folded link) the linearized
+        # step can overshoot; halve it until the sample's worst link error does not grow.
+        scale = 1.0
+        for _ in range(4):
+            for k in range(K):
+                trial[k, 0] = X[k, 0] + scale * step[k, 0]
+                trial[k, 1] = X[k, 1] + scale * step[k, 1]
+            if _worst_link_error(trial, ea, eb, lengths) <= before:
+                break
+            scale *= 0.5
+        for k in range(K):
+            X[k, 0] += scale * step[k, 0]
+            X[k, 1] += scale * step[k, 1]
+
+
+@nb.njit(cache=True)
+def _solve(M, rhs):
+    """``M x = rhs`` by Gaussian elimination with partial pivoting (M is overwritten)."""
+    n = len(rhs)
+    x = rhs.copy()
+    for c in range(n):
+        p = c
+        for i in range(c + 1, n):
+            if abs(M[i, c]) > abs(M[p, c]):
+                p = i
+        if p != c:
+            for j in range(n):
+                M[c, j], M[p, j] = M[p, j], M[c, j]
+            x[c], x[p] = x[p], x[c]
+        for i in range(c + 1, n):
+            f = M[i, c] / M[c, c]
+            if f != 0.0:
+                for j in range(c, n):
+                    M[i, j] -= f * M[c, j]
+                x[i] -= f * x[c]
+    for c in range(n - 1, -1, -1):
+        s = x[c]
+        for j in range(c + 1, n):
+            s -= M[c, j] * x[j]
+        x[c] = s / M[c, c]
+    return x
+
+
+@nb.njit(cache=True)
+def _violations(P, ea, eb, lengths, start, steps, pairs, b_of, vmax):
+    """The largest violation (link length error, velocity excess) of each stretch."""
+    K = P.shape[1]
+    per = np.zeros(len(steps))
+    for b in range(len(steps)):
+        for i in range(start[b], start[b] + steps[b] + 1):
+            per[b] = max(per[b], _worst_link_error(P[i], ea, eb, lengths))
+    for i in pairs:
+        b = b_of[i]
+        lim = vmax[b] * (1 + 1e-9)
+        for k in range(K):
+            d = math.hypot(P[i + 1, k, 0] - P[i, k, 0], P[i + 1, k, 1] - P[i, k, 1])
+            per[b] = max(per[b], d - lim)
+    return per
 
 
 def coordinate(S: Stretches, tree: KeypointTree, delta: float, opts: CoordinationOptions,
@@ -190,47 +310,30 @@ def coordinate(S: Stretches, tree: KeypointTree, delta: float, opts: Coordinatio
     integrate" but leaves out.  Without it the symmetric link projection can push a key point
     that slides along a wall into the wall.
     """
-    P = S.P
+    P = S.P = np.ascontiguousarray(S.P, dtype=float)
     T, K, _ = P.shape
     w = (~S.fixed).astype(float)  # inverse "mass": 0 for fixed samples
     tol = opts.tol_frac * delta
+    start, steps = np.asarray(S.start, dtype=np.int64), np.asarray(S.steps, dtype=np.int64)
     # sample index pairs (i, i+1) inside one stretch, split by parity for a Gauss-Seidel sweep
-    b_of = np.repeat(np.arange(len(S.steps)), S.steps + 1)
+    b_of = np.repeat(np.arange(len(steps)), steps + 1)
     i0 = np.arange(T - 1)
-    inside = b_of[i0] == b_of[i0 + 1]
-    pairs = i0[inside]
-    even, odd = pairs[(pairs - S.start[b_of[pairs]]) % 2 == 0], pairs[(pairs - S.start[b_of[pairs]]) % 2 == 1]
-    # velocity limit per stretch: v_factor * the largest straight-line key-point step
-    A, B = P[S.start], P[S.start + S.steps]
-    nb = len(S.steps)
-
-    def speed_limit() -> np.ndarray:
-        # v_factor * the largest key-point path length of the stretch / its steps: always feasible
-        seg = np.linalg.norm(P[pairs + 1] - P[pairs], axis=-1)  # (pairs, K)
-        length = np.zeros((nb, K))
-        np.add.at(length, b_of[pairs], seg)
-        return opts.v_factor * length.max(axis=1) / S.steps  # (Bn,)
-
-    vmax = speed_limit()
+    pairs = i0[b_of[i0] == b_of[i0 + 1]]
+    parity = (pairs - start[b_of[pairs]]) % 2
+    even, odd = pairs[parity == 0], pairs[parity == 1]
+    A, B = P[start], P[start + steps]
+    vmax = _speed_limits(P, pairs, b_of, steps, opts.v_factor)
     # interior samples for the objective; mean straight step per key point and stretch sets alpha's scale
     interior = np.flatnonzero(~S.fixed.all(axis=1))
     interior = interior[(interior > 0) & (interior < T - 1)]
-    hstep = (np.linalg.norm(B - A, axis=-1) / S.steps[:, None])[b_of[interior]]  # (I, K)
+    hstep = (np.linalg.norm(B - A, axis=-1) / steps[:, None])[b_of[interior]]  # (I, K)
     alpha = opts.alpha * np.maximum(hstep, 1e-3 * delta) * w[interior]
-    ea, eb = tree.edges[:, 0], tree.edges[:, 1]
+    ea, eb = tree.edges[:, 0].astype(np.int64), tree.edges[:, 1].astype(np.int64)
+    lengths = np.asarray(tree.lengths, dtype=float)
     solve_rows = np.flatnonzero(~S.fixed.all(axis=1))  # samples with something free
 
     def violation() -> np.ndarray:
-        """The largest violation (link length error, velocity excess) of each stretch."""
-        per = np.zeros(nb)
-        if len(ea):
-            dl = np.abs(np.linalg.norm(P[:, ea] - P[:, eb], axis=-1) - tree.lengths).max(axis=1)
-            per = np.maximum.reduceat(dl, S.start)
-        if len(pairs):
-            dv = np.linalg.norm(P[pairs + 1] - P[pairs], axis=-1)
-            ve = np.maximum(dv - vmax[b_of[pairs]][:, None] * (1 + 1e-9), 0).max(axis=1)
-            np.maximum.at(per, b_of[pairs], ve)
-        return per
+        return _violations(P, ea, eb, lengths, start, steps, pairs, b_of, vmax)
 
     def record(v: np.ndarray, it: int) -> float:
         newly = (v < tol) & ~S.stretch_converged
@@ -238,8 +341,8 @@ def coordinate(S: Stretches, tree: KeypointTree, delta: float, opts: Coordinatio
         S.stretch_converged |= newly
         return float(v.max()) if len(v) else 0.0
 
-    S.stretch_iterations = np.zeros(nb, dtype=int)
-    S.stretch_converged = np.zeros(nb, dtype=bool)
+    S.stretch_iterations = np.zeros(len(steps), dtype=int)
+    S.stretch_converged = np.zeros(len(steps), dtype=bool)
     S.initial_violation = record(violation(), 0)
     S.violations = []
     if S.initial_violation < tol:
@@ -248,22 +351,14 @@ def coordinate(S: Stretches, tree: KeypointTree, delta: float, opts: Coordinatio
     for it in range(opts.max_iter):
         # 1. three-point length objective (gradient step towards the chord)
         if len(interior) and opts.alpha > 0:
-            d1 = P[interior] - P[interior - 1]
-            d2 = P[interior + 1] - P[interior]
-            n1 = np.linalg.norm(d1, axis=-1, keepdims=True)
-            n2 = np.linalg.norm(d2, axis=-1, keepdims=True)
-            g = (np.where(n1 > 1e-12, d1 / np.maximum(n1, 1e-12), 0)
-                 - np.where(n2 > 1e-12, d2 / np.maximum(n2, 1e-12), 0))
-            P[interior] -= (opts.alpha_decay ** it) * alpha[..., None] * g
+            _objective_step(P, interior, alpha, opts.alpha_decay ** it)
         # 2. velocity limit as a distance constraint between consecutive samples (<= v)
-        vmax = speed_limit()
-        for idx in (even, odd):
-            if len(idx):
-                lim = np.repeat(vmax[b_of[idx]][:, None], K, axis=1)
-                _project_pairs(P, w[idx], w[idx + 1], idx, idx + 1, lim, upper_only=True)
-        # 3. link-length constraints: one constraint-Jacobian projection per sample, all samples at once
+        vmax = _speed_limits(P, pairs, b_of, steps, opts.v_factor)
+        _velocity_step(P, w, even, vmax, b_of)
+        _velocity_step(P, w, odd, vmax, b_of)
+        # 3. link-length constraints: one constraint-Jacobian projection per sample
         if len(ea):
-            _project_links(P, w, tree, solve_rows)
+            _link_step(P, w, ea, eb, lengths, solve_rows)
         if push_out is not None:
             free = ~S.fixed
             P[free] = push_out(P[free])
@@ -283,3 +378,13 @@ def coordinate_stretches(A: np.ndarray, B: np.ndarray, tree: KeypointTree, delta
     step = opts.step if opts.step is not None else 4.0 * delta
     S = initial_paths(A, B, steps_for(np.asarray(A), np.asarray(B), step, opts.min_steps), pinned)
     return coordinate(S, tree, delta, opts, push_out)
+
+
+def _compile() -> None:
+    """Compile (or load from numba's cache) the optimizer's kernels at import, outside ``plan()``."""
+    tree = KeypointTree.from_edges(3, np.array([[0, 1], [1, 2]]), np.array([1.0, 1.0]), 0)
+    A = np.array([[[0.0, 0.0], [1.0, 0.0], [2.0, 0.0]]])
+    coordinate_stretches(A, A[:, ::-1] + [[0.0, 1.0]], tree, 0.05, CoordinationOptions(max_iter=1))
+
+
+_compile()
