@@ -5,7 +5,8 @@ from Python passes three arrays and nothing else: numba's dispatcher costs ~0.1 
 argument, more than the check itself on an open world.  :func:`pack` builds them;
 :class:`scenarios.World` (backend ``"kernel"``, the default) holds them and calls
 :func:`valid_one`, :func:`valid_batch`, :func:`check_motion` and :func:`clearance_batch`;
-:func:`link_distances` serves planners that measure gaps between a chain's own links.
+:func:`link_distances` serves planners that measure gaps between a chain's own links, and
+:func:`nearest_obstacle_points` those that measure (and push along) the way to the nearest obstacle.
 
 The predicate is exactly the one of DESIGN.md and of the shapely backend:
 
@@ -170,15 +171,21 @@ def _fill_cells(i0, i1, j0, j1, nx, ny):
 
 
 @nb.njit(cache=True, inline="always")
-def _point_segment_d2(px, py, ax, ay, bx, by):
+def _project(px, py, ax, ay, bx, by):
+    """The point of segment ab nearest to p."""
     ux, uy = bx - ax, by - ay
     L2 = ux * ux + uy * uy
     t = 0.0
     if L2 > 0.0:
         t = ((px - ax) * ux + (py - ay) * uy) / L2
         t = 0.0 if t < 0.0 else (1.0 if t > 1.0 else t)
-    ex, ey = ax + t * ux - px, ay + t * uy - py
-    return ex * ex + ey * ey
+    return ax + t * ux, ay + t * uy
+
+
+@nb.njit(cache=True, inline="always")
+def _point_segment_d2(px, py, ax, ay, bx, by):
+    qx, qy = _project(px, py, ax, ay, bx, by)
+    return (qx - px) * (qx - px) + (qy - py) * (qy - py)
 
 
 @nb.njit(cache=True)
@@ -272,19 +279,26 @@ def _box_occupied(x0, y0, x1, y1, F, I):
     return I[o + (j1 + 1) * w + i1 + 1] - I[o + j0 * w + i1 + 1] - I[o + (j1 + 1) * w + i0] + I[o + j0 * w + i0] > 0
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, inline="always")
 def _link_edges_min_d2(ax, ay, bx, by, grow, F, I, stop_d2):
+    """Least squared distance from segment ab to the obstacle edges, exact when at most ``grow**2``
+    (:func:`_nearest_edge`)."""
+    return _nearest_edge(ax, ay, bx, by, grow, F, I, stop_d2)[0]
+
+
+@nb.njit(cache=True)
+def _nearest_edge(ax, ay, bx, by, grow, F, I, stop_d2):
     """Least squared distance from segment ab to the edges listed in the cells its box grown by
     ``grow`` covers, when it is at most ``grow**2`` (else a value above it, inf when no edge
-    comes that close); returns early once below ``stop_d2``.
+    comes that close), and that edge (-1: none); returns early once below ``stop_d2``.
 
     An edge listed in several of those cells is tested once (a stamp per edge), only when its
     box meets the grown box, and only when it could come closer than both ``grow`` and the best
     so far: an edge whose two ends lie on one side of ab's line, both farther from it than that,
     is skipped on two cross products."""
-    best = np.inf
+    best, best_edge = np.inf, -1
     if I[N_EDGES] == 0:
-        return best
+        return best, best_edge
     nx, ny = I[NX], I[NY]
     ux, uy = bx - ax, by - ay
     L2, g2 = ux * ux + uy * uy, grow * grow
@@ -312,10 +326,10 @@ def _link_edges_min_d2(ax, ay, bx, by, grow, F, I, stop_d2):
                     continue
                 d2 = segment_distance2(ax, ay, bx, by, ex0, ey0, ex1, ey1)
                 if d2 < best:
-                    best = d2
+                    best, best_edge = d2, edge
                     if best <= stop_d2:
-                        return best
-    return best
+                        return best, best_edge
+    return best, best_edge
 
 
 @nb.njit(cache=True)
@@ -677,6 +691,66 @@ def certify_motions(QA, QB, F, I, floor, out):
 
 
 @nb.njit(cache=True)
+def _closest_points(ax, ay, bx, by, cx, cy, dx, dy):
+    """A nearest pair of points of segments ab and cd: (on ab, on cd)."""
+    o1 = (bx - ax) * (cy - ay) - (by - ay) * (cx - ax)
+    o2 = (bx - ax) * (dy - ay) - (by - ay) * (dx - ax)
+    o3 = (dx - cx) * (ay - cy) - (dy - cy) * (ax - cx)
+    o4 = (dx - cx) * (by - cy) - (dy - cy) * (bx - cx)
+    if ((o1 > 0.0 > o2) or (o1 < 0.0 < o2)) and ((o3 > 0.0 > o4) or (o3 < 0.0 < o4)):
+        t = o3 / (o3 - o4)
+        x, y = ax + t * (bx - ax), ay + t * (by - ay)
+        return x, y, x, y
+    best = np.inf
+    px = py = qx = qy = 0.0
+    for k in range(4):
+        if k < 2:  # an end of ab against cd
+            ux, uy = (ax, ay) if k == 0 else (bx, by)
+            vx, vy = _project(ux, uy, cx, cy, dx, dy)
+        else:  # an end of cd against ab
+            vx, vy = (cx, cy) if k == 2 else (dx, dy)
+            ux, uy = _project(vx, vy, ax, ay, bx, by)
+        d2 = (ux - vx) * (ux - vx) + (uy - vy) * (uy - vy)
+        if d2 < best:
+            best, px, py, qx, qy = d2, ux, uy, vx, vy
+    return px, py, qx, qy
+
+
+@nb.njit(cache=True)
+def nearest_obstacle_points(A, B, cutoff, F, I, out):
+    """For each segment ``A[m] -> B[m]`` (a point when they are equal), the nearest point of an
+    obstacle edge or of a side of the bounds, when it is within ``cutoff``:
+    ``out[m] = (distance, x, y on the segment, x, y on the obstacle)``; distance inf (and NaN
+    points) when nothing is that close.  ``cutoff`` may be inf."""
+    x0, y0, x1, y1 = F[XMIN], F[YMIN], F[XMAX], F[YMAX]
+    grow = min(cutoff, math.hypot(x1 - x0, y1 - y0))  # a finite box for the grid
+    c2 = cutoff * cutoff
+    oe = int(F[O_EDGES])
+    for m in range(A.shape[0]):
+        ax, ay, bx, by = A[m, 0], A[m, 1], B[m, 0], B[m, 1]
+        best, edge = _nearest_edge(ax, ay, bx, by, grow, F, I, -1.0)
+        cx = cy = dx = dy = 0.0
+        if edge >= 0 and best <= c2:
+            o = oe + 4 * edge
+            cx, cy, dx, dy = F[o], F[o + 1], F[o + 2], F[o + 3]
+        else:
+            best = np.inf
+        for w in range(4):  # the sides of the bounds, counter-clockwise from (x0, y0)
+            wx0, wy0 = (x0 if w in (0, 3) else x1), (y0 if w in (0, 1) else y1)
+            wx1, wy1 = (x1 if w in (0, 1) else x0), (y0 if w in (0, 3) else y1)
+            d2 = segment_distance2(ax, ay, bx, by, wx0, wy0, wx1, wy1)
+            if d2 < best and d2 <= c2:
+                best, cx, cy, dx, dy = d2, wx0, wy0, wx1, wy1
+        if best == np.inf:
+            out[m, 0] = np.inf
+            out[m, 1:] = np.nan
+            continue
+        px, py, qx, qy = _closest_points(ax, ay, bx, by, cx, cy, dx, dy)
+        out[m, 0] = math.sqrt(best)
+        out[m, 1], out[m, 2], out[m, 3], out[m, 4] = px, py, qx, qy
+
+
+@nb.njit(cache=True)
 def link_distances(P, ii, jj, out):
     """out[t, p]: the distance between the axes of links ii[p] and jj[p] of the chain whose key
     points are P[t] (T, K, 2) -- the exact segment distance of the validity test, batched."""
@@ -701,6 +775,7 @@ def warm_up() -> float:
     check_motion_certified(q, q + 0.1, F, I, 1e-9, np.empty(3))
     certify_motions(q[None], q[None] + 0.1, F, I, 1e-9, np.empty((1, 3)))
     link_distances(np.zeros((1, 3, 2)), np.zeros(1, dtype=np.int64), np.ones(1, dtype=np.int64), np.empty((1, 1)))
+    nearest_obstacle_points(np.ones((1, 2)), np.ones((1, 2)), 1.0, F, I, np.empty((1, 5)))
     return time.perf_counter() - t0
 
 

@@ -648,6 +648,38 @@ class World:
     def clearance(self, q: np.ndarray) -> float:
         return float(self.clearance_batch(q)[0])
 
+    def nearest_obstacle_points(self, A: np.ndarray, B: np.ndarray | None = None,
+                                cutoff: float = np.inf) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The nearest point of an obstacle's boundary or of the bounds to each segment
+        ``A[m] -> B[m]`` (points: ``B`` None), when within ``cutoff``.
+
+        Returns the distances ``(m,)`` (inf where nothing is within ``cutoff``), the nearest
+        points on the segments and on the obstacles ``(m, 2)`` each (NaN where the distance is
+        inf).  A segment that crosses an edge is at distance 0, both points at the crossing; a
+        point inside an obstacle is at its distance to the nearest edge of that polygon's own
+        boundary (overlapping polygons are not merged).  Not a state check: it is not counted.
+
+        Examples
+        --------
+        >>> import scenarios as sc
+        >>> w = World(sc.Scenario("s", (0, 0, 4, 4), [[(2, 0), (3, 0), (3, 4), (2, 4)]],
+        ...                       sc.Robot((1.0,), 0.2), (0.5, 1, 0), (3.5, 1, 0)))
+        >>> d, on_seg, on_obst = w.nearest_obstacle_points(np.array([[1.5, 1.0], [0.2, 3.0]]))
+        >>> d.round(6).tolist(), on_obst.round(6).tolist()
+        ([0.5, 0.2], [[2.0, 1.0], [0.0, 3.0]])
+        >>> d, on_seg, _ = w.nearest_obstacle_points(np.array([[1.5, 2.0]]), np.array([[2.5, 3.0]]))
+        >>> d.tolist(), on_seg.tolist()
+        ([0.0], [[2.0, 2.5]])
+        >>> w.nearest_obstacle_points(np.array([[1.0, 2.0]]), cutoff=0.5)[0].tolist()
+        [inf]
+        """
+        F, I = self._pack()
+        A = np.ascontiguousarray(np.atleast_2d(A), dtype=float)
+        B = A if B is None else np.ascontiguousarray(np.atleast_2d(B), dtype=float)
+        out = np.empty((len(A), 5))
+        self._kernel.nearest_obstacle_points(A, B, float(cutoff), F, I, out)
+        return out[:, 0], out[:, 1:3], out[:, 3:5]
+
     # ------------------------------------------------------------------ fcl
     def _ensure_fcl(self) -> None:
         if self._fcl_ready:

@@ -433,3 +433,35 @@ def test_bundled_scenarios_agree_with_reference(path):
     world = World(sc)
     _assert_agrees(np.array([world.is_valid(q) for q in Q]), margin, EXACT_TOL, "is_valid")
     _assert_agrees(world.is_valid_batch(Q), margin, EXACT_TOL, "is_valid_batch")
+
+
+@pytest.mark.parametrize("name", sorted(SCENARIOS))
+def test_nearest_obstacle_points_agree_with_shapely(name):
+    """Distances and nearest points to the obstacles' boundaries and the bounds, for segments and
+    points outside the obstacles, against GEOS; within the cutoff only."""
+    sc = SCENARIOS[name]()
+    w = World(sc)
+    xmin, ymin, xmax, ymax = sc.bounds
+    boundary = shapely.union_all([shapely.box(xmin, ymin, xmax, ymax).exterior]
+                                 + [shapely.Polygon(p).exterior for p in sc.obstacles])
+    solid = shapely.union_all([shapely.Polygon(p) for p in sc.obstacles])
+    rng = np.random.default_rng(3)
+    A = rng.uniform((xmin, ymin), (xmax, ymax), (600, 2))
+    B = A + rng.normal(0, 0.3, (600, 2))
+    B[:100] = A[:100]  # points
+    B = np.clip(B, (xmin, ymin), (xmax, ymax))
+    segs = shapely.linestrings(np.stack([A, B], axis=1))
+    keep = ~shapely.within(shapely.points(A), solid) & ~shapely.within(shapely.points(B), solid)
+    ref = shapely.distance(segs, boundary)
+    cutoff = float(np.median(ref))
+    d, on_seg, on_obst = w.nearest_obstacle_points(A, B, cutoff)
+    near = keep & (ref <= cutoff - 1e-9)
+    assert near.sum() > 100
+    assert d[near] == pytest.approx(ref[near], abs=1e-9)
+    assert np.all(np.isinf(d[keep & (ref > cutoff + 1e-9)]))
+    assert np.hypot(*(on_seg[near] - on_obst[near]).T) == pytest.approx(d[near], abs=1e-9)
+    assert shapely.distance(shapely.points(on_obst[near]), boundary).max() < 1e-9
+    assert shapely.distance(shapely.points(on_seg[near]), segs[near]).max() < 1e-9
+    d_all, _, _ = w.nearest_obstacle_points(A, B)  # no cutoff: every segment has a nearest point
+    assert d_all[keep] == pytest.approx(ref[keep], abs=1e-9)
+    assert w.checks == 0

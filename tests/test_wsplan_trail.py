@@ -6,10 +6,10 @@ import time
 from pathlib import Path
 
 import numpy as np
+import pytest
 import shapely
 
 import scenarios as sc
-from wsplan import trail
 from wsplan.coordination import CoordinationOptions
 from wsplan.find_next_state import FNSOptions, KeypointSpace
 from wsplan.keypoints import KeypointTree
@@ -50,19 +50,36 @@ def test_behind_is_the_nearest_point_back_along_the_trail():
     assert np.isclose(s[0], 2.0)  # (1, 1), not (0, 0) on the first leg
 
 
-def test_behind_searching_near_first_answers_as_the_search_of_the_whole_trail():
+def _behind_everywhere(T, c, p, sp, l):
+    """The definition of :func:`behind` over every segment at once (circle-segment roots)."""
+    a, d = T[:-1], np.diff(T, axis=0)
+    f = a[None] - p[:, None]
+    A = np.einsum("sj,sj->s", d, d)[None]
+    B = 2 * np.einsum("msj,sj->ms", f, d)
+    C = np.einsum("msj,msj->ms", f, f) - l * l
+    disc = B * B - 4 * A * C
+    sq = np.sqrt(np.where(disc >= 0, disc, 0.0))
+    best = np.full(len(p), -np.inf)
+    for sgn in (1.0, -1.0):
+        t = (-B + sgn * sq) / (2 * A)
+        s = c[None, :-1] + t * np.sqrt(A)
+        good = (disc >= 0) & (t >= -1e-12) & (t <= 1 + 1e-12) & (s < sp[:, None] - 1e-9 * l)
+        best = np.maximum(best, np.where(good, s, -np.inf).max(axis=1))
+    return np.where(np.isfinite(best), np.maximum(best, 0.0), 0.0)
+
+
+def test_behind_scanning_back_answers_as_the_search_of_the_whole_trail():
     # a long wiggly trail of short segments with hairpins: most answers lie a few segments back,
     # some (a circle larger than the hairpin's way back, a point near the start) far back or none
     rng = np.random.default_rng(3)
     heading = np.cumsum(rng.normal(scale=0.5, size=300)) + np.where(np.arange(300) % 60 < 3, np.pi / 3, 0.0)
     T = np.cumsum(0.2 * np.stack([np.cos(heading), np.sin(heading)], axis=1), axis=0)
     c = arclength(T)
-    sp = np.r_[0.0, rng.uniform(0.0, c[-1], 200), c[-1]]
+    sp = np.r_[0.0, rng.uniform(0.0, c[-1], 200), c[-1], c[50:60]]  # ... and predecessors on vertices
     p = point_at(T, c, sp)
-    a, d = T[:-1], np.diff(T, axis=0)
     for link in (0.2, 0.9, 3.0, 40.0):
-        whole = trail._behind_in(a, d, np.einsum("sj,sj->s", d, d), c, p, sp, link, None)
-        assert np.array_equal(behind(T, c, p, sp, link), whole)
+        whole = _behind_everywhere(T, c, p, sp, link)
+        assert behind(T, c, p, sp, link) == pytest.approx(whole, rel=0, abs=1e-12)
     assert (whole == 0.0).any()  # some predecessors have no point that far back
 
 
@@ -85,7 +102,7 @@ def test_relaxation_clears_the_chords_at_a_door():
     Ps, Pg = chain.keypoints(s.start)[0], chain.keypoints(s.goal)[0]
     r = s.robot.radius
     path = sc.disc_roadmap(s, 2 * r, conservative=True).shortest_path(Ps[4], Pg[0])[1]
-    relaxer = TrailRelaxer(shapely.union_all(world.polygons), s.bounds, 1.3 * r, 0.2, iters=30)
+    relaxer = TrailRelaxer(world, shapely.union_all(world.polygons), s.bounds, 1.3 * r, 0.2, iters=30)
 
     def bad_motions(body):
         pool = leg_states(Ps, 4, body, Pg, 0.2)
@@ -104,7 +121,7 @@ def _door_pool():
     s, world, chain, Ps, Pg = _door()
     r = s.robot.radius
     path = sc.disc_roadmap(s, 2 * r, conservative=True).shortest_path(Ps[4], Pg[0])[1]
-    relaxer = TrailRelaxer(shapely.union_all(world.polygons), s.bounds, 1.3 * r, 0.2, iters=30)
+    relaxer = TrailRelaxer(world, shapely.union_all(world.polygons), s.bounds, 1.3 * r, 0.2, iters=30)
     pool = leg_states(Ps, 4, relaxer.relax(Ps[::-1], path, Pg[::-1], chain.lengths), Pg, 0.2)
     Q = chain.unwrap_path(chain.from_keypoints(pool))
     Q[0], Q[-1] = s.start, s.goal

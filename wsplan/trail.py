@@ -24,8 +24,10 @@ vectorized over the states of a leg (a loop over the key points only: each needs
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
+import numba as nb
 import numpy as np
 
 from .motion_check import check_paths
@@ -110,58 +112,49 @@ def point_at(T: np.ndarray, c: np.ndarray, s: np.ndarray) -> np.ndarray:
     return T[i] + t[:, None] * (T[i + 1] - T[i])
 
 
-BEHIND_WINDOW = 8  # segments :func:`behind` searches first, back from each predecessor's own
-
-
 def behind(T: np.ndarray, c: np.ndarray, p: np.ndarray, sp: np.ndarray, l: float) -> np.ndarray:
     """For each predecessor at ``p[m]`` (trail parameter ``sp[m]``), the largest parameter
-    ``s < sp[m]`` with ``|T(s) - p[m]| = l`` (circle-segment intersections, all at once); 0 (the
-    trail's start) when there is none.
+    ``s < sp[m]`` with ``|T(s) - p[m]| = l`` (circle-segment intersections); 0 (the trail's
+    start) when there is none.
 
     The answer lies on the nearest segment back from ``sp[m]`` that the circle meets, almost
-    always a link length or so back: each predecessor first searches the
-    :data:`BEHIND_WINDOW` segments before its own (and the next one), and only those with no
-    intersection strictly inside that window search the whole trail.  The same roots by the
-    same formulas, so the same answer, at a fraction of the (M, S) work on a long trail."""
-    a, d = T[:-1], np.diff(T, axis=0)  # (S, 2)
-    A = np.einsum("sj,sj->s", d, d)
-    n_seg = len(d)
-    if n_seg <= BEHIND_WINDOW + 2:
-        return _behind_in(a, d, A, c, p, sp, l, None)
-    j0 = np.clip(np.searchsorted(c, sp, side="right") - 1, 0, n_seg - 1)
-    lo = np.maximum(j0 - BEHIND_WINDOW + 1, 0)
-    J = np.minimum(lo[:, None] + np.arange(BEHIND_WINDOW + 2)[None], n_seg - 1)  # (M, W + 2)
-    best = _behind_in(a, d, A, c, p, sp, l, J)
-    # a root at the window's first vertex might be matched by one just before it; no root: look further
-    redo = np.flatnonzero((lo > 0) & ~(best > c[lo] + 1e-9 * l))
-    if len(redo):
-        best[redo] = _behind_in(a, d, A, c, p[redo], sp[redo], l, None)
-    return best
+    always a link length or so back, so each predecessor scans the segments backwards from its
+    own (compiled: :func:`_behind`) and stops one segment after the first that has a root (a
+    root at a shared vertex may be found on either side of it)."""
+    T = np.ascontiguousarray(T, dtype=float)
+    p = np.ascontiguousarray(np.atleast_2d(p), dtype=float)
+    return _behind(T, np.asarray(c, dtype=float), p, np.asarray(sp, dtype=float), float(l))
 
 
-def _behind_in(a: np.ndarray, d: np.ndarray, A: np.ndarray, c: np.ndarray, p: np.ndarray, sp: np.ndarray,
-               l: float, J: np.ndarray | None) -> np.ndarray:
-    """:func:`behind` over segments ``J[m]`` ``(M, W)`` of each predecessor (None: every segment)."""
-    if J is None:
-        f = a[None] - p[:, None]  # (M, S, 2)
-        B = 2 * np.einsum("msj,sj->ms", f, d)
-        A, c0 = A[None], c[None, :-1]
-    else:
-        f = a[J] - p[:, None]  # (M, W, 2)
-        B = 2 * np.einsum("msj,msj->ms", f, d[J])
-        A, c0 = A[J], c[:-1][J]
-    C = np.einsum("msj,msj->ms", f, f) - l * l
-    disc = B * B - 4 * A * C
-    ok = disc >= 0
-    sq = np.sqrt(np.where(ok, disc, 0.0))
-    seglen = np.sqrt(A)
-    best = np.full(len(p), -np.inf)
-    for sgn in (1.0, -1.0):
-        t = (-B + sgn * sq) / (2 * A)
-        s = c0 + t * seglen
-        good = ok & (t >= -1e-12) & (t <= 1 + 1e-12) & (s < sp[:, None] - 1e-9 * l)
-        best = np.maximum(best, np.where(good, s, -np.inf).max(axis=1))
-    return np.where(np.isfinite(best), np.maximum(best, 0.0), 0.0)
+@nb.njit(cache=True)
+def _behind(T, c, p, sp, l):
+    n_seg = len(T) - 1
+    out = np.zeros(len(p))
+    for m in range(len(p)):
+        px, py, smax = p[m, 0], p[m, 1], sp[m] - 1e-9 * l
+        j0 = np.searchsorted(c, sp[m], side="right") - 1
+        best = -np.inf
+        j = min(max(j0, 0) + 1, n_seg - 1)
+        while j >= 0:
+            ax, ay = T[j, 0], T[j, 1]
+            dx, dy = T[j + 1, 0] - ax, T[j + 1, 1] - ay
+            A = dx * dx + dy * dy
+            if A > 0.0:
+                fx, fy = ax - px, ay - py
+                B = 2.0 * (fx * dx + fy * dy)
+                disc = B * B - 4.0 * A * (fx * fx + fy * fy - l * l)
+                if disc >= 0.0:
+                    sq, seglen = math.sqrt(disc), math.sqrt(A)
+                    for sgn in (1.0, -1.0):
+                        t = (-B + sgn * sq) / (2.0 * A)
+                        s = c[j] + t * seglen
+                        if -1e-12 <= t <= 1.0 + 1e-12 and s < smax:
+                            best = max(best, s)
+            if best > -np.inf and best > c[j] + 1e-9 * l:
+                break  # the largest root lies strictly inside this segment: none behind can beat it
+            j -= 1
+        out[m] = max(best, 0.0) if best > -np.inf else 0.0
+    return out
 
 
 def follow(T: np.ndarray, lengths: np.ndarray, s_leader: np.ndarray) -> np.ndarray:
@@ -238,12 +231,18 @@ class TrailRelaxer:
     points closer than ``clear`` are then pushed out, and the moved part is resampled.  It stops
     when every chord is clear (or after ``iters`` rounds).  The effect, measured on the doors: the
     trail lines up with the passage's axis a link length before it enters.
+
+    Nearest points come from the world's kernel (:meth:`scenarios.World.nearest_obstacle_points`,
+    only within ``clear``: nothing farther moves anything); a trail point inside an obstacle is
+    pushed to the nearest point of the merged ``obstacles``' boundary (GEOS), which for
+    overlapping polygons is not an edge of the one it is in.
     """
 
-    def __init__(self, obstacles, bounds, clear: float, h: float, iters: int = 30):
+    def __init__(self, world, obstacles, bounds, clear: float, h: float, iters: int = 30):
         import shapely
 
         self.sh = shapely
+        self.world = world  # nearest obstacle points by the collision kernel's grid
         xmin, ymin, xmax, ymax = (float(v) for v in bounds)
         # obstacle boundaries (and the walls) give nearest points with a direction even for a point
         # inside an obstacle; ``solid`` tells inside from outside
@@ -259,7 +258,7 @@ class TrailRelaxer:
         self.rounds = 0
 
     def _closest(self, geoms) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Distance to the nearest obstacle or wall, and the nearest points (on geom, on obstacle)."""
+        """Distance to the nearest merged obstacle or wall, and the nearest points (on geom, on obstacle)."""
         sh = self.sh
         idx = self.tree.query_nearest(geoms, all_matches=False)  # (2, m): geom index, part index
         order = np.argsort(idx[0])
@@ -284,8 +283,7 @@ class TrailRelaxer:
             for l in lens:
                 sj = behind(T, c, T[lead], c[lead], float(l))
                 pj = point_at(T, c, sj)
-                chords = sh.linestrings(np.stack([pj, T[lead]], axis=1))
-                d, on_chord, on_obst = self._closest(chords)
+                d, on_chord, on_obst = self.world.nearest_obstacle_points(pj, T[lead], self.clear)
                 bad = np.flatnonzero(d < self.clear)
                 if not len(bad):
                     continue
@@ -317,9 +315,12 @@ class TrailRelaxer:
             B = B.copy()
             B[inner] += move[inner] / weight[inner, None]
             # points pushed into an obstacle or the clearance band go back out
-            pts = sh.points(B[1:-1])
-            d, on_pt, on_obst = self._closest(pts)
-            inside = sh.contains(self.solid, pts) if self.solid is not None else np.zeros(len(pts), bool)
+            d, on_pt, on_obst = self.world.nearest_obstacle_points(B[1:-1], None, self.clear)
+            inside = (sh.contains_xy(self.solid, B[1:-1, 0], B[1:-1, 1]) if self.solid is not None
+                      else np.zeros(len(B) - 2, bool))
+            if inside.any():
+                pts = np.flatnonzero(inside)
+                d[pts], on_pt[pts], on_obst[pts] = self._closest(sh.points(B[1 + pts]))
             near = np.flatnonzero((d < self.clear) | inside)
             if len(near):
                 n = (on_pt[near] - on_obst[near]) * np.where(inside[near], -1.0, 1.0)[:, None]
@@ -339,3 +340,12 @@ def motions_ok(world, Q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     valid = check_paths(world, [Q], (D, np.array([0, len(D)])))[0].ok
     step = np.linalg.norm(np.diff(chain.keypoints(D), axis=0), axis=2).sum(axis=1)
     return valid, np.add.reduceat(step, np.cumsum(counts) - counts)
+
+
+def _compile() -> None:
+    """Compile (or load from numba's cache) :func:`_behind` at import, outside ``plan()``."""
+    T = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0]])
+    behind(T, arclength(T), T[-1:], np.array([2.0]), 0.5)
+
+
+_compile()
