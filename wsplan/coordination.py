@@ -2,7 +2,7 @@
 intermediate states that satisfy the link-length constraints and are short.
 
 Every key point starts on the straight line between its positions in the two states,
-discretized into S steps.  One iteration, vectorized over all stretches, steps and key points:
+discretized into S steps.  One iteration, over all stretches, steps and key points at once:
 
 1. **Length objective**, three-point form (paper Eq. minlengthObj_alt): each free sample p(i)
    takes a step of size ``alpha`` down the gradient of
@@ -13,7 +13,7 @@ discretized into S steps.  One iteration, vectorized over all stretches, steps a
    free neighbour takes the whole correction.
 3. **Distance constraints** ``||p_a - p_b|| = l``: the paper's update
    ``p^{i+1} = p^i + (l - d)/2 * Delta p`` with Delta p the constraint gradient (the unit vector
-   along the link), each end moving half.
+   along the link), each end moving half -- for all links of a sample jointly (:func:`_link_step`).
 
 It stops when the largest violation (link length error, velocity excess) is below ``tol``.
 
@@ -21,9 +21,11 @@ Choices the paper leaves open, and what we chose (measured in tests and bench/ex
 
 * Order of the projections.  The paper's Jacobi update ("the updates between different points
   are independent") moves a key point shared by two links twice per step and converges slowly on
-  a chain; we project the links in colour classes (no two links of one class share a key point:
-  even and odd links on a chain), forward then backward, i.e. a symmetric Gauss-Seidel sweep.
-  Each class is still the paper's symmetric (l - d)/2 update, vectorized.
+  a chain; we solve the links of a sample jointly (the least-norm step onto their linearized
+  constraints, which for one link is the paper's rule), and project the velocity limits of
+  even, then odd, sample pairs (no two pairs of one class share a sample).
+* The iteration's loops are compiled (numba, at import); a batch of stretches is one call per
+  step, so many short stretches cost about as much as one long one.
 * Steps per stretch: ``S = ceil(max_k ||B_k - A_k|| / step)``, at least ``min_steps``.
 * ``alpha`` is relative to the key point's mean step length (the gradient is a difference of
   unit vectors, so it needs a length scale); ``v`` is ``v_factor`` times the largest key-point
