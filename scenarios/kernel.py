@@ -6,7 +6,8 @@ argument, more than the check itself on an open world.  :func:`pack` builds them
 :class:`scenarios.World` (backend ``"kernel"``, the default) holds them and calls
 :func:`valid_one`, :func:`valid_batch`, :func:`check_motion` and :func:`clearance_batch`;
 :func:`link_distances` serves planners that measure gaps between a chain's own links, and
-:func:`nearest_obstacle_points` those that measure (and push along) the way to the nearest obstacle.
+:func:`nearest_obstacle_points` those that measure (and push along) the way to the nearest obstacle,
+:func:`segment_clear` those that place discs and link capsules with a clearance of their own.
 
 The predicate is exactly the one of DESIGN.md and of the shapely backend:
 
@@ -691,6 +692,30 @@ def certify_motions(QA, QB, F, I, floor, out):
 
 
 @nb.njit(cache=True)
+def segment_clear(ax, ay, bx, by, clear, F, I):
+    """Whether segment ab (a point when a == b) keeps more than ``clear`` from the walls and from
+    every obstacle (outside it, with no edge within ``clear``): a capsule or disc of radius
+    ``clear`` around it is free.  NaN coordinates are not clear.  Not counted as a state check."""
+    x0, y0, x1, y1 = F[XMIN] + clear, F[YMIN] + clear, F[XMAX] - clear, F[YMAX] - clear
+    if not (x0 < ax < x1 and y0 < ay < y1 and x0 < bx < x1 and y0 < by < y1):  # the box is convex
+        return False
+    if I[N_POLYS] == 0 or not _box_occupied(min(ax, bx) - clear, min(ay, by) - clear, max(ax, bx) + clear,
+                                            max(ay, by) + clear, F, I):
+        return True
+    c2 = clear * clear
+    if _link_edges_min_d2(ax, ay, bx, by, clear, F, I, c2) <= c2:
+        return False
+    return not _inside_any_polygon(ax, ay, F, I)
+
+
+@nb.njit(cache=True)
+def segments_clear(A, B, clear, F, I, out):
+    """:func:`segment_clear` of every segment ``A[m] -> B[m]`` into ``out[m]``."""
+    for m in range(A.shape[0]):
+        out[m] = segment_clear(A[m, 0], A[m, 1], B[m, 0], B[m, 1], clear, F, I)
+
+
+@nb.njit(cache=True)
 def _closest_points(ax, ay, bx, by, cx, cy, dx, dy):
     """A nearest pair of points of segments ab and cd: (on ab, on cd)."""
     o1 = (bx - ax) * (cy - ay) - (by - ay) * (cx - ax)
@@ -776,6 +801,7 @@ def warm_up() -> float:
     certify_motions(q[None], q[None] + 0.1, F, I, 1e-9, np.empty((1, 3)))
     link_distances(np.zeros((1, 3, 2)), np.zeros(1, dtype=np.int64), np.ones(1, dtype=np.int64), np.empty((1, 1)))
     nearest_obstacle_points(np.ones((1, 2)), np.ones((1, 2)), 1.0, F, I, np.empty((1, 5)))
+    segments_clear(np.ones((1, 2)), np.ones((1, 2)), 0.1, F, I, np.empty(1, dtype=np.bool_))
     return time.perf_counter() - t0
 
 

@@ -648,6 +648,34 @@ class World:
     def clearance(self, q: np.ndarray) -> float:
         return float(self.clearance_batch(q)[0])
 
+    def segments_clear(self, A: np.ndarray, B: np.ndarray | None = None, clearance: float = 0.0) -> np.ndarray:
+        """Whether each segment ``A[m] -> B[m]`` (points: ``B`` None) keeps more than ``clearance``
+        from the walls and from every obstacle: a capsule (disc) of that radius around it is free.
+
+        Not a state check: it is not counted.  :meth:`segment_clear` is the same test for one
+        segment, without the array handling.
+
+        Examples
+        --------
+        >>> import scenarios as sc
+        >>> w = World(sc.Scenario("s", (0, 0, 4, 4), [[(2, 0), (3, 0), (3, 4), (2, 4)]],
+        ...                       sc.Robot((1.0,), 0.2), (0.5, 1, 0), (3.5, 1, 0)))
+        >>> w.segments_clear(np.array([[1.0, 1.0], [1.0, 1.0], [2.5, 2.0]]),
+        ...                  np.array([[1.5, 1.0], [1.95, 1.0], [2.5, 2.0]]), 0.1).tolist()
+        [True, False, False]
+        """
+        F, I = self._pack()
+        A = np.ascontiguousarray(np.atleast_2d(A), dtype=float)
+        B = A if B is None else np.ascontiguousarray(np.atleast_2d(B), dtype=float)
+        out = np.empty(len(A), dtype=bool)
+        self._kernel.segments_clear(A, B, float(clearance), F, I, out)
+        return out
+
+    def segment_clear(self, ax: float, ay: float, bx: float, by: float, clearance: float) -> bool:
+        """:meth:`segments_clear` of the one segment (ax, ay) -> (bx, by)."""
+        F, I = self._pack()
+        return self._kernel.segment_clear(ax, ay, bx, by, clearance, F, I)
+
     def nearest_obstacle_points(self, A: np.ndarray, B: np.ndarray | None = None,
                                 cutoff: float = np.inf) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The nearest point of an obstacle's boundary or of the bounds to each segment

@@ -465,3 +465,28 @@ def test_nearest_obstacle_points_agree_with_shapely(name):
     d_all, _, _ = w.nearest_obstacle_points(A, B)  # no cutoff: every segment has a nearest point
     assert d_all[keep] == pytest.approx(ref[keep], abs=1e-9)
     assert w.checks == 0
+
+
+@pytest.mark.parametrize("name", sorted(SCENARIOS))
+def test_segments_clear_is_the_capsule_test_of_shapely(name):
+    """A capsule of radius c around a segment is free exactly when GEOS finds it farther than c
+    from the obstacles (as solids: a segment inside one is not clear) and from the walls."""
+    sc = SCENARIOS[name]()
+    w = World(sc)
+    xmin, ymin, xmax, ymax = sc.bounds
+    solid = shapely.union_all([shapely.Polygon(p) for p in sc.obstacles])
+    walls = shapely.box(xmin, ymin, xmax, ymax).exterior
+    rng = np.random.default_rng(5)
+    A = rng.uniform((xmin, ymin), (xmax, ymax), (2000, 2))
+    B = A + rng.normal(0, 0.4, (2000, 2))
+    B[:400] = A[:400]  # discs
+    c = 0.15
+    segs = shapely.linestrings(np.stack([A, B], axis=1))
+    ref = (shapely.distance(segs, solid) > c) & (shapely.distance(segs, walls) > c) & shapely.within(segs, shapely.box(
+        xmin, ymin, xmax, ymax))
+    got = w.segments_clear(A, B, c)
+    margin = np.minimum(np.abs(shapely.distance(segs, solid) - c), np.abs(shapely.distance(segs, walls) - c))
+    assert ref.any() and (~ref).any()
+    assert np.all((got == ref) | (margin < 1e-9))
+    assert [w.segment_clear(*a, *b, c) for a, b in zip(A[:300].tolist(), B[:300].tolist())] == got[:300].tolist()
+    assert not w.segments_clear(np.array([[np.nan, 1.0]]), None, c)[0]

@@ -75,15 +75,17 @@ class FNSOptions:
 
 
 class KeypointSpace:
-    """Batched free-space tests for key-point discs and link capsules, with a safety margin.
+    """Free-space tests for key-point discs and link capsules, with a safety margin.
 
-    Built on the shared :class:`~scenarios.World` (its obstacles, bounds, radius and its
-    ``keypoint_penetration``) so nothing here is a looser notion of "free" than the judge's.
+    Built on the shared :class:`~scenarios.World`: its kernel answers the disc and capsule tests
+    (:meth:`~scenarios.World.segments_clear`, radius r + margin) and its ``keypoint_penetration``
+    the push-out, so nothing here is a looser notion of "free" than the judge's.
     """
 
     def __init__(self, world: World, margin: float, obstacles: shapely.Geometry | None = None):
         """``obstacles``: the union of the world's polygons when the caller has it already (the
-        union of thousands of overlapping polygons takes seconds); computed here otherwise."""
+        union of thousands of overlapping polygons takes seconds); computed on first use otherwise
+        (only a disc inside the margin but not penetrating needs it)."""
         self.world = world
         self.r = world.r
         self.margin = float(margin)
@@ -91,58 +93,41 @@ class KeypointSpace:
         xmin, ymin, xmax, ymax = world.bounds
         self.lo = np.array([xmin, ymin]) + self.clear
         self.hi = np.array([xmax, ymax]) - self.clear
-        if obstacles is None and world.polygons:
-            obstacles = shapely.union_all(world.polygons)
-        self.obstacles = obstacles
-        if self.obstacles is not None:
-            shapely.prepare(self.obstacles)
+        self._obstacles = obstacles
+        if obstacles is not None:
+            shapely.prepare(obstacles)
         self.queries = 0  # point and link tests answered (collision checks of this module)
 
-    def _in_box(self, pts: np.ndarray) -> np.ndarray:
-        return np.all((pts > self.lo) & (pts < self.hi), axis=-1)
+    @property
+    def obstacles(self) -> shapely.Geometry | None:
+        if self._obstacles is None and self.world.polygons:
+            self._obstacles = shapely.union_all(self.world.polygons)
+            shapely.prepare(self._obstacles)
+        return self._obstacles
 
     def free_points(self, pts: np.ndarray) -> np.ndarray:
+        """Whether each disc of radius r + margin at ``pts`` ``(m, 2)`` is free of obstacles and walls."""
         pts = np.atleast_2d(pts)
-        if len(pts) == 1:  # FindNextState's common case: skip the batching overhead
-            return np.array([self.free_point(pts[0])])
         self.queries += len(pts)
-        ok = self._in_box(pts)
-        if self.obstacles is not None and ok.any():
-            idx = np.flatnonzero(ok)
-            ok[idx] = ~shapely.dwithin(self.obstacles, shapely.points(pts[idx]), self.clear)
-        return ok
+        return self.world.segments_clear(pts, None, self.clear)
 
     def free_links(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        """Whether each link capsule ``a[m]``-``b[m]`` of radius r + margin is free of obstacles and walls."""
         a, b = np.atleast_2d(a), np.atleast_2d(b)
         self.queries += len(a)
-        ok = self._in_box(a) & self._in_box(b)  # a box is convex: both ends inside => segment inside
-        if self.obstacles is not None and ok.any():
-            idx = np.flatnonzero(ok)
-            lines = shapely.linestrings(np.stack([a[idx], b[idx]], axis=1))
-            ok[idx] = ~shapely.dwithin(self.obstacles, lines, self.clear)
-        return ok
+        return self.world.segments_clear(a, b, self.clear)
 
     def free_point(self, p: np.ndarray) -> bool:
-        """:meth:`free_points` for one point ``p`` (a 2-vector): the same box comparisons and the same
-        shapely test, so the same answer."""
+        """:meth:`free_points` for one point ``p`` (a 2-vector), without the array handling."""
         self.queries += 1
         x, y = p.tolist()
-        (lox, loy), (hix, hiy) = self.lo.tolist(), self.hi.tolist()
-        if not (lox < x < hix and loy < y < hiy):
-            return False
-        return self.obstacles is None or not shapely.dwithin(self.obstacles, shapely.points([x, y]), self.clear)
+        return self.world.segment_clear(x, y, x, y, self.clear)
 
     def free_link(self, a: np.ndarray, b: np.ndarray) -> bool:
-        """:meth:`free_links` for one segment ``a``-``b`` (2-vectors), without the batching overhead:
-        the same box comparisons and the same shapely test, so the same answer."""
+        """:meth:`free_links` for one segment ``a``-``b`` (2-vectors), without the array handling."""
         self.queries += 1
         (ax, ay), (bx, by) = a.tolist(), b.tolist()
-        (lox, loy), (hix, hiy) = self.lo.tolist(), self.hi.tolist()
-        if not (lox < ax < hix and loy < ay < hiy and lox < bx < hix and loy < by < hiy):
-            return False
-        if self.obstacles is None:
-            return True
-        return not shapely.dwithin(self.obstacles, shapely.linestrings([[ax, ay], [bx, by]]), self.clear)
+        return self.world.segment_clear(ax, ay, bx, by, self.clear)
 
     def push(self, pts: np.ndarray) -> np.ndarray:
         """Push discs out of collision: along the World's penetration direction by depth + margin.
