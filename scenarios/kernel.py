@@ -323,7 +323,8 @@ def _nearest_edge(ax, ay, bx, by, grow, F, I, stop_d2):
                     continue
                 o1 = ux * (ey0 - ay) - uy * (ex0 - ax)  # |o| / |ab|: an end's distance to ab's line
                 o2 = ux * (ey1 - ay) - uy * (ex1 - ax)
-                if o1 * o2 > 0.0 and min(o1 * o1, o2 * o2) > min(best, g2) * L2:
+                # the slack keeps the prune from deciding at rounding level (segment_distance2 does)
+                if o1 * o2 > 0.0 and min(o1 * o1, o2 * o2) > min(best, g2) * L2 * (1.0 + 1e-12):
                     continue
                 d2 = segment_distance2(ax, ay, bx, by, ex0, ey0, ex1, ey1)
                 if d2 < best:
@@ -802,6 +803,7 @@ def warm_up() -> float:
     link_distances(np.zeros((1, 3, 2)), np.zeros(1, dtype=np.int64), np.ones(1, dtype=np.int64), np.empty((1, 1)))
     nearest_obstacle_points(np.ones((1, 2)), np.ones((1, 2)), 1.0, F, I, np.empty((1, 5)))
     segments_clear(np.ones((1, 2)), np.ones((1, 2)), 0.1, F, I, np.empty(1, dtype=np.bool_))
+    segment_clear(1.0, 1.0, 1.0, 1.0, 0.1, F, I)
     return time.perf_counter() - t0
 
 

@@ -247,6 +247,15 @@ class MotionCertificate:
                 3: f"a joint limit is exceeded at t={self.t:g}", 4: "not finite"}.get(self.outcome, "unknown")
 
 
+def _segment_arrays(A: np.ndarray, B: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
+    """Segment end points as two C-contiguous ``(m, 2)`` float arrays (``B`` None: points)."""
+    A = np.ascontiguousarray(np.atleast_2d(A), dtype=float)
+    B = A if B is None else np.ascontiguousarray(np.atleast_2d(B), dtype=float)
+    if A.ndim != 2 or A.shape[1] != 2 or A.shape != B.shape:
+        raise ValueError(f"expected two (m, 2) arrays of points, got {A.shape} and {B.shape}")
+    return A, B
+
+
 class World:
     """Collision world of one scenario; see the module docstring for the validity rule.
 
@@ -452,7 +461,7 @@ class World:
             try:  # the kernel takes a C-contiguous float64 vector as it is: no Python-side checks
                 return self._kernel.valid_one(q, self._F, self._I)
             except (TypeError, ValueError):
-                q = np.ascontiguousarray(q, dtype=float).ravel()
+                q = np.array(q, dtype=float).ravel()  # a writable copy: the signature takes no read-only array
                 if q.shape[0] != self._dof:
                     raise ValueError(f"expected a configuration of length {self._dof}, got {q.shape[0]}") from None
                 return self._kernel.valid_one(q, self._F, self._I)
@@ -665,8 +674,7 @@ class World:
         [True, False, False]
         """
         F, I = self._pack()
-        A = np.ascontiguousarray(np.atleast_2d(A), dtype=float)
-        B = A if B is None else np.ascontiguousarray(np.atleast_2d(B), dtype=float)
+        A, B = _segment_arrays(A, B)
         out = np.empty(len(A), dtype=bool)
         self._kernel.segments_clear(A, B, float(clearance), F, I, out)
         return out
@@ -674,7 +682,7 @@ class World:
     def segment_clear(self, ax: float, ay: float, bx: float, by: float, clearance: float) -> bool:
         """:meth:`segments_clear` of the one segment (ax, ay) -> (bx, by)."""
         F, I = self._pack()
-        return self._kernel.segment_clear(ax, ay, bx, by, clearance, F, I)
+        return self._kernel.segment_clear(float(ax), float(ay), float(bx), float(by), float(clearance), F, I)
 
     def nearest_obstacle_points(self, A: np.ndarray, B: np.ndarray | None = None,
                                 cutoff: float = np.inf) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -684,8 +692,10 @@ class World:
         Returns the distances ``(m,)`` (inf where nothing is within ``cutoff``), the nearest
         points on the segments and on the obstacles ``(m, 2)`` each (NaN where the distance is
         inf).  A segment that crosses an edge is at distance 0, both points at the crossing; a
-        point inside an obstacle is at its distance to the nearest edge of that polygon's own
-        boundary (overlapping polygons are not merged).  Not a state check: it is not counted.
+        segment inside an obstacle is at its distance to the nearest obstacle edge, which for
+        overlapping polygons may be an edge buried inside another one (they are not merged).
+        Segments are expected inside the bounds (with ``cutoff`` inf the search reaches as far as
+        the bounds' diagonal).  Not a state check: it is not counted.
 
         Examples
         --------
@@ -701,9 +711,10 @@ class World:
         >>> w.nearest_obstacle_points(np.array([[1.0, 2.0]]), cutoff=0.5)[0].tolist()
         [inf]
         """
+        if not cutoff >= 0:
+            raise ValueError(f"cutoff must be >= 0, got {cutoff}")
         F, I = self._pack()
-        A = np.ascontiguousarray(np.atleast_2d(A), dtype=float)
-        B = A if B is None else np.ascontiguousarray(np.atleast_2d(B), dtype=float)
+        A, B = _segment_arrays(A, B)
         out = np.empty((len(A), 5))
         self._kernel.nearest_obstacle_points(A, B, float(cutoff), F, I, out)
         return out[:, 0], out[:, 1:3], out[:, 3:5]

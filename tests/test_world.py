@@ -490,3 +490,17 @@ def test_segments_clear_is_the_capsule_test_of_shapely(name):
     assert np.all((got == ref) | (margin < 1e-9))
     assert [w.segment_clear(*a, *b, c) for a, b in zip(A[:300].tolist(), B[:300].tolist())] == got[:300].tolist()
     assert not w.segments_clear(np.array([[np.nan, 1.0]]), None, c)[0]
+
+
+def test_is_valid_takes_read_only_and_list_states_and_the_geometry_queries_check_shapes():
+    sc = door(4)
+    w = World(sc)
+    q = np.array(sc.start, dtype=float)
+    q.setflags(write=False)
+    assert w.is_valid(q) and w.is_valid(list(sc.start)) and w.is_valid(np.broadcast_to(q, q.shape))
+    with pytest.raises(ValueError):
+        w.segments_clear(np.zeros((3, 2)), np.zeros((1, 2)), 0.1)
+    with pytest.raises(ValueError):
+        w.nearest_obstacle_points(np.zeros((2, 1)))
+    with pytest.raises(ValueError):
+        w.nearest_obstacle_points(np.zeros((1, 2)), cutoff=-1.0)

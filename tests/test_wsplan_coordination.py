@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 import scenarios as sc
-from wsplan.coordination import CoordinationOptions, coordinate_stretches
+from wsplan.coordination import CoordinationOptions, coordinate, coordinate_stretches, initial_paths
 from wsplan.keypoints import KeypointTree
 
 
@@ -76,3 +76,16 @@ def test_per_stretch_iterations_are_those_each_stretch_takes_alone():
     assert S.stretch_iterations.tolist() == [s.iterations for s in alone]
     assert S.stretch_converged.tolist() == [s.converged for s in alone]
     assert S.stretch_iterations[0] == 0 and S.stretch_iterations.max() == S.iterations > 0
+
+
+def test_a_nan_sample_never_converges_and_int_options_act_as_floats():
+    robot, chain, tree = _chain(3)
+    A = chain.keypoints(np.r_[0.0, 0.0, 0.0, 0.3, 0.3])
+    B = chain.keypoints(np.r_[1.0, 0.5, 0.8, -0.3, 0.2])
+    as_float = coordinate_stretches(A, B, tree, robot.delta, CoordinationOptions(alpha_decay=1.0, v_factor=3.0))
+    as_int = coordinate_stretches(A, B, tree, robot.delta, CoordinationOptions(alpha_decay=1, v_factor=3))
+    np.testing.assert_array_equal(as_int.P, as_float.P)
+    S = initial_paths(A, B, np.array([6]))
+    S.P[2, 1, 0] = np.nan
+    coordinate(S, tree, robot.delta, CoordinationOptions(max_iter=5))
+    assert not S.converged and np.isnan(S.violations[-1])

@@ -185,12 +185,18 @@ def _velocity_step(P, w, idx, vmax, b_of):
             P[i + 1, k, 1] -= w[i + 1, k] * s * dy
 
 
+@nb.njit(cache=True, inline="always")
+def _worse(worst, x):
+    """max(worst, x) that keeps a NaN (Python's max would drop it): a NaN sample never converges."""
+    return x if not x <= worst else worst
+
+
 @nb.njit(cache=True)
 def _worst_link_error(X, ea, eb, lengths):
     worst = 0.0
     for e in range(len(ea)):
         a, b = ea[e], eb[e]
-        worst = max(worst, abs(math.hypot(X[a, 0] - X[b, 0], X[a, 1] - X[b, 1]) - lengths[e]))
+        worst = _worse(worst, abs(math.hypot(X[a, 0] - X[b, 0], X[a, 1] - X[b, 1]) - lengths[e]))
     return worst
 
 
@@ -293,13 +299,13 @@ def _violations(P, ea, eb, lengths, start, steps, pairs, b_of, vmax):
     per = np.zeros(len(steps))
     for b in range(len(steps)):
         for i in range(start[b], start[b] + steps[b] + 1):
-            per[b] = max(per[b], _worst_link_error(P[i], ea, eb, lengths))
+            per[b] = _worse(per[b], _worst_link_error(P[i], ea, eb, lengths))
     for i in pairs:
         b = b_of[i]
         lim = vmax[b] * (1 + 1e-9)
         for k in range(K):
             d = math.hypot(P[i + 1, k, 0] - P[i, k, 0], P[i + 1, k, 1] - P[i, k, 1])
-            per[b] = max(per[b], d - lim)
+            per[b] = _worse(per[b], d - lim)
     return per
 
 
@@ -324,7 +330,8 @@ def coordinate(S: Stretches, tree: KeypointTree, delta: float, opts: Coordinatio
     parity = (pairs - start[b_of[pairs]]) % 2
     even, odd = pairs[parity == 0], pairs[parity == 1]
     A, B = P[start], P[start + steps]
-    vmax = _speed_limits(P, pairs, b_of, steps, opts.v_factor)
+    v_factor, decay = float(opts.v_factor), float(opts.alpha_decay)  # an int option would compile another kernel
+    vmax = _speed_limits(P, pairs, b_of, steps, v_factor)
     # interior samples for the objective; mean straight step per key point and stretch sets alpha's scale
     interior = np.flatnonzero(~S.fixed.all(axis=1))
     interior = interior[(interior > 0) & (interior < T - 1)]
@@ -353,9 +360,9 @@ def coordinate(S: Stretches, tree: KeypointTree, delta: float, opts: Coordinatio
     for it in range(opts.max_iter):
         # 1. three-point length objective (gradient step towards the chord)
         if len(interior) and opts.alpha > 0:
-            _objective_step(P, interior, alpha, opts.alpha_decay ** it)
+            _objective_step(P, interior, alpha, decay ** it)
         # 2. velocity limit as a distance constraint between consecutive samples (<= v)
-        vmax = _speed_limits(P, pairs, b_of, steps, opts.v_factor)
+        vmax = _speed_limits(P, pairs, b_of, steps, v_factor)
         _velocity_step(P, w, even, vmax, b_of)
         _velocity_step(P, w, odd, vmax, b_of)
         # 3. link-length constraints: one constraint-Jacobian projection per sample

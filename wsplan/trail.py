@@ -233,9 +233,10 @@ class TrailRelaxer:
     trail lines up with the passage's axis a link length before it enters.
 
     Nearest points come from the world's kernel (:meth:`scenarios.World.nearest_obstacle_points`,
-    only within ``clear``: nothing farther moves anything); a trail point inside an obstacle is
-    pushed to the nearest point of the merged ``obstacles``' boundary (GEOS), which for
-    overlapping polygons is not an edge of the one it is in.
+    only within ``clear``: nothing farther moves anything), against each polygon's own edges: a
+    chord inside overlapping obstacles may be pushed along an edge buried in another one (it is
+    in collision either way).  A trail point inside an obstacle is pushed to the nearest point of
+    the merged ``obstacles``' boundary (GEOS), so that it comes out.
     """
 
     def __init__(self, world, obstacles, bounds, clear: float, h: float, iters: int = 30):
