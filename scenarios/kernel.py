@@ -189,15 +189,23 @@ def _point_segment_d2(px, py, ax, ay, bx, by):
     return (qx - px) * (qx - px) + (qy - py) * (qy - py)
 
 
-@nb.njit(cache=True)
-def segment_distance2(ax, ay, bx, by, cx, cy, dx, dy):
-    """Squared distance between segments ab and cd (exact: 0 for a proper crossing, else the
-    least of the four end-point-to-segment distances)."""
+@nb.njit(cache=True, inline="always")
+def _crossing(ax, ay, bx, by, cx, cy, dx, dy):
+    """Whether segments ab and cd cross properly, and where along ab (t in (0, 1); else -1)."""
     o1 = (bx - ax) * (cy - ay) - (by - ay) * (cx - ax)
     o2 = (bx - ax) * (dy - ay) - (by - ay) * (dx - ax)
     o3 = (dx - cx) * (ay - cy) - (dy - cy) * (ax - cx)
     o4 = (dx - cx) * (by - cy) - (dy - cy) * (bx - cx)
     if ((o1 > 0.0 > o2) or (o1 < 0.0 < o2)) and ((o3 > 0.0 > o4) or (o3 < 0.0 < o4)):
+        return True, o3 / (o3 - o4)
+    return False, -1.0
+
+
+@nb.njit(cache=True)
+def segment_distance2(ax, ay, bx, by, cx, cy, dx, dy):
+    """Squared distance between segments ab and cd (exact: 0 for a proper crossing, else the
+    least of the four end-point-to-segment distances)."""
+    if _crossing(ax, ay, bx, by, cx, cy, dx, dy)[0]:
         return 0.0
     d = _point_segment_d2(ax, ay, cx, cy, dx, dy)
     d = min(d, _point_segment_d2(bx, by, cx, cy, dx, dy))
@@ -719,12 +727,8 @@ def segments_clear(A, B, clear, F, I, out):
 @nb.njit(cache=True)
 def _closest_points(ax, ay, bx, by, cx, cy, dx, dy):
     """A nearest pair of points of segments ab and cd: (on ab, on cd)."""
-    o1 = (bx - ax) * (cy - ay) - (by - ay) * (cx - ax)
-    o2 = (bx - ax) * (dy - ay) - (by - ay) * (dx - ax)
-    o3 = (dx - cx) * (ay - cy) - (dy - cy) * (ax - cx)
-    o4 = (dx - cx) * (by - cy) - (dy - cy) * (bx - cx)
-    if ((o1 > 0.0 > o2) or (o1 < 0.0 < o2)) and ((o3 > 0.0 > o4) or (o3 < 0.0 < o4)):
-        t = o3 / (o3 - o4)
+    crosses, t = _crossing(ax, ay, bx, by, cx, cy, dx, dy)
+    if crosses:
         x, y = ax + t * (bx - ax), ay + t * (by - ay)
         return x, y, x, y
     best = np.inf

@@ -102,7 +102,7 @@ def test_relaxation_clears_the_chords_at_a_door():
     Ps, Pg = chain.keypoints(s.start)[0], chain.keypoints(s.goal)[0]
     r = s.robot.radius
     path = sc.disc_roadmap(s, 2 * r, conservative=True).shortest_path(Ps[4], Pg[0])[1]
-    relaxer = TrailRelaxer(world, shapely.union_all(world.polygons), s.bounds, 1.3 * r, 0.2, iters=30)
+    relaxer = TrailRelaxer(world, shapely.union_all(world.polygons), 1.3 * r, 0.2, iters=30)
 
     def bad_motions(body):
         pool = leg_states(Ps, 4, body, Pg, 0.2)
@@ -121,7 +121,7 @@ def _door_pool():
     s, world, chain, Ps, Pg = _door()
     r = s.robot.radius
     path = sc.disc_roadmap(s, 2 * r, conservative=True).shortest_path(Ps[4], Pg[0])[1]
-    relaxer = TrailRelaxer(world, shapely.union_all(world.polygons), s.bounds, 1.3 * r, 0.2, iters=30)
+    relaxer = TrailRelaxer(world, shapely.union_all(world.polygons), 1.3 * r, 0.2, iters=30)
     pool = leg_states(Ps, 4, relaxer.relax(Ps[::-1], path, Pg[::-1], chain.lengths), Pg, 0.2)
     Q = chain.unwrap_path(chain.from_keypoints(pool))
     Q[0], Q[-1] = s.start, s.goal

@@ -239,12 +239,12 @@ class TrailRelaxer:
     the merged ``obstacles``' boundary (GEOS), so that it comes out.
     """
 
-    def __init__(self, world, obstacles, bounds, clear: float, h: float, iters: int = 30):
+    def __init__(self, world, obstacles, clear: float, h: float, iters: int = 30):
         import shapely
 
         self.sh = shapely
         self.world = world  # nearest obstacle points by the collision kernel's grid
-        xmin, ymin, xmax, ymax = (float(v) for v in bounds)
+        xmin, ymin, xmax, ymax = (float(v) for v in world.bounds)
         # obstacle boundaries (and the walls) give nearest points with a direction even for a point
         # inside an obstacle; ``solid`` tells inside from outside
         parts = [shapely.box(xmin, ymin, xmax, ymax).exterior]

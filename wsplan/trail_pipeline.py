@@ -47,8 +47,7 @@ class Trails:
         self.n = self.chain.n
         self.step = opts.step_frac * scenario.robot.width
         obst = source.solid  # the union the decomposition made (thousands of overlapping polygons: seconds)
-        self.relaxer = TrailRelaxer(world, obst, scenario.bounds, opts.clear_frac * self.r, self.step,
-                                    opts.relax_rounds)
+        self.relaxer = TrailRelaxer(world, obst, opts.clear_frac * self.r, self.step, opts.relax_rounds)
         self.legs = 0
         self._paths: dict[tuple, tuple[float, np.ndarray]] = {}
         self.corridors: set = set()  # topological paths used
