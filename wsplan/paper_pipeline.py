@@ -99,6 +99,7 @@ from .budget import BudgetExhausted, exhausted
 from .coordination import CoordinationOptions
 from .find_next_state import FNSOptions, KeypointSpace
 from .fns_attempts import AttemptContext
+from .local_bridge import BridgeOptions
 from .path_source import PathSource
 from .planner import PlanRun, plot_extras  # noqa: F401 (plot_extras: the `wsplan plan --plot` hook)
 from .reversal import ReversalOptions
@@ -124,7 +125,8 @@ class PaperOptions:
     record_trace: keep disc paths, intermediate states and key-point paths in ``stats["trace"]``.
     fns: FindNextState options.
     coordination: optimizer options (default: constant step, ``alpha_decay = 1``).
-    subdivision: subdivision options (only ``max_depth`` and ``max_subdivisions`` are used).
+    subdivision: subdivision options (only ``max_depth`` and ``max_subdivisions`` are used; no
+        local bridge, :mod:`wsplan.local_bridge`, which is not the paper's).
     reversal: options of the in-place reversal at the goal.
     """
 
@@ -136,7 +138,8 @@ class PaperOptions:
     record_trace: bool = False
     fns: FNSOptions = field(default_factory=FNSOptions)
     coordination: CoordinationOptions = field(default_factory=lambda: CoordinationOptions(alpha_decay=1.0))
-    subdivision: SubdivisionOptions = field(default_factory=SubdivisionOptions)
+    subdivision: SubdivisionOptions = field(
+        default_factory=lambda: SubdivisionOptions(bridge=BridgeOptions(max_samples=0)))
     reversal: ReversalOptions = field(default_factory=ReversalOptions)
 
     @classmethod

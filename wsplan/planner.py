@@ -71,15 +71,20 @@ Departures from the paper, and why (measured with ``python -m bench.experiments.
   (the goal of a dead-end corridor has no room to turn).
 * The length objective also runs over long spans of the finished path (the shortening pass), not
   only between consecutive states; it is what brings the quality within ~10 % of the lower bound.
+* A gap of a trail pool (where the chain reconfigures instead of following its trail) that the
+  paper's subdivision cannot free is bridged by a small joint-space RRT-Connect between the gap's
+  states (:mod:`wsplan.local_bridge`, at most 400 samples each; counted in ``stats["local_bridges"]``).
+  It is the one sampling-based step of the planner, and the FindNextState attempts never use it
+  (rooms_4r tuning seeds 20-99: 13 -> 10 failures, no development instance lost).
 
 Each departure can be switched off for an ablation (``python -m bench.experiments.ablations``):
 ``use_trails=false``, ``second_opinion_above=0``, ``trail.rank_corridors=false``,
-``trail.realize_pools=false``, ``subdivision.shortcut_rounds=0``, ``coordination.alpha_decay=1``,
-``corridors_first=false``;
+``trail.realize_pools=false``, ``subdivision.shortcut_rounds=0``, ``subdivision.bridge.max_samples=0``,
+``coordination.alpha_decay=1``, ``corridors_first=false``;
 ``wsplan_paper`` (:mod:`wsplan.paper_pipeline`) is the paper's pipeline without any of them.
 
-wsplan is deterministic; ``seed`` is accepted for the interface and recorded (no randomness is
-used anywhere in the pipeline, so every seed gives the same path).
+wsplan is deterministic; ``seed`` is accepted for the interface and recorded (the local bridge's
+random stream is seeded from its two states, so every seed gives the same path).
 """
 
 from __future__ import annotations
@@ -179,6 +184,7 @@ class PlanStats:
     unconverged_stretches: int = 0  # of those, stopped at the iteration cap
     subdivisions: int = 0
     self_collision_fixes: int = 0
+    local_bridges: int = 0  # stretches the subdivision gave up on, joined by wsplan.local_bridge (not the paper)
     reversal: dict[str, Any] | None = None  # the turn of the FindNextState attempt that solved (always reported)
     fns_collision_queries: int = 0  # key-point free-space tests of FindNextState
     optimizer_iterations_max: int = 0
@@ -208,6 +214,7 @@ class PlanStats:
         self.unconverged_stretches += res.unconverged_stretches
         self.subdivisions += res.subdivisions
         self.self_collision_fixes += res.self_collision_fixes
+        self.local_bridges += res.bridges
 
     def as_dict(self) -> dict[str, Any]:
         return {f.name: getattr(self, f.name) for f in fields(self)

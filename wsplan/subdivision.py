@@ -48,6 +48,7 @@ from .budget import exhausted
 from .coordination import CoordinationOptions, coordinate_stretches
 from .find_next_state import FNSOptions, KeypointSpace, find_next_state
 from .keypoints import KeypointTree
+from .local_bridge import BridgeOptions, bridge
 from .motion_check import check_paths
 from .self_collision import crossing_pairs, free_unfoldings, unfolded_state
 
@@ -84,6 +85,9 @@ class SubdivisionOptions:
     shortcut_min_round_gain: no further round after one that shortened the path by less than
         this fraction of its sweep (measured on quick and paper: rounds gain 0.2-4.5 %, a round
         after one of < 0.25 % gained < 0.25 % again).
+    bridge: where the subdivision gives up on a pool's gap (:meth:`Realizer.run_pool`), the local
+        joint-space search between the gap's states (:mod:`wsplan.local_bridge`, a departure from
+        the paper; ``max_samples=0``: off).
     """
 
     max_depth: int = 6
@@ -94,6 +98,7 @@ class SubdivisionOptions:
     shortcut_max_turn: float = np.pi / 2
     shortcut_max_iter: int = 15
     shortcut_min_round_gain: float = 0.0025
+    bridge: BridgeOptions = field(default_factory=BridgeOptions)
 
 
 @dataclass
@@ -108,6 +113,8 @@ class _Stretch:
     bad: int | None = None  # index into Q of the first invalid sample's motion start (or state)
     bad_q: np.ndarray | None = None
     pool: tuple[int, int] | None = None  # pool indices of A and B when the pool's motions join them
+    root: "_Stretch | None" = None  # the stretch this one was subdivided from (depth 0); None: itself
+    gap: bool = False  # bridges a gap between runs of a pool's valid motions (:meth:`Realizer.run_pool`)
 
 
 @dataclass
@@ -124,6 +131,7 @@ class Realized:
     unconverged: int = 0
     stretch_iterations: list[int] = field(default_factory=list)  # per stretch of run / run_pool (not prune, shortcut)
     unconverged_stretches: int = 0  # of those, left unconverged at the iteration cap
+    bridges: int = 0  # stretches the subdivision gave up on, joined by :func:`wsplan.local_bridge.bridge`
     pruned: int = 0  # intermediate states dropped by :meth:`Realizer.prune`
     # failed at ``max_subdivisions`` with a stretch not yet at ``max_depth``: more might have freed it
     out_of_subdivisions: bool = False
@@ -180,7 +188,7 @@ class Realizer:
             if a > i:
                 stretches.append(_Stretch(P[i], P[a], Q[i], Q[a], pool=(i, a)))
             if b > a:
-                stretches.append(_Stretch(P[a], P[b], Q[a], Q[b]))
+                stretches.append(_Stretch(P[a], P[b], Q[a], Q[b], gap=True))
             i = max(i, b)
         self._pool = (P, Q)
         return self._run(stretches, P, Q.shape[1])
@@ -202,7 +210,10 @@ class Realizer:
                 return self._assemble(stretches, out, ok=False)
             self._joint_motions([s for s in stretches if s.bad is not None and s.pool is None])
             new: list[_Stretch] = []
+            skip = None  # a subdivided stretch replaced by a bridge: the rest of its parts go
             for i, s in enumerate(stretches):
+                if skip is not None and s.root is skip:
+                    continue
                 if s.bad is None:
                     new.append(s)
                     continue
@@ -218,23 +229,35 @@ class Realizer:
                     new.append(_Stretch(Pp[m], s.B, Qp[m], s.qB, s.depth, pool=(m, b)))
                     out.subdivisions += 1
                     continue
+                M = None
                 if s.depth >= self.sub.max_depth or out.subdivisions >= self.sub.max_subdivisions:
                     out.out_of_subdivisions = s.depth < self.sub.max_depth
-                    out.reason = (f"stretch {i} still collides after {s.depth} nested subdivisions"
-                                  f"{' (all %d used)' % out.subdivisions if out.out_of_subdivisions else ''} "
-                                  f"({self.world.invalid_reason(s.bad_q)})")
-                    return self._assemble(stretches, out, ok=False)
-                t0 = time.perf_counter()
-                M, kind = self._intermediate(s)
-                self._timed("subdivision", t0)
+                    why = (f"stretch {i} still collides after {s.depth} nested subdivisions"
+                           f"{' (all %d used)' % out.subdivisions if out.out_of_subdivisions else ''} "
+                           f"({self.world.invalid_reason(s.bad_q)})")
+                else:
+                    t0 = time.perf_counter()
+                    M, kind = self._intermediate(s)
+                    self._timed("subdivision", t0)
+                    why = f"no collision-free intermediate state for stretch {i} ({kind})"
                 if M is None:
-                    out.reason = f"no collision-free intermediate state for stretch {i} ({kind})"
-                    return self._assemble(stretches, out, ok=False)
+                    bridged, replaced = self._bridge(s)
+                    if bridged is None:
+                        out.reason = why
+                        return self._assemble(stretches, out, ok=False)
+                    out.bridges += 1
+                    if replaced is not None:  # the whole subdivided stretch replaced: drop its other parts
+                        while new and new[-1].root is replaced:
+                            new.pop()
+                        skip = replaced
+                    new.append(bridged)
+                    continue
                 out.subdivisions += 1
                 out.self_collision_fixes += kind == "self"
                 qM = self._q(M[None])[0]
-                new.append(_Stretch(s.A, M, s.qA, qM, s.depth + 1))
-                new.append(_Stretch(M, s.B, qM, s.qB, s.depth + 1))
+                root = s.root or s
+                new.append(_Stretch(s.A, M, s.qA, qM, s.depth + 1, root=root))
+                new.append(_Stretch(M, s.B, qM, s.qB, s.depth + 1, root=root))
             stretches = new
         return self._assemble(stretches, out, ok=True)
 
@@ -294,6 +317,33 @@ class Realizer:
         # _best_split indexes the valid candidates, not all of them
         best = int(good[self._best_split(s, C[good])])
         return C[best], "self" if best < len(unfolded) else "obstacle"
+
+    def _bridge(self, s: _Stretch) -> tuple["_Stretch | None", "_Stretch | None"]:
+        """A valid replacement for a stretch the subdivision gave up on, and the stretch it was
+        subdivided from when it replaces all of that (else None): the joint-space motion between
+        its ends where that is valid, else :func:`wsplan.local_bridge.bridge` between the ends of
+        the stretch it was subdivided from (the states the subdivision chose may be what blocks
+        it); ``(None, None)`` when neither is found."""
+        if self.sub.bridge.max_samples < 2 or not (s.root or s).gap:
+            return None, None
+        t0 = time.perf_counter()
+        found, replaced = None, None
+        if self.world.check_motion(s.qA, s.qB):
+            found = _Stretch(s.A, s.B, s.qA, s.qB, s.depth, root=s.root)
+            found.Q, found.P = np.stack([s.qA, s.qB]), np.stack([s.A, s.B])
+        else:
+            root = s.root or s
+            W = bridge(self.world, root.qA, root.qB, self.sub.bridge, self.deadline)
+            if W is not None:
+                found, replaced = _Stretch(root.A, root.B, root.qA, root.qB), root
+                found.Q, found.P = W, self.chain.keypoints(W)
+                found.P[0], found.P[-1] = root.A, root.B
+        if found is not None:
+            self._check([found])
+            if found.bad is not None:
+                found = replaced = None
+        self._timed("subdivision", t0)
+        return found, replaced
 
     def _joint_motions(self, failing: list[_Stretch]) -> None:
         """Stretches that fail by a self-crossing alone become the joint-space motion between their

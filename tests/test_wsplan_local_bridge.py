@@ -1,0 +1,72 @@
+"""The local joint-space bridge (wsplan.local_bridge): the trail pools' gaps that the paper's
+subdivision cannot free."""
+
+import numpy as np
+
+import scenarios as sc
+from wsplan.local_bridge import BridgeOptions, bridge
+from wsplan.motion_check import check_paths
+
+
+def pillar_scenario(pillar=(2.8, 2.8, 3.2, 3.2)):
+    """A rod whose straight motion from start to goal goes through a pillar."""
+    x0, y0, x1, y1 = pillar
+    return sc.from_json({
+        "format": "wsplan-scenario/1", "name": "pillar", "bounds": [0, 0, 6, 6],
+        "obstacles": [{"polygon": [[x0, y0], [x1, y0], [x1, y1], [x0, y1]]}],
+        "robot": {"kind": "planar_chain", "links": [1.0], "width": 0.2, "base": "mobile"},
+        "start": {"base": [0.8, 3.0], "angles": [0.0]},
+        "goal": {"base": [4.2, 3.0], "angles": [0.0]}})
+
+
+def test_bridge_goes_round_what_the_straight_motion_hits():
+    s = pillar_scenario()
+    world = sc.World(s)
+    assert not world.check_motion(s.start, s.goal)
+    W = bridge(world, s.start, s.goal, BridgeOptions(max_samples=5000, max_seconds=5))
+    assert W is not None
+    assert np.array_equal(W[0], s.start) and np.array_equal(W[-1], s.goal)
+    assert check_paths(world, [W])[0].first_bad is None  # every motion by the judge's rule
+    assert sc.validate_path(s, W).valid
+
+
+def test_bridge_is_deterministic():
+    s = pillar_scenario()
+    opts = BridgeOptions(max_samples=5000, max_seconds=5)
+    a = bridge(sc.World(s), s.start, s.goal, opts)
+    b = bridge(sc.World(s), s.start, s.goal, opts)
+    assert np.array_equal(a, b)
+
+
+def test_bridge_off_and_unreachable():
+    s = pillar_scenario()
+    assert bridge(sc.World(s), s.start, s.goal, BridgeOptions(max_samples=0)) is None
+    walled = pillar_scenario((2.8, 0.0, 3.2, 6.0))  # a wall across the whole box
+    assert bridge(sc.World(walled), walled.start, walled.goal, BridgeOptions(max_seconds=0.2)) is None
+
+
+def test_bridge_options_are_declared_and_the_paper_pipeline_has_none():
+    from wsplan.paper_pipeline import PaperOptions
+    from wsplan.planner import PlannerOptions
+
+    assert PlannerOptions().subdivision.bridge.max_samples > 0
+    assert PaperOptions().subdivision.bridge.max_samples == 0
+    opts = PlannerOptions.from_kwargs(subdivision={"bridge": {"max_samples": 0}})
+    assert opts.subdivision.bridge.max_samples == 0
+    try:
+        PlannerOptions.from_kwargs(subdivision={"bridge": {"max_seconds": -1}})
+    except sc.OptionError as exc:
+        assert "subdivision.bridge.max_seconds" in str(exc)
+    else:
+        raise AssertionError("a negative bridge time was accepted")
+
+
+def test_rooms_gap_the_subdivision_cannot_free_is_solved():
+    # rooms_4r tuning seed 27 (below 1000): a gap of the trail pool defeats the paper's
+    # subdivision (without the bridge the planner runs out of a 5 s budget); solved now, judged valid
+    from wsplan.planner import plan
+
+    s = sc.generate("rooms", 27, links=4, width=0.2, link_length=0.9)
+    r = plan(s, budget_s=10)
+    assert r.solved, r.reason
+    assert sc.validate_path(s, r.waypoints).valid

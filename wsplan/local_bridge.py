@@ -1,0 +1,194 @@
+"""A local joint-space bridge for a stretch the subdivision cannot free (a departure from the paper).
+
+The paper repairs a colliding stretch by subdivision alone (Sections 3 and 5: "further
+sub-divided if collisions were detected").  The trail pipeline (:mod:`wsplan.trail_pipeline`)
+leaves gaps in its pools where the chain must reconfigure rather than follow its trail -- a chain
+turning round from its start into the way it leaves by, or folding into its goal -- and has them
+bridged by a coordinated stretch with that subdivision.  Where the subdivision gives up on such a
+gap (the nested subdivisions run out, or no valid intermediate state is found), :func:`bridge`
+searches a path between the gap's two states with a small bidirectional tree (RRT-Connect) in
+joint space, sampling near them.  Every motion it keeps passes the judge's check
+(:meth:`scenarios.World.check_motion`), and its path is shortened greedily before it is returned.
+It is deterministic: the random stream is seeded from the two states.  The FindNextState
+attempts (the paper's pipeline proper) never use it.
+
+The planner counts the bridges it used in ``stats["local_bridges"]``; ``wsplan_paper`` never uses
+one, and ``subdivision.bridge.max_samples=0`` switches them off for an ablation.
+"""
+
+from __future__ import annotations
+
+import time
+import zlib
+from dataclasses import dataclass
+
+import numpy as np
+
+from scenarios import World
+from scenarios.options import POSITIVE, UNIT_INTERVAL, Range, option
+
+
+@dataclass
+class BridgeOptions:
+    """Options of :func:`bridge`.
+
+    max_samples: random samples drawn before giving up (0 = no bridges: the paper's subdivision
+        alone).  The limit that binds, so that the result does not depend on the machine's speed.
+        (Measured on rooms_4r tuning seeds: the bridges that succeed need a few hundred; a failing
+        one costs all of them, about 0.1 s here; 1000 rescued one more of 12 failed rooms_4r tuning
+        instances than 400, at 2.5 times the cost of a failing bridge.)
+    max_seconds: wall time of one bridge (s), a safety cap; the planner's deadline also stops it.
+    reach: the sampling region: base positions within ``reach`` chain lengths of the box around
+        both states' key points (clipped to the world), every angle over its whole range.
+    step_frac: the longest motion a tree grows by, as a fraction of the chain length (bound on
+        the distance any key point travels, :meth:`scenarios.PlanarChain.sweep_bound`).
+    goal_bias: probability that a sample is the other tree's root instead of a random state.
+    """
+
+    max_samples: int = option(400, bounds=Range(0))
+    max_seconds: float = option(1.0, bounds=Range(0.0))
+    reach: float = option(0.5, bounds=Range(0.0))
+    step_frac: float = option(0.25, bounds=POSITIVE)
+    goal_bias: float = option(0.1, bounds=UNIT_INTERVAL)
+
+
+class _Tree:
+    """States grown from one root, with their key points (the nearest-neighbour metric) and parents."""
+
+    def __init__(self, q: np.ndarray, P: np.ndarray, capacity: int):
+        self.Q = np.empty((capacity, len(q)))
+        self.P = np.empty((capacity, P.size))
+        self.parent = np.empty(capacity, dtype=int)
+        self.size = 0
+        self.add(q, P, -1)
+
+    def add(self, q: np.ndarray, P: np.ndarray, parent: int) -> int:
+        k = self.size
+        self.Q[k], self.P[k], self.parent[k] = q, P.ravel(), parent
+        self.size += 1
+        return k
+
+    def nearest(self, P: np.ndarray) -> int:
+        d = self.P[: self.size] - P.ravel()[None, :]
+        return int(np.argmin(np.einsum("ij,ij->i", d, d)))
+
+    def branch(self, k: int) -> list[np.ndarray]:
+        """The states from the root to node k."""
+        out = []
+        while k >= 0:
+            out.append(self.Q[k])
+            k = self.parent[k]
+        return out[::-1]
+
+
+def bridge(world: World, qa: np.ndarray, qb: np.ndarray, options: BridgeOptions | None = None,
+           deadline: float = float("inf")) -> np.ndarray | None:
+    """A valid waypoint path ``qa -> qb`` (both ends exact), or None when none was found in budget.
+
+    Parameters
+    ----------
+    world : scenarios.World
+        The collision world; every motion of the result passes its :meth:`~scenarios.World.check_motion`.
+    qa, qb : ndarray
+        Valid configurations ``(dof,)``.
+    options : BridgeOptions, optional
+    deadline : float
+        ``time.perf_counter()`` time at which to give up.
+
+    Returns
+    -------
+    ndarray ``(N, dof)`` or None
+
+    Examples
+    --------
+    A rod turned round in an open box (the straight motion is valid; the bridge finds one too):
+
+    >>> import numpy as np
+    >>> from scenarios import Robot, Scenario, World
+    >>> s = Scenario("open", (0, 0, 4, 4), [], Robot((1.0,), 0.2), np.r_[1.5, 2, 0.0], np.r_[2.5, 2, 3.0])
+    >>> W = bridge(World(s), s.start, s.goal)
+    >>> bool(np.array_equal(W[0], s.start) and np.array_equal(W[-1], s.goal))
+    True
+    """
+    opts = options or BridgeOptions()
+    if opts.max_samples < 1:
+        return None
+    qa, qb = np.asarray(qa, dtype=float), np.asarray(qb, dtype=float)
+    chain = world.chain
+    stop = min(deadline, time.perf_counter() + opts.max_seconds)
+    if world.check_motion(qa, qb):
+        return np.stack([qa, qb])
+    length = float(chain.lengths.sum())
+    step = opts.step_frac * length
+    Pa, Pb = chain.keypoints(qa)[0], chain.keypoints(qb)[0]
+    pts = np.vstack([Pa, Pb])
+    xmin, ymin, xmax, ymax = world.bounds
+    lo = np.maximum(pts.min(axis=0) - opts.reach * length, [xmin, ymin])
+    hi = np.minimum(pts.max(axis=0) + opts.reach * length, [xmax, ymax])
+    fixed = world.scenario.robot.base == "fixed"
+    ang_lo = np.full(chain.n, -np.pi)
+    ang_hi = np.full(chain.n, np.pi)
+    if chain.limits is not None:
+        ang_lo[1:], ang_hi[1:] = chain.limits[:, 0], chain.limits[:, 1]
+    seed = zlib.crc32(np.concatenate([qa, qb]).round(9).tobytes())
+    rng = np.random.default_rng(seed)
+
+    capacity = 16 * opts.max_samples + 2  # a sample adds one state to one tree, a connect several to the other
+    from_a = _Tree(qa, Pa, capacity)  # the tree rooted at qa; the other is rooted at qb
+    trees = [from_a, _Tree(qb, Pb, capacity)]
+
+    def extend(tree: _Tree, q_to: np.ndarray, P_to: np.ndarray) -> tuple[int, bool]:
+        """Grow ``tree`` from its node nearest to q_to by one step towards it: (new node or -1, reached)."""
+        k = tree.nearest(P_to)
+        q0 = tree.Q[k]
+        d = chain.motion_delta(q0, q_to)
+        sweep = float(chain.sweep_bound(q0, q_to))
+        reached = sweep <= step
+        q1 = q_to if reached else q0 + d * (step / sweep)
+        if not world.check_motion(q0, q1):
+            return -1, False
+        return tree.add(q1, chain.keypoints(q1)[0], k), reached
+
+    for _ in range(opts.max_samples):
+        if time.perf_counter() > stop:
+            break
+        a, b = trees
+        if rng.random() < opts.goal_bias:
+            q = b.Q[0].copy()
+        else:
+            q = np.empty(len(qa))
+            q[:2] = qa[:2] if fixed else rng.uniform(lo, hi)
+            q[2:] = rng.uniform(ang_lo, ang_hi)
+            if not world.is_valid(q):
+                trees.reverse()
+                continue
+        if a.size >= capacity:
+            break
+        k, _ = extend(a, q, chain.keypoints(q)[0])
+        if k >= 0:
+            target, P_target = a.Q[k], a.P[k].reshape(-1, 2)
+            while b.size < capacity:  # connect: b grows towards it until it gets there or is blocked
+                j, reached = extend(b, target, P_target)
+                if j < 0:
+                    break
+                if reached:
+                    first, second = (a, b) if a is from_a else (b, a)
+                    ka, kb = (k, j) if a is from_a else (j, k)
+                    path = first.branch(ka) + second.branch(kb)[::-1][1:]
+                    W = _shortened(world, np.stack(path))
+                    W[0], W[-1] = qa, qb
+                    return W
+        trees.reverse()
+    return None
+
+
+def _shortened(world: World, W: np.ndarray) -> np.ndarray:
+    """Greedy shortcut: from each kept state, the farthest later state it reaches by one valid motion."""
+    out, i = [W[0]], 0
+    while i < len(W) - 1:
+        j = len(W) - 1
+        while j > i + 1 and not world.check_motion(W[i], W[j]):
+            j -= 1
+        out.append(W[j])
+        i = j
+    return np.stack(out)
