@@ -167,7 +167,7 @@ def bridge(world: World, qa: np.ndarray, qb: np.ndarray, options: BridgeOptions 
         k, _ = extend(a, q, chain.keypoints(q)[0])
         if k >= 0:
             target, P_target = a.Q[k], a.P[k].reshape(-1, 2)
-            while b.size < capacity:  # connect: b grows towards it until it gets there or is blocked
+            while b.size < capacity and time.perf_counter() < stop:  # connect: b grows towards it till there or blocked
                 j, reached = extend(b, target, P_target)
                 if j < 0:
                     break
@@ -175,20 +175,21 @@ def bridge(world: World, qa: np.ndarray, qb: np.ndarray, options: BridgeOptions 
                     first, second = (a, b) if a is from_a else (b, a)
                     ka, kb = (k, j) if a is from_a else (j, k)
                     path = first.branch(ka) + second.branch(kb)[::-1][1:]
-                    W = _shortened(world, np.stack(path))
+                    W = _shortened(world, np.stack(path), stop)
                     W[0], W[-1] = qa, qb
                     return W
         trees.reverse()
     return None
 
 
-def _shortened(world: World, W: np.ndarray) -> np.ndarray:
-    """Greedy shortcut: from each kept state, the farthest later state it reaches by one valid motion."""
+def _shortened(world: World, W: np.ndarray, stop: float) -> np.ndarray:
+    """Greedy shortcut: from each kept state, the farthest later state it reaches by one valid
+    motion; at ``stop`` (perf_counter time) the rest of the path is kept as it is."""
     out, i = [W[0]], 0
     while i < len(W) - 1:
         j = len(W) - 1
-        while j > i + 1 and not world.check_motion(W[i], W[j]):
-            j -= 1
+        while j > i + 1 and (time.perf_counter() > stop or not world.check_motion(W[i], W[j])):
+            j = i + 1 if time.perf_counter() > stop else j - 1
         out.append(W[j])
         i = j
     return np.stack(out)

@@ -324,7 +324,7 @@ class Realizer:
         its ends where that is valid, else :func:`wsplan.local_bridge.bridge` between the ends of
         the stretch it was subdivided from (the states the subdivision chose may be what blocks
         it); ``(None, None)`` when neither is found."""
-        if self.sub.bridge.max_samples < 2 or not (s.root or s).gap:
+        if self.sub.bridge.max_samples < 1 or not (s.root or s).gap:
             return None, None
         t0 = time.perf_counter()
         found, replaced = None, None
