@@ -42,6 +42,19 @@ def test_leg_starts_and_ends_exactly_with_exact_links_on_the_trail():
     assert max(_on_polyline(P, trail) for P in S) < 1e-9
 
 
+def test_leg_without_the_start_chain_begins_with_the_chain_on_the_path():
+    Ps = np.column_stack([np.linspace(0.0, 3.6, 5), np.zeros(5)])  # a 4-link chain, leader 4 at (3.6, 0)
+    lengths = np.full(4, 0.9)
+    up = np.array([[3.6, 0.0], [3.6, 6.0]])  # the leader's way leaves at a right angle: longer than the chain
+    S = leg_states(Ps, 4, up, None, 0.2, from_chain=False)
+    assert _on_polyline(S[0], up) < 1e-9 and np.allclose(S[0][4], [3.6, 3.6])
+    assert np.abs(np.linalg.norm(np.diff(S, axis=1), axis=2) - lengths).max() < 1e-9
+    assert np.allclose(S[-1][4], [3.6, 6.0])
+    short = np.array([[3.6, 0.0], [3.6, 2.0]])  # shorter than the chain: straight behind the leader
+    S = leg_states(Ps, 4, short, None, 0.2, from_chain=False)
+    assert _on_polyline(S[0], [[3.6, -3.6], [3.6, 0.0]]) < 1e-9
+
+
 def test_behind_is_the_nearest_point_back_along_the_trail():
     T = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]])  # a U: the start is also 1 away
     c = arclength(T)

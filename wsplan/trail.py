@@ -46,8 +46,11 @@ class TrailOptions:
     turn_below: a cosine below this where the leader's path leaves the start chain or joins the
         goal chain is a cusp; when both ends have a cusp in a narrow place (a dead-end corridor),
         the turn in place is tried before the direct legs.
-    realize: candidate pools realized (the cheapest by estimated sweep of each kind: led by end 0,
-        by end n, turned); the shortest result wins.
+    realize: candidate pools realized, at most (the cheapest by estimated sweep of each kind: led
+        by end 0 or end n, through the end chains or leaving out their cusps, FindNextState's,
+        turned), cheapest first; the shortest result wins.  Default 6, every kind but the turn:
+        the estimate does not tell which pool the subdivision can realize (rooms_4r tuning seeds
+        0-99: 3 -> 6 solved 94 instead of 88 of 96).
     prune_rounds: rounds of :meth:`wsplan.subdivision.Realizer.prune` on each realized path.
     corridors: topological paths tried in turn (every leg in the k-th corridor of its query)
         before the planner falls back to FindNextState, where the cheapest corridor can be too
@@ -69,7 +72,7 @@ class TrailOptions:
     clear_frac: float = 1.3
     relax_rounds: int = 8
     turn_below: float = -0.3
-    realize: int = 3
+    realize: int = 6
     prune_rounds: int = 3
     corridors: int = 1
     rank_corridors: bool = True
@@ -180,16 +183,21 @@ def leg_states(P_from: np.ndarray, leader: int, path: np.ndarray, P_to: np.ndarr
     ``path``: the leader's disc path from ``P_from[leader]`` to ``P_to[tail]`` (``into_chain``;
     the trail then ends with the goal chain ``P_to``) or to wherever the leg ends.  With
     ``from_chain`` the trail begins with the chain ``P_from`` and the first state is ``P_from``;
-    without (the path leaves the leader backwards over its own chain: a cusp) it begins with a
-    straight line behind the leader along the path's first direction, and the first state is that
-    straightened chain -- the caller bridges ``P_from`` to it.  Returns ``(M, K, 2)`` in key-point
+    without (the path leaves the leader backwards over its own chain: a cusp) the first state is
+    the chain lying on the first chain length of the path, its leader that far along -- the
+    caller bridges ``P_from`` to it.  (A straight line behind the leader along the path's first
+    direction, the chain's place when the path is shorter than it, runs into the walls of a room
+    the chain starts in: on rooms_4r tuning seed 20, all 8 such pools began with 10 invalid states.)  Returns ``(M, K, 2)`` in key-point
     order; the last state is ``P_to`` when ``into_chain``.
     """
     K = len(P_from)
     order = np.arange(K) if leader == 0 else np.arange(K)[::-1]  # leader first
     lengths = np.linalg.norm(np.diff(P_from[order], axis=0), axis=1)
+    s0 = None
     if from_chain:
         head = clean_polyline(P_from[order[::-1]])
+    elif arclength(path)[-1] > lengths.sum():
+        head, s0 = path[:1], float(lengths.sum())
     else:
         d = path[1] - path[0]
         head = np.stack([path[0] - lengths.sum() * d / max(np.linalg.norm(d), 1e-12), path[0]])
@@ -198,7 +206,7 @@ def leg_states(P_from: np.ndarray, leader: int, path: np.ndarray, P_to: np.ndarr
         parts.append(P_to[order[::-1]])
     T = clean_polyline(np.vstack(parts))
     c = arclength(T)
-    s0 = float(arclength(head)[-1])
+    s0 = float(arclength(head)[-1]) if s0 is None else s0
     n = max(1, int(np.ceil((c[-1] - s0) / step)))
     s = np.linspace(s0, c[-1], n + 1)
     S = follow(T, lengths, s)
