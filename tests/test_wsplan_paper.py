@@ -127,7 +127,7 @@ def test_ablation_switches_take_the_machinery_they_name_out_of_wsplan(monkeypatc
     from wsplan.fns_attempts import AttemptContext
     from wsplan.planner import plan as wsplan_plan
 
-    s = sc.load(PAPER["paper_door_4r"])  # solved by FindNextState's pool among the trail candidates
+    s = sc.load(PAPER["paper_rp_6r"])  # solved by FindNextState's pool among the trail candidates
     _forbid(monkeypatch, "run_pool")
     monkeypatch.setattr(AttemptContext, "ranked_corridors", lambda *a: (_ for _ in ()).throw(AssertionError("ranked")))
     res = wsplan_plan(s, 10.0, 0, trail={"realize_pools": False, "rank_corridors": False})

@@ -187,8 +187,8 @@ def leg_states(P_from: np.ndarray, leader: int, path: np.ndarray, P_to: np.ndarr
     the chain lying on the first chain length of the path, its leader that far along -- the
     caller bridges ``P_from`` to it.  (A straight line behind the leader along the path's first
     direction, the chain's place when the path is shorter than it, runs into the walls of a room
-    the chain starts in: on rooms_4r tuning seed 20, all 8 such pools began with 10 invalid states.)  Returns ``(M, K, 2)`` in key-point
-    order; the last state is ``P_to`` when ``into_chain``.
+    the chain starts in: on rooms_4r tuning seed 20, all 8 such pools began with 10 invalid
+    states.)  Returns ``(M, K, 2)`` in key-point order; the last state is ``P_to`` when ``into_chain``.
     """
     K = len(P_from)
     order = np.arange(K) if leader == 0 else np.arange(K)[::-1]  # leader first
