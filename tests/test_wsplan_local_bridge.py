@@ -23,7 +23,7 @@ def test_bridge_goes_round_what_the_straight_motion_hits():
     s = pillar_scenario()
     world = sc.World(s)
     assert not world.check_motion(s.start, s.goal)
-    W = bridge(world, s.start, s.goal, BridgeOptions(max_samples=5000, max_seconds=5))
+    W = bridge(world, s.start, s.goal, BridgeOptions(max_steps=5000, max_seconds=5))
     assert W is not None
     assert np.array_equal(W[0], s.start) and np.array_equal(W[-1], s.goal)
     assert check_paths(world, [W])[0].first_bad is None  # every motion by the judge's rule
@@ -32,7 +32,7 @@ def test_bridge_goes_round_what_the_straight_motion_hits():
 
 def test_bridge_is_deterministic():
     s = pillar_scenario()
-    opts = BridgeOptions(max_samples=5000, max_seconds=5)
+    opts = BridgeOptions(max_steps=5000, max_seconds=5)
     a = bridge(sc.World(s), s.start, s.goal, opts)
     b = bridge(sc.World(s), s.start, s.goal, opts)
     assert np.array_equal(a, b)
@@ -40,7 +40,7 @@ def test_bridge_is_deterministic():
 
 def test_bridge_off_and_unreachable():
     s = pillar_scenario()
-    assert bridge(sc.World(s), s.start, s.goal, BridgeOptions(max_samples=0)) is None
+    assert bridge(sc.World(s), s.start, s.goal, BridgeOptions(max_steps=0)) is None
     walled = pillar_scenario((2.8, 0.0, 3.2, 6.0))  # a wall across the whole box
     assert bridge(sc.World(walled), walled.start, walled.goal, BridgeOptions(max_seconds=0.2)) is None
 
@@ -49,10 +49,10 @@ def test_bridge_options_are_declared_and_the_paper_pipeline_has_none():
     from wsplan.paper_pipeline import PaperOptions
     from wsplan.planner import PlannerOptions
 
-    assert PlannerOptions().subdivision.bridge.max_samples > 0
-    assert PaperOptions().subdivision.bridge.max_samples == 0
-    opts = PlannerOptions.from_kwargs(subdivision={"bridge": {"max_samples": 0}})
-    assert opts.subdivision.bridge.max_samples == 0
+    assert PlannerOptions().subdivision.bridge.max_steps > 0
+    assert PaperOptions().subdivision.bridge.max_steps == 0
+    opts = PlannerOptions.from_kwargs(subdivision={"bridge": {"max_steps": 0}})
+    assert opts.subdivision.bridge.max_steps == 0
     try:
         PlannerOptions.from_kwargs(subdivision={"bridge": {"max_seconds": -1}})
     except sc.OptionError as exc:

@@ -13,7 +13,7 @@ It is deterministic: the random stream is seeded from the two states.  The FindN
 attempts (the paper's pipeline proper) never use it.
 
 The planner counts the bridges it used in ``stats["local_bridges"]``; ``wsplan_paper`` never uses
-one, and ``subdivision.bridge.max_samples=0`` switches them off for an ablation.
+one, and ``subdivision.bridge.max_steps=0`` switches them off for an ablation.
 """
 
 from __future__ import annotations
@@ -22,6 +22,7 @@ import time
 import zlib
 from dataclasses import dataclass
 
+import numba as nb
 import numpy as np
 
 from scenarios import World
@@ -32,11 +33,12 @@ from scenarios.options import POSITIVE, UNIT_INTERVAL, Range, option
 class BridgeOptions:
     """Options of :func:`bridge`.
 
-    max_samples: random samples drawn before giving up (0 = no bridges: the paper's subdivision
-        alone).  The limit that binds, so that the result does not depend on the machine's speed.
-        (Measured on rooms_4r tuning seeds: the bridges that succeed need a few hundred; a failing
-        one costs all of them, about 0.1 s here; 1000 rescued one more of 12 failed rooms_4r tuning
-        instances than 400, at 2.5 times the cost of a failing bridge.)
+    max_steps: tree steps tried (each a motion checked, towards a random sample or in a connect)
+        before giving up (0 = no bridges: the paper's subdivision alone).  The limit that binds,
+        so that the result does not depend on the machine's speed.  (Measured: a failing bridge of
+        a 4R chain costs about 0.05 s per 1000 steps here; on rooms_4r tuning seeds 0-99, 1000
+        steps solved 96 of 96 and 500 solved 95, but 1000 made quick_rp_narrow_4r, whose failing
+        pools try three bridges, 0.51 -> 0.8 s against the 1 s budget of ``make bench``.)
     max_seconds: wall time of one bridge (s), a safety cap; the planner's deadline also stops it.
     reach: the sampling region: base positions within ``reach`` chain lengths of the box around
         both states' key points (clipped to the world), every angle over its whole range.
@@ -45,11 +47,54 @@ class BridgeOptions:
     goal_bias: probability that a sample is the other tree's root instead of a random state.
     """
 
-    max_samples: int = option(400, bounds=Range(0))
+    max_steps: int = option(500, bounds=Range(0))
     max_seconds: float = option(1.0, bounds=Range(0.0))
     reach: float = option(0.5, bounds=Range(0.0))
     step_frac: float = option(0.25, bounds=POSITIVE)
     goal_bias: float = option(0.1, bounds=UNIT_INTERVAL)
+
+
+@nb.njit(cache=True)
+def _advance(q0, q_to, lengths, wraps, step, q1, P1):
+    """One tree step from q0 towards q_to (angles the short way where they wrap): at most ``step``
+    of :meth:`~scenarios.PlanarChain.sweep_bound`; writes the state into q1 and its key points
+    (flattened) into P1, returns whether q_to was reached."""
+    n = len(lengths)
+    d = q_to - q0
+    for j in range(n):
+        if wraps[j]:
+            d[2 + j] = (d[2 + j] + np.pi) % (2 * np.pi) - np.pi
+    sweep = np.hypot(d[0], d[1])
+    heading = 0.0
+    for j in range(n):
+        heading += d[2 + j]
+        sweep += lengths[j] * abs(heading)
+    reached = sweep <= step
+    t = 1.0 if reached else step / sweep
+    for i in range(len(q0)):
+        q1[i] = q_to[i] if reached else q0[i] + t * d[i]
+    x, y, heading = q1[0], q1[1], 0.0
+    P1[0], P1[1] = x, y
+    for j in range(n):
+        heading += q1[2 + j]
+        x += lengths[j] * np.cos(heading)
+        y += lengths[j] * np.sin(heading)
+        P1[2 + 2 * j], P1[3 + 2 * j] = x, y
+    return reached
+
+
+@nb.njit(cache=True)
+def _nearest(P, size, p):
+    """Index of the row of ``P[:size]`` nearest to ``p`` (Euclidean)."""
+    best, k = np.inf, 0
+    for i in range(size):
+        d = 0.0
+        for j in range(P.shape[1]):
+            e = P[i, j] - p[j]
+            d += e * e
+        if d < best:
+            best, k = d, i
+    return k
 
 
 class _Tree:
@@ -69,8 +114,7 @@ class _Tree:
         return k
 
     def nearest(self, P: np.ndarray) -> int:
-        d = self.P[: self.size] - P.ravel()[None, :]
-        return int(np.argmin(np.einsum("ij,ij->i", d, d)))
+        return _nearest(self.P, self.size, P.ravel())
 
     def branch(self, k: int) -> list[np.ndarray]:
         """The states from the root to node k."""
@@ -111,7 +155,7 @@ def bridge(world: World, qa: np.ndarray, qb: np.ndarray, options: BridgeOptions 
     True
     """
     opts = options or BridgeOptions()
-    if opts.max_samples < 1:
+    if opts.max_steps < 1:
         return None
     qa, qb = np.asarray(qa, dtype=float), np.asarray(qb, dtype=float)
     chain = world.chain
@@ -133,25 +177,26 @@ def bridge(world: World, qa: np.ndarray, qb: np.ndarray, options: BridgeOptions 
     seed = zlib.crc32(np.concatenate([qa, qb]).round(9).tobytes())
     rng = np.random.default_rng(seed)
 
-    capacity = 16 * opts.max_samples + 2  # a sample adds one state to one tree, a connect several to the other
+    capacity = opts.max_steps + 1  # every step adds at most one state
     from_a = _Tree(qa, Pa, capacity)  # the tree rooted at qa; the other is rooted at qb
     trees = [from_a, _Tree(qb, Pb, capacity)]
 
+    lengths = np.ascontiguousarray(chain.lengths, dtype=float)
+    wraps = np.ascontiguousarray(chain.wraps, dtype=np.bool_)
+    q1, P1 = np.empty(len(qa)), np.empty(Pa.size)
+    steps = [0]
+
     def extend(tree: _Tree, q_to: np.ndarray, P_to: np.ndarray) -> tuple[int, bool]:
         """Grow ``tree`` from its node nearest to q_to by one step towards it: (new node or -1, reached)."""
+        steps[0] += 1
         k = tree.nearest(P_to)
         q0 = tree.Q[k]
-        d = chain.motion_delta(q0, q_to)
-        sweep = float(chain.sweep_bound(q0, q_to))
-        reached = sweep <= step
-        q1 = q_to if reached else q0 + d * (step / sweep)
+        reached = _advance(q0, q_to, lengths, wraps, step, q1, P1)
         if not world.check_motion(q0, q1):
             return -1, False
-        return tree.add(q1, chain.keypoints(q1)[0], k), reached
+        return tree.add(q1, P1, k), reached
 
-    for _ in range(opts.max_samples):
-        if time.perf_counter() > stop:
-            break
+    while steps[0] < opts.max_steps and time.perf_counter() < stop:
         a, b = trees
         if rng.random() < opts.goal_bias:
             q = b.Q[0].copy()
@@ -159,15 +204,14 @@ def bridge(world: World, qa: np.ndarray, qb: np.ndarray, options: BridgeOptions 
             q = np.empty(len(qa))
             q[:2] = qa[:2] if fixed else rng.uniform(lo, hi)
             q[2:] = rng.uniform(ang_lo, ang_hi)
-            if not world.is_valid(q):
+            if not world.is_valid(q):  # a rejected sample counts as a step too
+                steps[0] += 1
                 trees.reverse()
                 continue
-        if a.size >= capacity:
-            break
-        k, _ = extend(a, q, chain.keypoints(q)[0])
+        k, _ = extend(a, q, _keypoints(q, lengths))
         if k >= 0:
-            target, P_target = a.Q[k], a.P[k].reshape(-1, 2)
-            while b.size < capacity and time.perf_counter() < stop:  # connect: b grows towards it till there or blocked
+            target, P_target = a.Q[k].copy(), a.P[k].copy()
+            while steps[0] < opts.max_steps and time.perf_counter() < stop:  # connect: b grows towards it
                 j, reached = extend(b, target, P_target)
                 if j < 0:
                     break
@@ -182,6 +226,13 @@ def bridge(world: World, qa: np.ndarray, qb: np.ndarray, options: BridgeOptions 
     return None
 
 
+def _keypoints(q: np.ndarray, lengths: np.ndarray) -> np.ndarray:
+    """Key points of state q, flattened (``_advance`` of a zero step)."""
+    P = np.empty(2 * len(lengths) + 2)
+    _advance(q, q, lengths, np.zeros(len(lengths), dtype=np.bool_), 1.0, np.empty(len(q)), P)
+    return P
+
+
 def _shortened(world: World, W: np.ndarray, stop: float) -> np.ndarray:
     """Greedy shortcut: from each kept state, the farthest later state it reaches by one valid
     motion; at ``stop`` (perf_counter time) the rest of the path is kept as it is."""
@@ -193,3 +244,12 @@ def _shortened(world: World, W: np.ndarray, stop: float) -> np.ndarray:
         out.append(W[j])
         i = j
     return np.stack(out)
+
+
+def _compile() -> None:
+    """Compile (or load from numba's cache) the bridge's kernels at import, outside ``plan()``."""
+    _advance(np.zeros(3), np.ones(3), np.ones(1), np.ones(1, dtype=np.bool_), 0.5, np.empty(3), np.empty(4))
+    _nearest(np.zeros((2, 4)), 2, np.zeros(4))
+
+
+_compile()

@@ -139,7 +139,7 @@ class PaperOptions:
     fns: FNSOptions = field(default_factory=FNSOptions)
     coordination: CoordinationOptions = field(default_factory=lambda: CoordinationOptions(alpha_decay=1.0))
     subdivision: SubdivisionOptions = field(
-        default_factory=lambda: SubdivisionOptions(bridge=BridgeOptions(max_samples=0)))
+        default_factory=lambda: SubdivisionOptions(bridge=BridgeOptions(max_steps=0)))
     reversal: ReversalOptions = field(default_factory=ReversalOptions)
 
     @classmethod

@@ -73,13 +73,13 @@ Departures from the paper, and why (measured with ``python -m bench.experiments.
   only between consecutive states; it is what brings the quality within ~10 % of the lower bound.
 * A gap of a trail pool (where the chain reconfigures instead of following its trail) that the
   paper's subdivision cannot free is bridged by a small joint-space RRT-Connect between the gap's
-  states (:mod:`wsplan.local_bridge`, at most 400 samples each; counted in ``stats["local_bridges"]``).
+  states (:mod:`wsplan.local_bridge`, at most 500 tree steps each; counted in ``stats["local_bridges"]``).
   It is the one sampling-based step of the planner, and the FindNextState attempts never use it
-  (rooms_4r tuning seeds 20-99: 13 -> 10 failures, no development instance lost).
+  (rooms_4r tuning seed 27 runs out of a 5 s budget without it and is solved in 1.7 s with it).
 
 Each departure can be switched off for an ablation (``python -m bench.experiments.ablations``):
 ``use_trails=false``, ``second_opinion_above=0``, ``trail.rank_corridors=false``,
-``trail.realize_pools=false``, ``subdivision.shortcut_rounds=0``, ``subdivision.bridge.max_samples=0``,
+``trail.realize_pools=false``, ``subdivision.shortcut_rounds=0``, ``subdivision.bridge.max_steps=0``,
 ``coordination.alpha_decay=1``, ``corridors_first=false``;
 ``wsplan_paper`` (:mod:`wsplan.paper_pipeline`) is the paper's pipeline without any of them.
 

@@ -87,7 +87,7 @@ class SubdivisionOptions:
         after one of < 0.25 % gained < 0.25 % again).
     bridge: where the subdivision gives up on a pool's gap (:meth:`Realizer.run_pool`), the local
         joint-space search between the gap's states (:mod:`wsplan.local_bridge`, a departure from
-        the paper; ``max_samples=0``: off).
+        the paper; ``max_steps=0``: off).
     """
 
     max_depth: int = 6
@@ -324,7 +324,7 @@ class Realizer:
         its ends where that is valid, else :func:`wsplan.local_bridge.bridge` between the ends of
         the stretch it was subdivided from (the states the subdivision chose may be what blocks
         it); ``(None, None)`` when neither is found."""
-        if self.sub.bridge.max_samples < 1 or not (s.root or s).gap:
+        if self.sub.bridge.max_steps < 1 or not (s.root or s).gap:
             return None, None
         t0 = time.perf_counter()
         found, replaced = None, None

@@ -46,11 +46,12 @@ class TrailOptions:
     turn_below: a cosine below this where the leader's path leaves the start chain or joins the
         goal chain is a cusp; when both ends have a cusp in a narrow place (a dead-end corridor),
         the turn in place is tried before the direct legs.
-    realize: candidate pools realized, at most (the cheapest by estimated sweep of each kind: led
-        by end 0 or end n, through the end chains or leaving out their cusps, FindNextState's,
-        turned), cheapest first; the shortest result wins.  Default 6, every kind but the turn:
-        the estimate does not tell which pool the subdivision can realize (rooms_4r tuning seeds
-        0-99: 3 -> 6 solved 94 instead of 88 of 96).
+    realize: candidate pools realized (the cheapest by estimated sweep of each kind: led by end 0
+        or end n, through the end chains or leaving out their cusps, FindNextState's, turned),
+        cheapest first, once one of them has been realized; the shortest result wins.
+    realize_unsolved: how many while none has been: the estimate does not tell which pool the
+        subdivision can realize (rooms_4r tuning seeds 0-99: 3 -> 6 solved 94 instead of 88 of
+        96; 6 throughout made open worlds x1.3-1.5 slower for the same paths).
     prune_rounds: rounds of :meth:`wsplan.subdivision.Realizer.prune` on each realized path.
     corridors: topological paths tried in turn (every leg in the k-th corridor of its query)
         before the planner falls back to FindNextState, where the cheapest corridor can be too
@@ -72,7 +73,8 @@ class TrailOptions:
     clear_frac: float = 1.3
     relax_rounds: int = 8
     turn_below: float = -0.3
-    realize: int = 6
+    realize: int = 3
+    realize_unsolved: int = 6
     prune_rounds: int = 3
     corridors: int = 1
     rank_corridors: bool = True

@@ -243,7 +243,9 @@ def fns_pools(ctx: "AttemptContext", trails: Trails, P_start: np.ndarray, P_goal
 def realize_best(cands: list[Candidate], realizer: Realizer, stats, trails: Trails, deadline: float):
     """Realize the cheapest candidate (by estimate) of each kind -- led by either end, with or
     without the chains' cusps, turned -- cheapest first, and keep the shortest valid result; stop
-    once a result is shorter than the next candidate's pool as it stands.  (Realizing shortens a
+    once a result is shorter than the next candidate's pool as it stands, or after
+    :attr:`~wsplan.trail.TrailOptions.realize` candidates with a result
+    (:attr:`~wsplan.trail.TrailOptions.realize_unsolved` without one).  (Realizing shortens a
     pool a lot, so that stop is greedy: realizing every kind was measured, paper_door_4r 1.24 ->
     1.20, at 1.5-2x the time.)"""
     kinds: dict[str, Candidate] = {}
@@ -254,10 +256,17 @@ def realize_best(cands: list[Candidate], realizer: Realizer, stats, trails: Trai
         if c.how not in kinds or c.cost < kinds[c.how].cost:
             kinds[c.how] = c
     res, best_len, kept = None, math.inf, None
-    for cand in sorted(kinds.values(), key=lambda c: c.cost)[: trails.opts.realize]:
+    todo = sorted(kinds.values(), key=lambda c: c.cost)[: max(trails.opts.realize, trails.opts.realize_unsolved)]
+    for i, cand in enumerate(todo):
         if best_len <= cand.cost:  # already shorter than this pool as it stands
             break
-        r = realize_candidate(cand, realizer, stats, trails)
+        if i >= (trails.opts.realize if math.isfinite(best_len) else trails.opts.realize_unsolved):
+            break
+        # the subdivision of one pool may take at most half the time left (the last one all of it),
+        # so that a pool it cannot realize leaves the next ones their chance
+        now = time.perf_counter()
+        cap = deadline if i == len(todo) - 1 else now + 0.5 * max(deadline - now, 0.0)
+        r = realize_candidate(cand, realizer, stats, trails, cap)
         length = trails.sweep(r.waypoints) if r.ok else math.inf
         if res is None or length < best_len:
             res, best_len, kept = r, length, dict(stats.trail)
@@ -268,11 +277,18 @@ def realize_best(cands: list[Candidate], realizer: Realizer, stats, trails: Trai
     return res
 
 
-def realize_candidate(c: Candidate, realizer: Realizer, stats, trails: Trails):
+def realize_candidate(c: Candidate, realizer: Realizer, stats, trails: Trails, cap: float | None = None):
+    """Realize pool ``c``, its subdivision stopped at ``cap`` (perf_counter time; None: the
+    realizer's deadline), then prune and shorten it."""
     stats.trail = {"solved_by": c.how, "pool_states": int(len(c.pool)), "pool_bad_motions": c.bad,
                       "legs": trails.legs, "corridor": trails.corridor}
-    res = (realizer.run_pool(c.pool, c.Q, c.motion_ok) if trails.opts.realize_pools
-           else realizer.run(c.pool, c.Q[0], c.Q[-1]))
+    deadline = realizer.deadline
+    realizer.deadline = deadline if cap is None else min(cap, deadline)
+    try:
+        res = (realizer.run_pool(c.pool, c.Q, c.motion_ok) if trails.opts.realize_pools
+               else realizer.run(c.pool, c.Q[0], c.Q[-1]))
+    finally:
+        realizer.deadline = deadline
     if trails.opts.prune_rounds:
         res = realizer.prune(res, trails.opts.prune_rounds)
     res = realizer.shortcut(res)

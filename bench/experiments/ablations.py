@@ -32,7 +32,7 @@ VARIANTS: tuple[tuple[str, str, str], ...] = (
     ("no corridor ranking", "wsplan+trail.rank_corridors=false", "ranked corridors and blocked-pool test"),
     ("no pool realization", "wsplan+trail.realize_pools=false", "sparse pool realization (run_pool)"),
     ("no shortening", "wsplan+subdivision.shortcut_rounds=0", "final shortening pass (Realizer.shortcut)"),
-    ("no local bridge", "wsplan+subdivision.bridge.max_samples=0",
+    ("no local bridge", "wsplan+subdivision.bridge.max_steps=0",
      "joint-space bridge of trail gaps (wsplan.local_bridge)"),
     ("no alpha decay", "wsplan+coordination.alpha_decay=1", "decaying objective step (alpha_decay 0.5)"),
     ("no corridors first", "wsplan+corridors_first=false",
