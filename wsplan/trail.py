@@ -51,7 +51,8 @@ class TrailOptions:
         cheapest first, once one of them has been realized; the shortest result wins.
     realize_unsolved: how many while none has been: the estimate does not tell which pool the
         subdivision can realize (rooms_4r tuning seeds 0-99: 3 -> 6 solved 94 instead of 88 of
-        96; 6 throughout made open worlds x1.3-1.5 slower for the same paths).
+        96).  Once one has, the greedy stop below mostly ends the round anyway: on quick and the
+        random-polygon tuning instances, 6 throughout realized the same 46 pools as 3.
     prune_rounds: rounds of :meth:`wsplan.subdivision.Realizer.prune` on each realized path.
     corridors: topological paths tried in turn (every leg in the k-th corridor of its query)
         before the planner falls back to FindNextState, where the cheapest corridor can be too
