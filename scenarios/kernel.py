@@ -7,7 +7,8 @@ argument, more than the check itself on an open world.  :func:`pack` builds them
 :func:`valid_one`, :func:`valid_batch`, :func:`check_motion` and :func:`clearance_batch`;
 :func:`link_distances` serves planners that measure gaps between a chain's own links, and
 :func:`nearest_obstacle_points` those that measure (and push along) the way to the nearest obstacle,
-:func:`segment_clear` those that place discs and link capsules with a clearance of their own.
+:func:`segment_clear` those that place discs and link capsules with a clearance of their own, and
+:func:`step_toward` those that grow trees of states.
 
 The predicate is exactly the one of DESIGN.md and of the shapely backend:
 
@@ -445,11 +446,10 @@ def valid_batch(Q, F, I, out):
         out[s] = _valid(Q[s], F, I, xs, ys)
 
 
-@nb.njit(cache=True)
-def motion_steps(qa, qb, F, I, d):
-    """The judge's resolution rule: fills ``d`` with the step qb - qa (wrapping angles the short
-    way round) and returns the number of equal sub-steps m so that no key point moves more than
-    delta in one (as :meth:`PlanarChain.steps_for`); -1 when the step is not finite."""
+@nb.njit(cache=True, inline="always")
+def _motion_sweep(qa, qb, F, I, d):
+    """Fills ``d`` with the step qb - qa (wrapping angles the short way round) and returns the
+    bound on any key point's travel along it (:meth:`PlanarChain.sweep_bound`)."""
     n = I[N_LINKS]
     ow, ol = I[O_WRAPS], int(F[O_LENGTHS])
     for k in range(2 + n):
@@ -462,9 +462,35 @@ def motion_steps(qa, qb, F, I, d):
     for k in range(n):
         heading += d[2 + k]
         sweep += F[ol + k] * abs(heading)
+    return sweep
+
+
+@nb.njit(cache=True)
+def motion_steps(qa, qb, F, I, d):
+    """The judge's resolution rule: fills ``d`` with the step qb - qa (wrapping angles the short
+    way round) and returns the number of equal sub-steps m so that no key point moves more than
+    delta in one (as :meth:`PlanarChain.steps_for`); -1 when the step is not finite."""
+    sweep = _motion_sweep(qa, qb, F, I, d)
     if not sweep < 1e300:  # a non-finite step: no resolution rule applies
         return -1
     return max(1, int(math.ceil(sweep / F[DELTA] - 1e-12)))
+
+
+@nb.njit(cache=True)
+def step_toward(qa, qb, max_sweep, F, I, q, pts):
+    """The state ``q`` at most ``max_sweep`` (:meth:`PlanarChain.sweep_bound`) along the linear
+    motion qa -> qb (qb itself when that is near enough), and its key points into ``pts``
+    (``2(n+1)``: the x coordinates, then the y); returns whether qb was reached.  For planners
+    that grow trees of states (a zero step gives a state's key points).  Not a state check."""
+    n = I[N_LINKS]
+    d = np.empty(2 + n)
+    sweep = _motion_sweep(qa, qb, F, I, d)
+    reached = sweep <= max_sweep
+    t = 1.0 if reached else max_sweep / sweep
+    for k in range(2 + n):
+        q[k] = qb[k] if reached else qa[k] + t * d[k]
+    _keypoints(q, F, I, pts[: n + 1], pts[n + 1 :])
+    return reached
 
 
 @nb.njit(cache=True)
@@ -808,6 +834,7 @@ def warm_up() -> float:
     nearest_obstacle_points(np.ones((1, 2)), np.ones((1, 2)), 1.0, F, I, np.empty((1, 5)))
     segments_clear(np.ones((1, 2)), np.ones((1, 2)), 0.1, F, I, np.empty(1, dtype=np.bool_))
     segment_clear(1.0, 1.0, 1.0, 1.0, 0.1, F, I)
+    step_toward(q, q + 1.0, 0.5, F, I, np.empty_like(q), np.empty(2 * (len(q) - 1)))
     return time.perf_counter() - t0
 
 

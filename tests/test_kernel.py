@@ -53,6 +53,28 @@ def _motions(sc, count, rng, scale=0.6):
 
 
 @pytest.mark.parametrize("name", list(WORLDS))
+def test_step_toward_moves_at_most_its_sweep_along_the_judges_motion(name):
+    sc = WORLDS[name]
+    world = World(sc)
+    F, I = world.kernel_arrays()
+    chain = world.chain
+    qa, qb = _motions(sc, 200, np.random.default_rng(3), scale=1.0)
+    q, pts = np.empty(sc.robot.dof), np.empty(2 * (chain.n + 1))
+    for a, b in zip(qa, qb):
+        sweep = float(chain.sweep_bound(a, b))
+        for cap in (0.5 * sweep, 2.0 * sweep):
+            reached = kernel.step_toward(a, b, cap, F, I, q, pts)
+            assert reached == (sweep <= cap)
+            if reached:
+                assert np.array_equal(q, b)
+            else:  # on the judge's interpolation a -> b, the bound of its own travel at most cap
+                assert np.allclose(q, a + 0.5 * chain.motion_delta(a, b), atol=1e-9)
+                assert float(chain.sweep_bound(a, q)) <= cap * (1 + 1e-9)
+            P = chain.keypoints(q)[0]
+            assert np.allclose(pts, np.r_[P[:, 0], P[:, 1]], atol=1e-9)
+
+
+@pytest.mark.parametrize("name", list(WORLDS))
 def test_motion_check_visits_exactly_the_judges_states(name):
     """Steps equal PlanarChain.steps_for, no key point moves more than δ between two consecutive
     states, and a valid motion counts each of its m + 1 states once."""

@@ -25,7 +25,7 @@ from dataclasses import dataclass
 import numba as nb
 import numpy as np
 
-from scenarios import World
+from scenarios import World, kernel
 from scenarios.options import POSITIVE, UNIT_INTERVAL, Range, option
 
 
@@ -52,35 +52,6 @@ class BridgeOptions:
     reach: float = option(0.5, bounds=Range(0.0))
     step_frac: float = option(0.25, bounds=POSITIVE)
     goal_bias: float = option(0.1, bounds=UNIT_INTERVAL)
-
-
-@nb.njit(cache=True)
-def _advance(q0, q_to, lengths, wraps, step, q1, P1):
-    """One tree step from q0 towards q_to (angles the short way where they wrap): at most ``step``
-    of :meth:`~scenarios.PlanarChain.sweep_bound`; writes the state into q1 and its key points
-    (flattened) into P1, returns whether q_to was reached."""
-    n = len(lengths)
-    d = q_to - q0
-    for j in range(n):
-        if wraps[j]:
-            d[2 + j] = (d[2 + j] + np.pi) % (2 * np.pi) - np.pi
-    sweep = np.hypot(d[0], d[1])
-    heading = 0.0
-    for j in range(n):
-        heading += d[2 + j]
-        sweep += lengths[j] * abs(heading)
-    reached = sweep <= step
-    t = 1.0 if reached else step / sweep
-    for i in range(len(q0)):
-        q1[i] = q_to[i] if reached else q0[i] + t * d[i]
-    x, y, heading = q1[0], q1[1], 0.0
-    P1[0], P1[1] = x, y
-    for j in range(n):
-        heading += q1[2 + j]
-        x += lengths[j] * np.cos(heading)
-        y += lengths[j] * np.sin(heading)
-        P1[2 + 2 * j], P1[3 + 2 * j] = x, y
-    return reached
 
 
 @nb.njit(cache=True)
@@ -157,15 +128,15 @@ def bridge(world: World, qa: np.ndarray, qb: np.ndarray, options: BridgeOptions 
     opts = options or BridgeOptions()
     if opts.max_steps < 1:
         return None
-    qa, qb = np.asarray(qa, dtype=float), np.asarray(qb, dtype=float)
+    qa, qb = np.ascontiguousarray(qa, dtype=float), np.ascontiguousarray(qb, dtype=float)
     chain = world.chain
     stop = min(deadline, time.perf_counter() + opts.max_seconds)
     if world.check_motion(qa, qb):
         return np.stack([qa, qb])
     length = float(chain.lengths.sum())
     step = opts.step_frac * length
-    Pa, Pb = chain.keypoints(qa)[0], chain.keypoints(qb)[0]
-    pts = np.vstack([Pa, Pb])
+    F, I = world.kernel_arrays()
+    pts = np.vstack([chain.keypoints(qa)[0], chain.keypoints(qb)[0]])
     xmin, ymin, xmax, ymax = world.bounds
     lo = np.maximum(pts.min(axis=0) - opts.reach * length, [xmin, ymin])
     hi = np.minimum(pts.max(axis=0) + opts.reach * length, [xmax, ymax])
@@ -177,26 +148,29 @@ def bridge(world: World, qa: np.ndarray, qb: np.ndarray, options: BridgeOptions 
     seed = zlib.crc32(np.concatenate([qa, qb]).round(9).tobytes())
     rng = np.random.default_rng(seed)
 
-    capacity = opts.max_steps + 1  # every step adds at most one state
-    from_a = _Tree(qa, Pa, capacity)  # the tree rooted at qa; the other is rooted at qb
-    trees = [from_a, _Tree(qb, Pb, capacity)]
+    q1, P1 = np.empty(len(qa)), np.empty(2 * (chain.n + 1))
 
-    lengths = np.ascontiguousarray(chain.lengths, dtype=float)
-    wraps = np.ascontiguousarray(chain.wraps, dtype=np.bool_)
-    q1, P1 = np.empty(len(qa)), np.empty(Pa.size)
-    steps = [0]
+    def keypoints(q: np.ndarray) -> np.ndarray:  # the kernel's layout: the x coordinates, then the y
+        kernel.step_toward(q, q, 0.0, F, I, q1, P1)
+        return P1.copy()
+
+    capacity = opts.max_steps + 1  # every step adds at most one state
+    from_a = _Tree(qa, keypoints(qa), capacity)  # the tree rooted at qa; the other is rooted at qb
+    trees = [from_a, _Tree(qb, keypoints(qb), capacity)]
+    steps = 0
 
     def extend(tree: _Tree, q_to: np.ndarray, P_to: np.ndarray) -> tuple[int, bool]:
         """Grow ``tree`` from its node nearest to q_to by one step towards it: (new node or -1, reached)."""
-        steps[0] += 1
+        nonlocal steps
+        steps += 1
         k = tree.nearest(P_to)
         q0 = tree.Q[k]
-        reached = _advance(q0, q_to, lengths, wraps, step, q1, P1)
+        reached = kernel.step_toward(q0, q_to, step, F, I, q1, P1)
         if not world.check_motion(q0, q1):
             return -1, False
         return tree.add(q1, P1, k), reached
 
-    while steps[0] < opts.max_steps and time.perf_counter() < stop:
+    while steps < opts.max_steps and time.perf_counter() < stop:
         a, b = trees
         if rng.random() < opts.goal_bias:
             q = b.Q[0].copy()
@@ -205,13 +179,13 @@ def bridge(world: World, qa: np.ndarray, qb: np.ndarray, options: BridgeOptions 
             q[:2] = qa[:2] if fixed else rng.uniform(lo, hi)
             q[2:] = rng.uniform(ang_lo, ang_hi)
             if not world.is_valid(q):  # a rejected sample counts as a step too
-                steps[0] += 1
+                steps += 1
                 trees.reverse()
                 continue
-        k, _ = extend(a, q, _keypoints(q, lengths))
+        k, _ = extend(a, q, keypoints(q))
         if k >= 0:
             target, P_target = a.Q[k].copy(), a.P[k].copy()
-            while steps[0] < opts.max_steps and time.perf_counter() < stop:  # connect: b grows towards it
+            while steps < opts.max_steps and time.perf_counter() < stop:  # connect: b grows towards it
                 j, reached = extend(b, target, P_target)
                 if j < 0:
                     break
@@ -224,13 +198,6 @@ def bridge(world: World, qa: np.ndarray, qb: np.ndarray, options: BridgeOptions 
                     return W
         trees.reverse()
     return None
-
-
-def _keypoints(q: np.ndarray, lengths: np.ndarray) -> np.ndarray:
-    """Key points of state q, flattened (``_advance`` of a zero step)."""
-    P = np.empty(2 * len(lengths) + 2)
-    _advance(q, q, lengths, np.zeros(len(lengths), dtype=np.bool_), 1.0, np.empty(len(q)), P)
-    return P
 
 
 def _shortened(world: World, W: np.ndarray, stop: float) -> np.ndarray:
@@ -248,7 +215,6 @@ def _shortened(world: World, W: np.ndarray, stop: float) -> np.ndarray:
 
 def _compile() -> None:
     """Compile (or load from numba's cache) the bridge's kernels at import, outside ``plan()``."""
-    _advance(np.zeros(3), np.ones(3), np.ones(1), np.ones(1, dtype=np.bool_), 0.5, np.empty(3), np.empty(4))
     _nearest(np.zeros((2, 4)), 2, np.zeros(4))
 
 
