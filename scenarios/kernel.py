@@ -7,6 +7,7 @@ argument, more than the check itself on an open world.  :func:`pack` builds them
 :func:`valid_one`, :func:`valid_batch`, :func:`check_motion` and :func:`clearance_batch`;
 :func:`link_distances` serves planners that measure gaps between a chain's own links, and
 :func:`nearest_obstacle_points` those that measure (and push along) the way to the nearest obstacle,
+:func:`disc_contact` and :func:`obstacle_nearest` those that push key-point discs out of contact,
 :func:`segment_clear` those that place discs and link capsules with a clearance of their own, and
 :func:`step_toward` those that grow trees of states.
 
@@ -807,6 +808,75 @@ def nearest_obstacle_points(A, B, cutoff, F, I, out):
 
 
 @nb.njit(cache=True)
+def disc_contact(px, py, F, I):
+    """The deepest contact of a disc of radius r at p with the walls and the obstacles, as
+    :meth:`scenarios.World.keypoint_penetration` defines it: ``(depth, dx, dy)``, depth 0 when
+    free, and the unit direction that pushes the disc out (0, 0 when none applies).
+
+    Walls: depth ``r - distance to the wall``, inwards.  An obstacle within r of p (or around
+    it) at boundary distance d: ``r - d`` away from its nearest point from outside, ``r + d``
+    towards it from inside, and r along the outward normal of that edge on the boundary.  The
+    deepest wins; on a tie, the first contact that has a direction."""
+    r = F[R]
+    walls = (r - (px - F[XMIN]), r - (py - F[YMIN]), r - (F[XMAX] - px), r - (F[YMAX] - py))
+    w = 0
+    for k in range(1, 4):
+        if walls[k] > walls[w]:
+            w = k
+    depth, dx, dy = max(walls[w], 0.0), 0.0, 0.0
+    if walls[w] >= 0.0:
+        dx, dy = ((1.0, 0.0), (0.0, 1.0), (-1.0, 0.0), (0.0, -1.0))[w]
+    pes, oe, ob = I[O_POLY_EDGE_START], int(F[O_EDGES]), int(F[O_POLY_BOX])
+    for m in range(I[N_POLYS]):
+        b = ob + 4 * m
+        if px < F[b] - r or px > F[b + 2] + r or py < F[b + 1] - r or py > F[b + 3] + r:
+            continue
+        best, nx_, ny_, ex, ey, area2 = np.inf, 0.0, 0.0, 0.0, 0.0, 0.0
+        inside = False
+        for e in range(I[pes + m], I[pes + m + 1]):
+            o = oe + 4 * e
+            x0, y0, x1, y1 = F[o], F[o + 1], F[o + 2], F[o + 3]
+            area2 += x0 * y1 - x1 * y0
+            if (y0 > py) != (y1 > py) and px < x0 + (py - y0) * (x1 - x0) / (y1 - y0):
+                inside = not inside
+            qx, qy = _project(px, py, x0, y0, x1, y1)
+            d2 = (qx - px) * (qx - px) + (qy - py) * (qy - py)
+            if d2 < best:
+                best, nx_, ny_, ex, ey = d2, qx, qy, x1 - x0, y1 - y0
+        d = math.sqrt(best)
+        if not inside and d > r:  # farther than r: no contact (dwithin r fails)
+            continue
+        if d <= 1e-15:  # on the boundary: out along the edge's outward normal
+            L = math.hypot(ex, ey)
+            s = 1.0 if area2 > 0.0 else -1.0  # counter-clockwise ring: the normal is (ey, -ex)
+            dd, vx, vy = r, s * ey / L, -s * ex / L
+        elif inside:
+            dd, vx, vy = r + d, (nx_ - px) / d, (ny_ - py) / d
+        else:
+            dd, vx, vy = max(r - d, 0.0), (px - nx_) / d, (py - ny_) / d
+        if dd > depth or (dd == depth and dx == 0.0 and dy == 0.0):
+            depth, dx, dy = dd, vx, vy
+    return depth, dx, dy
+
+
+@nb.njit(cache=True)
+def obstacle_nearest(px, py, cutoff, F, I):
+    """Distance from p to the obstacles (0 inside one) and the nearest obstacle point, when
+    within ``cutoff`` (finite): ``(d, x, y)``; ``(inf, nan, nan)`` when none is that close.
+    The walls do not count (:func:`nearest_obstacle_points` has them)."""
+    if I[N_POLYS] == 0:
+        return np.inf, np.nan, np.nan
+    if _inside_any_polygon(px, py, F, I):
+        return 0.0, px, py
+    best, edge = _nearest_edge(px, py, px, py, cutoff, F, I, -1.0)
+    if edge < 0 or best > cutoff * cutoff:
+        return np.inf, np.nan, np.nan
+    o = int(F[O_EDGES]) + 4 * edge
+    qx, qy = _project(px, py, F[o], F[o + 1], F[o + 2], F[o + 3])
+    return math.sqrt(best), qx, qy
+
+
+@nb.njit(cache=True)
 def link_distances(P, ii, jj, out):
     """out[t, p]: the distance between the axes of links ii[p] and jj[p] of the chain whose key
     points are P[t] (T, K, 2) -- the exact segment distance of the validity test, batched."""
@@ -834,6 +904,8 @@ def warm_up() -> float:
     nearest_obstacle_points(np.ones((1, 2)), np.ones((1, 2)), 1.0, F, I, np.empty((1, 5)))
     segments_clear(np.ones((1, 2)), np.ones((1, 2)), 0.1, F, I, np.empty(1, dtype=np.bool_))
     segment_clear(1.0, 1.0, 1.0, 1.0, 0.1, F, I)
+    disc_contact(3.2, 3.1, F, I)
+    obstacle_nearest(2.9, 3.1, 0.5, F, I)
     step_toward(q, q + 1.0, 0.5, F, I, np.empty_like(q), np.empty(2 * (len(q) - 1)))
     return time.perf_counter() - t0
 

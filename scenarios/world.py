@@ -830,6 +830,8 @@ class World:
         contact wins; walls count as obstacles (depth ``r - distance to the wall``, inwards).
         """
         pts = np.atleast_2d(np.asarray(points, dtype=float))
+        if self.backend == "kernel":
+            return self._kernel_penetration(pts)
         r = self.r
         xmin, ymin, xmax, ymax = self.bounds
         walls = r - np.stack([pts[:, 0] - xmin, pts[:, 1] - ymin, xmax - pts[:, 0], ymax - pts[:, 1]], axis=1)
@@ -843,6 +845,13 @@ class World:
                 if dd > depth[m] or (dd == depth[m] and not direction[m].any()):
                     depth[m], direction[m] = dd, v
         return depth, direction
+
+    def _kernel_penetration(self, pts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        F, I = self._pack()
+        out = np.empty((len(pts), 3))
+        for m, (x, y) in enumerate(pts.tolist()):
+            out[m] = self._kernel.disc_contact(x, y, F, I)
+        return out[:, 0], out[:, 1:]
 
     def _disc_contact(self, i: int, p: np.ndarray) -> tuple[float, np.ndarray]:
         A, B, normals = self._edges[i]

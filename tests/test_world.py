@@ -241,6 +241,25 @@ def test_keypoint_penetration_matches_exact_reference(hand_world):
     assert np.allclose(d1, hand_world.keypoint_penetration(pts[:20])[0])
 
 
+def test_keypoint_penetration_kernel_agrees_with_the_shapely_backend():
+    # the kernel's disc contact (the default) and the shapely backend's, on random points and points
+    # near the obstacles' vertices of overlapping, concave and convex obstacles
+    rng = np.random.default_rng(5)
+    worlds = [from_json(scenario_json([SQUARE, L_SHAPE], robot_json([0.9, 0.9], width=0.2), [1, 1, 0, 0],
+                                      [1, 1, 0, 0])),
+              from_json(scenario_json([SQUARE, [[4.5, 3.5], [6.5, 3.5], [5.5, 6.0]], L_SHAPE],
+                                      robot_json([0.9, 0.9], width=0.3), [1, 1, 0, 0], [1, 1, 0, 0]))]
+    for s in worlds:
+        kern, ref = World(s), World(s, backend="shapely")
+        V = np.vstack([np.asarray(o, dtype=float) for o in s.obstacles])
+        pts = np.vstack([rng.uniform([0, 0], [12, 8], (1500, 2)),
+                         V[rng.integers(0, len(V), 1500)] + rng.normal(0, kern.r, (1500, 2))])
+        dk, vk = kern.keypoint_penetration(pts)
+        dr, vr = ref.keypoint_penetration(pts)
+        assert np.allclose(dk, dr, atol=1e-12) and np.allclose(vk, vr, atol=1e-9)
+        assert (dk > 0).sum() > 500
+
+
 def _contacts(world, q):
     return {(c.part, c.obstacle): c for c in world.penetration(np.array(q, dtype=float))}
 

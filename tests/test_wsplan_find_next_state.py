@@ -76,28 +76,21 @@ def test_fixed_base_drag_keeps_the_base_and_reaches_the_target_within_the_margin
         P = new
 
 
-def test_single_link_test_agrees_with_the_batched_one():
-    # free_link is free_links' one-segment fast path: it must give the same answer, obstacles or not,
-    # for segments inside, across and outside the box and the door's walls
-    for s in (sc.load(DOOR), _scenario([], [4.0, 4.0, 0.0, 0.0, 0.0, 0.0], [8.0, 4.0, 0.0, 0.0, 0.0, 0.0])):
-        space = KeypointSpace(sc.World(s), 0.01)
+def test_push_frees_discs_and_leaves_free_ones_in_place():
+    # the compiled push: a free disc stays put; a penetrating or margin-touching one ends clear of
+    # the obstacles by the margin (or is pushed the whole way out of the box's walls)
+    for s in (sc.load(DOOR), _scenario([[[3.0, 3.0], [5.0, 3.0], [4.0, 5.0]]], [1.0, 1.0, 0.0, 0.0, 0.0, 0.0],
+                                       [8.0, 4.0, 0.0, 0.0, 0.0, 0.0])):
+        world = sc.World(s)
+        space = KeypointSpace(world, 0.01)
         xmin, ymin, xmax, ymax = s.bounds
-        rng = np.random.default_rng(3)
-        a = rng.uniform([xmin - 0.5, ymin - 0.5], [xmax + 0.5, ymax + 0.5], size=(400, 2))
-        b = a + rng.normal(scale=0.8, size=a.shape)
-        batched = space.free_links(a, b)
-        single = np.array([space.free_link(p, q) for p, q in zip(a, b)])
-        assert np.array_equal(single, batched)
-        assert batched.any() and not batched.all()
-
-
-def test_single_point_test_agrees_with_the_batched_one():
-    # free_points answers one point by free_point's fast path: the same answer as in a batch
-    for s in (sc.load(DOOR), _scenario([], [4.0, 4.0, 0.0, 0.0, 0.0, 0.0], [8.0, 4.0, 0.0, 0.0, 0.0, 0.0])):
-        space = KeypointSpace(sc.World(s), 0.01)
-        xmin, ymin, xmax, ymax = s.bounds
-        pts = np.random.default_rng(4).uniform([xmin - 0.5, ymin - 0.5], [xmax + 0.5, ymax + 0.5], size=(400, 2))
-        batched = space.free_points(pts)
-        assert np.array_equal(np.array([space.free_point(p) for p in pts]), batched)
-        assert np.array_equal(np.concatenate([space.free_points(p) for p in pts]), batched)
-        assert batched.any() and not batched.all()
+        pts = np.random.default_rng(4).uniform([xmin, ymin], [xmax, ymax], size=(400, 2))
+        free = space.free_points(pts)
+        pushed = space.push(pts)
+        assert np.array_equal(pushed[free], pts[free])
+        moved = pushed[~free]
+        assert len(moved) > 20
+        depth, _ = world.keypoint_penetration(moved)
+        # one push frees a disc from its deepest contact; a disc between two obstacles may meet the other
+        assert (depth == 0).mean() > 0.9
+        assert space.free_points(moved).mean() > 0.8

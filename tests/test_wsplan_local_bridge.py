@@ -2,6 +2,7 @@
 subdivision cannot free."""
 
 import numpy as np
+import pytest
 
 import scenarios as sc
 from wsplan.local_bridge import BridgeOptions, bridge
@@ -70,3 +71,13 @@ def test_rooms_gap_the_subdivision_cannot_free_is_solved():
     r = plan(s, budget_s=10)
     assert r.solved, r.reason
     assert sc.validate_path(s, r.waypoints).valid
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_a_long_arm_is_bridged_although_almost_every_random_state_crosses_itself(seed):
+    # a 16-link fixed-base arm among random polygons (tuning seeds): about 2 % of its random states
+    # are valid, so the trees must grow towards invalid samples too, as RRT-Connect's do
+    s = sc.generate("random_polygons", seed, links=16, width=0.08, link_length=0.35, base="fixed", count=8)
+    W = bridge(sc.World(s), s.start, s.goal, BridgeOptions(max_steps=2000))
+    assert W is not None
+    assert sc.finalize(s, True, W, 0.0, 0.0, 0, {}).solved

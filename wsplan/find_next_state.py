@@ -31,16 +31,23 @@ Departures from the paper, and why:
   the primary, a pass from the pinned base re-places the chain outwards (repeated ``fixed_passes``
   times, fewer once the leader ends within the clearance margin of ``q``), so the leader only
   approximately reaches ``q``.
+
+The placement is compiled (numba) and calls the collision kernel's disc and capsule tests
+(:func:`scenarios.kernel.segment_clear`, :func:`~scenarios.kernel.disc_contact`) directly, so a
+state of a 16-link chain costs microseconds; the tests it makes count in
+:attr:`KeypointSpace.queries` one by one, as the batched tests did.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
+import numba as nb
 import numpy as np
 import shapely
 
-from scenarios import World
+from scenarios import World, kernel
 
 from .budget import NO_DEADLINE, Deadline
 from .keypoints import KeypointTree
@@ -117,83 +124,153 @@ class KeypointSpace:
         self.queries += len(a)
         return self.world.segments_clear(a, b, self.clear)
 
-    def free_point(self, p: np.ndarray) -> bool:
-        """:meth:`free_points` for one point ``p`` (a 2-vector), without the array handling."""
-        self.queries += 1
-        x, y = p.tolist()
-        return self.world.segment_clear(x, y, x, y, self.clear)
-
-    def free_link(self, a: np.ndarray, b: np.ndarray) -> bool:
-        """:meth:`free_links` for one segment ``a``-``b`` (2-vectors), without the array handling."""
-        self.queries += 1
-        (ax, ay), (bx, by) = a.tolist(), b.tolist()
-        return self.world.segment_clear(ax, ay, bx, by, self.clear)
-
     def push(self, pts: np.ndarray) -> np.ndarray:
-        """Push discs out of collision: along the World's penetration direction by depth + margin.
+        """Push discs out of collision: along the World's penetration direction by depth + margin
+        (:func:`scenarios.kernel.disc_contact`).
 
         Discs that do not penetrate but sit inside the margin are moved straight away from the
-        nearest obstacle point (shapely), since fcl reports no direction for them.
+        nearest obstacle point until they are margin-clear.
         """
         pts = np.array(np.atleast_2d(pts), dtype=float)
-        bad = ~self.free_points(pts)
-        if not bad.any():
-            return pts
-        idx = np.flatnonzero(bad)
-        depth, direction = self.world.keypoint_penetration(pts[idx])
-        for j, m in enumerate(idx):
-            if depth[j] > 0 and np.any(direction[j]):
-                pts[m] = pts[m] + (depth[j] + self.margin * 1.01) * direction[j]
-            else:
-                pts[m] = self._nudge(pts[m])
+        self.queries += _push_all(pts, self.params, *self.world.kernel_arrays())
         return pts
 
-    def _nudge(self, p: np.ndarray) -> np.ndarray:
-        """Move a disc that is inside the margin (not penetrating) until it is margin-clear."""
-        p = np.clip(p, self.lo + 1e-9, self.hi - 1e-9)
-        if self.obstacles is None:
-            return p
-        pt = shapely.Point(p)
-        d = float(shapely.distance(self.obstacles, pt))
-        if d >= self.clear or d <= 0:
-            return p
-        near = np.asarray(shapely.shortest_line(self.obstacles, pt).coords)[0]
-        v = p - near
-        return p + (self.clear * 1.01 - d) * v / max(np.linalg.norm(v), 1e-12)
+    @property
+    def params(self) -> np.ndarray:
+        """(clear, margin, lo x, lo y, hi x, hi y) for the compiled placement."""
+        return np.array([self.clear, self.margin, *self.lo, *self.hi])
 
 
-def _place_child(pc: np.ndarray, p_prev: np.ndarray, fallback_dir: np.ndarray, l: float,
-                 space: KeypointSpace, opts: FNSOptions) -> tuple[np.ndarray, bool]:
-    """Place a key point at distance l from its placed neighbour pc, collision-free if possible."""
-    d = p_prev - pc
-    d_norm = np.linalg.norm(d)
-    if d_norm < 1e-9 * max(l, 1.0):
-        d = fallback_dir
-        d_norm = np.linalg.norm(d)
-    p = pc + l * d / d_norm
-    for _ in range(opts.push_iters + 1):
+# ----------------------------------------------------------------------------- compiled placement
+# The placement of one state is a few hundred disc and capsule tests for a long chain; compiled,
+# with the kernel's queries called directly, it costs microseconds instead of ~80 us per key point.
+
+
+@nb.njit(cache=True)
+def _push(px, py, prm, F, I):
+    """:meth:`KeypointSpace.push` of one disc: (x, y, tests made)."""
+    clear, margin = prm[0], prm[1]
+    if kernel.segment_clear(px, py, px, py, clear, F, I):
+        return px, py, 1
+    depth, dx, dy = kernel.disc_contact(px, py, F, I)
+    if depth > 0.0 and (dx != 0.0 or dy != 0.0):
+        s = depth + margin * 1.01
+        return px + s * dx, py + s * dy, 1
+    # inside the margin, not penetrating: straight away from the nearest obstacle point
+    px = min(max(px, prm[2] + 1e-9), prm[4] - 1e-9)
+    py = min(max(py, prm[3] + 1e-9), prm[5] - 1e-9)
+    d, nx_, ny_ = kernel.obstacle_nearest(px, py, clear, F, I)
+    if not d < clear or d <= 0.0:
+        return px, py, 1
+    vx, vy = px - nx_, py - ny_
+    s = (clear * 1.01 - d) / max(math.hypot(vx, vy), 1e-12)
+    return px + s * vx, py + s * vy, 1
+
+
+@nb.njit(cache=True)
+def _push_all(pts, prm, F, I):
+    n = 0
+    for m in range(pts.shape[0]):
+        pts[m, 0], pts[m, 1], k = _push(pts[m, 0], pts[m, 1], prm, F, I)
+        n += k
+    return n
+
+
+@nb.njit(cache=True)
+def _place_child(cx, cy, prev_x, prev_y, fb_x, fb_y, l, prm, push_iters, rotation_samples, max_rotation, F, I):
+    """Place a key point at distance l from its placed neighbour c, collision-free if possible:
+    (x, y, placed, tests made)."""
+    clear = prm[0]
+    n = 0
+    dx, dy = prev_x - cx, prev_y - cy
+    dn = math.hypot(dx, dy)
+    if dn < 1e-9 * max(l, 1.0):
+        dx, dy = fb_x, fb_y
+        dn = math.hypot(dx, dy)
+    px, py = cx + l * dx / dn, cy + l * dy / dn
+    for _ in range(push_iters + 1):
         # a free link capsule (its end p included) implies a free disc at p: one test does both
-        if space.free_link(pc, p):
-            return p, True
-        p2 = space.push(p)[0]
-        v = p2 - pc
-        v_norm = np.linalg.norm(v)
-        if v_norm < 1e-12:
+        n += 1
+        if kernel.segment_clear(cx, cy, px, py, clear, F, I):
+            return px, py, True, n
+        qx, qy, k = _push(px, py, prm, F, I)
+        n += k
+        vx, vy = qx - cx, qy - cy
+        vn = math.hypot(vx, vy)
+        if vn < 1e-12:
             break
-        p = pc + l * v / v_norm
-    # rotation search about pc: nearest free direction on either side of the wanted one
-    base = np.arctan2(d[1], d[0])
-    k = opts.rotation_samples
-    steps = np.arange(1, k + 1) * (opts.max_rotation / k)
-    ang = base + np.stack([steps, -steps], axis=1).ravel()
-    cand = pc + l * np.stack([np.cos(ang), np.sin(ang)], axis=1)
-    ok = space.free_points(cand)
-    if ok.any():
-        idx = np.flatnonzero(ok)
-        ok2 = space.free_links(np.repeat(pc[None], len(idx), 0), cand[idx])
-        if ok2.any():
-            return cand[idx[int(np.argmax(ok2))]], True
-    return p, False
+        px, py = cx + l * vx / vn, cy + l * vy / vn
+    # rotation search about c: the nearest free direction on either side of the wanted one
+    base = math.atan2(dy, dx)
+    found, fx, fy = -1, 0.0, 0.0
+    for k in range(2 * rotation_samples):  # +1, -1, +2, -2, ... steps
+        a = base + (k // 2 + 1) * (max_rotation / rotation_samples) * (1.0 if k % 2 == 0 else -1.0)
+        x, y = cx + l * math.cos(a), cy + l * math.sin(a)
+        n += 1
+        if kernel.segment_clear(x, y, x, y, clear, F, I):
+            n += 1  # every direction with a free disc has its link tested (as the batched tests did)
+            if found < 0 and kernel.segment_clear(cx, cy, x, y, clear, F, I):
+                found = k
+                fx, fy = x, y
+    if found >= 0:
+        return fx, fy, True, n
+    return px, py, False, n
+
+
+@nb.njit(cache=True)
+def _bfs_place(order, parent, plen, prev, new, skip, prm, push_iters, rotation_samples, max_rotation, F, I):
+    """Place every key point of ``order`` but those with ``skip[k]`` from its placed parent:
+    (all placed free, tests made)."""
+    ok, n = True, 0
+    for p in order:
+        if skip[p]:
+            continue
+        c = parent[p]
+        # fallback direction when p's old position coincides with c's new one: keep the old link direction
+        fx, fy = prev[p, 0] - prev[c, 0], prev[p, 1] - prev[c, 1]
+        if math.hypot(fx, fy) < 1e-12:
+            fx, fy = 1.0, 0.0
+        x, y, placed, k = _place_child(new[c, 0], new[c, 1], prev[p, 0], prev[p, 1], fx, fy, plen[p], prm,
+                                       push_iters, rotation_samples, max_rotation, F, I)
+        new[p, 0], new[p, 1] = x, y
+        ok &= placed
+        n += k
+    return ok, n
+
+
+@nb.njit(cache=True)
+def _find_next_state(order, parent, plen, root, base_order, base_parent, base_plen, pinned, pinned_at, P, qx, qy,
+                     prm, push_iters, rotation_samples, max_rotation, fixed_passes, F, I, new):
+    """:func:`find_next_state` into ``new``: (clear, tests made).  ``pinned`` (-1: none) is the
+    pinned key point at ``pinned_at``; ``base_*`` the tree rooted there."""
+    new[:] = P
+    x, y, n = _push(qx, qy, prm, F, I)
+    new[root, 0], new[root, 1] = x, y
+    n += 1
+    ok = kernel.segment_clear(x, y, x, y, prm[0], F, I)
+    skip = np.zeros(len(P), dtype=np.bool_)
+    skip[root] = True
+    placed, k = _bfs_place(order, parent, plen, P, new, skip, prm, push_iters, rotation_samples, max_rotation, F, I)
+    ok &= placed
+    n += k
+    if pinned >= 0:
+        # FABRIK: alternate a pass from the pinned base and a pass from the leader; end on the base
+        skip_base = np.zeros(len(P), dtype=np.bool_)
+        skip_base[pinned] = True
+        tx, ty = new[root, 0], new[root, 1]
+        for i in range(fixed_passes):
+            if i:
+                new[root, 0], new[root, 1] = tx, ty
+                _, k = _bfs_place(order, parent, plen, new.copy(), new, skip, prm, push_iters, rotation_samples,
+                                  max_rotation, F, I)
+                n += k
+            new[pinned, 0], new[pinned, 1] = pinned_at[0], pinned_at[1]
+            ok, k = _bfs_place(base_order, base_parent, base_plen, new.copy(), new, skip_base, prm, push_iters,
+                               rotation_samples, max_rotation, F, I)
+            n += k
+            if ok and math.hypot(new[root, 0] - tx, new[root, 1] - ty) <= prm[1]:
+                break  # FABRIK's stopping rule: the leader is as close as the clearance margin
+    return ok, n
 
 
 def find_next_state(tree: KeypointTree, P: np.ndarray, q: np.ndarray, space: KeypointSpace,
@@ -201,44 +278,23 @@ def find_next_state(tree: KeypointTree, P: np.ndarray, q: np.ndarray, space: Key
     """Algorithm 1: the state after moving the primary (``tree.root``) of state ``P`` to ``q``.
 
     Returns the new key points ``(K, 2)`` (link lengths exact) and whether every key point and
-    link ended up clear of obstacles (self-collision is left to the planner's checks).
+    link ended up clear of obstacles (self-collision is left to the planner's checks).  A fixed
+    base (``pinned``, at most one key point) is placed FABRIK-style (module docstring).
     """
-    P = np.asarray(P, dtype=float)
-    new = P.copy()
-    root = tree.root
-    new[root] = space.push(np.asarray(q, dtype=float))[0]
-    ok = bool(space.free_points(new[root])[0])
-    ok &= _bfs_place(tree, P, new, space, opts, skip=(root,))
+    P = np.ascontiguousarray(P, dtype=float)
+    q = np.asarray(q, dtype=float)
+    new = np.empty_like(P)
     if pinned:
-        # FABRIK: alternate a pass from the pinned base and a pass from the leader; end on the base
-        base_tree = tree.with_root(next(iter(pinned)))
-        target = new[root].copy()
-        for i in range(opts.fixed_passes):
-            if i:
-                new[root] = target
-                _bfs_place(tree, new.copy(), new, space, opts, skip=(root,))
-            for k, v in pinned.items():
-                new[k] = v
-            ok = _bfs_place(base_tree, new.copy(), new, space, opts, skip=tuple(pinned))
-            if ok and np.linalg.norm(new[root] - target) <= space.margin:
-                break  # FABRIK's stopping rule: the leader is as close as the clearance margin
-    return new, ok
-
-
-def _bfs_place(tree: KeypointTree, prev: np.ndarray, new: np.ndarray, space: KeypointSpace,
-               opts: FNSOptions, skip: tuple[int, ...]) -> bool:
-    ok = True
-    for p in tree.order:
-        if p in skip:
-            continue
-        c = tree.parent[p]
-        # fallback direction when p's old position coincides with c's new one: keep the old link direction
-        fb = prev[p] - prev[c]
-        if np.linalg.norm(fb) < 1e-12:
-            fb = np.array([1.0, 0.0])
-        new[p], placed = _place_child(new[c], prev[p], fb, float(tree.parent_length[p]), space, opts)
-        ok &= placed
-    return ok
+        (k0, at), = pinned.items()
+        base = tree.with_root(k0)
+        base_arrays = (base.order, base.parent, base.parent_length, int(k0), np.asarray(at, dtype=float))
+    else:
+        base_arrays = (tree.order, tree.parent, tree.parent_length, -1, np.zeros(2))
+    ok, n = _find_next_state(tree.order, tree.parent, tree.parent_length, int(tree.root), *base_arrays, P,
+                             float(q[0]), float(q[1]), space.params, opts.push_iters, opts.rotation_samples,
+                             float(opts.max_rotation), opts.fixed_passes, *space.world.kernel_arrays(), new)
+    space.queries += n
+    return new, bool(ok)
 
 
 def resample_polyline(poly: np.ndarray, step: float) -> np.ndarray:
@@ -276,3 +332,20 @@ def intermediate_states(tree: KeypointTree, P0: np.ndarray, leader_path: np.ndar
         oks.append(ok)
     return StateSequence(np.stack(states), np.asarray(oks), pts)
 
+
+
+def _compile() -> None:
+    """Compile (or load from numba's cache) the placement at import, outside ``plan()``."""
+    from scenarios import Robot, Scenario
+
+    s = Scenario("warm-up", (0, 0, 4, 4), [[(2, 2), (3, 2), (3, 3)]], Robot((1.0, 1.0), 0.2),
+                 np.r_[1.0, 1.0, 0.0, 0.0], np.r_[1.0, 1.0, 0.0, 0.0])
+    space = KeypointSpace(World(s), 0.02)
+    tree = KeypointTree.chain(s.robot)
+    P = np.array([[1.0, 1.0], [2.0, 1.0], [3.0, 1.0]])
+    space.push(np.array([[2.5, 2.2]]))
+    find_next_state(tree.with_root(2), P, np.array([2.6, 2.4]), space, FNSOptions(), {0: P[0]})
+    find_next_state(tree.with_root(2), P, np.array([2.6, 2.4]), space, FNSOptions())
+
+
+_compile()

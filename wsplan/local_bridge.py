@@ -7,7 +7,9 @@ turning round from its start into the way it leaves by, or folding into its goal
 bridged by a coordinated stretch with that subdivision.  Where the subdivision gives up on such a
 gap (the nested subdivisions run out, or no valid intermediate state is found), :func:`bridge`
 searches a path between the gap's two states with a small bidirectional tree (RRT-Connect) in
-joint space, sampling near them.  Every motion it keeps passes the judge's check
+joint space, sampling near them.  As in RRT-Connect, a tree grows towards every sample, valid or
+not (a random state of a long chain almost always crosses itself: rejecting those would leave
+the trees a few samples to grow by).  Every motion it keeps passes the judge's check
 (:meth:`scenarios.World.check_motion`), and its path is shortened greedily before it is returned.
 It is deterministic: the random stream is seeded from the two states.  The FindNextState
 attempts (the paper's pipeline proper) never use it.
@@ -178,10 +180,6 @@ def bridge(world: World, qa: np.ndarray, qb: np.ndarray, options: BridgeOptions 
             q = np.empty(len(qa))
             q[:2] = qa[:2] if fixed else rng.uniform(lo, hi)
             q[2:] = rng.uniform(ang_lo, ang_hi)
-            if not world.is_valid(q):  # a rejected sample counts as a step too
-                steps += 1
-                trees.reverse()
-                continue
         k, _ = extend(a, q, keypoints(q))
         if k >= 0:
             target, P_target = a.Q[k].copy(), a.P[k].copy()
