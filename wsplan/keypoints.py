@@ -86,7 +86,14 @@ class KeypointTree:
                    _edge_colouring(np.asarray(edges, dtype=int), n_points))
 
     def with_root(self, root: int) -> "KeypointTree":
-        return KeypointTree.from_edges(self.n_points, self.edges, self.lengths, root)
+        """The same tree ordered from ``root`` (kept: the subdivision asks for the same few roots
+        hundreds of times per plan)."""
+        if int(root) == self.root:
+            return self
+        rooted = self.__dict__.setdefault("_rooted", {})  # not a field: equality and repr ignore it
+        if root not in rooted:
+            rooted[root] = KeypointTree.from_edges(self.n_points, self.edges, self.lengths, root)
+        return rooted[root]
 
     def most_neighbours(self) -> int:
         """The paper's primary key point: most neighbours; ties go to the most central point."""
