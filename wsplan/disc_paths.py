@@ -21,6 +21,22 @@ true clearance >= r.
   a batch at a time, when the search reaches them, so a query tests a few hundred segments
   instead of all V^2 pairs, and no graph is built.  A is built once per corridor and cached.  With
   every region in the corridor it is the same graph as the global one, so the lengths agree.
+* Compiled search (``DiscPathOptions.kernel``, the default; :mod:`wsplan.disc_kernel`).  The
+  edge test "the segment lies in the closed set A" is compiled: A's boundary edges (every ring of
+  every part) are packed once per corridor, with a uniform grid of them, and a segment is in A iff
+  no edge crosses it properly and the midpoint of every piece between the places where it meets
+  the boundary lies in A (ray parity; within ``1e-9`` of the world's size of an edge counts as on
+  it), so touching A's boundary, running along it and passing through a vertex are allowed.  The
+  A* itself (heap, offers, tangency filter, batches) runs compiled too, with the same offers and
+  pops as :func:`_lazy_astar`, and calls back into Python only for the exact tests of a loose end
+  point (below) and between chunks of pops for the deadline.  ``kernel=False`` is the shapely
+  reference (``shapely.covers`` and :func:`_lazy_astar`); the two agree on the lengths
+  (``tests/test_disc_paths_kernel.py``), and may differ only where a vertex lies within that
+  tolerance of a segment, which GEOS decides exactly (the lengths then differ by far less).
+  Measured (``bench/experiments/disc_path_speed.py``, 501 queries the planner makes on 16
+  rooms/zigzag/bugtrap/door 4R scenarios, interleaved): 1.48 -> 0.35 ms per query (median), the
+  queries' share of ``plan()`` 1.95 -> 0.33 s of 7.4 -> 5.9 s; the rest of a query is Python
+  (free-point tests, locating the end points, the corridor's cache).
 * Departures.  The corridor is extended by the regions containing ``a`` and ``b``: the key points
   other than the one that chose the topological path may start or end in a neighbouring region.
   An end point that is truly free but lies inside the conservative grown obstacles (clearance in
@@ -29,7 +45,8 @@ true clearance >= r.
   so a path exists whenever the end points are free.
 * Obstacles are the decomposition's merged obstacles (the union of the scenario's polygons,
   computed once there); the grown ones are their buffers, merged where they overlap.
-* Budget: the finder checks its :class:`~wsplan.budget.Deadline` in the search loop and builds a
+* Budget: the finder checks its :class:`~wsplan.budget.Deadline` in the search loop (the compiled
+  search: every ``KERNEL_POPS`` heap pops) and builds a
   corridor's free space under :meth:`~wsplan.budget.Deadline.bounded` (stage
   ``topological_search``).
 """
@@ -46,6 +63,7 @@ import shapely
 
 from scenarios.geometry import QUAD_SEGS, disc_roadmap, grow_radius, turning_vertices
 
+from . import disc_kernel as dk
 from .budget import NO_DEADLINE, Deadline
 from .decomposition import as_multipolygon, disjoint_union
 from .regions import RegionGraph, region_graph
@@ -53,6 +71,7 @@ from .regions import RegionGraph, region_graph
 EMPTY = np.zeros((0, 2))
 STAGE = "topological_search"
 CLEAR_TOL = 1e-9  # relative: distance r * (1 - CLEAR_TOL) counts as clearance r (rounding)
+KERNEL_POPS = 512  # heap pops of one compiled A* call between deadline checks (~1 ms at most)
 
 
 @dataclass(frozen=True)
@@ -63,6 +82,9 @@ class DiscPathOptions:
     # corridor=None: "roadmap" = scenarios' DiscRoadmap (O(V^2) build, then fast queries);
     # "lazy" = the corridor search over every region (same lengths, no V^2 build; big worlds)
     global_search: str = "roadmap"
+    # corridor searches by the compiled kernel (wsplan.disc_kernel); False = the shapely reference
+    # (shapely.covers edge tests, the A* in Python), kept for tests and benchmarks
+    kernel: bool = True
 
 
 @dataclass
@@ -72,6 +94,7 @@ class _Corridor:
     nodes: np.ndarray  # (n, 2) reflex vertices of A
     prev: np.ndarray  # (n, 2) unit vectors to their ring neighbours (the arms)
     next: np.ndarray
+    packed: dk.PackedSpace | None = None  # A's boundary for the compiled edge test (options.kernel)
 
 
 class DiscPathFinder:
@@ -86,6 +109,7 @@ class DiscPathFinder:
         self._graph = graph
         xmin, ymin, xmax, ymax = (float(v) for v in scenario.bounds)
         self.box_r = (xmin + self.r, ymin + self.r, xmax - self.r, ymax - self.r)
+        self._extent = max(xmax - xmin, ymax - ymin, 1e-300)  # scale of the kernel's contact tolerance
         self._box_geom = (shapely.box(*self.box_r) if self.box_r[0] <= self.box_r[2] and self.box_r[1] <= self.box_r[3]
                           else shapely.Polygon())
         solids = np.asarray([s for s in self.graph.decomposition.solids if not s.is_empty], dtype=object)
@@ -207,15 +231,18 @@ class DiscPathFinder:
         space = shapely.difference(outer, as_multipolygon(self._grown[near])) if len(near) else outer
         nodes, prev, nxt = turning_vertices(space, left=False)
         prev, nxt = _unit(prev - nodes), _unit(nxt - nodes)
+        packed = dk.pack_space(space, self._extent) if self.options.kernel else None
         shapely.prepare(space)
         shapely.prepare(outer)
-        return _Corridor(space, outer, nodes, prev, nxt)
+        return _Corridor(space, outer, nodes, prev, nxt, packed)
 
     def _corridor_path(self, a: np.ndarray, b: np.ndarray, corridor) -> tuple[float, np.ndarray]:
         regions = set(int(c) for c in corridor)
         if self.options.extend_corridor:
-            for p in (a, b):
-                r = self.graph.locate_nearest(p)
+            g = self.graph
+            # both end points in one query of the triangle tree; off the free space: the nearest region
+            for p, t in zip((a, b), g.decomposition.locate(np.vstack([a, b]))):
+                r = int(g.triangle_region[t]) if t >= 0 else g.locate_nearest(p)
                 if r is not None:
                     regions.add(r)
         cor = self.corridor_space(regions)
@@ -234,6 +261,10 @@ class DiscPathFinder:
         zero = np.zeros((2, 2))  # the end points bend nowhere: no tangency condition
         arms = (np.vstack([cor.prev, zero]), np.vstack([cor.next, zero]))
         ia, ib = n, n + 1
+        loose = np.zeros(n + 2, dtype=bool)
+        loose[ia], loose[ib] = bool(mode[0]), bool(mode[1])
+        if cor.packed is not None:
+            return self._kernel_search(cor, pts, arms, loose, ia, ib)
 
         def visible(u: int, ws: np.ndarray) -> np.ndarray:
             self.segment_tests += len(ws)
@@ -254,9 +285,45 @@ class DiscPathFinder:
 
         if visible(ia, np.array([ib]))[0]:
             return float(np.linalg.norm(b - a)), np.vstack([a, b])
-        loose = np.zeros(n + 2, dtype=bool)
-        loose[ia], loose[ib] = bool(mode[0]), bool(mode[1])
         return _lazy_astar(pts, arms, loose, ia, ib, visible, self.options.batch, self.deadline)
+
+    def _kernel_search(self, cor: _Corridor, pts: np.ndarray, arms: tuple[np.ndarray, np.ndarray], loose: np.ndarray,
+                       start: int, goal: int) -> tuple[float, np.ndarray]:
+        """:func:`_lazy_astar` with the visibility of :meth:`_corridor_path`, compiled
+        (:func:`wsplan.disc_kernel.astar_run`): the same tests, offers and order of pops.
+
+        Edges at a loose end point are tested exactly here, in shapely, when the search asks."""
+        packed = cor.packed.args()
+        a, b = pts[start], pts[goal]
+        self.segment_tests += 1
+        if loose[start] or loose[goal]:
+            direct = self._exact_clear(a[None], b[None], cor.outer)[0]
+        else:
+            direct = dk.covers_segment(a[0], a[1], b[0], b[1], *packed)
+        if direct:
+            return float(np.linalg.norm(b - a)), np.vstack([a, b])
+        self.deadline.check(STAGE)
+        st = dk.AStarState(pts, goal, self.options.batch)
+        while True:
+            status = dk.astar_run(pts, arms[0], arms[1], loose, start, goal, self.options.batch, KERNEL_POPS,
+                                  *st.args(), *packed)
+            if status == dk.FOUND or status == dk.NOT_FOUND:
+                break
+            if status == dk.FULL:
+                st.grow()
+            elif status == dk.EXACT:
+                j = st.pending[:st.ist[dk.N_PENDING]]
+                u = st.ist[dk.CUR_U]
+                ws = st.pool_w[j]
+                st.pool_v[j] = self._exact_clear(np.repeat(pts[u][None], len(ws), 0), pts[ws], cor.outer)
+            self.deadline.check(STAGE)
+        self.segment_tests += int(st.ist[dk.TESTS])
+        if status == dk.NOT_FOUND:
+            return math.inf, EMPTY.copy()
+        chain = [goal]
+        while chain[-1] != start:
+            chain.append(int(st.parent[chain[-1]]))
+        return float(st.g[goal]), pts[chain[::-1]]
 
 
 def _lazy_astar(pts: np.ndarray, arms: tuple[np.ndarray, np.ndarray], loose: np.ndarray, start: int, goal: int,
