@@ -10,45 +10,12 @@ import numpy as np
 import pytest
 import shapely
 
-from scenarios import from_json
 from scenarios.generators import generate
+from tests.test_decomposition import C_WALL, door_world, world
+from tests.test_decomposition import random_convex_world as convex_world
 from wsplan import disc_kernel as dk
 from wsplan.disc_paths import DiscPathFinder, DiscPathOptions
 from wsplan.topology import topological_paths
-
-
-def world(obstacles, bounds=(0, 0, 10, 10), width=0.2):
-    return from_json({
-        "format": "wsplan-scenario/1", "name": "t", "bounds": list(bounds),
-        "obstacles": [{"polygon": [list(map(float, p)) for p in poly]} for poly in obstacles],
-        "robot": {"kind": "planar_chain", "links": [0.3], "width": width},
-        "start": {"base": [0.5, 0.5], "angles": [0.0]}, "goal": {"base": [9.5, 9.5], "angles": [0.0]},
-    }, check_states=False)
-
-
-def convex_world(seed, n=6, side=8.0):
-    rng = np.random.default_rng(seed)
-    polys, centres = [], []
-    while len(polys) < n:
-        c = rng.uniform(1.0, side - 1.0, 2)
-        if centres and np.min(np.linalg.norm(np.array(centres) - c, axis=1)) < 2.0:
-            continue
-        ang = np.sort(rng.uniform(0, 2 * np.pi, rng.integers(3, 7)))
-        hull = shapely.Polygon(c + np.c_[np.cos(ang), np.sin(ang)] * rng.uniform(0.3, 0.8)).convex_hull
-        if hull.area > 0.05:
-            polys.append(np.asarray(hull.exterior.coords)[:-1])
-            centres.append(c)
-    return world(polys, bounds=(0, 0, side, side), width=0.3)
-
-
-def door_world(gap):
-    lo, hi = 4.0 - gap / 2, 4.0 + gap / 2
-    return world([[(5.8, 0), (6.2, 0), (6.2, lo), (5.8, lo)], [(5.8, hi), (6.2, hi), (6.2, 8), (5.8, 8)]],
-                 bounds=(0, 0, 12, 8))
-
-
-C_WALL = [(2, 2), (8, 2), (8, 8), (2, 8), (2, 6.5), (2.2, 6.5), (2.2, 7.8), (7.8, 7.8), (7.8, 2.2), (2.2, 2.2),
-          (2.2, 3.5), (2, 3.5)]  # a thin C-shaped wall opening to the left (a concave obstacle)
 
 WORLDS = {
     "convex": lambda: convex_world(3),
