@@ -58,6 +58,11 @@ Where we depart from the paper / the theorem:
   not reached by a certified unfolding motion (the stretches into and out of it are checked).
 * Joint limits are not part of E either; a step past a limit is rejected by the World check.
 
+The descent is compiled (numba; :func:`_descend`), on the collision kernel's segment distances and
+motion check: a step of a 16-link chain evaluates E on 31 bent chains in a few tens of
+microseconds (measured: 240 unfoldings of random 3-16-link folds, 19.9 s in numpy -> 1.9 s, the
+same reasons and step counts in 239; the states differ by rounding, which a long descent amplifies).
+
 The intermediate state for the subdivision (:func:`unfolded_state`) is the end of that unfolding,
 anchored at the base side or, for a mobile base, the tip side, whichever ends straighter.  The
 stretches into and out of it are re-coordinated and checked like any other, so a poor choice
@@ -66,13 +71,14 @@ costs a further subdivision, never a wrong path.
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass
-from typing import Callable
 
+import numba as nb
 import numpy as np
 
-from scenarios import PlanarChain, World, link_distances
+from scenarios import PlanarChain, World, kernel, link_distances
 
 
 def crossing_pairs(P: np.ndarray, r: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -159,6 +165,9 @@ class Unfolding:
     reason: str  # why it stopped: "straight", "stuck", "step cap", "deadline", "never valid"
 
 
+REASONS = ("straight", "stuck", "step cap", "never valid")
+
+
 class _AnchoredChain:
     """The chain seen from its anchor: key points in anchor order, the links' lengths in that
     order, and the joints (anchor-order key-point indices) that the unfolding bends."""
@@ -168,145 +177,241 @@ class _AnchoredChain:
         self.tip = anchor == "tip"
         P = chain.keypoints(self.q0)[0]
         n = chain.n
-        self.P0 = P[::-1] if self.tip else P
-        self.lengths = chain.lengths[::-1] if self.tip else chain.lengths
-        self.joints = (n - np.asarray(joints)) if self.tip else np.asarray(joints)
+        self.P0 = np.ascontiguousarray(P[::-1] if self.tip else P)
+        self.lengths = np.ascontiguousarray(chain.lengths[::-1] if self.tip else chain.lengths, dtype=float)
+        self.joints = np.ascontiguousarray((n - np.asarray(joints)) if self.tip else np.asarray(joints), dtype=np.int64)
         d = np.diff(self.P0, axis=0)
         heading = np.arctan2(d[:, 1], d[:, 0])
         self.rel0 = np.r_[heading[0], np.angle(np.exp(1j * np.diff(heading)))]  # anchor-order angles
 
-    def keypoints(self, bend: np.ndarray) -> np.ndarray:
-        """Key points (world order) ``(B, K, 2)`` of the chain with the joints bent by ``bend`` ``(B, m)``."""
-        rel = np.repeat(self.rel0[None], len(bend), axis=0)
-        rel[:, self.joints] += bend  # key point k's joint is relative angle k (between links k-1, k)
-        th = np.cumsum(rel, axis=1)
-        steps = np.stack([np.cos(th), np.sin(th)], axis=-1) * self.lengths[None, :, None]
-        P = np.concatenate([np.repeat(self.P0[None, :1], len(bend), 0), self.P0[0] + np.cumsum(steps, axis=1)], axis=1)
-        return P[:, ::-1] if self.tip else P
 
-    def fold(self, bend: np.ndarray) -> np.ndarray:
-        return np.abs(np.angle(np.exp(1j * (self.rel0[self.joints][None] + bend)))).sum(axis=1)
-
-    def configurations(self, P: np.ndarray, reference: np.ndarray) -> np.ndarray:
-        """Configurations of key points ``P``, angles unwrapped next to ``reference`` (the previous
-        state, so that consecutive states are joined the way the motion turns)."""
-        return self.chain.from_keypoints(P, reference=reference)
+# ----------------------------------------------------------------------------- compiled descent
+# One step of the descent evaluates E on 2m + 1 bent chains (m joints, ~n^2 link pairs each): in
+# numpy that is ~1 ms for a 16-link chain, compiled a few tens of microseconds.
 
 
-class _Energy:
-    """E of the module docstring on key points ``(B, K, 2)``; ``gap_floor`` shifts the gaps for
-    the separation phase (gaps are measured from it, so a colliding start has finite energy)."""
+@nb.njit(cache=True)
+def _bent(P0, rel0, lengths, joints, bend, tip, P):
+    """Key points (world order) into ``P`` ``(K, 2)`` of the chain with the joints bent by ``bend``."""
+    n = len(lengths)
+    K = n + 1
+    x, y, th = P0[0, 0], P0[0, 1], 0.0
+    k_out = K - 1 if tip else 0
+    P[k_out, 0], P[k_out, 1] = x, y
+    j = 0
+    for k in range(n):
+        a = rel0[k]
+        if j < len(joints) and joints[j] == k:  # key point k's joint is relative angle k
+            a += bend[j]
+            j += 1
+        th += a
+        x += lengths[k] * math.cos(th)
+        y += lengths[k] * math.sin(th)
+        k_out = K - 2 - k if tip else k + 1
+        P[k_out, 0], P[k_out, 1] = x, y
 
-    def __init__(self, n: int, r: float, total_length: float, opts: UnfoldOptions):
-        self.ii, self.jj = np.triu_indices(n, k=2)
-        self.va, self.vb = np.triu_indices(n + 1, k=2)
-        self.r, self.g, self.L = r, opts.repulsion_range * r, total_length
 
-    def __call__(self, P: np.ndarray, gap_floor: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
-        """E ``(B,)`` and the smallest true capsule gap ``(B,)`` (as :func:`self_gaps`)."""
-        straight = np.linalg.norm(P[:, self.va] - P[:, self.vb], axis=-1).sum(axis=1) / self.L
-        if not len(self.ii):
-            return -straight, np.full(len(P), np.inf)
-        gaps = link_distances(P, self.ii, self.jj) - 2 * self.r
-        s = gaps - gap_floor
-        with np.errstate(divide="ignore", over="ignore"):  # a gap of ~0 repels with +inf
-            rep = np.where(s > 0, (self.r / np.maximum(s, 1e-300) - self.r / self.g) ** 2, np.inf)
-        rep = np.where(s < self.g, rep, 0.0).sum(axis=1)
-        return rep - straight, gaps.min(axis=1)
+@nb.njit(cache=True)
+def _energy(P, ii, jj, va, vb, r, g, L, gap_floor):
+    """E of the module docstring and the smallest true capsule gap (as :func:`self_gaps`)."""
+    straight = 0.0
+    for p in range(len(va)):
+        straight += math.hypot(P[va[p], 0] - P[vb[p], 0], P[va[p], 1] - P[vb[p], 1])
+    rep, gap = 0.0, np.inf
+    for p in range(len(ii)):
+        i, j = ii[p], jj[p]
+        d = math.sqrt(kernel.segment_distance2(P[i, 0], P[i, 1], P[i + 1, 0], P[i + 1, 1],
+                                               P[j, 0], P[j, 1], P[j + 1, 0], P[j + 1, 1])) - 2 * r
+        gap = min(gap, d)
+        s = d - gap_floor
+        if s < g:
+            rep += (r / s - r / g) ** 2 if s > 0 else np.inf  # a gap of ~0 repels with +inf
+    return rep - straight / L, gap
+
+
+@nb.njit(cache=True)
+def _fold(rel0, joints, bend):
+    f = 0.0
+    for j in range(len(joints)):
+        a = rel0[joints[j]] + bend[j]
+        f += abs((a + math.pi) % (2 * math.pi) - math.pi)
+    return f
+
+
+@nb.njit(cache=True)
+def _configuration(P, ref, q):
+    """:meth:`PlanarChain.from_keypoints` of ``P`` with every angle unwrapped next to ``ref``, into ``q``."""
+    n = P.shape[0] - 1
+    q[0], q[1] = P[0, 0], P[0, 1]
+    prev = 0.0
+    for k in range(n):
+        th = math.atan2(P[k + 1, 1] - P[k, 1], P[k + 1, 0] - P[k, 0])
+        a = th - prev if k else th
+        a = (a + math.pi) % (2 * math.pi) - math.pi
+        prev = th
+        q[2 + k] = ref[2 + k] + ((a - ref[2 + k] + math.pi) % (2 * math.pi) - math.pi)
+
+
+@nb.njit(cache=True)
+def _alone_valid(q, ii, jj, r, F, I, xs, ys):
+    """The chain alone: no two non-adjacent links within 2r, joint limits kept (no obstacles, no walls)."""
+    if not kernel._limits_ok(q, F, I) or not kernel._keypoints(q, F, I, xs, ys):
+        return False
+    r2 = 4 * r * r
+    for p in range(len(ii)):
+        i, j = ii[p], jj[p]
+        if kernel.segment_distance2(xs[i], ys[i], xs[i + 1], ys[i + 1], xs[j], ys[j], xs[j + 1], ys[j + 1]) <= r2:
+            return False
+    return True
+
+
+@nb.njit(cache=True)
+def _motion_valid(qa, qb, alone, ii, jj, r, F, I, d, q, xs, ys):
+    """Every state of the judge's interpolation qa -> qb valid: by the World, or for the chain alone."""
+    if not alone:
+        return kernel.check_motion(qa, qb, F, I)
+    m = kernel.motion_steps(qa, qb, F, I, d)
+    if m < 0:
+        return False
+    for s in range(m + 1):
+        t = s / m
+        for k in range(len(qa)):
+            q[k] = qa[k] + t * d[k]
+        if not _alone_valid(q, ii, jj, r, F, I, xs, ys):
+            return False
+    return True
+
+
+@nb.njit(cache=True)
+def _descend(q0, P0, rel0, lengths, joints, tip, ii, jj, va, vb, r, L, alone, prm, F, I, states, folds, gaps):
+    """The descent of :func:`unfold` into ``states``/``folds``/``gaps`` (row 0 = the start):
+    (states kept, first valid index or -1, reason index into REASONS)."""
+    (max_steps, max_separation_steps, step_frac, grow, shrink, min_step_frac, stuck_gap_frac, gap_step_frac,
+     straight_frac, straight_tol, g_frac, certificate_margin, fd_step) = (
+        int(prm[0]), int(prm[1]), prm[2], prm[3], prm[4], prm[5], prm[6], prm[7], prm[8], prm[9], prm[10],
+        prm[11], prm[12])
+    g = g_frac * r
+    n, m, K = len(lengths), len(joints), len(lengths) + 1
+    xs, ys = np.empty(K), np.empty(K)
+    d, qs = np.empty(len(q0)), np.empty(len(q0))
+    bend, trial, probe = np.zeros(m), np.zeros(m), np.zeros(m)
+    P, Pt = np.empty((K, 2)), np.empty((K, 2))
+    qt = np.empty(len(q0))
+    q = q0.copy()
+    _bent(P0, rel0, lengths, joints, bend, tip, P)
+    gap = _energy(P, ii, jj, va, vb, r, g, L, 0.0)[1]
+    is_valid = _alone_valid(q, ii, jj, r, F, I, xs, ys) if alone else kernel.valid_one(q, F, I)
+    gap_floor = 0.0 if is_valid else min(gap, 0.0) - 0.5 * r
+    states[0], folds[0], gaps[0] = q, _fold(rel0, joints, bend), gap
+    size = 1
+    first_valid = 0 if is_valid else -1
+    fold0 = folds[0]
+    budget = step_frac * L
+    E = _energy(P, ii, jj, va, vb, r, g, L, gap_floor)[0]
+    if m == 0:
+        return size, first_valid, 0
+    grad = np.empty(m)
+    reason = 2
+    for attempt in range(max_steps):
+        if first_valid < 0 and attempt >= max_separation_steps:
+            break
+        if folds[size - 1] <= max(straight_frac * fold0, straight_tol):
+            reason = 0
+            break
+        if budget < max(min_step_frac * L, stuck_gap_frac * min(max(gap, 0.0), L)):
+            reason = 1
+            break
+        finite, nonzero = True, False
+        for j in range(m):
+            probe[:] = bend
+            probe[j] += fd_step
+            _bent(P0, rel0, lengths, joints, probe, tip, Pt)
+            e_plus = _energy(Pt, ii, jj, va, vb, r, g, L, gap_floor)[0]
+            probe[j] -= 2 * fd_step
+            _bent(P0, rel0, lengths, joints, probe, tip, Pt)
+            e_minus = _energy(Pt, ii, jj, va, vb, r, g, L, gap_floor)[0]
+            grad[j] = (e_plus - e_minus) / (2 * fd_step)
+            finite &= math.isfinite(grad[j])
+            nonzero |= grad[j] != 0.0
+        if not finite or not nonzero:
+            reason = 1
+            break
+        # scale the descent direction so that the farthest point sweeps about `budget` in anchor order
+        sweep, turned, j = 0.0, 0.0, 0
+        for k in range(n):
+            if j < m and joints[j] == k:
+                turned += -grad[j]
+                j += 1
+            sweep += abs(turned) * lengths[k]
+        step = min(budget, gap_step_frac * gap) if first_valid >= 0 else budget
+        for j in range(m):
+            trial[j] = bend[j] - grad[j] * (step / max(sweep, 1e-12))
+        _bent(P0, rel0, lengths, joints, trial, tip, Pt)
+        Et, gt = _energy(Pt, ii, jj, va, vb, r, g, L, gap_floor)
+        _configuration(Pt, q, qt)
+        ok = Et < E
+        if ok and first_valid >= 0:
+            ok = (gap + gt > (2 + certificate_margin) * kernel._motion_sweep(q, qt, F, I, d)
+                  and _motion_valid(q, qt, alone, ii, jj, r, F, I, d, qs, xs, ys))
+        if not ok:
+            budget = step * shrink
+            continue
+        bend[:] = trial
+        P[:] = Pt
+        q[:] = qt
+        gap, E = gt, Et
+        states[size], folds[size], gaps[size] = q, _fold(rel0, joints, bend), gap
+        size += 1
+        budget = min(budget * grow, step_frac * L)
+        if first_valid < 0 and (_alone_valid(q, ii, jj, r, F, I, xs, ys) if alone else kernel.valid_one(q, F, I)):
+            # separation done: from here on the true gaps, the certified motions
+            first_valid = size - 1
+            gap_floor = 0.0
+            E = _energy(P, ii, jj, va, vb, r, g, L, 0.0)[0]
+    if first_valid < 0:
+        reason = 3
+    return size, first_valid, reason
 
 
 def unfold(world: World, q0: np.ndarray, joints: np.ndarray | None = None, anchor: str = "base",
-           opts: UnfoldOptions | None = None, deadline: float | None = None,
-           valid: Callable[[np.ndarray], np.ndarray] | None = None) -> Unfolding:
+           opts: UnfoldOptions | None = None, deadline: float | None = None, alone: bool = False) -> Unfolding:
     """Unfold ``q0`` by energy descent on the joints ``joints`` (key-point indices 1..n-1, default
     all), the chain anchored at its ``"base"`` or ``"tip"``; see the module docstring.
 
     From the first valid state on, every linear motion between consecutive returned states is
     certified free of self-collision and accepted by ``world`` at the judge's resolution.
-    ``deadline`` (a ``time.perf_counter()`` value) ends the descent early ("deadline").
-    ``valid``: the validity test of a batch of configurations in place of
-    ``world.is_valid_batch`` (:func:`self_valid` unfolds as if there were no obstacles).
+    ``deadline`` (a ``time.perf_counter()`` value): past it, no descent starts ("deadline"); one
+    descent is at most ``max_steps`` steps (tens of milliseconds for a 20-link chain).
+    ``alone``: validity of the chain alone (no self-contact, joint limits; obstacles and walls
+    ignored) in place of the World's.
     """
     opts = opts or UnfoldOptions()
     chain, r = world.chain, world.r
-    valid = valid or world.is_valid_batch
     q0 = np.asarray(q0, dtype=float)
     joints = np.arange(1, chain.n) if joints is None else np.asarray(joints, dtype=int)
     view = _AnchoredChain(chain, q0, joints, anchor)
-    length = float(chain.lengths.sum())
-    energy = _Energy(chain.n, r, length, opts)
-    m = len(joints)
-    bend = np.zeros(m)
-    P = view.keypoints(bend[None])[0]
-    q = q0.copy()
-    gap = float(self_gaps(P[None], r)[0])
-    is_valid = bool(valid(q[None])[0])
-    gap_floor = 0.0 if is_valid else min(gap, 0.0) - 0.5 * r
-    states, folds, gaps = [q], [float(view.fold(bend[None])[0])], [gap]
-    first_valid = 0 if is_valid else None
-    fold0 = folds[0]
-    budget = opts.step_frac * length
-    E = float(energy(P[None], gap_floor)[0][0])
-    reason = "step cap"
-    if m == 0:
-        return Unfolding(np.stack(states), np.array(folds), np.array(gaps), first_valid, "straight")
-    eye = np.eye(m) * opts.fd_step
-    for attempt in range(opts.max_steps):
-        if first_valid is None and attempt >= opts.max_separation_steps:
-            break
-        if folds[-1] <= max(opts.straight_frac * fold0, opts.straight_tol):
-            reason = "straight"
-            break
-        if deadline is not None and time.perf_counter() > deadline:
-            reason = "deadline"
-            break
-        if budget < max(opts.min_step_frac * length, opts.stuck_gap_frac * min(max(gap, 0.0), length)):
-            reason = "stuck"
-            break
-        probes = view.keypoints(np.concatenate([bend + eye, bend - eye]))
-        e = energy(probes, gap_floor)[0]
-        grad = (e[:m] - e[m:]) / (2 * opts.fd_step)
-        if not np.all(np.isfinite(grad)) or not grad.any():
-            reason = "stuck"
-            break
-        # scale the descent direction so that the farthest point sweeps about `budget` in anchor order
-        direction = -grad
-        sweep = float(np.abs(np.cumsum(_per_link(direction, view.joints, chain.n))) @ view.lengths)
-        step = min(budget, opts.gap_step_frac * gap) if first_valid is not None else budget
-        trial = bend + direction * (step / max(sweep, 1e-12))
-        Pt = view.keypoints(trial[None])
-        Et, gt = (float(x[0]) for x in energy(Pt, gap_floor))
-        qt = view.configurations(Pt, q)[0]
-        ok = Et < E
-        if ok and first_valid is not None:
-            d = float(chain.sweep_bound(q, qt))
-            ok = (gap + gt > (2 + opts.certificate_margin) * d
-                  and bool(valid(chain.interpolate(q, qt)).all()))
-        if not ok:
-            budget = step * opts.shrink
-            continue
-        bend, P, q, gap, E = trial, Pt[0], qt, gt, Et
-        states.append(q)
-        folds.append(float(view.fold(bend[None])[0]))
-        gaps.append(gap)
-        budget = min(budget * opts.grow, opts.step_frac * length)
-        if first_valid is None and valid(q[None])[0]:
-            # separation done: from here on the true gaps, the certified motions
-            first_valid = len(states) - 1
-            gap_floor = 0.0
-            E = float(energy(P[None])[0][0])
-    else:
-        reason = "step cap"
-    if first_valid is None:
-        reason = "never valid"
-    return Unfolding(np.stack(states), np.array(folds), np.array(gaps), first_valid, reason)
-
-
-def _per_link(bend: np.ndarray, joints: np.ndarray, n: int) -> np.ndarray:
-    """Joint increments ``(m,)`` at anchor-order key points -> per-link relative increments ``(n,)``."""
-    out = np.zeros(n)
-    out[joints] = bend
-    return out
+    if deadline is not None and time.perf_counter() > deadline:
+        fold = float(_fold(view.rel0, view.joints, np.zeros(len(joints))))
+        gap = float(self_gaps(chain.keypoints(q0), r)[0])
+        valid = bool((self_gaps(chain.keypoints(q0), r) > 0)[0] & chain.within_limits(q0)[0]) if alone \
+            else world.is_valid(q0)
+        return Unfolding(q0[None].copy(), np.array([fold]), np.array([gap]), 0 if valid else None, "deadline")
+    # the descent visits key points in anchor order, sorted joints first
+    order = np.argsort(view.joints, kind="stable")
+    joints_sorted = view.joints[order]
+    n = chain.n
+    ii, jj = np.triu_indices(n, k=2)
+    va, vb = np.triu_indices(n + 1, k=2)
+    prm = np.array([opts.max_steps, opts.max_separation_steps, opts.step_frac, opts.grow, opts.shrink,
+                    opts.min_step_frac, opts.stuck_gap_frac, opts.gap_step_frac, opts.straight_frac,
+                    opts.straight_tol, opts.repulsion_range, opts.certificate_margin, opts.fd_step], dtype=float)
+    states = np.empty((opts.max_steps + 1, len(q0)))
+    folds, gaps = np.empty(opts.max_steps + 1), np.empty(opts.max_steps + 1)
+    F, I = world.kernel_arrays()
+    size, first_valid, reason = _descend(q0, view.P0, view.rel0, view.lengths, joints_sorted, view.tip, ii, jj, va, vb,
+                                         float(r), float(chain.lengths.sum()), alone, prm, F, I, states, folds, gaps)
+    return Unfolding(states[:size].copy(), folds[:size].copy(), gaps[:size].copy(),
+                     None if first_valid < 0 else int(first_valid), REASONS[reason])
 
 
 def unfolded_state(world: World, q_bad: np.ndarray, i: int, j: int, pinned_base: bool,
@@ -332,21 +437,10 @@ def unfolded_state(world: World, q_bad: np.ndarray, i: int, j: int, pinned_base:
     return None if best is None else world.chain.keypoints(best)[0]
 
 
-def self_valid(world: World) -> Callable[[np.ndarray], np.ndarray]:
-    """The validity test of the chain alone (no self-contact, joint limits kept; obstacles and walls
-    ignored), for :func:`unfold`'s ``valid``."""
-    chain, r = world.chain, world.r
-
-    def valid(Q: np.ndarray) -> np.ndarray:
-        Q = np.atleast_2d(Q)
-        return (self_gaps(chain.keypoints(Q), r) > 0) & chain.within_limits(Q)
-    return valid
-
-
 def free_unfoldings(world: World, q_bad: np.ndarray, i: int, j: int, pinned_base: bool,
                     amplitudes: tuple[float, ...], opts: UnfoldOptions | None = None,
                     deadline: float | None = None) -> list[tuple[np.ndarray, str]]:
-    """Unfoldings of links i..j at ``q_bad`` as if the chain were alone (:func:`self_valid`), for
+    """Unfoldings of links i..j at ``q_bad`` as if the chain were alone (``unfold(alone=True)``), for
     when the obstacles stop :func:`unfolded_state`: for each anchor (the base only when it is
     pinned), the states of the descent where the fold first falls to each fraction in
     ``amplitudes`` of its start (1 = the descent's end).  They may meet obstacles; the caller
@@ -355,7 +449,7 @@ def free_unfoldings(world: World, q_bad: np.ndarray, i: int, j: int, pinned_base
     joints = np.arange(i + 1, j + 1)
     out = []
     for anchor in ("base",) if pinned_base else ("base", "tip"):
-        u = unfold(world, q_bad, joints, anchor, opts, deadline, valid=self_valid(world))
+        u = unfold(world, q_bad, joints, anchor, opts, deadline, alone=True)
         if u.first_valid is None or len(u.states) - 1 <= u.first_valid:
             continue
         fold, start = u.fold[u.first_valid:], u.first_valid
@@ -363,3 +457,18 @@ def free_unfoldings(world: World, q_bad: np.ndarray, i: int, j: int, pinned_base
                  for a in amplitudes}
         out += [(world.chain.keypoints(u.states[k])[0], anchor) for k in sorted(picks, reverse=True)]
     return out
+
+
+def _compile() -> None:
+    """Compile (or load from numba's cache) the descent at import, outside ``plan()``."""
+    from scenarios import Robot, Scenario
+
+    q = np.r_[2.0, 2.0, 0.0, 2.6, -2.6]
+    world = World(Scenario("warm-up", (0, 0, 6, 6), [[(5, 5), (5.5, 5), (5.5, 5.5)]], Robot((1.0, 1.0, 1.0), 0.2),
+                           q, q))
+    for alone in (False, True):
+        unfold(world, q, opts=UnfoldOptions(max_steps=3), alone=alone)
+        unfold(world, q, anchor="tip", opts=UnfoldOptions(max_steps=3), alone=alone)
+
+
+_compile()
