@@ -11,7 +11,9 @@ joint space, sampling near them.  As in RRT-Connect, a tree grows towards every 
 not (a random state of a long chain almost always crosses itself: rejecting those would leave
 the trees a few samples to grow by).  Every motion it keeps passes the judge's check
 (:meth:`scenarios.World.check_motion`), and its path is shortened greedily before it is returned.
-It is deterministic: the random stream is seeded from the two states.  The FindNextState
+It is deterministic: the random stream (numba's) is seeded from the two states.  The search runs
+compiled (:func:`_grow`, on the kernel's step and certified motion check), 50 tree steps between
+looks at the deadline.  The FindNextState
 attempts (the paper's pipeline proper) never use it.
 
 The planner counts the bridges it used in ``stats["local_bridges"]``; ``wsplan_paper`` never uses
@@ -37,10 +39,10 @@ class BridgeOptions:
 
     max_steps: tree steps tried (each a motion checked, towards a random sample or in a connect)
         before giving up (0 = no bridges: the paper's subdivision alone).  The limit that binds,
-        so that the result does not depend on the machine's speed.  (Measured: a failing bridge of
-        a 4R chain costs about 0.05 s per 1000 steps here; on rooms_4r tuning seeds 0-99, 1000
-        steps solved 96 of 96 and 500 solved 95, but 1000 made quick_rp_narrow_4r, whose failing
-        pools try three bridges, 0.51 -> 0.8 s against the 1 s budget of ``make bench``.)
+        so that the result does not depend on the machine's speed.  (Measured before the search was
+        compiled: on rooms_4r tuning seeds 0-99, 1000 steps solved 96 of 96 and 500 solved 95,
+        but 1000 made quick_rp_narrow_4r, whose failing pools try three bridges, 0.51 -> 0.8 s
+        against the 1 s budget of ``make bench``.)
     max_seconds: wall time of one bridge (s), a safety cap; the planner's deadline also stops it.
     reach: the sampling region: base positions within ``reach`` chain lengths of the box around
         both states' key points (clipped to the world), every angle over its whole range.
@@ -70,32 +72,60 @@ def _nearest(P, size, p):
     return k
 
 
-class _Tree:
-    """States grown from one root, with their key points (the nearest-neighbour metric) and parents."""
+@nb.njit(cache=True)
+def _seed(seed):
+    np.random.seed(seed)
 
-    def __init__(self, q: np.ndarray, P: np.ndarray, capacity: int):
-        self.Q = np.empty((capacity, len(q)))
-        self.P = np.empty((capacity, P.size))
-        self.parent = np.empty(capacity, dtype=int)
-        self.size = 0
-        self.add(q, P, -1)
 
-    def add(self, q: np.ndarray, P: np.ndarray, parent: int) -> int:
-        k = self.size
-        self.Q[k], self.P[k], self.parent[k] = q, P.ravel(), parent
-        self.size += 1
-        return k
+@nb.njit(cache=True)
+def _extend(Q, P, parent, size, t, q_to, P_to, step, F, I, floor, q1, P1, cert):
+    """Grow tree ``t`` from its node nearest to q_to by one step towards it (a motion the judge's
+    rule accepts): (new node or -1, reached)."""
+    k = _nearest(P[t], size[t], P_to)
+    reached = kernel.step_toward(Q[t, k], q_to, step, F, I, q1, P1)
+    if not kernel.check_motion_certified(Q[t, k], q1, F, I, floor, cert):
+        return -1, False
+    j = size[t]
+    Q[t, j], P[t, j], parent[t, j] = q1, P1, k
+    size[t] += 1
+    return j, reached
 
-    def nearest(self, P: np.ndarray) -> int:
-        return _nearest(self.P, self.size, P.ravel())
 
-    def branch(self, k: int) -> list[np.ndarray]:
-        """The states from the root to node k."""
-        out = []
-        while k >= 0:
-            out.append(self.Q[k])
-            k = self.parent[k]
-        return out[::-1]
+@nb.njit(cache=True)
+def _grow(Q, P, parent, size, state, lo, hi, ang_lo, ang_hi, fixed, step, goal_bias, max_steps, chunk, F, I, floor):
+    """RRT-Connect rounds until ``state[0]`` (the steps taken) passes ``chunk`` or ``max_steps``, or the
+    trees meet: then ``state[2], state[3]`` are the meeting nodes of tree 0 and tree 1 and True is
+    returned.  ``state[1]`` is the tree that samples next.  Tree 0 is rooted at qa, tree 1 at qb."""
+    dof = Q.shape[2]
+    n = dof - 2
+    q, Pq = np.empty(dof), np.empty(P.shape[2])
+    q1, P1 = np.empty(dof), np.empty(P.shape[2])
+    target, P_target, cert = np.empty(dof), np.empty(P.shape[2]), np.empty(3)
+    while state[0] < min(chunk, max_steps):
+        a = state[1]
+        b = 1 - a
+        if np.random.random() < goal_bias:
+            q[:] = Q[b, 0]
+        else:
+            for k in range(2):
+                q[k] = Q[0, 0, k] if fixed else np.random.uniform(lo[k], hi[k])
+            for k in range(n):
+                q[2 + k] = np.random.uniform(ang_lo[k], ang_hi[k])
+        kernel.step_toward(q, q, 0.0, F, I, q1, Pq)  # the sample's key points (the nearest-node metric)
+        state[0] += 1
+        k, _ = _extend(Q, P, parent, size, a, q, Pq, step, F, I, floor, q1, P1, cert)
+        if k >= 0:
+            target[:], P_target[:] = Q[a, k], P[a, k]
+            while state[0] < max_steps:  # connect: the other tree grows towards the new node
+                state[0] += 1
+                j, reached = _extend(Q, P, parent, size, b, target, P_target, step, F, I, floor, q1, P1, cert)
+                if j < 0:
+                    break
+                if reached:
+                    state[2], state[3] = (k, j) if a == 0 else (j, k)
+                    return True
+        state[1] = b
+    return False
 
 
 def bridge(world: World, qa: np.ndarray, qb: np.ndarray, options: BridgeOptions | None = None,
@@ -136,66 +166,47 @@ def bridge(world: World, qa: np.ndarray, qb: np.ndarray, options: BridgeOptions 
     if world.check_motion(qa, qb):
         return np.stack([qa, qb])
     length = float(chain.lengths.sum())
-    step = opts.step_frac * length
     F, I = world.kernel_arrays()
     pts = np.vstack([chain.keypoints(qa)[0], chain.keypoints(qb)[0]])
     xmin, ymin, xmax, ymax = world.bounds
     lo = np.maximum(pts.min(axis=0) - opts.reach * length, [xmin, ymin])
     hi = np.minimum(pts.max(axis=0) + opts.reach * length, [xmax, ymax])
-    fixed = world.scenario.robot.base == "fixed"
     ang_lo = np.full(chain.n, -np.pi)
     ang_hi = np.full(chain.n, np.pi)
     if chain.limits is not None:
         ang_lo[1:], ang_hi[1:] = chain.limits[:, 0], chain.limits[:, 1]
-    seed = zlib.crc32(np.concatenate([qa, qb]).round(9).tobytes())
-    rng = np.random.default_rng(seed)
-
-    q1, P1 = np.empty(len(qa)), np.empty(2 * (chain.n + 1))
-
-    def keypoints(q: np.ndarray) -> np.ndarray:  # the kernel's layout: the x coordinates, then the y
-        kernel.step_toward(q, q, 0.0, F, I, q1, P1)
-        return P1.copy()
-
+    _seed(zlib.crc32(np.concatenate([qa, qb]).round(9).tobytes()))
     capacity = opts.max_steps + 1  # every step adds at most one state
-    from_a = _Tree(qa, keypoints(qa), capacity)  # the tree rooted at qa; the other is rooted at qb
-    trees = [from_a, _Tree(qb, keypoints(qb), capacity)]
-    steps = 0
-
-    def extend(tree: _Tree, q_to: np.ndarray, P_to: np.ndarray) -> tuple[int, bool]:
-        """Grow ``tree`` from its node nearest to q_to by one step towards it: (new node or -1, reached)."""
-        nonlocal steps
-        steps += 1
-        k = tree.nearest(P_to)
-        q0 = tree.Q[k]
-        reached = kernel.step_toward(q0, q_to, step, F, I, q1, P1)
-        if not world.check_motion(q0, q1):
-            return -1, False
-        return tree.add(q1, P1, k), reached
-
-    while steps < opts.max_steps and time.perf_counter() < stop:
-        a, b = trees
-        if rng.random() < opts.goal_bias:
-            q = b.Q[0].copy()
-        else:
-            q = np.empty(len(qa))
-            q[:2] = qa[:2] if fixed else rng.uniform(lo, hi)
-            q[2:] = rng.uniform(ang_lo, ang_hi)
-        k, _ = extend(a, q, keypoints(q))
-        if k >= 0:
-            target, P_target = a.Q[k].copy(), a.P[k].copy()
-            while steps < opts.max_steps and time.perf_counter() < stop:  # connect: b grows towards it
-                j, reached = extend(b, target, P_target)
-                if j < 0:
-                    break
-                if reached:
-                    first, second = (a, b) if a is from_a else (b, a)
-                    ka, kb = (k, j) if a is from_a else (j, k)
-                    path = first.branch(ka) + second.branch(kb)[::-1][1:]
-                    W = _shortened(world, np.stack(path), stop)
-                    W[0], W[-1] = qa, qb
-                    return W
-        trees.reverse()
+    Q = np.empty((2, capacity, len(qa)))
+    P = np.empty((2, capacity, 2 * (chain.n + 1)))  # key points as the kernel lays them out: x's, then y's
+    parent = np.full((2, capacity), -1, dtype=np.int64)
+    size = np.ones(2, dtype=np.int64)
+    for t, q in enumerate((qa, qb)):
+        Q[t, 0] = q
+        kernel.step_toward(q, q, 0.0, F, I, np.empty(len(q)), P[t, 0])
+    state = np.zeros(4, dtype=np.int64)  # steps taken, tree that samples next, meeting nodes
+    args = (lo, hi, ang_lo, ang_hi, world.scenario.robot.base == "fixed", opts.step_frac * length, opts.goal_bias,
+            opts.max_steps)
+    while state[0] < opts.max_steps and time.perf_counter() < stop:
+        # a chunk of steps at a time, so that the deadline is looked at every few milliseconds
+        if _grow(Q, P, parent, size, state, *args, state[0] + _CHUNK, F, I, world.floor):
+            path = _branch(Q[0], parent[0], state[2])[::-1] + _branch(Q[1], parent[1], state[3])[1:]
+            W = _shortened(world, np.stack(path), stop)
+            W[0], W[-1] = qa, qb
+            return W
     return None
+
+
+_CHUNK = 50  # tree steps between deadline checks
+
+
+def _branch(Q: np.ndarray, parent: np.ndarray, k: int) -> list[np.ndarray]:
+    """The states from node k of a tree to its root."""
+    out = []
+    while k >= 0:
+        out.append(Q[k])
+        k = parent[k]
+    return out
 
 
 def _shortened(world: World, W: np.ndarray, stop: float) -> np.ndarray:
@@ -212,8 +223,12 @@ def _shortened(world: World, W: np.ndarray, stop: float) -> np.ndarray:
 
 
 def _compile() -> None:
-    """Compile (or load from numba's cache) the bridge's kernels at import, outside ``plan()``."""
-    _nearest(np.zeros((2, 4)), 2, np.zeros(4))
+    """Compile (or load from numba's cache) the bridge's search at import, outside ``plan()``."""
+    from scenarios import Robot, Scenario
+
+    s = Scenario("warm-up", (0, 0, 4, 4), [[(1.8, 1.0), (2.2, 1.0), (2.2, 3.0), (1.8, 3.0)]], Robot((0.8,), 0.2),
+                 np.r_[1.0, 2.0, 0.0], np.r_[3.0, 2.0, 0.0])
+    bridge(World(s), s.start, s.goal, BridgeOptions(max_steps=20))
 
 
 _compile()
