@@ -539,6 +539,14 @@ def write_environment(out_dir: str | os.PathLike, invocation: dict[str, Any]) ->
     env["collision_kernel"] = {"backend": "numba", "numba": metadata.version("numba"),
                                "import_and_compile_s": round(kernel.compile_seconds(), 3),
                                "note": "one-off cost per process, paid at import, outside every timed plan() call"}
+    import wsplan.planner  # noqa: F401 -- its compiled stages compile (or load) at import, as in every worker
+    from wsplan.compiled import compile_seconds
+
+    stages = compile_seconds()
+    env["wsplan_compiled_stages"] = {"compile_or_load_s": round(sum(stages.values()), 3),
+                                     "per_module_s": {k: round(v, 3) for k, v in sorted(stages.items())},
+                                     "note": "one-off cost per process of wsplan's numba stages, paid at import, "
+                                             "outside every timed plan() call (a cold numba cache: tens of seconds)"}
     invocation = {"started_at": time.strftime("%Y-%m-%dT%H:%M:%S%z"), "command_line": list(sys.argv), **invocation}
     env["invocations"] = list(env.get("invocations", [])) + [invocation]
     atomic_write_text(out / "environment.json", json.dumps(env, indent=1, default=str) + "\n")

@@ -80,6 +80,11 @@ def test_tiny_suite_writes_every_file(tiny):
     env = json.loads((out / "environment.json").read_text())
     assert env["machine"]["cpu_model"] and env["invocations"][-1]["seeds"] == [1]
     assert "packages" in env["software"] and "command_line" in env["invocations"][-1]
+    # the one-off cost of the compiled code, paid at import (outside every timed call), is on record
+    assert env["collision_kernel"]["import_and_compile_s"] > 0
+    stages = env["wsplan_compiled_stages"]["per_module_s"]
+    compiled = {"wsplan.find_next_state", "wsplan.disc_kernel", "wsplan.self_collision", "wsplan.local_bridge"}
+    assert compiled <= stages.keys()
     report = (out / "report.md").read_text()
     assert "## Overall" in report and "optimizing_planner" in report
     runs = load_runs(out / RUNS_FILE)

@@ -44,6 +44,7 @@ from typing import Callable
 import numba as nb
 import numpy as np
 
+from .compiled import at_import
 from .keypoints import KeypointTree
 
 
@@ -396,4 +397,4 @@ def _compile() -> None:
     coordinate_stretches(A, A[:, ::-1] + [[0.0, 1.0]], tree, 0.05, CoordinationOptions(max_iter=1))
 
 
-_compile()
+at_import(__name__, _compile)

@@ -47,6 +47,8 @@ import numba as nb
 import numpy as np
 import shapely
 
+from .compiled import at_import
+
 TOL = 1e-9  # relative to the world's extent: distances below TOL * extent count as contact
 CELL_EDGES = 4.0  # edges per grid cell on average (the grid has about m / CELL_EDGES cells)
 
@@ -514,4 +516,4 @@ def _compile() -> None:
     astar_run(pts, zero, zero, np.zeros(2, dtype=np.bool_), 0, 1, 4, 100, *state.args(), *packed.args())
 
 
-_compile()
+at_import(__name__, _compile)

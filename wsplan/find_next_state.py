@@ -50,6 +50,7 @@ import shapely
 from scenarios import World, kernel
 
 from .budget import NO_DEADLINE, Deadline
+from .compiled import at_import
 from .keypoints import KeypointTree
 
 
@@ -348,4 +349,4 @@ def _compile() -> None:
     find_next_state(tree.with_root(2), P, np.array([2.6, 2.4]), space, FNSOptions())
 
 
-_compile()
+at_import(__name__, _compile)

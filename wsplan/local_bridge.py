@@ -32,6 +32,8 @@ import numpy as np
 from scenarios import World, kernel
 from scenarios.options import POSITIVE, UNIT_INTERVAL, Range, option
 
+from .compiled import at_import
+
 
 @dataclass
 class BridgeOptions:
@@ -231,4 +233,4 @@ def _compile() -> None:
     bridge(World(s), s.start, s.goal, BridgeOptions(max_steps=20))
 
 
-_compile()
+at_import(__name__, _compile)

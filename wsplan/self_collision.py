@@ -80,6 +80,8 @@ import numpy as np
 
 from scenarios import PlanarChain, World, kernel, link_distances
 
+from .compiled import at_import
+
 
 def crossing_pairs(P: np.ndarray, r: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Self-collisions along key-point samples ``P`` ``(T, K, 2)`` of a chain.
@@ -471,4 +473,4 @@ def _compile() -> None:
         unfold(world, q, anchor="tip", opts=UnfoldOptions(max_steps=3), alone=alone)
 
 
-_compile()
+at_import(__name__, _compile)

@@ -30,6 +30,7 @@ from dataclasses import dataclass
 import numba as nb
 import numpy as np
 
+from .compiled import at_import
 from .motion_check import check_paths
 
 
@@ -360,4 +361,4 @@ def _compile() -> None:
     behind(T, arclength(T), T[-1:], np.array([2.0]), 0.5)
 
 
-_compile()
+at_import(__name__, _compile)
