@@ -887,6 +887,12 @@ def link_distances(P, ii, jj, out):
                                                     P[t, j, 0], P[t, j, 1], P[t, j + 1, 0], P[t, j + 1, 1]))
 
 
+# The inlined helpers that compiled callers in other modules build on (wsplan's unfolding of
+# self-crossings): the joint-limit test, forward kinematics into x and y arrays, and the sweep
+# bound of a motion (with its step into ``d``).
+limits_ok, keypoints_xy, motion_sweep = _limits_ok, _keypoints, _motion_sweep
+
+
 def warm_up() -> float:
     """Compile (or load from the cache) every kernel on a tiny world; returns the seconds taken."""
     t0 = time.perf_counter()

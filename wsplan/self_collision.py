@@ -257,7 +257,7 @@ def _configuration(P, ref, q):
 @nb.njit(cache=True)
 def _alone_valid(q, ii, jj, r, F, I, xs, ys):
     """The chain alone: no two non-adjacent links within 2r, joint limits kept (no obstacles, no walls)."""
-    if not kernel._limits_ok(q, F, I) or not kernel._keypoints(q, F, I, xs, ys):
+    if not kernel.limits_ok(q, F, I) or not kernel.keypoints_xy(q, F, I, xs, ys):
         return False
     r2 = 4 * r * r
     for p in range(len(ii)):
@@ -353,7 +353,7 @@ def _descend(q0, P0, rel0, lengths, joints, tip, ii, jj, va, vb, r, L, alone, pr
         _configuration(Pt, q, qt)
         ok = Et < E
         if ok and first_valid >= 0:
-            ok = (gap + gt > (2 + certificate_margin) * kernel._motion_sweep(q, qt, F, I, d)
+            ok = (gap + gt > (2 + certificate_margin) * kernel.motion_sweep(q, qt, F, I, d)
                   and _motion_valid(q, qt, alone, ii, jj, r, F, I, d, qs, xs, ys))
         if not ok:
             budget = step * shrink
