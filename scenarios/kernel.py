@@ -448,6 +448,12 @@ def valid_batch(Q, F, I, out):
 
 
 @nb.njit(cache=True, inline="always")
+def wrap(a):
+    """An angle mapped to [-pi, pi) (:func:`scenarios.wrap_angle`, for compiled callers)."""
+    return (a + math.pi) % (2.0 * math.pi) - math.pi
+
+
+@nb.njit(cache=True, inline="always")
 def _motion_sweep(qa, qb, F, I, d):
     """Fills ``d`` with the step qb - qa (wrapping angles the short way round) and returns the
     bound on any key point's travel along it (:meth:`PlanarChain.sweep_bound`)."""
@@ -457,7 +463,7 @@ def _motion_sweep(qa, qb, F, I, d):
         d[k] = qb[k] - qa[k]
     for k in range(n):
         if I[ow + k]:
-            d[2 + k] = (d[2 + k] + math.pi) % (2.0 * math.pi) - math.pi
+            d[2 + k] = wrap(d[2 + k])
     sweep = math.hypot(d[0], d[1])
     heading = 0.0
     for k in range(n):

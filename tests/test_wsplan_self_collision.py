@@ -201,3 +201,11 @@ def test_a_long_chain_whose_stretches_fold_onto_themselves_near_obstacles_is_sol
     assert result.solved, result.reason
     assert sc.validate_path(scenario, result.waypoints).valid
     assert result.stats["self_collision_fixes"] >= 1
+
+
+def test_unfolding_past_its_deadline_takes_no_step():
+    links, q0 = zigzag(6)
+    world = sc.World(chain_scenario(links, q0))
+    u = unfold(world, q0, deadline=0.0)
+    assert u.reason == "deadline" and u.first_valid == 0 and len(u.states) == 1
+    assert np.array_equal(u.states[0], q0) and u.fold[0] == unfold(world, q0).fold[0]

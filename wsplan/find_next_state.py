@@ -101,6 +101,7 @@ class KeypointSpace:
         xmin, ymin, xmax, ymax = world.bounds
         self.lo = np.array([xmin, ymin]) + self.clear
         self.hi = np.array([xmax, ymax]) - self.clear
+        self.params = np.array([self.clear, self.margin, *self.lo, *self.hi])  # for the compiled placement
         self._obstacles = obstacles
         if obstacles is not None:
             shapely.prepare(obstacles)
@@ -135,11 +136,6 @@ class KeypointSpace:
         pts = np.array(np.atleast_2d(pts), dtype=float)
         self.queries += _push_all(pts, self.params, *self.world.kernel_arrays())
         return pts
-
-    @property
-    def params(self) -> np.ndarray:
-        """(clear, margin, lo x, lo y, hi x, hi y) for the compiled placement."""
-        return np.array([self.clear, self.margin, *self.lo, *self.hi])
 
 
 # ----------------------------------------------------------------------------- compiled placement

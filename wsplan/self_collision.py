@@ -236,7 +236,7 @@ def _fold(rel0, joints, bend):
     f = 0.0
     for j in range(len(joints)):
         a = rel0[joints[j]] + bend[j]
-        f += abs((a + math.pi) % (2 * math.pi) - math.pi)
+        f += abs(kernel.wrap(a))
     return f
 
 
@@ -249,9 +249,9 @@ def _configuration(P, ref, q):
     for k in range(n):
         th = math.atan2(P[k + 1, 1] - P[k, 1], P[k + 1, 0] - P[k, 0])
         a = th - prev if k else th
-        a = (a + math.pi) % (2 * math.pi) - math.pi
+        a = kernel.wrap(a)
         prev = th
-        q[2 + k] = ref[2 + k] + ((a - ref[2 + k] + math.pi) % (2 * math.pi) - math.pi)
+        q[2 + k] = ref[2 + k] + kernel.wrap(a - ref[2 + k])
 
 
 @nb.njit(cache=True)
@@ -392,28 +392,25 @@ def unfold(world: World, q0: np.ndarray, joints: np.ndarray | None = None, ancho
     q0 = np.asarray(q0, dtype=float)
     joints = np.arange(1, chain.n) if joints is None else np.asarray(joints, dtype=int)
     view = _AnchoredChain(chain, q0, joints, anchor)
-    if deadline is not None and time.perf_counter() > deadline:
-        fold = float(_fold(view.rel0, view.joints, np.zeros(len(joints))))
-        gap = float(self_gaps(chain.keypoints(q0), r)[0])
-        valid = bool((self_gaps(chain.keypoints(q0), r) > 0)[0] & chain.within_limits(q0)[0]) if alone \
-            else world.is_valid(q0)
-        return Unfolding(q0[None].copy(), np.array([fold]), np.array([gap]), 0 if valid else None, "deadline")
+    # past the deadline: no step, only the start's fold, gap and validity
+    steps = 0 if deadline is not None and time.perf_counter() > deadline else opts.max_steps
     # the descent visits key points in anchor order, sorted joints first
     order = np.argsort(view.joints, kind="stable")
     joints_sorted = view.joints[order]
     n = chain.n
     ii, jj = np.triu_indices(n, k=2)
     va, vb = np.triu_indices(n + 1, k=2)
-    prm = np.array([opts.max_steps, opts.max_separation_steps, opts.step_frac, opts.grow, opts.shrink,
+    prm = np.array([steps, opts.max_separation_steps, opts.step_frac, opts.grow, opts.shrink,
                     opts.min_step_frac, opts.stuck_gap_frac, opts.gap_step_frac, opts.straight_frac,
                     opts.straight_tol, opts.repulsion_range, opts.certificate_margin, opts.fd_step], dtype=float)
-    states = np.empty((opts.max_steps + 1, len(q0)))
-    folds, gaps = np.empty(opts.max_steps + 1), np.empty(opts.max_steps + 1)
+    states = np.empty((steps + 1, len(q0)))
+    folds, gaps = np.empty(steps + 1), np.empty(steps + 1)
     F, I = world.kernel_arrays()
     size, first_valid, reason = _descend(q0, view.P0, view.rel0, view.lengths, joints_sorted, view.tip, ii, jj, va, vb,
                                          float(r), float(chain.lengths.sum()), alone, prm, F, I, states, folds, gaps)
+    why = "deadline" if steps == 0 and REASONS[reason] == "step cap" else REASONS[reason]
     return Unfolding(states[:size].copy(), folds[:size].copy(), gaps[:size].copy(),
-                     None if first_valid < 0 else int(first_valid), REASONS[reason])
+                     None if first_valid < 0 else int(first_valid), why)
 
 
 def unfolded_state(world: World, q_bad: np.ndarray, i: int, j: int, pinned_base: bool,
