@@ -14,7 +14,7 @@ from wsplan.coordination import CoordinationOptions
 from wsplan.find_next_state import FNSOptions, KeypointSpace
 from wsplan.keypoints import KeypointTree
 from wsplan.subdivision import Realized, Realizer, SubdivisionOptions
-from wsplan.trail import TrailRelaxer, arclength, behind, leg_states, motions_ok, point_at
+from wsplan.trail import TrailRelaxer, arclength, behind, leg_states, motions_ok, point_at, resample
 
 DOOR = Path(__file__).with_name("door_4r.json")
 QUICK = Path(__file__).resolve().parents[1] / "scenarios" / "suites" / "quick"
@@ -105,6 +105,18 @@ def diagonal_door():
         "robot": {"kind": "planar_chain", "links": [0.9] * 4, "width": 0.2, "base": "mobile"},
         "start": {"base": [1.0, 7.0], "angles": [-0.7, 0, 0, 0]},
         "goal": {"base": [7.5, 1.5], "angles": [0.7, 0, 0, 0]}})
+
+
+def test_resampling_places_the_points_of_the_arclength_linspace():
+    rng = np.random.default_rng(3)
+    for _ in range(50):
+        T = np.cumsum(rng.normal(0, 1, (int(rng.integers(2, 12)), 2)), axis=0)
+        h = float(rng.uniform(0.05, 2.0))
+        c = arclength(T)
+        n = max(1, int(np.ceil(c[-1] / h)))
+        R = resample(T, h)
+        assert np.array_equal(R, point_at(T, c, np.linspace(0.0, c[-1], n + 1)))
+        assert np.allclose(R[[0, -1]], T[[0, -1]], rtol=0, atol=1e-12)
 
 
 def test_relaxation_clears_the_chords_at_a_door():

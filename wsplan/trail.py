@@ -30,6 +30,8 @@ from dataclasses import dataclass
 import numba as nb
 import numpy as np
 
+from scenarios.kernel import nearest_obstacle_points
+
 from .compiled import at_import
 from .motion_check import check_paths
 
@@ -224,10 +226,14 @@ def leg_states(P_from: np.ndarray, leader: int, path: np.ndarray, P_to: np.ndarr
 
 
 def resample(T: np.ndarray, h: float) -> np.ndarray:
-    """Polyline T resampled at (about) spacing h, both ends kept."""
-    c = arclength(T)
-    n = max(1, int(np.ceil(c[-1] / h)))
-    return point_at(T, c, np.linspace(0.0, c[-1], n + 1))
+    """Polyline T resampled at (about) spacing h, both ends kept (compiled: :func:`_resample`).
+
+    Examples
+    --------
+    >>> resample(np.array([[0.0, 0.0], [1.0, 0.0]]), 0.3).round(2).tolist()
+    [[0.0, 0.0], [0.25, 0.0], [0.5, 0.0], [0.75, 0.0], [1.0, 0.0]]
+    """
+    return _resample(np.ascontiguousarray(T, dtype=float), float(h))
 
 
 class TrailRelaxer:
@@ -284,51 +290,17 @@ class TrailRelaxer:
     def relax(self, head: np.ndarray, body: np.ndarray, tail: np.ndarray, lengths: np.ndarray) -> np.ndarray:
         """The body (the leader's path; its two ends stay) bent until every chord is clear."""
         sh = self.sh
+        F, I = self.world.kernel_arrays()
         B = resample(body, self.h)
         lens = np.unique(np.round(np.asarray(lengths, dtype=float), 12))
+        head, tail = np.asarray(head, dtype=float), np.asarray(tail, dtype=float)
+        nh = len(head) - 1
         for self.rounds in range(1, self.iters + 1):
             T = np.vstack([head[:-1], B, tail[1:]]) if len(tail) else np.vstack([head[:-1], B])
-            nh = len(head) - 1
-            c = arclength(T)
-            lead = np.arange(nh + 1, len(T))
-            move = np.zeros_like(B)
-            weight = np.zeros(len(B))
-            for l in lens:
-                sj = behind(T, c, T[lead], c[lead], float(l))
-                pj = point_at(T, c, sj)
-                d, on_chord, on_obst = self.world.nearest_obstacle_points(pj, T[lead], self.clear)
-                bad = np.flatnonzero(d < self.clear)
-                if not len(bad):
-                    continue
-                n = on_chord[bad] - on_obst[bad]
-                nn = np.linalg.norm(n, axis=1)
-                # a chord through an obstacle has no nearest-point direction: push towards the trail's bend
-                mid = point_at(T, c, 0.5 * (sj[bad] + c[lead[bad]]))
-                alt = mid - 0.5 * (pj[bad] + T[lead[bad]])
-                n = np.where(nn[:, None] > 1e-9, n / np.maximum(nn, 1e-12)[:, None],
-                             alt / np.maximum(np.linalg.norm(alt, axis=1), 1e-12)[:, None])
-                short = (self.clear - d[bad])[:, None] * n
-                # body points spanned by each bad chord (body index = trail index - nh)
-                lo = np.maximum(np.searchsorted(c, sj[bad], side="left") - nh, 1)
-                hi = np.minimum(lead[bad] - nh, len(B) - 2)
-                ok = lo <= hi
-                lo, hi, short = lo[ok], hi[ok], short[ok]
-                # interval sums by difference arrays: + at lo, - after hi, then cumulative sums
-                dm = np.zeros((len(B) + 1, 2))
-                dw = np.zeros(len(B) + 1)
-                np.add.at(dm, lo, short)
-                np.add.at(dm, hi + 1, -short)
-                np.add.at(dw, lo, 1.0)
-                np.add.at(dw, hi + 1, -1.0)
-                move += np.cumsum(dm, axis=0)[:-1]
-                weight += np.cumsum(dw)[:-1]
-            if not weight.any():
+            moved, B, d, on_pt, on_obst = _relax_round(T, nh, len(B), lens, self.clear, F, I)
+            if not moved:
                 break
-            inner = weight > 0
-            B = B.copy()
-            B[inner] += move[inner] / weight[inner, None]
             # points pushed into an obstacle or the clearance band go back out
-            d, on_pt, on_obst = self.world.nearest_obstacle_points(B[1:-1], None, self.clear)
             inside = (sh.contains_xy(self.solid, B[1:-1, 0], B[1:-1, 1]) if self.solid is not None
                       else np.zeros(len(B) - 2, bool))
             if inside.any():
@@ -339,8 +311,123 @@ class TrailRelaxer:
                 n = (on_pt[near] - on_obst[near]) * np.where(inside[near], -1.0, 1.0)[:, None]
                 nn = np.maximum(np.linalg.norm(n, axis=1), 1e-12)[:, None]
                 B[1 + near] = on_obst[near] + self.clear * n / nn
-            B = resample(B, self.h)
+            B = _resample(B, self.h)
         return B
+
+
+@nb.njit(cache=True, inline="always")
+def _point_at1(T, c, s):
+    """:func:`point_at` for one parameter ``s``: ``(x, y)``."""
+    i = min(max(np.searchsorted(c, s, side="right") - 1, 0), len(T) - 2)
+    seg = c[i + 1] - c[i]
+    t = (s - c[i]) / seg if seg > 0 else 0.0
+    return T[i, 0] + t * (T[i + 1, 0] - T[i, 0]), T[i, 1] + t * (T[i + 1, 1] - T[i, 1])
+
+
+@nb.njit(cache=True)
+def _arclength(T):
+    """:func:`arclength`, summed in numpy's order (the same floats)."""
+    c = np.zeros(len(T))
+    for k in range(len(T) - 1):
+        dx, dy = T[k + 1, 0] - T[k, 0], T[k + 1, 1] - T[k, 1]
+        c[k + 1] = c[k] + math.sqrt(dx * dx + dy * dy)
+    return c
+
+
+@nb.njit(cache=True)
+def _resample(T, h):
+    """:func:`resample`: points at ``i * step`` along the arclength as numpy's linspace places
+    them, the last one exactly at the end."""
+    c = _arclength(T)
+    n = max(1, int(math.ceil(c[-1] / h)))
+    out = np.empty((n + 1, 2))
+    step = c[-1] / n
+    for k in range(n + 1):
+        out[k, 0], out[k, 1] = _point_at1(T, c, c[-1] if k == n else k * step)
+    return out
+
+
+@nb.njit(cache=True)
+def _relax_round(T, nh, nB, lens, clear, F, I):
+    """One round of :meth:`TrailRelaxer.relax` up to the points that end inside an obstacle.
+
+    ``T`` is the trail, its body (the relaxed part) ``T[nh : nh + nB]``; the chord behind every
+    trail point after the head at each link length in ``lens`` that comes closer than ``clear``
+    to an obstacle or wall moves the body points it spans (all but the two ends) along its
+    outward normal by the shortfall, averaged over the chords covering a point.  Returns whether
+    a chord was short, the moved body and, for its inner points, the distance, nearest point and
+    nearest obstacle point within ``clear`` (:func:`scenarios.kernel.nearest_obstacle_points`).
+    The sums run in the numpy formulation's order, so the floats are the same."""
+    c = _arclength(T)
+    lead0 = nh + 1
+    m = len(T) - lead0
+    P = T[lead0:]
+    sp = c[lead0:]
+    move = np.zeros((nB, 2))
+    weight = np.zeros(nB)
+    dm = np.empty((nB + 1, 2))
+    dw = np.empty(nB + 1)
+    near = np.empty((m, 5))
+    pj = np.empty((m, 2))
+    short = np.empty((m, 2))
+    lo, hi = np.empty(m, np.int64), np.empty(m, np.int64)
+    for l in lens:
+        sj = _behind(T, c, P, sp, l)
+        for k in range(m):
+            pj[k, 0], pj[k, 1] = _point_at1(T, c, sj[k])
+        nearest_obstacle_points(pj, P, clear, F, I, near)
+        bad = 0
+        for k in range(m):
+            d = near[k, 0]
+            if not d < clear:
+                continue
+            nx, ny = near[k, 1] - near[k, 3], near[k, 2] - near[k, 4]
+            nn = math.sqrt(nx * nx + ny * ny)
+            if nn > 1e-9:
+                nx, ny = nx / max(nn, 1e-12), ny / max(nn, 1e-12)
+            else:  # a chord through an obstacle has no nearest-point direction: push towards the bend
+                mx, my = _point_at1(T, c, 0.5 * (sj[k] + sp[k]))
+                ax, ay = mx - 0.5 * (pj[k, 0] + P[k, 0]), my - 0.5 * (pj[k, 1] + P[k, 1])
+                na = max(math.sqrt(ax * ax + ay * ay), 1e-12)
+                nx, ny = ax / na, ay / na
+            # the body points the chord spans (body index = trail index - nh)
+            lo[bad] = max(np.searchsorted(c, sj[k], side="left") - nh, 1)
+            hi[bad] = min(lead0 + k - nh, nB - 2)
+            if lo[bad] <= hi[bad]:
+                short[bad, 0], short[bad, 1] = (clear - d) * nx, (clear - d) * ny
+                bad += 1
+        if bad == 0:
+            continue
+        # interval sums by difference arrays: + at lo, - after hi, then cumulative sums
+        dm[:] = 0.0
+        dw[:] = 0.0
+        for k in range(bad):
+            dm[lo[k], 0] += short[k, 0]
+            dm[lo[k], 1] += short[k, 1]
+            dw[lo[k]] += 1.0
+        for k in range(bad):
+            dm[hi[k] + 1, 0] -= short[k, 0]
+            dm[hi[k] + 1, 1] -= short[k, 1]
+            dw[hi[k] + 1] -= 1.0
+        rx = ry = rw = 0.0
+        for i in range(nB):
+            rx += dm[i, 0]
+            ry += dm[i, 1]
+            rw += dw[i]
+            move[i, 0] += rx
+            move[i, 1] += ry
+            weight[i] += rw
+    B = T[nh : nh + nB].copy()
+    moved = False
+    for i in range(nB):
+        if weight[i] > 0:
+            moved = True
+            B[i, 0] += move[i, 0] / weight[i]
+            B[i, 1] += move[i, 1] / weight[i]
+    inner = np.empty((max(nB - 2, 0), 5))
+    if moved:
+        nearest_obstacle_points(B[1:-1], B[1:-1], clear, F, I, inner)
+    return moved, B, inner[:, 0].copy(), inner[:, 1:3].copy(), inner[:, 3:5].copy()
 
 
 def motions_ok(world, Q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -356,9 +443,15 @@ def motions_ok(world, Q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _compile() -> None:
-    """Compile (or load from numba's cache) :func:`_behind` at import, outside ``plan()``."""
-    T = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0]])
+    """Compile (or load from numba's cache) :func:`_behind` and the relaxation at import, outside
+    ``plan()``."""
+    from scenarios import Robot, Scenario, World
+
+    s = Scenario("warm-up", (0, 0, 4, 4), [[(2, 2), (3, 2), (3, 3)]], Robot((1.0, 1.0), 0.2),
+                 np.r_[1.0, 1.0, 0.0, 0.0], np.r_[1.0, 1.0, 0.0, 0.0])
+    T = np.array([[0.5, 1.0], [1.0, 1.0], [2.5, 1.8], [3.5, 3.5]])
     behind(T, arclength(T), T[-1:], np.array([2.0]), 0.5)
+    TrailRelaxer(World(s), None, 0.3, 0.2, 2).relax(T[:2], T[1:], T[:0], np.array([1.0, 1.0]))
 
 
 at_import(__name__, _compile)
