@@ -275,11 +275,11 @@ class Realizer:
         out.unconverged += int(not S.converged)
         self._timed("coordination", t0)
         t0 = time.perf_counter()
+        Q_all = self._q(S.P)  # one conversion for the batch (row by row, so the same as per stretch)
         for b, s in enumerate(todo):
             s.P = S.stretch(b).copy()
-            Q = self._q(s.P)
-            Q[0], Q[-1] = s.qA, s.qB
-            s.Q = Q
+            s.Q = Q_all[S.start[b] : S.start[b] + len(s.P)].copy()
+            s.Q[0], s.Q[-1] = s.qA, s.qB
         self._timed("conversion", t0)
         return S
 
@@ -404,9 +404,10 @@ class Realizer:
         S = coordinate_stretches(A, B, self.tree, self.world.delta, self.coord, self.pinned_idx,
                                  self.space.push if self.coord.push_keypoints else None)
         qM = self._q(C)
+        Q_all = self._q(S.P)  # one conversion for the batch (row by row: the same as per stretch)
         Qs = []
         for b in range(2 * m):
-            Q = self._q(S.stretch(b))
+            Q = Q_all[S.start[b] : S.start[b] + S.steps[b] + 1].copy()
             Q[0] = s.qA if b < m else qM[b - m]
             Q[-1] = qM[b] if b < m else s.qB
             Qs.append(Q)
