@@ -214,6 +214,23 @@ def test_loop_encloses_tells_a_loop_round_an_obstacle_from_one_that_clips_a_corn
     assert not loop_encloses([], around)  # no obstacles
 
 
+def test_loop_encloses_answers_as_the_area_of_the_repaired_loop_on_random_self_crossing_loops():
+    # the hull pre-filter may only skip obstacles the definition rejects too
+    from wsplan.trail import loop_encloses
+
+    rng = np.random.default_rng(11)
+    obstacles = [shapely.Polygon(c + rng.uniform(0.3, 1.2) * np.c_[np.cos(a), np.sin(a)])
+                 for c in rng.uniform(0, 8, (12, 2)) for a in [np.sort(rng.uniform(0, 2 * np.pi, 6))]]
+    enclosed = 0
+    for _ in range(300):
+        ring = rng.uniform(0, 8, (int(rng.integers(3, 12)), 2))
+        lobes = shapely.make_valid(shapely.Polygon(ring))
+        expected = any(shapely.area(shapely.intersection(lobes, p)) >= 0.5 * p.area for p in obstacles)
+        assert loop_encloses(obstacles, ring) == expected
+        enclosed += expected
+    assert 20 < enclosed < 280
+
+
 def test_motion_gaps_merge_runs_of_invalid_motions():
     from wsplan.subdivision import motion_gaps
 

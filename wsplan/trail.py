@@ -104,8 +104,21 @@ def loop_encloses(obstacles, ring: np.ndarray, min_fraction: float = 0.5) -> boo
     if obstacles is None or len(obstacles) == 0 or len(ring) < 3:
         return False
     polys = np.asarray(obstacles, dtype=object)
+    ring = np.asarray(ring, dtype=float)
+    need = min_fraction * shapely.area(polys)
+    # Every lobe of the loop lies in its convex hull, so an obstacle the hull does not cover to
+    # min_fraction is not enclosed (the slack is for GEOS's rounding of areas): nine loops in ten
+    # are decided without make_valid, which costs ~0.6 ms on a self-crossing 10-gon.
+    hull = shapely.convex_hull(shapely.multipoints(ring))
+    (x0, y0), (x1, y1) = ring.min(axis=0), ring.max(axis=0)
+    b = shapely.bounds(polys)
+    near = np.flatnonzero((b[:, 0] <= x1) & (b[:, 2] >= x0) & (b[:, 1] <= y1) & (b[:, 3] >= y0)
+                          & (shapely.area(hull) >= need * (1 - 1e-9)))
+    near = near[shapely.area(shapely.intersection(hull, polys[near])) >= need[near] * (1 - 1e-9)]
+    if not len(near):
+        return False
     area = shapely.make_valid(shapely.Polygon(ring))
-    return bool((shapely.area(shapely.intersection(area, polys)) >= min_fraction * shapely.area(polys)).any())
+    return bool((shapely.area(shapely.intersection(area, polys[near])) >= need[near]).any())
 
 
 def arclength(T: np.ndarray) -> np.ndarray:
@@ -436,8 +449,8 @@ def motions_ok(world, Q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     points' summed path length along each."""
     chain = world.chain
     counts = chain.steps_for(Q[:-1], Q[1:])
+    valid = check_paths(world, [Q])[0].ok
     D = chain.densify(Q)
-    valid = check_paths(world, [Q], (D, np.array([0, len(D)])))[0].ok
     step = np.linalg.norm(np.diff(chain.keypoints(D), axis=0), axis=2).sum(axis=1)
     return valid, np.add.reduceat(step, np.cumsum(counts) - counts)
 
