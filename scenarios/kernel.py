@@ -734,6 +734,61 @@ def certify_motions(QA, QB, F, I, floor, out):
 
 
 @nb.njit(cache=True)
+def check_paths(W, starts, F, I, floor, ok, bad_q):
+    """The judge's check of every motion of several waypoint paths: path k is
+    ``W[starts[k] : starts[k + 1]]``, and its motions fill ``ok`` and ``bad_q`` (one row a
+    motion, the paths' motions in order).
+
+    A motion is ok when each of its δ samples (:func:`motion_steps`, both ends included) is valid
+    and :func:`certify_motion` certifies it.  The samples are taken in order along the path, each
+    waypoint once, stopping at a motion's first invalid one, which goes to ``bad_q`` (else the
+    state where the certificate failed); rows of ok motions are left as they are.  Counts the
+    states it evaluates."""
+    dof = 2 + I[N_LINKS]
+    xs, ys = _scratch(F, I)
+    d = np.empty(dof)
+    q = np.empty(dof)
+    out = np.empty(3)
+    row = 0
+    for p in range(len(starts) - 1):
+        start_known = False  # whether the motion's first waypoint has been checked (and is valid)
+        for w in range(starts[p], starts[p + 1] - 1):
+            qa, qb = W[w], W[w + 1]
+            m = motion_steps(qa, qb, F, I, d)
+            first_bad = -1  # sample index of the first invalid one, m = the end waypoint
+            if m < 0:
+                first_bad = 0
+                for k in range(dof):
+                    q[k] = qa[k]
+            for j in range(0 if not start_known else 1, m + 1):
+                if first_bad >= 0:
+                    break
+                if j == m:
+                    for k in range(dof):
+                        q[k] = qb[k]
+                else:
+                    t = j / m
+                    for k in range(dof):
+                        q[k] = qa[k] + t * d[k]
+                I[COUNT] += 1
+                if not _valid(q, F, I, xs, ys):
+                    first_bad = j
+            start_known = first_bad < 0
+            if first_bad >= 0:
+                ok[row] = False
+                for k in range(dof):
+                    bad_q[row, k] = q[k]
+            elif certify_motion(qa, qb, F, I, floor, out):
+                ok[row] = True
+            else:
+                ok[row] = False
+                t = out[2]
+                for k in range(dof):
+                    bad_q[row, k] = qa[k] + t * d[k]
+            row += 1
+
+
+@nb.njit(cache=True)
 def segment_clear(ax, ay, bx, by, clear, F, I):
     """Whether segment ab (a point when a == b) keeps more than ``clear`` from the walls and from
     every obstacle (outside it, with no edge within ``clear``): a capsule or disc of radius

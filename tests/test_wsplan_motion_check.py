@@ -60,3 +60,30 @@ def test_wsplan_returns_a_certified_path_where_its_samples_alone_did_not_suffice
     assert res.status == "ok", res.reason
     v = validate_path(sc, res.waypoints)
     assert v.valid and v.certified and v.sample_valid
+
+
+def test_path_check_answers_as_the_dense_samples_and_the_certificates():
+    # the compiled check (samples in order up to the first invalid one, then the certificate)
+    # against its definition: every δ sample of the densified paths, then certify_motions
+    rng = np.random.default_rng(5)
+    sc = from_json(scenario_json([SQUARE, [[1.0, 3.5], [2.0, 3.2], [1.6, 4.5]]], robot_json([0.6, 0.5, 0.4], width=0.2),
+                                 [1.0, 1.0, 0.0, 0.0, 0.0], [6.0, 4.0, 0.0, 0.0, 0.0]), check_states=False)
+    world = World(sc)
+    counts = {True: 0, False: 0}
+    for _ in range(150):
+        paths = [np.r_[3.0, 2.5, 0, 0, 0] + np.cumsum(rng.normal(0, 1, (int(rng.integers(1, 6)), 5))
+                                                     * np.r_[0.6, 0.6, 0.4, 0.4, 0.4], axis=0)
+                 for _ in range(int(rng.integers(1, 4)))]
+        D, starts = world.chain.densify_paths(paths)
+        state_ok = world.is_valid_batch(D)
+        for Q, c, first in zip(paths, check_paths(world, paths), starts[:-1]):
+            n_steps = world.chain.steps_for(Q[:-1], Q[1:]) if len(Q) > 1 else np.zeros(0, int)
+            certified, t = world.certify_motions(Q[:-1], Q[1:]) if len(Q) > 1 else (np.zeros(0, bool), None)
+            a = first + np.r_[0, np.cumsum(n_steps)].astype(int)
+            for i in range(len(Q) - 1):
+                samples = state_ok[a[i] : a[i + 1] + 1]
+                assert c.ok[i] == (samples.all() and certified[i])
+                if not samples.all():  # the first invalid sample is named
+                    np.testing.assert_array_equal(c.bad_q[i], D[a[i] + int(np.argmin(samples))])
+                counts[bool(c.ok[i])] += 1
+    assert min(counts.values()) > 50
