@@ -67,3 +67,38 @@ def test_narrow_passages_of_quick_are_solved(path):
     assert res.solved and res.status == "ok", res.reason
     assert np.array_equal(res.waypoints[0], s.start) and np.array_equal(res.waypoints[-1], s.goal)
     assert sc.validate_path(s, res.waypoints).valid
+
+
+_NO_COMPILE_SCRIPT = """
+import sys
+from numba.core.registry import CPUDispatcher
+import scenarios
+from scenarios.suites import suite_paths
+
+def overloads():
+    return {f"{name}.{attr}": len(obj.overloads) for name, mod in list(sys.modules.items())
+            if name.split(".")[0] in ("wsplan", "scenarios") for attr, obj in vars(mod).items()
+            if isinstance(obj, CPUDispatcher)}
+
+planners = [scenarios.get_planner(n) for n in ("wsplan", "wsplan_paper")]  # imports: the warm-ups run
+before = overloads()
+for path in suite_paths("quick"):
+    s = scenarios.load(path)
+    for p in planners:
+        p(s, 2.0, 1)
+after = overloads()
+print({k: n - before.get(k, 0) for k, n in after.items() if n != before.get(k, 0)})
+"""
+
+
+def test_nothing_compiles_inside_plan():
+    # every compiled function wsplan calls from Python is compiled (or loaded from numba's cache)
+    # when its module is imported, so no timed plan() pays for it; a fresh process, as a
+    # benchmark worker is
+    import subprocess
+    import sys
+
+    out = subprocess.run([sys.executable, "-c", _NO_COMPILE_SCRIPT], capture_output=True, text=True, timeout=600,
+                         cwd=Path(__file__).parents[1])
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert out.stdout.strip() == "{}", f"compiled inside plan(): {out.stdout.strip()}"

@@ -510,6 +510,7 @@ def _compile() -> None:
     space = shapely.difference(shapely.box(0, 0, 4, 4), shapely.box(1, 1, 2, 2))
     packed = pack_space(space, 4.0)
     covers_batch(np.zeros((1, 2)), np.ones((1, 2)), *packed.args())
+    covers_segment(0.5, 0.5, 3.0, 3.0, *packed.args())
     pts = np.array([[0.5, 0.5], [3.0, 3.0]])
     state = AStarState(pts, 1, 4)
     zero = np.zeros((2, 2))

@@ -19,6 +19,8 @@ import numpy as np
 
 from scenarios import World, kernel
 
+from .compiled import at_import
+
 
 @dataclass
 class PathCheck:
@@ -67,3 +69,16 @@ def motions_valid(world: World, Q: np.ndarray) -> np.ndarray:
 def path_valid(world: World, Q: np.ndarray) -> bool:
     """Whether the judge accepts every motion of the waypoint path ``Q``."""
     return bool(motions_valid(world, Q).all())
+
+
+def _compile() -> None:
+    """Compile (or load from numba's cache) :func:`scenarios.kernel.check_paths` at import,
+    outside ``plan()``."""
+    from scenarios import Robot, Scenario
+
+    s = Scenario("warm-up", (0, 0, 4, 4), [[(2, 2), (3, 2), (3, 3)]], Robot((1.0, 1.0), 0.2),
+                 np.r_[1.0, 1.0, 0.0, 0.0], np.r_[1.0, 1.0, 0.0, 0.0])
+    check_paths(World(s), [np.array([[1.0, 1.0, 0.0, 0.0], [1.2, 1.0, 0.1, 0.0]]), s.start])
+
+
+at_import(__name__, _compile)
