@@ -789,6 +789,40 @@ def check_paths(W, starts, F, I, floor, ok, bad_q):
 
 
 @nb.njit(cache=True)
+def motion_sweeps(W, starts, F, I, out):
+    """The key points' summed travel along each motion of several waypoint paths (path k is
+    ``W[starts[k] : starts[k + 1]]``; one row of ``out`` a motion, in order): the sum over its
+    δ samples (:func:`motion_steps`, both ends) of every key point's move from the sample before,
+    whose total over a path is the judge's sweep length.  Not a state check: not counted."""
+    n = I[N_LINKS]
+    dof = 2 + n
+    d = np.empty(dof)
+    q = np.empty(dof)
+    xs, ys = np.empty((2, n + 1)), np.empty((2, n + 1))
+    row = 0
+    for p in range(len(starts) - 1):
+        for w in range(starts[p], starts[p + 1] - 1):
+            qa, qb = W[w], W[w + 1]
+            m = motion_steps(qa, qb, F, I, d)
+            _keypoints(qa, F, I, xs[0], ys[0])
+            total = 0.0
+            for j in range(1, m + 1):
+                if j == m:
+                    for k in range(dof):
+                        q[k] = qb[k]
+                else:
+                    t = j / m
+                    for k in range(dof):
+                        q[k] = qa[k] + t * d[k]
+                cur, prev = j % 2, 1 - j % 2
+                _keypoints(q, F, I, xs[cur], ys[cur])
+                for k in range(n + 1):
+                    total += math.hypot(xs[cur, k] - xs[prev, k], ys[cur, k] - ys[prev, k])
+            out[row] = total if m >= 1 else np.nan
+            row += 1
+
+
+@nb.njit(cache=True)
 def segment_clear(ax, ay, bx, by, clear, F, I):
     """Whether segment ab (a point when a == b) keeps more than ``clear`` from the walls and from
     every obstacle (outside it, with no edge within ``clear``): a capsule or disc of radius

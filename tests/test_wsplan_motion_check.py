@@ -87,3 +87,20 @@ def test_path_check_answers_as_the_dense_samples_and_the_certificates():
                     np.testing.assert_array_equal(c.bad_q[i], D[a[i] + int(np.argmin(samples))])
                 counts[bool(c.ok[i])] += 1
     assert min(counts.values()) > 50
+
+
+def test_motion_sweeps_sum_to_the_judges_sweep_length():
+    from scenarios import sweep_length
+    from wsplan.motion_check import motion_sweeps
+
+    rng = np.random.default_rng(8)
+    sc = from_json(scenario_json([SQUARE], robot_json([0.6, 0.5, 0.4], width=0.2),
+                                 [1.0, 1.0, 0.0, 0.0, 0.0], [6.0, 4.0, 0.0, 0.0, 0.0]), check_states=False)
+    world = World(sc)
+    paths = [np.cumsum(rng.normal(0, 1, (int(rng.integers(1, 7)), 5)), axis=0) for _ in range(40)]
+    for Q, per_motion in zip(paths, motion_sweeps(world, paths)):
+        assert per_motion.shape == (len(Q) - 1,)
+        for i in range(len(Q) - 1):  # each motion's sweep is the judge's sweep of that motion alone
+            assert math.isclose(per_motion[i], sweep_length(sc, Q[i : i + 2], world), rel_tol=1e-12)
+        assert math.isclose(per_motion.sum(), sweep_length(sc, Q, world) if len(Q) > 1 else 0.0, rel_tol=1e-12,
+                            abs_tol=1e-12)

@@ -50,15 +50,33 @@ def check_paths(world: World, paths: list[np.ndarray]) -> list[PathCheck]:
     if not paths:
         return []
     dof = paths[0].shape[1]
-    W = np.ascontiguousarray(np.concatenate(paths))
-    starts = np.r_[0, np.cumsum([len(Q) for Q in paths])]
-    n_motions = np.maximum(np.diff(starts) - 1, 0)
+    W, starts, n_motions = _concatenated(paths)
     ok = np.zeros(int(n_motions.sum()), dtype=bool)
     bad_q = np.empty((len(ok), dof))
     F, I = world.kernel_arrays()
     kernel.check_paths(W, starts, F, I, world.floor, ok, bad_q)
     split = np.cumsum(n_motions)[:-1]
     return [PathCheck(o, b) for o, b in zip(np.split(ok, split), np.split(bad_q, split))]
+
+
+def motion_sweeps(world: World, paths: list[np.ndarray]) -> list[np.ndarray]:
+    """Per waypoint path, the key points' summed travel along each of its motions on the judge's
+    interpolation (:func:`scenarios.kernel.motion_sweeps`; a path's total is
+    :func:`scenarios.sweep_length`, the paper's objective), in one kernel call."""
+    paths = [np.atleast_2d(np.asarray(Q, dtype=float)) for Q in paths]
+    if not paths:
+        return []
+    W, starts, n_motions = _concatenated(paths)
+    out = np.empty(int(n_motions.sum()))
+    kernel.motion_sweeps(W, starts, *world.kernel_arrays(), out)
+    return np.split(out, np.cumsum(n_motions)[:-1])
+
+
+def _concatenated(paths: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The paths' waypoints in one C-contiguous array, each path's first row, and its motions."""
+    W = np.ascontiguousarray(np.concatenate(paths))
+    starts = np.r_[0, np.cumsum([len(Q) for Q in paths])]
+    return W, starts, np.maximum(np.diff(starts) - 1, 0)
 
 
 def motions_valid(world: World, Q: np.ndarray) -> np.ndarray:
@@ -72,13 +90,16 @@ def path_valid(world: World, Q: np.ndarray) -> bool:
 
 
 def _compile() -> None:
-    """Compile (or load from numba's cache) :func:`scenarios.kernel.check_paths` at import,
-    outside ``plan()``."""
+    """Compile (or load from numba's cache) :func:`scenarios.kernel.check_paths` and
+    :func:`scenarios.kernel.motion_sweeps` at import, outside ``plan()``."""
     from scenarios import Robot, Scenario
 
     s = Scenario("warm-up", (0, 0, 4, 4), [[(2, 2), (3, 2), (3, 3)]], Robot((1.0, 1.0), 0.2),
                  np.r_[1.0, 1.0, 0.0, 0.0], np.r_[1.0, 1.0, 0.0, 0.0])
-    check_paths(World(s), [np.array([[1.0, 1.0, 0.0, 0.0], [1.2, 1.0, 0.1, 0.0]]), s.start])
+    paths = [np.array([[1.0, 1.0, 0.0, 0.0], [1.2, 1.0, 0.1, 0.0]]), s.start]
+    world = World(s)
+    check_paths(world, paths)
+    motion_sweeps(world, paths)
 
 
 at_import(__name__, _compile)

@@ -49,7 +49,7 @@ from .coordination import CoordinationOptions, coordinate_stretches
 from .find_next_state import FNSOptions, KeypointSpace, find_next_state
 from .keypoints import KeypointTree
 from .local_bridge import BridgeOptions, bridge
-from .motion_check import check_paths
+from .motion_check import check_paths, motion_sweeps
 from .self_collision import crossing_pairs, free_unfoldings, unfolded_state
 
 
@@ -493,10 +493,7 @@ class Realizer:
 
     def _sweeps(self, Qs: list[np.ndarray]) -> np.ndarray:
         """Key-point sweep (the judge's :func:`scenarios.sweep_length`) of each waypoint path."""
-        D, starts = self.chain.densify_paths(Qs)
-        step = np.linalg.norm(np.diff(self.chain.keypoints(D), axis=0), axis=2).sum(axis=1)
-        step[starts[1:-1] - 1] = 0.0  # from one path's last state to the next path's first
-        return np.add.reduceat(np.r_[step, 0.0], starts[:-1])
+        return np.array([m.sum() for m in motion_sweeps(self.world, Qs)])
 
     def prune(self, res: Realized, rounds: int = 3) -> Realized:
         """Drop intermediate states whose neighbours are joined by a valid and shorter coordinated
@@ -528,10 +525,7 @@ class Realizer:
 
     def _cum_sweep(self, W: np.ndarray) -> np.ndarray:
         """Cumulative key-point sweep at each waypoint of W (the judge's dense path)."""
-        counts = self.chain.steps_for(W[:-1], W[1:])
-        D = self.chain.densify(W)
-        step = np.linalg.norm(np.diff(self.chain.keypoints(D), axis=0), axis=2).sum(axis=1)
-        return np.r_[0.0, np.cumsum(np.add.reduceat(step, np.cumsum(counts) - counts))]
+        return np.r_[0.0, np.cumsum(motion_sweeps(self.world, [W])[0])]
 
     def shortcut(self, res: Realized, rounds: int | None = None, min_span: int = 2) -> Realized:
         """A final shortening pass over the whole path, at waypoint level (:meth:`prune` only joins

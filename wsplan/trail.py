@@ -33,7 +33,7 @@ import numpy as np
 from scenarios.kernel import nearest_obstacle_points
 
 from .compiled import at_import
-from .motion_check import check_paths
+from .motion_check import check_paths, motion_sweeps
 
 
 @dataclass
@@ -446,13 +446,8 @@ def _relax_round(T, nh, nB, lens, clear, F, I):
 def motions_ok(world, Q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Validity of each linear motion ``Q[i] -> Q[i+1]`` by the judge's rule (the samples at its
     resolution, then the certificate: :func:`wsplan.motion_check.check_paths`), and the key
-    points' summed path length along each."""
-    chain = world.chain
-    counts = chain.steps_for(Q[:-1], Q[1:])
-    valid = check_paths(world, [Q])[0].ok
-    D = chain.densify(Q)
-    step = np.linalg.norm(np.diff(chain.keypoints(D), axis=0), axis=2).sum(axis=1)
-    return valid, np.add.reduceat(step, np.cumsum(counts) - counts)
+    points' summed path length along each (:func:`wsplan.motion_check.motion_sweeps`)."""
+    return check_paths(world, [Q])[0].ok, motion_sweeps(world, [Q])[0]
 
 
 def _compile() -> None:

@@ -15,6 +15,7 @@ import numpy as np
 from scenarios import Scenario, World
 
 from .fns_attempts import AttemptContext, unit
+from .motion_check import motion_sweeps
 from .path_source import PathSource
 from .reversal import ReversalOptions, rotation_states, turn_spot
 from .subdivision import Realizer, motion_gaps
@@ -151,8 +152,7 @@ class Trails:
 
     def sweep(self, W: np.ndarray) -> float:
         """The paper's objective: summed key-point path length along the dense path."""
-        P = self.chain.keypoints(self.chain.densify(W))
-        return float(np.linalg.norm(np.diff(P, axis=0), axis=2).sum())
+        return float(motion_sweeps(self.world, [W])[0].sum())
 
     def candidate(self, pool: np.ndarray, q_first: np.ndarray, q_last: np.ndarray, how: str,
                   bodies: list) -> Candidate:
