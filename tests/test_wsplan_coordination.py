@@ -89,3 +89,18 @@ def test_a_nan_sample_never_converges_and_int_options_act_as_floats():
     S.P[2, 1, 0] = np.nan
     coordinate(S, tree, robot.delta, CoordinationOptions(max_iter=5))
     assert not S.converged and np.isnan(S.violations[-1])
+
+
+def test_compiled_iterations_equal_the_stepwise_ones_with_a_push_out():
+    # without push_out the iterations run in one compiled loop; with one (here the identity) they
+    # run step by step from Python: the same steps, so the same samples, history and counts
+    robot, chain, tree = _chain(5)
+    rng = np.random.default_rng(2)
+    Q = np.c_[rng.uniform(0, 5, (6, 2)), rng.uniform(-2, 2, (6, 1)), rng.uniform(-1, 1, (6, 4))]
+    A, B = chain.keypoints(Q[:3]), chain.keypoints(Q[3:])
+    fused = coordinate_stretches(A, B, tree, robot.delta, CoordinationOptions())
+    stepwise = coordinate_stretches(A, B, tree, robot.delta, CoordinationOptions(), push_out=lambda X: X)
+    assert fused.iterations == stepwise.iterations > 1
+    assert fused.violations == stepwise.violations and fused.converged == stepwise.converged
+    assert np.array_equal(fused.P, stepwise.P)
+    assert np.array_equal(fused.stretch_iterations, stepwise.stretch_iterations)

@@ -310,6 +310,53 @@ def _violations(P, ea, eb, lengths, start, steps, pairs, b_of, vmax):
     return per
 
 
+@nb.njit(cache=True)
+def _project(P, w, it, interior, alpha, decay, pairs, b_of, steps, v_factor, even, odd, ea, eb, lengths, rows):
+    """Steps 1-3 of iteration ``it`` (module docstring), in place; returns the velocity limits
+    of step 2, which the iteration's violations are measured against."""
+    # 1. three-point length objective (gradient step towards the chord)
+    if len(interior) and alpha.size:
+        _objective_step(P, interior, alpha, math.pow(decay, float(it)))
+    # 2. velocity limit as a distance constraint between consecutive samples (<= v)
+    vmax = _speed_limits(P, pairs, b_of, steps, v_factor)
+    _velocity_step(P, w, even, vmax, b_of)
+    _velocity_step(P, w, odd, vmax, b_of)
+    # 3. link-length constraints: one constraint-Jacobian projection per sample
+    if len(ea):
+        _link_step(P, w, ea, eb, lengths, rows)
+    return vmax
+
+
+@nb.njit(cache=True)
+def _measure(P, it, ea, eb, lengths, start, steps, pairs, b_of, vmax, tol, s_iter, s_conv):
+    """The largest violation after iteration ``it`` (NaN when a stretch's is); a stretch whose
+    own violation first falls below ``tol`` records ``it`` as its iteration count."""
+    per = _violations(P, ea, eb, lengths, start, steps, pairs, b_of, vmax)
+    worst = 0.0
+    for b in range(len(per)):
+        if per[b] < tol and not s_conv[b]:
+            s_iter[b], s_conv[b] = it, True
+        if not per[b] <= worst:
+            worst = per[b]
+        if math.isnan(worst):
+            return worst
+    return worst
+
+
+@nb.njit(cache=True)
+def _iterate(P, w, max_iter, interior, alpha, decay, pairs, b_of, steps, v_factor, even, odd, ea, eb, lengths,
+             rows, start, tol, s_iter, s_conv, history):
+    """Iterations until the largest violation falls below ``tol`` (at most ``max_iter``), each
+    one's violation into ``history``; returns how many ran."""
+    for it in range(max_iter):
+        vmax = _project(P, w, it, interior, alpha, decay, pairs, b_of, steps, v_factor, even, odd, ea, eb, lengths,
+                        rows)
+        history[it] = _measure(P, it + 1, ea, eb, lengths, start, steps, pairs, b_of, vmax, tol, s_iter, s_conv)
+        if history[it] < tol:
+            return it + 1
+    return max_iter
+
+
 def coordinate(S: Stretches, tree: KeypointTree, delta: float, opts: CoordinationOptions,
                push_out: Callable[[np.ndarray], np.ndarray] | None = None) -> Stretches:
     """Run the optimizer on the flattened stretches ``S`` in place; returns ``S``.
@@ -317,7 +364,8 @@ def coordinate(S: Stretches, tree: KeypointTree, delta: float, opts: Coordinatio
     ``push_out`` (optional, points ``(m, 2)`` -> pushed points) is applied to the free samples
     after each link projection: the key-point collision constraint the paper says is "easy to
     integrate" but leaves out.  Without it the symmetric link projection can push a key point
-    that slides along a wall into the wall.
+    that slides along a wall into the wall.  Without ``push_out`` the iterations run in one
+    compiled call (:func:`_iterate`).
     """
     P = S.P = np.ascontiguousarray(S.P, dtype=float)
     T, K, _ = P.shape
@@ -338,45 +386,35 @@ def coordinate(S: Stretches, tree: KeypointTree, delta: float, opts: Coordinatio
     interior = interior[(interior > 0) & (interior < T - 1)]
     hstep = (np.linalg.norm(B - A, axis=-1) / steps[:, None])[b_of[interior]]  # (I, K)
     alpha = opts.alpha * np.maximum(hstep, 1e-3 * delta) * w[interior]
+    if not opts.alpha > 0:
+        alpha = np.zeros((0, K))
     ea, eb = tree.edges[:, 0].astype(np.int64), tree.edges[:, 1].astype(np.int64)
     lengths = np.asarray(tree.lengths, dtype=float)
-    solve_rows = np.flatnonzero(~S.fixed.all(axis=1))  # samples with something free
-
-    def violation() -> np.ndarray:
-        return _violations(P, ea, eb, lengths, start, steps, pairs, b_of, vmax)
-
-    def record(v: np.ndarray, it: int) -> float:
-        newly = (v < tol) & ~S.stretch_converged
-        S.stretch_iterations[newly] = it
-        S.stretch_converged |= newly
-        return float(v.max()) if len(v) else 0.0
-
-    S.stretch_iterations = np.zeros(len(steps), dtype=int)
+    rows = np.flatnonzero(~S.fixed.all(axis=1))  # samples with something free
+    S.stretch_iterations = np.zeros(len(steps), dtype=np.int64)
     S.stretch_converged = np.zeros(len(steps), dtype=bool)
-    S.initial_violation = record(violation(), 0)
+    measured = (ea, eb, lengths, start, steps, pairs, b_of)
+    S.initial_violation = float(_measure(P, 0, *measured, vmax, tol, S.stretch_iterations, S.stretch_converged))
     S.violations = []
     if S.initial_violation < tol:
         S.converged = True
         return S
-    for it in range(opts.max_iter):
-        # 1. three-point length objective (gradient step towards the chord)
-        if len(interior) and opts.alpha > 0:
-            _objective_step(P, interior, alpha, decay ** it)
-        # 2. velocity limit as a distance constraint between consecutive samples (<= v)
-        vmax = _speed_limits(P, pairs, b_of, steps, v_factor)
-        _velocity_step(P, w, even, vmax, b_of)
-        _velocity_step(P, w, odd, vmax, b_of)
-        # 3. link-length constraints: one constraint-Jacobian projection per sample
-        if len(ea):
-            _link_step(P, w, ea, eb, lengths, solve_rows)
-        if push_out is not None:
-            free = ~S.fixed
+    projected = (interior, alpha, decay, pairs, b_of, steps, v_factor, even, odd, ea, eb, lengths, rows)
+    history = np.empty(opts.max_iter)
+    if push_out is None:
+        S.iterations = int(_iterate(P, w, opts.max_iter, *projected, start, tol, S.stretch_iterations,
+                                    S.stretch_converged, history))
+    else:
+        free = ~S.fixed
+        for it in range(opts.max_iter):
+            vmax = _project(P, w, it, *projected)
             P[free] = push_out(P[free])
-        S.violations.append(record(violation(), it + 1))
-        S.iterations = it + 1
-        if S.violations[-1] < tol:
-            S.converged = True
-            break
+            history[it] = _measure(P, it + 1, *measured, vmax, tol, S.stretch_iterations, S.stretch_converged)
+            S.iterations = it + 1
+            if history[it] < tol:
+                break
+    S.violations = history[: S.iterations].tolist()
+    S.converged = bool(S.violations and S.violations[-1] < tol)
     S.stretch_iterations[~S.stretch_converged] = S.iterations
     return S
 
@@ -394,7 +432,8 @@ def _compile() -> None:
     """Compile (or load from numba's cache) the optimizer's kernels at import, outside ``plan()``."""
     tree = KeypointTree.from_edges(3, np.array([[0, 1], [1, 2]]), np.array([1.0, 1.0]), 0)
     A = np.array([[[0.0, 0.0], [1.0, 0.0], [2.0, 0.0]]])
-    coordinate_stretches(A, A[:, ::-1] + [[0.0, 1.0]], tree, 0.05, CoordinationOptions(max_iter=1))
+    for push_out in (None, lambda X: X):  # the compiled loop, and the step-by-step one
+        coordinate_stretches(A, A[:, ::-1] + [[0.0, 1.0]], tree, 0.05, CoordinationOptions(max_iter=1), None, push_out)
 
 
 at_import(__name__, _compile)
