@@ -733,6 +733,18 @@ def certify_motions(QA, QB, F, I, floor, out):
     return certified
 
 
+@nb.njit(cache=True, inline="always")
+def _sample(qa, qb, d, j, m, q):
+    """Sample j of the m steps of the judge's interpolation qa -> qb (``d``: its step,
+    :func:`motion_steps`) into ``q``: ``qa + (j / m) d``, the end exactly qb."""
+    if j == m:
+        q[:] = qb
+    else:
+        t = j / m
+        for k in range(q.shape[0]):
+            q[k] = qa[k] + t * d[k]
+
+
 @nb.njit(cache=True)
 def check_paths(W, starts, F, I, floor, ok, bad_q):
     """The judge's check of every motion of several waypoint paths: path k is
@@ -763,13 +775,7 @@ def check_paths(W, starts, F, I, floor, ok, bad_q):
             for j in range(0 if not start_known else 1, m + 1):
                 if first_bad >= 0:
                     break
-                if j == m:
-                    for k in range(dof):
-                        q[k] = qb[k]
-                else:
-                    t = j / m
-                    for k in range(dof):
-                        q[k] = qa[k] + t * d[k]
+                _sample(qa, qb, d, j, m, q)
                 I[COUNT] += 1
                 if not _valid(q, F, I, xs, ys):
                     first_bad = j
@@ -807,13 +813,7 @@ def motion_sweeps(W, starts, F, I, out):
             _keypoints(qa, F, I, xs[0], ys[0])
             total = 0.0
             for j in range(1, m + 1):
-                if j == m:
-                    for k in range(dof):
-                        q[k] = qb[k]
-                else:
-                    t = j / m
-                    for k in range(dof):
-                        q[k] = qa[k] + t * d[k]
+                _sample(qa, qb, d, j, m, q)
                 cur, prev = j % 2, 1 - j % 2
                 _keypoints(q, F, I, xs[cur], ys[cur])
                 for k in range(n + 1):
