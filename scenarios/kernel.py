@@ -87,14 +87,18 @@ def pack(lengths: np.ndarray, radius: float, delta: float, bounds: np.ndarray, p
     n = len(lengths)
     xmin, ymin, xmax, ymax = (float(v) for v in bounds)
     rings = [np.asarray(p, dtype=float).reshape(-1, 2) for p in polygons]
-    edges, poly_edge_start = [], [0]
-    for ring in rings:
-        nxt = np.roll(ring, -1, axis=0)
-        keep = np.hypot(*(nxt - ring).T) > 0.0  # zero-length edges carry no geometry
-        edges.append(np.c_[ring[keep], nxt[keep]])
-        poly_edge_start.append(poly_edge_start[-1] + int(keep.sum()))
-    E = np.vstack(edges) if edges else np.zeros((0, 4))
-    poly_box = np.array([[r[:, 0].min(), r[:, 1].min(), r[:, 0].max(), r[:, 1].max()] for r in rings]).reshape(-1, 4)
+    # every ring's edges at once: vertex v to the next one of its ring (the last back to the first)
+    sizes = np.array([len(r) for r in rings], dtype=np.int64)
+    ends = np.cumsum(sizes)
+    V = np.concatenate(rings) if rings else np.zeros((0, 2))
+    nxt = np.arange(1, len(V) + 1)
+    nxt[ends - 1] = ends - sizes
+    keep = np.hypot(*(V[nxt] - V).T) > 0.0  # zero-length edges carry no geometry
+    E = np.hstack([V, V[nxt]])[keep]
+    kept = np.bincount(np.repeat(np.arange(len(rings)), sizes)[keep], minlength=len(rings))
+    poly_edge_start = np.r_[0, np.cumsum(kept)]
+    poly_box = (np.hstack([np.minimum.reduceat(V, ends - sizes), np.maximum.reduceat(V, ends - sizes)]) if rings
+                else np.zeros((0, 4)))
     # Cells of at least 2r: a cell smaller than a capsule only adds look-ups.
     w, h = xmax - xmin, ymax - ymin
     c = max(math.sqrt(w * h / max_cells), 2.0 * radius, 1e-9)

@@ -33,6 +33,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import cached_property
 from math import ceil, cos, hypot, pi, sin, tau
 
 import numpy as np
@@ -284,7 +285,6 @@ class World:
         self.delta = scenario.robot.delta
         self.bounds = np.asarray(scenario.bounds, dtype=float)
         self.polygons = [shapely.Polygon(p) for p in scenario.obstacles]
-        self.tree = shapely.STRtree(self.polygons)
         for p in self.polygons:
             shapely.prepare(p)
         n = self.chain.n
@@ -300,22 +300,7 @@ class World:
         self._wrapping = [2 + k for k in np.flatnonzero(self.chain.wraps).tolist()]
         self._box = (xmin + self.r, ymin + self.r, xmax - self.r, ymax - self.r)
         self._pairs = list(zip(ii.tolist(), jj.tolist())) if scenario.robot.self_collision else []
-        # One valid geometry for all obstacles: overlapping polygons are merged, so a prepared
-        # dwithin of the whole chain polyline (the union of the link axes) answers every
-        # capsule/obstacle pair in one GEOS call.  A MultiPolygon of overlapping parts would be
-        # invalid and its point-in-area test wrong inside the overlaps.
-        self._union = shapely.union_all(self.polygons) if self.polygons else None
-        if self._union is not None:
-            shapely.prepare(self._union)
         self._grid: _BlockedGrid | None = None  # built on the first single-state check
-        # per obstacle, ccw edges (A, B) and their outward unit normals, for exact disc contacts
-        self._edges = []
-        for poly in self.polygons:
-            V = np.asarray(shapely.orient_polygons(poly).exterior.coords)
-            A, B = V[:-1], V[1:]
-            u = B - A
-            self._edges.append((A, B, np.c_[u[:, 1], -u[:, 0]] / np.hypot(u[:, 0], u[:, 1])[:, None]))
-        self._convex = [abs(p.convex_hull.area - p.area) <= 1e-12 * max(1.0, p.area) for p in self.polygons]
         self._dof = 2 + n
         # the kernel's packed world: the checker of the kernel backend; for the others only
         # the motion certificate uses it (built on first use)
@@ -324,6 +309,38 @@ class World:
         self.floor = 1e-9 * float(max(self.bounds[2] - self.bounds[0], self.bounds[3] - self.bounds[1]))
         if backend == "kernel":
             self._F, self._I = self._pack()
+
+    # The shapely backend's geometry, built on first use: a kernel world (every planner's) never needs it.
+    @cached_property
+    def tree(self) -> shapely.STRtree:
+        """The obstacles' STRtree."""
+        return shapely.STRtree(self.polygons)
+
+    @cached_property
+    def _union(self):
+        """One valid geometry for all obstacles: overlapping polygons are merged, so a prepared
+        dwithin of the whole chain polyline (the union of the link axes) answers every
+        capsule/obstacle pair in one GEOS call.  A MultiPolygon of overlapping parts would be
+        invalid and its point-in-area test wrong inside the overlaps."""
+        union = shapely.union_all(self.polygons) if self.polygons else None
+        if union is not None:
+            shapely.prepare(union)
+        return union
+
+    @cached_property
+    def _edges(self) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
+        """Per obstacle, its ccw edges (A, B) and their outward unit normals, for exact disc contacts."""
+        edges = []
+        for poly in self.polygons:
+            V = np.asarray(shapely.orient_polygons(poly).exterior.coords)
+            A, B = V[:-1], V[1:]
+            u = B - A
+            edges.append((A, B, np.c_[u[:, 1], -u[:, 0]] / np.hypot(u[:, 0], u[:, 1])[:, None]))
+        return edges
+
+    @cached_property
+    def _convex(self) -> list[bool]:
+        return [abs(p.convex_hull.area - p.area) <= 1e-12 * max(1.0, p.area) for p in self.polygons]
 
     def _pack(self) -> tuple[np.ndarray, np.ndarray]:
         if self._packed is None:
