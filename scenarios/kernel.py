@@ -8,8 +8,9 @@ argument, more than the check itself on an open world.  :func:`pack` builds them
 :func:`link_distances` serves planners that measure gaps between a chain's own links, and
 :func:`nearest_obstacle_points` those that measure (and push along) the way to the nearest obstacle,
 :func:`disc_contact` and :func:`obstacle_nearest` those that push key-point discs out of contact,
-:func:`segment_clear` those that place discs and link capsules with a clearance of their own, and
-:func:`step_toward` those that grow trees of states.
+:func:`segment_clear` those that place discs and link capsules with a clearance of their own,
+:func:`step_toward` those that grow trees of states, and :func:`check_paths` and
+:func:`motion_sweeps` those that check and measure whole waypoint paths by the judge's rule.
 
 The predicate is exactly the one of DESIGN.md and of the shapely backend:
 

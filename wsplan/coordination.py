@@ -24,8 +24,8 @@ Choices the paper leaves open, and what we chose (measured in tests and bench/ex
   a chain; we solve the links of a sample jointly (the least-norm step onto their linearized
   constraints, which for one link is the paper's rule), and project the velocity limits of
   even, then odd, sample pairs (no two pairs of one class share a sample).
-* The iteration's loops are compiled (numba, at import); a batch of stretches is one call per
-  step, so many short stretches cost about as much as one long one.
+* The iterations are compiled (numba, at import): a batch of stretches runs all its iterations
+  in one call (:func:`_iterate`), so many short stretches cost about as much as one long one.
 * Steps per stretch: ``S = ceil(max_k ||B_k - A_k|| / step)``, at least ``min_steps``.
 * ``alpha`` is relative to the key point's mean step length (the gradient is a difference of
   unit vectors, so it needs a length scale); ``v`` is ``v_factor`` times the largest key-point
