@@ -88,6 +88,8 @@ def pack(lengths: np.ndarray, radius: float, delta: float, bounds: np.ndarray, p
     n = len(lengths)
     xmin, ymin, xmax, ymax = (float(v) for v in bounds)
     rings = [np.asarray(p, dtype=float).reshape(-1, 2) for p in polygons]
+    if any(len(r) == 0 for r in rings):
+        raise ValueError("an obstacle ring has no vertices")
     # every ring's edges at once: vertex v to the next one of its ring (the last back to the first)
     sizes = np.array([len(r) for r in rings], dtype=np.int64)
     ends = np.cumsum(sizes)
@@ -738,6 +740,9 @@ def certify_motions(QA, QB, F, I, floor, out):
     return certified
 
 
+UNCHECKED, VALID, INVALID = 0, 1, 2  # what check_paths knows of a waypoint
+
+
 @nb.njit(cache=True, inline="always")
 def _sample(qa, qb, d, j, m, q):
     """Sample j of the m steps of the judge's interpolation qa -> qb (``d``: its step,
@@ -768,23 +773,25 @@ def check_paths(W, starts, F, I, floor, ok, bad_q):
     out = np.empty(3)
     row = 0
     for p in range(len(starts) - 1):
-        start_known = False  # whether the motion's first waypoint has been checked (and is valid)
+        start = UNCHECKED  # what is known of the motion's first waypoint (the last one's end)
         for w in range(starts[p], starts[p + 1] - 1):
             qa, qb = W[w], W[w + 1]
             m = motion_steps(qa, qb, F, I, d)
             first_bad = -1  # sample index of the first invalid one, m = the end waypoint
-            if m < 0:
+            if m < 0:  # a non-finite step: the non-finite end is the failing state
                 first_bad = 0
-                for k in range(dof):
-                    q[k] = qa[k]
-            for j in range(0 if not start_known else 1, m + 1):
+                q[:] = qb if math.isfinite(qa.sum()) else qa
+            elif start == INVALID:
+                first_bad = 0
+                q[:] = qa
+            for j in range(0 if start == UNCHECKED else 1, m + 1):
                 if first_bad >= 0:
                     break
                 _sample(qa, qb, d, j, m, q)
                 I[COUNT] += 1
                 if not _valid(q, F, I, xs, ys):
                     first_bad = j
-            start_known = first_bad < 0
+            start = VALID if first_bad < 0 else (INVALID if first_bad == m else UNCHECKED)
             if first_bad >= 0:
                 ok[row] = False
                 for k in range(dof):

@@ -165,3 +165,27 @@ def test_a_corrupt_jit_cache_recompiles(tmp_path):
         p.write_bytes(b"garbage")
     again = subprocess.run([sys.executable, "-c", code], cwd=ROOT, env=env, capture_output=True, text=True)
     assert again.returncode == 0 and again.stdout.strip() == "True", again.stderr
+
+
+def test_pack_takes_each_ring_as_its_edges_whatever_the_vertex_repeats():
+    # a ring given closed (last vertex = first) or with a repeated vertex has the same edges as the
+    # plain ring: zero-length edges carry no geometry; a ring with no vertices is an error
+    square = np.array([[1.0, 1.0], [2.0, 1.0], [2.0, 2.0], [1.0, 2.0]])
+    tri = np.array([[3.0, 3.0], [4.0, 3.0], [3.5, 4.0]])
+    args = (np.array([1.0]), 0.1, 0.05, np.array([0.0, 0.0, 5.0, 5.0]))
+    rest = (np.zeros((0, 2), dtype=np.int64), np.ones(1, dtype=np.int64), None)
+
+    def edges(rings):
+        F, I = kernel.pack(*args, rings, *rest)
+        o, n = int(F[kernel.O_EDGES]), int(I[kernel.N_EDGES])
+        starts = I[I[kernel.O_POLY_EDGE_START] : I[kernel.O_POLY_EDGE_START] + len(rings) + 1]
+        return F[o : o + 4 * n].reshape(-1, 4), starts
+
+    E, starts = edges([square, tri])
+    assert len(E) == 7 and starts.tolist() == [0, 4, 7]
+    assert np.array_equal(E[:4, 2:], np.roll(square, -1, axis=0)) and np.array_equal(E[4:, :2], tri)
+    for variant in ([np.vstack([square, square[:1]]), tri], [np.insert(square, 2, square[2], axis=0), tri]):
+        E2, starts2 = edges(variant)
+        assert np.array_equal(E2, E) and starts2.tolist() == [0, 4, 7]
+    with pytest.raises(ValueError, match="no vertices"):
+        edges([square, np.zeros((0, 2))])

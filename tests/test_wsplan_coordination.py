@@ -104,3 +104,16 @@ def test_compiled_iterations_equal_the_stepwise_ones_with_a_push_out():
     assert fused.violations == stepwise.violations and fused.converged == stepwise.converged
     assert np.array_equal(fused.P, stepwise.P)
     assert np.array_equal(fused.stretch_iterations, stepwise.stretch_iterations)
+
+
+def test_a_nan_stretch_does_not_keep_the_others_of_its_batch_from_converging():
+    robot, chain, tree = _chain(3)
+    qa, qb = np.r_[1.0, 1.0, 0.0, 0.3, 0.3], np.r_[2.0, 1.5, 0.5, -0.2, 0.2]
+    A, B = chain.keypoints(np.stack([qa, qa])), chain.keypoints(np.stack([qb, qb]))
+    S = initial_paths(A, B, np.array([6, 6]))
+    S.P[2, 1, 0] = np.nan  # a sample of stretch 0
+    coordinate(S, tree, robot.delta, CoordinationOptions(max_iter=30))
+    alone = coordinate_stretches(A[1:], B[1:], tree, robot.delta, CoordinationOptions(max_iter=30, min_steps=6))
+    assert np.isnan(S.violations[-1]) and not S.converged and S.iterations == 30
+    assert S.stretch_converged.tolist() == [False, True]
+    assert S.stretch_iterations.tolist() == [30, alone.iterations]

@@ -104,3 +104,31 @@ def test_motion_sweeps_sum_to_the_judges_sweep_length():
             assert math.isclose(per_motion[i], sweep_length(sc, Q[i : i + 2], world), rel_tol=1e-12)
         assert math.isclose(per_motion.sum(), sweep_length(sc, Q, world) if len(Q) > 1 else 0.0, rel_tol=1e-12,
                             abs_tol=1e-12)
+
+
+def test_path_check_names_a_non_finite_waypoint_and_checks_each_waypoint_once():
+    world, W, _ = _rod_past_corner(0.2)
+    assert all(c.ok.all() for c in check_paths(world, [W]))
+    bad = W.copy()
+    bad[1, 2] = np.nan
+    c = check_paths(world, [bad])[0]
+    assert c.ok.tolist() == [False, False] and np.isnan(c.bad_q[0, 2]) and np.isnan(c.bad_q[1, 2])
+    # a waypoint inside the square: the motion into it stops at its first invalid sample, and the
+    # next motion checks its start, which no motion has checked yet
+    inside = np.vstack([W[0], np.r_[4.5, 2.5, W[0, 2]], W[2]])
+    first_invalid = int(np.argmin(world.is_valid_batch(world.chain.densify(inside[:2]))))
+    assert 0 < first_invalid < world.chain.steps_for(inside[0], inside[1])
+    before = world.checks
+    c = check_paths(world, [inside])[0]
+    assert world.checks - before == (first_invalid + 1) + 1
+    assert c.ok.tolist() == [False, False]
+    np.testing.assert_array_equal(c.bad_q[1], inside[1])
+    # a motion that fails at its end waypoint: the next motion does not check that waypoint again
+    xmin = world.bounds[0] + world.r
+    qa, qb = np.r_[xmin + 1e-3, 2.0, W[0, 2]], np.r_[xmin - 1e-3, 2.0, W[0, 2]]
+    assert world.is_valid(qa) and not world.is_valid(qb) and world.chain.steps_for(qa, qb) == 1
+    before = world.checks
+    c = check_paths(world, [np.stack([qa, qb, qa])])[0]
+    assert world.checks - before == 2
+    assert c.ok.tolist() == [False, False]
+    np.testing.assert_array_equal(c.bad_q, np.stack([qb, qb]))

@@ -336,10 +336,8 @@ def _measure(P, it, ea, eb, lengths, start, steps, pairs, b_of, vmax, tol, s_ite
     for b in range(len(per)):
         if per[b] < tol and not s_conv[b]:
             s_iter[b], s_conv[b] = it, True
-        if not per[b] <= worst:
+        if not per[b] <= worst and not math.isnan(worst):  # a NaN stays the worst
             worst = per[b]
-        if math.isnan(worst):
-            return worst
     return worst
 
 

@@ -49,8 +49,8 @@ def check_paths(world: World, paths: list[np.ndarray]) -> list[PathCheck]:
     paths = [np.atleast_2d(np.asarray(Q, dtype=float)) for Q in paths]
     if not paths:
         return []
-    dof = paths[0].shape[1]
-    W, starts, n_motions = _concatenated(paths)
+    W, starts, n_motions = _concatenated(paths, world)
+    dof = W.shape[1]
     ok = np.zeros(int(n_motions.sum()), dtype=bool)
     bad_q = np.empty((len(ok), dof))
     F, I = world.kernel_arrays()
@@ -66,15 +66,18 @@ def motion_sweeps(world: World, paths: list[np.ndarray]) -> list[np.ndarray]:
     paths = [np.atleast_2d(np.asarray(Q, dtype=float)) for Q in paths]
     if not paths:
         return []
-    W, starts, n_motions = _concatenated(paths)
+    W, starts, n_motions = _concatenated(paths, world)
     out = np.empty(int(n_motions.sum()))
     kernel.motion_sweeps(W, starts, *world.kernel_arrays(), out)
     return np.split(out, np.cumsum(n_motions)[:-1])
 
 
-def _concatenated(paths: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _concatenated(paths: list[np.ndarray], world: World) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The paths' waypoints in one C-contiguous array, each path's first row, and its motions."""
-    W = np.ascontiguousarray(np.concatenate(paths))
+    dof = 2 + world.chain.n
+    if any(Q.shape[1] != dof for Q in paths if len(Q)):
+        raise ValueError(f"expected waypoints of length {dof}, got {sorted({Q.shape[1] for Q in paths})}")
+    W = np.ascontiguousarray(np.concatenate(paths), dtype=float)
     starts = np.r_[0, np.cumsum([len(Q) for Q in paths])]
     return W, starts, np.maximum(np.diff(starts) - 1, 0)
 
