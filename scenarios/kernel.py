@@ -794,8 +794,7 @@ def check_paths(W, starts, F, I, floor, ok, bad_q):
             start = VALID if first_bad < 0 else (INVALID if first_bad == m else UNCHECKED)
             if first_bad >= 0:
                 ok[row] = False
-                for k in range(dof):
-                    bad_q[row, k] = q[k]
+                bad_q[row] = q
             elif certify_motion(qa, qb, F, I, floor, out):
                 ok[row] = True
             else:

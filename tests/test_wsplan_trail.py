@@ -116,6 +116,12 @@ def test_resampling_places_the_points_of_the_arclength_linspace():
         n = max(1, int(np.ceil(c[-1] / h)))
         R = resample(T, h)
         assert np.array_equal(R, point_at(T, c, np.linspace(0.0, c[-1], n + 1)))
+        # the compiled polyline helpers give numpy's floats
+        assert np.array_equal(c, np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(T, axis=0), axis=1))])
+        s = rng.uniform(-0.5, c[-1] + 0.5, 20)
+        i = np.clip(np.searchsorted(c, s, side="right") - 1, 0, len(T) - 2)
+        t = (s - c[i]) / np.where(c[i + 1] > c[i], c[i + 1] - c[i], 1.0)
+        assert np.array_equal(point_at(T, c, s), T[i] + t[:, None] * (T[i + 1] - T[i]))
         assert np.allclose(R[[0, -1]], T[[0, -1]], rtol=0, atol=1e-12)
 
 

@@ -98,9 +98,12 @@ class Stretches:
     stretch_iterations: np.ndarray | None = None
     stretch_converged: np.ndarray | None = None
 
+    def rows(self, b: int) -> slice:
+        """The samples of stretch b (rows of ``P``, and of anything computed per sample)."""
+        return slice(int(self.start[b]), int(self.start[b] + self.steps[b] + 1))
+
     def stretch(self, b: int) -> np.ndarray:
-        s = self.start[b]
-        return self.P[s : s + self.steps[b] + 1]
+        return self.P[self.rows(b)]
 
 
 def steps_for(A: np.ndarray, B: np.ndarray, step: float, min_steps: int) -> np.ndarray:
@@ -385,7 +388,7 @@ def coordinate(S: Stretches, tree: KeypointTree, delta: float, opts: Coordinatio
     hstep = (np.linalg.norm(B - A, axis=-1) / steps[:, None])[b_of[interior]]  # (I, K)
     alpha = opts.alpha * np.maximum(hstep, 1e-3 * delta) * w[interior]
     if not opts.alpha > 0:
-        alpha = np.zeros((0, K))
+        alpha = np.zeros((0, K))  # no objective step (_project skips an empty alpha)
     ea, eb = tree.edges[:, 0].astype(np.int64), tree.edges[:, 1].astype(np.int64)
     lengths = np.asarray(tree.lengths, dtype=float)
     rows = np.flatnonzero(~S.fixed.all(axis=1))  # samples with something free

@@ -46,7 +46,6 @@ def check_paths(world: World, paths: list[np.ndarray]) -> list[PathCheck]:
     in one kernel call (:func:`scenarios.kernel.check_paths`): each path's δ samples in order,
     each waypoint once, a motion's samples up to its first invalid one, then the certificate of
     the motions whose samples pass."""
-    paths = [np.atleast_2d(np.asarray(Q, dtype=float)) for Q in paths]
     if not paths:
         return []
     W, starts, n_motions = _concatenated(paths, world)
@@ -63,7 +62,6 @@ def motion_sweeps(world: World, paths: list[np.ndarray]) -> list[np.ndarray]:
     """Per waypoint path, the key points' summed travel along each of its motions on the judge's
     interpolation (:func:`scenarios.kernel.motion_sweeps`; a path's total is
     :func:`scenarios.sweep_length`, the paper's objective), in one kernel call."""
-    paths = [np.atleast_2d(np.asarray(Q, dtype=float)) for Q in paths]
     if not paths:
         return []
     W, starts, n_motions = _concatenated(paths, world)
@@ -74,6 +72,7 @@ def motion_sweeps(world: World, paths: list[np.ndarray]) -> list[np.ndarray]:
 
 def _concatenated(paths: list[np.ndarray], world: World) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The paths' waypoints in one C-contiguous array, each path's first row, and its motions."""
+    paths = [np.atleast_2d(np.asarray(Q, dtype=float)) for Q in paths]
     dof = 2 + world.chain.n
     if any(Q.shape[1] != dof for Q in paths if len(Q)):
         raise ValueError(f"expected waypoints of length {dof}, got {sorted({Q.shape[1] for Q in paths})}")

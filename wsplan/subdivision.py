@@ -278,7 +278,7 @@ class Realizer:
         Q_all = self._q(S.P)  # one conversion for the batch (row by row, so the same as per stretch)
         for b, s in enumerate(todo):
             s.P = S.stretch(b).copy()
-            s.Q = Q_all[S.start[b] : S.start[b] + len(s.P)].copy()
+            s.Q = Q_all[S.rows(b)].copy()
             s.Q[0], s.Q[-1] = s.qA, s.qB
         self._timed("conversion", t0)
         return S
@@ -407,7 +407,7 @@ class Realizer:
         Q_all = self._q(S.P)  # one conversion for the batch (row by row: the same as per stretch)
         Qs = []
         for b in range(2 * m):
-            Q = Q_all[S.start[b] : S.start[b] + S.steps[b] + 1].copy()
+            Q = Q_all[S.rows(b)].copy()
             Q[0] = s.qA if b < m else qM[b - m]
             Q[-1] = qM[b] if b < m else s.qB
             Qs.append(Q)

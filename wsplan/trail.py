@@ -122,16 +122,15 @@ def loop_encloses(obstacles, ring: np.ndarray, min_fraction: float = 0.5) -> boo
 
 
 def arclength(T: np.ndarray) -> np.ndarray:
-    """Cumulative arclength at each vertex of polyline ``T`` ``(m, 2)`` -> ``(m,)``."""
-    return np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(T, axis=0), axis=1))]
+    """Cumulative arclength at each vertex of polyline ``T`` ``(m, 2)`` -> ``(m,)`` (compiled:
+    :func:`_arclength`)."""
+    return _arclength(np.ascontiguousarray(T, dtype=float))
 
 
 def point_at(T: np.ndarray, c: np.ndarray, s: np.ndarray) -> np.ndarray:
-    """Points of polyline T at arclength parameters ``s`` ``(M,)``."""
-    i = np.clip(np.searchsorted(c, s, side="right") - 1, 0, len(T) - 2)
-    seg = c[i + 1] - c[i]
-    t = np.where(seg > 0, (s - c[i]) / np.where(seg > 0, seg, 1), 0.0)
-    return T[i] + t[:, None] * (T[i + 1] - T[i])
+    """Points of polyline T at arclength parameters ``s`` ``(M,)`` (compiled: :func:`_point_at1`)."""
+    return _points_at(np.ascontiguousarray(T, dtype=float), np.ascontiguousarray(c, dtype=float),
+                      np.ascontiguousarray(np.atleast_1d(s), dtype=float))
 
 
 def behind(T: np.ndarray, c: np.ndarray, p: np.ndarray, sp: np.ndarray, l: float) -> np.ndarray:
@@ -330,7 +329,7 @@ class TrailRelaxer:
 
 @nb.njit(cache=True, inline="always")
 def _point_at1(T, c, s):
-    """:func:`point_at` for one parameter ``s``: ``(x, y)``."""
+    """The point of polyline T at arclength parameter ``s``: ``(x, y)``."""
     i = min(max(np.searchsorted(c, s, side="right") - 1, 0), len(T) - 2)
     seg = c[i + 1] - c[i]
     t = (s - c[i]) / seg if seg > 0 else 0.0
@@ -338,8 +337,17 @@ def _point_at1(T, c, s):
 
 
 @nb.njit(cache=True)
+def _points_at(T, c, s):
+    out = np.empty((len(s), 2))
+    for k in range(len(s)):
+        out[k, 0], out[k, 1] = _point_at1(T, c, s[k])
+    return out
+
+
+@nb.njit(cache=True)
 def _arclength(T):
-    """:func:`arclength`, summed in numpy's order (the same floats)."""
+    """:func:`arclength`: each segment's length the square root of its summed squared sides,
+    accumulated from the first vertex (numpy's norm and cumsum order, the same floats)."""
     c = np.zeros(len(T))
     for k in range(len(T) - 1):
         dx, dy = T[k + 1, 0] - T[k, 0], T[k + 1, 1] - T[k, 1]
@@ -451,14 +459,15 @@ def motions_ok(world, Q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _compile() -> None:
-    """Compile (or load from numba's cache) :func:`_behind` and the relaxation at import, outside
-    ``plan()``."""
+    """Compile (or load from numba's cache) :func:`_behind`, the polyline helpers and the relaxation
+    at import, outside ``plan()``."""
     from scenarios import Robot, Scenario, World
 
     s = Scenario("warm-up", (0, 0, 4, 4), [[(2, 2), (3, 2), (3, 3)]], Robot((1.0, 1.0), 0.2),
                  np.r_[1.0, 1.0, 0.0, 0.0], np.r_[1.0, 1.0, 0.0, 0.0])
     T = np.array([[0.5, 1.0], [1.0, 1.0], [2.5, 1.8], [3.5, 3.5]])
     behind(T, arclength(T), T[-1:], np.array([2.0]), 0.5)
+    point_at(T, arclength(T), np.array([0.5]))
     TrailRelaxer(World(s), None, 0.3, 0.2, 2).relax(T[:2], T[1:], T[:0], np.array([1.0, 1.0]))
 
 
