@@ -81,3 +81,29 @@ def test_a_long_arm_is_bridged_although_almost_every_random_state_crosses_itself
     W = bridge(sc.World(s), s.start, s.goal, BridgeOptions(max_steps=2000))
     assert W is not None
     assert sc.finalize(s, True, W, 0.0, 0.0, 0, {}).solved
+
+
+def test_a_long_connect_is_resumed_so_the_deadline_is_seen_every_chunk(monkeypatch):
+    # chain16_fixed tuning seed 4: a tree of a fixed-base arm can connect for thousands of steps;
+    # each compiled call must stop after its chunk of steps (the deadline is only looked at between
+    # calls) and resume the connect where it stopped, so the path is the one of a single call
+    import wsplan.local_bridge as lb
+
+    s = sc.generate("random_polygons", 4, links=16, width=0.08, link_length=0.35, base="fixed", count=8)
+    world = sc.World(s)
+    opts = BridgeOptions(max_steps=3000, max_seconds=60)
+    grow, steps_per_call = lb._grow, []
+
+    def counted(Q, P, parent, size, state, *args):
+        before = int(state[0])
+        met = grow(Q, P, parent, size, state, *args)
+        steps_per_call.append(int(state[0]) - before)
+        return met
+
+    monkeypatch.setattr(lb, "_grow", counted)
+    chunked = bridge(world, s.start, s.goal, opts)
+    assert max(steps_per_call) <= lb._CHUNK
+    assert len(steps_per_call) > 3000 // lb._CHUNK // 2  # the search ran long enough to need resuming
+    monkeypatch.setattr(lb, "_CHUNK", 10**9)
+    whole = bridge(world, s.start, s.goal, opts)
+    assert (chunked is None and whole is None) or np.array_equal(chunked, whole)

@@ -95,17 +95,38 @@ def _extend(Q, P, parent, size, t, q_to, P_to, step, F, I, floor, q1, P1, cert):
 
 @nb.njit(cache=True)
 def _grow(Q, P, parent, size, state, lo, hi, ang_lo, ang_hi, fixed, step, goal_bias, max_steps, chunk, F, I, floor):
-    """RRT-Connect rounds until ``state[0]`` (the steps taken) passes ``chunk`` or ``max_steps``, or the
+    """RRT-Connect rounds until ``state[0]`` (the steps taken) reaches ``chunk`` or ``max_steps``, or the
     trees meet: then ``state[2], state[3]`` are the meeting nodes of tree 0 and tree 1 and True is
-    returned.  ``state[1]`` is the tree that samples next.  Tree 0 is rooted at qa, tree 1 at qb."""
+    returned.  ``state[1]`` is the tree that samples next (during a connect: the tree that sampled).
+    A connect that reaches ``chunk`` is left for the next call to resume (``state[4]`` = 1, towards
+    node ``state[5]`` of tree ``state[1]``): one connect can take hundreds of steps, and the caller
+    must see the deadline every ``chunk`` steps.  Tree 0 is rooted at qa, tree 1 at qb."""
     dof = Q.shape[2]
     n = dof - 2
     q, Pq = np.empty(dof), np.empty(P.shape[2])
     q1, P1 = np.empty(dof), np.empty(P.shape[2])
     target, P_target, cert = np.empty(dof), np.empty(P.shape[2]), np.empty(3)
-    while state[0] < min(chunk, max_steps):
+    stop = min(chunk, max_steps)
+    while True:
         a = state[1]
         b = 1 - a
+        if state[4] == 1:  # connect: the other tree grows towards node state[5] of the tree that sampled
+            target[:], P_target[:] = Q[a, state[5]], P[a, state[5]]
+            while state[0] < max_steps:
+                if state[0] >= stop:
+                    return False  # resumed by the next call
+                state[0] += 1
+                j, reached = _extend(Q, P, parent, size, b, target, P_target, step, F, I, floor, q1, P1, cert)
+                if j < 0:
+                    break
+                if reached:
+                    state[2], state[3] = (state[5], j) if a == 0 else (j, state[5])
+                    return True
+            state[4] = 0
+            state[1] = b
+            continue
+        if state[0] >= stop:
+            return False
         if np.random.random() < goal_bias:
             q[:] = Q[b, 0]
         else:
@@ -117,17 +138,9 @@ def _grow(Q, P, parent, size, state, lo, hi, ang_lo, ang_hi, fixed, step, goal_b
         state[0] += 1
         k, _ = _extend(Q, P, parent, size, a, q, Pq, step, F, I, floor, q1, P1, cert)
         if k >= 0:
-            target[:], P_target[:] = Q[a, k], P[a, k]
-            while state[0] < max_steps:  # connect: the other tree grows towards the new node
-                state[0] += 1
-                j, reached = _extend(Q, P, parent, size, b, target, P_target, step, F, I, floor, q1, P1, cert)
-                if j < 0:
-                    break
-                if reached:
-                    state[2], state[3] = (k, j) if a == 0 else (j, k)
-                    return True
-        state[1] = b
-    return False
+            state[4], state[5] = 1, k
+        else:
+            state[1] = b
 
 
 def bridge(world: World, qa: np.ndarray, qb: np.ndarray, options: BridgeOptions | None = None,
@@ -186,7 +199,8 @@ def bridge(world: World, qa: np.ndarray, qb: np.ndarray, options: BridgeOptions 
     for t, q in enumerate((qa, qb)):
         Q[t, 0] = q
         kernel.step_toward(q, q, 0.0, F, I, np.empty(len(q)), P[t, 0])
-    state = np.zeros(4, dtype=np.int64)  # steps taken, tree that samples next, meeting nodes
+    # steps taken, tree that samples next, meeting nodes, a connect under way and its target node
+    state = np.zeros(6, dtype=np.int64)
     args = (lo, hi, ang_lo, ang_hi, world.scenario.robot.base == "fixed", opts.step_frac * length, opts.goal_bias,
             opts.max_steps)
     while state[0] < opts.max_steps and time.perf_counter() < stop:
