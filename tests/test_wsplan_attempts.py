@@ -94,3 +94,17 @@ def test_dead_end_corridor_whose_forward_leads_fail_in_every_corridor_is_solved_
     assert res.solved, res.reason
     assert sc.validate_path(s, res.waypoints).valid
     assert res.stats["subdivisions"] < 130, res.stats["subdivisions"]
+
+
+def test_a_fixed_base_tries_first_the_corridor_it_can_sweep_through():
+    # chain16_fixed tuning seed 82: the tip's cheapest corridors go round the other side of an
+    # obstacle from the goal chain (the loop of start chain, tip path and goal chain encloses it);
+    # deferring them, the first attempt solves in the first corridor it realizes
+    from wsplan.planner import plan
+
+    s = sc.generate("random_polygons", 82, links=16, width=0.08, link_length=0.35, base="fixed", count=8)
+    deferred = plan(s, budget_s=10)
+    assert deferred.solved and sc.validate_path(s, deferred.waypoints).valid
+    assert deferred.stats["topological_paths_tried"] == 1
+    cheapest_first = plan(s, budget_s=10, defer_enclosing=False)
+    assert cheapest_first.stats["topological_paths_tried"] > 1

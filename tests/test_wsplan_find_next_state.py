@@ -94,3 +94,24 @@ def test_push_frees_discs_and_leaves_free_ones_in_place():
         # one push frees a disc from its deepest contact; a disc between two obstacles may meet the other
         assert (depth == 0).mean() > 0.9
         assert space.free_points(moved).mean() > 0.8
+
+
+def test_a_long_arm_dragged_by_its_tip_keeps_clear_of_itself():
+    # chain16_fixed tuning seed 7: dragged along its tip's disc path with the paper's placement
+    # (obstacles only), the 16-link arm folds onto itself in many states; keeping every placed
+    # link clear of the links placed before it leaves fewer self-collisions, and lengths exact
+    s = sc.generate("random_polygons", 7, links=16, width=0.08, link_length=0.35, base="fixed", count=8)
+    world = sc.World(s)
+    chain = world.chain
+    space = KeypointSpace(world, 0.1 * s.robot.radius)
+    P0, Pg = chain.keypoints(s.start)[0], chain.keypoints(s.goal)[0]
+    tree = KeypointTree.chain(s.robot).with_root(16)
+    leader = sc.disc_roadmap(s, conservative=True).shortest_path(P0[16], Pg[16])[1]
+    crossing = {}
+    for avoid in (False, True):
+        seq = intermediate_states(tree, P0, leader, space, FNSOptions(avoid_self=avoid), 0.175, {0: P0[0]})
+        assert np.allclose(tree.violation(seq.states), 0.0, atol=1e-9)
+        assert np.allclose(seq.states[:, 0], P0[0])
+        Q = chain.from_keypoints(seq.states)
+        crossing[avoid] = sum((world.invalid_reason(q) or "").startswith("self-collision") for q in Q)
+    assert crossing[True] < crossing[False] / 2, crossing

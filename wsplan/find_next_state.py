@@ -27,6 +27,11 @@ Departures from the paper, and why:
   for mobile bases (this module's drag lets followers cut the corners of narrow passages:
   measured, 30-290 subdivisions and failures on the doors, corridors and zigzag).  This module
   serves fixed bases, the planner's fallback and the subdivision's via states.
+* A placed link also keeps 2 r + margin from the links placed before it that share no key point
+  with it (``avoid_self``): the paper adjusts key points to avoid obstacles only, and a long chain
+  dragged by its tip folds onto itself -- on chain16_fixed tuning seeds, 20-90 % of an attempt's
+  states self-collided and were dropped.  The rotation search turns the link away from the
+  chain as from an obstacle; pushing out does not try (it moves away from obstacles only).
 * A fixed base (key point 0 pinned) is handled FABRIK-style: after the breadth-first pass from
   the primary, a pass from the pinned base re-places the chain outwards (repeated ``fixed_passes``
   times, fewer once the leader ends within the clearance margin of ``q``), so the leader only
@@ -68,6 +73,10 @@ class FNSOptions:
         stretches around them self-collide), so the state is reported not clear instead.
     fixed_passes: FABRIK passes from a pinned base, at most (fixed-base robots only); they stop
         once the chain is clear and the leader within the clearance margin of its target.
+    avoid_self: a placed link must also keep 2 r + margin from the links placed before it that
+        share no key point with it (the rotation search turns it away from them as from an
+        obstacle); off = the paper's placement, which only avoids obstacles and leaves
+        self-collision to the planner's checks.
     """
 
     leader_step: float | None = None
@@ -76,6 +85,7 @@ class FNSOptions:
     rotation_samples: int = 24
     max_rotation: float = np.pi
     fixed_passes: int = 3
+    avoid_self: bool = True
 
     def leader_step_for(self, links) -> float:
         """:attr:`leader_step` for a robot with these link lengths (``None``: half the shortest)."""
@@ -173,11 +183,28 @@ def _push_all(pts, prm, F, I):
     return n
 
 
+@nb.njit(cache=True, inline="always")
+def _clear_of_chain(cx, cy, px, py, c, p, new, placed, links, d2):
+    """Whether the link c-p stays more than sqrt(d2) from every placed link that shares no key point
+    with it (d2 <= 0: not asked)."""
+    if d2 <= 0.0:
+        return True
+    for e in range(links.shape[0]):
+        a, b = links[e, 0], links[e, 1]
+        if a == c or a == p or b == c or b == p or not (placed[a] and placed[b]):
+            continue
+        if kernel.segment_distance2(cx, cy, px, py, new[a, 0], new[a, 1], new[b, 0], new[b, 1]) <= d2:
+            return False
+    return True
+
+
 @nb.njit(cache=True)
-def _place_child(cx, cy, prev_x, prev_y, fb_x, fb_y, l, prm, push_iters, rotation_samples, max_rotation, F, I):
-    """Place a key point at distance l from its placed neighbour c, collision-free if possible:
-    (x, y, placed, tests made)."""
+def _place_child(c, p, new, placed, links, self_d2, prev_x, prev_y, fb_x, fb_y, l, prm, push_iters,
+                 rotation_samples, max_rotation, F, I):
+    """Place key point p at distance l from its placed neighbour c, clear of obstacles and of the
+    placed links if possible: (x, y, placed, tests made)."""
     clear = prm[0]
+    cx, cy = new[c, 0], new[c, 1]
     n = 0
     dx, dy = prev_x - cx, prev_y - cy
     dn = math.hypot(dx, dy)
@@ -189,7 +216,9 @@ def _place_child(cx, cy, prev_x, prev_y, fb_x, fb_y, l, prm, push_iters, rotatio
         # a free link capsule (its end p included) implies a free disc at p: one test does both
         n += 1
         if kernel.segment_clear(cx, cy, px, py, clear, F, I):
-            return px, py, True, n
+            if _clear_of_chain(cx, cy, px, py, c, p, new, placed, links, self_d2):
+                return px, py, True, n
+            break  # pushing away from obstacles does not free it from the chain: rotate instead
         qx, qy, k = _push(px, py, prm, F, I)
         n += k
         vx, vy = qx - cx, qy - cy
@@ -206,7 +235,8 @@ def _place_child(cx, cy, prev_x, prev_y, fb_x, fb_y, l, prm, push_iters, rotatio
         n += 1
         if kernel.segment_clear(x, y, x, y, clear, F, I):
             n += 1  # every direction with a free disc has its link tested (as the batched tests did)
-            if found < 0 and kernel.segment_clear(cx, cy, x, y, clear, F, I):
+            if (found < 0 and kernel.segment_clear(cx, cy, x, y, clear, F, I)
+                    and _clear_of_chain(cx, cy, x, y, c, p, new, placed, links, self_d2)):
                 found = k
                 fx, fy = x, y
     if found >= 0:
@@ -215,10 +245,12 @@ def _place_child(cx, cy, prev_x, prev_y, fb_x, fb_y, l, prm, push_iters, rotatio
 
 
 @nb.njit(cache=True)
-def _bfs_place(order, parent, plen, prev, new, skip, prm, push_iters, rotation_samples, max_rotation, F, I):
+def _bfs_place(order, parent, plen, prev, new, skip, links, self_d2, prm, push_iters, rotation_samples,
+               max_rotation, F, I):
     """Place every key point of ``order`` but those with ``skip[k]`` from its placed parent:
     (all placed free, tests made)."""
     ok, n = True, 0
+    placed = skip.copy()
     for p in order:
         if skip[p]:
             continue
@@ -227,19 +259,21 @@ def _bfs_place(order, parent, plen, prev, new, skip, prm, push_iters, rotation_s
         fx, fy = prev[p, 0] - prev[c, 0], prev[p, 1] - prev[c, 1]
         if math.hypot(fx, fy) < 1e-12:
             fx, fy = 1.0, 0.0
-        x, y, placed, k = _place_child(new[c, 0], new[c, 1], prev[p, 0], prev[p, 1], fx, fy, plen[p], prm,
-                                       push_iters, rotation_samples, max_rotation, F, I)
+        x, y, ok_p, k = _place_child(c, p, new, placed, links, self_d2, prev[p, 0], prev[p, 1], fx, fy, plen[p],
+                                     prm, push_iters, rotation_samples, max_rotation, F, I)
         new[p, 0], new[p, 1] = x, y
-        ok &= placed
+        placed[p] = True
+        ok &= ok_p
         n += k
     return ok, n
 
 
 @nb.njit(cache=True)
 def _find_next_state(order, parent, plen, root, base_order, base_parent, base_plen, pinned, pinned_at, P, qx, qy,
-                     prm, push_iters, rotation_samples, max_rotation, fixed_passes, F, I, new):
+                     links, self_d2, prm, push_iters, rotation_samples, max_rotation, fixed_passes, F, I, new):
     """:func:`find_next_state` into ``new``: (clear, tests made).  ``pinned`` (-1: none) is the
-    pinned key point at ``pinned_at``; ``base_*`` the tree rooted there."""
+    pinned key point at ``pinned_at``; ``base_*`` the tree rooted there; ``links`` the tree's
+    edges, kept more than sqrt(self_d2) apart where they share no key point (0: not asked)."""
     new[:] = P
     x, y, n = _push(qx, qy, prm, F, I)
     new[root, 0], new[root, 1] = x, y
@@ -247,7 +281,8 @@ def _find_next_state(order, parent, plen, root, base_order, base_parent, base_pl
     ok = kernel.segment_clear(x, y, x, y, prm[0], F, I)
     skip = np.zeros(len(P), dtype=np.bool_)
     skip[root] = True
-    placed, k = _bfs_place(order, parent, plen, P, new, skip, prm, push_iters, rotation_samples, max_rotation, F, I)
+    placed, k = _bfs_place(order, parent, plen, P, new, skip, links, self_d2, prm, push_iters, rotation_samples,
+                           max_rotation, F, I)
     ok &= placed
     n += k
     if pinned >= 0:
@@ -258,12 +293,12 @@ def _find_next_state(order, parent, plen, root, base_order, base_parent, base_pl
         for i in range(fixed_passes):
             if i:
                 new[root, 0], new[root, 1] = tx, ty
-                _, k = _bfs_place(order, parent, plen, new.copy(), new, skip, prm, push_iters, rotation_samples,
-                                  max_rotation, F, I)
+                _, k = _bfs_place(order, parent, plen, new.copy(), new, skip, links, self_d2, prm, push_iters,
+                                  rotation_samples, max_rotation, F, I)
                 n += k
             new[pinned, 0], new[pinned, 1] = pinned_at[0], pinned_at[1]
-            ok, k = _bfs_place(base_order, base_parent, base_plen, new.copy(), new, skip_base, prm, push_iters,
-                               rotation_samples, max_rotation, F, I)
+            ok, k = _bfs_place(base_order, base_parent, base_plen, new.copy(), new, skip_base, links, self_d2, prm,
+                               push_iters, rotation_samples, max_rotation, F, I)
             n += k
             if ok and math.hypot(new[root, 0] - tx, new[root, 1] - ty) <= prm[1]:
                 break  # FABRIK's stopping rule: the leader is as close as the clearance margin
@@ -275,7 +310,8 @@ def find_next_state(tree: KeypointTree, P: np.ndarray, q: np.ndarray, space: Key
     """Algorithm 1: the state after moving the primary (``tree.root``) of state ``P`` to ``q``.
 
     Returns the new key points ``(K, 2)`` (link lengths exact) and whether every key point and
-    link ended up clear of obstacles (self-collision is left to the planner's checks).  A fixed
+    link ended up clear of obstacles (and, with ``opts.avoid_self``, of the links placed before
+    it in the last pass; the planner's checks have the last word).  A fixed
     base (``pinned``, at most one key point) is placed FABRIK-style (module docstring).
     """
     P = np.ascontiguousarray(P, dtype=float)
@@ -287,9 +323,11 @@ def find_next_state(tree: KeypointTree, P: np.ndarray, q: np.ndarray, space: Key
         base_arrays = (base.order, base.parent, base.parent_length, int(k0), np.asarray(at, dtype=float))
     else:
         base_arrays = (tree.order, tree.parent, tree.parent_length, -1, np.zeros(2))
+    self_d2 = (2 * space.r + space.margin) ** 2 if opts.avoid_self else 0.0
     ok, n = _find_next_state(tree.order, tree.parent, tree.parent_length, int(tree.root), *base_arrays, P,
-                             float(q[0]), float(q[1]), space.params, opts.push_iters, opts.rotation_samples,
-                             float(opts.max_rotation), opts.fixed_passes, *space.world.kernel_arrays(), new)
+                             float(q[0]), float(q[1]), tree.edges, self_d2, space.params, opts.push_iters,
+                             opts.rotation_samples, float(opts.max_rotation), opts.fixed_passes,
+                             *space.world.kernel_arrays(), new)
     space.queries += n
     return new, bool(ok)
 

@@ -85,7 +85,7 @@ class AttemptContext:
                 trace: dict[str, Any] | None = None, drop_invalid: bool = True,
                 polish: Callable[[Realizer, Realized], Realized] | None = None,
                 corridors_first: bool = False,
-                max_corridors: int | None = None) -> tuple[Realized | None, str]:
+                max_corridors: int | None = None, defer_enclosing: bool = False) -> tuple[Realized | None, str]:
         """Realize the attempts, each through its topological paths cheapest first (at most
         ``max_topological_paths``; a ``turn`` has one), until one gives a valid path.
 
@@ -96,6 +96,7 @@ class AttemptContext:
         region sequences widened to the same regions, :meth:`wsplan.path_source.PathSource.path`)
         would give the same states and the same failure: it is skipped.
         ``max_corridors``: corridors per attempt (default ``max_topological_paths``).
+        ``defer_enclosing``: a fixed base's corridors in the order of :meth:`ranked_corridors`.
 
         A state FindNextState could not make valid is dropped (the stretch between its valid
         neighbours is coordinated and, where needed, subdivided instead) or, without
@@ -108,7 +109,7 @@ class AttemptContext:
         reason = "no topological path"
         tried: set[tuple] = set()  # (attempt, leader path) pairs realized
         for (kind, primary, reverse), n_corr, corridor in self.candidates(attempts, P_start, P_goal, corridors_first,
-                                                                           max_corridors):
+                                                                           max_corridors, defer_enclosing):
             if time.perf_counter() > deadline:
                 return None, reason if BUDGET_EXHAUSTED in reason else exhausted("topological_search")
             how = f"{kind}:{primary}{':reversed' if reverse else ''}"
@@ -174,7 +175,7 @@ class AttemptContext:
         return res
 
     def candidates(self, attempts: list[tuple[str, int, bool]], P_start: np.ndarray, P_goal: np.ndarray,
-                   corridors_first: bool, max_corridors: int | None = None
+                   corridors_first: bool, max_corridors: int | None = None, defer_enclosing: bool = False
                    ) -> Iterator[tuple[tuple[str, int, bool], int, list[int] | None]]:
         """(attempt, corridor number, corridor) in the order :meth:`realize` tries them, lazily:
         a corridor is searched for only when its turn comes (time: ``topological_search``).
@@ -185,15 +186,19 @@ class AttemptContext:
         in all four of their corridors, 0.1-0.8 s each, before the backward lead solves in its
         first, in 0.03-0.05 s; FindNextState solved in a corridor beyond the first of its
         attempt in 3 of 19 runs on tuning seeds of six families.)  At most ``max_corridors``
-        (default ``max_topological_paths``) per attempt."""
+        (default ``max_topological_paths``) per attempt; ``defer_enclosing``: a fixed base's
+        in the order of :meth:`ranked_corridors`."""
         n_max = self.opts.max_topological_paths if max_corridors is None else max_corridors
 
         def corridors(attempt):
             kind, primary, reverse = attempt
             Ps, Pg = (P_goal, P_start) if reverse else (P_start, P_goal)
-            inner = self.source.corridors(Ps[primary], Pg[primary]) if kind == "direct" else iter([None])
-            for corridor in itertools.islice(inner, n_max):
-                yield corridor
+            if kind != "direct":
+                yield None
+            elif defer_enclosing and self.pinned is not None:
+                yield from itertools.islice(self.ranked_corridors(primary, Ps, Pg), n_max)
+            else:
+                yield from itertools.islice(self.source.corridors(Ps[primary], Pg[primary]), n_max)
 
         def timed(it):
             while True:
@@ -228,13 +233,21 @@ class AttemptContext:
         start chain along the first): where the loop between the two encloses an obstacle -- the
         path comes round the wrong side of it -- the final stretch must cross it and subdivision
         cannot help (measured on paper_rp_6r: corridors 0-2 fail after 6 nested subdivisions
-        each, 0.27 s; corridor 3, the first without such a loop, is solved in 0.04 s).  A fixed
-        base is not dragged along the path: its corridors keep their order."""
+        each, 0.27 s; corridor 3, the first without such a loop, is solved in 0.04 s).
+
+        A fixed base is not dragged along the path; its chain sweeps from the start chain to the
+        goal chain while the leader follows its path, so the loop from the base along the start
+        chain to the leader, along the leader's path and back along the goal chain must enclose
+        no obstacle (:meth:`_base_loop_blocked`; measured on chain16_fixed tuning seeds 0-119,
+        with ``fns.avoid_self``: median 0.63-0.71 s -> 0.35-0.43 s, 98 -> 99 of 120 solved)."""
         deferred = []
         for corridor in itertools.islice(self.source.corridors(Ps[e], Pg[e]), self.opts.max_topological_paths):
             length, path = self.leader_path(e, Ps, Pg, corridor)
-            if (self.pinned is None and self.world.polygons and math.isfinite(length) and len(path) >= 2
-                    and self._end_loops_blocked(e, path, Ps, Pg)):
+            if not (self.world.polygons and math.isfinite(length) and len(path) >= 2):
+                yield corridor
+            elif self.pinned is None and self._end_loops_blocked(e, path, Ps, Pg):
+                deferred.append(corridor)
+            elif self.pinned is not None and self._base_loop_blocked(e, path, Ps, Pg):
                 deferred.append(corridor)
             else:
                 yield corridor
@@ -258,6 +271,13 @@ class AttemptContext:
         loops = [np.vstack([x_in, path[c > c[-1] - L], Pg[order][1:]]),  # into the goal chain
                  np.vstack([x_out, path[c < L][::-1], Ps[order][1:]])]  # out of the start chain
         return any(loop_encloses(self.world.polygons, ring) for ring in loops)
+
+    def _base_loop_blocked(self, e: int, path: np.ndarray, Ps: np.ndarray, Pg: np.ndarray) -> bool:
+        """Whether the loop from the pinned base (key point 0) along the start chain to ``e``, along
+        e's path and back along the goal chain encloses an obstacle: the chain would have to sweep
+        it (the leader's path goes round the other side of it from the goal chain)."""
+        ring = np.vstack([Ps[: e + 1], path[1:-1], Pg[e::-1]])
+        return loop_encloses(self.world.polygons, ring)
 
     def _seq(self, root: int, P0: np.ndarray, path: np.ndarray) -> np.ndarray:
         return intermediate_states(self.tree0.with_root(root), P0, path, self.space, self.opts.fns,

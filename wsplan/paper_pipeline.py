@@ -123,7 +123,8 @@ class PaperOptions:
         paper: "we will choose another topological path") or ``drop`` (leave it out and let the
         subdivision bridge its neighbours).
     record_trace: keep disc paths, intermediate states and key-point paths in ``stats["trace"]``.
-    fns: FindNextState options.
+    fns: FindNextState options (default: the paper's placement, which avoids obstacles only,
+        ``avoid_self = False``).
     coordination: optimizer options (default: constant step, ``alpha_decay = 1``).
     subdivision: subdivision options (only ``max_depth`` and ``max_subdivisions`` are used; no
         local bridge, :mod:`wsplan.local_bridge`, which is not the paper's).
@@ -136,7 +137,7 @@ class PaperOptions:
     max_primaries: int = option(3, bounds=AT_LEAST_ONE)
     invalid_states: str = option("drop", choices=("next_path", "drop"))
     record_trace: bool = False
-    fns: FNSOptions = field(default_factory=FNSOptions)
+    fns: FNSOptions = field(default_factory=lambda: FNSOptions(avoid_self=False))
     coordination: CoordinationOptions = field(default_factory=lambda: CoordinationOptions(alpha_decay=1.0))
     subdivision: SubdivisionOptions = field(
         default_factory=lambda: SubdivisionOptions(bridge=BridgeOptions(max_steps=0)))

@@ -63,6 +63,15 @@ Departures from the paper, and why (measured with ``python -m bench.experiments.
   (paper_rp_6r: 1.1-1.3 s -> 0.3-0.45 s).  The test is a heuristic -- on paper_rp_4r_1 it flags a
   corridor FindNextState does solve -- so the FindNextState attempts themselves (second opinion
   and fallback) keep the cheapest-first order.
+* A fixed base's FindNextState attempts take first the corridors along which the chain can sweep
+  from its start to its goal without crossing an obstacle: where the loop of the start chain,
+  the leader's path and the goal chain encloses one, the leader's path goes round the wrong side
+  of it (``defer_enclosing``; chain16_fixed tuning seeds 0-119: median 0.63-0.71 -> 0.35-0.43 s).
+* FindNextState keeps each placed link clear of the links placed before it, not only of the
+  obstacles (``fns.avoid_self``, :mod:`wsplan.find_next_state`): a 16-link chain dragged by its tip
+  folds onto itself, and the states that self-collide are dropped, leaving stretches of several
+  chain lengths that the subdivision cannot free (chain16_fixed tuning seeds 0-119: 92 -> 99 of
+  120 solved, median 0.27 -> 0.41 s; rp_10r seeds 100-119: quality 1.23 -> 1.20).
 * The FindNextState attempts take every lead's cheapest corridor first (the paper: the next
   topological path of the same primary): on dead-end corridors the forward leads fail in all
   their corridors, 0.1-0.8 s each, before the backward lead solves in its first (corridor_4r
@@ -80,7 +89,7 @@ Departures from the paper, and why (measured with ``python -m bench.experiments.
 Each departure can be switched off for an ablation (``python -m bench.experiments.ablations``):
 ``use_trails=false``, ``second_opinion_above=0``, ``trail.rank_corridors=false``,
 ``trail.realize_pools=false``, ``subdivision.shortcut_rounds=0``, ``subdivision.bridge.max_steps=0``,
-``coordination.alpha_decay=1``, ``corridors_first=false``;
+``coordination.alpha_decay=1``, ``corridors_first=false``, ``defer_enclosing=false``, ``fns.avoid_self=false``;
 ``wsplan_paper`` (:mod:`wsplan.paper_pipeline`) is the paper's pipeline without any of them.
 
 wsplan is deterministic; ``seed`` is accepted for the interface and recorded (the local bridge's
@@ -132,6 +141,9 @@ class PlannerOptions:
     corridors_first: the FindNextState attempts each in their cheapest corridor before any in
         its second, and so on (:meth:`wsplan.fns_attempts.AttemptContext.candidates`); off = each
         attempt through all its corridors before the next (the paper's order).
+    defer_enclosing: a fixed base's corridors whose loop (start chain, leader path, goal chain)
+        encloses an obstacle are tried after the others
+        (:meth:`wsplan.fns_attempts.AttemptContext.ranked_corridors`); off = cheapest first.
     second_opinion_above: when a trail path sweeps more than this times the summed straight
         key-point moves (followers forced onto the leader's way, e.g. a chain that must move
         sideways) times the ends' detour, plus a half turn when the chain must turn round
@@ -150,6 +162,7 @@ class PlannerOptions:
     max_topological_paths: int = option(4, bounds=AT_LEAST_ONE)
     max_primaries: int = option(3, bounds=AT_LEAST_ONE)
     corridors_first: bool = True
+    defer_enclosing: bool = True
     second_opinion_above: float = option(1.35, bounds=Range(0.0))
     record_trace: bool = False
     trail: TrailOptions = field(default_factory=TrailOptions)
@@ -340,7 +353,8 @@ def plan(scenario: Scenario, budget_s: float = 10.0, seed: int = 0, **options: A
                 result, why = ctx.realize(
                     attempts, scenario, stats, fns_deadline, trace if opts.record_trace else None,
                     polish=lambda realizer, res: realizer.shortcut(realizer.prune(res, opts.trail.prune_rounds)),
-                    corridors_first=opts.corridors_first, max_corridors=1 if rival is not None else None)
+                    corridors_first=opts.corridors_first, max_corridors=1 if rival is not None else None,
+                    defer_enclosing=opts.defer_enclosing)
                 reason = why if attempts and result is None else reason
         except BudgetExhausted:
             if rival is None and result is None:
