@@ -123,3 +123,23 @@ def test_the_intermediate_state_is_the_best_valid_candidate_not_an_invalid_one(m
     assert kind == "obstacle"
     assert np.allclose(M, candidates[1])
     assert world.is_valid(chain.from_keypoints(M)[0])
+
+
+def test_the_subdivision_looks_at_the_deadline_before_each_intermediate_state():
+    # three stretches that cut the corner fail in the same round; when the deadline passes while
+    # the first one's intermediate state is found (tens of ms for a long chain), the others wait
+    s = corner_scenario()
+    realizer = realizer_for(s, 2)
+    A, B = realizer.chain.keypoints(s.start), realizer.chain.keypoints(s.goal)
+    found, calls = realizer._intermediate, []
+
+    def late(stretch):
+        calls.append(stretch)
+        out = found(stretch)
+        realizer.deadline = time.perf_counter() - 1.0  # the budget ran out meanwhile
+        return out
+
+    realizer._intermediate = late
+    res = realizer.run(np.concatenate([A, B, A, B]), s.start, s.goal)
+    assert not res.ok and "time budget exhausted" in res.reason
+    assert len(calls) == 1

@@ -236,9 +236,17 @@ class Realizer:
                            f"{' (all %d used)' % out.subdivisions if out.out_of_subdivisions else ''} "
                            f"({self.world.invalid_reason(s.bad_q)})")
                 else:
+                    # a long chain's intermediate state costs tens of milliseconds: look at the
+                    # deadline before each, not once per round of failing stretches
+                    if time.perf_counter() > self.deadline:
+                        out.reason = exhausted("checking") + " (subdivision)"
+                        return self._assemble(stretches, out, ok=False)
                     t0 = time.perf_counter()
                     M, kind = self._intermediate(s)
                     self._timed("subdivision", t0)
+                    if kind == "deadline":
+                        out.reason = exhausted("checking") + " (subdivision)"
+                        return self._assemble(stretches, out, ok=False)
                     why = f"no collision-free intermediate state for stretch {i} ({kind})"
                 if M is None:
                     bridged, replaced = self._bridge(s)
@@ -293,7 +301,8 @@ class Realizer:
         self._timed("checking", t0)
 
     def _intermediate(self, s: _Stretch) -> tuple[np.ndarray | None, str]:
-        """A valid intermediate state for the failing stretch ``s``, and what kind of failure it was."""
+        """A valid intermediate state for the failing stretch ``s``, and what kind of failure it was
+        (``"deadline"``: the deadline passed before the candidates were weighed)."""
         q_bad = s.bad_q
         P_bad = self.chain.keypoints(q_bad)[0]
         hit, ii, jj = crossing_pairs(P_bad[None], self.world.r)
@@ -307,6 +316,8 @@ class Realizer:
         cands = unfolded + self._via_candidates(s, q_bad, P_bad)
         if not cands:
             return None, "obstacle"
+        if time.perf_counter() > self.deadline:  # the look-ahead of _best_split costs as much again
+            return None, "deadline"
         C = np.stack(cands)
         ok = self.world.is_valid_batch(self._q(C))
         # the state must also differ from the stretch ends, or the recursion makes no progress
