@@ -216,6 +216,7 @@ def _place_child(c, p, new, placed, links, self_d2, prev_x, prev_y, fb_x, fb_y, 
         # a free link capsule (its end p included) implies a free disc at p: one test does both
         n += 1
         if kernel.segment_clear(cx, cy, px, py, clear, F, I):
+            n += self_d2 > 0.0  # the test against the chain counts as one more
             if _clear_of_chain(cx, cy, px, py, c, p, new, placed, links, self_d2):
                 return px, py, True, n
             break  # pushing away from obstacles does not free it from the chain: rotate instead
@@ -235,10 +236,11 @@ def _place_child(c, p, new, placed, links, self_d2, prev_x, prev_y, fb_x, fb_y, 
         n += 1
         if kernel.segment_clear(x, y, x, y, clear, F, I):
             n += 1  # every direction with a free disc has its link tested (as the batched tests did)
-            if (found < 0 and kernel.segment_clear(cx, cy, x, y, clear, F, I)
-                    and _clear_of_chain(cx, cy, x, y, c, p, new, placed, links, self_d2)):
-                found = k
-                fx, fy = x, y
+            if found < 0 and kernel.segment_clear(cx, cy, x, y, clear, F, I):
+                n += self_d2 > 0.0
+                if _clear_of_chain(cx, cy, x, y, c, p, new, placed, links, self_d2):
+                    found = k
+                    fx, fy = x, y
     if found >= 0:
         return fx, fy, True, n
     return px, py, False, n

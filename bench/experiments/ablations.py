@@ -37,6 +37,10 @@ VARIANTS: tuple[tuple[str, str, str], ...] = (
     ("no alpha decay", "wsplan+coordination.alpha_decay=1", "decaying objective step (alpha_decay 0.5)"),
     ("no corridors first", "wsplan+corridors_first=false",
      "FindNextState attempts each in their cheapest corridor first"),
+    ("no self-clear placement", "wsplan+fns.avoid_self=false",
+     "FindNextState places each link clear of the chain's placed links"),
+    ("no enclosing deferral", "wsplan+defer_enclosing=false",
+     "a fixed base's corridors whose start-path-goal loop encloses an obstacle tried last"),
     ("wsplan_paper", "wsplan_paper", "the paper's pipeline alone"),
 )
 
