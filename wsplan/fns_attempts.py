@@ -187,7 +187,7 @@ class AttemptContext:
         first, in 0.03-0.05 s; FindNextState solved in a corridor beyond the first of its
         attempt in 3 of 19 runs on tuning seeds of six families.)  At most ``max_corridors``
         (default ``max_topological_paths``) per attempt; ``defer_enclosing``: a fixed base's
-        in the order of :meth:`ranked_corridors`."""
+        corridors in the order of :meth:`ranked_corridors`."""
         n_max = self.opts.max_topological_paths if max_corridors is None else max_corridors
 
         def corridors(attempt):
@@ -240,14 +240,12 @@ class AttemptContext:
         chain to the leader, along the leader's path and back along the goal chain must enclose
         no obstacle (:meth:`_base_loop_blocked`; measured on chain16_fixed tuning seeds 0-119,
         with ``fns.avoid_self``: median 0.63-0.71 s -> 0.35-0.43 s, 98 -> 99 of 120 solved)."""
+        blocked = self._end_loops_blocked if self.pinned is None else self._base_loop_blocked
         deferred = []
         for corridor in itertools.islice(self.source.corridors(Ps[e], Pg[e]), self.opts.max_topological_paths):
             length, path = self.leader_path(e, Ps, Pg, corridor)
-            if not (self.world.polygons and math.isfinite(length) and len(path) >= 2):
-                yield corridor
-            elif self.pinned is None and self._end_loops_blocked(e, path, Ps, Pg):
-                deferred.append(corridor)
-            elif self.pinned is not None and self._base_loop_blocked(e, path, Ps, Pg):
+            if (self.world.polygons and math.isfinite(length) and len(path) >= 2
+                    and blocked(e, path, Ps, Pg)):
                 deferred.append(corridor)
             else:
                 yield corridor

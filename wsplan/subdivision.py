@@ -206,8 +206,7 @@ class Realizer:
             if not bad:
                 break
             if time.perf_counter() > self.deadline:
-                out.reason = exhausted("checking") + " (subdivision)"
-                return self._assemble(stretches, out, ok=False)
+                return self._out_of_time(stretches, out)
             self._joint_motions([s for s in stretches if s.bad is not None and s.pool is None])
             new: list[_Stretch] = []
             skip = None  # a subdivided stretch replaced by a bridge: the rest of its parts go
@@ -239,14 +238,12 @@ class Realizer:
                     # a long chain's intermediate state costs tens of milliseconds: look at the
                     # deadline before each, not once per round of failing stretches
                     if time.perf_counter() > self.deadline:
-                        out.reason = exhausted("checking") + " (subdivision)"
-                        return self._assemble(stretches, out, ok=False)
+                        return self._out_of_time(stretches, out)
                     t0 = time.perf_counter()
                     M, kind = self._intermediate(s)
                     self._timed("subdivision", t0)
                     if kind == "deadline":
-                        out.reason = exhausted("checking") + " (subdivision)"
-                        return self._assemble(stretches, out, ok=False)
+                        return self._out_of_time(stretches, out)
                     why = f"no collision-free intermediate state for stretch {i} ({kind})"
                 if M is None:
                     bridged, replaced = self._bridge(s)
@@ -268,6 +265,11 @@ class Realizer:
                 new.append(_Stretch(M, s.B, qM, s.qB, s.depth + 1, root=root))
             stretches = new
         return self._assemble(stretches, out, ok=True)
+
+    def _out_of_time(self, stretches: list[_Stretch], out: Realized) -> Realized:
+        """The failed realization of a subdivision that met the deadline."""
+        out.reason = exhausted("checking") + " (subdivision)"
+        return self._assemble(stretches, out, ok=False)
 
     # ------------------------------------------------------------------ steps
     def _coordinate(self, todo: list[_Stretch], out: Realized, coord: CoordinationOptions | None = None):
