@@ -103,8 +103,31 @@ def test_a_fixed_base_tries_first_the_corridor_it_can_sweep_through():
     from wsplan.planner import plan
 
     s = sc.generate("random_polygons", 82, links=16, width=0.08, link_length=0.35, base="fixed", count=8)
-    deferred = plan(s, budget_s=10)
+    deferred = plan(s, budget_s=10, joint_pool=False)
     assert deferred.solved and sc.validate_path(s, deferred.waypoints).valid
     assert deferred.stats["topological_paths_tried"] == 1
-    cheapest_first = plan(s, budget_s=10, defer_enclosing=False)
+    cheapest_first = plan(s, budget_s=10, defer_enclosing=False, joint_pool=False)
     assert cheapest_first.stats["topological_paths_tried"] > 1
+
+
+def test_a_long_fixed_base_arm_the_tip_drag_cannot_move_goes_by_its_joint_space_motion():
+    # chain16_fixed tuning seed 89: dragged by its tip (either way, in every corridor) the arm's
+    # stretches still collide after six nested subdivisions; the joint-space motion, its colliding
+    # gaps subdivided and bridged, is a valid path
+    s = sc.generate("random_polygons", 89, links=16, width=0.08, link_length=0.35, base="fixed", count=8)
+    dragged = plan(s, budget_s=2, joint_pool=False)
+    assert not dragged.solved
+    res = plan(s, budget_s=2)
+    assert res.solved and sc.validate_path(s, res.waypoints).valid
+
+
+def test_the_joint_space_pool_steps_no_key_point_further_than_the_leader_step():
+    from wsplan.fns_attempts import joint_motion
+
+    s = sc.generate("random_polygons", 3, links=16, width=0.08, link_length=0.35, base="fixed", count=8)
+    chain = sc.World(s).chain
+    Q = joint_motion(chain, s.start, s.goal, 0.175)
+    assert np.array_equal(Q[0], s.start) and np.array_equal(Q[-1], s.goal)
+    P = chain.keypoints(Q)
+    assert np.linalg.norm(np.diff(P, axis=0), axis=2).max() <= 0.175 + 1e-9
+    assert len(Q) <= np.ceil(float(chain.sweep_bound(s.start, s.goal)) / 0.175) + 1

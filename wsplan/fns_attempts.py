@@ -1,6 +1,15 @@
 """The FindNextState attempts of the planner (paper Section 4, Algorithm 1): which key point
 leads in which order (:func:`attempt_order`) and the intermediate states of one attempt
-(:class:`AttemptContext`), for fixed bases and for the mobile chains the trails do not solve."""
+(:class:`AttemptContext`), for fixed bases and for the mobile chains the trails do not solve.
+
+Departure: a fixed base also tries the ``joint`` pool (:func:`joint_motion`, the planner's
+``joint_pool`` option, ranked by :meth:`AttemptContext.with_joint_pool`): the states of the
+joint-space motion from start to goal, realized like a trail pool
+(:meth:`wsplan.subdivision.Realizer.run_pool`: runs of valid motions coordinated, the gaps where
+the motion collides subdivided and, where the subdivision gives up, bridged).  A long arm dragged
+by its tip (Algorithm 1) sweeps round its base along the tip's disc path and folds onto itself or
+the obstacles the path skirts; the joint-space motion keeps every link's own turn, and what it hits
+is repaired locally."""
 
 from __future__ import annotations
 
@@ -16,12 +25,34 @@ from .find_next_state import intermediate_states
 from .keypoints import KeypointTree, primary_candidates
 from .reversal import reversal_states, rotation_states, turn_spot
 from .subdivision import Realized, Realizer
-from .trail import loop_encloses
+from .trail import loop_encloses, pool_configs, pool_estimate
 
 
 def unit(v: np.ndarray) -> np.ndarray:
     n = float(np.linalg.norm(v))
     return v / n if n > 1e-12 else np.zeros_like(v)
+
+
+def joint_motion(chain, q_a: np.ndarray, q_b: np.ndarray, step: float) -> np.ndarray:
+    """States ``(M, dof)`` on the joint-space motion ``q_a -> q_b`` (the judge's own interpolation),
+    both ends included, no key point moving more than ``step`` between consecutive ones
+    (:meth:`scenarios.PlanarChain.sweep_bound`).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from scenarios import Robot, Scenario, World
+    >>> s = Scenario("open", (0, 0, 4, 4), [], Robot((1.0, 1.0), 0.1, base="fixed"),
+    ...              np.r_[2, 2, 0.0, 0.0], np.r_[2, 2, np.pi / 2, 0.0])
+    >>> chain = World(s).chain
+    >>> Q = joint_motion(chain, s.start, s.goal, 0.5)
+    >>> len(Q), bool(np.linalg.norm(np.diff(chain.keypoints(Q), axis=0), axis=2).max() <= 0.5)
+    (8, True)
+    """
+    n = max(1, int(np.ceil(float(chain.sweep_bound(q_a, q_b)) / step - 1e-9)))
+    Q = chain.interpolate(q_a, q_b, n)
+    Q[-1] = q_b  # exactly (the interpolation ends at it up to rounding, or 2 pi away)
+    return Q
 
 
 def attempt_order(tree: KeypointTree, Ps: np.ndarray, Pg: np.ndarray, opts,
@@ -73,6 +104,7 @@ class AttemptContext:
         self.last_turn: dict[str, Any] | None = None
         self._leader_paths: dict[tuple, tuple[float, np.ndarray]] = {}
         self._states: dict[tuple, tuple] = {}  # states(): (its answer, last_turn) per query
+        self._joint: tuple | None = None  # joint_pool()
 
     def leading_attempts(self, Ps: np.ndarray, Pg: np.ndarray) -> list[tuple[str, int, bool]]:
         """:func:`attempt_order` for this problem: the ends' unrestricted disc paths decide which end
@@ -114,6 +146,14 @@ class AttemptContext:
                 return None, reason if BUDGET_EXHAUSTED in reason else exhausted("topological_search")
             how = f"{kind}:{primary}{':reversed' if reverse else ''}"
             Ps, Pg = (P_goal, P_start) if reverse else (P_start, P_goal)
+            if kind == "joint":  # a pool: its invalid states are left to the gaps between valid motions
+                Q, motion_ok = self.joint_pool(scenario)[1:]
+                res = self.realize_states(how, primary, False, chain.keypoints(Q), None, scenario, stats, deadline,
+                                          trace, polish, pool=(Q, motion_ok))
+                if res.ok:
+                    return res, ""
+                reason = f"{how}: {res.reason}"
+                continue
             if kind == "direct":
                 t0 = time.perf_counter()
                 leader = self.leader_path(primary, Ps, Pg, corridor)[1]  # cached: states() takes it from there
@@ -147,15 +187,21 @@ class AttemptContext:
         return None, reason
 
     def realize_states(self, how: str, primary: int, reverse: bool, states: np.ndarray, turn, scenario, stats,
-                       deadline: float, trace, polish) -> Realized:
+                       deadline: float, trace, polish, pool: tuple[np.ndarray, np.ndarray] | None = None
+                       ) -> Realized:
         """Coordinate, check and subdivide one candidate's states (:meth:`realize`), with primary
         ``primary``, planned backwards when ``reverse``; on success ``stats.solved_by`` is
-        ``how`` and ``stats.reversal`` the candidate's ``turn``."""
+        ``how`` and ``stats.reversal`` the candidate's ``turn``.  ``pool``: the states' configurations
+        ``(M, dof)`` and the validity of each linear motion between them: the states are a pool,
+        realized as runs of valid motions and gaps (:meth:`wsplan.subdivision.Realizer.run_pool`)."""
         o = self.opts
         qs, qg = (scenario.goal, scenario.start) if reverse else (scenario.start, scenario.goal)
         realizer = Realizer(self.world, self.tree0.with_root(primary), self.space, self.source.free_path,
                             o.coordination, o.fns, o.subdivision, self.pinned, self.timers, deadline)
-        res = realizer.run(states, qs, qg)
+        if pool is not None:
+            res = realizer.run_pool(states, *pool)
+        else:
+            res = realizer.run(states, qs, qg)
         if polish is not None:
             res = polish(realizer, res)
         stats.intermediate_states = int(len(res.states))
@@ -173,6 +219,45 @@ class AttemptContext:
             stats.solved_by = how
             stats.reversal = turn
         return res
+
+    def joint_pool(self, scenario) -> tuple[float, np.ndarray, np.ndarray]:
+        """(estimated sweep, configurations, validity of each motion) of the pool on the joint-space
+        motion from start to goal (:func:`joint_motion` at the leader's step; computed once)."""
+        if self._joint is None:
+            t0 = time.perf_counter()
+            chain = self.world.chain
+            Q = joint_motion(chain, scenario.start, scenario.goal, self.leader_step)
+            cost, motion_ok = pool_estimate(self.world, chain.keypoints(Q), Q)
+            self._joint = (cost, Q, motion_ok)
+            self.timers.add("intermediate_states", t0)
+        return self._joint
+
+    def with_joint_pool(self, attempts: list[tuple[str, int, bool]], scenario, corridors_first: bool,
+                        defer_enclosing: bool) -> list[tuple[str, int, bool]]:
+        """``attempts`` with the joint-space pool (kind ``joint``, led by the first attempt's
+        primary) before them where its estimated sweep (:func:`wsplan.trail.pool_estimate`) is below
+        that of the first attempt's states in its first corridor, or that attempt has none; else
+        right after that attempt: the cheaper pool first, as the trail candidates are ranked.
+        (Measured on tuning seeds, against the joint pool always first: chain16_fixed 0-319, the
+        same 275 of 320 solved, median 0.21-0.22 -> 0.18 s, quality 1.08 both; rp_fixed_4r 0-99,
+        100 of 100 both, median 0.049 -> 0.024 s: a short arm's drag needs no subdivision where the
+        joint-space motion needs four to six.)"""
+        joint = ("joint", attempts[0][1], False)
+        chain = self.world.chain
+        P_start, P_goal = chain.keypoints(scenario.start)[0], chain.keypoints(scenario.goal)[0]
+        first = next(self.candidates(attempts[:1], P_start, P_goal, corridors_first, 1, defer_enclosing), None)
+        if first is not None:
+            (kind, e, reverse), _, corridor = first
+            qs, qg = (scenario.goal, scenario.start) if reverse else (scenario.start, scenario.goal)
+            t0 = time.perf_counter()
+            Ps, Pg = (P_goal, P_start) if reverse else (P_start, P_goal)
+            states = self.states(kind, e, Ps, Pg, corridor)[0]
+            theirs = math.inf if states is None else pool_estimate(self.world, states,
+                                                                   pool_configs(chain, states, qs, qg))[0]
+            self.timers.add("intermediate_states", t0)
+            if theirs <= self.joint_pool(scenario)[0]:
+                return attempts[:1] + [joint] + attempts[1:]
+        return [joint] + attempts
 
     def candidates(self, attempts: list[tuple[str, int, bool]], P_start: np.ndarray, P_goal: np.ndarray,
                    corridors_first: bool, max_corridors: int | None = None, defer_enclosing: bool = False

@@ -67,6 +67,15 @@ Departures from the paper, and why (measured with ``python -m bench.experiments.
   from its start to its goal without crossing an obstacle: where the loop of the start chain,
   the leader's path and the goal chain encloses one, the leader's path goes round the wrong side
   of it (``defer_enclosing``; chain16_fixed tuning seeds 0-119: median 0.63-0.71 -> 0.35-0.43 s).
+* A fixed base also tries the joint-space motion from start to goal as a pool of states
+  (``joint_pool``, :func:`wsplan.fns_attempts.joint_motion`), realized like a trail pool: runs of
+  valid motions coordinated, the gaps where it collides subdivided and, where the subdivision gives
+  up, bridged; it goes before FindNextState's drag where its estimated sweep is the lower
+  (:meth:`wsplan.fns_attempts.AttemptContext.with_joint_pool`).  Dragged by its tip (Algorithm 1),
+  a long arm sweeps round its base along the tip's disc path and folds onto itself and the
+  obstacles that path skirts; the joint-space motion keeps each link's own turn (chain16_fixed
+  tuning seeds 0-319: 257 -> 275 of 320 solved, median 0.35-0.42 -> 0.18 s; rp_fixed_4r seeds
+  0-99: 100 of 100 both, median 0.023 -> 0.024 s).
 * FindNextState keeps each placed link clear of the links placed before it, not only of the
   obstacles (``fns.avoid_self``, :mod:`wsplan.find_next_state`): a 16-link chain dragged by its tip
   folds onto itself, and the states that self-collide are dropped, leaving stretches of several
@@ -83,13 +92,15 @@ Departures from the paper, and why (measured with ``python -m bench.experiments.
 * A gap of a trail pool (where the chain reconfigures instead of following its trail) that the
   paper's subdivision cannot free is bridged by a small joint-space RRT-Connect between the gap's
   states (:mod:`wsplan.local_bridge`, at most 500 tree steps each; counted in ``stats["local_bridges"]``).
-  It is the one sampling-based step of the planner, and the FindNextState attempts never use it
-  (rooms_4r tuning seed 27 runs out of a 5 s budget without it and is solved in 1.7 s with it).
+  It is the one sampling-based step of the planner; besides the trail pools only the joint-space
+  pool's gaps use it, never FindNextState's drag (rooms_4r tuning seed 27 runs out of a 5 s budget
+  without it and is solved in 1.7 s with it).
 
 Each departure can be switched off for an ablation (``python -m bench.experiments.ablations``):
 ``use_trails=false``, ``second_opinion_above=0``, ``trail.rank_corridors=false``,
 ``trail.realize_pools=false``, ``subdivision.shortcut_rounds=0``, ``subdivision.bridge.max_steps=0``,
-``coordination.alpha_decay=1``, ``corridors_first=false``, ``defer_enclosing=false``, ``fns.avoid_self=false``;
+``coordination.alpha_decay=1``, ``corridors_first=false``, ``defer_enclosing=false``, ``fns.avoid_self=false``,
+``joint_pool=false``;
 ``wsplan_paper`` (:mod:`wsplan.paper_pipeline`) is the paper's pipeline without any of them.
 
 wsplan is deterministic; ``seed`` is accepted for the interface and recorded (the local bridge's
@@ -144,6 +155,11 @@ class PlannerOptions:
     defer_enclosing: a fixed base's corridors whose loop (start chain, leader path, goal chain)
         encloses an obstacle are tried after the others
         (:meth:`wsplan.fns_attempts.AttemptContext.ranked_corridors`); off = cheapest first.
+    joint_pool: a fixed base also tries the pool of states on the joint-space motion from start to
+        goal (:func:`wsplan.fns_attempts.joint_motion`), realized like a trail pool (its gaps
+        subdivided, and bridged where the subdivision gives up), before or right after the first
+        FindNextState attempt by their pools' estimated sweeps; off = FindNextState's drag alone
+        (the paper).
     second_opinion_above: when a trail path sweeps more than this times the summed straight
         key-point moves (followers forced onto the leader's way, e.g. a chain that must move
         sideways) times the ends' detour, plus a half turn when the chain must turn round
@@ -163,6 +179,7 @@ class PlannerOptions:
     max_primaries: int = option(3, bounds=AT_LEAST_ONE)
     corridors_first: bool = True
     defer_enclosing: bool = True
+    joint_pool: bool = True
     second_opinion_above: float = option(1.35, bounds=Range(0.0))
     record_trace: bool = False
     trail: TrailOptions = field(default_factory=TrailOptions)
@@ -343,13 +360,15 @@ def plan(scenario: Scenario, budget_s: float = 10.0, seed: int = 0, **options: A
             if result is None:  # the FindNextState pipeline: fixed bases, and what the trails did not solve
                 t0 = time.perf_counter()
                 attempts = ctx.leading_attempts(P_start, P_goal)
+                timers.add("topological_search", t0)
+                if fixed_base and opts.joint_pool and attempts:  # times itself (its pools' states)
+                    attempts = ctx.with_joint_pool(attempts, scenario, opts.corridors_first, opts.defer_enclosing)
                 stats.attempts = [f"{kind}:{e}{':reversed' if rev else ''}" for kind, e, rev in attempts]
                 if rival is not None:
                     # a second opinion, not a search: the first direct attempt, in its first corridor
                     # only (measured on tuning seeds of nine families and the bundled suites: every
                     # second opinion that won did so there; 15 of 15 on bugtrap_4r lost)
                     attempts = [a for a in attempts if a[0] == "direct"][:1]
-                timers.add("topological_search", t0)
                 result, why = ctx.realize(
                     attempts, scenario, stats, fns_deadline, trace if opts.record_trace else None,
                     polish=lambda realizer, res: realizer.shortcut(realizer.prune(res, opts.trail.prune_rounds)),

@@ -458,6 +458,27 @@ def motions_ok(world, Q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return check_paths(world, [Q])[0].ok, motion_sweeps(world, [Q])[0]
 
 
+def pool_configs(chain, P: np.ndarray, q_first: np.ndarray | None = None,
+                 q_last: np.ndarray | None = None) -> np.ndarray:
+    """Configurations ``(M, dof)`` of a pool of states ``P`` (angles continuous along it), its ends
+    replaced by the exact ones when given."""
+    Q = chain.unwrap_path(chain.from_keypoints(P))
+    if q_first is not None:
+        Q[0] = q_first
+    if q_last is not None:
+        Q[-1] = q_last
+    return Q
+
+
+def pool_estimate(world, P: np.ndarray, Q: np.ndarray) -> tuple[float, np.ndarray]:
+    """(estimated sweep, validity of each motion) of a pool of states ``P`` ``(M, K, 2)`` with
+    configurations ``Q``: the sweep of its valid linear motions, the invalid ones (to be repaired)
+    counted pi/2 times their key points' straight moves (a swing)."""
+    ok, sweep = motions_ok(world, Q)
+    chord = np.linalg.norm(np.diff(P, axis=0), axis=2).sum(axis=1)
+    return float(sweep[ok].sum() + 0.5 * np.pi * chord[~ok].sum()), ok
+
+
 def _compile() -> None:
     """Compile (or load from numba's cache) :func:`_behind`, the polyline helpers and the relaxation
     at import, outside ``plan()``."""

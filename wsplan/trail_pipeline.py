@@ -19,7 +19,7 @@ from .motion_check import motion_sweeps
 from .path_source import PathSource
 from .reversal import ReversalOptions, rotation_states, turn_spot
 from .subdivision import Realizer, motion_gaps
-from .trail import TrailOptions, TrailRelaxer, leg_states, loop_encloses, motions_ok
+from .trail import TrailOptions, TrailRelaxer, leg_states, loop_encloses, pool_configs, pool_estimate
 
 
 @dataclass
@@ -159,24 +159,13 @@ class Trails:
         """The pool checked, with its estimated sweep: that of its linear motions, the invalid
         ones (to be bridged) counted pi/2 times their key points' straight moves (a swing)."""
         self.source.deadline.check("intermediate_states")
-        Q, mo, sweep = self.configs(pool, q_first, q_last)
-        chord = np.linalg.norm(np.diff(pool, axis=0), axis=2).sum(axis=1)
-        cost = float(sweep[mo].sum() + 0.5 * np.pi * chord[~mo].sum())
+        Q = pool_configs(self.chain, pool, q_first, q_last)
+        cost, mo = pool_estimate(self.world, pool, Q)
         # a gap's bridge moves the chain from one side of the loop its end chains make to the other
         blocked = any(loop_encloses(self.world.polygons, np.vstack([pool[a], pool[b][::-1]]))
                       for a, b in motion_gaps(mo))
         return Candidate(int((~mo).sum()), pool, Q, mo, how, bodies, cost, blocked)
 
-    def configs(self, pool: np.ndarray, q_first: np.ndarray | None = None,
-                q_last: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Configurations of a pool (ends replaced by the exact ones when given), the validity of
-        each motion between consecutive ones and its key-point sweep."""
-        Q = self.chain.unwrap_path(self.chain.from_keypoints(pool))
-        if q_first is not None:
-            Q[0] = q_first
-        if q_last is not None:
-            Q[-1] = q_last
-        return (Q, *motions_ok(self.world, Q))
 
 
 def trail_solution(trails: Trails, scenario: Scenario, P_start: np.ndarray, P_goal: np.ndarray,

@@ -41,6 +41,8 @@ VARIANTS: tuple[tuple[str, str, str], ...] = (
      "FindNextState places each link clear of the chain's placed links"),
     ("no enclosing deferral", "wsplan+defer_enclosing=false",
      "a fixed base's corridors whose start-path-goal loop encloses an obstacle tried last"),
+    ("no joint-space pool", "wsplan+joint_pool=false",
+     "a fixed base's first attempt: the joint-space motion as a pool, gaps subdivided and bridged"),
     ("wsplan_paper", "wsplan_paper", "the paper's pipeline alone"),
 )
 
