@@ -239,7 +239,7 @@ class AttemptContext:
         that of the first attempt's states in its first corridor, or that attempt has none; else
         right after that attempt: the cheaper pool first, as the trail candidates are ranked.
         (Measured on tuning seeds, against the joint pool always first: chain16_fixed 0-319, the
-        same 275 of 320 solved, median 0.21-0.22 -> 0.18 s, quality 1.08 both; rp_fixed_4r 0-99,
+        same 275 of 320 solved, median 0.21-0.22 -> 0.18 s, quality 1.08-1.09 -> 1.07-1.08; rp_fixed_4r 0-99,
         100 of 100 both, median 0.049 -> 0.024 s: a short arm's drag needs no subdivision where the
         joint-space motion needs four to six.)"""
         joint = ("joint", attempts[0][1], False)
