@@ -42,7 +42,7 @@ VARIANTS: tuple[tuple[str, str, str], ...] = (
     ("no enclosing deferral", "wsplan+defer_enclosing=false",
      "a fixed base's corridors whose start-path-goal loop encloses an obstacle tried last"),
     ("no joint-space pool", "wsplan+joint_pool=false",
-     "a fixed base's first attempt: the joint-space motion as a pool, gaps subdivided and bridged"),
+     "a fixed base's joint-space motion as a pool (gaps subdivided, bridged), ranked against the drag by sweep"),
     ("wsplan_paper", "wsplan_paper", "the paper's pipeline alone"),
 )
 
