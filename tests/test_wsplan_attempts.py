@@ -103,10 +103,10 @@ def test_a_fixed_base_tries_first_the_corridor_it_can_sweep_through():
     from wsplan.planner import plan
 
     s = sc.generate("random_polygons", 82, links=16, width=0.08, link_length=0.35, base="fixed", count=8)
-    deferred = plan(s, budget_s=10, joint_pool=False)
+    deferred = plan(s, budget_s=10, joint_pool=False, drag_pools=False)
     assert deferred.solved and sc.validate_path(s, deferred.waypoints).valid
     assert deferred.stats["topological_paths_tried"] == 1
-    cheapest_first = plan(s, budget_s=10, defer_enclosing=False, joint_pool=False)
+    cheapest_first = plan(s, budget_s=10, defer_enclosing=False, joint_pool=False, drag_pools=False)
     assert cheapest_first.stats["topological_paths_tried"] > 1
 
 
@@ -115,8 +115,20 @@ def test_a_long_fixed_base_arm_the_tip_drag_cannot_move_goes_by_its_joint_space_
     # stretches still collide after six nested subdivisions; the joint-space motion, its colliding
     # gaps subdivided and bridged, is a valid path
     s = sc.generate("random_polygons", 89, links=16, width=0.08, link_length=0.35, base="fixed", count=8)
-    dragged = plan(s, budget_s=2, joint_pool=False)
+    dragged = plan(s, budget_s=2, joint_pool=False, drag_pools=False)
     assert not dragged.solved
+    res = plan(s, budget_s=2, drag_pools=False)
+    assert res.solved and sc.validate_path(s, res.waypoints).valid
+
+
+def test_a_long_fixed_base_arms_drag_realized_as_a_pool_keeps_its_valid_motions():
+    # chain16_fixed tuning seed 116: stretch by stretch, a coordinated stretch of every drag still
+    # collides after six nested subdivisions (and the joint-space motion self-collides almost
+    # throughout); realized as a pool, the drag's own valid linear motions stand where a coordinated
+    # stretch collides, and only the gaps between them are subdivided
+    s = sc.generate("random_polygons", 116, links=16, width=0.08, link_length=0.35, base="fixed", count=8)
+    by_stretch = plan(s, budget_s=2, drag_pools=False)
+    assert not by_stretch.solved
     res = plan(s, budget_s=2)
     assert res.solved and sc.validate_path(s, res.waypoints).valid
 

@@ -23,6 +23,7 @@ import numpy as np
 from .budget import BUDGET_EXHAUSTED, exhausted
 from .find_next_state import intermediate_states
 from .keypoints import KeypointTree, primary_candidates
+from .motion_check import check_paths
 from .reversal import reversal_states, rotation_states, turn_spot
 from .subdivision import Realized, Realizer
 from .trail import loop_encloses, pool_configs, pool_estimate
@@ -117,7 +118,8 @@ class AttemptContext:
                 trace: dict[str, Any] | None = None, drop_invalid: bool = True,
                 polish: Callable[[Realizer, Realized], Realized] | None = None,
                 corridors_first: bool = False,
-                max_corridors: int | None = None, defer_enclosing: bool = False) -> tuple[Realized | None, str]:
+                max_corridors: int | None = None, defer_enclosing: bool = False,
+                drag_pools: bool = False) -> tuple[Realized | None, str]:
         """Realize the attempts, each through its topological paths cheapest first (at most
         ``max_topological_paths``; a ``turn`` has one), until one gives a valid path.
 
@@ -129,6 +131,8 @@ class AttemptContext:
         would give the same states and the same failure: it is skipped.
         ``max_corridors``: corridors per attempt (default ``max_topological_paths``).
         ``defer_enclosing``: a fixed base's corridors in the order of :meth:`ranked_corridors`.
+        ``drag_pools``: FindNextState's states are realized as a pool (:meth:`realize_states`),
+        not stretch by stretch.
 
         A state FindNextState could not make valid is dropped (the stretch between its valid
         neighbours is coordinated and, where needed, subdivided instead) or, without
@@ -179,8 +183,15 @@ class AttemptContext:
                 reason = f"{how}, corridor {n_corr}: {int((~valid).sum())} FindNextState states stay in collision"
                 continue
             stats.dropped_states = (stats.dropped_states or 0) + int((~valid).sum())
-            res = self.realize_states(how, primary, reverse, states[valid], self.last_turn, scenario, stats,
-                                      deadline, trace, polish)
+            states, pool = states[valid], None
+            if drag_pools:
+                t0 = time.perf_counter()
+                qa, qb = (scenario.goal, scenario.start) if reverse else (scenario.start, scenario.goal)
+                Q = pool_configs(chain, states, qa, qb)
+                pool = (Q, check_paths(world, [Q])[0].ok)
+                timers.add("checking", t0)
+            res = self.realize_states(how, primary, reverse, states, self.last_turn, scenario, stats,
+                                      deadline, trace, polish, pool)
             if res.ok:
                 return res, ""
             reason = f"{how}, corridor {n_corr}: {res.reason}"

@@ -13,9 +13,9 @@ the trees a few samples to grow by).  Every motion it keeps passes the judge's c
 (:meth:`scenarios.World.check_motion`), and its path is shortened greedily before it is returned.
 It is deterministic: the random stream (numba's) is seeded from the two states.  The search runs
 compiled (:func:`_grow`, on the kernel's step and certified motion check), 50 tree steps between
-looks at the deadline.  Besides the trail pools, only the gaps of
-a fixed base's joint-space pool (:func:`wsplan.fns_attempts.joint_motion`) use it; FindNextState's
-drag (the paper's pipeline proper) never does.
+looks at the deadline.  It joins the gaps of pools only: the trail
+pools, and a fixed base's joint-space pool (:func:`wsplan.fns_attempts.joint_motion`) and
+FindNextState pools (the planner's ``drag_pools``); ``wsplan_paper`` never uses it.
 
 The planner counts the bridges it used in ``stats["local_bridges"]``; ``wsplan_paper`` never uses
 one, and ``subdivision.bridge.max_steps=0`` switches them off for an ablation.

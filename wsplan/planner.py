@@ -76,6 +76,13 @@ Departures from the paper, and why (measured with ``python -m bench.experiments.
   obstacles that path skirts; the joint-space motion keeps each link's own turn (chain16_fixed
   tuning seeds 0-319: 257 -> 275 of 320 solved, median 0.35-0.42 -> 0.18 s; rp_fixed_4r seeds
   0-99: 100 of 100 both, median 0.023 -> 0.024 s).
+* A fixed base's FindNextState states are realized as a pool (``drag_pools``), as the trail pools
+  are: the paper coordinates and subdivides every stretch between consecutive states, and where the
+  subdivision of a long arm's coordinated stretch fails the attempt fails; as a pool, the drag's
+  own valid linear motions stand where a coordinated stretch collides, and only the gaps between
+  them are subdivided (and bridged) (chain16_fixed tuning seeds 0-319: 275 -> 285 of 320 solved, none
+  lost, median 0.18-0.21 -> 0.18 s, median quality 1.07-1.08 both; rp_fixed_4r seeds 0-99: the
+  same 100, 0.022 s both).
 * FindNextState keeps each placed link clear of the links placed before it, not only of the
   obstacles (``fns.avoid_self``, :mod:`wsplan.find_next_state`): a 16-link chain dragged by its tip
   folds onto itself, and the states that self-collide are dropped, leaving stretches of several
@@ -92,15 +99,16 @@ Departures from the paper, and why (measured with ``python -m bench.experiments.
 * A gap of a trail pool (where the chain reconfigures instead of following its trail) that the
   paper's subdivision cannot free is bridged by a small joint-space RRT-Connect between the gap's
   states (:mod:`wsplan.local_bridge`, at most 500 tree steps each; counted in ``stats["local_bridges"]``).
-  It is the one sampling-based step of the planner; besides the trail pools only the joint-space
-  pool's gaps use it, never FindNextState's drag (rooms_4r tuning seed 27 runs out of a 5 s budget
-  without it and is solved in 1.7 s with it).
+  It is the one sampling-based step of the planner; it joins the gaps of pools only (the trail
+  pools, a fixed base's joint-space and FindNextState pools), never a stretch of the mobile
+  FindNextState attempts (rooms_4r tuning seed 27 runs out of a 5 s budget without it and is solved
+  in 1.7 s with it).
 
 Each departure can be switched off for an ablation (``python -m bench.experiments.ablations``):
 ``use_trails=false``, ``second_opinion_above=0``, ``trail.rank_corridors=false``,
 ``trail.realize_pools=false``, ``subdivision.shortcut_rounds=0``, ``subdivision.bridge.max_steps=0``,
 ``coordination.alpha_decay=1``, ``corridors_first=false``, ``defer_enclosing=false``, ``fns.avoid_self=false``,
-``joint_pool=false``;
+``joint_pool=false``, ``drag_pools=false``;
 ``wsplan_paper`` (:mod:`wsplan.paper_pipeline`) is the paper's pipeline without any of them.
 
 wsplan is deterministic; ``seed`` is accepted for the interface and recorded (the local bridge's
@@ -160,6 +168,10 @@ class PlannerOptions:
         subdivided, and bridged where the subdivision gives up), before or right after the first
         FindNextState attempt by their pools' estimated sweeps; off = FindNextState's drag alone
         (the paper).
+    drag_pools: a fixed base's FindNextState states are realized as a pool, as the trail pools
+        are (:meth:`wsplan.subdivision.Realizer.run_pool`: runs of valid linear motions coordinated
+        sparsely, the gaps between them subdivided and, where the subdivision gives up, bridged);
+        off = every stretch between consecutive states coordinated and subdivided (the paper).
     second_opinion_above: when a trail path sweeps more than this times the summed straight
         key-point moves (followers forced onto the leader's way, e.g. a chain that must move
         sideways) times the ends' detour, plus a half turn when the chain must turn round
@@ -180,6 +192,7 @@ class PlannerOptions:
     corridors_first: bool = True
     defer_enclosing: bool = True
     joint_pool: bool = True
+    drag_pools: bool = True
     second_opinion_above: float = option(1.35, bounds=Range(0.0))
     record_trace: bool = False
     trail: TrailOptions = field(default_factory=TrailOptions)
@@ -373,7 +386,7 @@ def plan(scenario: Scenario, budget_s: float = 10.0, seed: int = 0, **options: A
                     attempts, scenario, stats, fns_deadline, trace if opts.record_trace else None,
                     polish=lambda realizer, res: realizer.shortcut(realizer.prune(res, opts.trail.prune_rounds)),
                     corridors_first=opts.corridors_first, max_corridors=1 if rival is not None else None,
-                    defer_enclosing=opts.defer_enclosing)
+                    defer_enclosing=opts.defer_enclosing, drag_pools=fixed_base and opts.drag_pools)
                 reason = why if attempts and result is None else reason
         except BudgetExhausted:
             if rival is None and result is None:

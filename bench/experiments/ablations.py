@@ -43,6 +43,8 @@ VARIANTS: tuple[tuple[str, str, str], ...] = (
      "a fixed base's corridors whose start-path-goal loop encloses an obstacle tried last"),
     ("no joint-space pool", "wsplan+joint_pool=false",
      "a fixed base's joint-space motion as a pool (gaps subdivided, bridged), ranked against the drag by sweep"),
+    ("no drag pools", "wsplan+drag_pools=false",
+     "a fixed base's FindNextState states realized as a pool (gaps subdivided, bridged)"),
     ("wsplan_paper", "wsplan_paper", "the paper's pipeline alone"),
 )
 
