@@ -34,6 +34,11 @@ def unit(v: np.ndarray) -> np.ndarray:
     return v / n if n > 1e-12 else np.zeros_like(v)
 
 
+def planned_ends(scenario, reverse: bool) -> tuple[np.ndarray, np.ndarray]:
+    """(first, last) configuration of the problem as planned: goal to start when ``reverse``."""
+    return (scenario.goal, scenario.start) if reverse else (scenario.start, scenario.goal)
+
+
 def joint_motion(chain, q_a: np.ndarray, q_b: np.ndarray, step: float) -> np.ndarray:
     """States ``(M, dof)`` on the joint-space motion ``q_a -> q_b`` (the judge's own interpolation),
     both ends included, no key point moving more than ``step`` between consecutive ones
@@ -186,7 +191,7 @@ class AttemptContext:
             states, pool = states[valid], None
             if drag_pools:
                 t0 = time.perf_counter()
-                qa, qb = (scenario.goal, scenario.start) if reverse else (scenario.start, scenario.goal)
+                qa, qb = planned_ends(scenario, reverse)
                 Q = pool_configs(chain, states, qa, qb)
                 pool = (Q, check_paths(world, [Q])[0].ok)
                 timers.add("checking", t0)
@@ -206,7 +211,7 @@ class AttemptContext:
         ``(M, dof)`` and the validity of each linear motion between them: the states are a pool,
         realized as runs of valid motions and gaps (:meth:`wsplan.subdivision.Realizer.run_pool`)."""
         o = self.opts
-        qs, qg = (scenario.goal, scenario.start) if reverse else (scenario.start, scenario.goal)
+        qs, qg = planned_ends(scenario, reverse)
         realizer = Realizer(self.world, self.tree0.with_root(primary), self.space, self.source.free_path,
                             o.coordination, o.fns, o.subdivision, self.pinned, self.timers, deadline)
         if pool is not None:
@@ -259,7 +264,7 @@ class AttemptContext:
         first = next(self.candidates(attempts[:1], P_start, P_goal, corridors_first, 1, defer_enclosing), None)
         if first is not None:
             (kind, e, reverse), _, corridor = first
-            qs, qg = (scenario.goal, scenario.start) if reverse else (scenario.start, scenario.goal)
+            qs, qg = planned_ends(scenario, reverse)
             t0 = time.perf_counter()
             Ps, Pg = (P_goal, P_start) if reverse else (P_start, P_goal)
             states = self.states(kind, e, Ps, Pg, corridor)[0]
