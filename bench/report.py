@@ -306,6 +306,56 @@ def families_markdown(df: pd.DataFrame, fsum: pd.DataFrame, families: dict[str, 
     return lines
 
 
+def path_sources(df: pd.DataFrame) -> pd.DataFrame:
+    """Where each planner's solved paths came from, per family (or scenario outside families): the
+    count of each kind of ``stat_solved_by`` (its first word: ``trail``, ``direct``, ``turn``,
+    ``joint``, ``search``, ...), and ``bridged``, those that used a local bridge
+    (``stat_local_bridges`` > 0).  Planners that report no ``stat_solved_by`` are left out.
+
+    >>> runs = pd.DataFrame({"planner": ["wsplan"] * 3, "scenario": ["a", "b", "c"], "family": ["f", "f", ""],
+    ...                      "solved": [True, True, False], "stat_solved_by": ["trail:0", "search:4", None],
+    ...                      "stat_local_bridges": [1, 0, 0]})
+    >>> path_sources(runs).to_dict("records")
+    [{'planner': 'wsplan', 'group': 'f', 'solved': 2, 'search': 1, 'trail': 1, 'bridged': 1}]
+    """
+    if "stat_solved_by" not in df or not len(df):
+        return pd.DataFrame()
+    d = df[df["solved"].astype(bool) & df["stat_solved_by"].notna()]
+    if d.empty:
+        return pd.DataFrame()
+    family = d["family"].astype(str) if "family" in d else pd.Series("", index=d.index)
+    d = d.assign(group=family.where(family != "", d["scenario"]),
+                 kind=d["stat_solved_by"].astype(str).str.split(":").str[0],
+                 bridged=pd.to_numeric(d.get("stat_local_bridges", 0), errors="coerce").fillna(0) > 0)
+    counts = d.pivot_table(index=["planner", "group"], columns="kind", values="scenario", aggfunc="count",
+                           fill_value=0)
+    counts.columns = [str(c) for c in counts.columns]
+    out = counts.assign(solved=counts.sum(axis=1), bridged=d.groupby(["planner", "group"])["bridged"].sum())
+    return out[["solved"] + list(counts.columns) + ["bridged"]].reset_index().astype(
+        {c: int for c in ["solved", "bridged"] + list(counts.columns)})
+
+
+def path_sources_markdown(df: pd.DataFrame) -> list[str]:
+    """The ``## Where the paths came from`` section (:func:`path_sources`), empty without sources."""
+    src = path_sources(df)
+    if src.empty:
+        return []
+    kinds = [c for c in src.columns if c not in ("planner", "group", "solved", "bridged")]
+    lines = ["## Where the paths came from", "",
+             "Solved paths per kind of `stat_solved_by`: `trail` the trail pipeline; `direct` and `turn` "
+             "FindNextState's drag (Algorithm 1); `fns` the trails' FindNextState pools; `joint` a fixed base's "
+             "joint-space pool; `search` the last resort, a joint-space RRT-Connect (sampling-based, not the "
+             "paper's); `bridged`: paths with at least one gap joined by the local joint-space bridge.", ""]
+    for planner, part in src.groupby("planner"):
+        rows = [[str(r["group"]), str(r["solved"])] + [str(r[k]) for k in kinds] + [str(r["bridged"])]
+                for _, r in part.iterrows()]
+        total = ["**all**", str(part["solved"].sum())] + [str(part[k].sum()) for k in kinds] + [
+            str(part["bridged"].sum())]
+        lines += [f"{planner}:", "", _md_table(["family / scenario", "solved"] + kinds + ["bridged"], rows + [total]),
+                  ""]
+    return lines
+
+
 def overall_table(summary: pd.DataFrame, reference: str = DEFAULT_REFERENCE) -> str:
     rows = []
     for _, r in summary[summary["scenario"] == ALL].iterrows():
@@ -438,6 +488,7 @@ def render_markdown(df: pd.DataFrame, summary: pd.DataFrame, env: dict[str, Any]
         for label, rt in rts:
             lines += ([f"Host class **{label}**:", ""] if label and rt else []) + ([rt, ""] if rt else [])
     lines += families_markdown(df, fsum, families, reference, figures)
+    lines += path_sources_markdown(df)
     if plain:
         lines += ["## Per scenario", ""]
     for s in plain:

@@ -16,6 +16,8 @@ from wsplan.keypoints import KeypointTree
 from wsplan.planner import StageTimers, plan
 from wsplan.subdivision import Realizer, SubdivisionOptions
 
+NO_SEARCH = {"restart_steps": 0}  # the planner's joint_search off: its attempts alone
+
 
 class _Corridors:
     """A path source whose query from key point k's start offers corridors ``[k, 0], [k, 1], ...``
@@ -115,9 +117,9 @@ def test_a_long_fixed_base_arm_the_tip_drag_cannot_move_goes_by_its_joint_space_
     # stretches still collide after six nested subdivisions; the joint-space motion, its colliding
     # gaps subdivided and bridged, is a valid path
     s = sc.generate("random_polygons", 89, links=16, width=0.08, link_length=0.35, base="fixed", count=8)
-    dragged = plan(s, budget_s=2, joint_pool=False, drag_pools=False)
+    dragged = plan(s, budget_s=2, joint_pool=False, drag_pools=False, joint_search=NO_SEARCH)
     assert not dragged.solved
-    res = plan(s, budget_s=2, drag_pools=False)
+    res = plan(s, budget_s=2, drag_pools=False, joint_search=NO_SEARCH)
     assert res.solved and sc.validate_path(s, res.waypoints).valid
 
 
@@ -127,10 +129,34 @@ def test_a_long_fixed_base_arms_drag_realized_as_a_pool_keeps_its_valid_motions(
     # throughout); realized as a pool, the drag's own valid linear motions stand where a coordinated
     # stretch collides, and only the gaps between them are subdivided
     s = sc.generate("random_polygons", 116, links=16, width=0.08, link_length=0.35, base="fixed", count=8)
-    by_stretch = plan(s, budget_s=2, drag_pools=False)
+    by_stretch = plan(s, budget_s=2, drag_pools=False, joint_search=NO_SEARCH)
     assert not by_stretch.solved
-    res = plan(s, budget_s=2)
+    res = plan(s, budget_s=2, joint_search=NO_SEARCH)
     assert res.solved and sc.validate_path(s, res.waypoints).valid
+
+
+def test_a_long_fixed_base_arm_every_attempt_misses_is_found_by_the_joint_space_search():
+    # chain16_fixed tuning seed 148: every FindNextState attempt and the joint-space pool still
+    # collide after six nested subdivisions; the restarted joint-space search, given the second
+    # half of the budget, finds a path, which is realized and shortened as a pool
+    s = sc.generate("random_polygons", 148, links=16, width=0.08, link_length=0.35, base="fixed", count=8)
+    attempts_only = plan(s, budget_s=4, joint_search=NO_SEARCH)
+    assert not attempts_only.solved
+    res = plan(s, budget_s=4)
+    assert res.solved and sc.validate_path(s, res.waypoints).valid
+    assert res.time_s <= 4 * 1.05
+
+
+def test_no_joint_space_search_where_no_disc_path_reaches_the_goal():
+    # a wall across the whole box: the attempts fail for want of a disc path, and a search in
+    # joint space could not do better, so none runs
+    blocked = sc.from_json({
+        "format": "wsplan-scenario/1", "name": "walled", "bounds": [0, 0, 6, 6],
+        "obstacles": [{"polygon": [[2.8, 0.0], [3.2, 0.0], [3.2, 6.0], [2.8, 6.0]]}],
+        "robot": {"kind": "planar_chain", "links": [0.6, 0.6], "width": 0.1, "base": "mobile"},
+        "start": {"base": [1.0, 3.0], "angles": [0.0, 0.0]}, "goal": {"base": [4.2, 3.0], "angles": [0.0, 0.0]}})
+    res = plan(blocked, budget_s=2)
+    assert not res.solved and "no joint-space search" in res.reason, res.reason
 
 
 def test_the_joint_space_pool_steps_no_key_point_further_than_the_leader_step():

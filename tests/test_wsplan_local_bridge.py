@@ -107,3 +107,22 @@ def test_a_long_connect_is_resumed_so_the_deadline_is_seen_every_chunk(monkeypat
     monkeypatch.setattr(lb, "_CHUNK", 10**9)
     whole = bridge(world, s.start, s.goal, opts)
     assert (chunked is None and whole is None) or np.array_equal(chunked, whole)
+
+
+def test_search_restarts_until_it_finds_a_path_and_stops_at_its_deadline():
+    import time
+
+    from wsplan.local_bridge import SearchOptions, search
+
+    s = pillar_scenario()
+    world = sc.World(s)
+    # ten steps per search: the first searches stall, a later one (another random stream) gets through
+    W = search(world, s.start, s.goal, SearchOptions(restart_steps=10), time.perf_counter() + 10)
+    assert W is not None and np.array_equal(W[0], s.start) and np.array_equal(W[-1], s.goal)
+    assert sc.validate_path(s, W).valid
+    assert bridge(world, s.start, s.goal, BridgeOptions(max_steps=10)) is None  # one search of ten steps does not
+    assert search(world, s.start, s.goal, SearchOptions(restart_steps=0), time.perf_counter() + 10) is None
+    walled = pillar_scenario((2.8, 0.0, 3.2, 6.0))
+    t0 = time.perf_counter()
+    assert search(sc.World(walled), walled.start, walled.goal, SearchOptions(), t0 + 0.3) is None
+    assert time.perf_counter() - t0 < 0.3 + 0.25  # the deadline, not the restarts, ends it

@@ -9,7 +9,13 @@ joint-space motion from start to goal, realized like a trail pool
 the motion collides subdivided and, where the subdivision gives up, bridged).  A long arm dragged
 by its tip (Algorithm 1) sweeps round its base along the tip's disc path and folds onto itself or
 the obstacles the path skirts; the joint-space motion keeps every link's own turn, and what it hits
-is repaired locally."""
+is repaired locally.
+
+Departure: when the attempts have not found a path by a share of the budget, a joint-space search
+from start to goal (:meth:`AttemptContext.joint_search`, the planner's ``joint_search`` option: the
+local bridge's RRT-Connect over the whole world, restarted, :func:`wsplan.local_bridge.search`,
+with the rest of the budget) is the last resort; its path is realized as a pool and shortened like the
+others."""
 
 from __future__ import annotations
 
@@ -23,6 +29,7 @@ import numpy as np
 from .budget import BUDGET_EXHAUSTED, exhausted
 from .find_next_state import intermediate_states
 from .keypoints import KeypointTree, primary_candidates
+from .local_bridge import SearchOptions, search
 from .motion_check import check_paths
 from .reversal import reversal_states, rotation_states, turn_spot
 from .subdivision import Realized, Realizer
@@ -235,6 +242,39 @@ class AttemptContext:
             stats.solved_by = how
             stats.reversal = turn
         return res
+
+    def joint_search(self, scenario, primary: int, options: SearchOptions, stats, deadline: float, trace,
+                     polish) -> tuple[Realized | None, str]:
+        """The last resort: a joint-space path from start to goal by :func:`wsplan.local_bridge.search`
+        with ``options``, until ``deadline``; its motions, cut at the leader's step, are realized as
+        a pool (:meth:`realize_states`: coordinated where that is valid, else the search's own) and
+        ``polish``-ed, the chain rooted at ``primary`` (the search's own path where the deadline comes
+        first).  ``stats.solved_by`` is ``search:<primary>`` on success.  Returns the path (or None)
+        and why there is none."""
+        chain = self.world.chain
+        t0 = time.perf_counter()
+        length = self.leader_path(primary, chain.keypoints(scenario.start)[0], chain.keypoints(scenario.goal)[0],
+                                  None)[0]
+        self.timers.add("topological_search", t0)
+        if not np.isfinite(length):  # no key point can move where it need be: no search can help
+            return None, f"no disc path for key point {primary}: no joint-space search"
+        t0 = time.perf_counter()
+        W = search(self.world, scenario.start, scenario.goal, options, deadline)
+        self.timers.add("topological_search", t0)
+        if W is None:
+            return None, f"joint-space search: {exhausted('topological_search')}"
+        Q = np.concatenate([joint_motion(chain, a, b, self.leader_step)[:-1] for a, b in zip(W[:-1], W[1:])]
+                           + [W[-1:]])
+        t0 = time.perf_counter()
+        motion_ok = check_paths(self.world, [Q])[0].ok
+        self.timers.add("checking", t0)
+        how = f"search:{primary}"
+        res = self.realize_states(how, primary, False, chain.keypoints(Q), None, scenario, stats, deadline, trace,
+                                  polish, pool=(Q, motion_ok))
+        if not res.ok:  # the deadline came in the realization: the search's own path is valid
+            P = chain.keypoints(W)
+            res, stats.solved_by = Realized(True, W, P, P, how=how), how
+        return res, ""
 
     def joint_pool(self, scenario) -> tuple[float, np.ndarray, np.ndarray]:
         """(estimated sweep, configurations, validity of each motion) of the pool on the joint-space

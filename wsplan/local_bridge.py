@@ -19,6 +19,14 @@ FindNextState pools (the planner's ``drag_pools``); ``wsplan_paper`` never uses 
 
 The planner counts the bridges it used in ``stats["local_bridges"]``; ``wsplan_paper`` never uses
 one, and ``subdivision.bridge.max_steps=0`` switches them off for an ablation.
+
+:func:`search` is the same search from start to goal over the whole world, restarted afresh (a new
+random stream, the next step length) every few hundred steps: the planner's last resort
+(``joint_search``), also a departure.  A bidirectional tree whose roots sit in cramped
+configurations grows by few of its long steps and stalls; its time to a path is heavy-tailed, and
+restarts cut the tail (measured on the 37 chain16_fixed tuning instances 0-319 the attempts miss,
+2.5 s each: one search of 5000 steps found 23 paths, restarts every 500 steps 34, and with the step
+alternating between one and one and a half chain lengths 37).
 """
 
 from __future__ import annotations
@@ -58,6 +66,22 @@ class BridgeOptions:
     max_seconds: float = option(1.0, bounds=Range(0.0))
     reach: float = option(0.5, bounds=Range(0.0))
     step_frac: float = option(0.25, bounds=POSITIVE)
+    goal_bias: float = option(0.1, bounds=UNIT_INTERVAL)
+
+
+@dataclass
+class SearchOptions:
+    """Options of :func:`search`.
+
+    restart_steps: tree steps of one search before it restarts afresh (0 = no search at all).
+    step_fracs: the longest motion a tree grows by, as a fraction of the chain length, one per
+        restart in turn (a long step crosses open space in few motions; a shorter one gets out of
+        cramped configurations).
+    goal_bias: probability that a sample is the other tree's root instead of a random state.
+    """
+
+    restart_steps: int = option(500, bounds=Range(0))
+    step_fracs: tuple[float, ...] = option((1.0, 1.5), bounds=POSITIVE)
     goal_bias: float = option(0.1, bounds=UNIT_INTERVAL)
 
 
@@ -145,7 +169,7 @@ def _grow(Q, P, parent, size, state, lo, hi, ang_lo, ang_hi, fixed, step, goal_b
 
 
 def bridge(world: World, qa: np.ndarray, qb: np.ndarray, options: BridgeOptions | None = None,
-           deadline: float = float("inf")) -> np.ndarray | None:
+           deadline: float = float("inf"), salt: int = 0) -> np.ndarray | None:
     """A valid waypoint path ``qa -> qb`` (both ends exact), or None when none was found in budget.
 
     Parameters
@@ -157,6 +181,8 @@ def bridge(world: World, qa: np.ndarray, qb: np.ndarray, options: BridgeOptions 
     options : BridgeOptions, optional
     deadline : float
         ``time.perf_counter()`` time at which to give up.
+    salt : int
+        Mixed into the seed of the random stream (another ``salt``, another search).
 
     Returns
     -------
@@ -191,7 +217,7 @@ def bridge(world: World, qa: np.ndarray, qb: np.ndarray, options: BridgeOptions 
     ang_hi = np.full(chain.n, np.pi)
     if chain.limits is not None:
         ang_lo[1:], ang_hi[1:] = chain.limits[:, 0], chain.limits[:, 1]
-    _seed(zlib.crc32(np.concatenate([qa, qb]).round(9).tobytes()))
+    _seed(zlib.crc32(np.concatenate([qa, qb]).round(9).tobytes(), salt))
     capacity = opts.max_steps + 1  # every step adds at most one state
     Q = np.empty((2, capacity, len(qa)))
     P = np.empty((2, capacity, 2 * (chain.n + 1)))  # key points as the kernel lays them out: x's, then y's
@@ -215,6 +241,39 @@ def bridge(world: World, qa: np.ndarray, qb: np.ndarray, options: BridgeOptions 
 
 
 _CHUNK = 50  # tree steps between deadline checks
+
+
+def search(world: World, qa: np.ndarray, qb: np.ndarray, options: SearchOptions | None = None,
+           deadline: float = float("inf")) -> np.ndarray | None:
+    """A valid waypoint path ``qa -> qb`` found by :func:`bridge` over the whole world, restarted
+    every ``restart_steps`` steps with a new random stream and the next of ``step_fracs``, until
+    ``deadline``; None if there is none by then (or ``restart_steps`` is 0, or no ``step_fracs``).
+
+    Examples
+    --------
+    A rod turning round behind a wall:
+
+    >>> import numpy as np
+    >>> from scenarios import Robot, Scenario, World
+    >>> s = Scenario("wall", (0, 0, 4, 4), [[(1.8, 0.0), (2.2, 0.0), (2.2, 3.0), (1.8, 3.0)]],
+    ...              Robot((1.0,), 0.1), np.r_[1.0, 1.0, 1.5], np.r_[3.0, 1.0, 1.5])
+    >>> W = search(World(s), s.start, s.goal, deadline=time.perf_counter() + 5.0)
+    >>> bool(np.array_equal(W[0], s.start) and np.array_equal(W[-1], s.goal))
+    True
+    """
+    opts = options or SearchOptions()
+    if opts.restart_steps < 1 or not opts.step_fracs:
+        return None
+    big = float(np.hypot(*np.subtract(world.bounds[2:], world.bounds[:2])) / world.chain.lengths.sum())
+    restart = 0
+    while time.perf_counter() < deadline:
+        step = opts.step_fracs[restart % len(opts.step_fracs)]
+        one = BridgeOptions(opts.restart_steps, float("inf"), big, step, opts.goal_bias)
+        W = bridge(world, qa, qb, one, deadline, salt=restart)
+        if W is not None:
+            return W
+        restart += 1
+    return None
 
 
 def _branch(Q: np.ndarray, parent: np.ndarray, k: int) -> list[np.ndarray]:

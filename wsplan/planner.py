@@ -99,20 +99,31 @@ Departures from the paper, and why (measured with ``python -m bench.experiments.
 * A gap of a trail pool (where the chain reconfigures instead of following its trail) that the
   paper's subdivision cannot free is bridged by a small joint-space RRT-Connect between the gap's
   states (:mod:`wsplan.local_bridge`, at most 500 tree steps each; counted in ``stats["local_bridges"]``).
-  It is the one sampling-based step of the planner; it joins the gaps of pools only (the trail
-  pools, a fixed base's joint-space and FindNextState pools), never a stretch of the mobile
-  FindNextState attempts (rooms_4r tuning seed 27 runs out of a 5 s budget without it and is solved
-  in 1.7 s with it).
+  It joins the gaps of pools only (the trail pools, a fixed base's joint-space and FindNextState
+  pools), never a stretch of the mobile FindNextState attempts (rooms_4r tuning seed 27 runs out of
+  a 5 s budget without it and is solved in 1.7 s with it).
+* The last resort is a sampling-based search (``joint_search``): where the FindNextState attempts
+  have found no path by half the budget, the same RRT-Connect searches from start to goal over the
+  whole world with the rest of it, restarted afresh every 500 steps
+  (:func:`wsplan.local_bridge.search`), and its path is realized as a pool and shortened
+  (``stats["solved_by"]`` ``search:<primary>``).  It runs only where the leader has a disc path to
+  its goal.  A 16-link fixed-base arm whose start and goal chains are curled defeats the drag, the
+  joint-space pool and their subdivision in every corridor (chain16_fixed tuning seeds 0-319: 283
+  of 320 solved without the search, 320 with it, median time 0.22 -> 0.24 s in the same session).
+  With it, wsplan is a workspace planner with a sampling-based fallback; the results say which
+  paths came from where.
 
 Each departure can be switched off for an ablation (``python -m bench.experiments.ablations``):
 ``use_trails=false``, ``second_opinion_above=0``, ``trail.rank_corridors=false``,
 ``trail.realize_pools=false``, ``subdivision.shortcut_rounds=0``, ``subdivision.bridge.max_steps=0``,
 ``coordination.alpha_decay=1``, ``corridors_first=false``, ``defer_enclosing=false``, ``fns.avoid_self=false``,
-``joint_pool=false``, ``drag_pools=false``;
+``joint_pool=false``, ``drag_pools=false``, ``joint_search.restart_steps=0``;
 ``wsplan_paper`` (:mod:`wsplan.paper_pipeline`) is the paper's pipeline without any of them.
 
-wsplan is deterministic; ``seed`` is accepted for the interface and recorded (the local bridge's
-random stream is seeded from its two states, so every seed gives the same path).
+wsplan is deterministic but for the budget; ``seed`` is accepted for the interface and recorded (the
+local bridge's random stream is seeded from its two states, so every seed gives the same path).
+What is found within the budget depends on the machine where the attempts give way to the search
+at a share of it.
 """
 
 from __future__ import annotations
@@ -126,7 +137,7 @@ import numpy as np
 
 import scenarios.kernel  # noqa: F401 -- compiles (or loads) the collision kernel at import, outside plan()
 from scenarios import PlanResult, Scenario, World, declare, finalize, jsonable
-from scenarios.options import AT_LEAST_ONE, Range, build_options, option
+from scenarios.options import AT_LEAST_ONE, UNIT_INTERVAL, Range, build_options, option
 
 # the decomposition modules are imported with the planner, as the baselines import ompl: not on
 # the first plan() call, inside the timed region (measured: 16 ms, cached bytecode)
@@ -136,6 +147,7 @@ from .coordination import CoordinationOptions
 from .find_next_state import FNSOptions, KeypointSpace
 from .fns_attempts import AttemptContext
 from .keypoints import KeypointTree
+from .local_bridge import SearchOptions
 from .path_source import PathSource
 from .reversal import ReversalOptions
 from .subdivision import Realizer, SubdivisionOptions
@@ -172,6 +184,13 @@ class PlannerOptions:
         are (:meth:`wsplan.subdivision.Realizer.run_pool`: runs of valid linear motions coordinated
         sparsely, the gaps between them subdivided and, where the subdivision gives up, bridged);
         off = every stretch between consecutive states coordinated and subdivided (the paper).
+    joint_search: the last resort (:meth:`wsplan.fns_attempts.AttemptContext.joint_search`): where
+        the FindNextState attempts have found no path by ``joint_search_after`` of the budget, they
+        stop and the local bridge's joint-space RRT-Connect, restarted (:func:`wsplan.local_bridge.search`),
+        searches from start to goal with the rest of it, over the whole world; its path is
+        realized as a pool and shortened.  ``joint_search.restart_steps=0``: no search, the
+        attempts have the whole budget (the paper).
+    joint_search_after: the share of the budget after which the attempts give way to the search.
     second_opinion_above: when a trail path sweeps more than this times the summed straight
         key-point moves (followers forced onto the leader's way, e.g. a chain that must move
         sideways) times the ends' detour, plus a half turn when the chain must turn round
@@ -193,6 +212,8 @@ class PlannerOptions:
     defer_enclosing: bool = True
     joint_pool: bool = True
     drag_pools: bool = True
+    joint_search: SearchOptions = field(default_factory=SearchOptions)
+    joint_search_after: float = option(0.5, bounds=UNIT_INTERVAL)
     second_opinion_above: float = option(1.35, bounds=Range(0.0))
     record_trace: bool = False
     trail: TrailOptions = field(default_factory=TrailOptions)
@@ -382,11 +403,20 @@ def plan(scenario: Scenario, budget_s: float = 10.0, seed: int = 0, **options: A
                     # only (measured on tuning seeds of nine families and the bundled suites: every
                     # second opinion that won did so there; 15 of 15 on bugtrap_4r lost)
                     attempts = [a for a in attempts if a[0] == "direct"][:1]
+                search = opts.joint_search.restart_steps > 0 and rival is None
+                attempts_deadline = (min(fns_deadline, t_start + opts.joint_search_after * (deadline - t_start))
+                                     if search else fns_deadline)
+                polish = lambda realizer, res: realizer.shortcut(realizer.prune(res, opts.trail.prune_rounds))  # noqa: E731
                 result, why = ctx.realize(
-                    attempts, scenario, stats, fns_deadline, trace if opts.record_trace else None,
-                    polish=lambda realizer, res: realizer.shortcut(realizer.prune(res, opts.trail.prune_rounds)),
-                    corridors_first=opts.corridors_first, max_corridors=1 if rival is not None else None,
+                    attempts, scenario, stats, attempts_deadline, trace if opts.record_trace else None,
+                    polish=polish, corridors_first=opts.corridors_first,
+                    max_corridors=1 if rival is not None else None,
                     defer_enclosing=opts.defer_enclosing, drag_pools=fixed_base and opts.drag_pools)
+                if result is None and search and time.perf_counter() < fns_deadline:
+                    primary = attempts[0][1] if attempts else int(tree0.ends()[-1])
+                    result, why_search = ctx.joint_search(scenario, primary, opts.joint_search, stats, fns_deadline,
+                                                          trace if opts.record_trace else None, polish)
+                    why = f"{why}; then {why_search}" if why else why_search
                 reason = why if attempts and result is None else reason
         except BudgetExhausted:
             if rival is None and result is None:

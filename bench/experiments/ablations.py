@@ -45,6 +45,8 @@ VARIANTS: tuple[tuple[str, str, str], ...] = (
      "a fixed base's joint-space motion as a pool (gaps subdivided, bridged), ranked against the drag by sweep"),
     ("no drag pools", "wsplan+drag_pools=false",
      "a fixed base's FindNextState states realized as a pool (gaps subdivided, bridged)"),
+    ("no joint-space search", "wsplan+joint_search.restart_steps=0",
+     "the last resort: a restarted joint-space RRT-Connect after half the budget (wsplan.local_bridge.search)"),
     ("wsplan_paper", "wsplan_paper", "the paper's pipeline alone"),
 )
 
