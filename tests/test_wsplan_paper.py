@@ -40,7 +40,7 @@ def test_solves_with_the_papers_steps_only_and_the_judge_accepts(monkeypatch, na
     assert st["solved_by"].split(":")[0] in ("direct", "turn")
     assert "trail" not in st and "second_opinion" not in st
     assert set(st["stage_s"]) == {"decomposition", "topological_search", "intermediate_states", "coordination",
-                                  "checking"}
+                                  "checking", "joint_search"}
     its = st["stretch_iterations"]
     assert its and all(0 <= i <= PaperOptions().coordination.max_iter for i in its)
     assert st["stretch_iterations_max"] == max(its)

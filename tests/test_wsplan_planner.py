@@ -22,7 +22,7 @@ def test_door_is_solved_and_judged():
     for key in ("stage_s", "intermediate_states", "optimizer_iterations", "subdivisions", "topological_paths_tried"):
         assert key in st
     assert set(st["stage_s"]) == {"decomposition", "topological_search", "intermediate_states", "coordination",
-                                  "checking"}
+                                  "checking", "joint_search"}
     assert res.collision_checks > 0
     assert sc.get_planner("wsplan") is plan
 

@@ -260,9 +260,9 @@ class AttemptContext:
             return None, f"no disc path for key point {primary}: no joint-space search"
         t0 = time.perf_counter()
         W = search(self.world, scenario.start, scenario.goal, options, deadline)
-        self.timers.add("topological_search", t0)
+        self.timers.add("joint_search", t0)
         if W is None:
-            return None, f"joint-space search: {exhausted('topological_search')}"
+            return None, exhausted("joint_search")
         Q = np.concatenate([joint_motion(chain, a, b, self.leader_step)[:-1] for a, b in zip(W[:-1], W[1:])]
                            + [W[-1:]])
         t0 = time.perf_counter()

@@ -28,7 +28,9 @@ Pipeline (paper Sections 3-5), with the time of each stage in ``stats["stage_s"]
    (``Realizer.shortcut``: spans of waypoints replaced by one coordinated stretch where that is
    valid and shorter -- the paper's length objective over longer spans);
 5. checking -- motions checked by the judge's rule (``wsplan.motion_check``: samples, then
-   certificates), subdivision and self-crossing repair (``wsplan.subdivision``, ``wsplan.self_collision``).
+   certificates), subdivision and self-crossing repair (``wsplan.subdivision``, ``wsplan.self_collision``);
+6. joint_search -- not the paper's: the last resort, a joint-space RRT-Connect after half the budget
+   (``joint_search``, :func:`wsplan.local_bridge.search`; see the departures below).
 
 Fixed bases, and mobile ones the trails do not solve, go through the FindNextState drag
 (``wsplan.find_next_state``, the attempts in ``wsplan.fns_attempts``): every attempt (lead,
@@ -154,7 +156,7 @@ from .subdivision import Realizer, SubdivisionOptions
 from .trail import TrailOptions
 from .trail_pipeline import Trails, fns_pools, trail_solution
 
-STAGES = ("decomposition", "topological_search", "intermediate_states", "coordination", "checking")
+STAGES = ("decomposition", "topological_search", "intermediate_states", "coordination", "checking", "joint_search")
 
 
 @dataclass
@@ -406,7 +408,10 @@ def plan(scenario: Scenario, budget_s: float = 10.0, seed: int = 0, **options: A
                 search = opts.joint_search.restart_steps > 0 and rival is None
                 attempts_deadline = (min(fns_deadline, t_start + opts.joint_search_after * (deadline - t_start))
                                      if search else fns_deadline)
-                polish = lambda realizer, res: realizer.shortcut(realizer.prune(res, opts.trail.prune_rounds))  # noqa: E731
+
+                def polish(realizer, res):
+                    return realizer.shortcut(realizer.prune(res, opts.trail.prune_rounds))
+
                 result, why = ctx.realize(
                     attempts, scenario, stats, attempts_deadline, trace if opts.record_trace else None,
                     polish=polish, corridors_first=opts.corridors_first,
@@ -416,7 +421,8 @@ def plan(scenario: Scenario, budget_s: float = 10.0, seed: int = 0, **options: A
                     primary = attempts[0][1] if attempts else int(tree0.ends()[-1])
                     result, why_search = ctx.joint_search(scenario, primary, opts.joint_search, stats, fns_deadline,
                                                           trace if opts.record_trace else None, polish)
-                    why = f"{why}; then {why_search}" if why else why_search
+                    # the search's failure first: the budget ran out there (the attempts had their share)
+                    why = f"{why_search} (the attempts before it: {why})" if why else why_search
                 reason = why if attempts and result is None else reason
         except BudgetExhausted:
             if rival is None and result is None:
