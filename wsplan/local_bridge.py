@@ -243,21 +243,22 @@ def bridge(world: World, qa: np.ndarray, qb: np.ndarray, options: BridgeOptions 
 _CHUNK = 50  # tree steps between deadline checks
 
 
-def search(world: World, qa: np.ndarray, qb: np.ndarray, options: SearchOptions | None = None,
-           deadline: float = float("inf")) -> np.ndarray | None:
+def search(world: World, qa: np.ndarray, qb: np.ndarray, options: SearchOptions | None,
+           deadline: float) -> np.ndarray | None:
     """A valid waypoint path ``qa -> qb`` found by :func:`bridge` over the whole world, restarted
     every ``restart_steps`` steps with a new random stream and the next of ``step_fracs``, until
-    ``deadline``; None if there is none by then (or ``restart_steps`` is 0, or no ``step_fracs``).
+    ``deadline`` (``time.perf_counter()`` time; required, as a search with no path would never end);
+    None if there is none by then (or ``restart_steps`` is 0, or no ``step_fracs``).
 
     Examples
     --------
-    A rod turning round behind a wall:
+    A rod that must go round a wall:
 
     >>> import numpy as np
     >>> from scenarios import Robot, Scenario, World
     >>> s = Scenario("wall", (0, 0, 4, 4), [[(1.8, 0.0), (2.2, 0.0), (2.2, 3.0), (1.8, 3.0)]],
     ...              Robot((1.0,), 0.1), np.r_[1.0, 1.0, 1.5], np.r_[3.0, 1.0, 1.5])
-    >>> W = search(World(s), s.start, s.goal, deadline=time.perf_counter() + 5.0)
+    >>> W = search(World(s), s.start, s.goal, None, time.perf_counter() + 5.0)
     >>> bool(np.array_equal(W[0], s.start) and np.array_equal(W[-1], s.goal))
     True
     """
