@@ -197,11 +197,7 @@ class AttemptContext:
             stats.dropped_states = (stats.dropped_states or 0) + int((~valid).sum())
             states, pool = states[valid], None
             if drag_pools:
-                t0 = time.perf_counter()
-                qa, qb = planned_ends(scenario, reverse)
-                Q = pool_configs(chain, states, qa, qb)
-                pool = (Q, check_paths(world, [Q])[0].ok)
-                timers.add("checking", t0)
+                pool = self.checked_pool(pool_configs(chain, states, *planned_ends(scenario, reverse)))
             res = self.realize_states(how, primary, reverse, states, self.last_turn, scenario, stats,
                                       deadline, trace, polish, pool)
             if res.ok:
@@ -265,16 +261,21 @@ class AttemptContext:
             return None, exhausted("joint_search")
         Q = np.concatenate([joint_motion(chain, a, b, self.leader_step)[:-1] for a, b in zip(W[:-1], W[1:])]
                            + [W[-1:]])
-        t0 = time.perf_counter()
-        motion_ok = check_paths(self.world, [Q])[0].ok
-        self.timers.add("checking", t0)
         how = f"search:{primary}"
         res = self.realize_states(how, primary, False, chain.keypoints(Q), None, scenario, stats, deadline, trace,
-                                  polish, pool=(Q, motion_ok))
+                                  polish, pool=self.checked_pool(Q))
         if not res.ok:  # the deadline came in the realization: the search's own path is valid
             P = chain.keypoints(W)
             res, stats.solved_by = Realized(True, W, P, P, how=how), how
         return res, ""
+
+    def checked_pool(self, Q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """A pool for :meth:`realize_states`: configurations ``Q`` and whether each linear motion
+        between consecutive ones passes the judge's rule (time: ``checking``)."""
+        t0 = time.perf_counter()
+        ok = check_paths(self.world, [Q])[0].ok
+        self.timers.add("checking", t0)
+        return Q, ok
 
     def joint_pool(self, scenario) -> tuple[float, np.ndarray, np.ndarray]:
         """(estimated sweep, configurations, validity of each motion) of the pool on the joint-space

@@ -269,7 +269,8 @@ def search(world: World, qa: np.ndarray, qb: np.ndarray, options: SearchOptions 
     restart = 0
     while time.perf_counter() < deadline:
         step = opts.step_fracs[restart % len(opts.step_fracs)]
-        one = BridgeOptions(opts.restart_steps, float("inf"), big, step, opts.goal_bias)
+        one = BridgeOptions(max_steps=opts.restart_steps, max_seconds=float("inf"), reach=big, step_frac=step,
+                            goal_bias=opts.goal_bias)
         W = bridge(world, qa, qb, one, deadline, salt=restart)
         if W is not None:
             return W
