@@ -118,15 +118,6 @@ class Layout:
                 sub[0] = float(q[2 + j])
 
 
-def keypoint_weights(lengths: np.ndarray) -> np.ndarray:
-    """Weight of each angle a1..an: the mean over the n+1 key points of the arm that angle swings."""
-    n = len(lengths)
-    w = np.zeros(n)
-    for j in range(n):  # angle j (0-based) rotates links j..n-1, i.e. key points j+1..n
-        w[j] = sum(lengths[j : k + 1].sum() for k in range(j, n)) / (n + 1)
-    return w
-
-
 class WorldMotionValidator(ob.MotionValidator):
     """OMPL motion validator that checks every motion with ``World.check_motion`` (the judge's δ rule).
 
@@ -261,7 +252,7 @@ class OmplProblem:
         self.layout = Layout(mobile, n, wraps, (float(scenario.start[0]), float(scenario.start[1])))
         self.counters = Counters()
         self.angle_weights = (np.asarray(weights, dtype=float) if weights is not None
-                              else keypoint_weights(self.chain.lengths))
+                              else self.chain.angle_weights)
         if self.angle_weights.shape != (n,) or np.any(self.angle_weights <= 0):
             raise ValueError(f"weights must be {n} positive numbers, one per angle")
 

@@ -35,6 +35,8 @@ class PlanarChain:
     [[[0.0, 0.0], [1.0, 0.0], [1.0, 1.0]]]
     >>> len(chain.densify(np.array([[0, 0, 0, 0], [1, 0, 0, 0]])))  # key points move <= width / 4 per step
     21
+    >>> chain.angle_weights.round(9).tolist()  # a1 swings the elbow by 1 and the tip by 2: mean (0 + 1 + 2) / 3
+    [1.0, 0.333333333]
     """
 
     def __init__(self, robot: Robot):
@@ -51,6 +53,13 @@ class PlanarChain:
         self.wraps = np.ones(self.n, dtype=bool)
         if self.limits is not None:
             self.wraps[1:] = False
+        # Weight of each angle a1..an in the joint metric (OMPL's compound distance, the
+        # joint-space search's nearest neighbour): the mean over the n + 1 key points of the arm
+        # that angle swings, so that the weighted sum of the angles' steps bounds the mean
+        # key-point travel.
+        # (angle j swings key point k > j on an arm of links j..k-1)
+        self.angle_weights = np.array([sum(self.lengths[j : k + 1].sum() for k in range(j, self.n)) / (self.n + 1)
+                                       for j in range(self.n)])
 
     # ------------------------------------------------------------------ forward / inverse
     def headings(self, Q: np.ndarray) -> np.ndarray:

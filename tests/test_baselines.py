@@ -160,7 +160,7 @@ def test_unknown_option_is_rejected():
 
 def test_problem_mirrors_the_scenario(tmp_path):
     """State conversion round-trips, validity and motion checks agree with the World, metric weights."""
-    from baselines.ompl_problem import OmplProblem, keypoint_weights
+    from baselines.ompl_problem import OmplProblem
 
     path = write_scenario(tmp_path, "fixed", [[[3, 3], [4, 3], [4, 4], [3, 4]]], [2.0, 2.0, 0.5, 3.0],
                           [2.0, 2.0, -2.5, 0.2], base="fixed")
@@ -169,5 +169,6 @@ def test_problem_mirrors_the_scenario(tmp_path):
     assert prob.layout.to_q(prob.start) == pytest.approx(np.r_[sc.start[:3], scenarios.wrap_angle(3.0)])
     assert prob.si.isValid(prob.start) and prob.si.isValid(prob.goal)
     assert prob.si.checkMotion(prob.start, prob.goal) == prob.world.check_motion(sc.start, sc.goal)
-    assert keypoint_weights(np.array([1.0, 1.0])) == pytest.approx([(1 + 2) / 3, 1 / 3])
+    assert prob.angle_weights == pytest.approx(prob.chain.angle_weights)
+    assert scenarios.PlanarChain(scenarios.Robot((1.0, 1.0), 0.2)).angle_weights == pytest.approx([(1 + 2) / 3, 1 / 3])
     assert prob.valid_segment_length <= sc.robot.delta

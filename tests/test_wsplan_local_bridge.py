@@ -120,9 +120,26 @@ def test_search_restarts_until_it_finds_a_path_and_stops_at_its_deadline():
     W = search(world, s.start, s.goal, SearchOptions(restart_steps=10), time.perf_counter() + 10)
     assert W is not None and np.array_equal(W[0], s.start) and np.array_equal(W[-1], s.goal)
     assert sc.validate_path(s, W).valid
-    assert bridge(world, s.start, s.goal, BridgeOptions(max_steps=10)) is None  # one search of ten steps does not
+    # one search of ten steps does not
+    assert bridge(world, s.start, s.goal, BridgeOptions(max_steps=10, metric=SearchOptions().metric)) is None
     assert search(world, s.start, s.goal, SearchOptions(restart_steps=0), time.perf_counter() + 10) is None
     walled = pillar_scenario((2.8, 0.0, 3.2, 6.0))
     t0 = time.perf_counter()
     assert search(sc.World(walled), walled.start, walled.goal, SearchOptions(), t0 + 0.3) is None
     assert time.perf_counter() - t0 < 0.3 + 0.25  # the deadline, not the restarts, ends it
+
+
+def test_the_joint_metric_weighs_each_angle_by_the_arm_it_swings_and_wraps():
+    from wsplan.local_bridge import _nearest_joint
+
+    s = sc.Scenario("open", (0, 0, 6, 6), [], sc.Robot((1.0, 1.0), 0.2), np.r_[3.0, 3, 0, 0], np.r_[3.0, 3, 1, 1])
+    world = sc.World(s)
+    chain, (_, I) = world.chain, world.kernel_arrays()  # both angles wrap
+    w = chain.angle_weights  # a1 swings the elbow and the tip (mean 1), a2 the tip only (mean 1/3)
+    Q = np.array([[0.0, 0.0, 0.0, 0.9], [0.0, 0.0, 0.5, 0.0], [0.0, 0.0, 3.1, 0.0]])
+    # a2 off by 0.9 (0.3) is nearer than a1 off by 0.5 (0.5)
+    assert _nearest_joint(Q, 3, np.zeros(4), w, I) == 0
+    # -3.1 is 0.08 from 3.1 the short way round
+    assert _nearest_joint(Q, 3, np.r_[0.0, 0.0, -3.1, 0.0], w, I) == 2
+    # the base counts by its Euclidean distance
+    assert _nearest_joint(Q[:2] + [[2.0, 0, 0, 0], [0, 0, 0, 0]], 2, np.zeros(4), w, I) == 1

@@ -21,16 +21,24 @@ The planner counts the bridges it used in ``stats["local_bridges"]``; ``wsplan_p
 one, and ``subdivision.bridge.max_steps=0`` switches them off for an ablation.
 
 :func:`search` is the same search from start to goal over the whole world, restarted afresh (a new
-random stream, the next step length) every few hundred steps: the planner's last resort
+random stream, the next step length) every thousand steps: the planner's last resort
 (``joint_search``), also a departure.  A bidirectional tree whose roots sit in cramped
 configurations grows by few of its long steps and stalls; its time to a path is heavy-tailed, and
 restarts cut the tail (measured on the 37 chain16_fixed tuning instances 0-319 the attempts miss,
 2.5 s each: one search of 5000 steps found 23 paths, restarts every 500 steps 34, and with the step
-alternating between one and one and a half chain lengths 37).
+alternating between one and one and a half chain lengths 37).  Its trees find the node nearest to a
+sample by OMPL's weighted joint metric, not by the key points (the bridges' metric): a node whose
+key points lie near a random state's is seldom one a short motion joins to it.  On the search alone
+from start to goal, chain16_fixed tuning seeds 320-419, 2.5 s each: 100 of 100 found either way, 90th
+percentile of the time 0.71 s by key points (restarts every 500 steps) and 0.073 s by the joint
+metric (every 1000).  The bridges keep the key-point metric: with the joint one, chain16_fixed
+tuning seeds 0-159 without the search gave 153 paths instead of 140, but longer ones (median
+quality 1.076 -> 1.099 on the 139 both solved).
 """
 
 from __future__ import annotations
 
+import math
 import time
 import zlib
 from dataclasses import dataclass
@@ -42,6 +50,8 @@ from scenarios import World, kernel
 from scenarios.options import POSITIVE, UNIT_INTERVAL, Range, option
 
 from .compiled import at_import
+
+METRICS = ("keypoints", "joints")  # the trees' nearest-neighbour metrics (see BridgeOptions)
 
 
 @dataclass
@@ -60,6 +70,9 @@ class BridgeOptions:
     step_frac: the longest motion a tree grows by, as a fraction of the chain length (bound on
         the distance any key point travels, :meth:`scenarios.PlanarChain.sweep_bound`).
     goal_bias: probability that a sample is the other tree's root instead of a random state.
+    metric: how a tree finds its node nearest to a sample: "keypoints", the Euclidean distance
+        between the key points; "joints", the weighted joint metric of OMPL's planners (the base's
+        distance plus each angle's, weighted by :attr:`scenarios.PlanarChain.angle_weights`).
     """
 
     max_steps: int = option(500, bounds=Range(0))
@@ -67,6 +80,7 @@ class BridgeOptions:
     reach: float = option(0.5, bounds=Range(0.0))
     step_frac: float = option(0.25, bounds=POSITIVE)
     goal_bias: float = option(0.1, bounds=UNIT_INTERVAL)
+    metric: str = option("keypoints", choices=METRICS)
 
 
 @dataclass
@@ -78,11 +92,13 @@ class SearchOptions:
         restart in turn (a long step crosses open space in few motions; a shorter one gets out of
         cramped configurations).
     goal_bias: probability that a sample is the other tree's root instead of a random state.
+    metric: the trees' nearest-neighbour metric (:class:`BridgeOptions`).
     """
 
-    restart_steps: int = option(500, bounds=Range(0))
+    restart_steps: int = option(1000, bounds=Range(0))
     step_fracs: tuple[float, ...] = option((1.0, 1.5), bounds=POSITIVE)
     goal_bias: float = option(0.1, bounds=UNIT_INTERVAL)
+    metric: str = option("joints", choices=METRICS)
 
 
 @nb.njit(cache=True)
@@ -100,15 +116,37 @@ def _nearest(P, size, p):
 
 
 @nb.njit(cache=True)
+def _nearest_joint(Q, size, q, wq, I):
+    """Index of the row of ``Q[:size]`` nearest to ``q`` in the weighted joint metric (OMPL's
+    compound one: the base's Euclidean distance plus ``wq[k]`` times each angle's distance)."""
+    n = Q.shape[1] - 2
+    ow = I[kernel.O_WRAPS]
+    best, k = np.inf, 0
+    for i in range(size):
+        d = math.hypot(Q[i, 0] - q[0], Q[i, 1] - q[1])
+        for j in range(n):
+            e = Q[i, 2 + j] - q[2 + j]
+            if I[ow + j]:
+                e = kernel.wrap(e)
+            d += wq[j] * abs(e)
+            if d >= best:
+                break
+        if d < best:
+            best, k = d, i
+    return k
+
+
+@nb.njit(cache=True)
 def _seed(seed):
     np.random.seed(seed)
 
 
 @nb.njit(cache=True)
-def _extend(Q, P, parent, size, t, q_to, P_to, step, F, I, floor, q1, P1, cert):
-    """Grow tree ``t`` from its node nearest to q_to by one step towards it (a motion the judge's
-    rule accepts): (new node or -1, reached)."""
-    k = _nearest(P[t], size[t], P_to)
+def _extend(Q, P, parent, size, t, q_to, P_to, step, wq, F, I, floor, q1, P1, cert):
+    """Grow tree ``t`` from its node nearest to q_to (by key points, or by the weighted joint metric
+    ``wq`` when it is not empty) by one step towards it (a motion the judge's rule accepts): (new
+    node or -1, reached)."""
+    k = _nearest(P[t], size[t], P_to) if wq.shape[0] == 0 else _nearest_joint(Q[t], size[t], q_to, wq, I)
     reached = kernel.step_toward(Q[t, k], q_to, step, F, I, q1, P1)
     if not kernel.check_motion_certified(Q[t, k], q1, F, I, floor, cert):
         return -1, False
@@ -119,7 +157,8 @@ def _extend(Q, P, parent, size, t, q_to, P_to, step, F, I, floor, q1, P1, cert):
 
 
 @nb.njit(cache=True)
-def _grow(Q, P, parent, size, state, lo, hi, ang_lo, ang_hi, fixed, step, goal_bias, max_steps, chunk, F, I, floor):
+def _grow(Q, P, parent, size, state, lo, hi, ang_lo, ang_hi, fixed, step, goal_bias, max_steps, wq, chunk, F, I,
+          floor):
     """RRT-Connect rounds until ``state[0]`` (the steps taken) reaches ``chunk`` or ``max_steps``, or the
     trees meet: then ``state[2], state[3]`` are the meeting nodes of tree 0 and tree 1 and True is
     returned.  ``state[1]`` is the tree that samples next (during a connect: the tree that sampled).
@@ -141,7 +180,7 @@ def _grow(Q, P, parent, size, state, lo, hi, ang_lo, ang_hi, fixed, step, goal_b
                 if state[0] >= stop:
                     return False  # resumed by the next call
                 state[0] += 1
-                j, reached = _extend(Q, P, parent, size, b, target, P_target, step, F, I, floor, q1, P1, cert)
+                j, reached = _extend(Q, P, parent, size, b, target, P_target, step, wq, F, I, floor, q1, P1, cert)
                 if j < 0:
                     break
                 if reached:
@@ -161,7 +200,7 @@ def _grow(Q, P, parent, size, state, lo, hi, ang_lo, ang_hi, fixed, step, goal_b
                 q[2 + k] = np.random.uniform(ang_lo[k], ang_hi[k])
         kernel.step_toward(q, q, 0.0, F, I, q1, Pq)  # the sample's key points (the nearest-node metric)
         state[0] += 1
-        k, _ = _extend(Q, P, parent, size, a, q, Pq, step, F, I, floor, q1, P1, cert)
+        k, _ = _extend(Q, P, parent, size, a, q, Pq, step, wq, F, I, floor, q1, P1, cert)
         if k >= 0:
             state[4], state[5] = 1, k
         else:
@@ -229,7 +268,7 @@ def bridge(world: World, qa: np.ndarray, qb: np.ndarray, options: BridgeOptions 
     # steps taken, tree that samples next, meeting nodes, a connect under way and its target node
     state = np.zeros(6, dtype=np.int64)
     args = (lo, hi, ang_lo, ang_hi, world.scenario.robot.base == "fixed", opts.step_frac * length, opts.goal_bias,
-            opts.max_steps)
+            opts.max_steps, chain.angle_weights if opts.metric == "joints" else np.empty(0))
     while state[0] < opts.max_steps and time.perf_counter() < stop:
         # a chunk of steps at a time, so that the deadline is looked at every few milliseconds
         if _grow(Q, P, parent, size, state, *args, state[0] + _CHUNK, F, I, world.floor):
@@ -270,7 +309,7 @@ def search(world: World, qa: np.ndarray, qb: np.ndarray, options: SearchOptions 
     while time.perf_counter() < deadline:
         step = opts.step_fracs[restart % len(opts.step_fracs)]
         one = BridgeOptions(max_steps=opts.restart_steps, max_seconds=float("inf"), reach=big, step_frac=step,
-                            goal_bias=opts.goal_bias)
+                            goal_bias=opts.goal_bias, metric=opts.metric)
         W = bridge(world, qa, qb, one, deadline, salt=restart)
         if W is not None:
             return W

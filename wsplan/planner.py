@@ -106,9 +106,9 @@ Departures from the paper, and why (measured with ``python -m bench.experiments.
   a 5 s budget without it and is solved in 1.7 s with it).
 * The last resort is a sampling-based search (``joint_search``): where the FindNextState attempts
   have found no path by half the budget, the same RRT-Connect searches from start to goal over the
-  whole world with the rest of it, restarted afresh every 500 steps
-  (:func:`wsplan.local_bridge.search`), and its path is realized as a pool and shortened
-  (``stats["solved_by"]`` ``search:<primary>``).  It runs only where the leader has a disc path to
+  whole world with the rest of it, restarted afresh every 1000 steps, its trees' nearest neighbours
+  by OMPL's joint metric (:func:`wsplan.local_bridge.search`), and its path is realized as a pool
+  and shortened (``stats["solved_by"]`` ``search:<primary>``).  It runs only where the leader has a disc path to
   its goal.  A 16-link fixed-base arm whose start and goal chains are curled defeats the drag, the
   joint-space pool and their subdivision in every corridor (chain16_fixed tuning seeds 0-319: 283
   of 320 solved without the search, 320 with it, median time 0.22 -> 0.24 s in the same session).
