@@ -159,6 +159,26 @@ def test_no_joint_space_search_where_no_disc_path_reaches_the_goal():
     assert not res.solved and "no joint-space search" in res.reason, res.reason
 
 
+def test_without_any_attempt_the_search_still_runs_and_its_reason_is_reported(monkeypatch):
+    # should the FindNextState pipeline offer no attempt at all, the last resort runs as usual,
+    # and a failure says what the search found, not "no topological path"
+    monkeypatch.setattr(AttemptContext, "leading_attempts", lambda self, Ps, Pg: [])
+    open_box = sc.from_json({
+        "format": "wsplan-scenario/1", "name": "open", "bounds": [0, 0, 6, 6],
+        "obstacles": [{"polygon": [[2.8, 2.6], [3.2, 2.6], [3.2, 3.4], [2.8, 3.4]]}],
+        "robot": {"kind": "planar_chain", "links": [0.6, 0.6], "width": 0.1, "base": "mobile"},
+        "start": {"base": [1.0, 3.0], "angles": [0.0, 0.0]}, "goal": {"base": [4.2, 3.0], "angles": [0.0, 0.0]}})
+    res = plan(open_box, budget_s=2, use_trails=False)
+    assert res.solved and res.stats["solved_by"].startswith("search:"), res.reason
+    walled = sc.from_json({
+        "format": "wsplan-scenario/1", "name": "walled", "bounds": [0, 0, 6, 6],
+        "obstacles": [{"polygon": [[2.8, 0.0], [3.2, 0.0], [3.2, 6.0], [2.8, 6.0]]}],
+        "robot": {"kind": "planar_chain", "links": [0.6, 0.6], "width": 0.1, "base": "mobile"},
+        "start": {"base": [1.0, 3.0], "angles": [0.0, 0.0]}, "goal": {"base": [4.2, 3.0], "angles": [0.0, 0.0]}})
+    res = plan(walled, budget_s=2, use_trails=False)
+    assert not res.solved and "no joint-space search (no FindNextState attempt before it)" in res.reason, res.reason
+
+
 def test_the_joint_space_pool_steps_no_key_point_further_than_the_leader_step():
     from wsplan.fns_attempts import joint_motion
 

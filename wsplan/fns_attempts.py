@@ -164,45 +164,42 @@ class AttemptContext:
             Ps, Pg = (P_goal, P_start) if reverse else (P_start, P_goal)
             if kind == "joint":  # a pool: its invalid states are left to the gaps between valid motions
                 Q, motion_ok = self.joint_pool(scenario)[1:]
-                res = self.realize_states(how, primary, False, chain.keypoints(Q), None, scenario, stats, deadline,
-                                          trace, polish, pool=(Q, motion_ok))
-                if res.ok:
-                    return res, ""
-                reason = f"{how}: {res.reason}"
-                continue
-            if kind == "direct":
+                states, pool, turn, where = chain.keypoints(Q), (Q, motion_ok), None, how
+            else:
+                if kind == "direct":
+                    t0 = time.perf_counter()
+                    leader = self.leader_path(primary, Ps, Pg, corridor)[1]  # cached: states() takes it from there
+                    timers.add("intermediate_states", t0)
+                    key = (kind, primary, reverse, np.asarray(leader).tobytes())
+                    if key in tried:
+                        stats.duplicate_corridors = (stats.duplicate_corridors or 0) + 1
+                        continue
+                    tried.add(key)
+                stats.topological_paths_tried += 1
+                stats.primaries_tried.append(int(primary))
+                where = f"{how}, corridor {n_corr}"
                 t0 = time.perf_counter()
-                leader = self.leader_path(primary, Ps, Pg, corridor)[1]  # cached: states() takes it from there
+                states, why, disc = self.states(kind, primary, Ps, Pg, corridor)
                 timers.add("intermediate_states", t0)
-                key = (kind, primary, reverse, np.asarray(leader).tobytes())
-                if key in tried:
-                    stats.duplicate_corridors = (stats.duplicate_corridors or 0) + 1
+                if trace is not None:
+                    trace["disc_paths"] = [np.asarray(d).tolist() for d in disc]
+                if states is None:
+                    reason = f"{where}: {why}"
                     continue
-                tried.add(key)
-            stats.topological_paths_tried += 1
-            stats.primaries_tried.append(int(primary))
-            t0 = time.perf_counter()
-            states, why, disc = self.states(kind, primary, Ps, Pg, corridor)
-            timers.add("intermediate_states", t0)
-            if trace is not None:
-                trace["disc_paths"] = [np.asarray(d).tolist() for d in disc]
-            if states is None:
-                reason = f"{how}, corridor {n_corr}: {why}"
-                continue
-            valid = world.is_valid_batch(chain.from_keypoints(states))
-            valid[0] = valid[-1] = True
-            if not valid.all() and not drop_invalid:
-                reason = f"{how}, corridor {n_corr}: {int((~valid).sum())} FindNextState states stay in collision"
-                continue
-            stats.dropped_states = (stats.dropped_states or 0) + int((~valid).sum())
-            states, pool = states[valid], None
-            if drag_pools:
-                pool = self.checked_pool(pool_configs(chain, states, *planned_ends(scenario, reverse)))
-            res = self.realize_states(how, primary, reverse, states, self.last_turn, scenario, stats,
-                                      deadline, trace, polish, pool)
+                valid = world.is_valid_batch(chain.from_keypoints(states))
+                valid[0] = valid[-1] = True
+                if not valid.all() and not drop_invalid:
+                    reason = f"{where}: {int((~valid).sum())} FindNextState states stay in collision"
+                    continue
+                stats.dropped_states = (stats.dropped_states or 0) + int((~valid).sum())
+                states, pool, turn = states[valid], None, self.last_turn
+                if drag_pools:
+                    pool = self.checked_pool(pool_configs(chain, states, *planned_ends(scenario, reverse)))
+            res = self.realize_states(how, primary, reverse, states, turn, scenario, stats, deadline, trace, polish,
+                                      pool)
             if res.ok:
                 return res, ""
-            reason = f"{how}, corridor {n_corr}: {res.reason}"
+            reason = f"{where}: {res.reason}"
         return None, reason
 
     def realize_states(self, how: str, primary: int, reverse: bool, states: np.ndarray, turn, scenario, stats,

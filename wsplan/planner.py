@@ -417,13 +417,15 @@ def plan(scenario: Scenario, budget_s: float = 10.0, seed: int = 0, **options: A
                     polish=polish, corridors_first=opts.corridors_first,
                     max_corridors=1 if rival is not None else None,
                     defer_enclosing=opts.defer_enclosing, drag_pools=fixed_base and opts.drag_pools)
-                if result is None and search and time.perf_counter() < fns_deadline:
+                searched = result is None and search and time.perf_counter() < fns_deadline
+                if searched:
                     primary = attempts[0][1] if attempts else int(tree0.ends()[-1])
                     result, why_search = ctx.joint_search(scenario, primary, opts.joint_search, stats, fns_deadline,
                                                           trace if opts.record_trace else None, polish)
                     # the search's failure first: the budget ran out there (the attempts had their share)
-                    why = f"{why_search} (the attempts before it: {why})" if why else why_search
-                reason = why if attempts and result is None else reason
+                    why = f"{why_search} (the attempts before it: {why})" if attempts else (
+                        f"{why_search} (no FindNextState attempt before it)")
+                reason = why if (attempts or searched) and result is None else reason
         except BudgetExhausted:
             if rival is None and result is None:
                 raise
