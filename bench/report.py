@@ -118,6 +118,7 @@ def _group_summary(g: pd.DataFrame) -> dict[str, Any]:
         "quality_median": float(solved["quality"].median()) if len(solved) else math.nan,
         "first_quality_median": optional_median("stat_first_solution_quality"),
         "raw_quality_median": optional_median("stat_raw_quality"),  # OMPL's path before simplification
+        "simplify_median_s": optional_median("stat_simplify_time_s"),  # OMPL's simplification, not in time_s
         "checks_median": float(g["collision_checks"].median()),
         "checks_to_solution_median": float(pd.to_numeric(g["checks_eff"]).median()),
         "peak_rss_mb_median": float(g["peak_rss_mb"].median()),
@@ -317,6 +318,8 @@ def path_sources(df: pd.DataFrame) -> pd.DataFrame:
     ...                      "stat_local_bridges": [1, 0, 0]})
     >>> path_sources(runs).to_dict("records")
     [{'planner': 'wsplan', 'group': 'f', 'solved': 2, 'search': 1, 'trail': 1, 'bridged': 1}]
+    >>> path_sources(runs.drop(columns="stat_local_bridges"))["bridged"].tolist()  # rows from before the bridges
+    [0]
     """
     if "stat_solved_by" not in df or not len(df):
         return pd.DataFrame()
@@ -326,7 +329,8 @@ def path_sources(df: pd.DataFrame) -> pd.DataFrame:
     family = d["family"].astype(str) if "family" in d else pd.Series("", index=d.index)
     d = d.assign(group=family.where(family != "", d["scenario"]),
                  kind=d["stat_solved_by"].astype(str).str.split(":").str[0],
-                 bridged=pd.to_numeric(d.get("stat_local_bridges", 0), errors="coerce").fillna(0) > 0)
+                 bridged=pd.to_numeric(d.get("stat_local_bridges", pd.Series(0, index=d.index)),  # older rows: none
+                                       errors="coerce").fillna(0) > 0)
     counts = d.pivot_table(index=["planner", "group"], columns="kind", values="scenario", aggfunc="count",
                            fill_value=0)
     counts.columns = [str(c) for c in counts.columns]
@@ -356,33 +360,35 @@ def path_sources_markdown(df: pd.DataFrame) -> list[str]:
     return lines
 
 
+SIMPLIFY = "median simplify s"  # OMPL's path simplification, timed apart from its time (DESIGN.md)
+MEASURES = ["median time s", "IQR time s", SIMPLIFY, "median quality", "raw quality", "first-sol. quality",
+            "median checks to solution", "median RSS MB"]
+
+
+def _measure_cells(r) -> list[str]:
+    """The cells under :data:`MEASURES` of one summary row."""
+    return [fmt(r["time_median_s"]), f"{fmt(r['time_q1_s'])}–{fmt(r['time_q3_s'])}", fmt(r["simplify_median_s"]),
+            fmt(r["quality_median"]), fmt(r["raw_quality_median"]), fmt(r["first_quality_median"]),
+            fmt(r["checks_to_solution_median"]), fmt(r["peak_rss_mb_median"])]
+
+
 def overall_table(summary: pd.DataFrame, reference: str = DEFAULT_REFERENCE) -> str:
     rows = []
     for _, r in summary[summary["scenario"] == ALL].iterrows():
         is_ref = r["planner"] == reference
-        rows.append([str(r["planner"]), str(r["runs"]), f"{100 * r['success_rate']:.0f}%", fmt(r["time_median_s"]),
-                     f"{fmt(r['time_q1_s'])}–{fmt(r['time_q3_s'])}", fmt(r["quality_median"]),
-                     fmt(r["raw_quality_median"]), fmt(r["first_quality_median"]),
-                     fmt(r["checks_to_solution_median"]),
-                     fmt(r["peak_rss_mb_median"]), "1 (reference)" if is_ref else _ratio_text(r),
+        rows.append([str(r["planner"]), str(r["runs"]), f"{100 * r['success_rate']:.0f}%", *_measure_cells(r),
+                     "1 (reference)" if is_ref else _ratio_text(r),
                      "1 (reference)" if is_ref else _ratio_text(r, "checks"), _fail_text(r)])
-    header = ["planner", "runs", "success", "median time s", "IQR time s", "median quality", "raw quality",
-              "first-sol. quality", "median checks to solution", "median RSS MB", f"time ratio to {reference}",
-              f"checks ratio to {reference}", "failures"]
+    header = ["planner", "runs", "success", *MEASURES, f"time ratio to {reference}", f"checks ratio to {reference}",
+              "failures"]
     return _md_table(header, rows)
 
 
 def scenario_table(summary: pd.DataFrame, scenario: str) -> str:
-    rows = []
-    for _, r in summary[summary["scenario"] == scenario].iterrows():
-        rows.append([str(r["planner"]), f"{r['solved']}/{r['runs']}", fmt(r["time_median_s"]),
-                     f"{fmt(r['time_q1_s'])}–{fmt(r['time_q3_s'])}", fmt(r["quality_median"]),
-                     fmt(r["raw_quality_median"]), fmt(r["first_quality_median"]),
-                     fmt(r["checks_to_solution_median"]),
-                     fmt(r["peak_rss_mb_median"]), _ratio_text(r), _ratio_text(r, "checks"), _fail_text(r)])
-    header = ["planner", "solved", "median time s", "IQR time s", "median quality", "raw quality", "first-sol. quality",
-              "median checks to solution", "median RSS MB", "time ratio", "checks ratio", "failures"]
-    return _md_table(header, rows)
+    rows = [[str(r["planner"]), f"{r['solved']}/{r['runs']}", *_measure_cells(r), _ratio_text(r),
+             _ratio_text(r, "checks"), _fail_text(r)]
+            for _, r in summary[summary["scenario"] == scenario].iterrows()]
+    return _md_table(["planner", "solved", *MEASURES, "time ratio", "checks ratio", "failures"], rows)
 
 
 def ratio_table(summary: pd.DataFrame, reference: str) -> str:
@@ -456,7 +462,10 @@ def render_markdown(df: pd.DataFrame, summary: pd.DataFrame, env: dict[str, Any]
         lines.append(cluster_line(inv))
     lines += ["", "Time counts an unsolved run at its budget; time of optimizing planners is to their first solution. "
               "Quality = sweep length / lower bound (1 is optimal), median over solved runs, of the path the planner "
-              "returns (OMPL's: simplified); raw quality = OMPL's path before simplification. "
+              "returns (OMPL's: simplified); raw quality = OMPL's path before simplification. OMPL's time is its "
+              "planner's setup and solve(), as in OMPL's own benchmarks; its path simplification is timed apart "
+              "(median simplify s, over solved runs) and is not in its time, while wsplan's time includes its own "
+              "shortening. "
               f"Time ratio = the planner's median time / {reference}'s on the same scenario (> 1: {reference} is "
               "faster); "
               "checks ratio = the same with collision checks to the first solution (all of an unsolved run's checks), "

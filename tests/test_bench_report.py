@@ -146,6 +146,27 @@ def test_report_shows_successes_past_the_budget(tmp_path):
     assert rrt_rows and all("late" not in line for line in rrt_rows)
 
 
+def test_report_gives_the_simplification_time_that_ompls_time_leaves_out(tmp_path):
+    from bench.report import SIMPLIFY, render_markdown
+
+    rows = _runs(5, 0.1, 1.2)
+    for r in rows:
+        if r["planner"] == "rrt":
+            r["stat_simplify_time_s"] = 0.02 * r["seed"]  # seeds 1-5: median 0.06 s
+    df = load_frame(_write(tmp_path / "r", rows))
+    summary = summarize(df)
+    s = summary.set_index(["scenario", "planner"])
+    assert s.loc[("a", "rrt"), "simplify_median_s"] == pytest.approx(0.06)
+    assert np.isnan(s.loc[("a", "wsplan"), "simplify_median_s"])  # it reports none: its time includes its shortening
+    text = render_markdown(df, summary, {}, "wsplan", {}, {})
+    lines = text.splitlines()
+    for kind in ("| planner | runs |", "| planner | solved |"):  # the overall table, scenario a's
+        at = next(i for i, line in enumerate(lines) if line.startswith(kind))
+        rrt = next(line for line in lines[at:] if line.startswith("| rrt | "))
+        assert rrt.split(" | ")[lines[at].split(" | ").index(SIMPLIFY)] == "0.06"
+    assert "not in its time" in text
+
+
 def test_ratio_of_a_planner_whose_median_run_failed_is_a_lower_bound(tmp_path):
     from bench.report import ratio_table
 
