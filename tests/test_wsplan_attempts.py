@@ -19,6 +19,17 @@ from wsplan.subdivision import Realizer, SubdivisionOptions
 NO_SEARCH = {"restart_steps": 0}  # the planner's joint_search off: its attempts alone
 
 
+WALL = [[2.8, 0.0], [3.2, 0.0], [3.2, 6.0], [2.8, 6.0]]  # across the whole box
+
+
+def two_link_box(obstacle):
+    """A mobile two-link chain to move across a 6 x 6 box with one obstacle in it."""
+    return sc.from_json({
+        "format": "wsplan-scenario/1", "name": "box", "bounds": [0, 0, 6, 6], "obstacles": [{"polygon": obstacle}],
+        "robot": {"kind": "planar_chain", "links": [0.6, 0.6], "width": 0.1, "base": "mobile"},
+        "start": {"base": [1.0, 3.0], "angles": [0.0, 0.0]}, "goal": {"base": [4.2, 3.0], "angles": [0.0, 0.0]}})
+
+
 class _Corridors:
     """A path source whose query from key point k's start offers corridors ``[k, 0], [k, 1], ...``
     (``counts[k]`` of them), recording the queries it answers lazily."""
@@ -150,11 +161,7 @@ def test_a_long_fixed_base_arm_every_attempt_misses_is_found_by_the_joint_space_
 def test_no_joint_space_search_where_no_disc_path_reaches_the_goal():
     # a wall across the whole box: the attempts fail for want of a disc path, and a search in
     # joint space could not do better, so none runs
-    blocked = sc.from_json({
-        "format": "wsplan-scenario/1", "name": "walled", "bounds": [0, 0, 6, 6],
-        "obstacles": [{"polygon": [[2.8, 0.0], [3.2, 0.0], [3.2, 6.0], [2.8, 6.0]]}],
-        "robot": {"kind": "planar_chain", "links": [0.6, 0.6], "width": 0.1, "base": "mobile"},
-        "start": {"base": [1.0, 3.0], "angles": [0.0, 0.0]}, "goal": {"base": [4.2, 3.0], "angles": [0.0, 0.0]}})
+    blocked = two_link_box(WALL)
     res = plan(blocked, budget_s=2)
     assert not res.solved and "no joint-space search" in res.reason, res.reason
 
@@ -163,18 +170,10 @@ def test_without_any_attempt_the_search_still_runs_and_its_reason_is_reported(mo
     # should the FindNextState pipeline offer no attempt at all, the last resort runs as usual,
     # and a failure says what the search found, not "no topological path"
     monkeypatch.setattr(AttemptContext, "leading_attempts", lambda self, Ps, Pg: [])
-    open_box = sc.from_json({
-        "format": "wsplan-scenario/1", "name": "open", "bounds": [0, 0, 6, 6],
-        "obstacles": [{"polygon": [[2.8, 2.6], [3.2, 2.6], [3.2, 3.4], [2.8, 3.4]]}],
-        "robot": {"kind": "planar_chain", "links": [0.6, 0.6], "width": 0.1, "base": "mobile"},
-        "start": {"base": [1.0, 3.0], "angles": [0.0, 0.0]}, "goal": {"base": [4.2, 3.0], "angles": [0.0, 0.0]}})
+    open_box = two_link_box([[2.8, 2.6], [3.2, 2.6], [3.2, 3.4], [2.8, 3.4]])  # a pillar in the straight way
     res = plan(open_box, budget_s=2, use_trails=False)
     assert res.solved and res.stats["solved_by"].startswith("search:"), res.reason
-    walled = sc.from_json({
-        "format": "wsplan-scenario/1", "name": "walled", "bounds": [0, 0, 6, 6],
-        "obstacles": [{"polygon": [[2.8, 0.0], [3.2, 0.0], [3.2, 6.0], [2.8, 6.0]]}],
-        "robot": {"kind": "planar_chain", "links": [0.6, 0.6], "width": 0.1, "base": "mobile"},
-        "start": {"base": [1.0, 3.0], "angles": [0.0, 0.0]}, "goal": {"base": [4.2, 3.0], "angles": [0.0, 0.0]}})
+    walled = two_link_box(WALL)
     res = plan(walled, budget_s=2, use_trails=False)
     assert not res.solved and "no joint-space search (no FindNextState attempt before it)" in res.reason, res.reason
 
