@@ -60,15 +60,13 @@ def add_commands(subparsers) -> None:
 
 
 def parse_options(items: list[str]) -> dict[str, Any]:
-    from scenarios.options import parse_value
+    from scenarios import OptionError
+    from scenarios.options import parse_settings
 
-    out: dict[str, Any] = {}
-    for item in items:
-        key, sep, value = item.partition("=")
-        if not sep or not key.isidentifier():
-            raise UsageError(f"--option {item!r}: expected KEY=VALUE with KEY a name")
-        out[key] = parse_value(value)
-    return out
+    try:
+        return parse_settings(items, "--option")
+    except OptionError as exc:
+        raise UsageError(str(exc)) from None
 
 
 def load_planner(name: str, options: dict[str, Any] | None = None, plot: bool = False) -> tuple[Callable, dict]:

@@ -87,6 +87,37 @@ def parse_value(text: str) -> Any:
         return text
 
 
+def parse_settings(items: list[str], context: str) -> dict[str, Any]:
+    """``key=value`` strings -> options, values by :func:`parse_value`; a dotted key sets one
+    field of a nested options dataclass, as ``--help-options`` names it.  :class:`OptionError`
+    (naming ``context``) for an item that is not ``key=value`` with names for keys.
+
+    Examples
+    --------
+    >>> parse_settings(["max_samples=4000", "trail.radii=[2, 1]", "trail.realize=2"], "--option")
+    {'max_samples': 4000, 'trail': {'radii': [2, 1], 'realize': 2}}
+    >>> parse_settings(["trail=1", "trail.radii=[2]"], "--option")
+    Traceback (most recent call last):
+    ...
+    scenarios.options.OptionError: --option: trail is set both whole and by field
+    """
+    options: dict[str, Any] = {}
+    for item in items:
+        key, sep, value = item.partition("=")
+        *outer, leaf = key.split(".")
+        if not sep or not all(part.isidentifier() for part in key.split(".")):
+            raise OptionError(f"{context}: {item!r}: expected KEY=VALUE, KEY a name or dotted names (trail.radii)")
+        nested = options
+        for part in outer:
+            nested = nested.setdefault(part, {})
+            if not isinstance(nested, dict):
+                raise OptionError(f"{context}: {part} is set both whole and by field")
+        if isinstance(nested.get(leaf), dict):
+            raise OptionError(f"{context}: {leaf} is set both whole and by field")
+        nested[leaf] = parse_value(value)
+    return options
+
+
 # ----------------------------------------------------------------------------- checking
 
 

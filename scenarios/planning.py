@@ -21,7 +21,7 @@ from typing import TYPE_CHECKING, Any, Callable, Protocol
 
 import numpy as np
 
-from .options import build_options, parse_value
+from .options import OptionError, build_options, parse_settings
 
 if TYPE_CHECKING:
     from .model import Scenario
@@ -219,18 +219,10 @@ def get_planner(name: str) -> Planner:
     """
     base, *settings = name.split("+")
     if settings:
-        options = {}
-        for item in settings:
-            key, sep, value = item.partition("=")
-            if not sep or not key:
-                raise KeyError(f"planner variant {name!r}: expected NAME+key=value[+key=value...]")
-            *outer, leaf = key.split(".")  # "trail.radii=..." sets a field of a nested options dataclass
-            nested = options
-            for part in outer:
-                nested = nested.setdefault(part, {})
-                if not isinstance(nested, dict):
-                    raise KeyError(f"planner variant {name!r}: {part} is set both whole and by field")
-            nested[leaf] = parse_value(value)
+        try:
+            options = parse_settings(settings, f"planner variant {name!r}")
+        except OptionError as exc:
+            raise KeyError(str(exc)) from None
         planner = get_planner(base)
         check_options(planner, options)
         return functools.partial(planner, **options)

@@ -101,7 +101,19 @@ BAD_OPTIONS = [
     ("wsplan", "max_primaries=two", "max_primaries", "expected"),
     ("wsplan", "max_primaries=0", "max_primaries", "expected"),
     ("wsplan", 'fns={"push_iters": "x"}', "fns.push_iters", "expected"),  # inside a stage's options
+    ("wsplan", "fns.push_iters=x", "fns.push_iters", "expected"),  # the same by its dotted name
+    ("wsplan", "joint_search.metric=foo", "joint_search.metric", "expected"),
 ]
+
+
+def test_plan_takes_a_nested_option_by_its_dotted_name(tmp_path):
+    out = tmp_path / "p.json"
+    rc = main(["plan", str(DOOR), "--planner", "wsplan", "--budget", "2", "-o", "joint_search.restart_steps=0",
+               "-o", "joint_search.metric=keypoints", "--out", str(out)])
+    assert rc in (0, 1) and out.exists()
+    used = json.loads(out.read_text())["stats"]["options"]["joint_search"]
+    assert used["restart_steps"] == 0 and used["metric"] == "keypoints"
+    assert main(["plan", str(DOOR), "--planner", "wsplan", "-o", "1x=3"]) == 2
 
 
 @pytest.mark.parametrize("planner, option, name, says", BAD_OPTIONS)
