@@ -301,6 +301,28 @@ def test_findnextstate_states_compete_as_pools_when_no_trail_pool_is_valid():
     assert res.solved and sc.validate_path(s, res.waypoints).valid
 
 
+@pytest.mark.parametrize("fns_always", [True, False])
+def test_findnextstate_states_compete_even_where_a_trail_pool_is_valid(fns_always, monkeypatch):
+    """quick_rp_4r_b: the base's trail pool is valid throughout; FindNextState's pools still join the
+    candidates (``trail.fns_always``, the default), or, switched off, only where no trail pool is."""
+    import wsplan.planner as planner
+
+    built = []
+
+    def counted(*args):
+        built.append(planner_pools(*args))
+        return built[-1]
+
+    planner_pools = planner.fns_pools
+    monkeypatch.setattr(planner, "fns_pools", counted)
+    s = sc.load(next(p for p in sc.suite_paths("quick") if "quick_rp_4r_b" in str(p)))
+    res = planner.plan(s, 5.0, 0, trail={"fns_always": fns_always})
+    assert res.solved and sc.validate_path(s, res.waypoints).valid
+    assert len(built) == (1 if fns_always else 0)
+    if fns_always:
+        assert sorted(c.how for c in built[0]) == ["fns:0", "fns:4"]
+
+
 def test_a_chain_that_must_turn_round_is_not_second_guessed_for_the_turn():
     """quick_rp_narrow_4r: the tip is in front at the start and behind at the goal, so either end's
     trail has a cusp and the chain turns round on its way; the half turn belongs to the estimate

@@ -16,11 +16,11 @@ Pipeline (paper Sections 3-5), with the time of each stage in ``stats["stage_s"]
    place (dead-end corridors, Fig. env1) the chain leads out with one end to a spot with room,
    turns in place (``wsplan.reversal``) and leads in with the other; the turn first tries the
    angle that lines the chain up with its middle's way on to the goal (less than pi where that
-   way bends back), then the full pi.  When no trail pool is valid throughout, FindNextState's
-   own states (Algorithm 1's drag, led by either end through its first ranked corridor) join
-   the candidates as pools of the same kind.  Every candidate's pool of states is checked in one
-   batch by the judge's rule; the cheapest candidate of each kind (by estimated sweep) is
-   realized and the shortest result kept;
+   way bends back), then the full pi.  FindNextState's own states (Algorithm 1's drag, led by
+   either end through its first ranked corridor) join the candidates as pools of the same kind
+   (``trail.fns_always``; off: only when no trail pool is valid throughout).  Every candidate's
+   pool of states is checked in one batch by the judge's rule; the cheapest candidate of each
+   kind (by estimated sweep) is realized and the shortest result kept;
 4. coordination -- the optimizer between the states kept (``wsplan.coordination``): the pool is
    realized sparsely (one coordinated stretch per run of valid motions, split at the middle
    state where it collides), gaps between runs are bridged with the paper's subdivision; then
@@ -378,15 +378,7 @@ def plan(scenario: Scenario, budget_s: float = 10.0, seed: int = 0, **options: A
         fns_deadline = deadline
         try:
             if result is not None and opts.second_opinion_above and time.perf_counter() < deadline:
-                # the key points' straight moves times the detour of the ends' disc paths: about what a
-                # chain that moves each key point on its own short way sweeps (a trail makes the
-                # followers take the leader's way)
-                est = float(np.linalg.norm(P_goal - P_start, axis=1).sum()) * trails.detour(P_start, P_goal)
-                if trails.must_turn(P_start, P_goal):
-                    # and a chain that must turn round sweeps about a half turn more: pi times the key
-                    # points' distances from their centroid (the more folded of the start and goal chains)
-                    est += math.pi * min(float(np.linalg.norm(P - P.mean(axis=0), axis=1).sum())
-                                         for P in (P_start, P_goal))
+                est = trails.own_ways(P_start, P_goal)
                 stats.trail_sweep_ratio = float(trails.sweep(result.waypoints) / est) if est > 0 else math.inf
                 if stats.trail_sweep_ratio > opts.second_opinion_above:
                     rival, result, rival_trace = result, None, dict(trace)

@@ -83,6 +83,16 @@ class Trails:
                     break
         return min(ratios, default=1.0)
 
+    def own_ways(self, P_start: np.ndarray, P_goal: np.ndarray) -> float:
+        """About what a chain that moves each key point on its own short way sweeps (a trail makes
+        the followers take the leader's way): the key points' straight moves times the ends'
+        :meth:`detour`, and where the chain :meth:`must_turn`, a half turn more (pi times the key
+        points' distances from their centroid, of the more folded of the start and goal chains)."""
+        est = float(np.linalg.norm(P_goal - P_start, axis=1).sum()) * self.detour(P_start, P_goal)
+        if self.must_turn(P_start, P_goal):
+            est += math.pi * min(float(np.linalg.norm(P - P.mean(axis=0), axis=1).sum()) for P in (P_start, P_goal))
+        return est
+
     def lead(self, P_start: np.ndarray, P_goal: np.ndarray, e: int) -> tuple[np.ndarray, bool]:
         """How well end e leads: the cosines where the leader's disc path leaves the start chain
         and where it joins the goal chain (a smooth trail near 1, a cusp near -1), and whether a
@@ -200,8 +210,8 @@ def trail_solution(trails: Trails, scenario: Scenario, P_start: np.ndarray, P_go
                         break  # valid, or a smaller clearance does not help
                 if mine:
                     cands.append(min(mine, key=lambda c: c.bad))
-    if fns_pools is not None and not any(c.bad == 0 for c in cands):
-        cands += fns_pools()  # no trail pool is valid throughout: FindNextState's states compete
+    if fns_pools is not None and (trails.opts.fns_always or not any(c.bad == 0 for c in cands)):
+        cands += fns_pools()  # FindNextState's states compete (the paper's own placement)
     timers.add("intermediate_states", t0)
     res = realize_best(cands, realizer, stats, trails, deadline)
     if (res is None or not res.ok) and not turn_first and time.perf_counter() < deadline:
