@@ -11,6 +11,7 @@ existing ``runs.jsonl`` is moved aside to ``runs.jsonl.old`` and the benchmark s
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import shutil
 import sys
@@ -71,14 +72,15 @@ def resolve_planners(spec: str) -> tuple[list[str], dict[str, str]]:
     return list(dict.fromkeys(names)), {}
 
 
-def _positive(kind, what: str):
+def _positive(kind, what: str, zero: bool = False):
+    """An argparse type: a finite number of ``kind`` > 0 (>= 0 with ``zero``); nan and inf are refused."""
     def parse(text: str):
         try:
             v = kind(text)
         except ValueError:
             raise argparse.ArgumentTypeError(f"{what} must be a {kind.__name__}, got {text!r}") from None
-        if v <= 0:
-            raise argparse.ArgumentTypeError(f"{what} must be positive, got {text}")
+        if not (math.isfinite(v) and (v >= 0 if zero else v > 0)):
+            raise argparse.ArgumentTypeError(f"{what} must be a finite number {'>= 0' if zero else '> 0'}, got {text}")
         return v
 
     return parse
@@ -135,10 +137,13 @@ def _write_copies(loaded: list[tuple]) -> list[tuple]:
 
 
 def cmd_bench(args) -> int:
+    from scenarios import check_output_folder
+
     suite = expand_suite(args.suite)
     suite_name = Path(args.suite).name if Path(args.suite).is_dir() else args.suite
     out = Path(args.out or Path("results") / suite_name)
     planners, unavailable = resolve_planners(args.planners)
+    check_output_folder(out, "--out", create=False)
     checked = _load_scenarios(suite, out, args.resume)  # bad input stops here, before out is touched
     if not args.cluster:
         return _bench(args, suite, suite_name, out, planners, unavailable, checked, None)
@@ -152,6 +157,8 @@ def cmd_bench(args) -> int:
 
 
 def _bench(args, suite, suite_name, out, planners, unavailable, checked, cluster) -> int:
+    from scenarios import check_output_folder
+
     from .report import write_environment, write_report
     from .runner import RUNS_FILE, Job, RunnerOptions, run_benchmark
 
@@ -164,7 +171,7 @@ def _bench(args, suite, suite_name, out, planners, unavailable, checked, cluster
                   file=sys.stderr)
         for d in DERIVED_DIRS:
             shutil.rmtree(out / d, ignore_errors=True)
-    out.mkdir(parents=True, exist_ok=True)
+    check_output_folder(out, "--out")
     loaded = _write_copies(checked)
     _write_families(suite, out)
     for skip in suite.skipped:
@@ -224,7 +231,7 @@ def cmd_compare(args) -> int:
                     max_checks_increase=args.max_checks_increase, time_gates=args.time_gates,
                     max_time_increase=args.max_time_increase, max_time_ratio_increase=args.max_time_ratio_increase,
                     check_all=args.check_all)
-    res = compare_dirs(args.old, args.new, args.reference, th)
+    res = compare_dirs(args.old, args.new, args.reference, th)  # UsageError: no runs, or no such reference
     sys.stdout.write(res.markdown)
     return 1 if res.regressions else 0
 
@@ -271,17 +278,17 @@ def add_commands(sub) -> None:
     c.add_argument("old")
     c.add_argument("new")
     c.add_argument("--reference", default="wsplan", help="planner whose regressions are checked (default wsplan)")
-    c.add_argument("--max-success-drop", type=float, default=0.2,
+    c.add_argument("--max-success-drop", type=_positive(float, "--max-success-drop", zero=True), default=0.2,
                    help="allowed absolute drop of success rate (default 0.2)")
-    c.add_argument("--max-quality-increase", type=float, default=0.10,
+    c.add_argument("--max-quality-increase", type=_positive(float, "--max-quality-increase", zero=True), default=0.10,
                    help="allowed relative increase of median quality (default 0.10)")
-    c.add_argument("--max-checks-increase", type=float, default=0.25,
+    c.add_argument("--max-checks-increase", type=_positive(float, "--max-checks-increase", zero=True), default=0.25,
                    help="allowed relative increase of the median collision checks to a solution (default 0.25)")
     c.add_argument("--time-gates", action="store_true",
                    help="also gate on times (only when OLD and NEW ran on the same machine)")
-    c.add_argument("--max-time-increase", type=float, default=1.5,
+    c.add_argument("--max-time-increase", type=_positive(float, "--max-time-increase"), default=1.5,
                    help="with --time-gates: allowed growth factor of median time (default 1.5)")
-    c.add_argument("--max-time-ratio-increase", type=float, default=2.0,
+    c.add_argument("--max-time-ratio-increase", type=_positive(float, "--max-time-ratio-increase"), default=2.0,
                    help="with --time-gates: allowed growth factor of the reference/planner median-time ratio "
                         "(default 2)")
     c.add_argument("--check-all", action="store_true", help="flag regressions of every planner, not only the reference")

@@ -127,9 +127,20 @@ def compare_summaries(old: pd.DataFrame, new: pd.DataFrame, reference: str = DEF
 
 def compare_dirs(old_dir: str | Path, new_dir: str | Path, reference: str = DEFAULT_REFERENCE,
                  thresholds: Thresholds | None = None) -> Comparison:
-    old = summarize(load_frame(old_dir), reference)
-    new = summarize(load_frame(new_dir), reference)
-    return compare_summaries(old, new, reference, thresholds)
+    """:func:`compare_summaries` of two benchmark folders; :class:`bench.cli.UsageError` when one has
+    no runs or no runs of ``reference`` (its regressions would go unseen)."""
+    from .cli import UsageError
+
+    frames = []
+    for folder in (old_dir, new_dir):
+        df = load_frame(folder)
+        planners = sorted(set(df["planner"])) if len(df) else []
+        if not planners:
+            raise UsageError(f"{folder}: no runs to compare")
+        if reference not in planners:
+            raise UsageError(f"{folder}: --reference {reference!r} has no runs here (planners: {', '.join(planners)})")
+        frames.append(summarize(df, reference))
+    return compare_summaries(*frames, reference, thresholds)
 
 
 __all__ = ["Thresholds", "Comparison", "compare_summaries", "compare_dirs"]

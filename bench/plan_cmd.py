@@ -106,7 +106,8 @@ def options_help(name: str) -> str:
     nested = any("." in option for option, *_ in iter_options(declaration.options))
     lines = [f"{declaration.name}: {kind}, {repeat}.",
              "Options, set with -o KEY=VALUE (VALUE as JSON"
-             + ("; an option a.b is set inside the object a: -o a='{\"b\": 1}'" if nested else "") + "):",
+             + ("; an option a.b by its dotted name, -o a.b=1, or inside the object a: -o a='{\"b\": 1}'"
+                if nested else "") + "):",
              describe_options(declaration.options)]
     if fixed:
         lines.append(f"{name} fixes: " + ", ".join(f"{k}={v!r}" for k, v in fixed.items()))
@@ -162,11 +163,15 @@ def run(args: argparse.Namespace) -> int:
         raise UsageError("plan: a scenario file is required (see wsplan plan --help)")
     import numpy as np
 
-    from scenarios import PathFile, load, path_metrics, save_path, validate_path
+    from scenarios import PathFile, check_output, load, path_metrics, save_path, validate_path
 
     scenario = load(args.scenario)  # ScenarioError -> exit 2 in bench.cli.main
     if not (args.budget > 0 and math.isfinite(args.budget)):
         raise UsageError(f"--budget must be a positive number of seconds, got {args.budget}")
+    for given, option, suffixes in ((args.out, "--out", ()), (args.plot, "--plot", (".png", ".pdf", ".svg")),
+                                    (args.animate, "--animate", (".gif",))):
+        if given:  # before planning: an output that cannot be written is bad input, not a lost run
+            check_output(given, option, suffixes)
     planner, options = load_planner(args.planner, parse_options(args.option), plot=bool(args.plot))
     result = planner(scenario, args.budget, args.seed, **options)
     if result.solved:  # the judge decides, whatever the planner (maybe a third-party one) claims

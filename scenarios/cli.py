@@ -108,12 +108,12 @@ def cmd_check(args) -> int:
 
 
 def cmd_show(args) -> int:
+    from .io import check_output
     from .model import ScenarioError, load
     from .plot import draw_path, draw_scenario, new_axes, save_figure
 
     scenario = load(args.file)
-    if not args.output.lower().endswith((".png", ".pdf", ".svg")):
-        raise _usage(args.output, "output must end in .png, .pdf or .svg")
+    check_output(args.output, "-o", (".png", ".pdf", ".svg"))
     fig, ax = new_axes(scenario)
     draw_scenario(ax, scenario)
     ax.set_title(f"{scenario.name}  [{', '.join(scenario.tags)}]" if scenario.tags else scenario.name, fontsize=10)
@@ -132,6 +132,7 @@ def cmd_show(args) -> int:
 
 def cmd_new(args) -> int:
     from .generators import GeneratorError, generate
+    from .io import check_output
     from .model import save
     from .options import parse_value
 
@@ -147,7 +148,7 @@ def cmd_new(args) -> int:
         scenario = generate(args.kind, args.seed, **params)
     except GeneratorError as exc:
         raise _usage(f"scenario new {args.kind}", str(exc)) from None
-    save(scenario, args.output)
+    save(scenario, check_output(args.output, "-o"))
     print(f"wrote {args.output}: {scenario.name} [{', '.join(scenario.tags)}]")
     return 0
 
@@ -156,11 +157,11 @@ def cmd_expand(args) -> int:
     from pathlib import Path
 
     from .family import expand, load_family
-    from .io import atomic_write_text
+    from .io import atomic_write_text, check_output_folder
 
     family = load_family(args.family)  # a bad file stops here, before anything is written
+    out = check_output_folder(Path(args.out), "--out", create=False)
     result = expand(family)
-    out = Path(args.out)
     for inst in result.instances:
         atomic_write_text(out / f"{inst.scenario.name}.json", inst.text)
     for skip in result.skipped:

@@ -22,12 +22,11 @@ from __future__ import annotations
 import inspect
 import json
 import os
-import re
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from .model import Scenario, ScenarioError, dumps
+from .model import NAME_PATTERN, Scenario, ScenarioError, dumps
 
 FAMILY_FORMAT = "wsplan-family/1"
 FAMILY_SUFFIX = ".family.json"
@@ -36,7 +35,6 @@ MAX_SEED = 2**63 - 1  # numpy's default_rng takes any non-negative int; keep see
 MAX_LINKS = 20
 FIELDS = ("format", "name", "generator", "params", "seeds", "tags", "description")
 SET_BY_FAMILY = ("seed", "name")  # generator arguments the family itself decides
-NAME_PATTERN = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
 
 
 @dataclass(frozen=True)

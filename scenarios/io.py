@@ -45,14 +45,80 @@ def replacing(path: str | os.PathLike) -> Iterator[Path]:
     ('rows', ['table.txt'])
     """
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise output_error(path, exc) from None
     tmp = path.parent / f".{path.name}.{os.getpid()}-{uuid.uuid4().hex[:12]}.tmp"
     try:
         yield tmp
         os.replace(tmp, path)
+    except OSError as exc:
+        if not {exc.filename, exc.filename2} & {str(tmp), str(path)}:
+            raise  # not the output's own failure
+        raise output_error(path, exc) from None
     finally:
         if os.path.exists(tmp):
             os.unlink(tmp)
+
+
+def output_error(path: str | os.PathLike, exc: OSError) -> Exception:
+    """The one-line bad-input error (``scenarios.ScenarioError``) for an output that cannot be
+    written: ``"<path>: cannot write (<reason>)"``."""
+    from .model import ScenarioError
+
+    return ScenarioError(path, "", f"cannot write ({exc.strerror or exc})")
+
+
+def check_output(path: str | os.PathLike, option: str, suffixes: tuple[str, ...] = ()) -> Path:
+    """Refuse, before any work, an output file that could not be written: a suffix not among
+    ``suffixes``, a path that is a folder, a parent that is a file or a folder this process may
+    not write into (``scenarios.ScenarioError`` naming ``option``).  Returns the path.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> folder = tempfile.mkdtemp()
+    >>> check_output(folder, "--out")
+    Traceback (most recent call last):
+    ...
+    scenarios.model.ScenarioError: ...: --out: is a folder, not a file
+    >>> check_output(f"{folder}/plot.txt", "--plot", (".png", ".svg"))
+    Traceback (most recent call last):
+    ...
+    scenarios.model.ScenarioError: ...plot.txt: --plot: must end in .png or .svg
+    """
+    from .model import ScenarioError
+
+    path = Path(path)
+    if suffixes and path.suffix.lower() not in suffixes:
+        raise ScenarioError(path, option, "must end in " + " or ".join(
+            [", ".join(suffixes[:-1]), suffixes[-1]] if len(suffixes) > 1 else suffixes))
+    if path.is_dir():
+        raise ScenarioError(path, option, "is a folder, not a file")
+    check_output_folder(path.parent, option, create=False)
+    return path
+
+
+def check_output_folder(path: str | os.PathLike, option: str, create: bool = True) -> Path:
+    """The output folder ``path``, created with its parents when ``create``; ``ScenarioError``
+    naming ``option`` when it, or the nearest existing folder above it, is a file or cannot be
+    written into."""
+    from .model import ScenarioError
+
+    path = Path(path)
+    existing = next((p for p in (path, *path.parents) if p.exists()), Path("."))
+    if not existing.is_dir():
+        raise ScenarioError(path, option, "is a file, not a folder" if existing == path
+                            else f"{existing} is a file, not a folder")
+    if not os.access(existing, os.W_OK | os.X_OK):
+        raise ScenarioError(path, option, f"cannot write into {existing} (permission denied)")
+    if create:
+        try:
+            path.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise ScenarioError(path, option, f"cannot create folder ({exc.strerror or exc})") from None
+    return path
 
 
 def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> None:

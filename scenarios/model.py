@@ -13,6 +13,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -26,6 +27,8 @@ FORMAT = "wsplan-scenario/1"
 ROBOT_KINDS = ("planar_chain",)
 BASE_KINDS = ("mobile", "fixed")
 
+
+NAME_PATTERN = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")  # scenario and family names (file names)
 
 class ScenarioError(ValueError):
     """A scenario (or path) file is invalid.  ``str(err)`` is ``"<file>: <field>: <problem>"``."""
@@ -241,8 +244,9 @@ def from_json(data: Any, source: str | os.PathLike | None = None, check_states: 
     if fmt != FORMAT:
         raise ScenarioError(src, "format", f"unknown format {json.dumps(fmt)} (expected {json.dumps(FORMAT)})")
     name = data.get("name", Path(str(source)).stem if source else "scenario")
-    if not isinstance(name, str) or not name:
-        raise ScenarioError(src, "name", "expected a non-empty string")
+    if not isinstance(name, str) or not NAME_PATTERN.match(name):
+        # the name becomes file names in benchmark folders: no path separators, no leading dot
+        raise ScenarioError(src, "name", f"expected a name of letters, digits, '_', '.', '-', got {name!r}")
     if "bounds" not in data:
         raise ScenarioError(src, "bounds", "missing")
     bounds = _number_list(data["bounds"], src, "bounds", 4)

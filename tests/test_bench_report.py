@@ -211,6 +211,37 @@ def test_compare_gates_hardware_neutral_metrics_and_times_only_on_request(tmp_pa
     assert res.regressions == []
 
 
+def test_compare_refuses_what_would_hide_a_regression(tmp_path, capsys):
+    """A reference planner that is not in a folder, a folder without runs, a threshold that is not a
+    finite number >= 0: each is bad input (exit 2, one line), never "No regression"."""
+    old = _write(tmp_path / "old", _runs(5, 0.1, 1.2))
+    worse = _write(tmp_path / "worse", _runs(0, 0.1, 1.2))  # every wsplan run fails
+    no_wsplan = _write(tmp_path / "no_wsplan", [r for r in _runs(5, 0.1, 1.2) if r["planner"] != "wsplan"])
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    (empty / "runs.jsonl").write_text("")
+    for argv in (["compare", str(old), str(worse), "--reference", "wsplna"],
+                 ["compare", str(old), str(no_wsplan)],
+                 ["compare", str(old), str(empty)]):
+        assert main(argv) == 2, argv
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and "wsplan:" in err[0], err
+    for value in ("nan", "-1", "inf"):
+        with pytest.raises(SystemExit) as exc:
+            main(["compare", str(old), str(worse), "--max-success-drop", value])
+        assert exc.value.code == 2
+        assert "--max-success-drop must be a finite number >= 0" in capsys.readouterr().err
+    assert main(["compare", str(old), str(worse)]) == 1
+
+
+@pytest.mark.parametrize("value", ["nan", "inf", "-1", "0"])
+def test_bench_refuses_a_budget_that_is_not_a_positive_finite_number(value, tmp_path, capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(["bench", "--suite", "smoke", "--planners", "rrt", "--budget", value, "--out", str(tmp_path / "o")])
+    assert exc.value.code == 2 and "--budget must be a finite number > 0" in capsys.readouterr().err
+    assert not (tmp_path / "o").exists()
+
+
 def test_experiment_log_lines_end_with_separator(tmp_path):
     rows = _runs(3, 0.1, 1.2)
     _write(tmp_path / "d", rows)

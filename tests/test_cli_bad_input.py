@@ -154,3 +154,50 @@ def test_plan_without_a_scenario_is_a_usage_error(capsys):
     assert main(["plan", "--planner", "rrt"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "scenario file is required" in err[0]
+
+
+# An output that cannot be written is bad input: one line naming it, exit 2, refused before any
+# planning where it can be seen up front, and nothing else written.
+BAD_OUTPUTS = [
+    (["plan", str(DOOR), "--planner", "rrt", "--budget", "1", "--out", "{dir}"], "--out: is a folder, not a file"),
+    (["plan", str(DOOR), "--planner", "rrt", "--budget", "1", "--out", "{dir}/p.json", "--plot", "{dir}/p.txt"],
+     "--plot: must end in .png, .pdf or .svg"),
+    (["plan", str(DOOR), "--planner", "rrt", "--budget", "1", "--animate", "{dir}/a.png"],
+     "--animate: must end in .gif"),
+    (["plan", str(DOOR), "--planner", "rrt", "--budget", "1", "--out", "{file}/p.json"], "is a file, not a folder"),
+    (["scenario", "show", str(DOOR), "-o", "{file}/s.png"], "is a file, not a folder"),
+    (["scenario", "new", "door", "--seed", "3", "-o", "{file}/d.json"], "is a file, not a folder"),
+    (["bench", "--suite", "smoke", "--planners", "rrt", "--seeds", "1", "--budget", "1", "--quiet", "--out", "{file}"],
+     "--out: is a file, not a folder"),
+    (["decompose", str(DOOR), "--out", "{file}/d"], "is a file, not a folder"),
+]
+
+
+@pytest.mark.parametrize("argv, says", BAD_OUTPUTS)
+def test_an_output_that_cannot_be_written_is_one_line_and_exit_2(argv, says, tmp_path, capsys):
+    a_file = tmp_path / "a_file.json"
+    a_file.write_text("{}")
+    rc = main([arg.format(dir=tmp_path, file=a_file) for arg in argv])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert rc == 2 and len(err) == 1 and says in err[0], err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a_file.json"] and a_file.read_text() == "{}"
+
+
+def test_a_write_that_fails_late_is_one_line_too(tmp_path, monkeypatch):
+    """Where the failure only shows at the write (a folder this process may not write into, a full
+    disk), the atomic writer names the file; the old content and no temp file stay."""
+    import os
+
+    import scenarios
+    from scenarios.io import atomic_write_text
+
+    target = tmp_path / "out.txt"
+    target.write_text("old")
+
+    def refused(src, dst):
+        raise PermissionError(13, "Permission denied", str(src))
+
+    monkeypatch.setattr(os, "replace", refused)
+    with pytest.raises(scenarios.ScenarioError, match=r"out\.txt: cannot write \(Permission denied\)"):
+        atomic_write_text(target, "new")
+    assert target.read_text() == "old" and sorted(p.name for p in tmp_path.iterdir()) == ["out.txt"]

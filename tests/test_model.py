@@ -340,7 +340,10 @@ def test_fixed_base_must_not_move(tmp_path):
 
 
 def test_bad_name_tags_description_or_provenance_are_rejected(tmp_path):
-    rejected(tmp_path, edit(lambda d: d.update(name="")), "name", "non-empty string")
+    rejected(tmp_path, edit(lambda d: d.update(name="")), "name", "a name of letters")
+    # a name becomes file names in a benchmark folder: nothing that leads out of it
+    for name in ("../../escaped", "a/b", ".hidden", "has space"):
+        rejected(tmp_path, edit(lambda d, n=name: d.update(name=n)), "name", "a name of letters")
     rejected(tmp_path, edit(lambda d: d.update(tags="a")), "tags", "list of strings")
     rejected(tmp_path, edit(lambda d: d.update(description=3)), "description", "string")
     rejected(tmp_path, edit(lambda d: d.update(provenance=[])), "provenance", "object")

@@ -22,22 +22,17 @@ def add_commands(subparsers) -> None:
 
 
 def cmd_decompose(args) -> int:
-    from scenarios import ScenarioError, atomic_write_text, load
+    from scenarios import atomic_write_text, check_output_folder, load
     from scenarios.plot import save_figure
 
     from .decomposition_figure import analyse, draw_decomposition
 
     scenario = load(args.scenario)
-    out = Path(args.out)
-    if out.exists() and not out.is_dir():
-        raise ScenarioError(out, "--out", "exists and is not a folder")
+    out = check_output_folder(Path(args.out), "--out", create=False)
     report = analyse(scenario)
     data = report.to_json(scenario)
     fig = draw_decomposition(scenario, report)
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise ScenarioError(out, "--out", f"cannot create folder ({exc.strerror})") from None
+    check_output_folder(out, "--out")
     save_figure(fig, out / "decomposition.png")
     atomic_write_text(out / "decomposition.json", json.dumps(data, indent=1) + "\n")
     path = data["topological_path"]
