@@ -141,6 +141,8 @@ def cmd_new(args) -> int:
         key, sep, value = item.partition("=")
         if not sep or not key:
             raise _usage(f"--param {item}", "expected KEY=VALUE")
+        if key.strip() in ("seed", "name"):
+            raise _usage(f"--param {item}", f"the {key.strip()} is set by --{key.strip()}, not a parameter")
         params[key.strip()] = parse_value(value)
     if args.name:
         params["name"] = args.name

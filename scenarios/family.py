@@ -124,7 +124,7 @@ def family_from_json(data: Any, source: str | os.PathLike | None = None) -> Fami
     ...
     scenarios.model.ScenarioError: x.family.json: generator: unknown generator 'nope' (known: ...)
     """
-    from .generators import GENERATORS
+    from .generators import GENERATORS, GeneratorError, check_params
 
     src = str(source) if source is not None else "<family>"
     if not isinstance(data, dict):
@@ -151,6 +151,10 @@ def family_from_json(data: Any, source: str | os.PathLike | None = None) -> Fami
             raise ScenarioError(src, f"params.{key}",
                                 f"{generator} has no such parameter (accepted: {', '.join(accepted)})")
     _check_common_params(params, src)
+    try:
+        check_params(generator, params)  # each value of the type the generator declares
+    except GeneratorError as exc:
+        raise ScenarioError(src, "params", str(exc)) from None
     if "tags" in params and not (isinstance(params["tags"], list) and all(isinstance(t, str) for t in params["tags"])):
         raise ScenarioError(src, "params.tags", "expected a list of strings")
     seeds = data.get("seeds")

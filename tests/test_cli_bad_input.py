@@ -201,3 +201,26 @@ def test_a_write_that_fails_late_is_one_line_too(tmp_path, monkeypatch):
     with pytest.raises(scenarios.ScenarioError, match=r"out\.txt: cannot write \(Permission denied\)"):
         atomic_write_text(target, "new")
     assert target.read_text() == "old" and sorted(p.name for p in tmp_path.iterdir()) == ["out.txt"]
+
+
+@pytest.mark.parametrize("argv, says", [
+    (["door", "--seed", "3", "--param", "gap=abc"], "parameter gap: expected float | None, got 'abc'"),
+    (["random_polygons", "--seed", "3", "--param", "count=abc"], "parameter count: expected int"),
+    (["door", "--seed", "3", "--param", "seed=5"], "the seed is set by --seed"),
+    (["door", "--seed", "-1"], "the seed must be an integer >= 0"),
+])
+def test_scenario_new_with_a_bad_parameter_is_one_line(argv, says, tmp_path, capsys):
+    out = tmp_path / "s.json"
+    assert main(["scenario", "new", *argv, "-o", str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and says in err[0], err
+    assert not out.exists()
+
+
+def test_a_family_whose_parameter_has_the_wrong_type_fails_its_check(tmp_path, capsys):
+    family = json.loads((ROOT / "scenarios" / "suites" / "families" / "door_4r.family.json").read_text())
+    family["params"]["gap"] = "abc"
+    path = tmp_path / "bad.family.json"
+    path.write_text(json.dumps(family))
+    assert main(["scenario", "check", str(path)]) == 2
+    assert "params: door: parameter gap: expected float | None, got 'abc'" in capsys.readouterr().out

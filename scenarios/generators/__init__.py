@@ -33,7 +33,10 @@ key point to its goal key point.
 
 from __future__ import annotations
 
+import math
 from typing import Any, Callable
+
+import numpy as np
 
 from ..model import Scenario
 from .common import DECIMALS, NARROW_MAX_WIDTHS, GeneratorError, default_width, follow_the_leader
@@ -84,19 +87,59 @@ def generate(kind: str, seed: int, **params: Any) -> Scenario:
     ...
     scenarios.generators.common.GeneratorError: door has no parameter colour; accepted: ...
     """
+    check_params(kind, params)
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise GeneratorError(f"{kind}: the seed must be an integer >= 0, got {seed!r}")
+    try:
+        return GENERATORS[kind](seed, **params)
+    except (TypeError, ValueError) as exc:  # a value of the right type that still describes nothing
+        raise GeneratorError(f"{kind}: bad parameter value ({exc})") from None
+
+
+def check_params(kind: str, params: dict) -> None:
+    """:class:`GeneratorError` unless generator ``kind`` exists and takes each of ``params`` with a
+    value of its declared type (``float | None``, ``tuple[float, float]``, ...; the seed is not a
+    parameter).
+
+    Examples
+    --------
+    >>> check_params("door", {"gap": 0.5, "links": 3})
+    >>> check_params("door", {"gap": "abc"})
+    Traceback (most recent call last):
+    ...
+    scenarios.generators.common.GeneratorError: door: parameter gap: expected float | None, got 'abc'
+    """
     import inspect
 
     if kind not in GENERATORS:
         raise GeneratorError(f"unknown generator {kind!r}; known: {', '.join(GENERATORS)}")
-    fn = GENERATORS[kind]
-    accepted = [p for p in inspect.signature(fn).parameters if p != "seed"]
+    signature = inspect.signature(GENERATORS[kind]).parameters
+    accepted = [p for p in signature if p != "seed"]
     unknown = sorted(set(params) - set(accepted))
     if unknown:
         raise GeneratorError(f"{kind} has no parameter {', '.join(unknown)}; accepted: {', '.join(accepted)}")
-    try:
-        return fn(seed, **params)
-    except TypeError as exc:  # e.g. a tuple parameter given as a number
-        raise GeneratorError(f"{kind}: bad parameter value ({exc})") from None
+    for key, value in params.items():
+        annotation = signature[key].annotation
+        if isinstance(annotation, str) and not _fits(annotation, value):
+            raise GeneratorError(f"{kind}: parameter {key}: expected {annotation}, got {value!r}")
+
+
+def _fits(annotation: str, value) -> bool:
+    """Whether ``value`` (as JSON gives it) is of the annotated type (``int``, ``float``, ``bool``,
+    ``str``, ``None``, ``tuple[...]`` / ``list[...]`` of numbers or strings, or a union of those)."""
+    def number(v):
+        return isinstance(v, (int, float, np.integer, np.floating)) and not isinstance(v, bool) and math.isfinite(v)
+
+    for kind in (a.strip() for a in annotation.split("|")):
+        if (kind == "None" and value is None or kind == "bool" and isinstance(value, bool)
+                or kind == "int" and number(value) and float(value).is_integer()
+                or kind == "float" and number(value) or kind == "str" and isinstance(value, str)):
+            return True
+        if kind.startswith(("tuple[", "list[")) and isinstance(value, (list, tuple)):
+            item = kind[kind.index("[") + 1:].split(",")[0].strip(" ]")
+            if all(number(v) if item in ("float", "int") else isinstance(v, str) for v in value):
+                return True
+    return False
 
 
 def regenerate(scenario: Scenario) -> Scenario:
