@@ -163,9 +163,22 @@ def _parse_polygon(value: Any, src, fld: str) -> np.ndarray:
     return arr
 
 
+SCENARIO_FIELDS = ("format", "name", "tags", "description", "bounds", "obstacles", "robot", "start", "goal",
+                   "provenance")
+ROBOT_FIELDS = ("kind", "links", "width", "base", "joint_limits", "self_collision")
+
+
+def _known_fields(value: dict, known: tuple[str, ...], src, prefix: str) -> None:
+    """A misspelt field would silently take its default (``self_colision``): refuse any field not known."""
+    unknown = [k for k in value if k not in known]
+    if unknown:
+        raise ScenarioError(src, f"{prefix}{unknown[0]}", f"unknown field (known: {', '.join(known)})")
+
+
 def _parse_robot(value: Any, src) -> Robot:
     if not isinstance(value, dict):
         raise ScenarioError(src, "robot", "missing or not an object")
+    _known_fields(value, ROBOT_FIELDS, src, "robot.")
     kind = value.get("kind")
     if kind not in ROBOT_KINDS:
         raise ScenarioError(src, "robot.kind",
@@ -208,6 +221,7 @@ def _parse_robot(value: Any, src) -> Robot:
 def _parse_state(value: Any, src, fld: str, n: int) -> np.ndarray:
     if not isinstance(value, dict):
         raise ScenarioError(src, fld, "missing or not an object with 'base' and 'angles'")
+    _known_fields(value, ("base", "angles"), src, f"{fld}.")
     if "base" not in value:
         raise ScenarioError(src, f"{fld}.base", "missing")
     base = _number_list(value["base"], src, f"{fld}.base", 2)
@@ -243,6 +257,7 @@ def from_json(data: Any, source: str | os.PathLike | None = None, check_states: 
         raise ScenarioError(src, "format", f"missing (expected {json.dumps(FORMAT)})")
     if fmt != FORMAT:
         raise ScenarioError(src, "format", f"unknown format {json.dumps(fmt)} (expected {json.dumps(FORMAT)})")
+    _known_fields(data, SCENARIO_FIELDS, src, "")
     name = data.get("name", Path(str(source)).stem if source else "scenario")
     if not isinstance(name, str) or not NAME_PATTERN.match(name):
         # the name becomes file names in benchmark folders: no path separators, no leading dot
@@ -259,6 +274,7 @@ def from_json(data: Any, source: str | os.PathLike | None = None, check_states: 
     for i, ob in enumerate(obstacles_raw):
         if not isinstance(ob, dict) or "polygon" not in ob:
             raise ScenarioError(src, f"obstacles[{i}]", "expected an object with a 'polygon'")
+        _known_fields(ob, ("polygon",), src, f"obstacles[{i}].")
         obstacles.append(_parse_polygon(ob["polygon"], src, f"obstacles[{i}].polygon"))
     robot = _parse_robot(data.get("robot"), src)
     start = _parse_state(data.get("start"), src, "start", robot.n_links)

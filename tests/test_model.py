@@ -354,3 +354,11 @@ def test_the_bundled_example_loads():
     assert s.name == "door_4r" and s.robot.n_links == 4 and len(s.obstacles) == 2
     assert s.start.tolist() == [1.0, 4.0, 0.0, 0.3, -0.3, 0.2]
     assert copy.deepcopy(s.to_json())["format"] == FORMAT
+
+
+def test_a_misspelt_or_unknown_field_is_rejected_by_name(tmp_path):
+    # it would otherwise take its default silently: self_colision -> self_collision = True
+    rejected(tmp_path, edit(lambda d: d["robot"].update(self_colision=False)), "robot.self_colision", "unknown field")
+    rejected(tmp_path, edit(lambda d: d.update(colour="red")), "colour", "unknown field")
+    rejected(tmp_path, edit(lambda d: d["obstacles"][0].update(hole=[])), "obstacles[0].hole", "unknown field")
+    rejected(tmp_path, edit(lambda d: d["goal"].update(angle=[0])), "goal.angle", "unknown field")
