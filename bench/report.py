@@ -118,7 +118,7 @@ def _group_summary(g: pd.DataFrame) -> dict[str, Any]:
         "quality_median": float(solved["quality"].median()) if len(solved) else math.nan,
         "first_quality_median": optional_median("stat_first_solution_quality"),
         "raw_quality_median": optional_median("stat_raw_quality"),  # OMPL's path before simplification
-        "simplify_median_s": optional_median("stat_simplify_time_s"),  # OMPL's simplification, not in time_s
+        "simplify_median_s": optional_median("stat_simplify_time_s"),  # OMPL's simplification (within time_s)
         "checks_median": float(g["collision_checks"].median()),
         "checks_to_solution_median": float(pd.to_numeric(g["checks_eff"]).median()),
         "peak_rss_mb_median": float(g["peak_rss_mb"].median()),
@@ -360,7 +360,7 @@ def path_sources_markdown(df: pd.DataFrame) -> list[str]:
     return lines
 
 
-SIMPLIFY = "median simplify s"  # OMPL's path simplification, timed apart from its time (DESIGN.md)
+SIMPLIFY = "median simplify s"  # OMPL's path simplification, timed separately (DESIGN.md); part of the run's time
 MEASURES = ["median time s", "IQR time s", SIMPLIFY, "median quality", "raw quality", "first-sol. quality",
             "median checks to solution", "median RSS MB"]
 
@@ -462,10 +462,10 @@ def render_markdown(df: pd.DataFrame, summary: pd.DataFrame, env: dict[str, Any]
         lines.append(cluster_line(inv))
     lines += ["", "Time counts an unsolved run at its budget; time of optimizing planners is to their first solution. "
               "Quality = sweep length / lower bound (1 is optimal), median over solved runs, of the path the planner "
-              "returns (OMPL's: simplified); raw quality = OMPL's path before simplification. OMPL's time is its "
-              "planner's setup and solve(), as in OMPL's own benchmarks; its path simplification is timed apart "
-              "(median simplify s, over solved runs) and is not in its time, while wsplan's time includes its own "
-              "shortening. "
+              "returns (OMPL's: simplified); raw quality = OMPL's path before simplification. Time is the wall time "
+              "of the whole planner call as the runner measures it: for OMPL's planners setup, solve() and the "
+              "path simplification (its share: median simplify s, over solved runs), for wsplan its whole pipeline "
+              "with its own shortening. "
               f"Time ratio = the planner's median time / {reference}'s on the same scenario (> 1: {reference} is "
               "faster); "
               "checks ratio = the same with collision checks to the first solution (all of an unsolved run's checks), "

@@ -146,7 +146,7 @@ def test_report_shows_successes_past_the_budget(tmp_path):
     assert rrt_rows and all("late" not in line for line in rrt_rows)
 
 
-def test_report_gives_the_simplification_time_that_ompls_time_leaves_out(tmp_path):
+def test_report_gives_the_share_of_ompls_time_its_simplification_took(tmp_path):
     from bench.report import SIMPLIFY, render_markdown
 
     rows = _runs(5, 0.1, 1.2)
@@ -164,7 +164,7 @@ def test_report_gives_the_simplification_time_that_ompls_time_leaves_out(tmp_pat
         at = next(i for i, line in enumerate(lines) if line.startswith(kind))
         rrt = next(line for line in lines[at:] if line.startswith("| rrt | "))
         assert rrt.split(" | ")[lines[at].split(" | ").index(SIMPLIFY)] == "0.06"
-    assert "not in its time" in text
+    assert "the path simplification (its share: median simplify s" in text
 
 
 def test_ratio_of_a_planner_whose_median_run_failed_is_a_lower_bound(tmp_path):
