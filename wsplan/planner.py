@@ -18,7 +18,8 @@ Pipeline (paper Sections 3-5), with the time of each stage in ``stats["stage_s"]
    angle that lines the chain up with its middle's way on to the goal (less than pi where that
    way bends back), then the full pi.  FindNextState's own states (Algorithm 1's drag, led by
    either end through its first ranked corridor) join the candidates as pools of the same kind
-   (``trail.fns_always``; off: only when no trail pool is valid throughout).  Every candidate's
+   (``trail.fns_always``, unless the turn in place tried first is valid; off: only when no trail
+   pool is valid throughout).  Every candidate's
    pool of states is checked in one batch by the judge's rule; the cheapest candidate of each
    kind (by estimated sweep) is realized and the shortest result kept;
 4. coordination -- the optimizer between the states kept (``wsplan.coordination``): the pool is

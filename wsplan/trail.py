@@ -57,13 +57,16 @@ class TrailOptions:
         96).  Once one has, the greedy stop below mostly ends the round anyway: on quick and the
         random-polygon tuning instances, 6 throughout realized the same 46 pools as 3.
     fns_always: FindNextState's own states (led by either end through its first ranked corridor)
-        join the candidates as pools always; false = only when no trail pool is valid throughout.
+        join the candidates as pools always, unless the turn in place, tried first where both ends
+        have a cusp in a narrow place, is valid; false = only when no trail pool is valid throughout.
         (Measured on tuning seeds 0-29 of ten mobile families, one configuration after the other:
         median quality rp_dense_4r 1.171 -> 1.095, rp_10r 1.183 -> 1.107, rp_6r 1.157 -> 1.113,
         door_4r 1.241 -> 1.184, rp_narrow_4r 1.226 -> 1.197, rp_open_4r 1.163 -> 1.147; bugtrap,
         rooms and zigzag the same paths; none solved less.  CPU time, paired median ratio: the
         random-polygon families x1.0-1.4, door and bugtrap x0.96-0.98, corridor x0.78, rooms x1.06,
-        zigzag x1.35: FindNextState's states for both ends are built on every plan.)
+        zigzag x1.35: FindNextState's states for both ends are built on every plan.  Not after a valid
+        turn in place: on paper_corridor_6r they took 0.066 -> 0.30 s for the same path; with the
+        exception, corridor_4r and zigzag_4r tuning seeds 0-29 keep their paths and times.)
     prune_rounds: rounds of :meth:`wsplan.subdivision.Realizer.prune` on each realized path.
     corridors: topological paths tried in turn (every leg in the k-th corridor of its query)
         before the planner falls back to FindNextState, where the cheapest corridor can be too

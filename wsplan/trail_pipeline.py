@@ -210,8 +210,10 @@ def trail_solution(trails: Trails, scenario: Scenario, P_start: np.ndarray, P_go
                         break  # valid, or a smaller clearance does not help
                 if mine:
                     cands.append(min(mine, key=lambda c: c.bad))
-    if fns_pools is not None and (trails.opts.fns_always or not any(c.bad == 0 for c in cands)):
-        cands += fns_pools()  # FindNextState's states compete (the paper's own placement)
+    # FindNextState's states compete (the paper's own placement) -- but not with a valid turn in
+    # place tried first: its drag does not turn a chain round in a narrow place either
+    if fns_pools is not None and (not any(c.bad == 0 for c in cands) or (trails.opts.fns_always and not turn_first)):
+        cands += fns_pools()
     timers.add("intermediate_states", t0)
     res = realize_best(cands, realizer, stats, trails, deadline)
     if (res is None or not res.ok) and not turn_first and time.perf_counter() < deadline:
