@@ -471,8 +471,9 @@ def render_markdown(df: pd.DataFrame, summary: pd.DataFrame, env: dict[str, Any]
               "checks ratio = the same with collision checks to the first solution (all of an unsolved run's checks), "
               "which depends neither on the machine nor on the checker's speed; "
               "overall, the geometric mean over scenarios; \"≥\" where the planner's median run did not solve "
-              "(its time is the budget, so the true ratio is larger). Failures lists the runs that did not solve, "
-              "by status, and the successes that came after the budget (within the runner's grace: \"solved late\"). "
+              "(its time is the budget, so the true ratio is larger). Failures lists the runs that failed, by status "
+              "(invalid_path, timeout, crash, error; not no_solution, a planner that ran its budget without a path), "
+              "and the successes that came after the budget (within the runner's grace: \"solved late\"). "
               "A path is valid only when every motion is certified free of collision (conservative advancement), not "
               "only its samples; \"valid at the samples but not certified\" counts the invalid paths that the samples "
               "alone would have passed.", ""]

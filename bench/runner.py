@@ -5,7 +5,7 @@
   so a terminal Ctrl-C reaches only the runner, and with a parent-death signal so it never
   outlives a killed runner.  At most ``jobs`` run at once.
 * The order of runs is shuffled with a fixed seed so that machine drift hits all planners alike.
-* A run exceeding ``budget + grace`` of wall time is killed (``status: timeout``); a worker that
+* A run exceeding ``budget * (1 + grace_frac) + grace`` of wall time is killed (``status: timeout``); a worker that
   dies (signal, OOM kill, interpreter failure) is recorded as ``crash`` and an exception in the
   planner as ``error``, with a message; the benchmark goes on.
 * The worker times the planning call (wall, cpu), reads its peak RSS, then judges the result

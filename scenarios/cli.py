@@ -1,4 +1,4 @@
-"""``wsplan scenario ...``: check, show, generate, list and judge scenario files.
+"""``wsplan scenario ...``: check, show, generate (new), expand, list and judge scenario files.
 
 Bad input never produces a traceback: file problems are :class:`ScenarioError` (one line naming
 file, field and problem), command-line problems ``bench.cli.UsageError``-like messages; both
@@ -36,7 +36,7 @@ class _GeneratorsHelp(argparse._HelpAction):
 
 
 def add_commands(subparsers) -> None:
-    p = subparsers.add_parser("scenario", help="check, show, generate, list and judge scenarios")
+    p = subparsers.add_parser("scenario", help="check, show, generate (new), expand, list and judge scenarios")
     sub = p.add_subparsers(dest="scenario_command", required=True, metavar="SUBCOMMAND")
 
     c = sub.add_parser("check", help="validate scenario and *.family.json files: FILE: ok, or FILE: <field>: <problem>")
