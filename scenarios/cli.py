@@ -209,6 +209,8 @@ def cmd_judge(args) -> int:
 
     scenario = load(args.scenario)
     pf = load_path(args.path)
+    if pf.scenario != scenario.name:  # a path judged against another scene would be judged wrongly
+        raise ScenarioError(args.path, "scenario", f"names {pf.scenario!r}, not {scenario.name!r} ({args.scenario})")
     if pf.waypoints.shape[1] != scenario.robot.dof:  # a file for another robot is bad input, not a bad path
         raise ScenarioError(args.path, "waypoints[0]", f"expected {scenario.robot.dof} numbers per configuration "
                             f"(x, y and {scenario.robot.n_links} angles of {scenario.name}), "

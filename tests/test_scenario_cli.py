@@ -111,3 +111,11 @@ def test_judge_valid_invalid_and_bad_input(tmp_path, capsys):
     notjson.write_text("{")
     assert main(["scenario", "judge", str(DOOR), str(notjson)]) == 2
     assert "not valid JSON" in capsys.readouterr().err
+
+    # a path file of another scenario is bad input, not a verdict
+    other = json.loads(through.read_text())
+    other["scenario"] = "another_scene"
+    (tmp_path / "other.json").write_text(json.dumps(other))
+    assert main(["scenario", "judge", str(DOOR), str(tmp_path / "other.json")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "scenario: names 'another_scene'" in err[0]
