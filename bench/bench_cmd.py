@@ -186,11 +186,17 @@ def _bench(args, suite, suite_name, out, planners, unavailable, checked, cluster
     opts = RunnerOptions(jobs=args.jobs, grace_s=grace, shuffle_seed=args.shuffle_seed,
                          progress=False if args.quiet else None)
     suite_files = [e.source for e in suite.entries if not e.family] + [f.source for f in suite.families]
+    from .runner import available_cores
+
+    own_core = len(available_cores()) >= args.jobs  # more jobs than cores: runs share cores
+    if not own_core and not cluster:
+        print(f"wsplan bench: --jobs {args.jobs} > {len(available_cores())} cores: runs share cores, so their times "
+              "are not those of a run alone", file=sys.stderr)
     write_environment(out, {"suite": suite_name, "suite_files": suite_files, "planners": planners,
                             "unavailable_planners": unavailable, "seeds": seeds, "budget_s": args.budget,
                             "narrow_budget_s": args.narrow_budget, "jobs": args.jobs, "grace_s": grace,
                             "shuffle_seed": args.shuffle_seed, "resume": args.resume,
-                            "pinned": opts.pin and hasattr(os, "sched_setaffinity"),
+                            "pinned": opts.pin and hasattr(os, "sched_setaffinity") and (own_core or bool(cluster)),
                             **(cluster.describe() if cluster else {})})
     stats = cluster.run(jobs, out, opts) if cluster else run_benchmark(jobs, out, opts)
     write_report(out, reference=args.reference, plots=not args.no_plots)

@@ -224,3 +224,19 @@ def test_a_family_whose_parameter_has_the_wrong_type_fails_its_check(tmp_path, c
     path.write_text(json.dumps(family))
     assert main(["scenario", "check", str(path)]) == 2
     assert "params: door: parameter gap: expected float | None, got 'abc'" in capsys.readouterr().out
+
+
+def test_more_jobs_than_cores_is_said_and_not_reported_as_pinned(tmp_path, capsys):
+    from bench.runner import available_cores
+
+    suite = tmp_path / "suite"
+    suite.mkdir()
+    shutil.copy(DOOR, suite / "door.json")
+    out = tmp_path / "out"
+    jobs = len(available_cores()) + 1
+    rc = main(["bench", "--suite", str(suite), "--planners", "rrt", "--seeds", "1", "--budget", "0.2",
+               "--jobs", str(jobs), "--out", str(out), "--quiet", "--no-plots"])
+    assert rc == 0
+    assert f"--jobs {jobs} > {jobs - 1} cores: runs share cores" in capsys.readouterr().err
+    environment = json.loads((out / "environment.json").read_text())
+    assert environment["invocations"][-1]["pinned"] is False
