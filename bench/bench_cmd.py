@@ -136,6 +136,26 @@ def _write_copies(loaded: list[tuple]) -> list[tuple]:
     return [(s, copy.resolve()) for s, _, copy in loaded]
 
 
+def _budget_for(args, scenario) -> float:
+    return args.narrow_budget if args.narrow_budget and NARROW_TAG in scenario.tags else args.budget
+
+
+def _check_resumed_budgets(args, out: Path, scenarios: list) -> None:
+    """A resumed benchmark must give each scenario the budget its recorded runs had: the report pools
+    a scenario's runs, and runs at two budgets do not pool."""
+    from .runner import RUNS_FILE, load_runs
+
+    recorded: dict[str, set[float]] = {}
+    for row in load_runs(out / RUNS_FILE) if (out / RUNS_FILE).exists() else []:
+        recorded.setdefault(row["scenario"], set()).add(round(float(row["budget_s"]), 6))
+    for s in scenarios:
+        budget = round(float(_budget_for(args, s)), 6)
+        if recorded.get(s.name, {budget}) != {budget}:
+            had = ", ".join(f"{b:g}" for b in sorted(recorded[s.name]))
+            raise UsageError(f"--resume: {out / RUNS_FILE} has runs of {s.name} at a budget of {had} s, this call "
+                             f"gives it {budget:g} s; use the same --budget/--narrow-budget, or another --out")
+
+
 def cmd_bench(args) -> int:
     from scenarios import check_output_folder
 
@@ -145,6 +165,8 @@ def cmd_bench(args) -> int:
     planners, unavailable = resolve_planners(args.planners)
     check_output_folder(out, "--out", create=False)
     checked = _load_scenarios(suite, out, args.resume)  # bad input stops here, before out is touched
+    if args.resume:
+        _check_resumed_budgets(args, out, [s for s, _, _ in checked])
     if not args.cluster:
         return _bench(args, suite, suite_name, out, planners, unavailable, checked, None)
     from .cluster import Cluster
@@ -177,11 +199,8 @@ def _bench(args, suite, suite_name, out, planners, unavailable, checked, cluster
     for skip in suite.skipped:
         print(f"wsplan bench: family {skip.family} seed {skip.seed} skipped: {skip.reason}", file=sys.stderr)
     seeds = list(range(1, args.seeds + 1))
-
-    def budget_for(s) -> float:
-        return args.narrow_budget if args.narrow_budget and NARROW_TAG in s.tags else args.budget
-
-    jobs = [Job(s.name, str(copy), p, seed, budget_for(s)) for s, copy in loaded for p in planners for seed in seeds]
+    jobs = [Job(s.name, str(copy), p, seed, _budget_for(args, s)) for s, copy in loaded for p in planners
+            for seed in seeds]
     grace = RunnerOptions.grace_s if args.grace is None else args.grace
     opts = RunnerOptions(jobs=args.jobs, grace_s=grace, shuffle_seed=args.shuffle_seed,
                          progress=False if args.quiet else None)

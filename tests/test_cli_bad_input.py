@@ -240,3 +240,19 @@ def test_more_jobs_than_cores_is_said_and_not_reported_as_pinned(tmp_path, capsy
     assert f"--jobs {jobs} > {jobs - 1} cores: runs share cores" in capsys.readouterr().err
     environment = json.loads((out / "environment.json").read_text())
     assert environment["invocations"][-1]["pinned"] is False
+
+
+def test_resuming_at_another_budget_is_refused_and_loses_nothing(tmp_path, capsys):
+    suite = tmp_path / "suite"
+    suite.mkdir()
+    shutil.copy(DOOR, suite / "door.json")
+    out = tmp_path / "out"
+    argv = ["bench", "--suite", str(suite), "--planners", "rrt", "--seeds", "1", "--out", str(out), "--quiet",
+            "--no-plots", "--resume"]
+    assert main(argv + ["--budget", "0.2"]) == 0
+    before = (out / "runs.jsonl").read_text()
+    capsys.readouterr()
+    assert main(argv + ["--budget", "0.3", "--seeds", "2"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "at a budget of 0.2 s, this call gives it 0.3 s" in err[0]
+    assert (out / "runs.jsonl").read_text() == before
