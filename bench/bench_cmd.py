@@ -38,6 +38,24 @@ def expand_suite(name_or_dir: str):
         raise UsageError(f"--suite: {exc}") from None
 
 
+def split_planners(spec: str) -> list[str]:
+    """``--planners`` split at its commas, but not at those inside a variant's JSON value.
+
+    >>> split_planners('wsplan,rrt+weights=[1, 2],prm+max_samples=4000')
+    ['wsplan', 'rrt+weights=[1, 2]', 'prm+max_samples=4000']
+    """
+    parts, depth, start = [], 0, 0
+    for i, ch in enumerate(spec):
+        if ch in "[{":
+            depth += 1
+        elif ch in "]}":
+            depth -= 1
+        elif ch == "," and depth <= 0:
+            parts.append(spec[start:i])
+            start = i + 1
+    return parts + [spec[start:]]
+
+
 def resolve_planners(spec: str) -> tuple[list[str], dict[str, str]]:
     """Planner names to run, and those of ``all`` that failed to load (name -> reason)."""
     from scenarios import get_planner, planner_names
@@ -59,7 +77,7 @@ def resolve_planners(spec: str) -> tuple[list[str], dict[str, str]]:
             reasons = "; ".join(f"{k}: {v}" for k, v in failed.items())
             raise UsageError(f"--planners all: no planner could be loaded ({reasons})")
         return names, failed
-    names = [n.strip() for n in spec.split(",") if n.strip()]
+    names = [n.strip() for n in split_planners(spec) if n.strip()]
     if not names:
         raise UsageError("--planners: empty list")
     for name in names:  # a variant's options are checked against the planner's declaration here
