@@ -200,7 +200,7 @@ def _bench(args, suite, suite_name, out, planners, unavailable, checked, cluster
     from scenarios import check_output_folder
 
     from .report import write_environment, write_report
-    from .runner import RUNS_FILE, Job, RunnerOptions, run_benchmark
+    from .runner import RUNS_FILE, Job, RunnerOptions, available_cores, run_benchmark
 
     for name, why in unavailable.items():
         print(f"wsplan bench: planner {name} not run: {why}", file=sys.stderr)
@@ -223,8 +223,6 @@ def _bench(args, suite, suite_name, out, planners, unavailable, checked, cluster
     opts = RunnerOptions(jobs=args.jobs, grace_s=grace, shuffle_seed=args.shuffle_seed,
                          progress=False if args.quiet else None)
     suite_files = [e.source for e in suite.entries if not e.family] + [f.source for f in suite.families]
-    from .runner import available_cores
-
     own_core = len(available_cores()) >= args.jobs  # more jobs than cores: runs share cores
     if not own_core and not cluster:
         print(f"wsplan bench: --jobs {args.jobs} > {len(available_cores())} cores: runs share cores, so their times "

@@ -164,11 +164,12 @@ def run(args: argparse.Namespace) -> int:
     import numpy as np
 
     from scenarios import PathFile, check_output, load, path_metrics, save_path, validate_path
+    from scenarios.io import FIGURE_SUFFIXES
 
     scenario = load(args.scenario)  # ScenarioError -> exit 2 in bench.cli.main
     if not (args.budget > 0 and math.isfinite(args.budget)):
         raise UsageError(f"--budget must be a positive number of seconds, got {args.budget}")
-    for given, option, suffixes in ((args.out, "--out", ()), (args.plot, "--plot", (".png", ".pdf", ".svg")),
+    for given, option, suffixes in ((args.out, "--out", ()), (args.plot, "--plot", FIGURE_SUFFIXES),
                                     (args.animate, "--animate", (".gif",))):
         if given:  # before planning: an output that cannot be written is bad input, not a lost run
             check_output(given, option, suffixes)

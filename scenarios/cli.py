@@ -108,12 +108,12 @@ def cmd_check(args) -> int:
 
 
 def cmd_show(args) -> int:
-    from .io import check_output
+    from .io import FIGURE_SUFFIXES, check_output
     from .model import ScenarioError, load
     from .plot import draw_path, draw_scenario, new_axes, save_figure
 
     scenario = load(args.file)
-    check_output(args.output, "-o", (".png", ".pdf", ".svg"))
+    check_output(args.output, "-o", FIGURE_SUFFIXES)
     fig, ax = new_axes(scenario)
     draw_scenario(ax, scenario)
     ax.set_title(f"{scenario.name}  [{', '.join(scenario.tags)}]" if scenario.tags else scenario.name, fontsize=10)
@@ -131,6 +131,7 @@ def cmd_show(args) -> int:
 
 
 def cmd_new(args) -> int:
+    from .family import SET_BY_FAMILY
     from .generators import GeneratorError, generate
     from .io import check_output
     from .model import save
@@ -141,7 +142,7 @@ def cmd_new(args) -> int:
         key, sep, value = item.partition("=")
         if not sep or not key:
             raise _usage(f"--param {item}", "expected KEY=VALUE")
-        if key.strip() in ("seed", "name"):
+        if key.strip() in SET_BY_FAMILY:
             raise _usage(f"--param {item}", f"the {key.strip()} is set by --{key.strip()}, not a parameter")
         params[key.strip()] = parse_value(value)
     if args.name:

@@ -70,6 +70,9 @@ def output_error(path: str | os.PathLike, exc: OSError) -> Exception:
     return ScenarioError(path, "", f"cannot write ({exc.strerror or exc})")
 
 
+FIGURE_SUFFIXES = (".png", ".pdf", ".svg")  # what the figures of scenarios.plot are saved as
+
+
 def check_output(path: str | os.PathLike, option: str, suffixes: tuple[str, ...] = ()) -> Path:
     """Refuse, before any work, an output file that could not be written: a suffix not among
     ``suffixes``, a path that is a folder, a parent that is a file or a folder this process may
