@@ -134,3 +134,19 @@ def test_ablation_switches_take_the_machinery_they_name_out_of_wsplan(monkeypatc
     assert res.solved, res.reason
     with pytest.raises(AssertionError):
         wsplan_plan(s, 10.0, 0, trail={"realize_pools": False})  # ranking still on: ranked_corridors runs
+
+
+def test_ablation_family_sample_is_made_of_tuning_seeds(tmp_path):
+    import json
+
+    import pytest
+
+    from bench.experiments.ablations import family_sample
+    from scenarios.suites import family_paths
+
+    d = family_sample(tmp_path, 900, 4)
+    files = sorted(p.name for p in d.iterdir())
+    assert files == [p.name for p in family_paths("families")]
+    assert all(json.loads((d / f).read_text())["seeds"] == {"first": 900, "count": 4} for f in files)
+    with pytest.raises(ValueError, match="held out"):
+        family_sample(tmp_path, 998, 4)  # 1000 and 1001 are held-out instances

@@ -117,7 +117,7 @@ Departures from the paper, and why (measured with ``python -m bench.experiments.
   paths came from where.
 
 Each departure can be switched off for an ablation (``python -m bench.experiments.ablations``):
-``use_trails=false``, ``second_opinion_above=0``, ``trail.rank_corridors=false``,
+``use_trails=false``, ``second_opinion_above=0``, ``trail.rank_corridors=false``, ``trail.fns_always=false``,
 ``trail.realize_pools=false``, ``subdivision.shortcut_rounds=0``, ``subdivision.bridge.max_steps=0``,
 ``coordination.alpha_decay=1``, ``corridors_first=false``, ``defer_enclosing=false``, ``fns.avoid_self=false``,
 ``joint_pool=false``, ``drag_pools=false``, ``joint_search.restart_steps=0``;
@@ -138,6 +138,7 @@ from typing import Any
 
 import numpy as np
 
+import scenarios.judge  # noqa: F401 -- the judge finalize() calls, loaded at import as the baselines load it
 import scenarios.kernel  # noqa: F401 -- compiles (or loads) the collision kernel at import, outside plan()
 from scenarios import PlanResult, Scenario, World, declare, finalize, jsonable
 from scenarios.options import AT_LEAST_ONE, UNIT_INTERVAL, Range, build_options, option

@@ -7,7 +7,8 @@ and re-judged by the runner), then writes a markdown table per suite: success, m
 (an unsolved run counts at its budget, as in ``wsplan report``) and median quality (sweep over
 the lower bound, solved runs only), and the per-scenario comparison of wsplan and wsplan_paper.
 
-    python -m bench.experiments.ablations [--suite paper] [--suite DIR ...] [--seeds 3] [--budget 10] [--out DIR]
+    python -m bench.experiments.ablations [--suite paper] [--suite DIR ...] [--family-sample FIRST:COUNT]
+        [--seeds 3] [--budget 10] [--out DIR]
 
 The variants are planner specs (:data:`VARIANTS`), so each can also be run by hand, e.g.
 ``wsplan bench --suite paper --planners wsplan,wsplan+use_trails=false``.
@@ -29,6 +30,8 @@ VARIANTS: tuple[tuple[str, str, str], ...] = (
     ("wsplan", "wsplan", "default (every departure on)"),
     ("no trails", "wsplan+use_trails=false", "follow-the-leader trails (and the turn pools)"),
     ("no second opinion", "wsplan+second_opinion_above=0", "FindNextState second opinion on long trail paths"),
+    ("no FindNextState pools always", "wsplan+trail.fns_always=false",
+     "FindNextState's pools among the trail candidates on every plan (off: only where no trail pool is valid)"),
     ("no corridor ranking", "wsplan+trail.rank_corridors=false", "ranked corridors and blocked-pool test"),
     ("no pool realization", "wsplan+trail.realize_pools=false", "sparse pool realization (run_pool)"),
     ("no shortening", "wsplan+subdivision.shortcut_rounds=0", "final shortening pass (Realizer.shortcut)"),
@@ -57,6 +60,31 @@ def read_runs(out: Path) -> pd.DataFrame:
     runs = pd.read_json(out / "runs.jsonl", lines=True)
     family_of = {name: family for family, info in read_families(out).items() for name in info.get("instances", {})}
     return runs.assign(group=[family_of.get(s, s) for s in runs["scenario"]])
+
+
+TUNING_SEEDS_BELOW = 1000  # the families' held-out instances start here (scenarios/suites/families)
+
+
+def family_sample(out: Path, first: int, count: int) -> Path:
+    """``out/families_sample``: every bundled family file with its seeds set to ``first .. first+count-1``.
+
+    The table decides which departures stay, so its sample is made of tuning seeds (below
+    :data:`TUNING_SEEDS_BELOW`), never of the held-out instances ``results/families`` reports.
+    """
+    import json
+
+    from scenarios.suites import family_paths
+
+    if first < 0 or count < 1 or first + count > TUNING_SEEDS_BELOW:
+        raise ValueError(f"--family-sample {first}:{count}: the seeds must lie in 0..{TUNING_SEEDS_BELOW - 1} "
+                         f"(seeds from {TUNING_SEEDS_BELOW} up are held out)")
+    d = out / "families_sample"
+    d.mkdir(parents=True, exist_ok=True)
+    for src in family_paths("families"):
+        data = json.loads(src.read_text(encoding="utf-8"))
+        data["seeds"] = {"first": first, "count": count}
+        atomic_write_text(d / src.name, json.dumps(data, indent=1) + "\n")
+    return d
 
 
 def run_suite(suite: str, out: Path, seeds: int, budget: float) -> pd.DataFrame:
@@ -211,14 +239,29 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--out", default="/tmp/wsplan-ablations",
                     help="output folder: one `wsplan bench` folder per suite and ablations.md "
                          "(default /tmp/wsplan-ablations)")
+    ap.add_argument("--family-sample", metavar="FIRST:COUNT", default=None,
+                    help="also run every bundled family on its tuning seeds FIRST..FIRST+COUNT-1 (below 1000), "
+                         "as the suite families_sample")
     ap.add_argument("--report-only", action="store_true", help="re-read the runs already in --out")
     args = ap.parse_args(argv)
     if args.seeds < 1 or args.budget <= 0:
         print("ablations: --seeds must be >= 1 and --budget > 0", file=sys.stderr)
         return 2
     out = Path(args.out)
+    suites = list(args.suite or ["paper"])
+    if args.family_sample is not None:
+        first, _, count = args.family_sample.partition(":")
+        if not (first.isdigit() and count.isdigit()):
+            print(f"ablations: --family-sample {args.family_sample}: expected FIRST:COUNT", file=sys.stderr)
+            return 2
+        try:
+            suites.append(str(out / "families_sample" if args.report_only
+                              else family_sample(out, int(first), int(count))))
+        except ValueError as exc:
+            print(f"ablations: {exc}", file=sys.stderr)
+            return 2
     results = {}
-    for suite in args.suite or ["paper"]:
+    for suite in suites:
         d = out / Path(suite).name
         if args.report_only:
             if not (d / "runs.jsonl").is_file():
