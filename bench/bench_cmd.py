@@ -181,6 +181,11 @@ def cmd_bench(args) -> int:
     suite_name = Path(args.suite).name if Path(args.suite).is_dir() else args.suite
     out = Path(args.out or Path("results") / suite_name)
     planners, unavailable = resolve_planners(args.planners)
+    from .report import DEFAULT_REFERENCE
+
+    if args.reference is not None and args.reference not in planners:
+        raise UsageError(f"--reference {args.reference!r} is not among the planners run ({', '.join(planners)})")
+    args.reference = args.reference or DEFAULT_REFERENCE
     check_output_folder(out, "--out", create=False)
     checked = _load_scenarios(suite, out, args.resume)  # bad input stops here, before out is touched
     if args.resume:
@@ -250,13 +255,18 @@ def _bench(args, suite, suite_name, out, planners, unavailable, checked, cluster
 
 
 def cmd_report(args) -> int:
-    from .report import write_report
-    from .runner import RUNS_FILE
+    from .report import DEFAULT_REFERENCE, write_report
+    from .runner import RUNS_FILE, load_runs
 
     out = Path(args.dir)
     if not (out / RUNS_FILE).exists():
         raise UsageError(f"{out}: no {RUNS_FILE} here (is it a `wsplan bench` output folder?)")
-    res = write_report(out, reference=args.reference, plots=not args.no_plots)
+    if args.reference is not None:
+        planners = sorted({row.get("planner", "") for row in load_runs(out / RUNS_FILE)})
+        if args.reference not in planners:
+            raise UsageError(f"{out}: --reference {args.reference!r} has no runs here "
+                             f"(planners: {', '.join(planners)})")
+    res = write_report(out, reference=args.reference or DEFAULT_REFERENCE, plots=not args.no_plots)
     print(f"wsplan report: {res['runs']} runs -> {out / 'report.md'}", file=sys.stderr)
     return 0
 
@@ -300,7 +310,8 @@ def add_commands(sub) -> None:
                    help="seconds beyond 1.2 x budget before a run is killed as a timeout "
                         "(default: bench.runner.RunnerOptions.grace_s)")
     b.add_argument("--shuffle-seed", type=int, default=0, help="seed of the shuffled run order (default 0)")
-    b.add_argument("--reference", default="wsplan", help="planner the time ratios are relative to (default wsplan)")
+    b.add_argument("--reference", default=None,
+                   help="planner the time ratios are relative to (default wsplan; one of the planners run)")
     b.add_argument("--no-plots", action="store_true", help="tables and logs only")
     b.add_argument("--quiet", action="store_true",
                    help="no progress bar (it is off anyway when stderr is not a terminal)")
@@ -308,7 +319,8 @@ def add_commands(sub) -> None:
 
     r = sub.add_parser("report", help="regenerate tables, plots and logs of a benchmark folder from its runs.jsonl")
     r.add_argument("dir")
-    r.add_argument("--reference", default="wsplan", help="planner the time ratios are relative to (default wsplan)")
+    r.add_argument("--reference", default=None,
+                   help="planner the time ratios are relative to (default wsplan; one of the planners run)")
     r.add_argument("--no-plots", action="store_true")
     r.set_defaults(func=cmd_report)
 

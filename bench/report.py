@@ -53,7 +53,13 @@ PACKAGES = ("wsplan", "ompl", "numpy", "numba", "scipy", "shapely", "python-fcl"
 
 
 def load_frame(out_dir: str | os.PathLike) -> pd.DataFrame:
-    rows = load_runs(Path(out_dir) / RUNS_FILE)
+    """The runs of a benchmark folder; lines of its runs.jsonl that are not run rows are named on stderr."""
+    skipped: list[int] = []
+    rows = load_runs(Path(out_dir) / RUNS_FILE, skipped)
+    if skipped:
+        shown = ", ".join(map(str, skipped[:10])) + (", ..." if len(skipped) > 10 else "")
+        print(f"warning: {Path(out_dir) / RUNS_FILE}: {len(skipped)} line(s) skipped, not a run row "
+              f"(torn by a killed run, or edited): line {shown}", file=sys.stderr)
     df = pd.DataFrame(rows)
     for col in METRIC_COLUMNS:
         if col not in df:

@@ -100,22 +100,27 @@ class RunStats:
 # ----------------------------------------------------------------------------- runs.jsonl
 
 
-def load_runs(path: str | os.PathLike) -> list[dict[str, Any]]:
-    """Rows of a runs.jsonl, first occurrence of each key kept; a torn last line (killed writer) is skipped."""
+def load_runs(path: str | os.PathLike, skipped: list[int] | None = None) -> list[dict[str, Any]]:
+    """Rows of a runs.jsonl, first occurrence of each key kept.
+
+    A line that is not a run row is skipped, and its number (from 1) appended to ``skipped``: a
+    killed writer tears its last line, and after ``--resume`` that line sits among the others."""
     rows: list[dict[str, Any]] = []
     seen: set = set()
     p = Path(path)
     if not p.exists():
         return rows
     with p.open("r", encoding="utf-8") as fh:
-        for line in fh:
+        for number, line in enumerate(fh, 1):
             line = line.strip()
             if not line:
                 continue
             try:
                 row = json.loads(line)
                 key = row_key(row)
-            except (json.JSONDecodeError, KeyError, TypeError, ValueError):
+            except (json.JSONDecodeError, KeyError, TypeError, ValueError, AttributeError):
+                if skipped is not None:
+                    skipped.append(number)
                 continue
             if key not in seen:
                 seen.add(key)

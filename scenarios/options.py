@@ -139,7 +139,8 @@ def _is_int(v: Any) -> bool:
 
 
 def _is_number(v: Any) -> bool:
-    return isinstance(v, numbers.Real) and not isinstance(v, bool) and not math.isnan(v)
+    """A finite real (``-o range=Infinity`` parses as JSON to inf: no option means anything by it)."""
+    return isinstance(v, numbers.Real) and not isinstance(v, bool) and math.isfinite(v)
 
 
 def _expected(tp: Any, meta: dict[str, Any]) -> str:

@@ -57,7 +57,20 @@ def test_runlog_skips_torn_line_and_never_duplicates(tmp_path):
     assert not log.append(row)
     assert log.append(failure_row("s", "p", 2, 1.0, "crash", "x"))
     log.close()
-    assert [r["seed"] for r in load_runs(path)] == [1, 2]
+    skipped = []
+    assert [r["seed"] for r in load_runs(path, skipped)] == [1, 2]
+    assert skipped == [2]  # the torn line, now between the two rows
+
+
+def test_report_names_the_lines_it_skips(tmp_path, capsys):
+    folder = _write(tmp_path / "b", _runs(3, 0.1, 1.2))
+    lines = (folder / "runs.jsonl").read_text().splitlines()
+    lines[1:1] = ['{"scenario": "s", "plan', "[1, 2]"]  # a torn row, and a line that is no row
+    (folder / "runs.jsonl").write_text("\n".join(lines) + "\n")
+    df = load_frame(folder)
+    assert len(df) == len(lines) - 2
+    err = capsys.readouterr().err
+    assert "2 line(s) skipped" in err and "line 2, 3" in err
 
 
 def _row(scenario, planner, seed, solved, time_s, quality, budget=1.0, checks=10):
@@ -232,6 +245,22 @@ def test_compare_refuses_what_would_hide_a_regression(tmp_path, capsys):
         assert exc.value.code == 2
         assert "--max-success-drop must be a finite number >= 0" in capsys.readouterr().err
     assert main(["compare", str(old), str(worse)]) == 1
+
+
+def test_bench_and_report_refuse_a_reference_planner_that_did_not_run(tmp_path, capsys):
+    """Time ratios to a planner without runs would be blank columns, not an answer: bad input."""
+    old = _write(tmp_path / "old", _runs(5, 0.1, 1.2))
+    before = (old / "runs.jsonl").read_bytes()
+    for argv in (["report", str(old), "--reference", "wsplna"],
+                 ["bench", "--suite", "smoke", "--planners", "rrt", "--reference", "wsplan",
+                  "--out", str(tmp_path / "o")]):
+        assert main(argv) == 2, argv
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and "--reference" in err[0], err
+    assert (old / "runs.jsonl").read_bytes() == before and not (old / "report.md").exists()
+    assert not (tmp_path / "o").exists()
+    assert main(["report", str(old), "--reference", "rrt", "--no-plots"]) == 0
+    assert "time ratio to rrt" in (old / "report.md").read_text()
 
 
 @pytest.mark.parametrize("value", ["nan", "inf", "-1", "0"])

@@ -92,6 +92,7 @@ BAD_OPTIONS = [
     ("rrt", "nosuch=1", "nosuch", "known:"),  # unknown option
     ("rrt", "range=abc", "range", "expected"),  # wrong type
     ("rrt", "range=0", "range", "expected"),  # out of range (> 0)
+    ("rrt", "range=Infinity", "range", "expected"),  # JSON's Infinity: not a finite number
     ("rrt", "goal_bias=1.5", "goal_bias", "expected"),  # out of range ([0, 1])
     ("rrt", "max_samples=100", "max_samples", "known:"),  # PRM's option, not RRT's
     ("prm", "max_samples=2.5", "max_samples", "expected"),  # not an integer
