@@ -41,7 +41,7 @@ import ompl.geometric as og
 import ompl.util as ou
 
 import scenarios.kernel  # noqa: F401 -- compiles (or loads) the collision kernel at import, outside plan()
-from scenarios import OptionError, PlanResult, Scenario, World, declare, finalize, validate_path
+from scenarios import OptionError, PlanResult, Scenario, World, declare, finalize
 from scenarios.options import AT_LEAST_ONE, POSITIVE, UNIT_INTERVAL, build_options, option
 
 from .ompl_problem import OmplProblem
@@ -360,11 +360,7 @@ def _plan_with(name: str, scenario: Scenario, budget_s: float, seed: int, keep: 
         stats["first_solution_waypoints"] = first["waypoints"]
     stats["raw_cost"] = problem.path_cost(path)
     stats["raw_waypoints"] = int(len(raw))
-    stats["raw_path"] = raw.tolist()
-    raw_verdict = validate_path(scenario, raw)
-    stats["raw_valid"] = raw_verdict.valid
-    if not raw_verdict.valid:
-        stats["raw_reason"] = raw_verdict.reason
+    stats["raw_path"] = raw.tolist()  # judged by the benchmark (bench.metrics), outside this timed call
 
     waypoints = raw
     simplify_cap = float(opts.simplify_max_s) if opts.simplify_max_s is not None else float(budget_s)

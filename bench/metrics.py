@@ -87,12 +87,12 @@ def _number(v: Any) -> float | None:
     return f if math.isfinite(f) else None
 
 
-def judged_quality(scenario: Scenario, waypoints, lb: float, world: World) -> float | None:
+def judged_quality(scenario: Scenario, waypoints, lb: float, world: World, verdict=None) -> float | None:
     """Quality of a further path a planner reports (its first solution, its raw unsimplified path),
-    judged like any path: None if absent or invalid."""
+    judged like any path (``verdict``: its judgement, if already made): None if absent or invalid."""
     if waypoints is None or not (lb > 0 and math.isfinite(lb)):
         return None
-    if not validate_path(scenario, waypoints, world).valid:
+    if not (verdict or validate_path(scenario, waypoints, world)).valid:
         return None
     return sweep_length(scenario, waypoints, world) / lb
 
@@ -132,7 +132,11 @@ def measure(scenario: Scenario, planner: str, seed: int, budget_s: float, result
         row["time_s"] = max(0.0, call_wall_s - after_first)
         row["stat_first_solution_quality"] = judged_quality(scenario, stats.get("first_solution_waypoints"), lb, world)
     if row["solved"] and stats.get("raw_path") is not None:  # OMPL: the path before simplification
-        row["stat_raw_quality"] = judged_quality(scenario, stats["raw_path"], lb, world)
+        raw_verdict = validate_path(scenario, stats["raw_path"], world)
+        row["stat_raw_valid"] = raw_verdict.valid
+        if not raw_verdict.valid:
+            row["stat_raw_reason"] = raw_verdict.reason
+        row["stat_raw_quality"] = judged_quality(scenario, stats["raw_path"], lb, world, raw_verdict)
     stats.pop("first_solution_waypoints", None)
     for k, v in flatten_stats(stats).items():
         row.setdefault(k, v)

@@ -89,7 +89,7 @@ def assert_solved_and_judged(path: Path, r: dict, budget: float) -> None:
     assert np.array_equal(W[0], sc.start) and np.array_equal(W[-1], sc.goal)
     assert validate_path(sc, W).valid
     st = r["stats"]
-    assert st["raw_valid"] and validate_path(sc, np.asarray(st["raw_path"])).valid
+    assert validate_path(sc, np.asarray(st["raw_path"])).valid  # judged by the benchmark, not inside the call
     assert st["graph_vertices"] >= 2 and st["checker_errors"] == 0 and not st["approximate"]
     assert 0 < st["first_solution_time_s"] <= r["time_s"] + 1e-9
     assert r["collision_checks"] > 0 and st["simplify_time_s"] >= 0

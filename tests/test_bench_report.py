@@ -43,6 +43,18 @@ def test_measure_of_a_valid_path_and_first_solution():
     assert r2["stat_call_time_s"] == 1.1
 
 
+def test_measure_judges_the_raw_path_a_planner_reports():
+    """OMPL's raw (unsimplified) path is judged by the benchmark, outside the planner's timed call."""
+    W = np.vstack([SCEN.start, SCEN.goal])
+    outside = SCEN.start.copy()
+    outside[:2] = [-5.0, 3.0]  # the base outside the world
+    for raw, valid in ((W, True), (np.vstack([SCEN.start, outside, SCEN.goal]), False)):
+        res = PlanResult(True, W, 0.1, 0.1, 5, "ok", "", {"raw_path": raw.tolist()})
+        row = measure(SCEN, "ompl", 1, 1.0, res, 0.1, 0.1, 90.0)
+        assert row["solved"] and row["stat_raw_valid"] is valid
+        assert (row["stat_raw_quality"] is not None) is valid and ("stat_raw_reason" in row) is not valid
+
+
 def test_flatten_stats_keeps_scalars_only():
     flat = flatten_stats({"a": 1, "B c": 2.5, "n": {"x": True}, "l": [1], "s": "x" * 100, "t": "ok",
                           "inf": float("inf"), "np": np.float64(3.0)})
