@@ -10,8 +10,11 @@ Optimizing planners (PRM*, RRT*, BIT*, or any planner whose stats carry
 budget.  To compare like with like, ``time_s`` of a solved run of such a planner is the time to
 its first solution *as seen from outside*: the measured wall time of the call minus the time the
 planner says it spent in ``solve()`` after its first solution (``solve_time_s -
-first_solution_time_s``), so setup costs count the same for every planner.  The whole call is kept
-as ``stat_call_time_s``.
+first_solution_time_s``), so setup costs count the same for every planner.  The judge's verdict
+inside the call (``scenarios.finalize``, which every planner calls last; ``judge_s`` and
+``judge_cpu_s`` in its stats) is the referee's work, not the planner's, and is taken off
+``time_s`` and ``cpu_s`` of every run, by at most what the same judgement takes here.  The whole
+call is kept as ``stat_call_time_s``.
 ``quality`` is the quality of the final path (end of the budget);
 ``stat_first_solution_quality`` is that of the first solution, computed by the judge from the
 stats ``first_solution_waypoints`` (judged; empty when invalid or not reported — OMPL's RRT* and
@@ -22,6 +25,7 @@ from __future__ import annotations
 
 import math
 import re
+import time
 from typing import Any
 
 import numpy as np
@@ -101,17 +105,24 @@ def measure(scenario: Scenario, planner: str, seed: int, budget_s: float, result
             call_cpu_s: float, peak_rss_mb: float) -> dict[str, Any]:
     """The metrics row of a run whose planner returned ``result`` (judged here, not trusted)."""
     row = base_row(scenario.name, planner, seed, budget_s)
-    world = World(scenario)
     stats = dict(result.stats or {})
     W = np.asarray(result.waypoints, dtype=float) if result.waypoints is not None else np.zeros((0, scenario.robot.dof))
     # "invalid_path" from finalize is a claim too: the judge here decides (the same one, but re-run).
     claimed = bool(result.solved) or result.status in ("ok", "invalid_path")
+    wall0, cpu0 = time.perf_counter(), time.process_time()
+    world = World(scenario)  # built and used as finalize builds and uses its own
+    verdict = validate_path(scenario, W, world) if claimed and W.size else None
+    # finalize's verdict is taken off the call, but never more than this same judgement took here:
+    # a planner's stats cannot buy it time
+    judged = (time.perf_counter() - wall0, time.process_time() - cpu0) if verdict is not None else (0.0, 0.0)
+    judge_s, judge_cpu_s = (min(_number(stats.get(key)) or 0.0, own)
+                            for key, own in zip(("judge_s", "judge_cpu_s"), judged))
     lb = lower_bound(scenario)
-    row.update(time_s=call_wall_s, cpu_s=call_cpu_s, collision_checks=int(result.collision_checks),
+    row.update(time_s=max(0.0, call_wall_s - judge_s), cpu_s=max(0.0, call_cpu_s - judge_cpu_s),
+               collision_checks=int(result.collision_checks),
                waypoints=int(len(W)) if W.ndim == 2 else 0, lower_bound=jsonable(lb),
                peak_rss_mb=peak_rss_mb, reason=result.reason or "")
     if claimed:
-        verdict = validate_path(scenario, W, world) if W.size else None
         if verdict is not None and verdict.valid:
             m = path_metrics(scenario, W, world)
             row.update(solved=True, valid=True, certified=True, status="ok", reason="")
@@ -129,7 +140,7 @@ def measure(scenario: Scenario, planner: str, seed: int, budget_s: float, result
         # only the solve time after the first solution keeps setup in time_s, as for every planner
         solve_s = _number(stats.get("solve_time_s"))
         after_first = max(0.0, (solve_s if solve_s is not None else float(result.time_s)) - fst)
-        row["time_s"] = max(0.0, call_wall_s - after_first)
+        row["time_s"] = max(0.0, call_wall_s - judge_s - after_first)
         row["stat_first_solution_quality"] = judged_quality(scenario, stats.get("first_solution_waypoints"), lb, world)
     if row["solved"] and stats.get("raw_path") is not None:  # OMPL: the path before simplification
         raw_verdict = validate_path(scenario, stats["raw_path"], world)

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import functools
 import importlib
+import time
 from dataclasses import dataclass, field
 from importlib.metadata import entry_points
 from typing import TYPE_CHECKING, Any, Callable, Protocol
@@ -56,8 +57,9 @@ def finalize(scenario: Scenario, claimed: bool, waypoints, time_s: float, cpu_s:
              stats: dict[str, Any] | None = None, reason: str = "", world: World | None = None) -> PlanResult:
     """Judge a planner's claimed path and build its :class:`PlanResult`.
 
-    The judge's own checks do not count toward ``collision_checks`` (they are the referee's,
-    the same for every planner).
+    The judge's own checks do not count toward ``collision_checks``, and its time is in the
+    stats as ``judge_s`` and ``judge_cpu_s`` (they are the referee's, the same for every planner;
+    the benchmark takes that time off the call it times, ``bench.metrics``).
 
     Examples
     --------
@@ -78,8 +80,10 @@ def finalize(scenario: Scenario, claimed: bool, waypoints, time_s: float, cpu_s:
     W = np.zeros((0, scenario.robot.dof)) if empty else np.asarray(waypoints, dtype=float)
     if not claimed:
         return PlanResult(False, W, time_s, cpu_s, collision_checks, "no_solution", reason or "no solution", stats)
-    judge_world = World(scenario)
-    verdict = validate_path(scenario, W, judge_world)
+    wall0, cpu0 = time.perf_counter(), time.process_time()
+    verdict = validate_path(scenario, W, World(scenario))
+    # the referee's time, not the planner's: the benchmark takes it off the call it times (bench.metrics)
+    stats["judge_s"], stats["judge_cpu_s"] = time.perf_counter() - wall0, time.process_time() - cpu0
     stats["judge_dense_states"] = verdict.dense_states
     if not verdict.valid:
         return PlanResult(False, W, time_s, cpu_s, collision_checks, "invalid_path", verdict.reason, stats)

@@ -13,7 +13,7 @@ from bench.metrics import failure_row, flatten_stats, measure
 from bench.ompl_log import experiment_log
 from bench.report import load_frame, summarize, with_effort
 from bench.runner import RunLog, load_runs
-from scenarios import PlanResult, from_json, sweep_length
+from scenarios import PlanResult, finalize, from_json, sweep_length
 from tests import planner_doubles as doubles
 from tests.test_bench_runner import OPEN
 
@@ -41,6 +41,19 @@ def test_measure_of_a_valid_path_and_first_solution():
     assert r2["stat_first_solution_quality"] == pytest.approx(sweep_length(SCEN, detour) / row["lower_bound"], rel=1e-9)
     assert r2["stat_first_solution_quality"] > 1.005  # the detour is longer than the bound
     assert r2["stat_call_time_s"] == 1.1
+
+
+def test_measure_takes_the_judges_time_off_the_call_but_no_more_than_judging_takes():
+    W = np.vstack([SCEN.start, SCEN.goal])
+    honest = finalize(SCEN, True, W, 0.1, 0.1, 5)
+    assert honest.stats["judge_s"] > 0 and honest.stats["judge_cpu_s"] >= 0
+    row = measure(SCEN, "p", 1, 1.0, honest, 0.5, 0.5, 90.0)
+    assert 0.5 - honest.stats["judge_s"] - 1e-9 <= row["time_s"] < 0.5 and row["stat_call_time_s"] == 0.5
+    liar = PlanResult(True, W, 0.1, 0.1, 5, "ok", "", {"judge_s": 0.45, "judge_cpu_s": 0.45})
+    row = measure(SCEN, "p", 1, 1.0, liar, 0.5, 0.5, 90.0)
+    assert row["time_s"] > 0.4 and row["cpu_s"] > 0.4  # its stats claim 0.45 s of judging; judging takes ms
+    unjudged = PlanResult(False, np.zeros((0, 4)), 0.1, 0.1, 5, "no_solution", "", {"judge_s": 0.45})
+    assert measure(SCEN, "p", 1, 1.0, unjudged, 0.5, 0.5, 90.0)["time_s"] == 0.5
 
 
 def test_measure_judges_the_raw_path_a_planner_reports():
