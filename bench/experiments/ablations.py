@@ -8,7 +8,7 @@ and re-judged by the runner), then writes a markdown table per suite: success, m
 the lower bound, solved runs only), and the per-scenario comparison of wsplan and wsplan_paper.
 
     python -m bench.experiments.ablations [--suite paper] [--suite DIR ...] [--family-sample FIRST:COUNT]
-        [--seeds 3] [--budget 10] [--out DIR]
+        [--seeds 3] [--budget 10] [--out DIR] [--resume]
 
 The variants are planner specs (:data:`VARIANTS`), so each can also be run by hand, e.g.
 ``wsplan bench --suite paper --planners wsplan,wsplan+use_trails=false``.
@@ -63,10 +63,11 @@ def read_runs(out: Path) -> pd.DataFrame:
 
 
 TUNING_SEEDS_BELOW = 1000  # the families' held-out instances start here (scenarios/suites/families)
+FAMILY_SAMPLE = "families_sample"  # the suite --family-sample writes (out/suites/families_sample)
 
 
 def family_sample(out: Path, first: int, count: int) -> Path:
-    """``out/families_sample``: every bundled family file with its seeds set to ``first .. first+count-1``.
+    """``out/suites/families_sample``: every bundled family file, its seeds ``first .. first+count-1``.
 
     The table decides which departures stay, so its sample is made of tuning seeds (below
     :data:`TUNING_SEEDS_BELOW`), never of the held-out instances ``results/families`` reports.
@@ -78,7 +79,7 @@ def family_sample(out: Path, first: int, count: int) -> Path:
     if first < 0 or count < 1 or first + count > TUNING_SEEDS_BELOW:
         raise ValueError(f"--family-sample {first}:{count}: the seeds must lie in 0..{TUNING_SEEDS_BELOW - 1} "
                          f"(seeds from {TUNING_SEEDS_BELOW} up are held out)")
-    d = out / "families_sample"
+    d = out / "suites" / FAMILY_SAMPLE
     d.mkdir(parents=True, exist_ok=True)
     for src in family_paths("families"):
         data = json.loads(src.read_text(encoding="utf-8"))
@@ -87,12 +88,13 @@ def family_sample(out: Path, first: int, count: int) -> Path:
     return d
 
 
-def run_suite(suite: str, out: Path, seeds: int, budget: float) -> pd.DataFrame:
-    """``wsplan bench`` of every variant on ``suite`` into ``out``; its rows."""
+def run_suite(suite: str, out: Path, seeds: int, budget: float, resume: bool = False) -> pd.DataFrame:
+    """``wsplan bench`` of every variant on ``suite`` into ``out`` (``resume``: keeping its runs); its rows."""
     from bench.cli import main
 
     args = ["bench", "--suite", suite, "--planners", ",".join(spec for _, spec, _ in VARIANTS),
             "--seeds", str(seeds), "--budget", str(budget), "--jobs", "1", "--out", str(out), "--no-plots", "--quiet"]
+    args += ["--resume"] if resume else []
     code = main(args)
     if code not in (0, None):
         raise SystemExit(f"ablations: wsplan bench {suite} exited with {code}")
@@ -241,27 +243,29 @@ def main(argv: list[str] | None = None) -> int:
                          "(default /tmp/wsplan-ablations)")
     ap.add_argument("--family-sample", metavar="FIRST:COUNT", default=None,
                     help="also run every bundled family on its tuning seeds FIRST..FIRST+COUNT-1 (below 1000), "
-                         "as the suite families_sample")
+                         "as the suite families_sample, one run per instance")
+    ap.add_argument("--resume", action="store_true",
+                    help="keep the runs already in --out and do only the rest (an interrupted run)")
     ap.add_argument("--report-only", action="store_true", help="re-read the runs already in --out")
     args = ap.parse_args(argv)
     if args.seeds < 1 or args.budget <= 0:
         print("ablations: --seeds must be >= 1 and --budget > 0", file=sys.stderr)
         return 2
     out = Path(args.out)
-    suites = list(args.suite or ["paper"])
+    suites = [(suite, args.seeds) for suite in args.suite or ["paper"]]  # (suite, runs per scenario)
     if args.family_sample is not None:
         first, _, count = args.family_sample.partition(":")
         if not (first.isdigit() and count.isdigit()):
             print(f"ablations: --family-sample {args.family_sample}: expected FIRST:COUNT", file=sys.stderr)
             return 2
         try:
-            suites.append(str(out / "families_sample" if args.report_only
-                              else family_sample(out, int(first), int(count))))
+            sample = out / "suites" / FAMILY_SAMPLE if args.report_only else family_sample(out, int(first), int(count))
         except ValueError as exc:
             print(f"ablations: {exc}", file=sys.stderr)
             return 2
+        suites.append((str(sample), 1))  # its instances are the samples (every planner here is deterministic)
     results = {}
-    for suite in suites:
+    for suite, seeds in suites:
         d = out / Path(suite).name
         if args.report_only:
             if not (d / "runs.jsonl").is_file():
@@ -269,7 +273,7 @@ def main(argv: list[str] | None = None) -> int:
                 return 2
             results[suite] = read_runs(d)
         else:
-            results[suite] = run_suite(suite, d, args.seeds, args.budget)
+            results[suite] = run_suite(suite, d, seeds, args.budget, args.resume)
     text = render(results)
     atomic_write_text(out / "ablations.md", text + "\n")
     sys.stdout.write(text + "\n")
