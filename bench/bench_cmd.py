@@ -177,12 +177,12 @@ def _check_resumed_budgets(args, out: Path, scenarios: list) -> None:
 def cmd_bench(args) -> int:
     from scenarios import check_output_folder
 
+    from .report import DEFAULT_REFERENCE
+
     suite = expand_suite(args.suite)
     suite_name = Path(args.suite).name if Path(args.suite).is_dir() else args.suite
     out = Path(args.out or Path("results") / suite_name)
     planners, unavailable = resolve_planners(args.planners)
-    from .report import DEFAULT_REFERENCE
-
     if args.reference is not None and args.reference not in planners:
         raise UsageError(f"--reference {args.reference!r} is not among the planners run ({', '.join(planners)})")
     args.reference = args.reference or DEFAULT_REFERENCE

@@ -118,7 +118,7 @@ def load_runs(path: str | os.PathLike, skipped: list[int] | None = None) -> list
             try:
                 row = json.loads(line)
                 key = row_key(row)
-            except (json.JSONDecodeError, KeyError, TypeError, ValueError, AttributeError):
+            except (json.JSONDecodeError, KeyError, TypeError, ValueError):
                 if skipped is not None:
                     skipped.append(number)
                 continue
