@@ -38,9 +38,10 @@ def test_solves_with_the_papers_steps_only_and_the_judge_accepts(monkeypatch, na
     assert sc.validate_path(s, res.waypoints).valid
     st = res.stats
     assert st["solved_by"].split(":")[0] in ("direct", "turn")
-    assert "trail" not in st and "second_opinion" not in st
+    assert "trail" not in st and "second_opinion" not in st and "joint_shortcut" not in st
     assert set(st["stage_s"]) == {"decomposition", "topological_search", "intermediate_states", "coordination",
-                                  "checking", "joint_search"}
+                                  "checking", "joint_search", "joint_shortcut"}
+    assert st["stage_s"]["joint_search"] == st["stage_s"]["joint_shortcut"] == 0.0  # not the paper's
     its = st["stretch_iterations"]
     assert its and all(0 <= i <= PaperOptions().coordination.max_iter for i in its)
     assert st["stretch_iterations_max"] == max(its)

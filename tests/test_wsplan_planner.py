@@ -22,7 +22,10 @@ def test_door_is_solved_and_judged():
     for key in ("stage_s", "intermediate_states", "optimizer_iterations", "subdivisions", "topological_paths_tried"):
         assert key in st
     assert set(st["stage_s"]) == {"decomposition", "topological_search", "intermediate_states", "coordination",
-                                  "checking", "joint_search"}
+                                  "checking", "joint_search", "joint_shortcut"}
+    cut = st["joint_shortcut"]
+    assert 0 < cut["tries"] <= PlannerOptions().joint_shortcut.tries and cut["sweep_after"] <= cut["sweep_before"]
+    assert cut["sweep_after"] == pytest.approx(sc.sweep_length(s, res.waypoints))
     assert res.collision_checks > 0
     assert sc.get_planner("wsplan") is plan
 

@@ -31,7 +31,9 @@ Pipeline (paper Sections 3-5), with the time of each stage in ``stats["stage_s"]
 5. checking -- motions checked by the judge's rule (``wsplan.motion_check``: samples, then
    certificates), subdivision and self-crossing repair (``wsplan.subdivision``, ``wsplan.self_collision``);
 6. joint_search -- not the paper's: the last resort, a joint-space RRT-Connect after half the budget
-   (``joint_search``, :func:`wsplan.local_bridge.search`; see the departures below).
+   (``joint_search``, :func:`wsplan.local_bridge.search`; see the departures below);
+7. joint_shortcut -- not the paper's: random joint-space shortcuts over the finished path
+   (``wsplan.joint_shortcut``, what the baselines' ``PathSimplifier`` does to theirs).
 
 Fixed bases, and mobile ones the trails do not solve, go through the FindNextState drag
 (``wsplan.find_next_state``, the attempts in ``wsplan.fns_attempts``): every attempt (lead,
@@ -115,12 +117,18 @@ Departures from the paper, and why (measured with ``python -m bench.experiments.
   of 320 solved without the search, 320 with it, median time 0.22 -> 0.24 s in the same session).
   With it, wsplan is a workspace planner with a sampling-based fallback; the results say which
   paths came from where.
+* The finished path, whatever produced it, goes through random joint-space shortcuts
+  (``joint_shortcut``, :mod:`wsplan.joint_shortcut`; OMPL's ``partialShortcutPath`` by the judge's
+  rule): the coordination moves all key points at once and leaves a joint that swings out and
+  back while the others are right; the baselines' paths get OMPL's simplifier.  Tuning seeds
+  0-19 of the twelve families: all 240 paths shorter, median quality door_4r 1.184 -> 1.148,
+  rp_6r 1.133 -> 1.082, rp_narrow_4r 1.259 -> 1.208, median time x1.07-1.28 (+3-47 ms).
 
 Each departure can be switched off for an ablation (``python -m bench.experiments.ablations``):
 ``use_trails=false``, ``second_opinion_above=0``, ``trail.rank_corridors=false``, ``trail.fns_always=false``,
 ``trail.realize_pools=false``, ``subdivision.shortcut_rounds=0``, ``subdivision.bridge.max_steps=0``,
 ``coordination.alpha_decay=1``, ``corridors_first=false``, ``defer_enclosing=false``, ``fns.avoid_self=false``,
-``joint_pool=false``, ``drag_pools=false``, ``joint_search.restart_steps=0``;
+``joint_pool=false``, ``drag_pools=false``, ``joint_search.restart_steps=0``, ``joint_shortcut.tries=0``;
 ``wsplan_paper`` (:mod:`wsplan.paper_pipeline`) is the paper's pipeline without any of them.
 
 wsplan is deterministic but for the budget; ``seed`` is accepted for the interface and recorded (the
@@ -150,6 +158,7 @@ from .budget import BUDGET_EXHAUSTED, BudgetExhausted, Deadline
 from .coordination import CoordinationOptions
 from .find_next_state import FNSOptions, KeypointSpace
 from .fns_attempts import AttemptContext
+from .joint_shortcut import JointShortcutOptions, shortcut_path
 from .keypoints import KeypointTree
 from .local_bridge import SearchOptions
 from .path_source import PathSource
@@ -158,7 +167,8 @@ from .subdivision import Realizer, SubdivisionOptions
 from .trail import TrailOptions
 from .trail_pipeline import Trails, fns_pools, trail_solution
 
-STAGES = ("decomposition", "topological_search", "intermediate_states", "coordination", "checking", "joint_search")
+STAGES = ("decomposition", "topological_search", "intermediate_states", "coordination", "checking", "joint_search",
+          "joint_shortcut")
 
 
 @dataclass
@@ -205,6 +215,8 @@ class PlannerOptions:
     record_trace: keep disc paths, intermediate states and key-point paths in
         ``stats["trace"]`` (for :mod:`wsplan.figures`; off by default, it is bulky).
     trail, fns, coordination, subdivision, reversal: the stage options (dataclasses; dicts accepted).
+    joint_shortcut: the random joint-space shortcuts over the finished path
+        (:class:`wsplan.joint_shortcut.JointShortcutOptions`; ``tries=0``: none, as the paper).
     """
 
     primary: str = option("leading", choices=("leading", "middle", "base", "tip"))
@@ -225,6 +237,7 @@ class PlannerOptions:
     coordination: CoordinationOptions = field(default_factory=CoordinationOptions)
     subdivision: SubdivisionOptions = field(default_factory=SubdivisionOptions)
     reversal: ReversalOptions = field(default_factory=ReversalOptions)
+    joint_shortcut: JointShortcutOptions = field(default_factory=JointShortcutOptions)
 
     @classmethod
     def from_kwargs(cls, **kw: Any) -> "PlannerOptions":
@@ -271,6 +284,7 @@ class PlanStats:
     dropped_states: int | None = None  # FindNextState states that could not be made valid
     unconverged_coordinations: int | None = None
     second_opinion: str | None = None  # what won when the trail path got a second opinion
+    joint_shortcut: dict[str, Any] | None = None  # tries, accepted, sweep_before/after (wsplan.joint_shortcut)
     budget_exhausted_in: str | None = None  # the stage that noticed the deadline (dominant_stage: where time went)
     waypoints: int | None = None
     trace: dict[str, Any] | None = None  # PlannerOptions.record_trace
@@ -433,6 +447,13 @@ def plan(scenario: Scenario, budget_s: float = 10.0, seed: int = 0, **options: A
     except BudgetExhausted as exc:
         result, reason = None, str(exc)
         stats.budget_exhausted_in = exc.stage
+    if result is not None and opts.joint_shortcut.tries > 0:
+        t0 = time.perf_counter()
+        cut = shortcut_path(world, result.waypoints, opts.joint_shortcut, deadline)
+        timers.add("joint_shortcut", t0)
+        result.waypoints = cut.waypoints
+        stats.joint_shortcut = {"tries": cut.tries, "accepted": cut.accepted,
+                                "sweep_before": cut.sweep_before, "sweep_after": cut.sweep_after}
     return run.finish(scenario, result, reason, world, space, opts.record_trace)
 
 

@@ -50,6 +50,8 @@ VARIANTS: tuple[tuple[str, str, str], ...] = (
      "a fixed base's FindNextState states realized as a pool (gaps subdivided, bridged)"),
     ("no joint-space search", "wsplan+joint_search.restart_steps=0",
      "the last resort: a restarted joint-space RRT-Connect after half the budget (wsplan.local_bridge.search)"),
+    ("no joint-space shortcuts", "wsplan+joint_shortcut.tries=0",
+     "random joint-space shortcuts over the finished path (wsplan.joint_shortcut)"),
     ("wsplan_paper", "wsplan_paper", "the paper's pipeline alone"),
 )
 
