@@ -447,7 +447,7 @@ def plan(scenario: Scenario, budget_s: float = 10.0, seed: int = 0, **options: A
     except BudgetExhausted as exc:
         result, reason = None, str(exc)
         stats.budget_exhausted_in = exc.stage
-    if result is not None and opts.joint_shortcut.tries > 0:
+    if result is not None and opts.joint_shortcut.tries > 0 and time.perf_counter() < deadline:
         t0 = time.perf_counter()
         cut = shortcut_path(world, result.waypoints, opts.joint_shortcut, deadline)
         timers.add("joint_shortcut", t0)
