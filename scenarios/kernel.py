@@ -432,10 +432,12 @@ def _scratch(F, I):
     return F[o : o + m], F[o + m : o + 2 * m]
 
 
-# One exact signature: the dispatcher then rejects (TypeError) anything but a C-contiguous
-# float64 vector instead of compiling a new specialization, so a caller may pass its argument
-# unchecked and convert only on that error.
-@nb.njit(nb.boolean(nb.float64[::1], nb.float64[::1], nb.int64[::1]), cache=True)
+# One exact signature (:data:`VALID_ONE_SIGNATURE`, compiled by :func:`warm_up`, which then
+# disables compiling): the dispatcher rejects (TypeError) anything but a C-contiguous float64
+# vector instead of compiling a new specialization, so a caller may pass its argument unchecked
+# and convert only on that error.  Not given to the decorator: an eager signature compiles (or
+# loads a cache entry) at import, outside the recovery from a corrupt cache below.
+@nb.njit(cache=True)
 def valid_one(q, F, I):
     """Validity of one configuration ``q`` (2+n); counts one check.  A wrong length raises ValueError."""
     if q.shape[0] != 2 + I[N_LINKS]:
@@ -999,9 +1001,14 @@ def link_distances(P, ii, jj, out):
 limits_ok, keypoints_xy, motion_sweep = _limits_ok, _keypoints, _motion_sweep
 
 
+VALID_ONE_SIGNATURE = (nb.float64[::1], nb.float64[::1], nb.int64[::1])
+
+
 def warm_up() -> float:
     """Compile (or load from the cache) every kernel on a tiny world; returns the seconds taken."""
     t0 = time.perf_counter()
+    valid_one.compile(VALID_ONE_SIGNATURE)
+    valid_one.disable_compile()
     F, I = pack(np.array([1.0, 1.0]), 0.1, 0.05, np.array([0.0, 0.0, 4.0, 4.0]),
                 [np.array([[3.0, 3.0], [3.5, 3.0], [3.5, 3.5]])], np.zeros((0, 2)), np.array([True, True]), None)
     q = np.array([1.0, 1.0, 0.0, 0.5])

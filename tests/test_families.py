@@ -217,8 +217,9 @@ def test_skipped_seeds_appear_in_the_report(tmp_path):
     assert rc == 0
     report = (out / "report.md").read_text()
     assert "### crowded" in report and "0 instances, 2 skipped" in report
-    for seed in (1000, 1001):
-        assert f"- seed {seed}: could place only" in report
+    for seed in (1000, 1001):  # each skipped seed on a line of its own, with the generator's reason
+        line = next((t for t in report.splitlines() if t.startswith(f"- seed {seed}: ")), "")
+        assert "could place only" in line, line
     assert "### rod_open" in report and "### rod_open_1000" not in report  # instances collapse into the family
     with (out / "runs.csv").open() as fh:
         rows = list(csv.DictReader(fh))
