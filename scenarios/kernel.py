@@ -432,8 +432,8 @@ def _scratch(F, I):
     return F[o : o + m], F[o + m : o + 2 * m]
 
 
-# One exact signature (:data:`VALID_ONE_SIGNATURE`, compiled by :func:`warm_up`, which then
-# disables compiling): the dispatcher rejects (TypeError) anything but a C-contiguous float64
+# One exact signature (:data:`VALID_ONE_SIGNATURE`, compiled by :func:`warm_up`; compiling is
+# disabled after the import's warm-up): the dispatcher rejects (TypeError) anything but a C-contiguous float64
 # vector instead of compiling a new specialization, so a caller may pass its argument unchecked
 # and convert only on that error.  Not given to the decorator: an eager signature compiles (or
 # loads a cache entry) at import, outside the recovery from a corrupt cache below.
@@ -1007,8 +1007,8 @@ VALID_ONE_SIGNATURE = (nb.float64[::1], nb.float64[::1], nb.int64[::1])
 def warm_up() -> float:
     """Compile (or load from the cache) every kernel on a tiny world; returns the seconds taken."""
     t0 = time.perf_counter()
-    valid_one.compile(VALID_ONE_SIGNATURE)
-    valid_one.disable_compile()
+    if not valid_one.signatures:  # a second warm-up (after a corrupt cache) finds it compiled
+        valid_one.compile(VALID_ONE_SIGNATURE)
     F, I = pack(np.array([1.0, 1.0]), 0.1, 0.05, np.array([0.0, 0.0, 4.0, 4.0]),
                 [np.array([[3.0, 3.0], [3.5, 3.0], [3.5, 3.5]])], np.zeros((0, 2)), np.array([True, True]), None)
     q = np.array([1.0, 1.0, 0.0, 0.5])
@@ -1052,6 +1052,7 @@ try:
 except Exception:  # noqa: BLE001 -- a corrupt cache entry: numba raises while loading it
     _drop_cache()
     warm_up()
+valid_one.disable_compile()  # its one signature only, as an eager one would (see valid_one)
 _COMPILE_S = time.perf_counter() - _T0
 
 

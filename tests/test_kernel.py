@@ -151,15 +151,18 @@ def test_non_finite_and_wrong_length_inputs():
 
 
 @pytest.mark.slow
-def test_a_corrupt_jit_cache_recompiles(tmp_path):
-    """Every cache file overwritten with garbage: the next import recompiles and works."""
+@pytest.mark.parametrize("spare", ["", "valid_one"])
+def test_a_corrupt_jit_cache_recompiles(tmp_path, spare):
+    """Every cache file overwritten with garbage (or every one but valid_one's, so that the first
+    warm-up fails after valid_one is compiled): the next import recompiles and works."""
     env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path), "PYTHONPATH": str(ROOT)}
     code = ("from scenarios import kernel, World, load;"
             "w = World(load('scenarios/suites/smoke/smoke_door_4r.json'));"
             "print(w.is_valid(w.scenario.start))")
     first = subprocess.run([sys.executable, "-c", code], cwd=ROOT, env=env, capture_output=True, text=True)
     assert first.returncode == 0 and first.stdout.strip() == "True", first.stderr
-    files = [p for p in tmp_path.rglob("*") if p.suffix in (".nbi", ".nbc")]
+    files = [p for p in tmp_path.rglob("*") if p.suffix in (".nbi", ".nbc")
+             and not (spare and p.name.startswith(f"kernel.{spare}-"))]
     assert files
     for p in files:
         p.write_bytes(b"garbage")

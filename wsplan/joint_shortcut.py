@@ -63,10 +63,10 @@ class JointShortcutOptions:
     """Options of :func:`shortcut_path`.
 
     tries: most random shortcut tries (0 = no pass).
-    stall_tries: the pass stops once its last ``stall_tries`` tries took less than ``min_gain``
+    stall_tries: the pass stops once its last ``stall_tries`` tries (whole chunks of 100) took less than ``min_gain``
         of the path's sweep (its straight key-point moves) off it: most paths stop gaining
         after a few hundred tries, a few (a chain that swung wide through a door) keep gaining.
-    min_gain: see ``stall_tries`` (relative to the sweep before the pass).
+    min_gain: see ``stall_tries`` (relative to the key points' straight moves along the path the tries start from).
     waypoints: waypoints of the path the tries work on (points put inside its motions).
     full_share: share of the tries that move all coordinates (the rest: a random subset).
     """
@@ -84,7 +84,7 @@ class ShortcutResult:
 
     waypoints: np.ndarray
     tries: int  # tries made (fewer than asked when the deadline came first)
-    accepted: int  # tries that stood
+    accepted: int  # tries that stood (the input still comes back when their path is not shorter: see sweep_after)
     sweep_before: float
     sweep_after: float
 
