@@ -88,6 +88,11 @@ class ShortcutResult:
     sweep_before: float
     sweep_after: float
 
+    def summary(self) -> dict[str, float]:
+        """What the planner reports of the pass (``stats["joint_shortcut"]``): all but the waypoints."""
+        return {"tries": self.tries, "accepted": self.accepted, "sweep_before": self.sweep_before,
+                "sweep_after": self.sweep_after}
+
 
 def shortcut_path(world: World, waypoints: np.ndarray, opts: JointShortcutOptions,
                   deadline: float = math.inf) -> ShortcutResult:
@@ -116,12 +121,8 @@ def shortcut_path(world: World, waypoints: np.ndarray, opts: JointShortcutOption
         sweeps.append(float(chords.sum()))
         if len(sweeps) > stall and sweeps[-1 - stall] - sweeps[-1] < opts.min_gain * sweeps[0]:
             break
-    if not accepted:
-        return ShortcutResult(W0, tries, 0, before, before)
-    W = _rejoin(world, W, parent, checked)
-    if W is None:
-        return ShortcutResult(W0, tries, accepted, before, before)
-    after = float(motion_sweeps(world, [W])[0].sum())
+    W = _rejoin(world, W, parent, checked) if accepted else None
+    after = float(motion_sweeps(world, [W])[0].sum()) if W is not None else before
     if not after < before:
         return ShortcutResult(W0, tries, accepted, before, before)
     return ShortcutResult(W, tries, accepted, before, after)
@@ -170,10 +171,10 @@ def _chords(W, F, I, out):
     """The key points' summed straight moves along each motion of W (a proxy for its sweep)."""
     n = I[kernel.N_LINKS]
     xs, ys = np.empty((2, n + 1)), np.empty((2, n + 1))
-    kernel._keypoints(W[0], F, I, xs[0], ys[0])
+    kernel.keypoints_xy(W[0], F, I, xs[0], ys[0])
     for k in range(W.shape[0] - 1):
         cur, prev = (k + 1) % 2, k % 2
-        kernel._keypoints(W[k + 1], F, I, xs[cur], ys[cur])
+        kernel.keypoints_xy(W[k + 1], F, I, xs[cur], ys[cur])
         total = 0.0
         for p in range(n + 1):
             total += math.hypot(xs[cur, p] - xs[prev, p], ys[cur, p] - ys[prev, p])

@@ -452,8 +452,7 @@ def plan(scenario: Scenario, budget_s: float = 10.0, seed: int = 0, **options: A
         cut = shortcut_path(world, result.waypoints, opts.joint_shortcut, deadline)
         timers.add("joint_shortcut", t0)
         result.waypoints = cut.waypoints
-        stats.joint_shortcut = {"tries": cut.tries, "accepted": cut.accepted,
-                                "sweep_before": cut.sweep_before, "sweep_after": cut.sweep_after}
+        stats.joint_shortcut = cut.summary()
     return run.finish(scenario, result, reason, world, space, opts.record_trace)
 
 
