@@ -29,12 +29,15 @@ paper: $(STAMP)
 	MPLBACKEND=Agg $(VENV)/bin/wsplan bench --suite paper --planners $(PAPER_PLANNERS) --seeds 20 --budget 10 --narrow-budget 30 --out results/paper --resume
 	MPLBACKEND=Agg $(PY) -m bench.paper results/paper
 
-# The held-out families suite (12 families x 25 instances, seeds >= 1000), one run per instance and
-# planner: 1200 runs, about 60 min on 2 cores (a sample of one instance per family, 48 runs, took
-# 135 s of runs + 4 s expansion + 18 s report on the shared machine: x25 = 56 min of runs);
-# --resume continues an interrupted run.
-FAMILY_PLANNERS := wsplan,rrtconnect,prm,rrtstar
+# The held-out families suite (12 families x 100 instances, seeds 1000-1099, never used to tune), one
+# run per instance and planner: wsplan and RRTConnect on all 1200 instances, PRM and RRT* (which run
+# to the 5 s budget on most of them) on each family's first 25 seeds; 3000 runs, about 100 min on
+# 2 cores.  --resume continues an interrupted run.
+FAMILY_PLANNERS := wsplan,rrtconnect
+FAMILY_COSTLY_PLANNERS := prm,rrtstar
+FAMILY_COSTLY_COUNT := 25
 families: $(STAMP)
+	MPLBACKEND=Agg $(VENV)/bin/wsplan bench --suite families --planners $(FAMILY_COSTLY_PLANNERS) --family-count $(FAMILY_COSTLY_COUNT) --reference prm --seeds 1 --budget 5 --out results/families --resume --no-plots
 	MPLBACKEND=Agg $(VENV)/bin/wsplan bench --suite families --planners $(FAMILY_PLANNERS) --seeds 1 --budget 5 --out results/families --resume
 
 clean:

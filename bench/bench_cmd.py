@@ -4,7 +4,9 @@ A suite is a bundled suite name (``scenarios/suites/<name>/``) or any folder of 
 and ``*.family.json`` family files; families are expanded to one instance per seed, and the
 seeds no instance could be built for are listed in ``DIR/families.json`` and the report.
 The scenario files (and instances) are copied into ``DIR/scenarios/`` so a results folder is self-contained;
-a resumed benchmark refuses a scenario whose file changed since.  Without ``--resume`` an
+a resumed benchmark refuses a scenario whose file changed since.  ``--family-count N`` runs only the
+first N seeds of each family, so that costly planners can run on fewer instances of the same folder
+than the others (their rows pair up by instance).  Without ``--resume`` an
 existing ``runs.jsonl`` is moved aside to ``runs.jsonl.old`` and the benchmark starts afresh.
 """
 
@@ -154,6 +156,17 @@ def _write_copies(loaded: list[tuple]) -> list[tuple]:
     return [(s, copy.resolve()) for s, _, copy in loaded]
 
 
+def _to_run(suite, loaded: list[tuple], family_count: int | None) -> list[tuple]:
+    """The (scenario, copy) pairs to run: all of them, or with ``--family-count N`` the plain scenarios
+    and each family's instances of its first N seeds (a skipped seed counts: the seeds are the same for
+    every call, so runs of two calls pair up by instance)."""
+    if family_count is None:
+        return loaded
+    first_seed = {f.name: f.first_seed for f in suite.families}
+    keep = {e.scenario.name for e in suite.entries if not e.family or e.seed < first_seed[e.family] + family_count}
+    return [(s, copy) for s, copy in loaded if s.name in keep]
+
+
 def _budget_for(args, scenario) -> float:
     return args.narrow_budget if args.narrow_budget and NARROW_TAG in scenario.tags else args.budget
 
@@ -222,8 +235,8 @@ def _bench(args, suite, suite_name, out, planners, unavailable, checked, cluster
     for skip in suite.skipped:
         print(f"wsplan bench: family {skip.family} seed {skip.seed} skipped: {skip.reason}", file=sys.stderr)
     seeds = list(range(1, args.seeds + 1))
-    jobs = [Job(s.name, str(copy), p, seed, _budget_for(args, s)) for s, copy in loaded for p in planners
-            for seed in seeds]
+    jobs = [Job(s.name, str(copy), p, seed, _budget_for(args, s))
+            for s, copy in _to_run(suite, loaded, args.family_count) for p in planners for seed in seeds]
     grace = RunnerOptions.grace_s if args.grace is None else args.grace
     opts = RunnerOptions(jobs=args.jobs, grace_s=grace, shuffle_seed=args.shuffle_seed,
                          progress=False if args.quiet else None)
@@ -236,6 +249,7 @@ def _bench(args, suite, suite_name, out, planners, unavailable, checked, cluster
                             "unavailable_planners": unavailable, "seeds": seeds, "budget_s": args.budget,
                             "narrow_budget_s": args.narrow_budget, "jobs": args.jobs, "grace_s": grace,
                             "shuffle_seed": args.shuffle_seed, "resume": args.resume,
+                            "family_count": args.family_count,
                             "pinned": opts.pin and hasattr(os, "sched_setaffinity") and (own_core or bool(cluster)),
                             **(cluster.describe() if cluster else {})})
     stats = cluster.run(jobs, out, opts) if cluster else run_benchmark(jobs, out, opts)
@@ -297,6 +311,9 @@ def add_commands(sub) -> None:
                    help="runs per planner and scenario, seeds 1..K (default 10)")
     b.add_argument("--budget", type=_positive(float, "--budget"), default=10.0,
                    help="time budget per run in seconds (default 10)")
+    b.add_argument("--family-count", type=_positive(int, "--family-count"), default=None, metavar="N",
+                   help="run only the first N seeds of each family (default: all its seeds.count); every "
+                        "instance is still copied and listed, and the report says how many runs a planner has")
     b.add_argument("--narrow-budget", type=_positive(float, "--narrow-budget"), default=None,
                    help=f"budget for scenarios tagged {NARROW_TAG} (default: --budget)")
     b.add_argument("--jobs", type=_positive(int, "--jobs"), default=2,

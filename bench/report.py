@@ -169,8 +169,8 @@ def _per_instance(g: pd.DataFrame, col: str) -> pd.Series:
 
 
 def family_summary(df: pd.DataFrame, reference: str = DEFAULT_REFERENCE) -> pd.DataFrame:
-    """Per (family, planner): success with its Wilson 95% interval, median time with a seeded
-    bootstrap 95% interval, median quality and checks, and the time and checks ratios to
+    """Per (family, planner): success with its Wilson 95% interval, median time and median quality
+    (over solved runs) with seeded bootstrap 95% intervals, median checks, and the time and checks ratios to
     ``reference`` (ratio of medians over the instances both ran, bootstrap over instances)."""
     fam = df[df["family"].astype(str) != ""] if "family" in df else df.iloc[0:0]
     rows = []
@@ -184,6 +184,7 @@ def family_summary(df: pd.DataFrame, reference: str = DEFAULT_REFERENCE) -> pd.D
                "time_median_s": float(g["time_eff"].median()), "time_lo_s": t_lo, "time_hi_s": t_hi,
                "quality_median": float(solved["quality"].median()) if len(solved) else math.nan,
                "checks_median": float(pd.to_numeric(g["checks_eff"]).median())}  # to the first solution
+        row["quality_lo"], row["quality_hi"] = bootstrap_median_interval(solved["quality"])
         ref = fam[(fam["family"] == family) & (fam["planner"] == reference)]
         for what, col in (("time", "time_eff"), ("checks", "checks_eff")):
             mine, theirs = _per_instance(g, col), _per_instance(ref, col) if len(ref) else pd.Series(dtype=float)
@@ -255,14 +256,14 @@ def family_table(fsum: pd.DataFrame, family: str, reference: str) -> str:
         bound = "≥ " if bool(r["time_ratio_at_least"]) else ""
         rows.append([str(r["planner"]), f"{r['solved']}/{r['runs']}",
                      _pct_interval(r["success_rate"], r["success_lo"], r["success_hi"]),
-                     _with_interval(r["time_median_s"], r["time_lo_s"], r["time_hi_s"]), fmt(r["quality_median"]),
-                     fmt(r["checks_median"]),
+                     _with_interval(r["time_median_s"], r["time_lo_s"], r["time_hi_s"]),
+                     _with_interval(r["quality_median"], r["quality_lo"], r["quality_hi"]), fmt(r["checks_median"]),
                      "1 (reference)" if own else _with_interval(r["time_ratio"], r["time_ratio_lo"],
                                                                  r["time_ratio_hi"], bound),
                      "1 (reference)" if own else _with_interval(r["checks_ratio"], r["checks_ratio_lo"],
                                                                  r["checks_ratio_hi"], bound),
                      _fail_text(r)])
-    header = ["planner", "solved", "success [95% CI]", "median time s [95% CI]", "median quality",
+    header = ["planner", "solved", "success [95% CI]", "median time s [95% CI]", "median quality [95% CI]",
               "median checks to solution",
               f"time ratio to {reference} [95% CI]", f"checks ratio to {reference} [95% CI]", "failures"]
     return _md_table(header, rows)
@@ -276,8 +277,10 @@ def families_markdown(df: pd.DataFrame, fsum: pd.DataFrame, families: dict[str, 
     if not names:
         return []
     lines = ["## Families", "",
-             "One row per planner over all instances (× seeds) of a family. Success: Wilson 95% interval. "
-             "Median time (an unsolved run at its budget): percentile bootstrap 95% interval over runs. "
+             "One row per planner over the instances (× seeds) of a family it ran (solved k/n: of n runs; "
+             "`wsplan bench --family-count` runs a family's first seeds only). Success: Wilson 95% interval. "
+             "Median time (an unsolved run at its budget) and median quality (over solved runs): percentile "
+             "bootstrap 95% intervals over runs. "
              "Checks: collision checks to the first solution (all of an unsolved run's). "
              f"Ratios to {reference}: median over the family's instances of the planner / of {reference} "
              "(paired by instance; the median of an instance's seeds), bootstrap 95% interval over instances; "
@@ -457,9 +460,13 @@ def render_markdown(df: pd.DataFrame, summary: pd.DataFrame, env: dict[str, Any]
     n_families = df.loc[df["family"].astype(str) != "", "family"].nunique() if len(df) else 0
     in_families = f" ({df.loc[df['family'].astype(str) != '', 'scenario'].nunique()} of them instances of " \
                   f"{n_families} families)" if n_families else ""
-    lines.append(f"{len(df)} runs: {df['scenario'].nunique() if len(df) else 0} scenarios{in_families} × "
-                 f"{df['planner'].nunique() if len(df) else 0} planners × "
-                 f"{df['seed'].nunique() if len(df) else 0} seeds; budget {budgets} s.")
+    n_scen, n_plan, n_seed = (df[c].nunique() if len(df) else 0 for c in ("scenario", "planner", "seed"))
+    grid = f"{n_scen} scenarios{in_families} × {n_plan} planners × {n_seed} seeds"
+    if len(df) != n_scen * n_plan * n_seed:  # not every planner ran every scenario (e.g. --family-count)
+        per = ", ".join(f"{p} {m} runs on {k} scenarios" for p, m, k in
+                        df.groupby("planner").agg(m=("scenario", "size"), k=("scenario", "nunique")).itertuples())
+        grid = f"{grid} at most ({per})"
+    lines.append(f"{len(df)} runs: {grid}; budget {budgets} s.")
     if machine:
         lines.append(f"Machine: {machine.get('cpu_model', '?')}, {machine.get('cores_available', '?')} cores "
                      f"available; {inv.get('jobs', '?')} workers pinned to their own core: {inv.get('pinned', '?')}; "

@@ -176,3 +176,32 @@ def test_report_keeps_the_gallery_when_the_path_dumps_are_gone(tiny, tmp_path):
     (out / "gallery" / "open.png").unlink()  # no figure yet: drawn anew, with what is there
     assert main(["report", str(out)]) == 0
     assert (out / "gallery" / "open.png").is_file()
+
+
+def test_family_count_runs_a_planner_on_a_family_s_first_seeds(tmp_path):
+    """Two calls on one folder: a planner on each family's first seed only, another on all three;
+    the runs pair up by instance and the report says which planner ran how many."""
+    suite = tmp_path / "suite"
+    suite.mkdir()
+    (suite / "open.json").write_text(json.dumps(OPEN))
+    empty = {"format": "wsplan-family/1", "name": "rod_open", "generator": "random_polygons",
+             "params": {"links": 1, "size": [8.0, 8.0], "count": 0, "nontrivial": False},
+             "seeds": {"first": 1000, "count": 3}}  # the straight line solves these
+    (suite / "rod_open.family.json").write_text(json.dumps(empty))
+    out = tmp_path / "out"
+    common = ["--suite", str(suite), "--seeds", "1", "--budget", "2", "--grace", "30", "--out", str(out),
+              "--no-plots", "--resume"]
+    slow, fast = f"{D}slow_straight_planner", f"{D}straight_planner"
+    assert bench(*common, "--planners", slow, "--reference", slow, "--family-count", "1") == 0
+    assert bench(*common, "--planners", fast, "--reference", fast) == 0
+    ran = {(r["planner"].split(":")[-1], r["scenario"]) for r in load_runs(out / RUNS_FILE)}
+    assert ran == {("slow_straight_planner", "open"), ("slow_straight_planner", "rod_open_1000")} | {
+        ("straight_planner", s) for s in ("open", "rod_open_1000", "rod_open_1001", "rod_open_1002")}
+    assert len(list((out / "scenarios").glob("rod_open_*.json"))) == 3  # every instance copied, run or not
+    report = (out / "report.md").read_text()
+    assert "6 runs: 4 scenarios (3 of them instances of 1 families) × 2 planners × 1 seeds at most" in report
+    assert f"{D}slow_straight_planner 2 runs on 2 scenarios" in report
+    family_section = report.split("### rod_open", 1)[1].split("###", 1)[0]
+    rows = {line.split(" | ")[0].strip("| "): line.split(" | ")[1] for line in family_section.splitlines()
+            if line.startswith(f"| {D}")}
+    assert rows == {slow: "1/1", fast: "3/3"}

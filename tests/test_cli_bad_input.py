@@ -47,6 +47,7 @@ def test_plan_judges_a_lying_planner(tmp_path, capsys):
     ["plan", str(DOOR), "--planner", "rrt+nosuch=1"],
     ["plan", str(DOOR), "--planner", "rrt", "-o", "nosuch=1"],
     ["bench", "--suite", "smoke", "--seeds", "0"],
+    ["bench", "--suite", "smoke", "--family-count", "0"],
     ["scenario", "new", "nosuch", "-o", "x.json"],
     ["bench", "--suite", "nosuch"],
 ])
