@@ -30,15 +30,17 @@ paper: $(STAMP)
 	MPLBACKEND=Agg $(PY) -m bench.paper results/paper
 
 # The held-out families suite (12 families x 100 instances, seeds 1000-1099, never used to tune), one
-# run per instance and planner: wsplan and RRTConnect on all 1200 instances, PRM and RRT* (which run
-# to the 5 s budget on most of them) on each family's first 25 seeds; 3000 runs, about 100 min on
-# 2 cores.  --resume continues an interrupted run.
+# run per instance and planner: wsplan and RRTConnect on all of them, PRM and RRT* (which run to the
+# 5 s budget on most) on each family's first 25 seeds; about 3000 runs, 100 min on 2 cores.  --resume
+# keeps the runs already in results/families (delete its runs.jsonl for a fresh run) and continues an
+# interrupted one; the last command writes the report over all of them.
 FAMILY_PLANNERS := wsplan,rrtconnect
 FAMILY_COSTLY_PLANNERS := prm,rrtstar
 FAMILY_COSTLY_COUNT := 25
 families: $(STAMP)
+	MPLBACKEND=Agg $(VENV)/bin/wsplan bench --suite families --planners $(FAMILY_PLANNERS) --seeds 1 --budget 5 --out results/families --resume --no-plots
 	MPLBACKEND=Agg $(VENV)/bin/wsplan bench --suite families --planners $(FAMILY_COSTLY_PLANNERS) --family-count $(FAMILY_COSTLY_COUNT) --reference prm --seeds 1 --budget 5 --out results/families --resume --no-plots
-	MPLBACKEND=Agg $(VENV)/bin/wsplan bench --suite families --planners $(FAMILY_PLANNERS) --seeds 1 --budget 5 --out results/families --resume
+	MPLBACKEND=Agg $(VENV)/bin/wsplan report results/families
 
 clean:
 	rm -rf $(VENV) build *.egg-info

@@ -121,6 +121,10 @@ def compare_summaries(old: pd.DataFrame, new: pd.DataFrame, reference: str = DEF
         gates += " (hardware-neutral; times are listed, not gated: --time-gates on a fixed machine)"
     note = (f"Gates: {gates}; checked for {'every planner' if th.check_all else reference}. "
             f"Rows: {ALL} plus scenarios that changed.")
+    only = (merged["_merge"] != "both") & (merged["scenario"] != ALL)
+    if only.any():  # the ALL rows then pool different scenarios: part of their change is the sample's
+        note += (f" {int(only.sum())} (scenario, planner) rows are in one folder only, so the {ALL} rows pool "
+                 "different scenarios; compare the per-scenario rows.")
     verdict = f"**{len(regressions)} regression(s)**" if regressions else "No regression."
     return Comparison("\n".join(header + rows + ["", note, "", verdict]) + "\n", regressions)
 

@@ -46,6 +46,15 @@ def _slanted_labels(ax) -> None:
         t.set_rotation_mode("anchor")
 
 
+def _labels(g: pd.DataFrame, planners: list[str]) -> list[str]:
+    """The planners' labels in a panel of ``g``, each with its number of runs where the planners ran
+    different numbers (``wsplan bench --family-count``), so that pooled curves and boxes say so."""
+    runs = [int((g["planner"] == p).sum()) for p in planners]
+    if len({n for n in runs if n}) <= 1:
+        return [label(p) for p in planners]
+    return [f"{label(p)} ({n} runs)" for p, n in zip(planners, runs)]
+
+
 def _colors(planners: list[str]) -> dict[str, Any]:
     cmap = _plt().get_cmap("tab10")
     return {p: cmap(i % 10) for i, p in enumerate(planners)}
@@ -68,8 +77,7 @@ def time_boxplots(df: pd.DataFrame, path: Path) -> None:
     for ax, s in zip(axes, scen):
         g = df[df["scenario"] == s]
         data = [g.loc[g["planner"] == p, "time_eff"].dropna().clip(lower=1e-4).to_numpy() for p in planners]
-        ax.boxplot([d if len(d) else [np.nan] for d in data], tick_labels=[label(p) for p in planners],
-                   showfliers=False)
+        ax.boxplot([d if len(d) else [np.nan] for d in data], tick_labels=_labels(g, planners), showfliers=False)
         rng = np.random.default_rng(0)
         for i, p in enumerate(planners, start=1):
             gp = g[g["planner"] == p]
@@ -94,14 +102,14 @@ def time_boxplots(df: pd.DataFrame, path: Path) -> None:
 def _solved_curves(ax, g: pd.DataFrame, planners: list[str], colors: dict[str, Any], tmin: float, tmax: float,
                    ylabel: str = "share solved by t") -> None:
     """One step curve per planner: the share of the runs of ``g`` solved by time t."""
-    for p in planners:
+    for p, text in zip(planners, _labels(g, planners)):
         gp = g[g["planner"] == p]
         if not len(gp):
             continue
         t = np.sort(gp.loc[gp["solved"], "time_s"].clip(lower=tmin).to_numpy())
         share = np.arange(1, len(t) + 1) / len(gp)
         ax.step(np.r_[tmin, t, tmax], np.r_[0.0, share, share[-1] if len(share) else 0.0], where="post",
-                color=colors[p], label=label(p))
+                color=colors[p], label=text)
     ax.set_xscale("log")
     from matplotlib.ticker import NullFormatter
 
@@ -150,7 +158,7 @@ def quality_boxplots(df: pd.DataFrame, path: Path) -> None:
     for ax, s in zip(axes, scen):
         g = df[(df["scenario"] == s) & df["solved"]]
         data = [g.loc[g["planner"] == p, "quality"].dropna().to_numpy() for p in planners]
-        ax.boxplot([d if len(d) else [np.nan] for d in data], tick_labels=[label(p) for p in planners])
+        ax.boxplot([d if len(d) else [np.nan] for d in data], tick_labels=_labels(df[df["scenario"] == s], planners))
         ax.axhline(1.0, ls="--", lw=0.8, color="0.5")
         ax.set_title(s)
         ax.set_ylabel("quality (sweep / lower bound)")

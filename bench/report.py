@@ -502,6 +502,10 @@ def render_markdown(df: pd.DataFrame, summary: pd.DataFrame, env: dict[str, Any]
     if len(groups) > 1:
         lines += [host_class_note(df, groups), ""]
     lines += ["## Overall", ""]
+    ran = df.groupby("planner")["scenario"].agg(lambda x: frozenset(x))
+    if len(set(ran)) > 1:  # e.g. costly planners on a family's first seeds only (--family-count)
+        lines += ["Not every planner ran the same scenarios (runs: each planner's count): a planner's success, "
+                  "median time and quality here are over the scenarios it ran; the ratios pair runs by scenario.", ""]
     for label, part in groups:
         lines += ([f"Host class **{label}**:", ""] if label else []) + [overall_table(part, reference), ""]
     plain = sorted(df.loc[df["family"].astype(str) == "", "scenario"].unique())  # families collapse into their rows

@@ -187,7 +187,7 @@ def load_family(path: str | os.PathLike) -> Family:
     >>> from scenarios.suites import SUITES_DIR
     >>> family = load_family(SUITES_DIR / "families" / "rp_open_4r.family.json")
     >>> family.generator, family.params["links"], len(family.seeds)
-    ('random_polygons', 4, 25)
+    ('random_polygons', 4, 100)
     """
     try:
         text = Path(path).read_text(encoding="utf-8")

@@ -249,6 +249,27 @@ def test_compare_gates_hardware_neutral_metrics_and_times_only_on_request(tmp_pa
     assert res.regressions == []
 
 
+def test_compare_says_when_the_overall_rows_pool_different_scenarios(tmp_path, capsys):
+    old = _write(tmp_path / "old", _runs(5, 0.1, 1.2))
+    more = _write(tmp_path / "more", _runs(5, 0.1, 1.2) + [_row("b", "wsplan", 1, True, 0.1, 1.2)])
+    assert main(["compare", str(old), str(old)]) == 0
+    assert "pool different scenarios" not in capsys.readouterr().out
+    assert main(["compare", str(old), str(more)]) == 0
+    out = capsys.readouterr().out
+    assert "| b | wsplan | only in new |" in out and "1 (scenario, planner) rows are in one folder only" in out
+
+
+def test_plot_labels_count_runs_only_where_planners_ran_different_numbers():
+    import pandas as pd
+
+    from bench.plots import _labels
+
+    df = pd.DataFrame(_runs(5, 0.1, 1.2))
+    assert _labels(df, ["rrt", "wsplan"]) == ["rrt", "wsplan"]
+    fewer = df[(df["planner"] == "wsplan") | (df["seed"] <= 2)]
+    assert _labels(fewer, ["rrt", "wsplan"]) == ["rrt (2 runs)", "wsplan (5 runs)"]
+
+
 def test_compare_refuses_what_would_hide_a_regression(tmp_path, capsys):
     """A reference planner that is not in a folder, a folder without runs, a threshold that is not a
     finite number >= 0: each is bad input (exit 2, one line), never "No regression"."""

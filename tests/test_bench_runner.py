@@ -201,7 +201,11 @@ def test_family_count_runs_a_planner_on_a_family_s_first_seeds(tmp_path):
     report = (out / "report.md").read_text()
     assert "6 runs: 4 scenarios (3 of them instances of 1 families) × 2 planners × 1 seeds at most" in report
     assert f"{D}slow_straight_planner 2 runs on 2 scenarios" in report
+    assert "Not every planner ran the same scenarios" in report
     family_section = report.split("### rod_open", 1)[1].split("###", 1)[0]
     rows = {line.split(" | ")[0].strip("| "): line.split(" | ")[1] for line in family_section.splitlines()
             if line.startswith(f"| {D}")}
     assert rows == {slow: "1/1", fast: "3/3"}
+    assert "median quality [95% CI]" in family_section and f"| {fast} | 3/3 | 100% [44–100] |" in family_section
+    invocations = json.loads((out / "environment.json").read_text())["invocations"]
+    assert [i["family_count"] for i in invocations] == [1, None]
