@@ -33,14 +33,15 @@ paper: $(STAMP)
 # run per instance and planner: wsplan and RRTConnect on all of them, PRM and RRT* (which run to the
 # 5 s budget on most) on each family's first 25 seeds; about 3000 runs, 100 min on 2 cores.  --resume
 # keeps the runs already in results/families (delete its runs.jsonl for a fresh run) and continues an
-# interrupted one; the last command writes the report over all of them.
+# interrupted one; the last command writes the report over all of them and archives the runs into
+# runs.jsonl.gz (runs.jsonl alone would be over 5 MB in git).
 FAMILY_PLANNERS := wsplan,rrtconnect
 FAMILY_COSTLY_PLANNERS := prm,rrtstar
 FAMILY_COSTLY_COUNT := 25
 families: $(STAMP)
 	MPLBACKEND=Agg $(VENV)/bin/wsplan bench --suite families --planners $(FAMILY_PLANNERS) --seeds 1 --budget 5 --out results/families --resume --no-plots
 	MPLBACKEND=Agg $(VENV)/bin/wsplan bench --suite families --planners $(FAMILY_COSTLY_PLANNERS) --family-count $(FAMILY_COSTLY_COUNT) --reference prm --seeds 1 --budget 5 --out results/families --resume --no-plots
-	MPLBACKEND=Agg $(VENV)/bin/wsplan report results/families
+	MPLBACKEND=Agg $(VENV)/bin/wsplan report results/families --archive-runs
 
 clean:
 	rm -rf $(VENV) build *.egg-info

@@ -7,7 +7,8 @@ The scenario files (and instances) are copied into ``DIR/scenarios/`` so a resul
 a resumed benchmark refuses a scenario whose file changed since.  ``--family-count N`` runs only the
 first N seeds of each family, so that costly planners can run on fewer instances of the same folder
 than the others (their rows pair up by instance).  Without ``--resume`` an
-existing ``runs.jsonl`` is moved aside to ``runs.jsonl.old`` and the benchmark starts afresh.
+existing ``runs.jsonl`` is moved aside to ``runs.jsonl.old`` (its archive ``runs.jsonl.gz``, written by
+``wsplan report --archive-runs``, to ``runs.jsonl.old.gz``) and the benchmark starts afresh.
 """
 
 from __future__ import annotations
@@ -177,7 +178,7 @@ def _check_resumed_budgets(args, out: Path, scenarios: list) -> None:
     from .runner import RUNS_FILE, load_runs
 
     recorded: dict[str, set[float]] = {}
-    for row in load_runs(out / RUNS_FILE) if (out / RUNS_FILE).exists() else []:
+    for row in load_runs(out / RUNS_FILE):
         recorded.setdefault(row["scenario"], set()).add(round(float(row["budget_s"]), 6))
     for s in scenarios:
         budget = round(float(_budget_for(args, s)), 6)
@@ -218,15 +219,16 @@ def _bench(args, suite, suite_name, out, planners, unavailable, checked, cluster
     from scenarios import check_output_folder
 
     from .report import write_environment, write_report
-    from .runner import RUNS_FILE, Job, RunnerOptions, available_cores, run_benchmark
+    from .runner import RUNS_FILE, Job, RunnerOptions, archive_path, available_cores, run_benchmark
 
     for name, why in unavailable.items():
         print(f"wsplan bench: planner {name} not run: {why}", file=sys.stderr)
     if not args.resume:
-        if (out / RUNS_FILE).exists():
-            (out / RUNS_FILE).replace(out / (RUNS_FILE + ".old"))
-            print(f"wsplan bench: previous {out / RUNS_FILE} moved to {RUNS_FILE}.old (use --resume to continue it)",
-                  file=sys.stderr)
+        runs_file = out / RUNS_FILE
+        for runs, old in ((runs_file, RUNS_FILE + ".old"), (archive_path(runs_file), RUNS_FILE + ".old.gz")):
+            if runs.exists():
+                runs.replace(out / old)
+                print(f"wsplan bench: previous {runs} moved to {old} (use --resume to continue it)", file=sys.stderr)
         for d in DERIVED_DIRS:
             shutil.rmtree(out / d, ignore_errors=True)
     check_output_folder(out, "--out")
@@ -270,10 +272,10 @@ def _bench(args, suite, suite_name, out, planners, unavailable, checked, cluster
 
 def cmd_report(args) -> int:
     from .report import DEFAULT_REFERENCE, write_report
-    from .runner import RUNS_FILE, load_runs
+    from .runner import RUNS_FILE, archive_runs, has_runs, load_runs
 
     out = Path(args.dir)
-    if not (out / RUNS_FILE).exists():
+    if not has_runs(out / RUNS_FILE):
         raise UsageError(f"{out}: no {RUNS_FILE} here (is it a `wsplan bench` output folder?)")
     if args.reference is not None:
         planners = sorted({row.get("planner", "") for row in load_runs(out / RUNS_FILE)})
@@ -282,15 +284,17 @@ def cmd_report(args) -> int:
                              f"(planners: {', '.join(planners)})")
     res = write_report(out, reference=args.reference or DEFAULT_REFERENCE, plots=not args.no_plots)
     print(f"wsplan report: {res['runs']} runs -> {out / 'report.md'}", file=sys.stderr)
+    if args.archive_runs:
+        print(f"wsplan report: {archive_runs(out / RUNS_FILE)} runs -> {out / (RUNS_FILE + '.gz')}", file=sys.stderr)
     return 0
 
 
 def cmd_compare(args) -> int:
     from .compare import Thresholds, compare_dirs
-    from .runner import RUNS_FILE
+    from .runner import RUNS_FILE, has_runs
 
     for d in (args.old, args.new):
-        if not (Path(d) / RUNS_FILE).exists():
+        if not has_runs(Path(d) / RUNS_FILE):
             raise UsageError(f"{d}: no {RUNS_FILE} here (is it a `wsplan bench` output folder?)")
     th = Thresholds(max_success_drop=args.max_success_drop, max_quality_increase=args.max_quality_increase,
                     max_checks_increase=args.max_checks_increase, time_gates=args.time_gates,
@@ -339,6 +343,9 @@ def add_commands(sub) -> None:
     r.add_argument("--reference", default=None,
                    help="planner the time ratios are relative to (default wsplan; one of the planners run)")
     r.add_argument("--no-plots", action="store_true")
+    r.add_argument("--archive-runs", action="store_true",
+                   help="then move runs.jsonl into the compressed runs.jsonl.gz, which every command reads as well "
+                        "(a results folder kept in git stays small; --resume appends to a new runs.jsonl)")
     r.set_defaults(func=cmd_report)
 
     c = sub.add_parser("compare", help="what changed between two benchmark folders; exit 1 on a regression",

@@ -100,32 +100,62 @@ class RunStats:
 # ----------------------------------------------------------------------------- runs.jsonl
 
 
-def load_runs(path: str | os.PathLike, skipped: list[int] | None = None) -> list[dict[str, Any]]:
-    """Rows of a runs.jsonl, first occurrence of each key kept.
+def archive_path(path: str | os.PathLike) -> Path:
+    """The compressed archive beside a runs.jsonl (``runs.jsonl.gz``), written by :func:`archive_runs`."""
+    return Path(path).with_name(Path(path).name + ".gz")
 
-    A line that is not a run row is skipped, and its number (from 1) appended to ``skipped``: a
-    killed writer tears its last line, and after ``--resume`` that line sits among the others."""
+
+def has_runs(path: str | os.PathLike) -> bool:
+    """A runs.jsonl or its archive exists."""
+    return Path(path).exists() or archive_path(path).exists()
+
+
+def load_runs(path: str | os.PathLike, skipped: list[int] | None = None) -> list[dict[str, Any]]:
+    """Rows of a runs.jsonl and of its archive (``runs.jsonl.gz``, read first), first occurrence of each key kept.
+
+    A line that is not a run row is skipped, and its number (from 1, in its own file) appended to
+    ``skipped``: a killed writer tears its last line, and after ``--resume`` that line sits among
+    the others."""
+    import gzip
+
     rows: list[dict[str, Any]] = []
     seen: set = set()
-    p = Path(path)
-    if not p.exists():
-        return rows
-    with p.open("r", encoding="utf-8") as fh:
-        for number, line in enumerate(fh, 1):
-            line = line.strip()
-            if not line:
-                continue
-            try:
-                row = json.loads(line)
-                key = row_key(row)
-            except (json.JSONDecodeError, KeyError, TypeError, ValueError):
-                if skipped is not None:
-                    skipped.append(number)
-                continue
-            if key not in seen:
-                seen.add(key)
-                rows.append(row)
+    for p, opener in ((archive_path(path), gzip.open), (Path(path), open)):
+        if not p.exists():
+            continue
+        with opener(p, "rt", encoding="utf-8") as fh:
+            for number, line in enumerate(fh, 1):
+                line = line.strip()
+                if not line:
+                    continue
+                try:
+                    row = json.loads(line)
+                    key = row_key(row)
+                except (json.JSONDecodeError, KeyError, TypeError, ValueError):
+                    if skipped is not None:
+                        skipped.append(number)
+                    continue
+                if key not in seen:
+                    seen.add(key)
+                    rows.append(row)
     return rows
+
+
+def archive_runs(path: str | os.PathLike) -> int:
+    """Move every row of a runs.jsonl into its archive ``runs.jsonl.gz`` (merged with the archive's
+    rows, one per key, written to a temporary file and renamed), then remove the runs.jsonl; returns
+    the rows archived.  A results folder kept in git stays small this way, and every command reads
+    the archive as it reads runs.jsonl (``--resume`` appends new runs to a fresh runs.jsonl)."""
+    import gzip
+
+    rows = load_runs(path)
+    target = archive_path(path)
+    tmp = target.with_name(target.name + ".tmp")
+    with tmp.open("wb") as raw, gzip.GzipFile(filename="", mode="wb", fileobj=raw, mtime=0) as gz:
+        gz.write("".join(dumps_json(r) + "\n" for r in rows).encode("utf-8"))  # no name, no time: same rows, same bytes
+    os.replace(tmp, target)
+    Path(path).unlink(missing_ok=True)
+    return len(rows)
 
 
 class RunLog:

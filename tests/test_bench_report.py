@@ -270,6 +270,26 @@ def test_plot_labels_count_runs_only_where_planners_ran_different_numbers():
     assert _labels(fewer, ["rrt", "wsplan"]) == ["rrt (2 runs)", "wsplan (5 runs)"]
 
 
+def test_archived_runs_are_read_as_runs_jsonl_and_resume_appends_beside_them(tmp_path, capsys):
+    rows = _runs(5, 0.1, 1.2)
+    folder = _write(tmp_path / "a", rows)
+    assert main(["report", str(folder), "--no-plots", "--archive-runs"]) == 0
+    archive = folder / "runs.jsonl.gz"
+    assert archive.is_file() and not (folder / "runs.jsonl").exists()
+    assert load_runs(folder / "runs.jsonl") == load_runs(_write(tmp_path / "b", rows) / "runs.jsonl")
+    first = archive.read_bytes()
+    assert main(["report", str(folder), "--no-plots", "--archive-runs"]) == 0  # nothing new: the same bytes
+    assert archive.read_bytes() == first
+    log = RunLog(folder / "runs.jsonl")  # what --resume opens
+    assert not log.append(rows[0])  # archived: never written twice
+    assert log.append(_row("b", "wsplan", 1, True, 0.1, 1.2))
+    log.close()
+    assert len(load_runs(folder / "runs.jsonl")) == len(rows) + 1
+    assert main(["compare", str(folder), str(folder)]) == 0  # an archived folder is a benchmark folder
+    assert main(["report", str(folder), "--no-plots"]) == 0
+    assert "11 runs" in (folder / "report.md").read_text()
+
+
 def test_compare_refuses_what_would_hide_a_regression(tmp_path, capsys):
     """A reference planner that is not in a folder, a folder without runs, a threshold that is not a
     finite number >= 0: each is bad input (exit 2, one line), never "No regression"."""
