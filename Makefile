@@ -31,8 +31,8 @@ paper: $(STAMP)
 
 # The held-out families suite (12 families x 100 instances, seeds 1000-1099, never used to tune), one
 # run per instance and planner: wsplan and RRTConnect on all of them, PRM and RRT* (which run to the
-# 5 s budget on most) on each family's first 25 seeds; about 3000 runs, 100 min on 2 cores.  --resume
-# keeps the runs already in results/families (delete its runs.jsonl for a fresh run) and continues an
+# 5 s budget on most) on each family's first 25 seeds; 2994 runs, 90 min on 2 cores.  --resume keeps
+# the runs already in results/families (delete runs.jsonl.gz for a fresh run) and continues an
 # interrupted one; the last command writes the report over all of them and archives the runs into
 # runs.jsonl.gz (runs.jsonl alone would be over 5 MB in git).
 FAMILY_PLANNERS := wsplan,rrtconnect

@@ -462,7 +462,8 @@ def render_markdown(df: pd.DataFrame, summary: pd.DataFrame, env: dict[str, Any]
                   f"{n_families} families)" if n_families else ""
     n_scen, n_plan, n_seed = (df[c].nunique() if len(df) else 0 for c in ("scenario", "planner", "seed"))
     grid = f"{n_scen} scenarios{in_families} × {n_plan} planners × {n_seed} seeds"
-    if len(df) != n_scen * n_plan * n_seed:  # not every planner ran every scenario (e.g. --family-count)
+    uneven = len(df) != n_scen * n_plan * n_seed  # not every planner ran every scenario (e.g. --family-count)
+    if uneven:
         per = ", ".join(f"{p} {m} runs on {k} scenarios" for p, m, k in
                         df.groupby("planner").agg(m=("scenario", "size"), k=("scenario", "nunique")).itertuples())
         grid = f"{grid} at most ({per})"
@@ -502,8 +503,7 @@ def render_markdown(df: pd.DataFrame, summary: pd.DataFrame, env: dict[str, Any]
     if len(groups) > 1:
         lines += [host_class_note(df, groups), ""]
     lines += ["## Overall", ""]
-    ran = df.groupby("planner")["scenario"].agg(lambda x: frozenset(x))
-    if len(set(ran)) > 1:  # e.g. costly planners on a family's first seeds only (--family-count)
+    if uneven:
         lines += ["Not every planner ran the same scenarios (runs: each planner's count): a planner's success, "
                   "median time and quality here are over the scenarios it ran; the ratios pair runs by scenario.", ""]
     for label, part in groups:
