@@ -30,6 +30,9 @@ Pipeline (paper Sections 3-5), with the time of each stage in ``stats["stage_s"]
    valid and shorter -- the paper's length objective over longer spans);
 5. checking -- motions checked by the judge's rule (``wsplan.motion_check``: samples, then
    certificates), subdivision and self-crossing repair (``wsplan.subdivision``, ``wsplan.self_collision``);
+   Where neither the trails nor the FindNextState attempts below find a path, the trail pipeline
+   runs once more with every leg straight through the narrow passages its leader's path takes
+   (``trail.axis_width``, :mod:`wsplan.passages`; ``stats["solved_by"]`` ends in ``:axes``);
 6. joint_search -- not the paper's: the last resort, a joint-space RRT-Connect after half the budget
    (``joint_search``, :func:`wsplan.local_bridge.search`; see the departures below);
 7. joint_shortcut -- not the paper's: random joint-space shortcuts over the finished path
@@ -107,6 +110,15 @@ Departures from the paper, and why (measured with ``python -m bench.experiments.
   It joins the gaps of pools only (the trail pools, a fixed base's joint-space and FindNextState
   pools), never a stretch of the mobile FindNextState attempts (rooms_4r tuning seed 27 runs out of
   a 5 s budget without it and is solved in 1.7 s with it).
+* Where the trails and the FindNextState attempts fail, the trails are tried once more (with at
+  most half the time left) straight along the axis of each narrow passage (narrowest chord under
+  ``trail.axis_width`` robot widths) the leader's path takes, a link and a half before and after its
+  middle (:mod:`wsplan.passages`): the shortest disc path reaches a door between a wall's end and the
+  box edge on the diagonal and turns at its mouth, where the followers' links cut its corners.  Where
+  a trail path gets a second opinion and the FindNextState attempt finds none, this retry is the
+  second opinion.  (Tuning seeds 0-299 of rooms_4r and 0-99 of seven more families: 981 of 990
+  plans unchanged; rooms_4r seed 178 solved, 289 -> 290 of 290; eight second opinions, e.g.
+  door_4r seed 54 quality 1.27 -> 1.07, seed 15 1.97 -> 1.64, bugtrap_4r seeds 26 and 66 0.005 worse.)
 * The last resort is a sampling-based search (``joint_search``): where the FindNextState attempts
   have found no path by half the budget, the same RRT-Connect searches from start to goal over the
   whole world with the rest of it, restarted afresh every 1000 steps, its trees' nearest neighbours
@@ -165,7 +177,7 @@ from .path_source import PathSource
 from .reversal import ReversalOptions
 from .subdivision import Realizer, SubdivisionOptions
 from .trail import TrailOptions
-from .trail_pipeline import Trails, fns_pools, trail_solution
+from .trail_pipeline import Trails, fns_pools, through_passages, trail_solution
 
 STAGES = ("decomposition", "topological_search", "intermediate_states", "coordination", "checking", "joint_search",
           "joint_shortcut")
@@ -361,6 +373,7 @@ def plan(scenario: Scenario, budget_s: float = 10.0, seed: int = 0, **options: A
         result = None
         reason = "no topological path"
         ctx = AttemptContext(world, space, source, opts, tree0, pinned, leader_step, timers)
+        trails = None
         if not fixed_base and opts.use_trails:
             trails = Trails(scenario, world, source, opts.trail)
             realizer = Realizer(world, tree0.with_root(0), space, source.free_path, opts.coordination, opts.fns,
@@ -376,17 +389,9 @@ def plan(scenario: Scenario, budget_s: float = 10.0, seed: int = 0, **options: A
             timers["intermediate_states"] = timers.get("intermediate_states", 0.0) - trails.search_s
             stats.topological_paths_tried += len(trails.corridors)
             if res is not None:
-                stats.pruned_states = res.pruned
-                stats.intermediate_states = int(len(res.states))
-                stats.record_realization(res)
-                if opts.record_trace:
-                    trace["disc_paths"] = res.disc_paths
-                    trace["intermediate_states"] = res.states.tolist()
-                    trace["keypoint_paths"] = res.keypoint_paths.tolist()
-                    trace["waypoints"] = res.waypoints.tolist()
+                record_trail(res, stats, trace if opts.record_trace else None)
                 if res.ok:
                     result = res
-                    stats.solved_by = res.how
                 else:
                     reason = f"{res.how}: {res.reason}"
         attempts = []
@@ -425,6 +430,16 @@ def plan(scenario: Scenario, budget_s: float = 10.0, seed: int = 0, **options: A
                     polish=polish, corridors_first=opts.corridors_first,
                     max_corridors=1 if rival is not None else None,
                     defer_enclosing=opts.defer_enclosing, drag_pools=fixed_base and opts.drag_pools)
+                now = time.perf_counter()
+                if result is None and trails is not None and opts.trail.axis_width > 0 and now < fns_deadline:
+                    # at most half the time left, so that the joint-space search keeps its chance
+                    res = through_passages(trails, scenario, P_start, P_goal, realizer, stats, timers,
+                                           now + 0.5 * (fns_deadline - now))
+                    if res is not None and res.ok:
+                        record_trail(res, stats, trace if opts.record_trace else None)
+                        result = res
+                    elif res is not None:
+                        why = f"{why}; then {res.how}: {res.reason}"
                 searched = result is None and search and time.perf_counter() < fns_deadline
                 if searched:
                     primary = attempts[0][1] if attempts else int(tree0.ends()[-1])
@@ -454,6 +469,21 @@ def plan(scenario: Scenario, budget_s: float = 10.0, seed: int = 0, **options: A
         result.waypoints = cut.waypoints
         stats.joint_shortcut = cut.summary()
     return run.finish(scenario, result, reason, world, space, opts.record_trace)
+
+
+def record_trail(res, stats: PlanStats, trace: dict[str, Any] | None) -> None:
+    """Count a realized trail path in ``stats`` (``solved_by`` when it is valid), and keep its
+    disc paths, states and key-point paths in ``trace`` when one is recorded."""
+    stats.pruned_states = res.pruned
+    stats.intermediate_states = int(len(res.states))
+    stats.record_realization(res)
+    if trace is not None:
+        trace["disc_paths"] = res.disc_paths
+        trace["intermediate_states"] = res.states.tolist()
+        trace["keypoint_paths"] = res.keypoint_paths.tolist()
+        trace["waypoints"] = res.waypoints.tolist()
+    if res.ok:
+        stats.solved_by = res.how
 
 
 def finish(scenario: Scenario, result, reason: str, stats: PlanStats, timers: StageTimers, world, space,

@@ -16,10 +16,11 @@ from scenarios import Scenario, World
 
 from .fns_attempts import AttemptContext, unit
 from .motion_check import motion_sweeps
+from .passages import narrow_passages, straight_through, walls_geometry
 from .path_source import PathSource
 from .reversal import ReversalOptions, rotation_states, turn_spot
 from .subdivision import Realizer, motion_gaps
-from .trail import TrailOptions, TrailRelaxer, leg_states, loop_encloses, pool_configs, pool_estimate
+from .trail import TrailOptions, TrailRelaxer, clean_polyline, leg_states, loop_encloses, pool_configs, pool_estimate
 
 
 @dataclass
@@ -53,13 +54,17 @@ class Trails:
         self._paths: dict[tuple, tuple[float, np.ndarray]] = {}
         self.corridors: set = set()  # topological paths used
         self.corridor = 0  # which topological path of each query the legs take (0 = the cheapest)
+        self.axes = False  # legs straight through narrow passages (TrailOptions.axis_width)
+        self._walls = None
         self.search_s = 0.0  # time of corridor and disc path queries (the topological search stage)
 
     def path(self, a: np.ndarray, b: np.ndarray, k: float) -> tuple[float, np.ndarray]:
         """The disc path a -> b with clearance k r in topological corridor number :attr:`corridor`
         of the query (cached); infinitely long when the query has no such corridor."""
-        key = (tuple(np.round(a, 12)), tuple(np.round(b, 12)), float(k), self.corridor)
-        if key not in self._paths:
+        key = (tuple(np.round(a, 12)), tuple(np.round(b, 12)), float(k), self.corridor, self.axes)
+        if key not in self._paths and self.axes:
+            self._paths[key] = self._through_passages(a, b, k)
+        elif key not in self._paths:
             t0 = time.perf_counter()
             found, corridor = self._corridor(a, b)
             if found:
@@ -69,6 +74,34 @@ class Trails:
                 self._paths[key] = (math.inf, np.zeros((0, 2)))
             self.search_s += time.perf_counter() - t0
         return self._paths[key]
+
+    def _through_passages(self, a: np.ndarray, b: np.ndarray, k: float) -> tuple[float, np.ndarray]:
+        """The disc path a -> b (clearance k r) via the straight leg through each narrow passage
+        the plain one takes (:mod:`wsplan.passages`); the plain path where a leg has no way."""
+        self.axes = False
+        try:
+            length, path = self.path(a, b, k)
+            if not math.isfinite(length) or len(path) < 2:
+                return length, path
+            if self._walls is None:
+                self._walls = walls_geometry(self.world.bounds, self.relaxer.solid)
+            passages = narrow_passages(self._walls, path, self.opts.axis_width * 2 * self.r, self.r)
+            lead = self.opts.axis_lead * float(self.chain.lengths.max())
+            parts, here = [], np.asarray(a, dtype=float)
+            for passage in passages:
+                A, B = straight_through(self._walls, passage, k * self.r, lead)
+                to_A = self.path(here, A, k)[1]
+                if len(to_A) < 2:
+                    return length, path
+                parts += [to_A, np.stack([A, B])]
+                here = B
+            rest = self.path(here, b, k)[1]
+            if not passages or len(rest) < 2:
+                return length, path
+            P = clean_polyline(np.concatenate(parts + [rest]))
+            return float(np.linalg.norm(np.diff(P, axis=0), axis=1).sum()), P
+        finally:
+            self.axes = True
 
     def detour(self, P_start: np.ndarray, P_goal: np.ndarray) -> float:
         """The smaller ratio, over both chain ends e, of the first leg's disc path (end e to the
@@ -221,6 +254,26 @@ def trail_solution(trails: Trails, scenario: Scenario, P_start: np.ndarray, P_go
         turned = turn_pool(trails, P_start, P_goal, qs, qg, out_ends, deadline)
         timers.add("intermediate_states", t0)
         res = realize_best(turned, realizer, stats, trails, deadline) or res
+    return res
+
+
+def through_passages(trails: Trails, scenario: Scenario, P_start: np.ndarray, P_goal: np.ndarray,
+                     realizer: Realizer, stats, timers, deadline: float):
+    """The trail pipeline once more, every leg straight through the narrow passages its leader's
+    path takes (:attr:`~wsplan.trail.TrailOptions.axis_width`, :mod:`wsplan.passages`), in the
+    cheapest corridor; the result's ``how`` ends in ``:axes``.  The planner's retry where neither
+    the trails nor the FindNextState attempts found a path."""
+    searched = trails.search_s
+    trails.corridor, trails.axes = 0, True
+    try:
+        res = trail_solution(trails, scenario, P_start, P_goal, realizer, stats, timers, deadline)
+    finally:
+        trails.axes = False
+        moved = trails.search_s - searched  # corridor and disc path queries: the topological search
+        timers["topological_search"] = timers.get("topological_search", 0.0) + moved
+        timers["intermediate_states"] = timers.get("intermediate_states", 0.0) - moved
+    if res is not None:
+        res.how += ":axes"
     return res
 
 

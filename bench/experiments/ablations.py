@@ -48,6 +48,8 @@ VARIANTS: tuple[tuple[str, str, str], ...] = (
      "a fixed base's joint-space motion as a pool (gaps subdivided, bridged), ranked against the drag by sweep"),
     ("no drag pools", "wsplan+drag_pools=false",
      "a fixed base's FindNextState states realized as a pool (gaps subdivided, bridged)"),
+    ("no straight legs through passages", "wsplan+trail.axis_width=0",
+     "the trails' retry straight through narrow passages where trails and FindNextState fail (wsplan.passages)"),
     ("no joint-space search", "wsplan+joint_search.restart_steps=0",
      "the last resort: a restarted joint-space RRT-Connect after half the budget (wsplan.local_bridge.search)"),
     ("no joint-space shortcuts", "wsplan+joint_shortcut.tries=0",
