@@ -109,11 +109,17 @@ def test_ablation_runs_of_a_family_suite_are_grouped_by_family(tmp_path):
     import json
 
     from bench.experiments.ablations import read_runs
+    from bench.runner import archive_runs
 
-    rows = [{"scenario": name, "planner": "wsplan", "solved": True} for name in ("door_4r_1000", "plain")]
+    rows = [{"scenario": name, "planner": "wsplan", "seed": 0, "budget_s": 10.0, "solved": True}
+            for name in ("door_4r_1000", "plain")]
     (tmp_path / "runs.jsonl").write_text("".join(json.dumps(r) + "\n" for r in rows))
     (tmp_path / "families.json").write_text(json.dumps({"door_4r": {"instances": {"door_4r_1000": 1000}}}))
     assert read_runs(tmp_path)["group"].tolist() == ["door_4r", "plain"]
+    # runs archived into runs.jsonl.gz are read as well
+    archive_runs(tmp_path / "runs.jsonl")
+    (tmp_path / "runs.jsonl").write_text(json.dumps(dict(rows[0], scenario="door_4r_1001")) + "\n")
+    assert sorted(read_runs(tmp_path)["scenario"]) == ["door_4r_1000", "door_4r_1001", "plain"]
 
 
 @pytest.mark.slow

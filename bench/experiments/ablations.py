@@ -23,6 +23,7 @@ from pathlib import Path
 import pandas as pd
 
 from bench.report import fmt, read_families
+from bench.runner import load_runs
 from scenarios import atomic_write_text
 
 # (label, planner spec, the departure it removes); the first is the reference
@@ -59,9 +60,10 @@ VARIANTS: tuple[tuple[str, str, str], ...] = (
 
 
 def read_runs(out: Path) -> pd.DataFrame:
-    """The rows of a ``wsplan bench`` folder (runs.jsonl: it keeps each failure's reason), with
-    ``group``: the run's family for an instance of one (``DIR/families.json``), else its scenario."""
-    runs = pd.read_json(out / "runs.jsonl", lines=True)
+    """The rows of a ``wsplan bench`` folder (runs.jsonl and its archive, :func:`bench.runner.load_runs`:
+    they keep each failure's reason), with ``group``: the run's family for an instance of one
+    (``DIR/families.json``), else its scenario."""
+    runs = pd.DataFrame(load_runs(out / "runs.jsonl"))
     family_of = {name: family for family, info in read_families(out).items() for name in info.get("instances", {})}
     return runs.assign(group=[family_of.get(s, s) for s in runs["scenario"]])
 
