@@ -30,9 +30,6 @@ Pipeline (paper Sections 3-5), with the time of each stage in ``stats["stage_s"]
    valid and shorter -- the paper's length objective over longer spans);
 5. checking -- motions checked by the judge's rule (``wsplan.motion_check``: samples, then
    certificates), subdivision and self-crossing repair (``wsplan.subdivision``, ``wsplan.self_collision``);
-   Where neither the trails nor the FindNextState attempts below find a path, the trail pipeline
-   runs once more with every leg straight through the narrow passages its leader's path takes
-   (``trail.axis_width``, :mod:`wsplan.passages`; ``stats["solved_by"]`` ends in ``:axes``);
 6. joint_search -- not the paper's: the last resort, a joint-space RRT-Connect after half the budget
    (``joint_search``, :func:`wsplan.local_bridge.search`; see the departures below);
 7. joint_shortcut -- not the paper's: random joint-space shortcuts over the finished path
@@ -43,6 +40,9 @@ Fixed bases, and mobile ones the trails do not solve, go through the FindNextSta
 turn, either way round; ``max_primaries``) in its cheapest topological path before any in its
 next (``corridors_first``, ``max_topological_paths``), so that no attempt spends the budget in
 corridors it cannot use before another is tried; its paths are pruned and shortened the same way.
+Where those attempts find no path either, the trail pipeline runs once more with every leg straight
+through the narrow passages its leader's path takes (``trail.axis_width``, :mod:`wsplan.passages`;
+``stats["solved_by"]`` ends in ``:axes``), before the last resort.
 A trail path that sweeps much more than its key points' own short ways (``second_opinion_above``:
 followers forced onto the leader's way when the chain must move sideways; plus a half turn when
 the chain must turn round on its way) gets a second opinion from the first direct FindNextState
