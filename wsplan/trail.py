@@ -81,10 +81,11 @@ class TrailOptions:
         motions (:meth:`wsplan.subdivision.Realizer.run_pool`); false = coordinate and subdivide
         every consecutive pair of its states as the paper does (:meth:`~wsplan.subdivision.Realizer.run`;
         an ablation switch).
-    axis_width: when no trail could be realized, the legs are planned once more, straight along
+    axis_width: where neither the trails nor the FindNextState attempts found a path (or the
+        FindNextState second opinion found none), the legs are planned once more, straight along
         the axis of every passage narrower than this (in robot widths) that the leader's path
-        takes (:mod:`wsplan.passages`), before the planner falls back to FindNextState; 0 = no
-        such retry.  (Tuning seeds 0-39 with the straight legs on every plan instead: door_4r
+        takes (:mod:`wsplan.passages`), before the joint-space search; 0 = no such retry.
+        (Tuning seeds 0-39 with the straight legs on every plan instead: door_4r
         median quality 1.127 -> 1.114, rp_narrow_4r 1.155 -> 1.171, rooms_4r 1.125 -> 1.128, at
         1.3-2.4x the time.  As the retry: see the planner's departures.)
     axis_lead: length of the straight leg before and after such a passage's middle, in longest
