@@ -10,9 +10,10 @@ and :func:`straight_through` gives the ends of the straight leg through each, so
 path can be asked for via them: any turn of the trail is then made a link length or more away from
 the passage, where there is room.
 
-The planner uses these only when its trails have failed (``TrailOptions.axis_width``): on tuning
-seeds the straight legs cost time everywhere and shorten paths in some families, lengthen them in
-others.
+The planner uses these only in a retry of its trails, where the trails and the FindNextState
+attempts have found no path or the FindNextState second opinion has found none
+(``TrailOptions.axis_width``): on every plan, on tuning seeds, the straight legs cost time
+everywhere and shorten paths in some families, lengthen them in others.
 
 >>> import numpy as np, shapely
 >>> wall = shapely.box(4.0, 0.0, 4.2, 3.6)   # a wall from the floor, 0.4 short of the ceiling
