@@ -29,7 +29,7 @@ def test_a_door_between_a_wall_end_and_the_box_edge_is_crossed_along_its_axis():
     # the leg stops where a disc of the clearance asked would touch a wall
     A, B = straight_through(walls, p, radius=0.2, lead=20.0)
     assert 0.2 - 1e-3 <= shapely.distance(shapely.LineString([A, B]), walls)
-    assert 0.0 + 0.2 - 1e-2 <= A[0] < 0.2 + 1e-2 and 10.0 - 0.2 - 1e-2 < B[0] <= 10.0 - 0.2 + 1e-2
+    assert 0.2 - 1e-2 <= A[0] < 0.2 + 1e-2 and 10.0 - 0.2 - 1e-2 < B[0] <= 10.0 - 0.2 + 1e-2
 
 
 def test_a_path_hugging_one_wall_or_turning_a_corner_takes_no_narrow_passage():

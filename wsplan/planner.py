@@ -385,8 +385,7 @@ def plan(scenario: Scenario, budget_s: float = 10.0, seed: int = 0, **options: A
                 res = trail_solution(trails, scenario, P_start, P_goal, realizer, stats, timers, deadline, pools) or res
                 if (res is not None and res.ok) or time.perf_counter() > deadline:
                     break
-            timers["topological_search"] = timers.get("topological_search", 0.0) + trails.search_s
-            timers["intermediate_states"] = timers.get("intermediate_states", 0.0) - trails.search_s
+            trails.book_search_time(timers)
             stats.topological_paths_tried += len(trails.corridors)
             if res is not None:
                 record_trail(res, stats, trace if opts.record_trace else None)

@@ -75,6 +75,14 @@ class Trails:
             self.search_s += time.perf_counter() - t0
         return self._paths[key]
 
+    def book_search_time(self, timers, since: float = 0.0) -> None:
+        """Move the time of corridor and disc path queries made since :attr:`search_s` was
+        ``since`` from the stage timer ``intermediate_states`` (which the pipeline's calls time as a
+        whole) to ``topological_search``."""
+        moved = self.search_s - since
+        timers["topological_search"] = timers.get("topological_search", 0.0) + moved
+        timers["intermediate_states"] = timers.get("intermediate_states", 0.0) - moved
+
     def _through_passages(self, a: np.ndarray, b: np.ndarray, k: float) -> tuple[float, np.ndarray]:
         """The disc path a -> b (clearance k r) via the straight leg through each narrow passage
         the plain one takes (:mod:`wsplan.passages`); the plain path where a leg has no way."""
@@ -269,9 +277,7 @@ def through_passages(trails: Trails, scenario: Scenario, P_start: np.ndarray, P_
         res = trail_solution(trails, scenario, P_start, P_goal, realizer, stats, timers, deadline)
     finally:
         trails.axes = False
-        moved = trails.search_s - searched  # corridor and disc path queries: the topological search
-        timers["topological_search"] = timers.get("topological_search", 0.0) + moved
-        timers["intermediate_states"] = timers.get("intermediate_states", 0.0) - moved
+        trails.book_search_time(timers, searched)
     if res is not None:
         res.how += ":axes"
     return res
