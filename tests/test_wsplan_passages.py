@@ -9,7 +9,7 @@ import shapely
 from scenarios import validate_path
 from scenarios.family import build_instance, load_family
 from scenarios.suites import family_paths
-from wsplan.passages import narrow_passages, straight_through, walls_geometry
+from wsplan.passages import narrow_passages, ray_lengths, straight_through, walls_geometry
 from wsplan.planner import plan
 
 BOX = (0.0, 0.0, 10.0, 6.0)
@@ -25,11 +25,29 @@ def test_a_door_between_a_wall_end_and_the_box_edge_is_crossed_along_its_axis():
     assert np.allclose(p.axis, [1.0, 0.0], atol=1e-9)  # across the wall, in the direction of travel
     A, B = straight_through(walls, p, radius=0.2, lead=1.5)
     assert np.allclose(B - A, [3.0, 0.0]) and abs(A[1] - p.centre[1]) < 1e-9
-    assert shapely.distance(shapely.LineString([A, B]), walls) >= 0.2 - 1e-9
+    assert shapely.distance(shapely.LineString([A, B]), walls.geometry) >= 0.2 - 1e-9
     # the leg stops where a disc of the clearance asked would touch a wall
     A, B = straight_through(walls, p, radius=0.2, lead=20.0)
-    assert 0.2 - 1e-3 <= shapely.distance(shapely.LineString([A, B]), walls)
+    assert 0.2 - 1e-3 <= shapely.distance(shapely.LineString([A, B]), walls.geometry)
     assert 0.2 - 1e-2 <= A[0] < 0.2 + 1e-2 and 10.0 - 0.2 - 1e-2 < B[0] <= 10.0 - 0.2 + 1e-2
+
+
+def test_rays_stop_where_geos_says_they_meet_the_walls():
+    # overlapping, concave and holed obstacles; every ray's length is checked against GEOS's
+    # intersection of the ray with the walls
+    rng = np.random.default_rng(3)
+    solid = shapely.union_all([shapely.Point(rng.uniform(1, 9), rng.uniform(1, 5)).buffer(rng.uniform(0.2, 0.9), 3)
+                               for _ in range(12)] + [shapely.box(2, 2, 8, 4).difference(shapely.box(3, 2.5, 7, 3.5))])
+    walls = walls_geometry(BOX, solid)
+    origins = rng.uniform((0, 0), (10, 6), size=(400, 2))
+    origins = origins[~shapely.contains_xy(walls.geometry, origins[:, 0], origins[:, 1])]
+    th = rng.uniform(0, 2 * np.pi, len(origins))
+    U = np.stack([np.cos(th), np.sin(th)], axis=1)
+    got = ray_lengths(walls, origins, U, 3.0)
+    hit = shapely.intersection(shapely.linestrings(np.stack([origins, origins + 3.0 * U], axis=1)), walls.geometry)
+    want = np.where(shapely.is_empty(hit), 3.0, shapely.distance(shapely.points(origins), hit))
+    assert len(origins) > 200 and np.allclose(got, want, atol=1e-9)
+    assert (got < 3.0).sum() > 50  # most rays meet a wall
 
 
 def test_a_path_hugging_one_wall_or_turning_a_corner_takes_no_narrow_passage():

@@ -48,28 +48,55 @@ class Passage:
     width: float  # the chord's length
 
 
-def walls_geometry(bounds: tuple[float, float, float, float], solid=None):
-    """The obstacles (a shapely geometry or None) and the outside of the box ``bounds`` as one
-    prepared geometry, so that rays and distances see the box edges like any obstacle."""
+@dataclass
+class Walls:
+    """The obstacles and the outside of the box as one geometry, with its boundary's edges for
+    casting rays."""
+
+    geometry: shapely.Geometry  # prepared: for distances
+    edges: np.ndarray  # (k, 2, 2) the segments of every ring of ``geometry``
+    tree: shapely.STRtree  # over ``edges``, as line strings
+
+
+def walls_geometry(bounds: tuple[float, float, float, float], solid=None) -> Walls:
+    """The obstacles (a shapely geometry or None) and the outside of the box ``bounds`` as
+    :class:`Walls`, so that rays and distances see the box edges like any obstacle."""
     xmin, ymin, xmax, ymax = bounds
     m = 1.0 + max(xmax - xmin, ymax - ymin)
     frame = shapely.Polygon([(xmin - m, ymin - m), (xmax + m, ymin - m), (xmax + m, ymax + m), (xmin - m, ymax + m)],
                             [[(xmin, ymin), (xmax, ymin), (xmax, ymax), (xmin, ymax)]])
     walls = frame if solid is None else shapely.union(frame, solid)
     shapely.prepare(walls)
-    return walls
+    xy, ring = shapely.get_coordinates(shapely.get_rings(shapely.get_parts(walls)), return_index=True)
+    same = ring[1:] == ring[:-1]
+    edges = np.stack([xy[:-1][same], xy[1:][same]], axis=1)
+    return Walls(walls, edges, shapely.STRtree(shapely.linestrings(edges)))
 
 
-def ray_lengths(walls, origins: np.ndarray, directions: np.ndarray, reach: float) -> np.ndarray:
-    """Distance from each of ``origins`` (n, 2) along its unit direction (n, 2) to ``walls``, at
-    most ``reach``."""
-    lines = shapely.linestrings(np.stack([origins, origins + reach * directions], axis=1))
-    hit = shapely.intersection(lines, walls)
-    d = shapely.distance(shapely.points(origins), hit)
-    return np.where(shapely.is_empty(hit), reach, d)
+def ray_lengths(walls: Walls, origins: np.ndarray, directions: np.ndarray, reach: float) -> np.ndarray:
+    """Distance from each of ``origins`` (n, 2) along its unit direction (n, 2) to the first edge
+    of ``walls`` it meets, at most ``reach``.  The origins are free points (outside the walls)."""
+    origins, directions = np.asarray(origins, dtype=float), np.asarray(directions, dtype=float)
+    out = np.full(len(origins), float(reach))
+    rays = shapely.linestrings(np.stack([origins, origins + reach * directions], axis=1))
+    ri, ei = walls.tree.query(rays)  # pairs whose boxes meet
+    if len(ri) == 0:
+        return out
+    o, u = origins[ri], directions[ri]
+    p, e = walls.edges[ei, 0], walls.edges[ei, 1] - walls.edges[ei, 0]
+    w = p - o
+    den = u[:, 0] * e[:, 1] - u[:, 1] * e[:, 0]
+    ok = np.abs(den) > 1e-15  # a ray along an edge meets the edges at its ends
+    den = np.where(ok, den, 1.0)
+    t = (w[:, 0] * e[:, 1] - w[:, 1] * e[:, 0]) / den
+    s = (w[:, 0] * u[:, 1] - w[:, 1] * u[:, 0]) / den
+    # a ray through a vertex meets both its edges, up to rounding: GEOS counts a touch as a hit
+    hit = ok & (s >= -1e-9) & (s <= 1.0 + 1e-9) & (t >= 0.0) & (t < reach)
+    np.minimum.at(out, ri[hit], t[hit])
+    return out
 
 
-def _chords(walls, c: np.ndarray, reach: float, n_dir: int = 36):
+def _chords(walls: Walls, c: np.ndarray, reach: float, n_dir: int = 36):
     """Directions (n_dir, 2) over a half turn and the free extent of the line through c along
     each, forwards and backwards."""
     th = np.linspace(0.0, np.pi, n_dir, endpoint=False)
@@ -78,7 +105,7 @@ def _chords(walls, c: np.ndarray, reach: float, n_dir: int = 36):
     return U, t[:n_dir], t[n_dir:]
 
 
-def narrow_passages(walls, path: np.ndarray, width_limit: float, step: float) -> list[Passage]:
+def narrow_passages(walls: Walls, path: np.ndarray, width_limit: float, step: float) -> list[Passage]:
     """The passages narrower than ``width_limit`` that ``path`` (m, 2) goes through, in order.
 
     Points every ``step`` along the path are narrow where the line from the nearest wall point
@@ -90,7 +117,7 @@ def narrow_passages(walls, path: np.ndarray, width_limit: float, step: float) ->
     if len(path) < 2 or c[-1] <= 0:
         return []
     pts = point_at(path, c, np.arange(0.0, c[-1], step))
-    near = shapely.get_coordinates(shapely.shortest_line(shapely.points(pts), walls)).reshape(-1, 2, 2)[:, 1]
+    near = shapely.get_coordinates(shapely.shortest_line(shapely.points(pts), walls.geometry)).reshape(-1, 2, 2)[:, 1]
     d = np.linalg.norm(near - pts, axis=1)
     width = np.full(len(pts), np.inf)
     cand = np.flatnonzero((d < 0.5 * width_limit) & (d > 1e-12))
@@ -117,7 +144,7 @@ def narrow_passages(walls, path: np.ndarray, width_limit: float, step: float) ->
     return out
 
 
-def straight_through(walls, passage: Passage, radius: float, lead: float) -> tuple[np.ndarray, np.ndarray]:
+def straight_through(walls: Walls, passage: Passage, radius: float, lead: float) -> tuple[np.ndarray, np.ndarray]:
     """The ends (A, B) of the straight leg along ``passage``'s axis: ``lead`` before and after
     its centre, or as far as a disc of ``radius`` (at most half the passage's width) stays free."""
     rad = min(radius, 0.5 * passage.width * (1 - 1e-3))
@@ -125,7 +152,7 @@ def straight_through(walls, passage: Passage, radius: float, lead: float) -> tup
     def reach(u: np.ndarray) -> float:
         def free(t: float) -> bool:
             g = shapely.LineString([passage.centre, passage.centre + t * u]) if t > 0 else shapely.Point(passage.centre)
-            return bool(shapely.distance(g, walls) >= rad)
+            return bool(shapely.distance(g, walls.geometry) >= rad)
 
         if free(lead):
             return lead

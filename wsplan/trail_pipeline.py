@@ -20,7 +20,16 @@ from .passages import narrow_passages, straight_through, walls_geometry
 from .path_source import PathSource
 from .reversal import ReversalOptions, rotation_states, turn_spot
 from .subdivision import Realizer, motion_gaps
-from .trail import TrailOptions, TrailRelaxer, clean_polyline, leg_states, loop_encloses, pool_configs, pool_estimate
+from .trail import (
+    TrailOptions,
+    TrailRelaxer,
+    arclength,
+    clean_polyline,
+    leg_states,
+    loop_encloses,
+    pool_configs,
+    pool_estimate,
+)
 
 
 @dataclass
@@ -107,7 +116,7 @@ class Trails:
             if not passages or len(rest) < 2:
                 return length, path
             P = clean_polyline(np.concatenate(parts + [rest]))
-            return float(np.linalg.norm(np.diff(P, axis=0), axis=1).sum()), P
+            return float(arclength(P)[-1]), P
         finally:
             self.axes = True
 
