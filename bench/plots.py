@@ -4,6 +4,9 @@
   counts at its budget (dashed line) and is drawn as a cross.
 * ``success_vs_time.png`` — the share of runs solved by time t, per scenario and over all scenarios.
 * ``quality_boxplots.png`` — quality (sweep length / lower bound) of solved runs.
+* ``quality_vs_time.png`` — what a planner's speed buys: quality against time of each solved run,
+  one colour per planner, a large marker at its median time and median quality over those runs
+  (an optimizing planner's path at its budget).
 * ``families/<family>_solved_within_t.png`` — per family, the fraction of its instances solved
   within t, one curve per planner.  In the three figures above a family is one panel.
 * ``gallery/<scenario>.png`` — the scenario with the best (lowest-quality) valid path of each
@@ -167,6 +170,54 @@ def quality_boxplots(df: pd.DataFrame, path: Path) -> None:
     save_figure(fig, path)
 
 
+def path_times(runs: pd.DataFrame) -> pd.Series:
+    """When each run's returned path existed: its ``time_s``, or for an optimizing planner (which
+    improves its path until its budget; its ``time_s`` is to its first solution) the budget.
+
+    >>> runs = pd.DataFrame({"time_s": [0.2, 0.01], "budget_s": [5.0, 5.0], "stat_optimizing": [None, True]})
+    >>> path_times(runs).tolist()
+    [0.2, 5.0]
+    """
+    if "stat_optimizing" not in runs:
+        return runs["time_s"].astype(float)
+    optimizing = runs["stat_optimizing"].astype("boolean").fillna(False).to_numpy(dtype=bool)
+    return runs["time_s"].astype(float).where(~optimizing, runs["budget_s"].astype(float))
+
+
+def quality_vs_time(df: pd.DataFrame, path: Path) -> None:
+    """Quality against time of the solved runs, one panel per scenario, one colour per planner.
+
+    A large marker sits at each planner's median time and median quality over its solved runs
+    (the report's medians count an unsolved run at its budget; here only paths are compared).  An
+    optimizing planner returns its path at the end of its budget, so its runs are drawn there
+    (its ``time_s`` is to its first solution, whose quality is another one).
+    """
+    scen = sorted(df["scenario"].unique())
+    planners = sorted(df["planner"].unique())
+    colors = _colors(planners)
+    fig, axes = _grid(len(scen))
+    tmin, tmax = _time_range(df)
+    for ax, s in zip(axes, scen):
+        g = df[(df["scenario"] == s) & df["solved"]]
+        for p, text in zip(planners, _labels(df[df["scenario"] == s], planners)):
+            gp = g[g["planner"] == p].dropna(subset=["quality"])
+            if not len(gp):
+                continue
+            t = path_times(gp).clip(lower=tmin)
+            ax.plot(t, gp["quality"], ".", color=colors[p], ms=3, alpha=0.35)
+            ax.plot(t.median(), gp["quality"].median(), "o", color=colors[p], ms=8, mec="k", mew=0.8, label=text)
+        ax.axhline(1.0, ls="--", lw=0.8, color="0.5")
+        ax.set_xscale("log")
+        ax.set_xlim(tmin / 1.5, tmax * 1.5)
+        ax.set_title(s)
+        ax.set_xlabel("time to the path [s]")
+        ax.set_ylabel("quality (sweep / lower bound)")
+        if ax.get_legend_handles_labels()[0]:  # a panel where no planner solved a run has none
+            ax.legend(fontsize=6, loc="upper right")
+    fig.tight_layout()
+    save_figure(fig, path)
+
+
 def gallery(df: pd.DataFrame, out: Path) -> dict[str, str]:
     """One PNG per scenario: a panel per planner with its best valid path.  Needs DIR/scenarios and DIR/paths."""
     plt = _plt()
@@ -216,12 +267,14 @@ def make_plots(df: pd.DataFrame, out_dir: str | Path) -> dict[str, Any]:
     """Every figure.  Instances of a family are pooled into one panel per family (a family of 50
     instances is one box, not 50) and its gallery shows one example, the instance of lowest seed."""
     out = Path(out_dir)
-    plots = {"time": "time_boxplots.png", "success vs time": "success_vs_time.png", "quality": "quality_boxplots.png"}
+    plots = {"time": "time_boxplots.png", "success vs time": "success_vs_time.png", "quality": "quality_boxplots.png",
+             "quality vs time": "quality_vs_time.png"}
     family = df["family"].astype(str) if "family" in df else pd.Series("", index=df.index)
     pooled = df.assign(scenario=family.where(family != "", df["scenario"]))
     time_boxplots(pooled, out / plots["time"])
     success_vs_time(pooled, out / plots["success vs time"])
     quality_boxplots(pooled, out / plots["quality"])
+    quality_vs_time(pooled, out / plots["quality vs time"])
     per_family, examples = {}, {}
     for fam in sorted(set(family) - {""}):
         rel = f"families/{fam}_solved_within_t.png"
@@ -233,4 +286,5 @@ def make_plots(df: pd.DataFrame, out_dir: str | Path) -> dict[str, Any]:
     return {"plots": plots, "gallery": gallery(shown, out), "families": per_family, "family_examples": examples}
 
 
-__all__ = ["make_plots", "time_boxplots", "success_vs_time", "solved_within_t", "quality_boxplots", "gallery", "label"]
+__all__ = ["make_plots", "time_boxplots", "success_vs_time", "solved_within_t", "quality_boxplots", "quality_vs_time",
+           "path_times", "gallery", "label"]

@@ -55,8 +55,8 @@ def tiny(tmp_path_factory):
 def test_tiny_suite_writes_every_file(tiny):
     out = tiny
     for name in ("runs.jsonl", "runs.csv", "summary.csv", "report.md", "environment.json", "time_boxplots.png",
-                 "success_vs_time.png", "quality_boxplots.png", "gallery/open.png", "gallery/wall.png",
-                 "ompl/open.log", "ompl/wall.log", "bench.db"):
+                 "success_vs_time.png", "quality_boxplots.png", "quality_vs_time.png", "gallery/open.png",
+                 "gallery/wall.png", "ompl/open.log", "ompl/wall.log", "bench.db"):
         assert (out / name).is_file() and (out / name).stat().st_size > 0, name
     with open(out / "runs.csv", newline="") as fh:
         rows = list(csv.DictReader(fh))
