@@ -9,7 +9,7 @@ import shapely
 from scenarios import validate_path
 from scenarios.family import build_instance, load_family
 from scenarios.suites import family_paths
-from wsplan.passages import narrow_passages, ray_lengths, straight_through, walls_geometry
+from wsplan.passages import build_walls, narrow_passages, ray_lengths, straight_through
 from wsplan.planner import plan
 
 BOX = (0.0, 0.0, 10.0, 6.0)
@@ -17,7 +17,7 @@ BOX = (0.0, 0.0, 10.0, 6.0)
 
 def test_a_door_between_a_wall_end_and_the_box_edge_is_crossed_along_its_axis():
     # a wall from the floor that stops 0.45 short of the ceiling; the path takes the gap diagonally
-    walls = walls_geometry(BOX, shapely.box(5.0, 0.0, 5.3, 5.55))
+    walls = build_walls(BOX, shapely.box(5.0, 0.0, 5.3, 5.55))
     path = np.array([[2.0, 1.0], [5.15, 5.78], [8.0, 1.0]])
     (p,) = narrow_passages(walls, path, width_limit=0.8, step=0.05)
     assert abs(p.width - 0.45) < 1e-6
@@ -38,7 +38,7 @@ def test_rays_stop_where_geos_says_they_meet_the_walls():
     rng = np.random.default_rng(3)
     solid = shapely.union_all([shapely.Point(rng.uniform(1, 9), rng.uniform(1, 5)).buffer(rng.uniform(0.2, 0.9), 3)
                                for _ in range(12)] + [shapely.box(2, 2, 8, 4).difference(shapely.box(3, 2.5, 7, 3.5))])
-    walls = walls_geometry(BOX, solid)
+    walls = build_walls(BOX, solid)
     origins = rng.uniform((0, 0), (10, 6), size=(400, 2))
     origins = origins[~shapely.contains_xy(walls.geometry, origins[:, 0], origins[:, 1])]
     th = rng.uniform(0, 2 * np.pi, len(origins))
@@ -51,11 +51,11 @@ def test_rays_stop_where_geos_says_they_meet_the_walls():
 
 
 def test_a_path_hugging_one_wall_or_turning_a_corner_takes_no_narrow_passage():
-    walls = walls_geometry(BOX, shapely.box(4.0, 2.0, 6.0, 6.0))  # a block hanging from the ceiling
+    walls = build_walls(BOX, shapely.box(4.0, 2.0, 6.0, 6.0))  # a block hanging from the ceiling
     hugging = np.array([[1.0, 1.0], [3.9, 1.9], [6.1, 1.9], [9.0, 1.0]])  # 0.1 from the block, 1.9 above the floor
     assert narrow_passages(walls, hugging, width_limit=0.8, step=0.05) == []
     # the same block 0.5 above the floor: the path now goes through a passage, crossed left to right
-    walls = walls_geometry(BOX, shapely.box(4.0, 0.5, 6.0, 6.0))
+    walls = build_walls(BOX, shapely.box(4.0, 0.5, 6.0, 6.0))
     (p,) = narrow_passages(walls, np.array([[1.0, 0.25], [9.0, 0.25]]), width_limit=0.8, step=0.05)
     assert abs(p.width - 0.5) < 1e-6 and np.allclose(p.axis, [1.0, 0.0], atol=1e-9)
     (p,) = narrow_passages(walls, np.array([[9.0, 0.25], [1.0, 0.25]]), width_limit=0.8, step=0.05)

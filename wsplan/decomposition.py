@@ -144,6 +144,23 @@ def as_multipolygon(shapes) -> shapely.Geometry:
     return shapely.multipolygons(shapely.get_parts(np.asarray(shapes, dtype=object)))
 
 
+def ring_edges(geoms) -> tuple[np.ndarray, np.ndarray]:
+    """Start and end points (m, 2) of every edge of every ring (outer and holes) of the polygons in
+    ``geoms`` (a geometry or an array of them; other kinds of geometry are left out).
+
+    >>> a, b = ring_edges(shapely.box(0, 0, 2, 1))
+    >>> len(a), a[0].tolist(), b[0].tolist()
+    (4, [2.0, 0.0], [2.0, 1.0])
+    """
+    parts = shapely.get_parts(np.asarray(geoms, dtype=object))
+    polys = parts[shapely.get_type_id(parts) == 3] if len(parts) else parts  # 3 = Polygon
+    if not len(polys):
+        return np.zeros((0, 2)), np.zeros((0, 2))
+    xy, ring = shapely.get_coordinates(shapely.get_rings(polys), return_index=True)
+    same = ring[1:] == ring[:-1]  # rings are closed: consecutive coordinates of one ring are an edge
+    return xy[:-1][same], xy[1:][same]
+
+
 def merge_obstacles(polygons: list[shapely.Polygon], box: shapely.Polygon, deadline: Deadline = NO_DEADLINE
                     ) -> tuple[list[shapely.Geometry], list[tuple[int, ...]]]:
     """Obstacles that touch or overlap unioned into merged obstacles (clipped to the box).

@@ -48,6 +48,7 @@ import numpy as np
 import shapely
 
 from .compiled import at_import
+from .decomposition import ring_edges
 
 TOL = 1e-9  # relative to the world's extent: distances below TOL * extent count as contact
 CELL_EDGES = 4.0  # edges per grid cell on average (the grid has about m / CELL_EDGES cells)
@@ -82,15 +83,7 @@ def pack_space(space: shapely.Geometry, extent: float) -> PackedSpace:
     """Pack the boundary edges of the polygons of ``space`` (module docstring); ``extent`` is the
     world's size, which sets the contact tolerance ``TOL * extent``."""
     tol = TOL * float(extent)
-    parts = shapely.get_parts(space)
-    polys = parts[shapely.get_type_id(parts) == 3] if len(parts) else parts  # 3 = Polygon
-    rings = shapely.get_rings(polys) if len(polys) else np.zeros(0, dtype=object)
-    if len(rings):
-        xy, ring = shapely.get_coordinates(rings, return_index=True)
-        same = ring[1:] == ring[:-1]  # rings are closed: consecutive coordinates of one ring are an edge
-        edges = np.ascontiguousarray(np.hstack([xy[:-1][same], xy[1:][same]]), dtype=np.float64)
-    else:
-        edges = np.zeros((0, 4))
+    edges = np.ascontiguousarray(np.hstack(ring_edges(space)), dtype=np.float64)
     m = len(edges)
     if m:
         x0 = min(edges[:, 0].min(), edges[:, 2].min()) - 2 * tol

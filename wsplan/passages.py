@@ -17,7 +17,7 @@ everywhere and shorten paths in some families, lengthen them in others.
 
 >>> import numpy as np, shapely
 >>> wall = shapely.box(4.0, 0.0, 4.2, 3.6)   # a wall from the floor, 0.4 short of the ceiling
->>> walls = walls_geometry((0.0, 0.0, 8.0, 4.0), wall)
+>>> walls = build_walls((0.0, 0.0, 8.0, 4.0), wall)
 >>> path = np.array([[1.0, 1.0], [4.1, 3.8], [7.0, 1.0]])   # the diagonal over the wall's end
 >>> (p,) = narrow_passages(walls, path, width_limit=0.6, step=0.1)
 >>> bool(4.0 <= p.centre[0] <= 4.2), round(float(p.centre[1]), 2), round(p.width, 2)
@@ -36,6 +36,7 @@ from dataclasses import dataclass
 import numpy as np
 import shapely
 
+from .decomposition import ring_edges
 from .trail import arclength, point_at
 
 
@@ -58,19 +59,17 @@ class Walls:
     tree: shapely.STRtree  # over ``edges``, as line strings
 
 
-def walls_geometry(bounds: tuple[float, float, float, float], solid=None) -> Walls:
+def build_walls(bounds: tuple[float, float, float, float], solid=None) -> Walls:
     """The obstacles (a shapely geometry or None) and the outside of the box ``bounds`` as
     :class:`Walls`, so that rays and distances see the box edges like any obstacle."""
     xmin, ymin, xmax, ymax = bounds
     m = 1.0 + max(xmax - xmin, ymax - ymin)
     frame = shapely.Polygon([(xmin - m, ymin - m), (xmax + m, ymin - m), (xmax + m, ymax + m), (xmin - m, ymax + m)],
                             [[(xmin, ymin), (xmax, ymin), (xmax, ymax), (xmin, ymax)]])
-    walls = frame if solid is None else shapely.union(frame, solid)
-    shapely.prepare(walls)
-    xy, ring = shapely.get_coordinates(shapely.get_rings(shapely.get_parts(walls)), return_index=True)
-    same = ring[1:] == ring[:-1]
-    edges = np.stack([xy[:-1][same], xy[1:][same]], axis=1)
-    return Walls(walls, edges, shapely.STRtree(shapely.linestrings(edges)))
+    geometry = frame if solid is None else shapely.union(frame, solid)
+    shapely.prepare(geometry)
+    edges = np.stack(ring_edges(geometry), axis=1)
+    return Walls(geometry, edges, shapely.STRtree(shapely.linestrings(edges)))
 
 
 def ray_lengths(walls: Walls, origins: np.ndarray, directions: np.ndarray, reach: float) -> np.ndarray:

@@ -58,7 +58,7 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
 from .budget import NO_DEADLINE, Deadline
-from .decomposition import STAGE, Decomposition, decompose_polygons
+from .decomposition import STAGE, Decomposition, decompose_polygons, ring_edges
 
 GOLDEN_STEPS = 16
 SAMPLES = 17
@@ -442,12 +442,7 @@ def _obstacle_edges(d: Decomposition) -> tuple[np.ndarray, np.ndarray]:
     """Start and end points (m, 2) of every edge of the merged obstacles (their union's boundary:
     the nearest obstacle point of a free point lies on it, and edges buried inside overlapping
     obstacles are left out)."""
-    if not d.solids:
-        return np.zeros((0, 2)), np.zeros((0, 2))
-    rings = shapely.get_rings(shapely.get_parts(np.asarray(d.solids, dtype=object)))
-    xy, ring = shapely.get_coordinates(rings, return_index=True)
-    same = ring[1:] == ring[:-1]  # consecutive coordinates of one ring (closed: last = first)
-    return xy[:-1][same], xy[1:][same]
+    return ring_edges(d.solids)
 
 
 @lru_cache(maxsize=32)

@@ -16,7 +16,7 @@ from scenarios import Scenario, World
 
 from .fns_attempts import AttemptContext, unit
 from .motion_check import motion_sweeps
-from .passages import narrow_passages, straight_through, walls_geometry
+from .passages import build_walls, narrow_passages, straight_through
 from .path_source import PathSource
 from .reversal import ReversalOptions, rotation_states, turn_spot
 from .subdivision import Realizer, motion_gaps
@@ -101,7 +101,7 @@ class Trails:
             if not math.isfinite(length) or len(path) < 2:
                 return length, path
             if self._walls is None:
-                self._walls = walls_geometry(self.world.bounds, self.relaxer.solid)
+                self._walls = build_walls(self.world.bounds, self.relaxer.solid)
             passages = narrow_passages(self._walls, path, self.opts.axis_width * 2 * self.r, self.r)
             lead = self.opts.axis_lead * float(self.chain.lengths.max())
             parts, here = [], np.asarray(a, dtype=float)
