@@ -1,8 +1,8 @@
 """The paper reproduction: the claims of Wang & Li beside what ``results/paper/runs.csv`` measured.
 
 ``python -m bench.paper DIR`` (after ``wsplan bench --suite paper ... --out DIR``; ``make paper``
-does both) writes ``DIR/README.md`` and the figures ``DIR/fig_*.png``.  Every number in the
-README is computed here from ``DIR/runs.csv``; the figures re-run wsplan on the suite's own
+does both) writes ``DIR/claims.md`` and the figures ``DIR/fig_*.png``.  Every number in
+``claims.md`` is computed here from ``DIR/runs.csv``; the figures re-run wsplan on the suite's own
 scenario files (deterministic) to draw what the paper draws.
 """
 
@@ -420,8 +420,8 @@ def invocations(dirpath: Path) -> list[str]:
 
 
 def companion_sections(dirpath: Path) -> list[str]:
-    """README sections for the reports other scripts write into this folder, so regenerating the
-    README keeps them: ``nonholonomic.md`` (``python -m bench.nonholonomic``: linked, with its
+    """Sections for the reports other scripts write into this folder, so regenerating
+    ``claims.md`` keeps them: ``nonholonomic.md`` (``python -m bench.nonholonomic``: linked, with its
     verdict lines) and ``ablations.md`` (``python -m bench.experiments.ablations``: embedded, its
     headings one level down)."""
     lines: list[str] = []
@@ -478,7 +478,7 @@ def write(dirpath: Path, figures: bool = True, note: str = "") -> Path:
     shown = [f for f in ("fig_env1.png", "fig_convergence.png", "fig_self_crossing.png") if (dirpath / f).is_file()]
     if shown:
         lines += ["## Figures", ""] + [f"![{f[4:-4]}]({f})\n" for f in shown]
-    path = dirpath / "README.md"
+    path = dirpath / "claims.md"  # README.md is written by hand: what was run, headline, verdicts
     sc.atomic_write_text(path, "\n".join(lines) + "\n")
     return path
 

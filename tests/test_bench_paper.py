@@ -1,4 +1,4 @@
-"""The paper README generator: every number it prints comes from runs.csv."""
+"""The paper claims generator (claims.md): every number it prints comes from runs.csv."""
 
 import shutil
 from pathlib import Path
