@@ -21,6 +21,7 @@ import sys
 from pathlib import Path
 
 from .cli import UsageError
+from .worker import DEFAULT_ISOLATION, ISOLATIONS  # standard library only, unlike bench.runner
 
 # bench.runner is imported by the commands, not here: it costs half of `wsplan --help`'s start-up
 
@@ -219,7 +220,7 @@ def _bench(args, suite, suite_name, out, planners, unavailable, checked, cluster
     from scenarios import check_output_folder
 
     from .report import write_environment, write_report
-    from .runner import RUNS_FILE, Job, RunnerOptions, archive_path, available_cores, run_benchmark
+    from .runner import RUNS_FILE, Job, RunnerOptions, WorkerStartError, archive_path, available_cores, run_benchmark
 
     for name, why in unavailable.items():
         print(f"wsplan bench: planner {name} not run: {why}", file=sys.stderr)
@@ -241,7 +242,8 @@ def _bench(args, suite, suite_name, out, planners, unavailable, checked, cluster
             for s, copy in _to_run(suite, loaded, args.family_count) for p in planners for seed in seeds]
     grace = RunnerOptions.grace_s if args.grace is None else args.grace
     opts = RunnerOptions(jobs=args.jobs, grace_s=grace, shuffle_seed=args.shuffle_seed,
-                         progress=False if args.quiet else None)
+                         progress=False if args.quiet else None, isolation=args.isolation,
+                         memory_limit_mb=args.memory_limit)
     suite_files = [e.source for e in suite.entries if not e.family] + [f.source for f in suite.families]
     own_core = len(available_cores()) >= args.jobs  # more jobs than cores: runs share cores
     if not own_core and not cluster:
@@ -251,10 +253,15 @@ def _bench(args, suite, suite_name, out, planners, unavailable, checked, cluster
                             "unavailable_planners": unavailable, "seeds": seeds, "budget_s": args.budget,
                             "narrow_budget_s": args.narrow_budget, "jobs": args.jobs, "grace_s": grace,
                             "shuffle_seed": args.shuffle_seed, "resume": args.resume,
-                            "family_count": args.family_count,
+                            "family_count": args.family_count, "isolation": args.isolation,
+                            "memory_limit_mb": args.memory_limit,
                             "pinned": opts.pin and hasattr(os, "sched_setaffinity") and (own_core or bool(cluster)),
                             **(cluster.describe() if cluster else {})})
-    stats = cluster.run(jobs, out, opts) if cluster else run_benchmark(jobs, out, opts)
+    try:
+        stats = cluster.run(jobs, out, opts) if cluster else run_benchmark(jobs, out, opts)
+    except WorkerStartError as exc:  # the finished runs are kept: --resume (or --isolation spawn) continues
+        print(f"wsplan bench: {exc}", file=sys.stderr)
+        return 1
     write_report(out, reference=args.reference, plots=not args.no_plots)
     msg = (f"wsplan bench: {stats.finished} runs done ({stats.failed} failed), {stats.skipped} already in "
            f"{out / RUNS_FILE}; report: {out / 'report.md'}")
@@ -307,7 +314,8 @@ def cmd_compare(args) -> int:
 
 def add_commands(sub) -> None:
     b = sub.add_parser("bench", help="run planners on a suite of scenarios and write tables, plots and logs",
-                       description="Run every planner on every scenario of a suite, one fresh pinned process per run.")
+                       description="Run every planner on every scenario of a suite, each run in a pinned process of "
+                                   "its own (a fork of a warm worker, or a fresh interpreter).")
     b.add_argument("--suite", required=True,
                    help="bundled suite name (smoke, quick, paper, families) or a folder of scenario and family files")
     b.add_argument("--planners", default="all", help="comma-separated planner names, or 'all' (default)")
@@ -330,6 +338,13 @@ def add_commands(sub) -> None:
     b.add_argument("--grace", type=_positive(float, "--grace"), default=None,
                    help="seconds beyond 1.2 x budget before a run is killed as a timeout "
                         "(default: bench.runner.RunnerOptions.grace_s)")
+    b.add_argument("--isolation", choices=ISOLATIONS, default=DEFAULT_ISOLATION,
+                   help="fork: each run a fork of a warm worker that has imported every planner (the default on "
+                        "Linux); spawn: each run a fresh interpreter, which pays the imports every time "
+                        f"(default {DEFAULT_ISOLATION})")
+    b.add_argument("--memory-limit", type=_positive(float, "--memory-limit"), default=4096.0, metavar="MB",
+                   help="a run whose resident memory exceeds MB megabytes is killed and recorded as out_of_memory "
+                        "(default 4096)")
     b.add_argument("--shuffle-seed", type=int, default=0, help="seed of the shuffled run order (default 0)")
     b.add_argument("--reference", default=None,
                    help="planner the time ratios are relative to (default wsplan; one of the planners run)")

@@ -4,8 +4,10 @@
   (``dask worker tcp://HOST:PORT --nthreads 1``); ``--cluster local:N`` starts a ``LocalCluster``
   of N single-threaded worker processes on this machine, listening on 127.0.0.1 only, without a
   dashboard.  The scheduler must answer before anything is written (else one line, exit 2).
-* Each run is one task, and the task is :func:`bench.runner.run_one`: on its worker, a fresh
-  process pinned to a core, with the same budget, grace and kill as the local runner.  Runs on
+* Each run is one task, and the task is :func:`bench.runner.run_one`: on its worker, a process
+  of its own pinned to a core, with the same isolation, budget, grace, memory limit and kills as
+  the local runner.  With ``--isolation fork`` each Dask worker process keeps one warm worker,
+  started by its first task with every planner of the benchmark and used by the next ones.  Runs on
   one host take distinct cores through one lock file per core (``flock``), however many workers
   or threads were started there; a run waits for a free core rather than share one.
 * The scenario travels with its task (the file's text), so a worker needs the project installed
@@ -140,10 +142,11 @@ class Cluster:
         texts: dict[str, str] = {}
         token = uuid.uuid4().hex[:12]  # one scheduler may serve several benchmarks: keys must not collide
         pending = {}
+        planners = sorted({job.planner for job in todo})  # what each Dask worker's warm worker imports
         for i, job in enumerate(todo):
             text = texts.setdefault(job.scenario_file, Path(job.scenario_file).read_text(encoding="utf-8"))
             # priorities keep the shuffled order (Dask runs higher priorities first)
-            fut = self.client.submit(run_task, job, text, opts, self.options.core_poll_s,
+            fut = self.client.submit(run_task, job, text, opts, self.options.core_poll_s, planners,
                                      key=f"wsplan-run-{token}-{i}", priority=len(todo) - i)
             pending[fut] = job
         bar = _progress(len(todo), opts.progress)
@@ -227,16 +230,18 @@ def claimed_core(pin: bool, poll_s: float) -> Iterator[int | None]:
         time.sleep(poll_s)
 
 
-def run_task(job: Job, scenario_text: str, options: RunnerOptions, core_poll_s: float) -> dict[str, Any]:
+def run_task(job: Job, scenario_text: str, options: RunnerOptions, core_poll_s: float,
+             planners: list[str] = ()) -> dict[str, Any]:
     """The cluster task: :func:`bench.runner.run_one` on this worker, on a core of its own, with the scenario
-    written next to the run's files; the row names the worker."""
+    written next to the run's files (``planners``: every planner of the benchmark, for a warm worker to
+    import); the row names the worker."""
     from distributed import get_worker
 
     with tempfile.TemporaryDirectory(prefix="wsplan-task-") as tmp:
         scenario_file = Path(tmp) / f"{job.scenario}.json"
         scenario_file.write_text(scenario_text, encoding="utf-8")
         with claimed_core(options.pin, core_poll_s) as core:
-            row = run_one(replace(job, scenario_file=str(scenario_file)), core, options, tmp)
+            row = run_one(replace(job, scenario_file=str(scenario_file)), core, options, tmp, planners)
     row["worker"] = get_worker().address
     return row
 

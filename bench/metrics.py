@@ -37,7 +37,7 @@ from scenarios.status import NO_RESULT_STATUSES
 METRIC_COLUMNS: tuple[str, ...] = (
     "scenario", "planner", "seed", "budget_s", "solved", "valid", "certified", "status", "time_s", "cpu_s",
     "collision_checks", "waypoints", "sweep_length", "lower_bound", "quality", "cspace_length", "min_clearance",
-    "peak_rss_mb",
+    "peak_rss_mb", "rss_increase_mb",
 )
 PATH_COLUMNS = ("sweep_length", "cspace_length", "min_clearance")
 MAX_STAT_STRING = 64  # longer strings are not "scalars" worth a column
@@ -102,8 +102,11 @@ def judged_quality(scenario: Scenario, waypoints, lb: float, world: World, verdi
 
 
 def measure(scenario: Scenario, planner: str, seed: int, budget_s: float, result: PlanResult, call_wall_s: float,
-            call_cpu_s: float, peak_rss_mb: float) -> dict[str, Any]:
-    """The metrics row of a run whose planner returned ``result`` (judged here, not trusted)."""
+            call_cpu_s: float, peak_rss_mb: float, rss_increase_mb: float | None = None) -> dict[str, Any]:
+    """The metrics row of a run whose planner returned ``result`` (judged here, not trusted).
+
+    ``peak_rss_mb`` is the process's peak resident set, ``rss_increase_mb`` the call's own peak above
+    the resident set at its start (None: not measured)."""
     row = base_row(scenario.name, planner, seed, budget_s)
     stats = dict(result.stats or {})
     W = np.asarray(result.waypoints, dtype=float) if result.waypoints is not None else np.zeros((0, scenario.robot.dof))
@@ -121,7 +124,7 @@ def measure(scenario: Scenario, planner: str, seed: int, budget_s: float, result
     row.update(time_s=max(0.0, call_wall_s - judge_s), cpu_s=max(0.0, call_cpu_s - judge_cpu_s),
                collision_checks=int(result.collision_checks),
                waypoints=int(len(W)) if W.ndim == 2 else 0, lower_bound=jsonable(lb),
-               peak_rss_mb=peak_rss_mb, reason=result.reason or "")
+               peak_rss_mb=peak_rss_mb, rss_increase_mb=rss_increase_mb, reason=result.reason or "")
     if claimed:
         if verdict is not None and verdict.valid:
             m = path_metrics(scenario, W, world)

@@ -1,15 +1,26 @@
-"""The benchmark runner: one planner run per fresh worker process, under the fairness rules of DESIGN.md.
+"""The benchmark runner: each planner run in a process of its own, under the fairness rules of DESIGN.md.
 
-* Each run is a new ``python -m bench.runner worker`` process (OMPL's RNG is process-global and
-  seeded once), started with BLAS/OpenMP threads = 1, pinned to its own core, in its own session
-  so a terminal Ctrl-C reaches only the runner, and with a parent-death signal so it never
-  outlives a killed runner.  At most ``jobs`` run at once.
+* Isolation (``RunnerOptions.isolation``): with ``fork`` (the default where ``os.fork`` exists) each
+  of the ``jobs`` slots has a warm worker (:mod:`bench.worker`), started once, pinned to the slot's
+  core, that has imported every planner of the benchmark; each run is a fresh fork of it that runs
+  one plan.  With ``spawn`` each run is a new ``python -m bench.runner worker`` interpreter.
+  Either way a run's process seeds OMPL's process-global RNG before any planner exists in it,
+  runs with BLAS/OpenMP threads = 1, pinned to its core, apart from the terminal's Ctrl-C (a
+  session or process group of its own), and dies with its parent.  At most ``jobs`` run at once.
 * The order of runs is shuffled with a fixed seed so that machine drift hits all planners alike.
-* A run exceeding ``budget * (1 + grace_frac) + grace`` of wall time is killed (``status: timeout``); a worker that
-  dies (signal, OOM kill, interpreter failure) is recorded as ``crash`` and an exception in the
-  planner as ``error``, with a message; the benchmark goes on.
-* The worker times the planning call (wall, cpu), reads its peak RSS, then judges the result
-  with the shared judge (:mod:`bench.metrics`) and hands the row back through a JSON file.
+* A run exceeding ``budget * (1 + grace_frac) + grace`` of wall time is killed (``status: timeout``); a
+  run whose resident set exceeds ``memory_limit_mb`` is killed (``out_of_memory``); a run whose
+  process dies (signal, interpreter failure) is recorded as ``crash`` and an exception in the planner
+  as ``error``, with a message; the benchmark goes on.  A warm worker that dies is replaced: the
+  run it held is recorded once (``crash``), and a run it had not yet started goes to its successor.
+* The memory limit is a watchdog: the runner reads the run's ``VmRSS`` (``/proc/PID/status``) at
+  every poll (``poll_s``) and kills it above the limit.  Not RLIMIT_AS: it limits reserved address
+  space, not memory used (a thread's malloc arena reserves 64 MB or more that it may never touch),
+  and a run that hits it fails inside the planner (MemoryError, ``std::bad_alloc``, an abort) as an
+  error or crash the planner may even catch, where the watchdog knows why it stopped the run.
+  The price: a run may overshoot the limit by what it allocates in one poll interval.
+* The run's process times the planning call (wall, cpu), reads its memory, judges the result with
+  the shared judge (:mod:`bench.metrics`) and hands the row back through a JSON file.
 * Every finished run is appended to ``runs.jsonl`` at once (flush + fsync); a run whose key
   (scenario, planner, seed, budget) is already there is never run or written again (resume).
 * Each row records the ``host`` it ran on and its ``host_class`` (the CPU model): times are only
@@ -39,11 +50,22 @@ from typing import Any, Callable, Iterable
 from scenarios.io import dumps_json
 from scenarios.status import FAILED_STATUSES
 
+from .worker import (
+    DEFAULT_ISOLATION,
+    WORKER_DIED,
+    ForkRun,
+    WarmWorker,
+    kill_group,
+    log_tail,
+    signal_name,
+    spawn_main,
+    status_kb,
+)
+
 ROOT = Path(__file__).resolve().parents[1]  # repository root, put on the workers' PYTHONPATH (tests.planner_doubles)
 RUNS_FILE = "runs.jsonl"
 THREAD_ENV = {name: "1" for name in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS",
                                       "NUMEXPR_NUM_THREADS", "VECLIB_MAXIMUM_THREADS")}
-REASON_CHARS = 400
 
 
 @dataclass(frozen=True)
@@ -73,14 +95,16 @@ def row_key(row: dict[str, Any]) -> tuple[str, str, int, float]:
 class RunnerOptions:
     """How runs are executed.  The hard wall-clock limit of a run is ``budget_s * (1 + grace_frac) + grace_s``."""
 
-    jobs: int = 2  # workers at once
-    grace_s: float = 5.0  # covers interpreter start-up, imports and the judge after planning
+    jobs: int = 2  # runs at once
+    grace_s: float = 5.0  # seconds; covers a fresh interpreter's start-up and imports, and the judge after planning
     grace_frac: float = 0.2  # OMPL overshoots its budget a little on big problems
     shuffle_seed: int = 0
     pin: bool = True  # pin each worker to its own core
     progress: bool | None = None  # tqdm bar; None = only when stderr is a terminal
     save_paths: bool = True  # write DIR/paths/<scenario>/<planner>-s<seed>.json for every returned path
-    poll_s: float = 0.02
+    poll_s: float = 0.02  # seconds between checks of the running runs' limits
+    isolation: str = DEFAULT_ISOLATION  # "fork": forks of warm workers; "spawn": a fresh interpreter per run
+    memory_limit_mb: float | None = 4096.0  # MB resident above which a run is killed (out_of_memory); None: no limit
 
     def hard_limit(self, budget_s: float) -> float:
         return budget_s * (1.0 + self.grace_frac) + self.grace_s
@@ -229,40 +253,90 @@ def worker_env() -> dict[str, str]:
     return env
 
 
+RETRY = "retry"  # _check: the run's warm worker died before it started the run, which may go to another worker
+
+
 @dataclass
 class _Running:
+    """One run in flight: its process (a fresh interpreter, or a warm worker's child), its limits and files."""
+
     job: Job
-    proc: subprocess.Popen
     slot: int
     core: int | None
     started: float
     deadline: float
-    job_path: Path
     result_path: Path
     log_path: Path
-    log_fh: Any
+    handle: Any  # _SpawnRun or bench.worker.ForkRun: .pid, .poll(), .kill()
 
 
-def _signal_name(rc: int) -> str:
-    try:
-        return signal.Signals(-rc).name
-    except ValueError:
-        return f"signal {-rc}"
+class _SpawnRun:
+    """A run in a fresh ``python -m bench.runner worker`` interpreter, in a session of its own."""
+
+    def __init__(self, job: Job, core: int | None, job_path: Path, result_path: Path, log_path: Path, env: dict):
+        job_path.write_text(json.dumps({**asdict(job), "core": core, "parent_pid": os.getpid()}), encoding="utf-8")
+        self.job_path = job_path
+        with log_path.open("wb") as log:
+            self.proc = subprocess.Popen([sys.executable, "-m", "bench.runner", "worker", str(job_path),
+                                          str(result_path)], env=env, stdin=subprocess.DEVNULL, stdout=log,
+                                         stderr=subprocess.STDOUT, start_new_session=True)
+        self.pid = self.proc.pid
+
+    def poll(self) -> int | None:
+        return self.proc.poll()
+
+    def kill(self) -> None:
+        kill_group(self.proc.pid)
+        try:
+            self.proc.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            pass
 
 
-def _log_tail(path: Path, lines: int = 4) -> str:
-    """What a dead worker said last: faulthandler's fatal error and innermost frame, else the last lines."""
-    try:
-        text = path.read_text(encoding="utf-8", errors="replace")
-    except OSError:
-        return ""
-    all_lines = [ln.strip() for ln in text.splitlines() if ln.strip()]
-    for i, ln in enumerate(all_lines):
-        if ln.startswith("Fatal Python error"):
-            frame = next((f for f in all_lines[i + 1:] if f.startswith("File ")), "")
-            return f"{ln} at {frame}"[:REASON_CHARS] if frame else ln[:REASON_CHARS]
-    keep = [ln for ln in all_lines if not ln.startswith("Extension modules:")]
-    return " | ".join(keep[-lines:])[-REASON_CHARS:]
+class _Workers:
+    """The warm workers of ``--isolation fork``, one per slot (pinned to the slot's core), replaced when one dies.
+
+    A worker that dies before it was ever ready is a start-up failure; after ``MAX_START_FAILURES`` of
+    them in a row the benchmark stops (:class:`WorkerStartError`): the environment is broken, not a run.
+    """
+
+    MAX_START_FAILURES = 3
+
+    def __init__(self, planners: list[str], env: dict[str, str], tmp: Path):
+        self.planners, self.env, self.tmp = planners, env, tmp
+        self.by_slot: dict[int, WarmWorker] = {}
+        self.start_failures = 0
+        self.started = 0
+
+    def ready(self, slot: int, core: int | None) -> WarmWorker | None:
+        """The slot's worker if it is ready for a run; a dead one is replaced (and None returned meanwhile)."""
+        w = self.by_slot.get(slot)
+        if w is not None:
+            w.read()
+            if w.alive():
+                if w.ready:
+                    self.start_failures = 0
+                return w if w.ready else None
+            self.start_failures += not w.ready
+            if self.start_failures >= self.MAX_START_FAILURES:
+                raise WorkerStartError(f"warm workers fail to start ({w.death()}); --isolation spawn runs without them")
+            w.close()
+        self.started += 1
+        self.by_slot[slot] = WarmWorker(core, self.planners, self.env, self.tmp / f"worker{self.started}.log")
+        return None
+
+    def fds(self) -> list[int]:
+        return [w.fileno() for w in self.by_slot.values() if not w.eof]
+
+    def close(self) -> None:
+        for w in self.by_slot.values():
+            w.close()
+        self.by_slot.clear()
+
+
+class WorkerStartError(RuntimeError):
+    """Warm workers die before they are ready, again and again (a broken installation, a planner module that
+    kills its importer): the benchmark cannot go on with ``--isolation fork``."""
 
 
 def run_benchmark(jobs: list[Job], out_dir: str | os.PathLike, options: RunnerOptions | None = None,
@@ -279,38 +353,49 @@ def run_benchmark(jobs: list[Job], out_dir: str | os.PathLike, options: RunnerOp
     env = worker_env()
     bar = _progress(len(todo), opts.progress)
     tmp = Path(tempfile.mkdtemp(prefix="wsplan-bench-"))
+    workers = _Workers(sorted({j.planner for j in todo}), env, tmp) if opts.isolation == "fork" else None
+    retried: set = set()  # runs whose warm worker died before starting them: one more try each
     previous_term = signal.getsignal(signal.SIGTERM)
     if _is_main_thread():
         signal.signal(signal.SIGTERM, _raise_interrupt)
     counter = 0
     try:
         while todo or running:
-            while todo and free:
-                job = todo.pop(0)
-                slot = free.pop(0)
+            for slot in list(free) if todo else []:
                 core = cores[slot % len(cores)] if opts.pin and cores else None
+                worker = workers.ready(slot, core) if workers else None
+                if workers and worker is None:
+                    continue
                 counter += 1
-                running.append(_start(job, slot, core, tmp, counter, env, opts))
+                free.remove(slot)
+                running.append(_start(todo.pop(0), slot, core, tmp, counter, env, opts, worker))
+                if not todo:
+                    break
             still: list[_Running] = []
             for r in running:
-                rc = r.proc.poll()
-                if rc is None and time.monotonic() < r.deadline:
+                row = _check(r, opts)
+                if row is None:
                     still.append(r)
                     continue
-                row = _finish(r, rc, opts)
-                record_row(out, log, row, stats, opts, on_row, bar)
                 free.append(r.slot)
                 _cleanup(r)
+                if row is RETRY and r.job.key not in retried:
+                    retried.add(r.job.key)
+                    todo.insert(0, r.job)
+                    continue
+                record_row(out, log, _never_started(r) if row is RETRY else row, stats, opts, on_row, bar)
             running = still
             free.sort()
-            if running:
-                time.sleep(opts.poll_s)
+            if running or todo:
+                _wait(workers.fds() if workers else [], opts.poll_s)
     except KeyboardInterrupt:
         stats.interrupted = True
     finally:
         for r in running:  # unfinished runs are dropped, never recorded half-done
-            _kill(r)
+            r.handle.kill()
             _cleanup(r)
+        if workers:
+            workers.close()
         if _is_main_thread():
             signal.signal(signal.SIGTERM, previous_term)
         log.close()
@@ -347,41 +432,122 @@ def record_row(out: Path, log: RunLog, row: dict[str, Any], stats: RunStats, opt
     return True
 
 
-def run_one(job: Job, core: int | None, opts: RunnerOptions, tmp_dir: str | os.PathLike) -> dict[str, Any]:
-    """One run from start to row, blocking: a fresh worker process pinned to ``core`` (None: not pinned),
-    killed at the hard limit; its row still carries ``path_waypoints`` for :func:`record_row`.
+_WARM: dict[str, Any] = {}  # this process's warm worker for run_one (a Dask worker's), kept from one task to the next
+
+
+def run_one(job: Job, core: int | None, opts: RunnerOptions, tmp_dir: str | os.PathLike,
+            planners: Iterable[str] = ()) -> dict[str, Any]:
+    """One run from start to row, blocking, on a process pinned to ``core`` (None: not pinned), killed at
+    the hard limit and at the memory limit; its row still carries ``path_waypoints`` for :func:`record_row`.
 
     Exactly what :func:`run_benchmark` does for each of its runs, one at a time; the cluster runner
-    calls it on a Dask worker.  ``tmp_dir`` holds the run's job, result and log files while it runs.
+    calls it on a Dask worker.  With ``--isolation fork`` the run is a child of this process's warm
+    worker, started at the first call (importing ``planners``) and reused by the next ones.
+    ``tmp_dir`` holds the run's files while it runs.
     """
-    r = _start(job, 0, core, Path(tmp_dir), 0, worker_env(), opts)
-    rc = None
-    try:
-        rc = r.proc.wait(timeout=max(0.0, r.deadline - time.monotonic()))
-    except subprocess.TimeoutExpired:
-        pass
-    except BaseException:  # interrupted while waiting: never leave the run behind
-        _kill(r)
-        _cleanup(r)
-        raise
-    try:
-        return _finish(r, rc, opts)
-    finally:
-        _cleanup(r)
+    for attempt in (1, 2):  # a warm worker that dies before starting the run: once more on a fresh one
+        worker = _warm_worker(list(planners)) if opts.isolation == "fork" else None
+        r = _start(job, 0, core, Path(tmp_dir), attempt, worker_env(), opts, worker)
+        try:
+            while (row := _check(r, opts)) is None:
+                _wait([worker.fileno()] if worker else [], opts.poll_s)
+        except BaseException:  # interrupted while waiting: never leave the run behind
+            r.handle.kill()
+            raise
+        finally:
+            _cleanup(r)
+        if row is not RETRY:
+            return row
+    return _never_started(r)
 
 
-def _finish(r: _Running, rc: int | None, opts: RunnerOptions) -> dict[str, Any]:
-    """The row of a run that exited with status ``rc``, or (``rc is None``) that ran past its hard limit and
-    is killed now."""
-    now = time.monotonic()
-    if rc is None:  # hung: kill its whole session
-        _kill(r)
-        row = _failure(r.job, "timeout", f"killed after the hard limit of {opts.hard_limit(r.job.budget_s):.1f} s",
-                       now - r.started)
+def _warm_worker(planners: list[str]) -> WarmWorker:
+    """This process's warm worker, started (and waited for) if there is none or it died."""
+    w = _WARM.get("worker")
+    if w is not None and w.alive():
+        return w
+    if w is not None:
+        w.close()
+    if "dir" not in _WARM:
+        import atexit
+
+        _WARM["dir"] = Path(tempfile.mkdtemp(prefix="wsplan-worker-"))
+        atexit.register(_close_warm_worker)
+    for attempt in range(_Workers.MAX_START_FAILURES):
+        w = _WARM["worker"] = WarmWorker(None, planners, worker_env(), _WARM["dir"] / f"worker{attempt}.log")
+        if w.wait_ready():
+            return w
+        death = w.death()
+        w.close()
+    raise WorkerStartError(f"warm workers fail to start ({death}); --isolation spawn runs without them")
+
+
+def _close_warm_worker() -> None:
+    if _WARM.get("worker") is not None:
+        _WARM.pop("worker").close()
+    shutil.rmtree(_WARM.pop("dir", ""), ignore_errors=True)
+
+
+def _wait(fds: list[int], timeout_s: float) -> None:
+    """Sleep ``timeout_s``, or less if a warm worker has something to say (or died)."""
+    import select
+
+    select.select(fds, [], [], timeout_s)
+
+
+def _start(job: Job, slot: int, core: int | None, tmp: Path, n: int, env: dict, opts: RunnerOptions,
+           worker: WarmWorker | None) -> _Running:
+    """Start a run: a fresh interpreter, or (``worker`` given) a job sent to a ready warm worker."""
+    result_path, log_path = tmp / f"result{n}.json", tmp / f"log{n}.txt"
+    if worker is None:
+        handle: Any = _SpawnRun(job, core, tmp / f"job{n}.json", result_path, log_path, env)
     else:
-        r.log_fh.close()
+        handle = ForkRun(worker, asdict(job), core, result_path, log_path)
+    now = time.monotonic()
+    return _Running(job, slot, core, now, now + opts.hard_limit(job.budget_s), result_path, log_path, handle)
+
+
+def _check(r: _Running, opts: RunnerOptions) -> dict[str, Any] | str | None:
+    """The row of a run that ended or is stopped now: killed past its hard limit (``timeout``) or above the
+    memory limit (``out_of_memory``); None while it runs within both; :data:`RETRY` if its warm worker
+    died before starting it."""
+    rc = r.handle.poll()
+    now = time.monotonic()
+    if rc is None:
+        rss_mb = _rss_mb(r.handle.pid) if opts.memory_limit_mb else None
+        if now >= r.deadline:
+            r.handle.kill()
+            row = _failure(r.job, "timeout", f"killed after the hard limit of {opts.hard_limit(r.job.budget_s):.1f} s",
+                           now - r.started)
+        elif rss_mb is not None and rss_mb > opts.memory_limit_mb:
+            r.handle.kill()
+            row = _failure(r.job, "out_of_memory", f"stopped at {rss_mb:.0f} MB resident, above the memory limit "
+                           f"of {opts.memory_limit_mb:g} MB", now - r.started)
+        else:
+            return None
+    elif rc == WORKER_DIED:
+        if r.handle.pid is None:
+            return RETRY
+        if r.result_path.exists():  # the worker died after its child had finished
+            row = _collect(r, 0, now)
+        else:
+            row = _failure(r.job, "crash", f"{r.handle.worker.death()} during the run", now - r.started)
+    else:
         row = _collect(r, rc, now)
     row.update(core=r.core, worker_wall_s=round(now - r.started, 4), finished_at=time.time(), **host_fields())
+    return row
+
+
+def _rss_mb(pid: int | None) -> float | None:
+    """The resident set of a running process, in MB (None: not started yet, gone, or no /proc)."""
+    kb = status_kb("VmRSS", f"/proc/{pid}/status") if pid else None
+    return None if kb is None else kb / 1024.0
+
+
+def _never_started(r: _Running) -> dict[str, Any]:
+    """The ``crash`` row of a run whose warm workers died twice before starting it."""
+    row = _failure(r.job, "crash", f"{r.handle.worker.death()} before starting the run, twice", None)
+    row.update(core=r.core, finished_at=time.time(), **host_fields())
     return row
 
 
@@ -404,39 +570,10 @@ def _progress(total: int, wanted: bool | None):
     return tqdm(total=total, unit="run", desc="bench", dynamic_ncols=True, file=sys.stderr)
 
 
-def _start(job: Job, slot: int, core: int | None, tmp: Path, n: int, env: dict, opts: RunnerOptions) -> _Running:
-    job_path = tmp / f"job{n}.json"
-    result_path = tmp / f"result{n}.json"
-    log_path = tmp / f"log{n}.txt"
-    job_path.write_text(json.dumps({**asdict(job), "core": core, "parent_pid": os.getpid()}), encoding="utf-8")
-    log_fh = log_path.open("wb")
-    proc = subprocess.Popen([sys.executable, "-m", "bench.runner", "worker", str(job_path), str(result_path)],
-                            env=env, stdin=subprocess.DEVNULL, stdout=log_fh, stderr=subprocess.STDOUT,
-                            start_new_session=True)
-    now = time.monotonic()
-    return _Running(job, proc, slot, core, now, now + opts.hard_limit(job.budget_s), job_path, result_path, log_path,
-                    log_fh)
-
-
-def _kill(r: _Running) -> None:
-    try:
-        os.killpg(r.proc.pid, signal.SIGKILL)
-    except (ProcessLookupError, PermissionError):
-        pass
-    try:
-        r.proc.wait(timeout=10)
-    except subprocess.TimeoutExpired:
-        pass
-    if not r.log_fh.closed:
-        r.log_fh.close()
-
-
 def _cleanup(r: _Running) -> None:
-    for p in (r.job_path, r.result_path, r.log_path):
-        try:
-            p.unlink()
-        except FileNotFoundError:
-            pass
+    for p in (r.result_path, r.log_path, getattr(r.handle, "job_path", None)):
+        if p is not None:
+            p.unlink(missing_ok=True)
 
 
 def _failure(job: Job, status: str, reason: str, time_s: float | None) -> dict[str, Any]:
@@ -446,7 +583,7 @@ def _failure(job: Job, status: str, reason: str, time_s: float | None) -> dict[s
 
 
 def _collect(r: _Running, rc: int, now: float) -> dict[str, Any]:
-    """The row a finished worker left behind, or a ``crash`` row saying how it died."""
+    """The row a finished run left behind, or a ``crash`` row saying how its process died."""
     if rc == 0 and r.result_path.exists():
         try:
             row = json.loads(r.result_path.read_text(encoding="utf-8"))
@@ -455,8 +592,8 @@ def _collect(r: _Running, rc: int, now: float) -> dict[str, Any]:
         except (json.JSONDecodeError, KeyError, TypeError, ValueError, OSError):
             pass
         return _failure(r.job, "crash", "worker wrote no readable result", now - r.started)
-    how = f"worker killed by {_signal_name(rc)}" if rc < 0 else f"worker exited with status {rc}"
-    tail = _log_tail(r.log_path)
+    how = f"worker killed by {signal_name(rc)}" if rc < 0 else f"worker exited with status {rc}"
+    tail = log_tail(r.log_path)
     return _failure(r.job, "crash", f"{how}: {tail}" if tail else how, now - r.started)
 
 
@@ -478,78 +615,8 @@ def path_file_name(row: dict[str, Any]) -> Path:
     return Path("paths") / str(row["scenario"]) / f"{row['planner'].replace(':', '_')}-s{row['seed']}-b{budget}.json"
 
 
-# ----------------------------------------------------------------------------- worker side
-
-
-def _die_with_parent(parent_pid: int) -> None:
-    """Ask Linux to SIGKILL this worker when the runner dies (no orphaned planners after ``kill -9``)."""
-    try:
-        import ctypes
-
-        libc = ctypes.CDLL(None, use_errno=True)
-        libc.prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
-    except (OSError, AttributeError):
-        return
-    if os.getppid() != parent_pid:  # the runner died before prctl took effect
-        os._exit(1)
-
-
-def worker_main(job_path: str, result_path: str) -> int:
-    job = json.loads(Path(job_path).read_text(encoding="utf-8"))
-    _die_with_parent(int(job["parent_pid"]))
-    if job.get("core") is not None and hasattr(os, "sched_setaffinity"):
-        try:  # before numpy/OMPL start any thread
-            os.sched_setaffinity(0, {int(job["core"])})
-        except OSError:
-            pass
-    import faulthandler
-
-    faulthandler.enable()  # a segfault leaves a Python traceback in the run's log
-    import resource
-
-    import scenarios
-    from bench.metrics import failure_row, measure
-
-    name, planner_name, seed, budget = job["scenario"], job["planner"], int(job["seed"]), float(job["budget_s"])
-    row: dict[str, Any]
-    try:
-        scenario = scenarios.load(job["scenario_file"])
-        planner = scenarios.get_planner(planner_name)
-    except Exception as exc:  # noqa: BLE001 - any failure to set up is this run's error, not the benchmark's
-        row = failure_row(name, planner_name, seed, budget, "error", f"setup: {type(exc).__name__}: {exc}")
-    else:
-        t0, c0 = time.perf_counter(), time.process_time()
-        try:
-            result = planner(scenario, budget, seed)
-        except Exception as exc:  # noqa: BLE001 - includes MemoryError
-            wall, cpu = time.perf_counter() - t0, time.process_time() - c0
-            reason = f"{type(exc).__name__}: {exc}"[:REASON_CHARS]
-            row = failure_row(name, planner_name, seed, budget, "error", reason, wall)
-            row.update(cpu_s=cpu, peak_rss_mb=resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0)
-        else:
-            wall, cpu = time.perf_counter() - t0, time.process_time() - c0
-            rss_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0  # KiB on Linux
-            try:
-                row = measure(scenario, planner_name, seed, budget, result, wall, cpu, rss_mb)
-            except Exception as exc:  # noqa: BLE001 - a result the judge cannot read is the planner's error
-                reason = f"metrics: {type(exc).__name__}: {exc}"
-                row = failure_row(name, planner_name, seed, budget, "error", reason, wall)
-            else:
-                import numpy as np
-
-                W = np.asarray(result.waypoints, dtype=float)
-                if W.ndim == 2 and len(W):
-                    row["path_waypoints"] = W.tolist()
-    try:
-        row["affinity"] = sorted(os.sched_getaffinity(0))
-    except AttributeError:
-        pass
-    scenarios.atomic_write_text(result_path, dumps_json(row))
-    return 0
-
-
 if __name__ == "__main__":
     if len(sys.argv) == 4 and sys.argv[1] == "worker":
-        sys.exit(worker_main(sys.argv[2], sys.argv[3]))
+        sys.exit(spawn_main(sys.argv[2], sys.argv[3]))
     print("usage: python -m bench.runner worker JOB.json RESULT.json (started by `wsplan bench`)", file=sys.stderr)
     sys.exit(2)
