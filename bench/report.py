@@ -128,6 +128,7 @@ def _group_summary(g: pd.DataFrame) -> dict[str, Any]:
         "checks_median": float(g["collision_checks"].median()),
         "checks_to_solution_median": float(pd.to_numeric(g["checks_eff"]).median()),
         "peak_rss_mb_median": float(g["peak_rss_mb"].median()),
+        "rss_increase_mb_median": float(pd.to_numeric(g["rss_increase_mb"], errors="coerce").median()),
         "late": late,
     }
     out["time_iqr_s"] = out["time_q3_s"] - out["time_q1_s"]
@@ -371,14 +372,14 @@ def path_sources_markdown(df: pd.DataFrame) -> list[str]:
 
 SIMPLIFY = "median simplify s"  # OMPL's path simplification, timed separately (DESIGN.md); part of the run's time
 MEASURES = ["median time s", "IQR time s", SIMPLIFY, "median quality", "raw quality", "first-sol. quality",
-            "median checks to solution", "median RSS MB"]
+            "median checks to solution", "median RSS increase MB"]
 
 
 def _measure_cells(r) -> list[str]:
     """The cells under :data:`MEASURES` of one summary row."""
     return [fmt(r["time_median_s"]), f"{fmt(r['time_q1_s'])}–{fmt(r['time_q3_s'])}", fmt(r["simplify_median_s"]),
             fmt(r["quality_median"]), fmt(r["raw_quality_median"]), fmt(r["first_quality_median"]),
-            fmt(r["checks_to_solution_median"]), fmt(r["peak_rss_mb_median"])]
+            fmt(r["checks_to_solution_median"]), fmt(r["rss_increase_mb_median"])]
 
 
 def overall_table(summary: pd.DataFrame, reference: str = DEFAULT_REFERENCE) -> str:

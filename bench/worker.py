@@ -114,6 +114,7 @@ def run_planner(job: dict[str, Any]) -> dict[str, Any]:
 
     Its ``path_waypoints`` carry the returned path to the runner, which saves it and drops them."""
     import scenarios
+    import scenarios.kernel  # noqa: F401 - the judge's compiled kernel (finalize, in every call): loaded untimed
     from bench.metrics import failure_row, measure
 
     name, planner_name, seed, budget = job["scenario"], job["planner"], int(job["seed"]), float(job["budget_s"])
@@ -216,7 +217,7 @@ def serve(parent_pid: int, core: int | None, planners: list[str]) -> int:
 
     faulthandler.enable()  # to the worker's log; a child's goes to its run's log (fd 2 is redirected)
     import bench.metrics  # noqa: F401 - the judge and numpy, for every child
-    import scenarios  # noqa: F401
+    import scenarios.kernel  # noqa: F401 - the judge's compiled kernel
 
     warm(planners)
     gc.collect()
@@ -352,8 +353,11 @@ class WarmWorker:
         return self.ready
 
     def death(self) -> str:
-        """How it died, with the last words of its log."""
-        rc = self.proc.poll()
+        """How it died (asked once it is dead or dying), with the last words of its log."""
+        try:
+            rc = self.proc.wait(timeout=5)  # its pipe may close a moment before it is gone
+        except subprocess.TimeoutExpired:
+            rc = None
         how = ("still running" if rc is None else f"killed by {signal_name(rc)}" if rc < 0
                else f"exited with status {rc}")
         tail = log_tail(self.log_path)

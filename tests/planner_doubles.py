@@ -1,8 +1,8 @@
 """Test doubles for the benchmark runner, loadable as ``tests.planner_doubles:<name>``.
 
 Each follows the planner interface ``plan(scenario, budget_s, seed) -> PlanResult``; the
-misbehaving ones exercise the runner's isolation (abort, hang, raise) and the metrics' refusal
-to trust a planner's own claim (``liar_planner``).
+misbehaving ones exercise the runner's isolation (abort, segfault, hang, raise, exhaust memory,
+kill the worker) and the metrics' refusal to trust a planner's own claim (``liar_planner``).
 """
 
 from __future__ import annotations
@@ -76,10 +76,59 @@ def sleepy_straight_planner(scenario: Scenario, budget_s: float, seed: int) -> P
     return straight_planner(scenario, budget_s, seed)
 
 
+def _parent_of(pid: int) -> int:
+    stat = open(f"/proc/{pid}/stat", encoding="ascii").read()
+    return int(stat.rsplit(")", 1)[1].split()[1])  # the field after the state, past the command's parentheses
+
+
 def parent_killer_planner(scenario: Scenario, budget_s: float, seed: int) -> PlanResult:
-    """SIGKILLs the process that started its run (a Dask worker in tests/test_bench_cluster.py)."""
+    """SIGKILLs the process that started its run (a Dask worker in tests/test_bench_cluster.py): the warm
+    worker's parent when the run is a warm worker's fork."""
+    import signal
+
+    pid = os.getppid()
+    with open(f"/proc/{pid}/cmdline", "rb") as fh:
+        if b"bench.worker" in fh.read():
+            pid = _parent_of(pid)
+    os.kill(pid, signal.SIGKILL)
+    time.sleep(budget_s)
+    return straight_planner(scenario, budget_s, seed)
+
+
+def worker_killer_planner(scenario: Scenario, budget_s: float, seed: int) -> PlanResult:
+    """SIGKILLs its parent, the warm worker that forked it, then sleeps (its parent-death signal ends it)."""
     import signal
 
     os.kill(os.getppid(), signal.SIGKILL)
     time.sleep(budget_s)
+    return straight_planner(scenario, budget_s, seed)
+
+
+def segfault_planner(scenario: Scenario, budget_s: float, seed: int) -> PlanResult:
+    """Reads address 0: dies by SIGSEGV, as a native planner with a bad pointer does."""
+    import ctypes
+
+    ctypes.string_at(0)
+    raise AssertionError("unreachable")
+
+
+def loud_raise_planner(scenario: Scenario, budget_s: float, seed: int) -> PlanResult:
+    """Prints 8 MB to stdout (more than any pipe holds), then raises."""
+    line = "x" * 1023 + "\n"
+    for _ in range(8 * 1024):
+        print(line, end="")
+    raise RuntimeError("loud double raised on purpose")
+
+
+def hog_planner(scenario: Scenario, budget_s: float, seed: int) -> PlanResult:
+    """Allocates (and touches) 50 MB after 50 MB without end, ignoring its budget."""
+    hoard = []
+    while True:
+        hoard.append(np.ones(50 * 2**20 // 8))
+
+
+def alloc_200mb_planner(scenario: Scenario, budget_s: float, seed: int) -> PlanResult:
+    """Allocates 200 MB and writes every page of them (np.ones fills them), frees them, returns the straight line."""
+    block = np.ones(200 * 2**20 // 8)
+    del block
     return straight_planner(scenario, budget_s, seed)
