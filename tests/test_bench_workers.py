@@ -167,7 +167,9 @@ def test_memory_measures_are_none_without_clear_refs(monkeypatch):
 
 @pytest.mark.parametrize("value", ["0", "-5", "lots", "nan"])
 def test_a_bad_memory_limit_is_one_line_exit_2(tmp_path, capsys, value):
-    assert bench("--suite", "smoke", "--memory-limit", value, "--out", str(tmp_path / "out")) == 2
+    with pytest.raises(SystemExit) as exc:  # argparse's usage error
+        bench("--suite", "smoke", "--memory-limit", value, "--out", str(tmp_path / "out"))
+    assert exc.value.code == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "--memory-limit" in err[0]
     assert not (tmp_path / "out").exists()

@@ -80,8 +80,8 @@ def main(argv: list[str] | None = None) -> int:
                 walls[iso].append(time.perf_counter() - t0)
                 rows[iso] += load_runs(out / RUNS_FILE)
                 print(f"round {rnd + 1} {iso}: {len(jobs)} runs in {walls[iso][-1]:.1f} s", file=sys.stderr)
-    print(f"{len(jobs)} runs per round ({args.suite}: {args.planners}, seeds 1..{args.seeds}, budget {args.budget:g} s, "
-          f"--jobs {args.jobs}), {args.rounds} rounds, isolations interleaved")
+    print(f"{len(jobs)} runs per round ({args.suite}: {args.planners}, seeds 1..{args.seeds}, "
+          f"budget {args.budget:g} s, --jobs {args.jobs}), {args.rounds} rounds, isolations interleaved")
     for iso in ISOLATIONS:
         q1, med, q3 = quartiles([o for r in rows[iso] if (o := overhead_s(r)) is not None])
         print(f"  {iso:5s}  overhead per run: median {1000 * med:.1f} ms, IQR {1000 * q1:.1f}-{1000 * q3:.1f} ms"
