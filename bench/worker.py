@@ -46,7 +46,7 @@ import sys
 import threading
 import time
 from pathlib import Path
-from typing import Any
+from typing import Any, Callable
 
 REASON_CHARS = 400
 ISOLATIONS = ("fork", "spawn")
@@ -109,10 +109,11 @@ def _max_rss_mb() -> float:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0  # KiB on Linux
 
 
-def run_planner(job: dict[str, Any]) -> dict[str, Any]:
+def run_planner(job: dict[str, Any], planner: Callable | None = None) -> dict[str, Any]:
     """The row of one run (``job``: the fields of :class:`bench.runner.Job`): plan, measure, judge.
 
-    Its ``path_waypoints`` carry the returned path to the runner, which saves it and drops them."""
+    ``planner`` is the job's planner function if the caller has looked it up already (a warm worker
+    has); its ``path_waypoints`` carry the returned path to the runner, which saves it and drops them."""
     import scenarios
     import scenarios.kernel  # noqa: F401 - the judge's compiled kernel (finalize, in every call): loaded untimed
     from bench.metrics import failure_row, measure
@@ -120,7 +121,7 @@ def run_planner(job: dict[str, Any]) -> dict[str, Any]:
     name, planner_name, seed, budget = job["scenario"], job["planner"], int(job["seed"]), float(job["budget_s"])
     try:
         scenario = scenarios.load(job["scenario_file"])
-        planner = scenarios.get_planner(planner_name)
+        planner = planner or scenarios.get_planner(planner_name)
     except Exception as exc:  # noqa: BLE001 - any failure to set up is this run's error, not the benchmark's
         return failure_row(name, planner_name, seed, budget, "error", f"setup: {type(exc).__name__}: {exc}")
     peak_before = _max_rss_mb()  # clearing VmHWM also lowers ru_maxrss: keep the process's peak so far
@@ -194,16 +195,20 @@ def thread_count() -> int:
         return threading.active_count()
 
 
+_LOADED: dict[str, Callable] = {}  # the warm worker's planners by name, looked up once (a lookup reads metadata)
+
+
 def warm(planners: list[str]) -> None:
-    """Import each planner's module (and so compile or load its numba code); a planner that fails to
-    load is left to the run, which records the error."""
+    """Look each planner up and so import its module (compiling or loading its numba code); a planner
+    that fails to load is left to the run, which records the error."""
     import scenarios
 
     for name in planners:
-        try:
-            scenarios.get_planner(name)
-        except Exception:  # noqa: BLE001 - the run's own setup reports it
-            pass
+        if name not in _LOADED:
+            try:
+                _LOADED[name] = scenarios.get_planner(name)
+            except Exception:  # noqa: BLE001 - the run's own setup reports it
+                pass
 
 
 def serve(parent_pid: int, core: int | None, planners: list[str]) -> int:
@@ -262,7 +267,7 @@ def _child(msg: dict[str, Any], proto: int) -> None:
         os.dup2(null, 0)
         os.close(null)
         pin(msg.get("core"))
-        write_row(msg["result"], run_planner(msg["job"]))
+        write_row(msg["result"], run_planner(msg["job"], _LOADED.get(msg["job"]["planner"])))
         code = 0
     except BaseException:  # noqa: BLE001 - whatever happens, this process ends here and never returns to serve
         import traceback
