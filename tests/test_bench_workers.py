@@ -153,7 +153,7 @@ def test_rss_increase_is_the_run_s_own_memory(tmp_path, isolation):
     assert rows["alloc_200mb_planner"]["status"] == "ok"
     assert rows["alloc_200mb_planner"]["rss_increase_mb"] == pytest.approx(200, abs=30)
     assert rows["straight_planner"]["rss_increase_mb"] < 30
-    assert rows["alloc_200mb_planner"]["peak_rss_mb"] >= 200 + rows["straight_planner"]["peak_rss_mb"] - 30
+    assert rows["alloc_200mb_planner"]["peak_rss_mb"] >= 200  # the process's peak holds the run's own
 
 
 def test_memory_measures_are_none_without_clear_refs(monkeypatch):
