@@ -8,12 +8,26 @@ Run the way OMPL's own benchmark runs them:
   ``stats["seed_applied"] = False``.  OMPL rejects seed 0, so OMPL gets ``seed + 1``.
   PRM and PRM* build their roadmap while a second thread searches it, so only the
   single-threaded planners (RRT, RRTConnect, RRT*, ...) are bit-for-bit reproducible.
-* **Termination.** Non-optimizing planners (PRM, RRT, RRTConnect, KPIECE1, FMT) stop at
-  their first exact solution (PRM via an objective whose cost threshold any path meets);
-  optimizing ones (PRM*, RRT*, Informed RRT*, BIT*) use the whole budget and the time and cost
-  of their first solution are recorded (polling ``bestCost()``; PRM* has no such binding and
-  runs in two phases: until its first solution, then on with the same roadmap).
-  Approximate solutions never count.
+* **Termination.** Non-optimizing planners (PRM, RRT, RRTConnect, KPIECE1, BKPIECE1, LBKPIECE1,
+  FMT, BFMT) stop at their first exact solution (PRM via an objective whose cost threshold any
+  path meets); optimizing ones (PRM*, RRT*, Informed RRT*, SORRT*, BIT*, AORRTC) use the whole
+  budget and the time and cost of their first solution are recorded (polling ``bestCost()``;
+  PRM* has no such binding and runs in two phases: until its first solution, then on with the
+  same roadmap).  Approximate solutions never count.
+* **Progress** (``PlanResult.progress``, judged by the benchmark after the call).  OMPL hands a
+  path to the problem definition only when ``solve()`` returns, and the bindings take no
+  intermediate-solution callback, so an optimizing planner's termination condition polls
+  ``bestCost()`` (at most every :data:`POLL_S`) and ends ``solve()`` when it improves; the path
+  is copied and ``solve()`` resumes on the same tree (every one of these planners keeps its
+  graph across calls).  PRM* is resumed in timed slices (:data:`SLICE_S`) and copied when
+  its path got shorter.  A non-optimizing planner records its raw first path (the returned,
+  simplified path is the last point).  A snapshot that cannot be read (a binding error, a
+  non-finite cost) ends the recording, not the run: ``stats["progress_error"]`` says why.
+* **Anytime shortcutting** (``rrtconnect_shortcut``): RRTConnect's first path, then rounds of
+  ``PathSimplifier`` (vertex reduction, partial shortcuts, collapsing close vertices; B-spline
+  smoothing as an option) until the
+  budget, keeping a round's path only when it is valid and shorter; each kept one is a
+  snapshot.  The bindings lack ``AnytimePathShortening``; this is what it does for one path.
 * **Simplification.** The raw path and OMPL's ``PathSimplifier.simplify`` result are both
   kept; ``time_s``/``collision_checks`` cover ``solve()`` only (as OMPL's "time"), the
   simplifier's time and checks are ``stats["simplify_time_s"]``/``["simplify_checks"]``.
@@ -130,6 +144,17 @@ class FMTOptions(OmplOptions):
     fmt_samples: int | None = option(None, bounds=AT_LEAST_ONE)
 
 
+@dataclass
+class ShortcutOptions(RangeOptions):
+    """Options of the anytime shortcutting planner (RRTConnect, then path simplification to the budget).
+
+    bspline_steps: B-spline smoothing steps per round (0, the default: none; each step subdivides
+        the path, so repeated rounds multiply its states).
+    """
+
+    bspline_steps: int = option(0, bounds=(0, None))
+
+
 @dataclass(frozen=True)
 class PlannerSpec:
     """One OMPL planner: its class, its options and what :class:`scenarios.PlannerDeclaration` says of it.
@@ -153,11 +178,21 @@ SPECS: dict[str, PlannerSpec] = {
     "rrtstar": PlannerSpec("rrtstar", og.RRTstar, TreeOptions, True, True),
     "informedrrtstar": PlannerSpec("informedrrtstar", og.InformedRRTstar, TreeOptions, True, True),
     "bitstar": PlannerSpec("bitstar", og.BITstar, OmplOptions, True, True),
+    "sorrtstar": PlannerSpec("sorrtstar", og.SORRTstar, TreeOptions, True, True),
+    "aorrtc": PlannerSpec("aorrtc", og.AORRTC, RangeOptions, True, True),
     "kpiece1": PlannerSpec("kpiece1", og.KPIECE1, TreeOptions, False, True),
+    "bkpiece1": PlannerSpec("bkpiece1", og.BKPIECE1, RangeOptions, False, True),
+    "lbkpiece1": PlannerSpec("lbkpiece1", og.LBKPIECE1, RangeOptions, False, True),
     "fmt": PlannerSpec("fmt", og.FMT, FMTOptions, False, True),
+    "bfmt": PlannerSpec("bfmt", og.BFMT, FMTOptions, False, True),
+    # RRTConnect's first path, then PathSimplifier rounds to the budget (anytime: it uses the whole budget)
+    "rrtconnect_shortcut": PlannerSpec("rrtconnect_shortcut", og.RRTConnect, ShortcutOptions, True, True),
 }
 
-_NEEDS_REJECTION_SAMPLING = ("bitstar", "informedrrtstar")
+# ompl 2.0.1's direct informed sampler refuses compound spaces: these get rejection sampling
+_NEEDS_REJECTION_SAMPLING = ("bitstar", "informedrrtstar", "sorrtstar", "aorrtc")
+_PROJECTED = ("kpiece1", "bkpiece1", "lbkpiece1")  # the KPIECE family needs a projection
+POLL_S = 0.001  # an optimizing planner's bestCost() is read at most this often (s of wall time)
 
 
 def _seed(seed: int) -> tuple[int, bool]:
@@ -183,7 +218,7 @@ def _configure(spec: PlannerSpec, planner, problem: OmplProblem, opts: OmplOptio
         planner.setRange(float(opts.range))
     if getattr(opts, "goal_bias", None) is not None:
         planner.setGoalBias(float(opts.goal_bias))
-    if spec.name == "kpiece1":
+    if spec.name in _PROJECTED:
         problem.projection_evaluator = problem.projection()
         planner.setProjectionEvaluator(problem.projection_evaluator)
     if getattr(opts, "fmt_samples", None) is not None:
@@ -198,9 +233,10 @@ def _objective(spec: PlannerSpec, problem: OmplProblem):
         obj.addObjective(length, 1.0)
     else:
         obj = length
-    # Non-optimizing: any path satisfies the objective, so PRM stops at its first solution.
-    # Optimizing: nothing beats cost 0, so they run to the budget.
-    obj.setCostThreshold(obj.infiniteCost() if not spec.optimizing else ob.Cost(0.0))
+    # Non-optimizing (and the shortcutting planner's RRTConnect): any path satisfies the objective,
+    # so PRM stops at its first solution.  Optimizing: nothing beats cost 0, so they run to the budget.
+    searches_once = not spec.optimizing or spec.name in _SHORTCUTTING
+    obj.setCostThreshold(obj.infiniteCost() if searches_once else ob.Cost(0.0))
     return obj
 
 
@@ -209,12 +245,52 @@ def _objective(spec: PlannerSpec, problem: OmplProblem):
 # join (measured: 5 of 6 runs hung).  They get OMPL's C++ timed condition instead, in slices
 # when a sample budget has to be watched between slices.
 _ROADMAP_PLANNERS = ("prm", "prmstar")
-_SLICE_S = 0.02
+_SHORTCUTTING = ("rrtconnect_shortcut",)
+SLICE_S = 0.02  # PRM/PRM*: length of a timed solve() slice when something is watched between slices (s)
+
+
+class Recorder:
+    """The path snapshots of one run (``PlanResult.progress``), in the planner's own metric.
+
+    ``take`` copies the problem definition's solution path when it is shorter than the last
+    one (OMPL's path length: the planner's measure; the judge's quality is the benchmark's
+    business).  A path that cannot be read, or whose cost is not finite, stops the recording
+    (``error`` says why) and never the run.
+    """
+
+    def __init__(self, problem: OmplProblem, wall0: float):
+        self.problem, self.wall0 = problem, wall0
+        self.snapshots: list[tuple[float, np.ndarray]] = []
+        self.cost = math.inf
+        self.error = ""
+
+    def take(self, path=None, at: float | None = None) -> bool:
+        """Copy ``path`` (default: the problem's solution path) if shorter; True if copied."""
+        if self.error:
+            return False
+        try:
+            path = path if path is not None else self.problem.pdef.getSolutionPath()
+            cost = self.problem.path_cost(path)
+            if not math.isfinite(cost):
+                raise ValueError(f"non-finite path cost {cost}")
+            if cost >= self.cost:
+                return False
+            W = self.problem.path_to_waypoints(path)
+        except Exception as exc:  # noqa: BLE001 -- progress is a record; the run goes on without it
+            self.error = f"{type(exc).__name__}: {exc}"[:60]
+            return False
+        self.cost = cost
+        now = time.perf_counter() if at is None else at
+        self.snapshots.append((now - self.wall0, W))
+        return True
 
 
 def _solve_roadmap(planner, problem: OmplProblem, obj, spec: PlannerSpec, deadline: float, max_samples: int | None,
-                   first: dict[str, float], t_start: float):
-    """Run PRM/PRM* to the deadline (roadmap kept across solve calls); returns (status, stopped_by_samples)."""
+                   first: dict[str, float], t_start: float, recorder: Recorder):
+    """Run PRM/PRM* to the deadline (roadmap kept across solve calls); returns (status, stopped_by_samples).
+
+    PRM* runs in slices after its first solution, its path copied between slices when shorter.
+    """
     status = None
     if spec.optimizing:  # phase 1 runs to the first solution: any path satisfies the threshold
         obj.setCostThreshold(obj.infiniteCost())
@@ -224,46 +300,81 @@ def _solve_roadmap(planner, problem: OmplProblem, obj, spec: PlannerSpec, deadli
             break
         if max_samples is not None and planner.milestoneCount() >= max_samples:
             return status, True
-        step = min(remaining, _SLICE_S) if max_samples is not None else remaining
+        sliced = max_samples is not None or (spec.optimizing and "time" in first)
+        step = min(remaining, SLICE_S) if sliced else remaining
         status = planner.solve(ob.timedPlannerTerminationCondition(step))
         if problem.pdef.hasExactSolution():
             if "time" not in first:
                 first["time"] = time.perf_counter() - t_start
                 first["checks"] = problem.world.checks
-                first_path = problem.pdef.getSolutionPath()
-                first["cost"] = problem.path_cost(first_path)
-                if spec.optimizing:  # the runner judges it for the first-solution quality
-                    first["waypoints"] = problem.path_to_waypoints(first_path).tolist()
+                first["cost"] = problem.path_cost(problem.pdef.getSolutionPath())
             if not spec.optimizing:
                 break
+            recorder.take()
             obj.setCostThreshold(ob.Cost(0.0))  # phase 2: improve until the deadline
     return status, False
 
 
-def _python_ptc(planner, problem: OmplProblem, spec: PlannerSpec, deadline: float, first: dict[str, float],
-                t_start: float) -> ob.PlannerTerminationCondition:
-    """Termination at the deadline; optimizing planners' first solution is noted by polling bestCost().
+def _solve_polling(planner, problem: OmplProblem, deadline: float, first: dict[str, float], t_start: float,
+                   recorder: Recorder):
+    """Run an optimizing planner to the deadline, copying its path each time ``bestCost()`` improves.
 
-    A planner that needs no polling gets OMPL's C++ timed condition: a Python condition is a
-    callback into the interpreter on every iteration, a cost the planner would not pay natively.
+    The Python termination condition reads ``bestCost()`` at most every :data:`POLL_S` and ends
+    ``solve()`` when it dropped; the path is copied and ``solve()`` resumes on the same graph.
+    A ``bestCost()`` that cannot be read ends the polling (the planner then runs on to the
+    deadline with nothing more recorded).  Returns the last ``solve()`` status.
     """
-    polls_best_cost = spec.optimizing and hasattr(planner, "bestCost")
-    if not polls_best_cost:
-        return ob.timedPlannerTerminationCondition(max(0.0, deadline - time.perf_counter()))
+    state = {"best": math.inf, "next_poll": 0.0, "improved_at": None}
 
     def should_stop() -> bool:
         try:
             now = time.perf_counter()
-            if polls_best_cost and "time" not in first:
-                c = planner.bestCost().value()
-                if math.isfinite(c):
-                    first["time"], first["cost"], first["checks"] = now - t_start, c, problem.world.checks
-            return now >= deadline
-        except Exception:  # noqa: BLE001 -- an exception escaping into C++ can kill the process
-            problem.counters.errors += 1
+            if now >= deadline or state["improved_at"] is not None:  # sticky: planners may ask again (AORRTC)
+                return True
+            if recorder.error or now < state["next_poll"]:
+                return False
+            state["next_poll"] = now + POLL_S
+            c = planner.bestCost().value()
+            if not c < state["best"]:  # inf before the first solution; NaN never counts
+                return False
+            state["best"], state["improved_at"] = c, now
+            if "time" not in first:
+                first["time"], first["cost"], first["checks"] = now - t_start, c, problem.world.checks
             return True
+        except Exception as exc:  # noqa: BLE001 -- an exception escaping into C++ can kill the process
+            problem.counters.errors += 1
+            recorder.error = recorder.error or f"bestCost: {type(exc).__name__}: {exc}"[:60]
+            return time.perf_counter() >= deadline
 
-    return ob.PlannerTerminationCondition(should_stop)
+    while True:
+        state["improved_at"] = None
+        status = planner.solve(ob.PlannerTerminationCondition(should_stop))  # a fresh one: a stop is sticky
+        improved_at = state["improved_at"]
+        if improved_at is not None and problem.pdef.hasExactSolution():
+            recorder.take(at=improved_at)
+        if improved_at is None or time.perf_counter() >= deadline:  # the deadline, or the planner ended itself
+            return status
+
+
+def _shortcut_rounds(problem: OmplProblem, obj, path, deadline: float, opts: ShortcutOptions,
+                     recorder: Recorder) -> tuple[Any, int]:
+    """Anytime shortcutting: rounds of ``PathSimplifier`` on a copy of ``path`` until the deadline, a
+    round's path kept when valid and shorter (each kept one copied into the progress).  Returns the
+    best path and the number of rounds."""
+    simplifier = og.PathSimplifier(problem.si, problem.pdef.getGoal(), obj)
+    best, rounds = path, 0
+    while time.perf_counter() < deadline:
+        candidate = og.PathGeometric(best)
+        simplifier.reduceVertices(candidate)
+        simplifier.partialShortcutPath(candidate)
+        simplifier.collapseCloseVertices(candidate)
+        if opts.bspline_steps:
+            simplifier.smoothBSpline(candidate, opts.bspline_steps)
+        rounds += 1
+        if problem.path_cost(candidate) < problem.path_cost(best) and candidate.check():
+            best = candidate
+            recorder.take(best)
+    return best, rounds
 
 
 def plan_with(name: str, scenario: Scenario, budget_s: float, seed: int, **options: Any) -> PlanResult:
@@ -309,6 +420,7 @@ def _plan_with(name: str, scenario: Scenario, budget_s: float, seed: int, keep: 
     stats["max_extent"] = float(problem.space.getMaximumExtent())
 
     first: dict[str, float] = {}
+    recorder = Recorder(problem, wall0)
     t_start = time.perf_counter()
     deadline = t_start + float(budget_s)
     status = None
@@ -316,9 +428,11 @@ def _plan_with(name: str, scenario: Scenario, budget_s: float, seed: int, keep: 
     try:
         if name in _ROADMAP_PLANNERS:
             status, stopped_by_samples = _solve_roadmap(planner, problem, obj, spec, deadline, opts.max_samples, first,
-                                                        t_start)
-        else:
-            status = planner.solve(_python_ptc(planner, problem, spec, deadline, first, t_start))
+                                                        t_start, recorder)
+        elif spec.optimizing and name not in _SHORTCUTTING and hasattr(planner, "bestCost"):
+            status = _solve_polling(planner, problem, deadline, first, t_start, recorder)
+        else:  # OMPL's C++ timed condition: a Python one would call into the interpreter every iteration
+            status = planner.solve(ob.timedPlannerTerminationCondition(max(0.0, deadline - time.perf_counter())))
     except Exception as exc:  # noqa: BLE001
         stats["solve_exception"] = f"{type(exc).__name__}: {exc}"
     solve_time = time.perf_counter() - t_start
@@ -349,15 +463,36 @@ def _plan_with(name: str, scenario: Scenario, budget_s: float, seed: int, keep: 
             reason += f"; stopped at {stats.get('milestones')} milestones (max_samples={opts.max_samples})"
         if stats["checker_errors"]:
             reason += f"; {stats['checker_errors']} checker errors"
-        return finalize(scenario, False, None, time_s, cpu_s, checks, stats, reason=reason)
+        return finalize(scenario, False, None, time_s, cpu_s, checks, stats, reason=reason,
+                        progress=recorder.snapshots)
 
     path = problem.pdef.getSolutionPath()
     raw = problem.path_to_waypoints(path)
+    checks_at_first = checks
+    if not spec.optimizing or name in _SHORTCUTTING:  # the raw first path: the first point of its progress
+        recorder.take(path)
+    if name in _SHORTCUTTING:  # the shortcutting is its improvement after the first solution, like solve()'s
+        stats["shortcut_start_s"] = time.perf_counter() - t_start
+        best, stats["shortcut_rounds"] = _shortcut_rounds(problem, obj, path, deadline, opts, recorder)
+        stats["solve_time_s"] = time.perf_counter() - t_start
+        time_s, cpu_s, checks = time.perf_counter() - wall0, time.process_time() - cpu0, world.checks
+        stats.update(simplified_cost=problem.path_cost(best), simplified=True, simplify_time_s=0.0, simplify_checks=0,
+                     checker_errors=problem.counters.errors, raw_cost=problem.path_cost(path),
+                     raw_waypoints=int(len(raw)),
+                     raw_path=raw.tolist(), first_solution_time_s=solve_time, first_solution_checks=checks_at_first,
+                     first_solution_cost=problem.path_cost(path), progress_snapshots=len(recorder.snapshots))
+        if recorder.error:
+            stats["progress_error"] = recorder.error
+        return finalize(scenario, True, problem.path_to_waypoints(best), time_s, cpu_s, checks, stats,
+                        progress=recorder.snapshots)
     stats["first_solution_time_s"] = first.get("time", solve_time)
     stats["first_solution_cost"] = first.get("cost", problem.path_cost(path))
     stats["first_solution_checks"] = first.get("checks", checks)  # hardware-neutral effort to the first solution
-    if "waypoints" in first:  # PRM* only: RRT*/BIT* hand their paths to OMPL only when solve() returns
-        stats["first_solution_waypoints"] = first["waypoints"]
+    if recorder.snapshots and spec.optimizing:  # judged by the benchmark for the first-solution quality
+        stats["first_solution_waypoints"] = recorder.snapshots[0][1].tolist()
+    stats["progress_snapshots"] = len(recorder.snapshots)
+    if recorder.error:
+        stats["progress_error"] = recorder.error
     stats["raw_cost"] = problem.path_cost(path)
     stats["raw_waypoints"] = int(len(raw))
     stats["raw_path"] = raw.tolist()  # judged by the benchmark (bench.metrics), outside this timed call
@@ -380,7 +515,7 @@ def _plan_with(name: str, scenario: Scenario, budget_s: float, seed: int, keep: 
     stats["simplify_checks"] = world.checks - checks_before
     stats["simplified"] = bool(opts.simplify and "simplify_error" not in stats)
     stats["checker_errors"] = problem.counters.errors
-    return finalize(scenario, True, waypoints, time_s, cpu_s, checks, stats)
+    return finalize(scenario, True, waypoints, time_s, cpu_s, checks, stats, progress=recorder.snapshots)
 
 
 def _entry(name: str):
@@ -405,6 +540,12 @@ plan_informedrrtstar = _entry("informedrrtstar")
 plan_bitstar = _entry("bitstar")
 plan_kpiece1 = _entry("kpiece1")
 plan_fmt = _entry("fmt")
+plan_sorrtstar = _entry("sorrtstar")
+plan_aorrtc = _entry("aorrtc")
+plan_bkpiece1 = _entry("bkpiece1")
+plan_lbkpiece1 = _entry("lbkpiece1")
+plan_bfmt = _entry("bfmt")
+plan_rrtconnect_shortcut = _entry("rrtconnect_shortcut")
 
 
 def plot_extras(ax, scenario: Scenario, result: PlanResult) -> None:

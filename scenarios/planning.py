@@ -30,9 +30,21 @@ if TYPE_CHECKING:
 
 
 
+Snapshot = tuple[float, np.ndarray]  # (t_s from the start of the planning call, waypoints (N, 2+n))
+
+
 @dataclass
 class PlanResult:
-    """What a planner returns.  ``solved`` is True only when the judge accepted ``waypoints``."""
+    """What a planner returns.  ``solved`` is True only when the judge accepted ``waypoints``.
+
+    ``progress`` is the planner's anytime record: a :data:`Snapshot` ``(t_s, waypoints)`` each
+    time the best path it holds improves by its own measure, in time order, ``t_s`` in seconds
+    from the start of the call.  The planner only copies paths (cheap, inside its timed call);
+    the benchmark judges them after the call and turns them into ``[t_s, quality]`` points
+    (``bench.progress``), so no planner is trusted with its own quality.  The returned
+    ``waypoints`` are the last point whether or not they are also the last snapshot; a planner
+    that records nothing leaves it empty.
+    """
 
     solved: bool
     waypoints: np.ndarray  # (N, 2+n); first = start, last = goal when solved; may be empty
@@ -42,11 +54,13 @@ class PlanResult:
     status: str = "ok"  # one of scenarios.status.STATUSES
     reason: str = ""
     stats: dict[str, Any] = field(default_factory=dict)
+    progress: list[Snapshot] = field(default_factory=list)
 
     def to_json(self) -> dict[str, Any]:
         return {"solved": self.solved, "status": self.status, "reason": self.reason, "time_s": self.time_s,
                 "cpu_s": self.cpu_s, "collision_checks": self.collision_checks,
-                "waypoints": np.asarray(self.waypoints, dtype=float).tolist(), "stats": self.stats}
+                "waypoints": np.asarray(self.waypoints, dtype=float).tolist(), "stats": self.stats,
+                "progress": [[float(t), np.asarray(W, dtype=float).tolist()] for t, W in self.progress]}
 
 
 class Planner(Protocol):
@@ -54,8 +68,12 @@ class Planner(Protocol):
 
 
 def finalize(scenario: Scenario, claimed: bool, waypoints, time_s: float, cpu_s: float, collision_checks: int,
-             stats: dict[str, Any] | None = None, reason: str = "", world: World | None = None) -> PlanResult:
+             stats: dict[str, Any] | None = None, reason: str = "", world: World | None = None,
+             progress: list[Snapshot] | None = None) -> PlanResult:
     """Judge a planner's claimed path and build its :class:`PlanResult`.
+
+    ``progress``: the planner's path snapshots (see :class:`PlanResult`), kept as they are,
+    solved or not (a run that ends unsolved keeps them too; the benchmark ignores them then).
 
     The judge's own checks do not count toward ``collision_checks``, and its time is in the
     stats as ``judge_s`` and ``judge_cpu_s`` (they are the referee's, the same for every planner;
@@ -78,16 +96,18 @@ def finalize(scenario: Scenario, claimed: bool, waypoints, time_s: float, cpu_s:
     stats = dict(stats or {})
     empty = waypoints is None or not len(waypoints)
     W = np.zeros((0, scenario.robot.dof)) if empty else np.asarray(waypoints, dtype=float)
+    snapshots = list(progress or [])
     if not claimed:
-        return PlanResult(False, W, time_s, cpu_s, collision_checks, "no_solution", reason or "no solution", stats)
+        return PlanResult(False, W, time_s, cpu_s, collision_checks, "no_solution", reason or "no solution", stats,
+                          snapshots)
     wall0, cpu0 = time.perf_counter(), time.process_time()
     verdict = validate_path(scenario, W, World(scenario))
     # the referee's time, not the planner's: the benchmark takes it off the call it times (bench.metrics)
     stats["judge_s"], stats["judge_cpu_s"] = time.perf_counter() - wall0, time.process_time() - cpu0
     stats["judge_dense_states"] = verdict.dense_states
     if not verdict.valid:
-        return PlanResult(False, W, time_s, cpu_s, collision_checks, "invalid_path", verdict.reason, stats)
-    return PlanResult(True, W, time_s, cpu_s, collision_checks, "ok", "", stats)
+        return PlanResult(False, W, time_s, cpu_s, collision_checks, "invalid_path", verdict.reason, stats, snapshots)
+    return PlanResult(True, W, time_s, cpu_s, collision_checks, "ok", "", stats, snapshots)
 
 
 # ----------------------------------------------------------------------------- declarations
