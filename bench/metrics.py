@@ -18,7 +18,11 @@ call is kept as ``stat_call_time_s``.
 ``quality`` is the quality of the final path (end of the budget);
 ``stat_first_solution_quality`` is that of the first solution, computed by the judge from the
 stats ``first_solution_waypoints`` (judged; empty when invalid or not reported — OMPL's RRT* and
-BIT* hand their paths over only when ``solve()`` returns, so only PRM* reports it).
+BIT* hand their paths over only when ``solve()`` returns; the OMPL planners now take their first
+snapshot for it).
+``progress`` is the run's anytime record, ``[t_s, quality]`` points judged here from the
+planner's path snapshots (:func:`bench.progress.judged_progress`), after the timed call; its
+last point is the returned path at ``time of the call - judge's time``.
 """
 
 from __future__ import annotations
@@ -33,6 +37,8 @@ import numpy as np
 from scenarios import PlanResult, Scenario, World, lower_bound, path_metrics, sweep_length, validate_path
 from scenarios.io import jsonable  # a non-finite number is None (null), as in every file
 from scenarios.status import NO_RESULT_STATUSES
+
+from .progress import judged_progress
 
 METRIC_COLUMNS: tuple[str, ...] = (
     "scenario", "planner", "seed", "budget_s", "solved", "valid", "certified", "status", "time_s", "cpu_s",
@@ -71,7 +77,7 @@ def base_row(scenario_name: str, planner: str, seed: int, budget_s: float) -> di
     """A row with every metric column present (NaN/None where nothing was measured)."""
     row: dict[str, Any] = {c: None for c in METRIC_COLUMNS}
     row.update(scenario=scenario_name, planner=planner, seed=int(seed), budget_s=float(budget_s), solved=False,
-               valid=False)
+               valid=False, progress=[])
     return row
 
 
@@ -149,6 +155,10 @@ def measure(scenario: Scenario, planner: str, seed: int, budget_s: float, result
             row["stat_raw_reason"] = raw_verdict.reason
         row["stat_raw_quality"] = judged_quality(scenario, stats["raw_path"], lb, world, raw_verdict)
     stats.pop("first_solution_waypoints", None)
+    end_s = max(0.0, call_wall_s - judge_s)  # when the returned path was in the caller's hands
+    row["progress"], info = judged_progress(scenario, result.progress, end_s, row["quality"] if row["solved"] else None,
+                                            lb, world)
+    row.update({stat_name(k): v for k, v in info.items()})
     for k, v in flatten_stats(stats).items():
         row.setdefault(k, v)
     return row
@@ -159,24 +169,18 @@ def measure(scenario: Scenario, planner: str, seed: int, budget_s: float, result
 
 BOOTSTRAP_RESAMPLES = 2000
 BOOTSTRAP_SEED = 0  # every interval of a report is drawn with this seed: the same runs give the same report
-Z95 = 1.959963984540054  # standard normal quantile of 0.975
 
 
-def wilson_interval(successes: int, trials: int, z: float = Z95) -> tuple[float, float]:
-    """Wilson score interval of a success rate (95% by default); ``(nan, nan)`` for no trials.
-
-    Unlike the normal approximation it stays inside [0, 1] and is not empty at 0/n or n/n.
+def wilson_interval(successes: int, trials: int, level: float = 0.95) -> tuple[float, float]:
+    """Wilson score interval of a success rate (95% by default; ``scipy.stats.binomtest``); ``(nan, nan)``
+    for no trials.  Unlike the normal approximation it stays inside [0, 1] and is not empty at 0/n or n/n.
     """
     if trials <= 0:
         return math.nan, math.nan
-    p = successes / trials
-    denom = 1.0 + z * z / trials
-    centre = (p + z * z / (2 * trials)) / denom
-    half = z * math.sqrt(p * (1 - p) / trials + z * z / (4 * trials * trials)) / denom
-    # at 0/n and n/n one end is exactly 0 or 1 (rounding would leave 1 - 1e-16)
-    lo = 0.0 if successes == 0 else max(0.0, centre - half)
-    hi = 1.0 if successes == trials else min(1.0, centre + half)
-    return lo, hi
+    from scipy.stats import binomtest
+
+    ci = binomtest(int(successes), int(trials)).proportion_ci(confidence_level=level, method="wilson")
+    return float(ci.low), float(ci.high)
 
 
 def _percentile_interval(samples: np.ndarray, level: float) -> tuple[float, float]:
@@ -187,20 +191,28 @@ def _percentile_interval(samples: np.ndarray, level: float) -> tuple[float, floa
 
 def bootstrap_median_interval(values, seed: int = BOOTSTRAP_SEED, resamples: int = BOOTSTRAP_RESAMPLES,
                               level: float = 0.95) -> tuple[float, float]:
-    """Percentile bootstrap interval of the median of ``values``; the same seed gives the same interval."""
+    """Percentile bootstrap interval of the median of the finite ``values`` (``scipy.stats.bootstrap``);
+    the same seed gives the same interval; all values equal: that value at both ends."""
     x = np.asarray(values, dtype=float)
     x = x[np.isfinite(x)]
     if not len(x):
         return math.nan, math.nan
-    rng = np.random.default_rng(seed)
-    medians = np.median(x[rng.integers(0, len(x), (resamples, len(x)))], axis=1)
-    return _percentile_interval(medians, level)
+    if np.all(x == x[0]):  # scipy refuses a degenerate sample; every resample's median is that value
+        return float(x[0]), float(x[0])
+    from scipy.stats import bootstrap
+
+    res = bootstrap((x,), np.median, n_resamples=resamples, confidence_level=level, method="percentile",
+                    vectorized=True, axis=-1, rng=np.random.default_rng(seed))
+    return float(res.confidence_interval.low), float(res.confidence_interval.high)
 
 
 def bootstrap_ratio_interval(numerator, denominator, seed: int = BOOTSTRAP_SEED,
                              resamples: int = BOOTSTRAP_RESAMPLES, level: float = 0.95) -> tuple[float, float, float]:
     """Ratio of medians ``median(numerator) / median(denominator)`` of paired values (one pair per
-    instance) and its percentile bootstrap interval, resampling instances with their pairs."""
+    instance) and its percentile bootstrap interval, resampling instances with their pairs.
+
+    By hand, not ``scipy.stats.bootstrap``: a zero median denominator makes resampled ratios
+    infinite, which scipy's interpolated percentiles turn into NaN."""
     a, b = np.asarray(numerator, dtype=float), np.asarray(denominator, dtype=float)
     keep = np.isfinite(a) & np.isfinite(b)
     a, b = a[keep], b[keep]

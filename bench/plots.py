@@ -25,6 +25,8 @@ import pandas as pd
 from scenarios import load, load_path
 from scenarios.plot import draw_path, draw_scenario, new_axes, save_figure
 
+from .progress import path_times
+
 
 def _plt():
     import matplotlib
@@ -168,20 +170,6 @@ def quality_boxplots(df: pd.DataFrame, path: Path) -> None:
         _slanted_labels(ax)
     fig.tight_layout()
     save_figure(fig, path)
-
-
-def path_times(runs: pd.DataFrame) -> pd.Series:
-    """When each run's returned path existed: its ``time_s``, or for an optimizing planner (which
-    improves its path until its budget; its ``time_s`` is to its first solution) the budget.
-
-    >>> runs = pd.DataFrame({"time_s": [0.2, 0.01], "budget_s": [5.0, 5.0], "stat_optimizing": [None, True]})
-    >>> path_times(runs).tolist()
-    [0.2, 5.0]
-    """
-    if "stat_optimizing" not in runs:
-        return runs["time_s"].astype(float)
-    optimizing = runs["stat_optimizing"].astype("boolean").fillna(False).to_numpy(dtype=bool)
-    return runs["time_s"].astype(float).where(~optimizing, runs["budget_s"].astype(float))
 
 
 def quality_vs_time(df: pd.DataFrame, path: Path) -> None:

@@ -177,7 +177,7 @@ def test_report_shows_successes_past_the_budget(tmp_path):
     df = load_frame(_write(tmp_path / "r", rows))
     summary = summarize(df)
     assert summary.set_index(["scenario", "planner"]).loc[("a", "wsplan"), "late"] == 1
-    text = render_markdown(df, summary, {}, "wsplan", {}, {})
+    text = render_markdown(df, summary, {}, "wsplan", {}, {}).split("## Time to quality")[0]  # the time tables
     wsplan_rows = [line for line in text.splitlines() if line.startswith("| wsplan |")]
     assert wsplan_rows and all(line.rstrip(" |").endswith("1 solved late") for line in wsplan_rows)
     rrt_rows = [line for line in text.splitlines() if line.startswith("| rrt |")]
