@@ -9,7 +9,7 @@ venv: $(STAMP)
 $(STAMP): pyproject.toml
 	test -x $(PY) || python3 -m venv $(VENV)
 	$(PY) -m pip install -q --upgrade pip
-	$(PY) -m pip install -q -e '.[test,dask]'
+	$(PY) -m pip install -q -e '.[test,dask,arena]'
 	touch $(STAMP)
 
 # two test processes (pytest-xdist), a test file per process at a time: its module fixtures are built once

@@ -271,10 +271,15 @@ def _bench(args, suite, suite_name, out, planners, unavailable, checked, cluster
 
 
 def cmd_report(args) -> int:
+    from .progress import DEFAULT_THRESHOLDS, parse_thresholds
     from .report import DEFAULT_REFERENCE, write_report
     from .runner import RUNS_FILE, archive_runs, has_runs, load_runs
 
     out = Path(args.dir)
+    try:
+        thresholds = parse_thresholds(args.quality) if args.quality is not None else DEFAULT_THRESHOLDS
+    except ValueError as exc:
+        raise UsageError(str(exc)) from None
     if not has_runs(out / RUNS_FILE):
         raise UsageError(f"{out}: no {RUNS_FILE} here (is it a `wsplan bench` output folder?)")
     if args.reference is not None:
@@ -282,7 +287,8 @@ def cmd_report(args) -> int:
         if args.reference not in planners:
             raise UsageError(f"{out}: --reference {args.reference!r} has no runs here "
                              f"(planners: {', '.join(planners)})")
-    res = write_report(out, reference=args.reference or DEFAULT_REFERENCE, plots=not args.no_plots)
+    res = write_report(out, reference=args.reference or DEFAULT_REFERENCE, plots=not args.no_plots,
+                       thresholds=thresholds)
     print(f"wsplan report: {res['runs']} runs -> {out / 'report.md'}", file=sys.stderr)
     if args.archive_runs:
         print(f"wsplan report: {archive_runs(out / RUNS_FILE)} runs -> {out / (RUNS_FILE + '.gz')}", file=sys.stderr)
@@ -343,6 +349,9 @@ def add_commands(sub) -> None:
     r.add_argument("--reference", default=None,
                    help="planner the time ratios are relative to (default wsplan; one of the planners run)")
     r.add_argument("--no-plots", action="store_true")
+    r.add_argument("--quality", default=None, metavar="Q1,Q2,...",
+                   help="quality thresholds (numbers > 1) whose time to reach is reported, besides the reference's "
+                        "median quality (default 1.5,1.25,1.15)")
     r.add_argument("--archive-runs", action="store_true",
                    help="then move runs.jsonl into the compressed runs.jsonl.gz, which every command reads as well "
                         "(a results folder kept in git stays small; --resume appends to a new runs.jsonl)")

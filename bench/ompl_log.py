@@ -9,7 +9,11 @@ and ends with ``"; "``.  Properties use OMPL's names where the meaning matches (
 = configuration-space length, ``solution clearance REAL``, ``solution segments INTEGER``),
 plus the project's own (``sweep length``, ``quality``, ``lower bound``, ``status ENUM``, ...)
 and the planner's numeric ``stat_*`` columns.  ``time`` is the ``time_s`` of runs.csv (first
-solution for optimizing planners; the time spent for unsolved runs).
+solution for optimizing planners; the time spent for unsolved runs).  After a planner's runs
+come its progress properties, ``time REAL`` and ``best cost REAL`` (the run's ``progress``:
+seconds from the start of the call and the judge's quality of the best path held), one line per
+run of ``t,cost,`` samples each ending in ``;`` (empty for an unsolved run), which the parser
+puts in ``bench.db``'s ``progress`` table (Planner Arena's Progress tab).
 
 :func:`build_db` turns the logs into the SQLite database Planner Arena opens, with the
 parser shipped in the ``ompl`` package.
@@ -120,8 +124,28 @@ def experiment_log(scenario: str, df: pd.DataFrame, env: dict[str, Any],
             kinds = [(r.get(col), kind) for _, kind, col in props_list]
             lines.append("".join(_value(v, k if k != "REAL" or not isinstance(v, bool) else "BOOLEAN") + "; "
                                  for v, k in kinds))
+        lines += progress_lines(g)
         lines.append(".")
     return "\n".join(lines) + "\n"
+
+
+PROGRESS_PROPERTIES = (("time", "REAL"), ("best cost", "REAL"))
+
+
+def progress_lines(g: pd.DataFrame) -> list[str]:
+    """A planner block's progress section: the properties, then one line of samples per run of ``g``
+    (in ``g``'s order, as the parser pairs them with the runs); none when no run has progress.
+
+    >>> progress_lines(pd.DataFrame({"progress": [[[0.1, 1.5], [2.0, 1.2]], []]}))
+    ['2 progress properties for each run', 'time REAL', 'best cost REAL', '2 runs', '0.1,1.5,;2.0,1.2,;', '']
+    """
+    series = [p if isinstance(p, list) else [] for p in g.get("progress", pd.Series([None] * len(g)))]
+    if not any(series):
+        return []
+    lines = [f"{len(PROGRESS_PROPERTIES)} progress properties for each run"]
+    lines += [f"{name} {kind}" for name, kind in PROGRESS_PROPERTIES] + [f"{len(g)} runs"]
+    lines += ["".join(f"{_value(t, 'REAL')},{_value(q, 'REAL')},;" for t, q in p) for p in series]
+    return lines
 
 
 def _scenario_info(out: Path, scenario: str) -> dict[str, Any]:
@@ -165,4 +189,4 @@ def build_db(logs: list[Path], db_path: str | os.PathLike) -> None:
         obs.computeViews(str(tmp), False)
 
 
-__all__ = ["experiment_log", "write_logs", "build_db", "LOG_DIR", "DB_FILE"]
+__all__ = ["experiment_log", "progress_lines", "write_logs", "build_db", "LOG_DIR", "DB_FILE", "PROGRESS_PROPERTIES"]

@@ -9,6 +9,11 @@
   (an optimizing planner's path at its budget).
 * ``families/<family>_solved_within_t.png`` — per family, the fraction of its instances solved
   within t, one curve per planner.  In the three figures above a family is one panel.
+* ``families/<family>_quality_over_time.png`` and ``quality_over_time_<scenario>.png`` (a scenario
+  outside families) — the anytime figure: the median best-so-far quality of each planner's runs
+  against time (log axis) with the 95% order-statistic band of that median (:mod:`bench.progress`;
+  a run holds ∞ before its first path, so the median shows once half the runs have one), and
+  beneath it the fraction of runs holding a path.
 * ``gallery/<scenario>.png`` — the scenario with the best (lowest-quality) valid path of each
   planner drawn on it, with :mod:`scenarios.plot`.
 """
@@ -25,7 +30,7 @@ import pandas as pd
 from scenarios import load, load_path
 from scenarios.plot import draw_path, draw_scenario, new_axes, save_figure
 
-from .progress import path_times
+from .progress import best_so_far, median_ranks, path_times
 
 
 def _plt():
@@ -206,6 +211,46 @@ def quality_vs_time(df: pd.DataFrame, path: Path) -> None:
     save_figure(fig, path)
 
 
+def quality_over_time(df: pd.DataFrame, title: str, path: Path, points: int = 200) -> None:
+    """Median best-so-far quality against time per planner, with its 95% order-statistic band, and
+    the fraction of runs holding a path beneath (``df``: the runs of one family or scenario)."""
+    plt = _plt()
+    planners = sorted(df["planner"].unique())
+    colors = _colors(planners)
+    firsts = [p[0][0] for p in df["progress"] if p]
+    tmax = float(df["budget_s"].max()) * 1.05
+    tmin = max(1e-4, min(firsts) if firsts else 1e-3)
+    times = np.geomspace(tmin, max(tmax, tmin * 10), points)
+    fig, (ax, below) = plt.subplots(2, 1, figsize=(6.4, 5.6), sharex=True, gridspec_kw={"height_ratios": [3, 1.2]})
+    tops = []
+    for p, text in zip(planners, _labels(df, planners)):
+        g = df[df["planner"] == p]
+        held = np.sort(np.array([best_so_far(pr, times) for pr in g["progress"]]), axis=0)  # runs x times
+        median = np.median(held, axis=0)
+        shown = np.isfinite(median)
+        ax.plot(times, np.where(shown, median, np.nan), color=colors[p], label=text, lw=1.6)
+        ranks = median_ranks(len(g))
+        if ranks is not None and shown.any():
+            lo, hi = held[ranks[0]], held[ranks[1]]
+            ax.fill_between(times, np.where(shown, lo, np.nan), np.where(shown, hi, np.nan), color=colors[p],
+                            alpha=0.18, lw=0)
+        tops.append(float(np.nanmax(np.where(shown, median, np.nan))) if shown.any() else np.nan)
+        below.step(times, np.isfinite(held).mean(axis=0), where="post", color=colors[p])
+    top = np.nanmax(tops) if np.isfinite(tops).any() else 2.0
+    ax.set_ylim(0.98, max(1.1, top * 1.15))  # an infinite upper bound runs off the top
+    ax.axhline(1.0, ls="--", lw=0.8, color="0.5")
+    ax.set_xscale("log")
+    ax.set_ylabel("best quality so far (median, 95% CI)")
+    ax.set_title(title)
+    if ax.get_legend_handles_labels()[0]:
+        ax.legend(fontsize=7, loc="upper right")
+    below.set_ylim(-0.02, 1.02)
+    below.set_xlabel("time t [s]")
+    below.set_ylabel("fraction solved")
+    fig.tight_layout()
+    save_figure(fig, path)
+
+
 def gallery(df: pd.DataFrame, out: Path) -> dict[str, str]:
     """One PNG per scenario: a panel per planner with its best valid path.  Needs DIR/scenarios and DIR/paths."""
     plt = _plt()
@@ -263,16 +308,25 @@ def make_plots(df: pd.DataFrame, out_dir: str | Path) -> dict[str, Any]:
     success_vs_time(pooled, out / plots["success vs time"])
     quality_boxplots(pooled, out / plots["quality"])
     quality_vs_time(pooled, out / plots["quality vs time"])
-    per_family, examples = {}, {}
+    per_family, examples, family_quality, scenario_quality = {}, {}, {}, {}
     for fam in sorted(set(family) - {""}):
         rel = f"families/{fam}_solved_within_t.png"
         solved_within_t(df, fam, out / rel)
         per_family[fam] = rel
         g = df[family == fam]
         examples[fam] = str(g.sort_values(["instance_seed", "scenario"]).iloc[0]["scenario"])
+        if "progress" in g:
+            family_quality[fam] = f"families/{fam}_quality_over_time.png"
+            quality_over_time(g, f"{fam}: quality over time ({g['scenario'].nunique()} instances)",
+                              out / family_quality[fam])
+    for s in sorted(df.loc[family == "", "scenario"].unique()) if "progress" in df else []:
+        scenario_quality[s] = f"quality_over_time_{s}.png"
+        quality_over_time(df[df["scenario"] == s], f"{s}: quality over time", out / scenario_quality[s])
     shown = df[(family == "") | df["scenario"].isin(examples.values())]
-    return {"plots": plots, "gallery": gallery(shown, out), "families": per_family, "family_examples": examples}
+    return {"plots": plots, "gallery": gallery(shown, out), "families": per_family, "family_examples": examples,
+            "family_quality": family_quality, "scenario_quality": scenario_quality}
 
 
 __all__ = ["make_plots", "time_boxplots", "success_vs_time", "solved_within_t", "quality_boxplots", "quality_vs_time",
+           "quality_over_time",
            "path_times", "gallery", "label"]

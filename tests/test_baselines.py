@@ -21,7 +21,8 @@ import scenarios
 from scenarios import validate_path
 
 ROOT = Path(__file__).resolve().parents[1]
-PLANNERS = ["prm", "prmstar", "rrt", "rrtconnect", "rrtstar", "bitstar", "informedrrtstar", "kpiece1", "fmt"]
+PLANNERS = ["prm", "prmstar", "rrt", "rrtconnect", "rrtstar", "bitstar", "informedrrtstar", "kpiece1", "fmt",
+            "sorrtstar", "aorrtc", "bkpiece1", "lbkpiece1", "bfmt", "rrtconnect_shortcut"]
 
 
 def smoke_paths() -> list[Path]:
@@ -78,7 +79,7 @@ def _budget_and_options(planner: str, optimizing_budget: float) -> tuple[str, fl
     from baselines.ompl_planners import SPECS
 
     budget = optimizing_budget if SPECS[planner].optimizing else 5.0  # optimizing planners always use all of it
-    return planner, budget, {"fmt_samples": 300} if planner == "fmt" else None
+    return planner, budget, {"fmt_samples": 300} if planner in ("fmt", "bfmt") else None
 
 
 def assert_solved_and_judged(path: Path, r: dict, budget: float) -> None:
@@ -90,7 +91,8 @@ def assert_solved_and_judged(path: Path, r: dict, budget: float) -> None:
     assert validate_path(sc, W).valid
     st = r["stats"]
     assert validate_path(sc, np.asarray(st["raw_path"])).valid  # judged by the benchmark, not inside the call
-    assert st["graph_vertices"] >= 2 and st["checker_errors"] == 0 and not st["approximate"]
+    assert st["graph_vertices"] >= 2 or st["ompl_planner"] == "aorrtc"  # AORRTC exports no planner data
+    assert st["checker_errors"] == 0 and not st["approximate"]
     assert 0 < st["first_solution_time_s"] <= r["time_s"] + 1e-9
     assert r["collision_checks"] > 0 and st["simplify_time_s"] >= 0
     if st["optimizing"]:  # optimizing planners use the whole budget

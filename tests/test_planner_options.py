@@ -92,7 +92,8 @@ def test_docstring_entries_document_each_field():
 
 
 @pytest.mark.parametrize("name", ["wsplan", "wsplan_paper", "prm", "prmstar", "rrt", "rrtconnect", "rrtstar",
-                                  "informedrrtstar", "bitstar", "kpiece1", "fmt"])
+                                  "informedrrtstar", "bitstar", "kpiece1", "fmt", "sorrtstar", "aorrtc", "bkpiece1",
+                                  "lbkpiece1", "bfmt", "rrtconnect_shortcut"])
 def test_every_registered_planner_declares_documented_options(name):
     assert name in planner_names()
     planner = get_planner(name)
