@@ -62,14 +62,17 @@ def judged_progress(scenario: Scenario, snapshots, end_s: float, final_quality: 
         return points, info
     best = math.inf
     for t, W in sorted(snapshots or [], key=lambda s: float(s[0])):
-        W = np.asarray(W, dtype=float)
-        if W.ndim != 2 or len(W) < 2:
-            info["progress_rejected"] += 1
-            continue
-        q = sweep_length(scenario, W, world) / lb
-        if not q < best:
-            continue
-        if not validate_path(scenario, W, world).valid:
+        try:
+            W = np.asarray(W, dtype=float)
+            if W.ndim != 2 or W.shape[1] != scenario.robot.dof or len(W) < 2:
+                raise ValueError(f"not a path of {scenario.robot.dof}-dof waypoints")
+            q = sweep_length(scenario, W, world) / lb
+            if not q < best:
+                continue
+            valid = validate_path(scenario, W, world).valid
+        except Exception:  # noqa: BLE001 -- a snapshot the judge cannot read is one it rejects
+            valid = False
+        if not valid:
             info["progress_rejected"] += 1
             continue
         best = q

@@ -329,7 +329,9 @@ def render_markdown(df: pd.DataFrame, summary: pd.DataFrame, env: dict[str, Any]
         lines += ["## Planner Arena", "", f"OMPL benchmark logs, one experiment per scenario: `{arena['logs_dir']}/`. ",
                   "SQLite database for plannerarena.org: "
                   f"`{arena.get('db') or 'not built (' + arena.get('db_error', '') + ')'}` "
-                  f"(rebuild with `ompl_benchmark_statistics {arena['logs_dir']}/*.log -d bench.db`).", ""]
+                  f"(rebuild with `ompl_benchmark_statistics {arena['logs_dir']}/*.log -d bench.db`); each run's "
+                  "progress is in its progress table (`time`, `best cost` = quality). Open it locally with "
+                  "`wsplan arena DIR` (the `arena` extra).", ""]
     return "\n".join(lines) + "\n"
 
 
