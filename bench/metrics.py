@@ -21,7 +21,7 @@ stats ``first_solution_waypoints`` (judged; empty when invalid or not reported â
 BIT* hand their paths over only when ``solve()`` returns; the OMPL planners now take their first
 snapshot for it).
 ``progress`` is the run's anytime record, ``[t_s, quality]`` points judged here from the
-planner's path snapshots (:func:`bench.progress.judged_progress`), after the timed call; its
+planner's path snapshots (:func:`judged_progress`), after the timed call; its
 last point is the returned path at ``time of the call - judge's time``.
 """
 
@@ -37,8 +37,6 @@ import numpy as np
 from scenarios import PlanResult, Scenario, World, lower_bound, path_metrics, sweep_length, validate_path
 from scenarios.io import jsonable  # a non-finite number is None (null), as in every file
 from scenarios.status import NO_RESULT_STATUSES
-
-from .progress import judged_progress
 
 METRIC_COLUMNS: tuple[str, ...] = (
     "scenario", "planner", "seed", "budget_s", "solved", "valid", "certified", "status", "time_s", "cpu_s",
@@ -105,6 +103,64 @@ def judged_quality(scenario: Scenario, waypoints, lb: float, world: World, verdi
     if not (verdict or validate_path(scenario, waypoints, world)).valid:
         return None
     return sweep_length(scenario, waypoints, world) / lb
+
+
+def judged_progress(scenario: Scenario, snapshots, end_s: float, final_quality: float | None, lb: float,
+                    world: World) -> tuple[list[list[float]], dict[str, Any]]:
+    """The ``[t_s, quality]`` points of a run from its planner's snapshots, and what judging them found.
+
+    ``end_s``: when the returned path was in the caller's hands (the call's time, less the
+    judge's); ``final_quality``: the returned path's judged quality (None: unsolved, no points).
+    A snapshot is judged only when its quality beats the best so far (certifying a path that
+    would not count is wasted time); a rejected one is counted, not used.  A point better than
+    the returned path is raised to the returned path's quality: a planner is credited with no
+    quality it did not hand over (the planner's own metric can disagree with the judge's), and
+    the points stay non-increasing.  The returned info: ``progress_rejected`` (snapshots the
+    judge rejected), ``progress_raised`` (points raised so), ``progress_judge_s`` (time spent).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from scenarios import Robot, Scenario
+    >>> s = Scenario("open", (0, 0, 4, 2), [], Robot((0.5, 0.5), 0.2), np.r_[0.5, 1, 0, 0], np.r_[2.5, 1, 0, 0])
+    >>> detour = np.array([s.start, [1.5, 1.5, 0, 0], s.goal])
+    >>> points, info = judged_progress(s, [(0.1, detour), (0.2, np.array([s.start, s.goal]))], 0.3, 1.0, 6.0,
+    ...                                World(s))
+    >>> [[t, round(q, 3)] for t, q in points], info["progress_rejected"]
+    ([[0.1, 1.118], [0.2, 1.0], [0.3, 1.0]], 0)
+    """
+    t0 = time.perf_counter()
+    info: dict[str, Any] = {"progress_rejected": 0, "progress_raised": 0}
+    points: list[list[float]] = []
+    if final_quality is None or not math.isfinite(final_quality) or not (lb > 0 and math.isfinite(lb)):
+        info["progress_judge_s"] = 0.0
+        return points, info
+    best = math.inf
+    for t, W in sorted(snapshots or [], key=lambda s: float(s[0])):
+        try:
+            W = np.asarray(W, dtype=float)
+            if W.ndim != 2 or W.shape[1] != scenario.robot.dof or len(W) < 2:
+                raise ValueError(f"not a path of {scenario.robot.dof}-dof waypoints")
+            q = sweep_length(scenario, W, world) / lb
+            if not q < best:
+                continue
+            valid = validate_path(scenario, W, world).valid
+        except Exception:  # noqa: BLE001 -- a snapshot the judge cannot read is one it rejects
+            valid = False
+        if not valid:
+            info["progress_rejected"] += 1
+            continue
+        best = q
+        points.append([min(max(0.0, float(t)), end_s), q])
+    raised = [[t, max(q, final_quality)] for t, q in points]
+    info["progress_raised"] = sum(q < final_quality for _, q in points)
+    kept: list[list[float]] = []
+    for t, q in raised:  # one point per improvement: raising can make neighbours equal
+        if not kept or q < kept[-1][1]:
+            kept.append([t, q])
+    kept.append([max(end_s, kept[-1][0] if kept else 0.0), float(final_quality)])
+    info["progress_judge_s"] = time.perf_counter() - t0
+    return kept, info
 
 
 def measure(scenario: Scenario, planner: str, seed: int, budget_s: float, result: PlanResult, call_wall_s: float,
@@ -232,4 +288,4 @@ def bootstrap_ratio_interval(numerator, denominator, seed: int = BOOTSTRAP_SEED,
 
 
 __all__ = ["wilson_interval", "bootstrap_median_interval", "bootstrap_ratio_interval", "METRIC_COLUMNS", "measure",
-           "failure_row", "base_row", "flatten_stats", "stat_name", "judged_quality"]
+           "failure_row", "base_row", "judged_progress", "flatten_stats", "stat_name", "judged_quality"]

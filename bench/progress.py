@@ -1,8 +1,9 @@
 """Anytime progress of a run and the statistics of time to quality (DESIGN.md "Metrics", Progress).
 
-* :func:`judged_progress` turns a planner's path snapshots (``PlanResult.progress``) into the
-  row's ``progress``: ``[t_s, quality]`` points, the judge's quality (sweep length / lower
-  bound) of the best path held at ``t_s``.  It runs after the timed call.  A snapshot counts
+* :func:`bench.metrics.judged_progress` (in the worker, which must not import pandas: pyarrow
+  starts a thread) turns a planner's path snapshots (``PlanResult.progress``) into the row's
+  ``progress``: ``[t_s, quality]`` points, the judge's quality (sweep length / lower bound) of
+  the best path held at ``t_s``.  It runs after the timed call.  A snapshot counts
   only if its quality is below the best so far and the judge certifies it (the same
   :func:`scenarios.validate_path` as the returned path); the last point is the returned path.
 * :func:`time_to_quality`: the first ``t_s`` at which a run's quality is at most ``q`` (∞ if never).
@@ -16,76 +17,15 @@
 from __future__ import annotations
 
 import math
-import time
 from functools import lru_cache
 from typing import Any
 
 import numpy as np
 import pandas as pd
 
-from scenarios import Scenario, World, sweep_length, validate_path
-
 DEFAULT_THRESHOLDS: tuple[float, ...] = (1.5, 1.25, 1.15)
 REFERENCE_THRESHOLD = "ref"  # the label of "the reference planner's median final quality on that group"
 LEVEL = 0.95
-
-
-def judged_progress(scenario: Scenario, snapshots, end_s: float, final_quality: float | None, lb: float,
-                    world: World) -> tuple[list[list[float]], dict[str, Any]]:
-    """The ``[t_s, quality]`` points of a run from its planner's snapshots, and what judging them found.
-
-    ``end_s``: when the returned path was in the caller's hands (the call's time, less the
-    judge's); ``final_quality``: the returned path's judged quality (None: unsolved, no points).
-    A snapshot is judged only when its quality beats the best so far (certifying a path that
-    would not count is wasted time); a rejected one is counted, not used.  A point better than
-    the returned path is raised to the returned path's quality: a planner is credited with no
-    quality it did not hand over (the planner's own metric can disagree with the judge's), and
-    the points stay non-increasing.  The returned info: ``progress_rejected`` (snapshots the
-    judge rejected), ``progress_raised`` (points raised so), ``progress_judge_s`` (time spent).
-
-    Examples
-    --------
-    >>> import numpy as np
-    >>> from scenarios import Robot, Scenario
-    >>> s = Scenario("open", (0, 0, 4, 2), [], Robot((0.5, 0.5), 0.2), np.r_[0.5, 1, 0, 0], np.r_[2.5, 1, 0, 0])
-    >>> detour = np.array([s.start, [1.5, 1.5, 0, 0], s.goal])
-    >>> points, info = judged_progress(s, [(0.1, detour), (0.2, np.array([s.start, s.goal]))], 0.3, 1.0, 6.0,
-    ...                                World(s))
-    >>> [[t, round(q, 3)] for t, q in points], info["progress_rejected"]
-    ([[0.1, 1.118], [0.2, 1.0], [0.3, 1.0]], 0)
-    """
-    t0 = time.perf_counter()
-    info: dict[str, Any] = {"progress_rejected": 0, "progress_raised": 0}
-    points: list[list[float]] = []
-    if final_quality is None or not math.isfinite(final_quality) or not (lb > 0 and math.isfinite(lb)):
-        info["progress_judge_s"] = 0.0
-        return points, info
-    best = math.inf
-    for t, W in sorted(snapshots or [], key=lambda s: float(s[0])):
-        try:
-            W = np.asarray(W, dtype=float)
-            if W.ndim != 2 or W.shape[1] != scenario.robot.dof or len(W) < 2:
-                raise ValueError(f"not a path of {scenario.robot.dof}-dof waypoints")
-            q = sweep_length(scenario, W, world) / lb
-            if not q < best:
-                continue
-            valid = validate_path(scenario, W, world).valid
-        except Exception:  # noqa: BLE001 -- a snapshot the judge cannot read is one it rejects
-            valid = False
-        if not valid:
-            info["progress_rejected"] += 1
-            continue
-        best = q
-        points.append([min(max(0.0, float(t)), end_s), q])
-    raised = [[t, max(q, final_quality)] for t, q in points]
-    info["progress_raised"] = sum(q < final_quality for _, q in points)
-    kept: list[list[float]] = []
-    for t, q in raised:  # one point per improvement: raising can make neighbours equal
-        if not kept or q < kept[-1][1]:
-            kept.append([t, q])
-    kept.append([max(end_s, kept[-1][0] if kept else 0.0), float(final_quality)])
-    info["progress_judge_s"] = time.perf_counter() - t0
-    return kept, info
 
 
 def path_times(runs: pd.DataFrame) -> pd.Series:
@@ -263,6 +203,6 @@ def best_so_far(progress, times: np.ndarray) -> np.ndarray:
     return out
 
 
-__all__ = ["judged_progress", "fallback_progress", "time_to_quality", "median_ranks", "median_interval",
+__all__ = ["fallback_progress", "time_to_quality", "median_ranks", "median_interval",
            "parse_thresholds", "threshold_label", "quality_table", "times_to_quality", "reference_qualities",
            "best_so_far", "path_times", "DEFAULT_THRESHOLDS", "REFERENCE_THRESHOLD", "LEVEL"]

@@ -14,7 +14,8 @@ import numpy as np
 import pytest
 
 from bench.cli import main
-from bench.progress import judged_progress, median_interval, median_ranks, quality_table, time_to_quality
+from bench.metrics import judged_progress
+from bench.progress import median_interval, median_ranks, quality_table, time_to_quality
 from scenarios import World, from_json, lower_bound, sweep_length
 from tests.test_bench_runner import OPEN
 
