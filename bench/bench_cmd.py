@@ -42,6 +42,33 @@ def expand_suite(name_or_dir: str):
         raise UsageError(f"--suite: {exc}") from None
 
 
+def select(suite, patterns: str | None):
+    """The suite's plain scenarios and families whose name matches one of the comma-separated shell
+    patterns (``fnmatch``; a family instance goes with its family), or the whole suite for None.
+
+    A pattern that matches nothing is a usage error: a typo must not silently run less."""
+    import fnmatch
+
+    from scenarios.suites import Suite
+
+    if patterns is None:
+        return suite
+    wanted = [p.strip() for p in patterns.split(",") if p.strip()]
+    if not wanted:
+        raise UsageError("--only: empty list")
+    names = {e.family or e.scenario.name for e in suite.entries} | {f.name for f in suite.families}
+    for pattern in wanted:
+        if not fnmatch.filter(sorted(names), pattern):
+            raise UsageError(f"--only: {pattern!r} matches no scenario or family of the suite")
+
+    def kept(name: str) -> bool:
+        return any(fnmatch.fnmatchcase(name, p) for p in wanted)
+
+    return Suite(entries=[e for e in suite.entries if kept(e.family or e.scenario.name)],
+                 families=[f for f in suite.families if kept(f.name)],
+                 skipped=[sk for sk in suite.skipped if kept(sk.family)])
+
+
 def split_planners(spec: str) -> list[str]:
     """``--planners`` split at its commas, but not at those inside a variant's JSON value.
 
@@ -194,7 +221,7 @@ def cmd_bench(args) -> int:
 
     from .report import DEFAULT_REFERENCE
 
-    suite = expand_suite(args.suite)
+    suite = select(expand_suite(args.suite), args.only)
     suite_name = Path(args.suite).name if Path(args.suite).is_dir() else args.suite
     out = Path(args.out or Path("results") / suite_name)
     planners, unavailable = resolve_planners(args.planners)
@@ -325,6 +352,9 @@ def add_commands(sub) -> None:
     b.add_argument("--suite", required=True,
                    help="bundled suite name (smoke, quick, paper, families) or a folder of scenario and family files")
     b.add_argument("--planners", default="all", help="comma-separated planner names, or 'all' (default)")
+    b.add_argument("--only", default=None, metavar="PATTERNS",
+                   help="run only the suite's scenarios and families whose name matches one of these "
+                        "comma-separated shell patterns (e.g. 'rp_*,paper_rp_*')")
     b.add_argument("--seeds", type=_positive(int, "--seeds"), default=10,
                    help="runs per planner and scenario, seeds 1..K (default 10)")
     b.add_argument("--budget", type=_positive(float, "--budget"), default=10.0,

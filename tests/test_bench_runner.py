@@ -209,3 +209,18 @@ def test_family_count_runs_a_planner_on_a_family_s_first_seeds(tmp_path):
     assert "median quality [95% CI]" in family_section and f"| {fast} | 3/3 | 100% [44–100] |" in family_section
     invocations = json.loads((out / "environment.json").read_text())["invocations"]
     assert [i["family_count"] for i in invocations] == [1, None]
+
+
+def test_only_runs_the_scenarios_whose_name_matches(tmp_path, capsys):
+    suite = make_suite(tmp_path / "suite")
+    out = tmp_path / "out"
+    assert bench("--suite", str(suite), "--planners", f"{D}straight_planner", "--seeds", "1", "--budget", "0.3",
+                 "--grace", "30", "--out", str(out), "--only", "op*", "--no-plots",
+                 "--reference", f"{D}straight_planner") == 0
+    assert {r["scenario"] for r in load_runs(out / RUNS_FILE)} == {"open"}
+    capsys.readouterr()
+    assert bench("--suite", str(suite), "--planners", f"{D}straight_planner", "--out", str(tmp_path / "none"),
+                 "--only", "open,walls") == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "--only: 'walls' matches no scenario or family" in err
+    assert not (tmp_path / "none").exists()

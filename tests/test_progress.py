@@ -97,6 +97,31 @@ def test_judged_progress_drops_rejected_snapshots_and_never_beats_the_returned_p
     assert judged_progress(scenario, [(0.1, straight)], 0.5, None, lb, world)[0] == []  # unsolved: no points
 
 
+# ----------------------------------------------------------------------------- wsplan's own record
+
+
+@pytest.mark.parametrize("scene", ["quick_rp_4r_a", "quick_door_4r"])
+def test_wsplan_records_its_first_path_then_each_shortening(scene):
+    import scenarios as sc
+
+    scenario = sc.load(ROOT / "scenarios" / "suites" / "quick" / f"{scene}.json")
+    result = sc.get_planner("wsplan")(scenario, 5.0, 1)
+    assert result.solved
+    world, lb = World(scenario), lower_bound(scenario)
+    times = [t for t, _ in result.progress]
+    assert len(times) >= 2 and times == sorted(times) and 0 < times[0] and times[-1] <= result.time_s
+    final = sweep_length(scenario, result.waypoints, world) / lb
+    first = sweep_length(scenario, result.progress[0][1], world) / lb
+    last = sweep_length(scenario, result.progress[-1][1], world) / lb
+    # the shortcuts, then the path returned (the same motions, rejoined: the sweep to sampling accuracy)
+    assert first > final and last == pytest.approx(final, rel=1e-6)
+    points, info = judged_progress(scenario, result.progress, result.time_s, final, lb, world)
+    t, q = np.array(points).T
+    assert info["progress_rejected"] == 0  # every snapshot certified
+    assert np.all(np.diff(q) <= 0) and len(points) >= 3  # the first path, a shortening or more, the end
+    assert t[0] == pytest.approx(times[0]) and q[-1] == pytest.approx(final, rel=1e-12)
+
+
 # ----------------------------------------------------------------------------- real OMPL runs
 
 

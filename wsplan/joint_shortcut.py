@@ -43,7 +43,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numba as nb
 import numpy as np
@@ -87,6 +87,9 @@ class ShortcutResult:
     accepted: int  # tries that stood (the input still comes back when their path is not shorter: see sweep_after)
     sweep_before: float
     sweep_after: float
+    # (perf_counter time, path) after each chunk of tries that shortened it: valid paths, the
+    # motions cut into pieces (the pass joins them back only at its end)
+    snapshots: list[tuple[float, np.ndarray]] = field(default_factory=list)
 
     def summary(self) -> dict[str, float]:
         """What the planner reports of the pass (``stats["joint_shortcut"]``): all but the waypoints."""
@@ -113,19 +116,22 @@ def shortcut_path(world: World, waypoints: np.ndarray, opts: JointShortcutOption
     _seed(_SEED)
     tries = accepted = 0
     sweeps = [float(chords.sum())]  # after each chunk
+    snapshots: list[tuple[float, np.ndarray]] = []
     stall = max(1, -(-opts.stall_tries // _CHUNK))
     while tries < opts.tries and time.perf_counter() < deadline:
         n = min(_CHUNK, opts.tries - tries)
         accepted += _tries(W, chords, checked, F, I, world.floor, n, float(opts.full_share))
         tries += n
         sweeps.append(float(chords.sum()))
+        if sweeps[-1] < sweeps[-2]:
+            snapshots.append((time.perf_counter(), W.copy()))
         if len(sweeps) > stall and sweeps[-1 - stall] - sweeps[-1] < opts.min_gain * sweeps[0]:
             break
     W = _rejoin(world, W, parent, checked) if accepted else None
     after = float(motion_sweeps(world, [W])[0].sum()) if W is not None else before
     if not after < before:
-        return ShortcutResult(W0, tries, accepted, before, before)
-    return ShortcutResult(W, tries, accepted, before, after)
+        return ShortcutResult(W0, tries, accepted, before, before)  # nothing handed over: no snapshots
+    return ShortcutResult(W, tries, accepted, before, after, snapshots)
 
 
 def _pieces(world: World, W: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:

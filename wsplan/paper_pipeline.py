@@ -178,6 +178,8 @@ def plan(scenario: Scenario, budget_s: float = 10.0, seed: int = 0, **options: A
     except BudgetExhausted as exc:
         result, reason = None, exhausted(exc.stage)
         stats.budget_exhausted_in = exc.stage
+    if result is not None:
+        run.snapshot(result.waypoints)  # the anytime record of a pipeline that returns its first path
     return run.finish(scenario, result, reason, world, space, opts.record_trace)
 
 

@@ -333,6 +333,13 @@ class PlanRun:
         self.timers = StageTimers()
         self.stats = PlanStats(int(seed), jsonable(asdict(self.opts)))
         self.trace: dict[str, Any] = {"disc_paths": [], "intermediate_states": [], "keypoint_paths": None}
+        self.progress: list[tuple[float, np.ndarray]] = []  # PlanResult.progress: (s since t_start, path)
+
+    def snapshot(self, waypoints, at: float | None = None) -> None:
+        """Record a path the pipeline holds, certified by its own checks, as of ``at`` (a
+        ``perf_counter`` time; default now): a point of the run's anytime progress."""
+        at = time.perf_counter() if at is None else at
+        self.progress.append((at - self.t_start, np.array(waypoints, dtype=float, copy=True)))
 
     def chain_problem(self, scenario: Scenario):
         """(world, start key points, goal key points, key-point tree, pinned key points or None)."""
@@ -347,7 +354,7 @@ class PlanRun:
     def finish(self, scenario: Scenario, result, reason: str, world, space, record_trace: bool) -> PlanResult:
         """:func:`finish` with this call's stats, timers, trace and clocks."""
         return finish(scenario, result, reason, self.stats, self.timers, world, space,
-                      self.trace if record_trace else None, self.t_start, self.c_start)
+                      self.trace if record_trace else None, self.t_start, self.c_start, self.progress)
 
 
 def plan(scenario: Scenario, budget_s: float = 10.0, seed: int = 0, **options: Any) -> PlanResult:
@@ -461,10 +468,14 @@ def plan(scenario: Scenario, budget_s: float = 10.0, seed: int = 0, **options: A
     except BudgetExhausted as exc:
         result, reason = None, str(exc)
         stats.budget_exhausted_in = exc.stage
+    if result is not None:
+        run.snapshot(result.waypoints)  # the first path: the pipeline's own, before any shortcut
     if result is not None and opts.joint_shortcut.tries > 0 and time.perf_counter() < deadline:
         t0 = time.perf_counter()
         cut = shortcut_path(world, result.waypoints, opts.joint_shortcut, deadline)
         timers.add("joint_shortcut", t0)
+        for at, W in cut.snapshots:
+            run.snapshot(W, at)
         result.waypoints = cut.waypoints
         stats.joint_shortcut = cut.summary()
     return run.finish(scenario, result, reason, world, space, opts.record_trace)
@@ -486,11 +497,13 @@ def record_trail(res, stats: PlanStats, trace: dict[str, Any] | None) -> None:
 
 
 def finish(scenario: Scenario, result, reason: str, stats: PlanStats, timers: StageTimers, world, space,
-           trace: dict[str, Any] | None, t_start: float, c_start: float) -> PlanResult:
+           trace: dict[str, Any] | None, t_start: float, c_start: float,
+           progress: list | None = None) -> PlanResult:
     """The end of a plan: stage times, counters and the judge's verdict (``scenarios.finalize``).
 
     ``result``: the realized path (``.waypoints``) or None with ``reason``; ``trace``: what
-    ``record_trace`` kept (None when off).  Shared by :func:`plan` and ``wsplan.paper_pipeline``.
+    ``record_trace`` kept (None when off); ``progress``: the path snapshots of the call
+    (``PlanResult.progress``).  Shared by :func:`plan` and ``wsplan.paper_pipeline``.
     """
     if result is None and BUDGET_EXHAUSTED in reason:  # a stage that stopped at the deadline without raising
         stats.budget_exhausted_in = stats.budget_exhausted_in or reason.split(BUDGET_EXHAUSTED, 1)[1].split()[0]
@@ -518,12 +531,13 @@ def finish(scenario: Scenario, result, reason: str, stats: PlanStats, timers: St
             stats.trace = trace
         # running out of budget is "no_solution", as for OMPL's planners; "timeout" is the
         # runner's word for a run it had to kill
-        return finalize(scenario, False, None, time_s, cpu_s, checks, stats.as_dict(), reason=reason)
+        return finalize(scenario, False, None, time_s, cpu_s, checks, stats.as_dict(), reason=reason,
+                        progress=progress)
     W = result.waypoints
     if trace is not None:
         stats.trace = trace
     stats.waypoints = int(len(W))
-    return finalize(scenario, True, W, time_s, cpu_s, checks, stats.as_dict())
+    return finalize(scenario, True, W, time_s, cpu_s, checks, stats.as_dict(), progress=progress)
 
 
 # the one declaration of this planner: ``scenarios.check_options`` and ``wsplan plan --help-options`` read it
