@@ -2,7 +2,7 @@ VENV ?= .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: test lint bench paper families venv clean
+.PHONY: test lint bench anytime paper families venv clean
 
 venv: $(STAMP)
 
@@ -20,8 +20,19 @@ test: $(STAMP)
 lint: $(STAMP)
 	$(VENV)/bin/ruff check .
 
+# the quick benchmark: the planners of the paper's comparison and OMPL's classics; the anytime
+# planners (aorrtc, sorrtstar, rrtconnect_shortcut, ...) are measured over time by `make anytime`
+QUICK_PLANNERS := wsplan,wsplan_paper,prm,prmstar,rrt,rrtconnect,rrtstar,bitstar,fmt,kpiece1,informedrrtstar
 bench: $(STAMP)
-	MPLBACKEND=Agg $(VENV)/bin/wsplan bench --suite quick --seeds 2 --budget 1 --grace 3 --out results/quick
+	MPLBACKEND=Agg $(VENV)/bin/wsplan bench --suite quick --planners $(QUICK_PLANNERS) --seeds 2 --budget 1 --grace 3 --out results/quick
+
+# Quality over time in open worlds (the paper's open-world claim): wsplan against the anytime planners
+# on the first 25 held-out seeds of each random-polygon family and on the paper's random-polygon scenes
+# (20 seeds), 2 s each; about 20 min on 2 cores.
+ANYTIME_PLANNERS := wsplan,aorrtc,rrtstar,bitstar,rrtconnect_shortcut
+anytime: $(STAMP)
+	MPLBACKEND=Agg $(VENV)/bin/wsplan bench --suite families --only 'rp_*' --family-count 25 --planners $(ANYTIME_PLANNERS) --seeds 1 --budget 2 --out results/families/anytime --resume
+	MPLBACKEND=Agg $(VENV)/bin/wsplan bench --suite paper --only 'paper_rp_*' --planners $(ANYTIME_PLANNERS) --seeds 20 --budget 2 --out results/paper/anytime --resume
 
 # The paper reproduction (about 80 min on 2 cores); --resume continues an interrupted run.
 PAPER_PLANNERS := wsplan,wsplan_paper,prm,prmstar,rrt,rrtconnect,prm+max_samples=4000
