@@ -192,6 +192,9 @@ SPECS: dict[str, PlannerSpec] = {
 # ompl 2.0.1's direct informed sampler refuses compound spaces: these get rejection sampling
 _NEEDS_REJECTION_SAMPLING = ("bitstar", "informedrrtstar", "sorrtstar", "aorrtc")
 _PROJECTED = ("kpiece1", "bkpiece1", "lbkpiece1")  # the KPIECE family needs a projection
+# AORRTC adds each improved path to the problem during solve(), and a solve() ended and resumed
+# can crash or outrun its deadline: its paths are copied while it runs (the others only between calls)
+_IN_FLIGHT = ("aorrtc",)
 POLL_S = 0.001  # an optimizing planner's bestCost() is read at most this often (s of wall time)
 
 
@@ -316,20 +319,22 @@ def _solve_roadmap(planner, problem: OmplProblem, obj, spec: PlannerSpec, deadli
 
 
 def _solve_polling(planner, problem: OmplProblem, deadline: float, first: dict[str, float], t_start: float,
-                   recorder: Recorder):
+                   recorder: Recorder, in_flight: bool = False):
     """Run an optimizing planner to the deadline, copying its path each time ``bestCost()`` improves.
 
-    The Python termination condition reads ``bestCost()`` at most every :data:`POLL_S` and ends
-    ``solve()`` when it dropped; the path is copied and ``solve()`` resumes on the same graph.
-    A ``bestCost()`` that cannot be read ends the polling (the planner then runs on to the
-    deadline with nothing more recorded).  Returns the last ``solve()`` status.
+    The Python termination condition reads ``bestCost()`` at most every :data:`POLL_S`.  When it
+    dropped, the path is copied: ``in_flight`` (a planner that adds each improved path to the
+    problem during ``solve()``, :data:`_IN_FLIGHT`) right there, ``solve()`` going on; otherwise
+    ``solve()`` is ended, the path copied and ``solve()`` resumed on the same graph.  A
+    ``bestCost()`` that cannot be read ends the polling (the planner then runs on to the deadline
+    with nothing more recorded).  Returns the last ``solve()`` status.
     """
     state = {"best": math.inf, "next_poll": 0.0, "improved_at": None}
 
     def should_stop() -> bool:
         try:
             now = time.perf_counter()
-            if now >= deadline or state["improved_at"] is not None:  # sticky: planners may ask again (AORRTC)
+            if now >= deadline or state["improved_at"] is not None:  # sticky: a planner may ask again
                 return True
             if recorder.error or now < state["next_poll"]:
                 return False
@@ -337,9 +342,14 @@ def _solve_polling(planner, problem: OmplProblem, deadline: float, first: dict[s
             c = planner.bestCost().value()
             if not c < state["best"]:  # inf before the first solution; NaN never counts
                 return False
-            state["best"], state["improved_at"] = c, now
             if "time" not in first:
                 first["time"], first["cost"], first["checks"] = now - t_start, c, problem.world.checks
+            state["best"] = c
+            if in_flight:
+                if problem.pdef.hasExactSolution():
+                    recorder.take(at=now)
+                return False
+            state["improved_at"] = now
             return True
         except Exception as exc:  # noqa: BLE001 -- an exception escaping into C++ can kill the process
             problem.counters.errors += 1
@@ -430,7 +440,7 @@ def _plan_with(name: str, scenario: Scenario, budget_s: float, seed: int, keep: 
             status, stopped_by_samples = _solve_roadmap(planner, problem, obj, spec, deadline, opts.max_samples, first,
                                                         t_start, recorder)
         elif spec.optimizing and name not in _SHORTCUTTING and hasattr(planner, "bestCost"):
-            status = _solve_polling(planner, problem, deadline, first, t_start, recorder)
+            status = _solve_polling(planner, problem, deadline, first, t_start, recorder, name in _IN_FLIGHT)
         else:  # OMPL's C++ timed condition: a Python one would call into the interpreter every iteration
             status = planner.solve(ob.timedPlannerTerminationCondition(max(0.0, deadline - time.perf_counter())))
     except Exception as exc:  # noqa: BLE001

@@ -148,6 +148,26 @@ def real_rows(tmp_path_factory):
     return rows
 
 
+def test_aorrtc_is_copied_while_it_runs_and_is_never_resumed(tmp_path):
+    # ended and resumed, AORRTC crashed or outran its deadline on these development instances
+    from scenarios import save
+    from scenarios.family import build_instance, load_family
+
+    family = load_family(ROOT / "scenarios" / "suites" / "families" / "rp_fixed_4r.family.json")
+    code = ("import sys, scenarios\n"
+            "r = scenarios.get_planner('aorrtc')(scenarios.load(sys.argv[1]), 1.0, 1)\n"
+            "print('RESULT', r.status, len(r.progress), r.time_s)\n")
+    for seed in (1, 4):
+        instance = build_instance(family, seed)
+        scene = tmp_path / f"{seed}.json"
+        save(getattr(instance, "scenario", instance), scene)
+        out = subprocess.run([sys.executable, "-c", code, str(scene)], capture_output=True, text=True, timeout=60,
+                             cwd=ROOT)
+        assert out.returncode == 0, out.stderr[-2000:]
+        _, status, snapshots, time_s = next(ln for ln in out.stdout.splitlines() if ln.startswith("RESULT")).split()
+        assert status == "ok" and int(snapshots) >= 1 and float(time_s) < 1.0 + 0.2, out.stdout
+
+
 def test_real_runs_record_progress_ending_with_the_returned_path(real_rows):
     for row in real_rows:
         assert row["solved"], (row["planner"], row["reason"])
