@@ -1,4 +1,4 @@
-"""``wsplan scenario ...``: check, show, generate (new), expand, list and judge scenario files.
+"""``wsplan scenario ...``: check, show, generate (new, from-map), expand, list and judge scenario files.
 
 Bad input never produces a traceback: file problems are :class:`ScenarioError` (one line naming
 file, field and problem), command-line problems ``bench.cli.UsageError``-like messages; both
@@ -36,7 +36,8 @@ class _GeneratorsHelp(argparse._HelpAction):
 
 
 def add_commands(subparsers) -> None:
-    p = subparsers.add_parser("scenario", help="check, show, generate (new), expand, list and judge scenarios")
+    p = subparsers.add_parser("scenario",
+                              help="check, show, generate (new, from-map), expand, list and judge scenarios")
     sub = p.add_subparsers(dest="scenario_command", required=True, metavar="SUBCOMMAND")
 
     c = sub.add_parser("check", help="validate scenario and *.family.json files: FILE: ok, or FILE: <field>: <problem>")
@@ -47,6 +48,8 @@ def add_commands(subparsers) -> None:
     s.add_argument("file", metavar="FILE")
     s.add_argument("-o", "--output", required=True, metavar="OUT.png")
     s.add_argument("--path", metavar="PATH.json", help="also draw a wsplan-path/1 file")
+    s.add_argument("--map", metavar="MAP", help="the map file of a scenario made from a map (default: found from its "
+                   "provenance, beside the scenario or in the bundled suites)")
     s.set_defaults(func=cmd_show)
 
     n = sub.add_parser("new", help="write a generated scenario", add_help=False)
@@ -62,6 +65,22 @@ def add_commands(subparsers) -> None:
                    help="generator parameter; VALUE is JSON (e.g. count=12, size=[14,14]) or a string")
     n.add_argument("-o", "--output", required=True, metavar="FILE")
     n.set_defaults(func=cmd_new)
+
+    m = sub.add_parser("from-map", help="write a scenario on a ROS map_server YAML or MovingAI .map occupancy grid")
+    m.add_argument("map", metavar="MAP", help="ROS map_server YAML (.yaml, .yml) or MovingAI .map file")
+    m.add_argument("-o", "--output", required=True, metavar="FILE")
+    m.add_argument("--seed", type=int, required=True, help="draws the start and goal")
+    m.add_argument("--links", type=int, default=4, help="1 = rigid rod, 4 = 4R, 6 = 6R (default 4)")
+    m.add_argument("--link-length", type=float, default=0.9, help="length of each link in map units (default 0.9)")
+    m.add_argument("--width", type=float, default=None,
+                   help="link width (default 0.2, or link_length / 4.5 for links shorter than 0.9)")
+    m.add_argument("--base", choices=("mobile", "fixed"), default="mobile")
+    m.add_argument("--cell-size", type=float, default=None, help="map units per cell of a MovingAI map (default 1.0)")
+    m.add_argument("--crop", metavar="X0,Y0,X1,Y1", help="use only this box of the map (map coordinates)")
+    m.add_argument("--tolerance", type=float, default=None,
+                   help="simplification tolerance in map units (default 0.75 cells, at most width / 4)")
+    m.add_argument("--name", help="scenario name (default map_<file stem>_<links>_s<seed>)")
+    m.set_defaults(func=cmd_from_map)
 
     e = sub.add_parser("expand", help="write the instance files of a family file, DIR/<family>_<seed>.json")
     e.add_argument("family", metavar="FAMILY.json")
@@ -115,7 +134,21 @@ def cmd_show(args) -> int:
     scenario = load(args.file)
     check_output(args.output, "-o", FIGURE_SUFFIXES)
     fig, ax = new_axes(scenario)
-    draw_scenario(ax, scenario)
+    grid = None
+    if scenario.provenance.get("generator") == "map" or args.map:
+        from .plot import draw_map, find_map_grid
+
+        grid, note = find_map_grid(scenario, args.file, args.map)
+        if grid is None:
+            print(f"{args.file}: {note}; drawn without the map", file=sys.stderr)
+        else:
+            draw_map(ax, grid, scenario.bounds)
+    if grid is None:
+        draw_scenario(ax, scenario)
+    else:
+        from .plot import MAP_OBSTACLE_COLOR
+
+        draw_scenario(ax, scenario, obstacle_alpha=0.45, obstacle_color=MAP_OBSTACLE_COLOR)
     ax.set_title(f"{scenario.name}  [{', '.join(scenario.tags)}]" if scenario.tags else scenario.name, fontsize=10)
     ax.legend(loc="upper right", fontsize=8, framealpha=0.9)  # start (green) / goal (red); square = key point 0
     if args.path:
@@ -153,6 +186,34 @@ def cmd_new(args) -> int:
         raise _usage(f"scenario new {args.kind}", str(exc)) from None
     save(scenario, check_output(args.output, "-o"))
     print(f"wrote {args.output}: {scenario.name} [{', '.join(scenario.tags)}]")
+    return 0
+
+
+def cmd_from_map(args) -> int:
+    from .generators import GeneratorError, generate
+    from .io import check_output
+    from .model import save
+
+    params = {"map": args.map, "links": args.links, "link_length": args.link_length, "width": args.width,
+              "base": args.base, "cell_size": args.cell_size, "tolerance": args.tolerance}
+    if args.crop is not None:
+        try:
+            crop = [float(v) for v in args.crop.split(",")]
+        except ValueError:
+            crop = []
+        if len(crop) != 4 or not all(math.isfinite(v) for v in crop):
+            raise _usage(f"--crop {args.crop}", "expected four numbers x0,y0,x1,y1")
+        params["crop"] = crop
+    if args.name:
+        params["name"] = args.name
+    out = check_output(args.output, "-o")  # before any work: nothing is written on bad input
+    try:
+        scenario = generate("map", args.seed, **params)
+    except GeneratorError as exc:
+        raise _usage(f"scenario from-map {args.map}", str(exc)) from None
+    save(scenario, out)
+    print(f"wrote {args.output}: {scenario.name}, {len(scenario.obstacles)} obstacles "
+          f"({sum(len(p) for p in scenario.obstacles)} vertices), bounds {list(scenario.bounds)}")
     return 0
 
 

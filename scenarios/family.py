@@ -155,6 +155,7 @@ def family_from_json(data: Any, source: str | os.PathLike | None = None) -> Fami
         check_params(generator, params)  # each value of the type the generator declares
     except GeneratorError as exc:
         raise ScenarioError(src, "params", str(exc)) from None
+    _check_files(GENERATORS[generator], params, src)
     if "tags" in params and not (isinstance(params["tags"], list) and all(isinstance(t, str) for t in params["tags"])):
         raise ScenarioError(src, "params.tags", "expected a list of strings")
     seeds = data.get("seeds")
@@ -177,6 +178,41 @@ def family_from_json(data: Any, source: str | os.PathLike | None = None) -> Fami
     if not isinstance(description, str):
         raise ScenarioError(src, "description", "expected a string")
     return Family(name, generator, dict(params), first, count, tuple(tags), description, src)
+
+
+def resolve_paths(generator, params: dict[str, Any], source: str | None) -> dict[str, Any]:
+    """``params`` with the generator's file parameters (its ``path_params``, e.g. the ``map`` of the
+    map generator) resolved against the family file's folder when relative.
+
+    Examples
+    --------
+    >>> from scenarios.generators import GENERATORS
+    >>> resolve_paths(GENERATORS["map"], {"map": "office.yaml"}, "suite/f.family.json")["map"]
+    'suite/office.yaml'
+    """
+    out = dict(params)
+    folder = Path(source).parent if source and not source.startswith("<") else Path(".")
+    for key in getattr(generator, "path_params", ()):
+        if isinstance(out.get(key), str) and not os.path.isabs(out[key]):
+            out[key] = str(folder / out[key])
+    return out
+
+
+def _check_files(generator, params: dict[str, Any], src: str) -> None:
+    """A generator's file parameters must name readable files that it accepts (its ``check_params``
+    hook reads them once), so that a bad file fails the family, not each of its seeds."""
+    resolved = resolve_paths(generator, params, src)
+    for key in getattr(generator, "path_params", ()):
+        if key not in params:
+            raise ScenarioError(src, f"params.{key}", "missing (the file this generator reads)")
+        if not isinstance(params[key], str) or not Path(resolved[key]).is_file():
+            raise ScenarioError(src, f"params.{key}", f"no such file: {resolved[key]}")
+    check = getattr(generator, "check_params", None)
+    if check is not None:
+        try:
+            check(resolved)
+        except ScenarioError as exc:
+            raise ScenarioError(src, f"params.{getattr(generator, 'path_params', ('',))[0]}", str(exc)) from None
 
 
 def load_family(path: str | os.PathLike) -> Family:
@@ -227,15 +263,18 @@ def build_instance(family: Family, seed: int) -> Instance | SkippedSeed:
     >>> instance.scenario.name, instance.scenario.provenance["family"], instance.text == dumps(instance.scenario)
     ('open_2r_0', 'open_2r', True)
     """
-    from .generators import GeneratorError, generate
+    from .generators import GENERATORS, GeneratorError, generate
 
-    params = dict(family.params)
+    params = resolve_paths(GENERATORS[family.generator], family.params, family.source)
     params["tags"] = sorted(set(params.get("tags", [])) | set(family.tags))
     try:
         scenario = generate(family.generator, seed, name=family.instance_name(seed), **params)
     except (GeneratorError, ScenarioError) as exc:  # ScenarioError: the generated file failed its own validation
         return SkippedSeed(family.name, seed, str(exc).replace("\n", " "))
-    scenario.provenance = {**scenario.provenance, "family": family.name}
+    # the file parameters as the family file gives them, so the instance is the same bytes wherever it lives
+    recorded = {**scenario.provenance.get("params", {}),
+                **{k: family.params[k] for k in getattr(GENERATORS[family.generator], "path_params", ())}}
+    scenario.provenance = {**scenario.provenance, "params": recorded, "family": family.name}
     return Instance(family.name, seed, scenario, dumps(scenario))
 
 
@@ -258,4 +297,4 @@ def expand(family: Family, seeds: range | None = None) -> Expansion:
 
 
 __all__ = ["FAMILY_FORMAT", "FAMILY_SUFFIX", "MAX_COUNT", "Family", "Instance", "SkippedSeed", "Expansion",
-           "family_from_json", "load_family", "is_family_file", "build_instance", "expand"]
+           "family_from_json", "load_family", "is_family_file", "build_instance", "expand", "resolve_paths"]

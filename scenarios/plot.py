@@ -44,8 +44,9 @@ def new_axes(scenario: Scenario, width_in: float = 7.0):
     return fig, ax
 
 
-def draw_scenario(ax, scenario: Scenario, title: bool = True) -> None:
-    """Bounds, obstacles, start (green) and goal (red) robots.
+def draw_scenario(ax, scenario: Scenario, title: bool = True, obstacle_alpha: float = 0.9,
+                  obstacle_color: Any = OBSTACLE_COLOR) -> None:
+    """Bounds, obstacles (in ``obstacle_color`` with ``obstacle_alpha``), start (green) and goal (red) robots.
 
     Examples
     --------
@@ -62,7 +63,8 @@ def draw_scenario(ax, scenario: Scenario, title: bool = True) -> None:
     xmin, ymin, xmax, ymax = scenario.bounds
     ax.add_patch(Rectangle((xmin, ymin), xmax - xmin, ymax - ymin, fill=False, lw=2, ec="k"))
     for poly in scenario.obstacles:
-        ax.add_patch(MplPolygon(poly, closed=True, fc=OBSTACLE_COLOR, ec="k", lw=0.6, alpha=0.9))
+        ax.add_patch(MplPolygon(poly, closed=True, fc=obstacle_color, ec="k", lw=0.6,
+                                alpha=obstacle_alpha))
     pad = 0.02 * max(xmax - xmin, ymax - ymin)
     ax.set_xlim(xmin - pad, xmax + pad)
     ax.set_ylim(ymin - pad, ymax + pad)
@@ -72,6 +74,78 @@ def draw_scenario(ax, scenario: Scenario, title: bool = True) -> None:
     draw_robot(ax, chain, scenario.goal, GOAL_COLOR, label="goal")
     if title:
         ax.set_title(scenario.name)
+
+
+MAP_SHADES = (1.0, 0.0, 0.6)  # grey level of free, occupied and unknown cells under a map's obstacles
+MAP_OBSTACLE_COLOR = "tab:orange"  # obstacles drawn over a map: translucent, so the cells show through
+
+
+def draw_map(ax, grid, bounds) -> None:
+    """An occupancy grid (:class:`~scenarios.maps.grid.OccupancyGrid`) as an image beneath the obstacles:
+    free cells white, occupied black, unknown grey, clipped to ``bounds``.
+
+    Examples
+    --------
+    >>> from scenarios.maps import OccupancyGrid
+    >>> from scenarios import load, suite_paths
+    >>> s = load(suite_paths("smoke")[2])
+    >>> fig, ax = new_axes(s)
+    >>> draw_map(ax, OccupancyGrid(np.array([[0, 1], [2, 0]], dtype=np.int8), 4.0, (0.0, 0.0)), s.bounds)
+    >>> len(ax.images)
+    1
+    """
+    from matplotlib.patches import Rectangle
+
+    x0, y0, x1, y1 = grid.extent
+    shade = np.asarray(MAP_SHADES)[grid.cells]
+    image = ax.imshow(shade, cmap="gray", vmin=0.0, vmax=1.0, origin="lower", extent=(x0, x1, y0, y1),
+                      interpolation="nearest", zorder=0)
+    xmin, ymin, xmax, ymax = bounds
+    image.set_clip_path(Rectangle((xmin, ymin), xmax - xmin, ymax - ymin, transform=ax.transData))
+
+
+def find_map_grid(scenario: Scenario, scenario_path=None, map_path=None):
+    """The occupancy grid a map scenario was made from, cropped as it was, and a note on failure.
+
+    Looked for at ``map_path`` if given, else at the map path of its provenance (as given, and
+    beside the scenario file), then by file name beside the scenario and in the bundled suites;
+    a file is taken only if its SHA-256 is the one the provenance records.
+
+    Returns
+    -------
+    (OccupancyGrid or None, str)
+        The grid (None if not found) and what was wrong.
+    """
+    from pathlib import Path
+
+    from .maps.grid import MapError, crop_grid, load_grid, sha256_of
+    from .suites import SUITES_DIR
+
+    prov = scenario.provenance
+    params, info = prov.get("params", {}), prov.get("map", {})
+    given, name = params.get("map"), info.get("file")
+    here = Path(scenario_path).parent if scenario_path else Path(".")
+    if map_path:
+        candidates = [Path(map_path)]
+    else:
+        candidates = [Path(given), here / given] if isinstance(given, str) else []
+        if isinstance(name, str):
+            candidates += [here / name, *sorted(SUITES_DIR.glob(f"*/{name}"))]
+    for path in candidates:
+        if not path.is_file():
+            continue
+        if info.get("sha256") and sha256_of(path) != info["sha256"]:
+            if map_path:
+                return None, f"{path}: not the map file of the scenario (SHA-256 differs)"
+            continue
+        try:
+            grid = load_grid(path, params.get("cell_size"))
+            if params.get("crop") is not None:
+                grid = crop_grid(grid, params["crop"])[0]
+        except MapError as exc:
+            return None, str(exc)
+        return grid, ""
+    return None, f"map file {given or name} not found (use --map)"
 
 
 def draw_robot(ax, chain: PlanarChain, q, color: Any, alpha: float = 1.0, label: str | None = None,

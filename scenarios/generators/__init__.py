@@ -3,7 +3,8 @@
 Modules: :mod:`~scenarios.generators.common` (shared helpers and certificates),
 :mod:`~scenarios.generators.polygons` (``random_polygons``), :mod:`~scenarios.generators.narrow`
 (``door``, ``corridor``, ``zigzag``) and :mod:`~scenarios.generators.concave` (``bugtrap``,
-``rooms``).  This package holds the registry :data:`GENERATORS` and the checked entry point
+``rooms``) and :mod:`~scenarios.generators.maps` (``map``: a scenario on an occupancy-grid map
+file).  This package holds the registry :data:`GENERATORS` and the checked entry point
 :func:`generate`; every name listed in ``__all__`` is imported from here.
 
 Every generator is ``gen(seed, links=4, width=None, base="mobile", *, ...) -> Scenario`` and is
@@ -41,6 +42,7 @@ import numpy as np
 from ..model import Scenario
 from .common import DECIMALS, NARROW_MAX_WIDTHS, GeneratorError, default_width, follow_the_leader
 from .concave import bugtrap, rooms
+from .maps import occupancy_map
 from .narrow import corridor, door, zigzag
 from .polygons import random_polygons
 
@@ -51,6 +53,7 @@ GENERATORS: dict[str, Callable[..., Scenario]] = {
     "zigzag": zigzag,
     "bugtrap": bugtrap,
     "rooms": rooms,
+    "map": occupancy_map,
 }
 """Generator registry: ``GENERATORS[kind](seed, links=4, width=0.2, base="mobile", **params)``.
 Each function's docstring documents its parameters; :func:`generate` is the checked entry point."""
@@ -165,4 +168,4 @@ def regenerate(scenario: Scenario) -> Scenario:
 
 
 __all__ = ["GENERATORS", "GeneratorError", "generate", "regenerate", "random_polygons", "door", "corridor", "zigzag",
-           "bugtrap", "rooms", "default_width", "follow_the_leader", "DECIMALS", "NARROW_MAX_WIDTHS"]
+           "bugtrap", "rooms", "occupancy_map", "default_width", "follow_the_leader", "DECIMALS", "NARROW_MAX_WIDTHS"]
