@@ -203,9 +203,7 @@ def _check_files(generator, params: dict[str, Any], src: str) -> None:
     hook reads them once), so that a bad file fails the family, not each of its seeds."""
     resolved = resolve_paths(generator, params, src)
     for key in getattr(generator, "path_params", ()):
-        if key not in params:
-            raise ScenarioError(src, f"params.{key}", "missing (the file this generator reads)")
-        if not isinstance(params[key], str) or not Path(resolved[key]).is_file():
+        if key in params and (not isinstance(params[key], str) or not Path(resolved[key]).is_file()):
             raise ScenarioError(src, f"params.{key}", f"no such file: {resolved[key]}")
     check = getattr(generator, "check_params", None)
     if check is not None:
@@ -273,7 +271,8 @@ def build_instance(family: Family, seed: int) -> Instance | SkippedSeed:
         return SkippedSeed(family.name, seed, str(exc).replace("\n", " "))
     # the file parameters as the family file gives them, so the instance is the same bytes wherever it lives
     recorded = {**scenario.provenance.get("params", {}),
-                **{k: family.params[k] for k in getattr(GENERATORS[family.generator], "path_params", ())}}
+                **{k: family.params[k] for k in getattr(GENERATORS[family.generator], "path_params", ())
+                   if k in family.params}}
     scenario.provenance = {**scenario.provenance, "params": recorded, "family": family.name}
     return Instance(family.name, seed, scenario, dumps(scenario))
 

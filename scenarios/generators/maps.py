@@ -31,11 +31,13 @@ import numpy as np
 from ..maps.cover import CoverOptions, cover_grid, default_tolerance
 from ..maps.grid import MapError, OccupancyGrid, crop_grid, load_grid
 from ..model import Scenario
+from ..suites import SUITES_DIR
 from ..world import World
 from .common import _chain_name, _draft, _finish, _rnd, _sample_state, _setup
 
 LATTICE_POINTS = 250_000  # at most about this many lattice points for the start/goal distances
 FAR_FRACTIONS = (1 / 3, 1 / 6, 0.0)  # goal distance targets, as fractions of the component's extent, tried in turn
+DEFAULT_MAP = SUITES_DIR / "maps" / "maze.yaml"  # the map of a generator call that names none
 COMPONENTS_TRIED = 3  # the largest components tried for a valid start
 
 
@@ -180,8 +182,9 @@ def _safe_name(stem: str) -> str:
 
 
 def occupancy_map(seed: int, links: int = 4, width: float | None = None, base: str = "mobile", *,
-                  map: str, cell_size: float | None = None, crop: tuple[float, float, float, float] | None = None,
-                  tolerance: float | None = None, link_length: float = 0.9, name: str | None = None,
+                  map: str | None = None, cell_size: float | None = None,
+                  crop: tuple[float, float, float, float] | None = None, tolerance: float | None = None,
+                  link_length: float = 0.9, name: str | None = None,
                   tags: list[str] | None = None) -> Scenario:
     """A scenario on an occupancy-grid map, start and goal drawn from the seed (module docstring).
 
@@ -190,9 +193,9 @@ def occupancy_map(seed: int, links: int = 4, width: float | None = None, base: s
     seed, links, width, base, link_length, name, tags
         The parameters every generator takes (:mod:`scenarios.generators`); the name defaults to
         ``map_<file stem>_<chain>_s<seed>``.
-    map : str
+    map : str, optional
         The ROS ``map_server`` YAML or MovingAI ``.map`` file (a family file's relative path is
-        resolved against the family file's folder).
+        resolved against the family file's folder); default :data:`DEFAULT_MAP`, the bundled maze.
     cell_size : float, optional
         Metres per cell of a MovingAI map (default 1.0).
     crop : (x0, y0, x1, y1), optional
@@ -212,11 +215,12 @@ def occupancy_map(seed: int, links: int = 4, width: float | None = None, base: s
     Examples
     --------
     >>> from scenarios.suites import SUITES_DIR
-    >>> s = occupancy_map(1000, map=str(SUITES_DIR / "maps" / "maze.yaml"))
+    >>> s = occupancy_map(1000)
     >>> s.name, s.provenance["map"]["file"], s.bounds
     ('map_maze_4r_s1000', 'maze.yaml', (0.0, 0.0, 24.0, 24.0))
     """
     params, rng, robot = _setup(dict(locals()))
+    map = str(DEFAULT_MAP) if map is None else map
     prepared = prepare_map(map, cell_size, crop, tolerance, robot.width)
     src = prepared.grid.source
     draft = _draft("draft", prepared.bounds, list(prepared.obstacles), robot)
@@ -270,6 +274,8 @@ def occupancy_map(seed: int, links: int = 4, width: float | None = None, base: s
 def check_map_params(params: dict) -> None:
     """Read and cover the map of a family's (resolved) parameters once, so that a bad map fails the
     family file rather than every seed; raises :class:`MapError`."""
+    if params.get("map") is None:
+        return
     width = params.get("width")
     if width is None:
         from .common import default_width

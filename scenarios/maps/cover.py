@@ -200,7 +200,8 @@ def cover_grid(grid: OccupancyGrid, bounds, opts: CoverOptions = CoverOptions())
     grid : OccupancyGrid
         The map (or a crop of it).
     bounds : (xmin, ymin, xmax, ymax)
-        The scenario's box (on the 4-decimal grid); cells beyond it need no cover (the box edge is a wall).
+        The scenario's box, rounded here to the 4-decimal grid; cells beyond it need no cover (the box
+        edge is a wall).
     opts : CoverOptions
         Tolerance, margin and hole filling.
 
@@ -224,7 +225,7 @@ def cover_grid(grid: OccupancyGrid, bounds, opts: CoverOptions = CoverOptions())
     >>> len(polys), len(uncovered(polys, cell_polygons(grid)))
     (2, 0)
     """
-    box = shapely.box(*bounds)
+    box = shapely.box(*np.round(np.asarray(bounds, dtype=float), 4))
     traced = trace_cells(grid.blocked)
     if not traced:
         return []
