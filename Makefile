@@ -2,7 +2,7 @@ VENV ?= .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: test lint bench paper families venv clean
+.PHONY: test lint bench paper families maps venv clean
 
 venv: $(STAMP)
 
@@ -42,6 +42,16 @@ families: $(STAMP)
 	MPLBACKEND=Agg $(VENV)/bin/wsplan bench --suite families --planners $(FAMILY_PLANNERS) --seeds 1 --budget 5 --out results/families --resume --no-plots
 	MPLBACKEND=Agg $(VENV)/bin/wsplan bench --suite families --planners $(FAMILY_COSTLY_PLANNERS) --family-count $(FAMILY_COSTLY_COUNT) --reference prm --seeds 1 --budget 5 --out results/families --resume --no-plots
 	MPLBACKEND=Agg $(VENV)/bin/wsplan report results/families --archive-runs
+
+# The bundled real-map suite (scenarios/suites/maps: office, warehouse and maze floor plans imported as
+# ROS YAML+PGM or MovingAI .map), wsplan and RRTConnect on each map family's first MAPS_COUNT seeds
+# (1000 on), one run per instance and planner, 5 s budget: 150 runs, about 4 min on 2 cores.  --resume
+# continues an interrupted run; the last command writes the report over all of them.
+MAPS_PLANNERS := wsplan,rrtconnect
+MAPS_COUNT := 25
+maps: $(STAMP)
+	MPLBACKEND=Agg $(VENV)/bin/wsplan bench --suite maps --planners $(MAPS_PLANNERS) --family-count $(MAPS_COUNT) --seeds 1 --budget 5 --jobs 2 --out results/maps --resume --no-plots
+	MPLBACKEND=Agg $(VENV)/bin/wsplan report results/maps
 
 clean:
 	rm -rf $(VENV) build *.egg-info

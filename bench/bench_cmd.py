@@ -317,7 +317,8 @@ def add_commands(sub) -> None:
                        description="Run every planner on every scenario of a suite, each run in a pinned process of "
                                    "its own (a fork of a warm worker, or a fresh interpreter).")
     b.add_argument("--suite", required=True,
-                   help="bundled suite name (smoke, quick, paper, families) or a folder of scenario and family files")
+                   help="bundled suite name (smoke, quick, paper, families, maps) or a folder of scenario and family "
+                        "files")
     b.add_argument("--planners", default="all", help="comma-separated planner names, or 'all' (default)")
     b.add_argument("--seeds", type=_positive(int, "--seeds"), default=10,
                    help="runs per planner and scenario, seeds 1..K (default 10)")

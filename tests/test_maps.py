@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import csv
 import json
 import shutil
 
@@ -272,6 +273,37 @@ def test_show_draws_the_map_under_the_polygons(tmp_path, capsys):
     assert grid is not None and grid.cells.shape == load_grid(MAPS / "office.yaml").cells.shape
     assert main(["scenario", "show", str(out), "-o", str(tmp_path / "s.png")]) == 0
     assert (tmp_path / "s.png").read_bytes()[:4] == b"\x89PNG" and "without the map" not in capsys.readouterr().err
+
+
+# ----------------------------------------------------------------------------- your own map, end to end
+
+
+def test_benchmark_your_own_map_in_three_commands(tmp_path, capsys):
+    """The README's recipe on a copy of a bundled map: a scenario from the map and a family file on it in
+    one folder, which check, expand, bench and report take like any suite."""
+    suite = tmp_path / "my_maps"
+    suite.mkdir()
+    for name in ("office.yaml", "office.pgm"):  # the map files beside the suite's JSON files are not scenarios
+        shutil.copy(MAPS / name, suite / name)
+    assert main(["scenario", "from-map", str(suite / "office.yaml"), "-o", str(suite / "office_s1.json"),
+                 "--seed", "1"]) == 0
+    family = {"format": "wsplan-family/1", "name": "my_office", "generator": "map",
+              "params": {"map": "office.yaml", "links": 4}, "seeds": {"first": 1000, "count": 3}}
+    (suite / "my_office.family.json").write_text(json.dumps(family))
+    assert main(["scenario", "check", str(suite / "office_s1.json"), str(suite / "my_office.family.json")]) == 0
+    assert main(["scenario", "expand", str(suite / "my_office.family.json"), "--out", str(tmp_path / "inst")]) == 0
+    assert sorted(p.name for p in (tmp_path / "inst").iterdir()) == [f"my_office_{k}.json" for k in (1000, 1001, 1002)]
+    capsys.readouterr()
+
+    out = tmp_path / "results"
+    assert main(["bench", "--quiet", "--no-plots", "--suite", str(suite), "--planners", "wsplan", "--seeds", "1",
+                 "--budget", "30", "--family-count", "1", "--out", str(out)]) == 0
+    assert main(["report", str(out), "--no-plots"]) == 0
+    with (out / "runs.csv").open() as fh:
+        rows = {(r["scenario"], r["family"], r["status"], r["certified"]) for r in csv.DictReader(fh)}
+    assert rows == {("map_office_4_s1", "", "ok", "True"), ("my_office_1000", "my_office", "ok", "True")}
+    report = (out / "report.md").read_text()
+    assert "### my_office" in report and "seeds 1000–1002: 3 instances, 0 skipped" in report
 
 
 # ----------------------------------------------------------------------------- bad input

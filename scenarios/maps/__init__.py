@@ -1,10 +1,10 @@
-"""Occupancy-grid maps as scenarios: map readers, obstacle covering and start/goal sampling.
+"""Occupancy-grid maps as scenarios: map readers and obstacle covering.
 
 :mod:`~scenarios.maps.grid` reads ROS ``map_server`` YAML + image and MovingAI ``.map`` files into
 an :class:`~scenarios.maps.grid.OccupancyGrid`; :mod:`~scenarios.maps.cover` turns its blocked
-cells into simple obstacle polygons whose union provably contains them; :mod:`~scenarios.maps.sample`
-draws a seeded start and goal in one free component of the robot's disc.  The ``map`` scenario
-generator (:mod:`scenarios.generators.maps`) puts the three together.
+cells into simple obstacle polygons whose union provably contains them.  The ``map`` scenario
+generator (:mod:`scenarios.generators.maps`) puts the two together and draws a seeded start and
+goal in one free component of the robot's disc.
 """
 
 from .cover import CoverOptions, cell_polygons, cover_grid, default_tolerance, uncovered
