@@ -45,10 +45,10 @@ families: $(STAMP)
 
 # The bundled real-map suite (scenarios/suites/maps: office, warehouse and maze floor plans imported as
 # ROS YAML+PGM or MovingAI .map), wsplan and RRTConnect on each map family's first MAPS_COUNT seeds
-# (1000 on), one run per instance and planner, 5 s budget: 150 runs, about 4 min on 2 cores.  --resume
+# (1000 on), one run per instance and planner, 5 s budget: 300 runs, about 5 min on 2 cores.  --resume
 # continues an interrupted run; the last command writes the report over all of them.
 MAPS_PLANNERS := wsplan,rrtconnect
-MAPS_COUNT := 25
+MAPS_COUNT := 50
 maps: $(STAMP)
 	MPLBACKEND=Agg $(VENV)/bin/wsplan bench --suite maps --planners $(MAPS_PLANNERS) --family-count $(MAPS_COUNT) --seeds 1 --budget 5 --jobs 2 --out results/maps --resume --no-plots
 	MPLBACKEND=Agg $(VENV)/bin/wsplan report results/maps

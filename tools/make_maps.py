@@ -4,6 +4,7 @@
     python tools/make_maps.py           # write every map (ROS YAML + PGM and MovingAI .map) and family file
     python tools/make_maps.py --check   # exit 1 when a committed file differs from what this script draws
     python tools/make_maps.py --big FILE.yaml   # also write a 1000 x 1700 cell office map (for timing imports)
+    python tools/make_maps.py --big-maze FILE.yaml   # and a 1000 x 1700 cell maze
 
 The maps are the project's own drawings (no third-party files).  Every map is a grid of 0.1 m
 cells with its origin at (0, 0), saved twice, as a ROS ``map_server`` map (``<name>.yaml`` and
@@ -111,18 +112,21 @@ def warehouse() -> OccupancyGrid:
     return c.grid()
 
 
-def maze(n: int = 8, cell: float = 3.0, wall: float = 0.2, seed: int = 5) -> OccupancyGrid:
-    """A maze of ``n`` x ``n`` cells of ``cell`` metres (walls ``wall`` thick), carved by a seeded
-    depth-first search, with a few extra openings so that it has loops."""
-    size = n * cell
-    c = Canvas(size, size)
-    c.fill(0, 0, size, size)
+def maze(n: int = 8, cell: float = 3.0, wall: float = 0.2, seed: int = 5, cols: int | None = None,
+         res: float = RES) -> OccupancyGrid:
+    """A maze of ``n`` rows by ``cols`` (default ``n``) columns of cells of ``cell`` metres (walls ``wall``
+    thick, grid cells of ``res`` metres), carved by a seeded depth-first search, with a few extra openings
+    so that it has loops."""
+    cols = n if cols is None else cols
+    width, height = cols * cell, n * cell
+    c = Canvas(width, height, res)
+    c.fill(0, 0, width, height)
     rng = np.random.default_rng(seed)
     for i in range(n):
-        for j in range(n):
+        for j in range(cols):
             c.clear(j * cell + wall / 2, i * cell + wall / 2, (j + 1) * cell - wall / 2, (i + 1) * cell - wall / 2)
-    c.fill(0, 0, size, wall / 2)
-    seen = np.zeros((n, n), dtype=bool)
+    c.fill(0, 0, width, wall / 2)
+    seen = np.zeros((n, cols), dtype=bool)
     stack = [(0, 0)]
     seen[0, 0] = True
 
@@ -139,7 +143,7 @@ def maze(n: int = 8, cell: float = 3.0, wall: float = 0.2, seed: int = 5) -> Occ
     while stack:
         i, j = stack[-1]
         options = [(i + di, j + dj) for di, dj in ((1, 0), (-1, 0), (0, 1), (0, -1))
-                   if 0 <= i + di < n and 0 <= j + dj < n and not seen[i + di, j + dj]]
+                   if 0 <= i + di < n and 0 <= j + dj < cols and not seen[i + di, j + dj]]
         if not options:
             stack.pop()
             continue
@@ -147,9 +151,14 @@ def maze(n: int = 8, cell: float = 3.0, wall: float = 0.2, seed: int = 5) -> Occ
         open_between((i, j), nxt)
         seen[nxt] = True
         stack.append(nxt)
+    longest = max(n, cols)  # a square maze draws each extra opening from the same ranges as before
     for _ in range(n):  # loops
-        i, j = int(rng.integers(n)), int(rng.integers(n - 1))
-        open_between((i, j), (i, j + 1)) if rng.random() < 0.5 else open_between((j, i), (j + 1, i))
+        a, b = int(rng.integers(longest)), int(rng.integers(longest - 1))
+        if rng.random() < 0.5:
+            if a < n and b < cols - 1:
+                open_between((a, b), (a, b + 1))
+        elif b < n - 1 and a < cols:
+            open_between((b, a), (b + 1, a))
     return c.grid()
 
 
@@ -164,6 +173,12 @@ def big_office() -> OccupancyGrid:
     noise = rng.random(out.shape) < 0.002  # sensor speckle: isolated occupied cells in free space
     out[noise & (out == FREE)] = OCCUPIED
     return OccupancyGrid(out, 0.05, (0.0, 0.0))
+
+
+def big_maze() -> OccupancyGrid:
+    """A 1000 x 1700 cell maze (0.05 m cells, 10 x 17 maze cells of 5 m): a second import-timing map, not
+    bundled."""
+    return maze(n=10, cols=17, cell=5.0, seed=9, res=0.05)
 
 
 MAPS = {
@@ -199,11 +214,13 @@ def write_all(folder: Path) -> list[Path]:
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--check", action="store_true", help="compare with the committed files instead of writing")
-    parser.add_argument("--big", metavar="FILE.yaml", help="also write the 1000 x 1700 cell timing map")
+    parser.add_argument("--big", metavar="FILE.yaml", help="also write the 1000 x 1700 cell office timing map")
+    parser.add_argument("--big-maze", metavar="FILE.yaml", help="also write the 1000 x 1700 cell maze timing map")
     args = parser.parse_args(argv)
-    if args.big:
-        save_ros(big_office(), args.big)
-        print(f"wrote {args.big}")
+    for path, draw in ((args.big, big_office), (args.big_maze, big_maze)):
+        if path:
+            save_ros(draw(), path)
+            print(f"wrote {path}")
     if args.check:
         with tempfile.TemporaryDirectory() as tmp:
             fresh = write_all(Path(tmp))

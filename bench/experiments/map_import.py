@@ -3,17 +3,18 @@ a 1000 x 1700 cell map).
 
     python -m bench.experiments.map_import [--repeat 3] [--crops 4] [--json OUT.json]
 
-Writes the 1000 x 1700 cell office floor of ``tools/make_maps.py --big`` (0.05 m cells, sensor
-speckle) to a temporary folder, then measures:
+Writes the two 1000 x 1700 cell timing maps of ``tools/make_maps.py`` to a temporary folder (an
+office floor of 0.05 m cells with sensor speckle, ``--big``; a 10 x 17 maze of 0.05 m cells,
+``--big-maze``), then measures:
 
-* **import**, in this process: reading the map, covering it (:func:`scenarios.maps.cover_grid`)
-  and the whole ``map`` generator (read, cover, start and goal), the caches cleared before each
-  repeat; best and median of ``--repeat``; one warm-up first, so imports and compiled kernels are
-  not counted;
-* **cold**, the wall time of the command ``wsplan scenario from-map`` in a fresh process (its
-  start-up included);
+* **import**, in this process, of each big map and of the bundled maps: reading the map, covering
+  it (:func:`scenarios.maps.cover_grid`) and the whole ``map`` generator (read, cover, start and
+  goal), the caches cleared before each repeat; best and median of ``--repeat``; one warm-up
+  first, so imports and compiled kernels are not counted;
+* **cold**, the wall time of the command ``wsplan scenario from-map`` on the big office in a fresh
+  process (its start-up included);
 * **size and decomposition**, for the bundled maps (seed 1000 of their families) and for crops of
-  the big map of growing size: obstacle polygons and vertices, and the wall time of ``wsplan
+  both big maps of growing width: obstacle polygons and vertices, and the wall time of ``wsplan
   decompose SCENARIO --out DIR`` (a subprocess: start-up and the figure included; the command on
   the smoke suite's door, timed the same way, is the start-up baseline) with its triangle and
   region counts.
@@ -45,7 +46,7 @@ def _timed(cmd: list[str]) -> float:
     return time.perf_counter() - t0
 
 
-def import_times(path: Path, repeat: int) -> dict:
+def import_times(path: Path, repeat: int, **params) -> dict:
     """Best and median seconds of reading, covering and the whole generator on one map, in this process."""
     import numpy as np
 
@@ -53,20 +54,21 @@ def import_times(path: Path, repeat: int) -> dict:
     from scenarios.generators.maps import _lattice, _prepare_cached
     from scenarios.maps import CoverOptions, cover_grid, default_tolerance, load_grid
 
-    generate("map", 0, map=str(path))  # warm-up
+    cell_size = params.get("cell_size")
+    generate("map", 0, map=str(path), **params)  # warm-up
     read, cover, whole = [], [], []
     for seed in range(repeat):
         _prepare_cached.cache_clear()
         _lattice.cache_clear()
         t0 = time.perf_counter()
-        grid = load_grid(path)
+        grid = load_grid(path, cell_size)
         t1 = time.perf_counter()
         obstacles = cover_grid(grid, tuple(np.round(grid.extent, 4)),
                                CoverOptions(tolerance=default_tolerance(grid.resolution, 0.2)))
         t2 = time.perf_counter()
         _prepare_cached.cache_clear()
         _lattice.cache_clear()
-        s = generate("map", seed, map=str(path))
+        generate("map", seed, map=str(path), **params)
         t3 = time.perf_counter()
         read.append(t1 - t0)
         cover.append(t2 - t1)
@@ -75,8 +77,9 @@ def import_times(path: Path, repeat: int) -> dict:
     def stats(v):
         return {"best_s": round(min(v), 3), "median_s": round(statistics.median(v), 3)}
 
-    return {"cells": list(grid.cells.shape), "polygons": len(obstacles), "vertices": sum(len(p) for p in obstacles),
-            "read": stats(read), "cover": stats(cover), "generator": stats(whole), "scenario": s.name}
+    return {"map": path.name, "cells": list(grid.cells.shape), "polygons": len(obstacles),
+            "vertices": sum(len(p) for p in obstacles), "read": stats(read), "cover": stats(cover),
+            "generator": stats(whole)}
 
 
 def decompose_row(scenario_file: Path, out: Path) -> dict:
@@ -102,36 +105,43 @@ def main(argv: list[str] | None = None) -> int:
 
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
-        big = tmp / "big_office.yaml"
-        subprocess.run([sys.executable, str(ROOT / "tools" / "make_maps.py"), "--big", str(big)], check=True,
-                       capture_output=True)
-        result = {"import": import_times(big, args.repeat)}
-        result["cold_cli_s"] = round(_timed(_wsplan() + ["scenario", "from-map", str(big), "--seed", "1", "-o",
-                                                          str(tmp / "big.json")]), 2)
+        big = {"office": tmp / "big_office.yaml", "maze": tmp / "big_maze.yaml"}
+        subprocess.run([sys.executable, str(ROOT / "tools" / "make_maps.py"), "--big", str(big["office"]),
+                        "--big-maze", str(big["maze"])], check=True, capture_output=True)
+        families = {name: json.loads((SUITES_DIR / "maps" / f"map_{name}_4r.family.json").read_text())
+                    for name in ("office", "warehouse", "maze")}
+        bundled = {name: {**f["params"], "map": SUITES_DIR / "maps" / f["params"]["map"]}
+                   for name, f in families.items()}
+        imports = [import_times(path, args.repeat) for path in big.values()]
+        for params in bundled.values():
+            extra = {k: v for k, v in params.items() if k == "cell_size"}
+            imports.append(import_times(params["map"], args.repeat, **extra))
+        result = {"import": imports}
+        result["cold_cli_s"] = round(_timed(_wsplan() + ["scenario", "from-map", str(big["office"]), "--seed", "1",
+                                                          "-o", str(tmp / "big.json")]), 2)
         baseline = _timed(_wsplan() + ["decompose", str(SUITES_DIR / "smoke" / "smoke_door_4r.json"), "--out",
                                        str(tmp / "base")])
         result["decompose_baseline_s"] = round(baseline, 2)
         rows = []
-        for name in ("office", "warehouse", "maze"):
-            family = json.loads((SUITES_DIR / "maps" / f"map_{name}_4r.family.json").read_text())
-            params = {**family["params"], "map": str(SUITES_DIR / "maps" / family["params"]["map"])}
+        for name, params in bundled.items():
             f = tmp / f"{name}.json"
-            save(generate("map", 1000, **params), f)
+            save(generate("map", 1000, **{**params, "map": str(params["map"])}), f)
             rows.append(decompose_row(f, tmp / f"dec_{name}"))
-        x1 = 1700 * 0.05
-        for k in range(args.crops, 0, -1):
-            f = tmp / f"crop{k}.json"
-            save(generate("map", 1, map=str(big), crop=[0.0, 0.0, round(x1 * (args.crops - k + 1) / args.crops, 2),
-                                                         50.0]), f)
-            rows.append(decompose_row(f, tmp / f"dec_crop{k}"))
+        width, height = 1700 * 0.05, 1000 * 0.05
+        for name, path in big.items():
+            for k in range(1, args.crops + 1):
+                f = tmp / f"crop_{name}{k}.json"
+                save(generate("map", 1, map=str(path), crop=[0.0, 0.0, round(width * k / args.crops, 2), height],
+                              name=f"big_{name}_{k}of{args.crops}"), f)
+                rows.append(decompose_row(f, tmp / f"dec_crop_{name}{k}"))
         result["decompose"] = rows
-    imp = result["import"]
-    print(f"import of a {imp['cells'][0]} x {imp['cells'][1]} cell map: {imp['polygons']} polygons, "
-          f"{imp['vertices']} vertices")
-    print("\n| stage | best s | median s |\n|---|---|---|")
-    for stage in ("read", "cover", "generator"):
-        print(f"| {stage} | {imp[stage]['best_s']} | {imp[stage]['median_s']} |")
-    print(f"\ncold `wsplan scenario from-map` (fresh process): {result['cold_cli_s']} s; "
+    print("| map | cells | polygons | vertices | read s (best / median) | cover s | generator s |\n"
+          "|---|---|---|---|---|---|---|")
+    for imp in result["import"]:
+        print(f"| {imp['map']} | {imp['cells'][0]} x {imp['cells'][1]} | {imp['polygons']} | {imp['vertices']} | "
+              + " | ".join(f"{imp[k]['best_s']} / {imp[k]['median_s']}" for k in ("read", "cover", "generator"))
+              + " |")
+    print(f"\ncold `wsplan scenario from-map` on the big office (fresh process): {result['cold_cli_s']} s; "
           f"`wsplan decompose` start-up baseline (smoke door): {result['decompose_baseline_s']} s\n")
     keys = [k for k in rows[0] if k not in ("scenario", "bounds")]
     print("| scenario | bounds | " + " | ".join(keys) + " |\n|" + "---|" * (len(keys) + 2))
