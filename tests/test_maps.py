@@ -301,7 +301,7 @@ def test_benchmark_your_own_map_in_three_commands(tmp_path, capsys):
     assert main(["report", str(out), "--no-plots"]) == 0
     with (out / "runs.csv").open() as fh:
         rows = {(r["scenario"], r["family"], r["status"], r["certified"]) for r in csv.DictReader(fh)}
-    assert rows == {("map_office_4_s1", "", "ok", "True"), ("my_office_1000", "my_office", "ok", "True")}
+    assert rows == {("map_office_4r_s1", "", "ok", "True"), ("my_office_1000", "my_office", "ok", "True")}
     report = (out / "report.md").read_text()
     assert "### my_office" in report and "seeds 1000–1002: 3 instances, 0 skipped" in report
 
