@@ -10,7 +10,7 @@
 * ``families/<family>_solved_within_t.png`` — per family, the fraction of its instances solved
   within t, one curve per planner.  In the three figures above a family is one panel.
 * ``gallery/<scenario>.png`` — the scenario with the best (lowest-quality) valid path of each
-  planner drawn on it, with :mod:`scenarios.plot`.
+  planner drawn on it, with :mod:`scenarios.plot` (a scenario made from a map over the map's image).
 """
 
 from __future__ import annotations
@@ -23,7 +23,7 @@ import numpy as np
 import pandas as pd
 
 from scenarios import load, load_path
-from scenarios.plot import draw_path, draw_scenario, new_axes, save_figure
+from scenarios.plot import draw_path, draw_scene, new_axes, save_figure
 
 
 def _plt():
@@ -243,7 +243,7 @@ def gallery(df: pd.DataFrame, out: Path) -> dict[str, str]:
         for ax in axes.flat[len(planners):]:
             ax.set_visible(False)
         for ax, p in zip(axes.flat, planners):
-            draw_scenario(ax, scenario, title=False)
+            draw_scene(ax, scenario, out / "scenarios" / f"{s}.json", title=False)  # a map scenario over its map
             gp = g[g["planner"] == p]
             best = gp.sort_values("quality", na_position="last").head(1)
             title = f"{label(p)}: no valid path"

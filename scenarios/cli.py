@@ -129,26 +129,14 @@ def cmd_check(args) -> int:
 def cmd_show(args) -> int:
     from .io import FIGURE_SUFFIXES, check_output
     from .model import ScenarioError, load
-    from .plot import draw_path, draw_scenario, new_axes, save_figure
+    from .plot import draw_path, draw_scene, new_axes, save_figure
 
     scenario = load(args.file)
     check_output(args.output, "-o", FIGURE_SUFFIXES)
     fig, ax = new_axes(scenario)
-    grid = None
-    if scenario.provenance.get("generator") == "map" or args.map:
-        from .plot import draw_map, find_map_grid
-
-        grid, note = find_map_grid(scenario, args.file, args.map)
-        if grid is None:
-            print(f"{args.file}: {note}; drawn without the map", file=sys.stderr)
-        else:
-            draw_map(ax, grid, scenario.bounds)
-    if grid is None:
-        draw_scenario(ax, scenario)
-    else:
-        from .plot import MAP_OBSTACLE_COLOR
-
-        draw_scenario(ax, scenario, obstacle_alpha=0.45, obstacle_color=MAP_OBSTACLE_COLOR)
+    note = draw_scene(ax, scenario, args.file, args.map)
+    if note:
+        print(f"{args.file}: {note}; drawn without the map", file=sys.stderr)
     ax.set_title(f"{scenario.name}  [{', '.join(scenario.tags)}]" if scenario.tags else scenario.name, fontsize=10)
     ax.legend(loc="upper right", fontsize=8, framealpha=0.9)  # start (green) / goal (red); square = key point 0
     if args.path:

@@ -104,6 +104,34 @@ def draw_map(ax, grid, bounds) -> None:
     image.set_clip_path(Rectangle((xmin, ymin), xmax - xmin, ymax - ymin, transform=ax.transData))
 
 
+def draw_scene(ax, scenario: Scenario, scenario_path=None, map_path=None, title: bool = True) -> str:
+    """:func:`draw_scenario`, over the map's image for a scenario made from a map (or given ``map_path``):
+    the obstacles translucent then, so that the cells they cover show through.
+
+    Returns
+    -------
+    str
+        Empty, or why a map scenario was drawn without its map (:func:`find_map_grid`).
+
+    Examples
+    --------
+    >>> from scenarios import load, suite_paths
+    >>> s = load(suite_paths("smoke")[2])
+    >>> fig, ax = new_axes(s)
+    >>> draw_scene(ax, s), len(ax.images)  # not a map scenario: no image, nothing to say
+    ('', 0)
+    """
+    grid, note = None, ""
+    if scenario.provenance.get("generator") == "map" or map_path:
+        grid, note = find_map_grid(scenario, scenario_path, map_path)
+    if grid is None:
+        draw_scenario(ax, scenario, title=title)
+    else:
+        draw_map(ax, grid, scenario.bounds)
+        draw_scenario(ax, scenario, title=title, obstacle_alpha=0.45, obstacle_color=MAP_OBSTACLE_COLOR)
+    return note
+
+
 def find_map_grid(scenario: Scenario, scenario_path=None, map_path=None):
     """The occupancy grid a map scenario was made from, cropped as it was, and a note on failure.
 

@@ -273,6 +273,13 @@ def test_show_draws_the_map_under_the_polygons(tmp_path, capsys):
     assert grid is not None and grid.cells.shape == load_grid(MAPS / "office.yaml").cells.shape
     assert main(["scenario", "show", str(out), "-o", str(tmp_path / "s.png")]) == 0
     assert (tmp_path / "s.png").read_bytes()[:4] == b"\x89PNG" and "without the map" not in capsys.readouterr().err
+    from scenarios.plot import draw_scene, new_axes
+
+    fig, ax = new_axes(s)  # what the benchmark's gallery draws: the map's image, then the obstacles
+    assert draw_scene(ax, s, out) == "" and len(ax.images) == 1 and len(ax.patches) >= 1 + len(s.obstacles)
+    s.provenance["map"]["sha256"] = "0" * 64  # another map file of the same name is not taken for it
+    fig, ax = new_axes(s)
+    assert "not found" in draw_scene(ax, s, out) and not ax.images
 
 
 # ----------------------------------------------------------------------------- your own map, end to end
