@@ -15,7 +15,7 @@
   a run holds ∞ before its first path, so the median shows once half the runs have one), and
   beneath it the fraction of runs holding a path.
 * ``gallery/<scenario>.png`` — the scenario with the best (lowest-quality) valid path of each
-  planner drawn on it, with :mod:`scenarios.plot`.
+  planner drawn on it, with :mod:`scenarios.plot` (a scenario made from a map over the map's image).
 """
 
 from __future__ import annotations
@@ -28,7 +28,7 @@ import numpy as np
 import pandas as pd
 
 from scenarios import load, load_path
-from scenarios.plot import draw_path, draw_scenario, new_axes, save_figure
+from scenarios.plot import draw_path, draw_scene, new_axes, save_figure
 
 from .progress import best_so_far, median_ranks, path_times
 
@@ -276,7 +276,7 @@ def gallery(df: pd.DataFrame, out: Path) -> dict[str, str]:
         for ax in axes.flat[len(planners):]:
             ax.set_visible(False)
         for ax, p in zip(axes.flat, planners):
-            draw_scenario(ax, scenario, title=False)
+            draw_scene(ax, scenario, out / "scenarios" / f"{s}.json", title=False)  # a map scenario over its map
             gp = g[g["planner"] == p]
             best = gp.sort_values("quality", na_position="last").head(1)
             title = f"{label(p)}: no valid path"
