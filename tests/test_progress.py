@@ -219,3 +219,21 @@ def test_arena_without_a_database_is_one_line(tmp_path, capsys):
     assert main(["arena", str(tmp_path)]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "bench.db" in err
+
+
+def test_the_anytime_verdict_rule():
+    import pandas as pd
+
+    from bench.experiments.anytime_verdict import verdict
+
+    def rows(**planners):
+        cols = ["ttq_ref_median_s", "ttq_ref_lo_s", "ttq_ref_hi_s", "reach_ref_lo", "reach_ref_hi"]
+        return pd.DataFrame({p: dict(zip(cols, v)) for p, v in planners.items()}).T
+
+    inf = math.inf
+    # wsplan's median below, its share of runs reaching q above the other's (Wilson intervals apart)
+    assert verdict(rows(wsplan=(0.3, 0.2, inf, 0.33, 0.7), rrt=(inf, None, None, 0.04, 0.3)), "ref") == "wsplan"
+    assert verdict(rows(wsplan=(0.3, 0.2, inf, 0.33, 0.7), rrt=(inf, None, None, 0.1, 0.4)), "ref") == "not settled"
+    # a planner whose whole interval lies below wsplan's
+    assert verdict(rows(wsplan=(0.1, 0.08, 0.12, 0.8, 1.0), rrt=(0.03, 0.02, 0.05, 0.7, 1.0)), "ref") == (
+        "rrt before wsplan")
