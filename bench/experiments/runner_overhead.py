@@ -22,6 +22,7 @@ import statistics
 import sys
 import tempfile
 import time
+from collections import Counter
 from pathlib import Path
 
 from bench.runner import RUNS_FILE, Job, RunnerOptions, load_runs, row_key, run_benchmark
@@ -87,12 +88,15 @@ def main(argv: list[str] | None = None) -> int:
         print(f"  {iso:5s}  overhead per run: median {1000 * med:.1f} ms, IQR {1000 * q1:.1f}-{1000 * q3:.1f} ms"
               f" ({1000 * (q3 - q1):.1f});  benchmark wall time per round: "
               + ", ".join(f"{w:.1f} s" for w in walls[iso]))
+        judge = [float(r.get("stat_progress_judge_s") or 0.0) for r in rows[iso] if overhead_s(r) is not None]
+        print(f"         of which judging the progress snapshots: median {1000 * quartiles(judge)[1]:.1f} ms")
     first = {}
     for r in rows["spawn"]:
         first.setdefault(row_key(r), r)
     differ = [row_key(r) for r in rows["fork"] if any(r.get(c) != first[row_key(r)].get(c) for c in SAME)]
-    print(f"  runs whose {', '.join(SAME)} differ between fork and spawn: {len(differ)}"
-          + (f" (e.g. {differ[0]})" if differ else ""))
+    by_planner = Counter(key[1] for key in differ)
+    print(f"  runs whose {', '.join(SAME)} differ between fork and the first spawn round: {len(differ)}"
+          + (f" ({', '.join(f'{p}: {n}' for p, n in sorted(by_planner.items()))}; e.g. {differ[0]})" if differ else ""))
     return 0
 
 
