@@ -9,6 +9,8 @@ runs give the same path to a tolerance::
     .venv/bin/python -m bench.experiments.path_equality write /tmp/new.json
     .venv/bin/python -m bench.experiments.path_equality compare /tmp/ref.json /tmp/new.json
     .venv/bin/python -m bench.experiments.path_equality write /tmp/again.json --only rooms_4r_3,quick_door_4r
+    PYTHONPATH=/tmp/old_tree .venv/bin/python -m bench.experiments.path_equality write /tmp/old.json \
+        --planners wsplan=wsplan.planner:plan,wsplan_paper=wsplan.paper_pipeline:plan   # an older tree
 
 A run whose time-based fallback fires near a deadline can change its path under CPU load: re-run
 the differing ones alone (``--only``) to tell timing from a change in behaviour.
@@ -30,7 +32,7 @@ from scenarios.family import SkippedSeed, build_instance, load_family
 from scenarios.planning import get_planner
 from scenarios.suites import family_paths, suite_paths
 
-PLANNERS = ("wsplan", "wsplan_paper")
+PLANNERS = {"wsplan": "wsplan", "wsplan_paper": "wsplan_paper"}  # label -> registered name or module:function
 SUITES = ("smoke", "quick")
 SEED = 0
 BUDGET_S = 5.0
@@ -50,9 +52,9 @@ def scenarios_to_plan(per_family: int = DEV_SEEDS_PER_FAMILY):
                 yield item.scenario
 
 
-def plan_all(only: set[str] | None, per_family: int, budget_s: float) -> dict[str, dict]:
-    """``{"planner/scenario": {"solved", "status", "waypoints"}}`` for every planner and scenario."""
-    planners = {name: get_planner(name) for name in PLANNERS}
+def plan_all(only: set[str] | None, per_family: int, budget_s: float, planners: dict[str, str]) -> dict[str, dict]:
+    """``{"label/scenario": {"solved", "status", "waypoints"}}`` for every planner and scenario."""
+    planners = {label: get_planner(name) for label, name in planners.items()}
     out = {}
     for scenario in scenarios_to_plan(per_family):
         if only is not None and scenario.name not in only:
@@ -95,6 +97,8 @@ def main(argv: list[str] | None = None) -> int:
     w.add_argument("--only", default="", help="comma-separated scenario names (default: all)")
     w.add_argument("--per-family", type=int, default=DEV_SEEDS_PER_FAMILY, help="development seeds per family")
     w.add_argument("--budget", type=float, default=BUDGET_S, help="planning budget in seconds")
+    w.add_argument("--planners", default="", help="LABEL=NAME,... where NAME is a registered planner or "
+                   "module:function (default: wsplan=wsplan,wsplan_paper=wsplan_paper)")
     c = sub.add_parser("compare", help="compare two files written by write")
     c.add_argument("ref", type=Path)
     c.add_argument("new", type=Path)
@@ -105,7 +109,14 @@ def main(argv: list[str] | None = None) -> int:
             print(f"{args.out}: folder {args.out.parent} does not exist", file=sys.stderr)
             return 2
         only = {s for s in args.only.split(",") if s} or None
-        _write_json(args.out, plan_all(only, args.per_family, args.budget))
+        planners = dict(PLANNERS)
+        if args.planners:
+            pairs = [item.partition("=") for item in args.planners.split(",")]
+            if any(not label or not name for label, _, name in pairs):
+                print(f"--planners {args.planners!r}: expected LABEL=NAME,...", file=sys.stderr)
+                return 2
+            planners = {label: name for label, _, name in pairs}
+        _write_json(args.out, plan_all(only, args.per_family, args.budget, planners))
         return 0
     data = []
     for path in (args.ref, args.new):
