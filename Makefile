@@ -16,9 +16,11 @@ $(STAMP): pyproject.toml
 test: $(STAMP)
 	OPENBLAS_NUM_THREADS=1 OMP_NUM_THREADS=1 MPLBACKEND=Agg $(PY) -m pytest -q -n 2 --dist loadfile
 
-# ruff as configured in pyproject.toml (pyflakes, pycodestyle, import order, docstring layout)
+# ruff as configured in pyproject.toml (pyflakes, pycodestyle, import order, docstring layout), and
+# import-linter's contracts there (the packages' layers, wsplan's stages)
 lint: $(STAMP)
 	$(VENV)/bin/ruff check .
+	$(VENV)/bin/lint-imports
 
 bench: $(STAMP)
 	MPLBACKEND=Agg $(VENV)/bin/wsplan bench --suite quick --seeds 2 --budget 1 --grace 3 --out results/quick

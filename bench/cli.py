@@ -50,7 +50,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser = OneLineParser(prog="wsplan", description="Workspace-based motion planning and its benchmark.")
     parser.add_argument("--version", action=VersionAction, help="print the version (and git commit) and exit")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND", parser_class=OneLineParser)
-    for module in ("scenarios.cli", "wsplan.cli", "bench.plan_cmd", "bench.bench_cmd"):
+    for module in ("scenarios.cli", "wsplan.figures.cli", "bench.plan_cmd", "bench.bench_cmd"):
         importlib.import_module(module).add_commands(sub)
     return parser
 

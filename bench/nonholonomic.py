@@ -2,7 +2,7 @@
 
     python -m bench.nonholonomic [--out results/paper] [--iterations 200]
 
-Runs :mod:`wsplan.nonholonomic` (the coordination's update plus the paper's no-side-slip velocity
+Runs :mod:`wsplan.analysis.nonholonomic` (the coordination's update plus the paper's no-side-slip velocity
 update on a two-point Dubins-like body) from a straight initial path and perturbed ones, and writes
 
 * ``fig_nonholonomic.png``: the single-step update for every initial slip angle (the paper's
@@ -26,8 +26,7 @@ import numpy as np
 
 from scenarios import atomic_write_text
 from scenarios.plot import save_figure
-from wsplan.coordination import CoordinationOptions
-from wsplan.nonholonomic import (
+from wsplan.analysis.nonholonomic import (
     Case,
     CaseSummary,
     NonholonomicOptions,
@@ -42,6 +41,7 @@ from wsplan.nonholonomic import (
     standard_cases,
     summarize,
 )
+from wsplan.realize.coordination import CoordinationOptions
 
 VARIANTS = {
     "paper": "the update as derived (dC/dy1_dot = x1 - x2 - x2_dot dt)",
@@ -207,11 +207,11 @@ def markdown(results: dict, iterations: int) -> str:
     lines = [
         "## Section 4.2: the nonholonomic analysis, reproduced",
         "",
-        f"`python -m bench.nonholonomic --iterations {iterations}` (module `wsplan.nonholonomic`); figure "
+        f"`python -m bench.nonholonomic --iterations {iterations}` (module `wsplan.analysis.nonholonomic`); figure "
         "`fig_nonholonomic.png`.  A two-point body (p1 may not slip sideways, p2 at l = 1) starts on the "
         f"coordination's straight-line key-point paths ({runs[0].v.shape[1]} steps); every iteration applies the "
         "paper's velocity update for the constraint p1_dot ∥ p1p2 (Eq. constraint_control, the least-norm step as "
-        "for the distance constraint), then one iteration of `wsplan.coordination` (length objective, velocity "
+        "for the distance constraint), then one iteration of `wsplan.realize.coordination` (length objective, velocity "
         "limit, distance constraint; no `alpha_decay`).  Controls are scaled as in the paper: v by the straight "
         "step, ω by step / l, so the Dubins corners are (1, ±1).",
         "",

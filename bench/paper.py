@@ -305,8 +305,8 @@ def headline(runs: pd.DataFrame) -> list[str]:
 
 
 def fig_env1(scen: dict[str, sc.Scenario], out: Path) -> None:
-    from wsplan.figures import plot_plan
-    from wsplan.planner import plan
+    from wsplan.figures.layers import plot_plan
+    from wsplan.pipelines.default import plan
 
     for name, s in scen.items():
         if "env1" in s.tags:
@@ -319,8 +319,8 @@ def fig_convergence(out: Path) -> None:
     """4R and 6R optimized paths from straight-line initial paths, and the violation per iteration."""
     import matplotlib.pyplot as plt
 
-    from wsplan.coordination import CoordinationOptions, coordinate_stretches
-    from wsplan.keypoints import KeypointTree
+    from wsplan.core.keypoints import KeypointTree
+    from wsplan.realize.coordination import CoordinationOptions, coordinate_stretches
 
     fig, axes = plt.subplots(1, 3, figsize=(15, 4.6))
     for ax, n in zip(axes[:2], (4, 6)):
@@ -358,8 +358,8 @@ def fig_self_crossing(out: Path) -> None:
     """A folded 3-link arm: straight-line coordination crosses links; wsplan's unfolded state avoids it."""
     import matplotlib.pyplot as plt
 
-    from wsplan.coordination import CoordinationOptions, coordinate_stretches
-    from wsplan.keypoints import KeypointTree
+    from wsplan.core.keypoints import KeypointTree
+    from wsplan.realize.coordination import CoordinationOptions, coordinate_stretches
 
     s = sc.from_json({
         "format": "wsplan-scenario/1", "name": "folded", "bounds": [0, 0, 8, 8], "obstacles": [],
@@ -374,8 +374,8 @@ def fig_self_crossing(out: Path) -> None:
     bad = ~world.is_valid_batch(before)
     import time
 
-    from wsplan.find_next_state import FNSOptions, KeypointSpace
-    from wsplan.subdivision import Realizer, SubdivisionOptions
+    from wsplan.realize.subdivision import Realizer, SubdivisionOptions
+    from wsplan.states.find_next_state import FNSOptions, KeypointSpace
 
     # the subdivision stage on this one stretch, as the planner runs it: it detects the crossing
     # and inserts an unfolded intermediate state (carpenter's-rule style)

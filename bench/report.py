@@ -618,8 +618,8 @@ def write_environment(out_dir: str | os.PathLike, invocation: dict[str, Any]) ->
     env["collision_kernel"] = {"backend": "numba", "numba": metadata.version("numba"),
                                "import_and_compile_s": round(kernel.compile_seconds(), 3),
                                "note": "one-off cost per process, paid at import, outside every timed plan() call"}
-    import wsplan.planner  # noqa: F401 -- its compiled stages compile (or load) at import, as in every worker
-    from wsplan.compiled import compile_seconds
+    import wsplan.pipelines.default  # noqa: F401 -- its compiled stages compile (or load) at import, as in every worker
+    from wsplan.core.compiled import compile_seconds
 
     stages = compile_seconds()
     env["wsplan_compiled_stages"] = {"compile_or_load_s": round(sum(stages.values()), 3),

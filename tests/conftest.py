@@ -3,4 +3,4 @@ here, so that the subprocesses the tests start load them from numba's cache inst
 compiling them."""
 
 import scenarios.kernel  # noqa: F401
-import wsplan.disc_kernel  # noqa: F401
+import wsplan.workspace.disc_kernel  # noqa: F401

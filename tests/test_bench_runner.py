@@ -83,7 +83,8 @@ def test_tiny_suite_writes_every_file(tiny):
     # the one-off cost of the compiled code, paid at import (outside every timed call), is on record
     assert env["collision_kernel"]["import_and_compile_s"] > 0
     stages = env["wsplan_compiled_stages"]["per_module_s"]
-    compiled = {"wsplan.find_next_state", "wsplan.disc_kernel", "wsplan.self_collision", "wsplan.local_bridge"}
+    compiled = {"wsplan.states.find_next_state", "wsplan.workspace.disc_kernel", "wsplan.states.self_collision",
+                "wsplan.realize.local_bridge"}
     assert compiled <= stages.keys()
     report = (out / "report.md").read_text()
     assert "## Overall" in report and "optimizing_planner" in report

@@ -12,10 +12,10 @@ import shapely
 
 from scenarios import ScenarioError, from_json
 from scenarios.geometry import grow_radius
-from wsplan.decomposition import decompose
-from wsplan.disc_paths import DiscPathFinder, DiscPathOptions
-from wsplan.regions import build_region_graph, decode_label, godel_label, nth_prime
-from wsplan.topology import topological_paths
+from wsplan.workspace.decomposition import decompose
+from wsplan.workspace.disc_paths import DiscPathFinder, DiscPathOptions
+from wsplan.workspace.regions import build_region_graph, decode_label, godel_label, nth_prime
+from wsplan.workspace.topology import topological_paths
 
 
 def world(obstacles, bounds=(0, 0, 10, 10), width=0.2, start=(0.5, 0.5), goal=(9.5, 9.5)):
@@ -376,8 +376,8 @@ def test_queries_reuse_the_decomposition(monkeypatch):
     s = random_convex_world(7)
     finder = DiscPathFinder(s)
     g = finder.graph
-    import wsplan.decomposition as dmod
-    import wsplan.regions as rmod
+    import wsplan.workspace.decomposition as dmod
+    import wsplan.workspace.regions as rmod
 
     def boom(*args, **kwargs):
         raise AssertionError("rebuilt")
@@ -423,7 +423,7 @@ def test_decompose_bad_input(tmp_path, capsys):
     assert "bad.json" in err and "bounds" in err and "Traceback" not in err
     assert not (tmp_path / "o").exists()
     with pytest.raises(ScenarioError):
-        from wsplan.cli import cmd_decompose
+        from wsplan.figures.cli import cmd_decompose
 
         class A:
             scenario = str(bad)

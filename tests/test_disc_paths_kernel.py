@@ -1,4 +1,4 @@
-"""The compiled corridor search of wsplan.disc_paths (wsplan.disc_kernel) against the shapely
+"""The compiled corridor search of wsplan.workspace.disc_paths (wsplan.workspace.disc_kernel) against the shapely
 reference (``DiscPathOptions(kernel=False)``): the segment test against ``shapely.covers`` and
 the path lengths against the reference search."""
 
@@ -13,9 +13,9 @@ import shapely
 from scenarios.generators import generate
 from tests.test_decomposition import C_WALL, door_world, world
 from tests.test_decomposition import random_convex_world as convex_world
-from wsplan import disc_kernel as dk
-from wsplan.disc_paths import DiscPathFinder, DiscPathOptions
-from wsplan.topology import topological_paths
+from wsplan.workspace import disc_kernel as dk
+from wsplan.workspace.disc_paths import DiscPathFinder, DiscPathOptions
+from wsplan.workspace.topology import topological_paths
 
 WORLDS = {
     "convex": lambda: convex_world(3),
@@ -144,7 +144,7 @@ def test_compiled_at_import():
 
 def test_resumed_search_is_the_same(monkeypatch):
     """A search paused after every pop (deadline checks) in a pool that must grow gives the same paths."""
-    from wsplan import disc_paths
+    from wsplan.workspace import disc_paths
 
     class Tiny(dk.AStarState):
         def __init__(self, pts, goal, batch):

@@ -1,4 +1,4 @@
-"""The FindNextState attempt loop (wsplan.fns_attempts.AttemptContext.realize): which candidate
+"""The FindNextState attempt loop (wsplan.pipelines.attempts.AttemptContext.realize): which candidate
 (attempt, corridor) comes when, and that a hopeless candidate cannot spend the budget."""
 
 import time
@@ -9,12 +9,13 @@ from test_wsplan_subdivision import corner_scenario
 
 import scenarios as sc
 from scenarios.generators import generate
-from wsplan.coordination import CoordinationOptions
-from wsplan.find_next_state import FNSOptions, KeypointSpace
-from wsplan.fns_attempts import AttemptContext
-from wsplan.keypoints import KeypointTree
-from wsplan.planner import StageTimers, plan
-from wsplan.subdivision import Realizer, SubdivisionOptions
+from wsplan.core.keypoints import KeypointTree
+from wsplan.pipelines.attempts import AttemptContext
+from wsplan.pipelines.default import plan
+from wsplan.pipelines.run import StageTimers
+from wsplan.realize.coordination import CoordinationOptions
+from wsplan.realize.subdivision import Realizer, SubdivisionOptions
+from wsplan.states.find_next_state import FNSOptions, KeypointSpace
 
 NO_SEARCH = {"restart_steps": 0}  # the planner's joint_search off: its attempts alone
 
@@ -113,7 +114,7 @@ def test_a_fixed_base_tries_first_the_corridor_it_can_sweep_through():
     # chain16_fixed tuning seed 82: the tip's cheapest corridors go round the other side of an
     # obstacle from the goal chain (the loop of start chain, tip path and goal chain encloses it);
     # deferring them, the first attempt solves in the first corridor it realizes
-    from wsplan.planner import plan
+    from wsplan.pipelines.default import plan
 
     s = sc.generate("random_polygons", 82, links=16, width=0.08, link_length=0.35, base="fixed", count=8)
     deferred = plan(s, budget_s=10, joint_pool=False, drag_pools=False)
@@ -179,7 +180,7 @@ def test_without_any_attempt_the_search_still_runs_and_its_reason_is_reported(mo
 
 
 def test_the_joint_space_pool_steps_no_key_point_further_than_the_leader_step():
-    from wsplan.fns_attempts import joint_motion
+    from wsplan.pipelines.attempts import joint_motion
 
     s = sc.generate("random_polygons", 3, links=16, width=0.08, link_length=0.35, base="fixed", count=8)
     chain = sc.World(s).chain

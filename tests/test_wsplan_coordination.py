@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 
 import scenarios as sc
-from wsplan.coordination import CoordinationOptions, coordinate, coordinate_stretches, initial_paths
-from wsplan.keypoints import KeypointTree
+from wsplan.core.keypoints import KeypointTree
+from wsplan.realize.coordination import CoordinationOptions, coordinate, coordinate_stretches, initial_paths
 
 
 def _chain(n):

@@ -5,8 +5,8 @@ from pathlib import Path
 import numpy as np
 
 import scenarios as sc
-from wsplan.find_next_state import FNSOptions, KeypointSpace, find_next_state, intermediate_states
-from wsplan.keypoints import KeypointTree
+from wsplan.core.keypoints import KeypointTree
+from wsplan.states.find_next_state import FNSOptions, KeypointSpace, find_next_state, intermediate_states
 
 DOOR = Path(__file__).with_name("door_4r.json")
 

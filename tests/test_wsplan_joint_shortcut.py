@@ -9,8 +9,8 @@ import pytest
 
 import scenarios as sc
 from scenarios.family import build_instance, load_family
-from wsplan.joint_shortcut import JointShortcutOptions, shortcut_path
-from wsplan.planner import plan
+from wsplan.pipelines.default import plan
+from wsplan.realize.joint_shortcut import JointShortcutOptions, shortcut_path
 
 FAMILIES = Path(sc.__file__).parent / "suites" / "families"
 

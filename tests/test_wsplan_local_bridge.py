@@ -1,12 +1,12 @@
-"""The local joint-space bridge (wsplan.local_bridge): the trail pools' gaps that the paper's
+"""The local joint-space bridge (wsplan.realize.local_bridge): the trail pools' gaps that the paper's
 subdivision cannot free."""
 
 import numpy as np
 import pytest
 
 import scenarios as sc
-from wsplan.local_bridge import BridgeOptions, bridge
-from wsplan.motion_check import check_paths
+from wsplan.core.motion_check import check_paths
+from wsplan.realize.local_bridge import BridgeOptions, bridge
 
 
 def pillar_scenario(pillar=(2.8, 2.8, 3.2, 3.2)):
@@ -47,8 +47,8 @@ def test_bridge_off_and_unreachable():
 
 
 def test_bridge_options_are_declared_and_the_paper_pipeline_has_none():
-    from wsplan.paper_pipeline import PaperOptions
-    from wsplan.planner import PlannerOptions
+    from wsplan.pipelines.default import PlannerOptions
+    from wsplan.pipelines.paper import PaperOptions
 
     assert PlannerOptions().subdivision.bridge.max_steps > 0
     assert PaperOptions().subdivision.bridge.max_steps == 0
@@ -65,7 +65,7 @@ def test_bridge_options_are_declared_and_the_paper_pipeline_has_none():
 def test_rooms_gap_the_subdivision_cannot_free_is_solved():
     # rooms_4r tuning seed 27 (below 1000): a gap of the trail pool defeats the paper's
     # subdivision (without the bridge the planner runs out of a 5 s budget); solved now, judged valid
-    from wsplan.planner import plan
+    from wsplan.pipelines.default import plan
 
     s = sc.generate("rooms", 27, links=4, width=0.2, link_length=0.9)
     r = plan(s, budget_s=10)
@@ -87,7 +87,7 @@ def test_a_long_connect_is_resumed_so_the_deadline_is_seen_every_chunk(monkeypat
     # chain16_fixed tuning seed 4: a tree of a fixed-base arm can connect for thousands of steps;
     # each compiled call must stop after its chunk of steps (the deadline is only looked at between
     # calls) and resume the connect where it stopped, so the path is the one of a single call
-    import wsplan.local_bridge as lb
+    import wsplan.realize.local_bridge as lb
 
     s = sc.generate("random_polygons", 4, links=16, width=0.08, link_length=0.35, base="fixed", count=8)
     world = sc.World(s)
@@ -112,7 +112,7 @@ def test_a_long_connect_is_resumed_so_the_deadline_is_seen_every_chunk(monkeypat
 def test_search_restarts_until_it_finds_a_path_and_stops_at_its_deadline():
     import time
 
-    from wsplan.local_bridge import SearchOptions, search
+    from wsplan.realize.local_bridge import SearchOptions, search
 
     s = pillar_scenario()
     world = sc.World(s)
@@ -130,7 +130,7 @@ def test_search_restarts_until_it_finds_a_path_and_stops_at_its_deadline():
 
 
 def test_the_joint_metric_weighs_each_angle_by_the_arm_it_swings_and_wraps():
-    from wsplan.local_bridge import _nearest_joint
+    from wsplan.realize.local_bridge import _nearest_joint
 
     s = sc.Scenario("open", (0, 0, 6, 6), [], sc.Robot((1.0, 1.0), 0.2), np.r_[3.0, 3, 0, 0], np.r_[3.0, 3, 1, 1])
     world = sc.World(s)

@@ -15,8 +15,8 @@ from reference_geometry import robot_json, scenario_json
 from scenarios import World, from_json, validate_path
 from scenarios.family import build_instance, load_family
 from scenarios.suites import family_paths
-from wsplan.motion_check import check_paths, path_valid
-from wsplan.planner import plan
+from wsplan.core.motion_check import check_paths, path_valid
+from wsplan.pipelines.default import plan
 
 SQUARE = [[4.0, 2.0], [5.0, 2.0], [5.0, 3.0], [4.0, 3.0]]
 U = np.array([1.0, -1.0]) / math.sqrt(2)  # along the square's corner (5, 3)
@@ -91,7 +91,7 @@ def test_path_check_answers_as_the_dense_samples_and_the_certificates():
 
 def test_motion_sweeps_sum_to_the_judges_sweep_length():
     from scenarios import sweep_length
-    from wsplan.motion_check import motion_sweeps
+    from wsplan.core.motion_check import motion_sweeps
 
     rng = np.random.default_rng(8)
     sc = from_json(scenario_json([SQUARE], robot_json([0.6, 0.5, 0.4], width=0.2),

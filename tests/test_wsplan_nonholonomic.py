@@ -1,4 +1,4 @@
-"""The Section 4.2 analysis (wsplan.nonholonomic, bench.nonholonomic): the update is the paper's
+"""The Section 4.2 analysis (wsplan.analysis.nonholonomic, bench.nonholonomic): the update is the paper's
 equation, the controls are read correctly, and the verdict is what the computed quantities say."""
 
 import math
@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from bench.nonholonomic import markdown, run_all
-from wsplan.nonholonomic import (
+from wsplan.analysis.nonholonomic import (
     NonholonomicOptions,
     _Iteration,
     analyse,

@@ -5,9 +5,9 @@ import pytest
 
 import scenarios as sc
 from scenarios.suites import suite_paths
-from wsplan import paper_pipeline
-from wsplan.paper_pipeline import PaperOptions, plan
-from wsplan.subdivision import Realizer
+from wsplan.pipelines import paper as paper_pipeline
+from wsplan.pipelines.paper import PaperOptions, plan
+from wsplan.realize.subdivision import Realizer
 
 PAPER = {p.stem: p for p in suite_paths("paper")}
 
@@ -131,8 +131,8 @@ def test_paper_scenarios_it_solves(name):
 
 
 def test_ablation_switches_take_the_machinery_they_name_out_of_wsplan(monkeypatch):
-    from wsplan.fns_attempts import AttemptContext
-    from wsplan.planner import plan as wsplan_plan
+    from wsplan.pipelines.attempts import AttemptContext
+    from wsplan.pipelines.default import plan as wsplan_plan
 
     s = sc.load(PAPER["paper_rp_6r"])  # solved by FindNextState's pool among the trail candidates
     _forbid(monkeypatch, "run_pool")

@@ -1,4 +1,4 @@
-"""Narrow passages on a disc path and the straight way through them (wsplan.passages), and the
+"""Narrow passages on a disc path and the straight way through them (wsplan.workspace.passages), and the
 planner's retry of its trails through them."""
 
 from __future__ import annotations
@@ -9,8 +9,8 @@ import shapely
 from scenarios import validate_path
 from scenarios.family import build_instance, load_family
 from scenarios.suites import family_paths
-from wsplan.passages import build_walls, narrow_passages, ray_lengths, straight_through
-from wsplan.planner import plan
+from wsplan.pipelines.default import plan
+from wsplan.workspace.passages import build_walls, narrow_passages, ray_lengths, straight_through
 
 BOX = (0.0, 0.0, 10.0, 6.0)
 

@@ -10,10 +10,10 @@ import pytest
 from scenarios import World, validate_path
 from scenarios.family import build_instance, load_family
 from scenarios.suites import family_paths
-from wsplan.fns_attempts import attempt_order
-from wsplan.keypoints import KeypointTree
-from wsplan.path_source import PathSource
-from wsplan.planner import PlannerOptions, plan
+from wsplan.core.keypoints import KeypointTree
+from wsplan.pipelines.attempts import attempt_order
+from wsplan.pipelines.default import PlannerOptions, plan
+from wsplan.workspace.path_source import PathSource
 
 
 def _instance(family: str, seed: int):

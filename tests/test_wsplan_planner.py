@@ -7,7 +7,7 @@ import pytest
 
 import scenarios as sc
 from scenarios.suites import suite_paths
-from wsplan.planner import PlannerOptions, plan
+from wsplan.pipelines.default import PlannerOptions, plan
 
 DOOR = Path(__file__).with_name("door_4r.json")
 

@@ -5,8 +5,8 @@ import numpy as np
 import pytest
 
 import scenarios as sc
-from wsplan.planner import plan
-from wsplan.reversal import alignment_angle, rotated
+from wsplan.pipelines.default import plan
+from wsplan.states.reversal import alignment_angle, rotated
 
 
 def corridor_reversal(goal_in_corridor: bool = False):

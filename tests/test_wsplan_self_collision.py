@@ -1,5 +1,5 @@
 """Self-crossing (paper Fig. self-crossing): detected along a stretch and removed by an unfolded state,
-the unfolding being the energy-descent carpenter's-rule construction of wsplan.self_collision."""
+the unfolding being the energy-descent carpenter's-rule construction of wsplan.states.self_collision."""
 
 import numpy as np
 import pytest
@@ -8,9 +8,9 @@ from reference_geometry import ref_keypoints
 from test_wsplan_subdivision import realizer_for
 
 import scenarios as sc
-from wsplan.coordination import CoordinationOptions, coordinate_stretches
-from wsplan.keypoints import KeypointTree
-from wsplan.self_collision import crossing_pairs, free_unfoldings, self_gaps, unfold, unfolded_state
+from wsplan.core.keypoints import KeypointTree
+from wsplan.realize.coordination import CoordinationOptions, coordinate_stretches
+from wsplan.states.self_collision import crossing_pairs, free_unfoldings, self_gaps, unfold, unfolded_state
 
 
 def folded_scenario():
@@ -193,7 +193,7 @@ def test_a_long_chain_whose_stretches_fold_onto_themselves_near_obstacles_is_sol
     intermediate state, and self-crossings whose unfolding the obstacles stopped."""
     from scenarios.family import expand, load_family
     from scenarios.suites import family_paths
-    from wsplan.planner import plan
+    from wsplan.pipelines.default import plan
 
     family = next(load_family(p) for p in family_paths("families") if load_family(p).name == "chain16_fixed")
     scenario = expand(family, seeds=range(28, 29)).instances[0].scenario

@@ -5,10 +5,10 @@ import time
 import numpy as np
 
 import scenarios as sc
-from wsplan.coordination import CoordinationOptions, coordinate_stretches
-from wsplan.find_next_state import FNSOptions, KeypointSpace
-from wsplan.keypoints import KeypointTree
-from wsplan.subdivision import Realizer, SubdivisionOptions
+from wsplan.core.keypoints import KeypointTree
+from wsplan.realize.coordination import CoordinationOptions, coordinate_stretches
+from wsplan.realize.subdivision import Realizer, SubdivisionOptions
+from wsplan.states.find_next_state import FNSOptions, KeypointSpace
 
 
 def corner_scenario():
@@ -108,7 +108,7 @@ def test_the_intermediate_state_is_the_best_valid_candidate_not_an_invalid_one(m
     """The look-ahead ranks the valid candidates only; the state it picks must be one of them even
     when an invalid candidate comes first (an invalid intermediate state makes every stretch out
     of it fail: "no collision-free intermediate state (self)")."""
-    from wsplan.subdivision import _Stretch
+    from wsplan.realize.subdivision import _Stretch
 
     s = corner_scenario()
     realizer = realizer_for(s, 2)

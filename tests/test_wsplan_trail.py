@@ -1,6 +1,6 @@
-"""Follow the leader along a trail (wsplan.trail): exact ends and link lengths, followers on the
+"""Follow the leader along a trail (wsplan.states.trail): exact ends and link lengths, followers on the
 trail, the relaxation clears the chords that cut a door's jambs, the pool realization and the
-final shortening pass (wsplan.subdivision.Realizer.shortcut)."""
+final shortening pass (wsplan.realize.subdivision.Realizer.shortcut)."""
 
 import time
 from pathlib import Path
@@ -10,11 +10,12 @@ import pytest
 import shapely
 
 import scenarios as sc
-from wsplan.coordination import CoordinationOptions
-from wsplan.find_next_state import FNSOptions, KeypointSpace
-from wsplan.keypoints import KeypointTree
-from wsplan.subdivision import Realized, Realizer, SubdivisionOptions
-from wsplan.trail import TrailRelaxer, arclength, behind, leg_states, motions_ok, point_at, resample
+from wsplan.core.keypoints import KeypointTree
+from wsplan.core.polyline import arclength, point_at, resample
+from wsplan.realize.coordination import CoordinationOptions
+from wsplan.realize.subdivision import Realized, Realizer, SubdivisionOptions
+from wsplan.states.find_next_state import FNSOptions, KeypointSpace
+from wsplan.states.trail import TrailRelaxer, behind, leg_states, motions_ok
 
 DOOR = Path(__file__).with_name("door_4r.json")
 QUICK = Path(__file__).resolve().parents[1] / "scenarios" / "suites" / "quick"
@@ -187,9 +188,9 @@ def test_shortening_pass_keeps_the_ends_and_validity_and_never_lengthens():
 
 
 def test_trails_take_the_chosen_corridor_and_none_past_the_last():
-    from wsplan.path_source import PathSource
-    from wsplan.trail import TrailOptions
-    from wsplan.trail_pipeline import Trails
+    from wsplan.pipelines.trails import Trails
+    from wsplan.states.trail import TrailOptions
+    from wsplan.workspace.path_source import PathSource
 
     s, world, chain, Ps, Pg = _door()  # the door: a single corridor
     source = PathSource(s)
@@ -204,7 +205,7 @@ def test_trails_take_the_chosen_corridor_and_none_past_the_last():
 
 
 def test_loop_encloses_tells_a_loop_round_an_obstacle_from_one_that_clips_a_corner():
-    from wsplan.trail import loop_encloses
+    from wsplan.states.trail import loop_encloses
 
     obstacles = [shapely.box(4, 4, 6, 6), shapely.box(20, 20, 21, 21)]
     around = np.array([[3, 3], [7, 3], [7, 7], [3, 7]], dtype=float)
@@ -222,7 +223,7 @@ def test_loop_encloses_tells_a_loop_round_an_obstacle_from_one_that_clips_a_corn
 
 def test_loop_encloses_answers_as_the_area_of_the_repaired_loop_on_random_self_crossing_loops():
     # the hull pre-filter may only skip obstacles the definition rejects too
-    from wsplan.trail import loop_encloses
+    from wsplan.states.trail import loop_encloses
 
     rng = np.random.default_rng(11)
     obstacles = [shapely.Polygon(c + rng.uniform(0.3, 1.2) * np.c_[np.cos(a), np.sin(a)])
@@ -238,7 +239,7 @@ def test_loop_encloses_answers_as_the_area_of_the_repaired_loop_on_random_self_c
 
 
 def test_motion_gaps_merge_runs_of_invalid_motions():
-    from wsplan.subdivision import motion_gaps
+    from wsplan.realize.subdivision import motion_gaps
 
     ok = np.array([True, False, False, True, False, True, True, False])
     assert motion_gaps(ok) == [(1, 3), (4, 5), (7, 8)]
@@ -248,9 +249,10 @@ def test_motion_gaps_merge_runs_of_invalid_motions():
 def _rp_6r_context():
     """paper_rp_6r with the planner's path source and FindNextState context."""
     from scenarios.suites import suite_paths
-    from wsplan.fns_attempts import AttemptContext
-    from wsplan.path_source import PathSource
-    from wsplan.planner import PlannerOptions, StageTimers
+    from wsplan.pipelines.attempts import AttemptContext
+    from wsplan.pipelines.default import PlannerOptions
+    from wsplan.pipelines.run import StageTimers
+    from wsplan.workspace.path_source import PathSource
 
     s = sc.load(next(p for p in suite_paths("paper") if p.stem == "paper_rp_6r"))
     world = sc.World(s)
@@ -287,8 +289,8 @@ def test_findnextstate_corridors_whose_end_loops_sweep_an_obstacle_go_last():
 def test_findnextstate_states_compete_as_pools_when_no_trail_pool_is_valid():
     """paper_rp_6r: every trail pool has invalid motions (a cusp where the chain meets its goal);
     FindNextState's drag, as a pool, is the cheapest estimate and is realized first."""
-    from wsplan.planner import plan
-    from wsplan.trail_pipeline import Trails, fns_pools
+    from wsplan.pipelines.default import plan
+    from wsplan.pipelines.trails import Trails, fns_pools
 
     s, chain, Ps, Pg, opts, source, ctx = _rp_6r_context()
     pools = fns_pools(ctx, Trails(s, ctx.world, source, opts.trail), Ps, Pg, s)
@@ -305,7 +307,7 @@ def test_findnextstate_states_compete_as_pools_when_no_trail_pool_is_valid():
 def test_findnextstate_states_compete_even_where_a_trail_pool_is_valid(fns_always, monkeypatch):
     """quick_rp_4r_b: the base's trail pool is valid throughout; FindNextState's pools still join the
     candidates (``trail.fns_always``, the default), or, switched off, only where no trail pool is."""
-    import wsplan.planner as planner
+    import wsplan.pipelines.default as planner
 
     built = []
 
@@ -328,9 +330,9 @@ def test_a_chain_that_must_turn_round_is_not_second_guessed_for_the_turn():
     trail has a cusp and the chain turns round on its way; the half turn belongs to the estimate
     the second opinion compares with (it cost 0.25 s there and never beat the trail).  On
     quick_rp_4r_a the base leads smoothly out of the start and into the goal: no turn."""
-    from wsplan.path_source import PathSource
-    from wsplan.planner import PlannerOptions, plan
-    from wsplan.trail_pipeline import Trails
+    from wsplan.pipelines.default import PlannerOptions, plan
+    from wsplan.pipelines.trails import Trails
+    from wsplan.workspace.path_source import PathSource
 
     opts = PlannerOptions()
     for name, turns in (("quick_rp_narrow_4r", True), ("quick_rp_4r_a", False)):

@@ -14,10 +14,11 @@ import shapely
 import scenarios as sc
 from scenarios import from_json
 from scenarios.generators import door
-from wsplan.budget import BudgetExhausted, Deadline
-from wsplan.decomposition import decompose
-from wsplan.planner import STAGES, plan
-from wsplan.regions import build_region_graph
+from wsplan.core.budget import BudgetExhausted, Deadline
+from wsplan.pipelines.default import plan
+from wsplan.pipelines.run import STAGES
+from wsplan.workspace.decomposition import decompose
+from wsplan.workspace.regions import build_region_graph
 
 
 def scene(name, bounds, obstacles, links, width, start, goal, base="mobile", check_states=True):

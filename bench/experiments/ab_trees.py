@@ -29,7 +29,7 @@ from scenarios.suites import suite_paths
 _CHILD = r"""
 import json, statistics, sys, time
 import scenarios as sc
-from wsplan.planner import plan
+from wsplan.pipelines.default import plan
 reps, out = int(sys.argv[1]), {}
 for path in sys.argv[2:]:
     s = sc.load(path)

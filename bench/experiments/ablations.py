@@ -1,7 +1,7 @@
 """Ablations of the default wsplan, and the paper's own pipeline (issue 16, part 3).
 
 Runs the default ``wsplan``, each departure from the paper switched off one at a time, and
-``wsplan_paper`` (:mod:`wsplan.paper_pipeline`) through the ordinary benchmark runner
+``wsplan_paper`` (:mod:`wsplan.pipelines.paper`) through the ordinary benchmark runner
 (``wsplan bench``: one fresh pinned process per run, every path judged by ``scenarios.finalize``
 and re-judged by the runner), then writes a markdown table per suite: success, median CPU time
 (an unsolved run counts at its budget, as in ``wsplan report``) and median quality (sweep over
@@ -37,7 +37,7 @@ VARIANTS: tuple[tuple[str, str, str], ...] = (
     ("no pool realization", "wsplan+trail.realize_pools=false", "sparse pool realization (run_pool)"),
     ("no shortening", "wsplan+subdivision.shortcut_rounds=0", "final shortening pass (Realizer.shortcut)"),
     ("no local bridge", "wsplan+subdivision.bridge.max_steps=0",
-     "joint-space bridge of trail gaps (wsplan.local_bridge)"),
+     "joint-space bridge of trail gaps (wsplan.realize.local_bridge)"),
     ("no alpha decay", "wsplan+coordination.alpha_decay=1", "decaying objective step (alpha_decay 0.5)"),
     ("no corridors first", "wsplan+corridors_first=false",
      "FindNextState attempts each in their cheapest corridor first"),
@@ -50,11 +50,12 @@ VARIANTS: tuple[tuple[str, str, str], ...] = (
     ("no drag pools", "wsplan+drag_pools=false",
      "a fixed base's FindNextState states realized as a pool (gaps subdivided, bridged)"),
     ("no straight legs through passages", "wsplan+trail.axis_width=0",
-     "the trails' retry straight through narrow passages where trails and FindNextState fail (wsplan.passages)"),
+     "the trails' retry straight through narrow passages where trails and FindNextState fail "
+     "(wsplan.workspace.passages)"),
     ("no joint-space search", "wsplan+joint_search.restart_steps=0",
-     "the last resort: a restarted joint-space RRT-Connect after half the budget (wsplan.local_bridge.search)"),
+     "the last resort: a restarted joint-space RRT-Connect after half the budget (wsplan.realize.local_bridge.search)"),
     ("no joint-space shortcuts", "wsplan+joint_shortcut.tries=0",
-     "random joint-space shortcuts over the finished path (wsplan.joint_shortcut)"),
+     "random joint-space shortcuts over the finished path (wsplan.realize.joint_shortcut)"),
     ("wsplan_paper", "wsplan_paper", "the paper's pipeline alone"),
 )
 

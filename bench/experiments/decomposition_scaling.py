@@ -27,10 +27,10 @@ import shapely
 
 from scenarios import from_json
 from scenarios.geometry import DiscRoadmap
-from wsplan.decomposition import decompose
-from wsplan.disc_paths import DiscPathFinder
-from wsplan.regions import build_region_graph
-from wsplan.topology import topological_paths
+from wsplan.workspace.decomposition import decompose
+from wsplan.workspace.disc_paths import DiscPathFinder
+from wsplan.workspace.regions import build_region_graph
+from wsplan.workspace.topology import topological_paths
 
 WIDTH = 0.1
 MAX_CORRIDORS = 10  # topological paths a query tries (a world of overlapping polygons may have no way through)

@@ -5,7 +5,7 @@ the shapely reference (``kernel=False``), in one process, interleaved.
 
 Two measurements:
 
-* planner: ``wsplan.planner.plan(scenario, budget_s)`` on each scenario, old and new alternately
+* planner: ``wsplan.pipelines.default.plan(scenario, budget_s)`` on each scenario, old and new alternately
   (the order swapped every round), with every ``DiscPathFinder.path`` call timed; per scenario the
   median over rounds of the plan's wall time and of the time its disc-path queries took, and
   whether old and new found the same path;
@@ -35,9 +35,10 @@ import numpy as np
 
 from scenarios import from_json
 from scenarios.family import expand, load_family
-from wsplan import disc_paths, planner
-from wsplan.decomposition import decompose
-from wsplan.regions import build_region_graph
+from wsplan.pipelines import default as planner
+from wsplan.workspace import disc_paths
+from wsplan.workspace.decomposition import decompose
+from wsplan.workspace.regions import build_region_graph
 
 FAMILIES = ("rooms_4r", "zigzag_4r", "bugtrap_4r", "door_4r")
 DEVX = "/tmp/devx"

@@ -10,7 +10,7 @@ runs give the same path to a tolerance::
     .venv/bin/python -m bench.experiments.path_equality compare /tmp/ref.json /tmp/new.json
     .venv/bin/python -m bench.experiments.path_equality write /tmp/again.json --only rooms_4r_3,quick_door_4r
     PYTHONPATH=/tmp/old_tree .venv/bin/python -m bench.experiments.path_equality write /tmp/old.json \
-        --planners wsplan=wsplan.planner:plan,wsplan_paper=wsplan.paper_pipeline:plan   # an older tree
+        --planners wsplan=wsplan.pipelines.default:plan,wsplan_paper=wsplan.pipelines.paper:plan   # an older tree
 
 A run whose time-based fallback fires near a deadline can change its path under CPU load: re-run
 the differing ones alone (``--only``) to tell timing from a change in behaviour.

@@ -42,7 +42,7 @@ def _parse_option(text: str) -> tuple[str, object]:
 
 
 def run(paths: list[Path], seeds: int, budget: float, options: dict) -> list[dict]:
-    from wsplan.planner import plan
+    from wsplan.pipelines.default import plan
 
     rows = []
     for path in paths:

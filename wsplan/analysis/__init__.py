@@ -1,0 +1,1 @@
+"""Analyses built on wsplan's stages that the planners do not call."""
