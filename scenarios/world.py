@@ -355,13 +355,13 @@ class World:
     @property
     def checks(self) -> int:
         """States checked so far (the kernel counts its own in ``I[COUNT]``)."""
-        return self._checks + (int(self._packed[1][self._kernel.COUNT]) if self._packed is not None else 0)
+        return self._checks + (self._kernel.checks(self._packed[1]) if self._packed is not None else 0)
 
     @checks.setter
     def checks(self, value: int) -> None:
         self._checks = int(value)
         if self._packed is not None:
-            self._packed[1][self._kernel.COUNT] = 0
+            self._kernel.reset_checks(self._packed[1])
 
     def kernel_arrays(self) -> tuple[np.ndarray, np.ndarray]:
         """The kernel's packed world ``(F, I)``, for callers that call :mod:`scenarios.kernel` directly

@@ -199,7 +199,7 @@ def test_trails_take_the_chosen_corridor_and_none_past_the_last():
     length, path = trails.path(Ps[0], Pg[-1], 1.0)
     assert np.isfinite(length) and len(path) >= 2
     assert length == source.path(Ps[0], Pg[-1], corridor, radius=s.robot.radius)[0]
-    trails.corridor = 1  # no second corridor: no path (not the first one again from the cache)
+    trails = trails.in_corridor(1)  # no second corridor: no path (not the first one again from the cache)
     length, path = trails.path(Ps[0], Pg[-1], 1.0)
     assert length == np.inf and len(path) == 0
 
@@ -308,6 +308,7 @@ def test_findnextstate_states_compete_even_where_a_trail_pool_is_valid(fns_alway
     """quick_rp_4r_b: the base's trail pool is valid throughout; FindNextState's pools still join the
     candidates (``trail.fns_always``, the default), or, switched off, only where no trail pool is."""
     import wsplan.pipelines.default as planner
+    import wsplan.pipelines.trails as trails
 
     built = []
 
@@ -315,8 +316,8 @@ def test_findnextstate_states_compete_even_where_a_trail_pool_is_valid(fns_alway
         built.append(planner_pools(*args))
         return built[-1]
 
-    planner_pools = planner.fns_pools
-    monkeypatch.setattr(planner, "fns_pools", counted)
+    planner_pools = trails.fns_pools
+    monkeypatch.setattr(trails, "fns_pools", counted)
     s = sc.load(next(p for p in sc.suite_paths("quick") if "quick_rp_4r_b" in str(p)))
     res = planner.plan(s, 5.0, 0, trail={"fns_always": fns_always})
     assert res.solved and sc.validate_path(s, res.waypoints).valid

@@ -69,6 +69,12 @@ def motion_sweeps(world: World, paths: list[np.ndarray]) -> list[np.ndarray]:
     return np.split(out, np.cumsum(n_motions)[:-1])
 
 
+def path_sweep(world: World, W: np.ndarray) -> float:
+    """The paper's objective for one path ``W`` ``(N, dof)``: its key points' summed path length, motion
+    by motion as :func:`motion_sweeps` measures them."""
+    return float(motion_sweeps(world, [W])[0].sum())
+
+
 def _concatenated(paths: list[np.ndarray], world: World) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The paths' waypoints in one C-contiguous array, each path's first row, and its motions."""
     paths = [np.atleast_2d(np.asarray(Q, dtype=float)) for Q in paths]

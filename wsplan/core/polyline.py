@@ -24,6 +24,20 @@ def unit(v: np.ndarray) -> np.ndarray:
     return v / n if n > 1e-12 else np.zeros_like(v)
 
 
+def end_cosines(leaving: np.ndarray, path: np.ndarray, joining: np.ndarray) -> np.ndarray:
+    """How smoothly polyline ``path`` (at least two vertices) carries on from direction ``leaving``
+    at its start and into direction ``joining`` at its end: the two cosines ``(2,)``, 1 for a smooth
+    way on, -1 for a cusp (a chain end's departure and arrival as a leader).
+
+    Examples
+    --------
+    >>> end_cosines(np.array([1.0, 0.0]), np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0]]),
+    ...             np.array([0.0, -1.0])).tolist()
+    [1.0, -1.0]
+    """
+    return np.array([unit(leaving) @ unit(path[1] - path[0]), unit(path[-1] - path[-2]) @ unit(joining)])
+
+
 def clean_polyline(T: np.ndarray, eps: float = 1e-12) -> np.ndarray:
     """Drop consecutive duplicate vertices (zero-length segments)."""
     T = np.asarray(T, dtype=float)

@@ -22,19 +22,52 @@ from __future__ import annotations
 import itertools
 import math
 import time
-from typing import Any, Callable, Iterator
+from typing import Any, Iterator, NamedTuple
 
 import numpy as np
 
 from wsplan.core.budget import BUDGET_EXHAUSTED, exhausted
 from wsplan.core.keypoints import KeypointTree, primary_candidates
 from wsplan.core.motion_check import check_paths
-from wsplan.core.polyline import arclength, point_at, unit
+from wsplan.core.polyline import arclength, end_cosines, point_at, unit
 from wsplan.realize.local_bridge import SearchOptions, search
 from wsplan.realize.subdivision import Realized, Realizer
 from wsplan.states.find_next_state import intermediate_states
-from wsplan.states.reversal import reversal_states, rotation_states, turn_spot
+from wsplan.states.reversal import reversal_states, turn_in_place, turn_spots
 from wsplan.states.trail import loop_encloses, pool_configs, pool_estimate
+
+
+class Attempt(NamedTuple):
+    """One FindNextState attempt: its ``kind`` (``direct``, ``turn``, ``joint``), the ``primary`` key
+    point that leads, and whether the problem is planned backwards (``reverse``)."""
+
+    kind: str
+    primary: int
+    reverse: bool = False
+
+    def label(self) -> str:
+        """``kind:primary``, with ``:reversed`` when planned backwards (``stats["attempts"]``, ``solved_by``).
+
+        Examples
+        --------
+        >>> Attempt("direct", 4).label(), Attempt("turn", 0, True).label()
+        ('direct:4', 'turn:0:reversed')
+        """
+        return f"{self.kind}:{self.primary}{':reversed' if self.reverse else ''}"
+
+    def backwards(self) -> "Attempt":
+        """The same attempt planned the other way round."""
+        return self._replace(reverse=not self.reverse)
+
+
+class StateSequence(NamedTuple):
+    """What :meth:`AttemptContext.states` builds: the states ``(M, K, 2)`` (None: none), why not, the
+    disc paths used, and the turn the sequence makes (``stats["reversal"]`` when it solves)."""
+
+    states: np.ndarray | None
+    why: str
+    disc: list
+    turn: dict[str, Any] | None
 
 
 def planned_ends(scenario, reverse: bool) -> tuple[np.ndarray, np.ndarray]:
@@ -65,8 +98,8 @@ def joint_motion(chain, q_a: np.ndarray, q_b: np.ndarray, step: float) -> np.nda
 
 
 def attempt_order(tree: KeypointTree, Ps: np.ndarray, Pg: np.ndarray, opts,
-              plain: dict[int, np.ndarray], fixed_base: bool) -> list[tuple[str, int, bool]]:
-    """(kind, primary, reversed) in the order they are tried.
+              plain: dict[int, np.ndarray], fixed_base: bool) -> list[Attempt]:
+    """The attempts in the order they are tried.
 
     ``direct``: the primary leads from start to goal (reversal in place at the goal if needed).
     ``turn``: the end that leads out of the start drags the chain to a turning spot near the goal,
@@ -76,30 +109,27 @@ def attempt_order(tree: KeypointTree, Ps: np.ndarray, Pg: np.ndarray, opts,
     """
     ends = [int(e) for e in tree.ends()]
     cands = primary_candidates(tree, Ps, Pg, opts.primary, plain, fixed_base)[: opts.max_primaries]
-    out: list[tuple[str, int, bool]] = []
+    out: list[Attempt] = []
     if len(ends) == 2 and not fixed_base and opts.primary == "leading":
-        def dep(e):
+        def cosines(e):  # (departure, arrival) of end e leading the chain along its plain path
             o = ends[1] if e == ends[0] else ends[0]
             p = plain.get(e)
-            return -2.0 if p is None or len(p) < 2 else float(unit(Ps[e] - Ps[o]) @ unit(p[1] - p[0]))
+            return (-2.0, -2.0) if p is None or len(p) < 2 else tuple(map(float, end_cosines(Ps[e] - Ps[o], p,
+                                                                                               Pg[e] - Pg[o])))
 
-        def arr(e):
-            o = ends[1] if e == ends[0] else ends[0]
-            p = plain.get(e)
-            return -2.0 if p is None or len(p) < 2 else float(unit(Pg[e] - Pg[o]) @ unit(p[-1] - p[-2]))
-
+        cos = {e: cosines(e) for e in dict.fromkeys(ends + [cands[0]])}
         best = cands[0]
-        e_dep, e_arr = max(ends, key=dep), max(ends, key=arr)
-        if e_dep == e_arr or (dep(best) > 0 and arr(best) > 0):
-            out.append(("direct", best, False))
+        e_dep, e_arr = max(ends, key=lambda e: cos[e][0]), max(ends, key=lambda e: cos[e][1])
+        if e_dep == e_arr or (cos[best][0] > 0 and cos[best][1] > 0):
+            out.append(Attempt("direct", best))
         else:
-            out += [("turn", e_dep, False), ("turn", e_arr, True)]
+            out += [Attempt("turn", e_dep), Attempt("turn", e_arr, True)]
     for e in cands:
-        if ("direct", e, False) not in out:
-            out.append(("direct", e, False))
+        if Attempt("direct", e) not in out:
+            out.append(Attempt("direct", e))
     # then the same leads planned backwards: the subdivision that failed one way round (a stretch
     # folding the chain onto itself, say) meets the obstacles in another order the other way round
-    return out + [(kind, e, not rev) for kind, e, rev in out if (kind, e, not rev) not in out]
+    return out + [a.backwards() for a in out if a.backwards() not in out]
 
 
 class AttemptContext:
@@ -110,21 +140,20 @@ class AttemptContext:
     def __init__(self, world, space, source, opts, tree0, pinned, leader_step, timers):
         self.world, self.space, self.source, self.opts = world, space, source, opts
         self.tree0, self.pinned, self.leader_step, self.timers = tree0, pinned, leader_step, timers
-        self.last_turn: dict[str, Any] | None = None
         self._leader_paths: dict[tuple, tuple[float, np.ndarray]] = {}
-        self._states: dict[tuple, tuple] = {}  # states(): (its answer, last_turn) per query
+        self._states: dict[tuple, StateSequence] = {}  # states(), per query
         self._joint: tuple | None = None  # joint_pool()
 
-    def leading_attempts(self, Ps: np.ndarray, Pg: np.ndarray) -> list[tuple[str, int, bool]]:
+    def leading_attempts(self, Ps: np.ndarray, Pg: np.ndarray) -> list[Attempt]:
         """:func:`attempt_order` for this problem: the ends' unrestricted disc paths decide which end
         leads (a fixed base has one candidate end)."""
         ends = sorted({int(e) for e in self.tree0.ends()} | {self.tree0.most_neighbours()})
         plain = {} if self.pinned else {k: self.source.path(Ps[k], Pg[k])[1] for k in ends}
         return attempt_order(self.tree0, Ps, Pg, self.opts, plain, self.pinned is not None)
 
-    def realize(self, attempts: list[tuple[str, int, bool]], scenario, stats, deadline: float,
+    def realize(self, attempts: list[Attempt], scenario, stats, deadline: float,
                 trace: dict[str, Any] | None = None, drop_invalid: bool = True,
-                polish: Callable[[Realizer, Realized], Realized] | None = None,
+                polish_rounds: int | None = None,
                 corridors_first: bool = False,
                 max_corridors: int | None = None, defer_enclosing: bool = False,
                 drag_pools: bool = False) -> tuple[Realized | None, str]:
@@ -144,19 +173,21 @@ class AttemptContext:
 
         A state FindNextState could not make valid is dropped (the stretch between its valid
         neighbours is coordinated and, where needed, subdivided instead) or, without
-        ``drop_invalid``, sends the attempt on to its next topological path.  ``polish(realizer,
-        res)`` post-processes each realized sequence (the default wsplan prunes and shortens).
+        ``drop_invalid``, sends the attempt on to its next topological path.  ``polish_rounds``: each
+        realized sequence is pruned in that many rounds and shortened (:meth:`polished`; None: as
+        realized, the paper).
         ``stats`` (a :class:`wsplan.pipelines.default.PlanStats`) is updated; ``trace`` keeps the last
         attempt's internals.  Returns the path (None if none) and why the last attempt failed."""
         world, chain, timers = self.world, self.world.chain, self.timers
         P_start, P_goal = chain.keypoints(scenario.start)[0], chain.keypoints(scenario.goal)[0]
         reason = "no topological path"
         tried: set[tuple] = set()  # (attempt, leader path) pairs realized
-        for (kind, primary, reverse), n_corr, corridor in self.candidates(attempts, P_start, P_goal, corridors_first,
-                                                                           max_corridors, defer_enclosing):
+        for attempt, n_corr, corridor in self.candidates(attempts, P_start, P_goal, corridors_first, max_corridors,
+                                                         defer_enclosing):
             if time.perf_counter() > deadline:
                 return None, reason if BUDGET_EXHAUSTED in reason else exhausted("topological_search")
-            how = f"{kind}:{primary}{':reversed' if reverse else ''}"
+            kind, primary, reverse = attempt
+            how = attempt.label()
             Ps, Pg = (P_goal, P_start) if reverse else (P_start, P_goal)
             if kind == "joint":  # a pool: its invalid states are left to the gaps between valid motions
                 Q, motion_ok = self.joint_pool(scenario)[1:]
@@ -175,7 +206,7 @@ class AttemptContext:
                 stats.primaries_tried.append(int(primary))
                 where = f"{how}, corridor {n_corr}"
                 t0 = time.perf_counter()
-                states, why, disc = self.states(kind, primary, Ps, Pg, corridor)
+                states, why, disc, turn = self.states(kind, primary, Ps, Pg, corridor)
                 timers.add("intermediate_states", t0)
                 if trace is not None:
                     trace["disc_paths"] = [np.asarray(d).tolist() for d in disc]
@@ -188,19 +219,19 @@ class AttemptContext:
                     reason = f"{where}: {int((~valid).sum())} FindNextState states stay in collision"
                     continue
                 stats.dropped_states = (stats.dropped_states or 0) + int((~valid).sum())
-                states, pool, turn = states[valid], None, self.last_turn
+                states, pool = states[valid], None
                 if drag_pools:
                     pool = self.checked_pool(pool_configs(chain, states, *planned_ends(scenario, reverse)))
-            res = self.realize_states(how, primary, reverse, states, turn, scenario, stats, deadline, trace, polish,
-                                      pool)
+            res = self.realize_states(how, primary, reverse, states, turn, scenario, stats, deadline, trace,
+                                      polish_rounds, pool)
             if res.ok:
                 return res, ""
             reason = f"{where}: {res.reason}"
         return None, reason
 
     def realize_states(self, how: str, primary: int, reverse: bool, states: np.ndarray, turn, scenario, stats,
-                       deadline: float, trace, polish, pool: tuple[np.ndarray, np.ndarray] | None = None
-                       ) -> Realized:
+                       deadline: float, trace, polish_rounds: int | None,
+                       pool: tuple[np.ndarray, np.ndarray] | None = None) -> Realized:
         """Coordinate, check and subdivide one candidate's states (:meth:`realize`), with primary
         ``primary``, planned backwards when ``reverse``; on success ``stats.solved_by`` is
         ``how`` and ``stats.reversal`` the candidate's ``turn``.  ``pool``: the states' configurations
@@ -214,8 +245,8 @@ class AttemptContext:
             res = realizer.run_pool(states, *pool)
         else:
             res = realizer.run(states, qs, qg)
-        if polish is not None:
-            res = polish(realizer, res)
+        if polish_rounds is not None:
+            res = realizer.shortcut(realizer.prune(res, polish_rounds))
         stats.intermediate_states = int(len(res.states))
         stats.record_realization(res)
         stats.unconverged_coordinations = (stats.unconverged_coordinations or 0) + res.unconverged
@@ -233,11 +264,11 @@ class AttemptContext:
         return res
 
     def joint_search(self, scenario, primary: int, options: SearchOptions, stats, deadline: float, trace,
-                     polish) -> tuple[Realized | None, str]:
+                     polish_rounds: int | None) -> tuple[Realized | None, str]:
         """The last resort: a joint-space path from start to goal by :func:`wsplan.realize.local_bridge.search`
         with ``options``, until ``deadline``; its motions, cut at the leader's step, are realized as
         a pool (:meth:`realize_states`: coordinated where that is valid, else the search's own) and
-        ``polish``-ed, the chain rooted at ``primary`` (the search's own path where the deadline comes
+        polished (``polish_rounds``), the chain rooted at ``primary`` (the search's own path where the deadline comes
         first).  ``stats.solved_by`` is ``search:<primary>`` on success.  Returns the path (or None)
         and why there is none."""
         chain = self.world.chain
@@ -256,7 +287,7 @@ class AttemptContext:
                            + [W[-1:]])
         how = f"search:{primary}"
         res = self.realize_states(how, primary, False, chain.keypoints(Q), None, scenario, stats, deadline, trace,
-                                  polish, pool=self.checked_pool(Q))
+                                  polish_rounds, pool=self.checked_pool(Q))
         if not res.ok:  # the deadline came in the realization: the search's own path is valid
             P = chain.keypoints(W)
             res, stats.solved_by = Realized(True, W, P, P, how=how), how
@@ -282,8 +313,8 @@ class AttemptContext:
             self.timers.add("intermediate_states", t0)
         return self._joint
 
-    def with_joint_pool(self, attempts: list[tuple[str, int, bool]], scenario, corridors_first: bool,
-                        defer_enclosing: bool) -> list[tuple[str, int, bool]]:
+    def with_joint_pool(self, attempts: list[Attempt], scenario, corridors_first: bool,
+                        defer_enclosing: bool) -> list[Attempt]:
         """``attempts`` with the joint-space pool (kind ``joint``, led by the first attempt's
         primary) before them where its estimated sweep (:func:`wsplan.states.trail.pool_estimate`) is below
         that of the first attempt's states in its first corridor, or that attempt has none; else
@@ -292,7 +323,7 @@ class AttemptContext:
         same 275 of 320 solved, median 0.21-0.22 -> 0.18 s, quality 1.08-1.09 -> 1.07-1.08; rp_fixed_4r 0-99,
         100 of 100 both, median 0.049 -> 0.024 s: a short arm's drag needs no subdivision where the
         joint-space motion needs four to six.)"""
-        joint = ("joint", attempts[0][1], False)
+        joint = Attempt("joint", attempts[0].primary)
         chain = self.world.chain
         P_start, P_goal = chain.keypoints(scenario.start)[0], chain.keypoints(scenario.goal)[0]
         first = next(self.candidates(attempts[:1], P_start, P_goal, corridors_first, 1, defer_enclosing), None)
@@ -301,7 +332,7 @@ class AttemptContext:
             qs, qg = planned_ends(scenario, reverse)
             t0 = time.perf_counter()
             Ps, Pg = (P_goal, P_start) if reverse else (P_start, P_goal)
-            states = self.states(kind, e, Ps, Pg, corridor)[0]
+            states = self.states(kind, e, Ps, Pg, corridor).states
             theirs = math.inf if states is None else pool_estimate(self.world, states,
                                                                    pool_configs(chain, states, qs, qg))[0]
             self.timers.add("intermediate_states", t0)
@@ -309,9 +340,9 @@ class AttemptContext:
                 return attempts[:1] + [joint] + attempts[1:]
         return [joint] + attempts
 
-    def candidates(self, attempts: list[tuple[str, int, bool]], P_start: np.ndarray, P_goal: np.ndarray,
+    def candidates(self, attempts: list[Attempt], P_start: np.ndarray, P_goal: np.ndarray,
                    corridors_first: bool, max_corridors: int | None = None, defer_enclosing: bool = False
-                   ) -> Iterator[tuple[tuple[str, int, bool], int, list[int] | None]]:
+                   ) -> Iterator[tuple[Attempt, int, list[int] | None]]:
         """(attempt, corridor number, corridor) in the order :meth:`realize` tries them, lazily:
         a corridor is searched for only when its turn comes (time: ``topological_search``).
 
@@ -414,39 +445,37 @@ class AttemptContext:
         return intermediate_states(self.tree0.with_root(root), P0, path, self.space, self.opts.fns,
                                    self.leader_step, self.pinned, self.source.deadline).states
 
-    def states(self, kind: str, e: int, Ps: np.ndarray, Pg: np.ndarray, corridor):
-        """(states (M, K, 2) ending at Pg, or None; why not; the disc paths used), and
-        :attr:`last_turn` set for them.  Cached: FindNextState's pools among the trail candidates
-        (:func:`wsplan.pipelines.trails.fns_pools`) and the attempts after them ask for the same
-        ones (deterministic, so the same states; a copy each time)."""
+    def states(self, kind: str, e: int, Ps: np.ndarray, Pg: np.ndarray, corridor) -> StateSequence:
+        """The states of attempt ``kind`` led by ``e`` from Ps to Pg in ``corridor`` (ending at Pg).
+        Cached: FindNextState's pools among the trail candidates (:func:`wsplan.pipelines.trails.fns_pools`)
+        and the attempts after them ask for the same ones (deterministic, so the same states; a copy
+        each time)."""
         key = (kind, e, Ps.tobytes(), Pg.tobytes(), None if corridor is None else tuple(corridor))
         if key not in self._states:
-            self.last_turn = None
-            out = self._states_of(kind, e, Ps, Pg, corridor)
-            self._states[key] = (out, self.last_turn)
-        (states, why, disc), self.last_turn = self._states[key]
-        return (None if states is None else states.copy()), why, disc
+            self._states[key] = self._states_of(kind, e, Ps, Pg, corridor)
+        seq = self._states[key]
+        return seq._replace(states=None if seq.states is None else seq.states.copy())
 
-    def _states_of(self, kind: str, e: int, Ps: np.ndarray, Pg: np.ndarray, corridor):
+    def _states_of(self, kind: str, e: int, Ps: np.ndarray, Pg: np.ndarray, corridor) -> StateSequence:
         if kind == "direct":
             length, leader = self.leader_path(e, Ps, Pg, corridor)
             if not math.isfinite(length):
-                return None, "no disc path", []
+                return StateSequence(None, "no disc path", [], None)
             states = list(self._seq(e, Ps, leader))
             rev, info = reversal_states(self.world, states[-1], Pg, self.opts.reversal, self.pinned is not None)
             if rev is not None:
                 states.extend(rev)
-            self.last_turn = {"kind": "in_place_at_goal" if rev is not None else "none",
-                              "angle": float(info["angle"]), "needed": bool(info["needed"])}
+            turn = {"kind": "in_place_at_goal" if rev is not None else "none",
+                    "angle": float(info["angle"]), "needed": bool(info["needed"])}
             states.append(Pg)
-            return np.stack(states), "", [leader]
+            return StateSequence(np.stack(states), "", [leader], turn)
         # turn: lead out with e, turn in place at a spot near the goal, lead in with the other end
         ends = [int(x) for x in self.tree0.ends()]
         e2 = ends[1] if e == ends[0] else ends[0]
         half = 0.5 * float(self.tree0.lengths.sum())
-        radius = half + 2 * self.world.r
-        spots = turn_spot(self.world, Pg.mean(axis=0), radius, max(self.world.r * 2, radius / 8), self.space.obstacles)
-        for c in spots[:4]:
+        spots, radius = turn_spots(self.world, float(self.tree0.lengths.sum()), [Pg.mean(axis=0)], 4,
+                                   self.space.obstacles)
+        for c in spots:
             l1, p1 = self.source.path(Ps[e], c)
             if not math.isfinite(l1) or len(p1) < 2:
                 continue
@@ -456,13 +485,13 @@ class AttemptContext:
                 continue
             s1 = self._seq(e, Ps, p2)
             L = s1[-1]
-            rot = rotation_states(self.world, L, np.pi, [L.mean(axis=0), c], self.opts.reversal)
+            rot = turn_in_place(self.world, L, np.pi, c, self.opts.reversal.step_angle)
             if rot is None:
                 continue
             l3, p3 = self.source.path(rot[-1][e2], Pg[e2])
             if not math.isfinite(l3):
                 continue
             s2 = self._seq(e2, rot[-1], p3)
-            self.last_turn = {"kind": "turn", "spot": [float(v) for v in c]}
-            return np.concatenate([s1, rot, s2[1:], Pg[None]]), "", [p2, p3]
-        return None, f"no turning spot with clearance {radius:.2f} reachable near the goal", []
+            return StateSequence(np.concatenate([s1, rot, s2[1:], Pg[None]]), "", [p2, p3],
+                                 {"kind": "turn", "spot": [float(v) for v in c]})
+        return StateSequence(None, f"no turning spot with clearance {radius:.2f} reachable near the goal", [], None)

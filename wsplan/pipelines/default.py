@@ -153,9 +153,8 @@ at a share of it.
 
 from __future__ import annotations
 
-import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import scenarios.judge  # noqa: F401 -- the judge finalize() calls, loaded at import as the baselines load it
@@ -163,21 +162,22 @@ import scenarios.kernel  # noqa: F401 -- compiles (or loads) the collision kerne
 from scenarios import PlanResult, Scenario, declare
 from scenarios.options import AT_LEAST_ONE, UNIT_INTERVAL, Range, build_options, option
 from wsplan.core.budget import BudgetExhausted
-from wsplan.pipelines.attempts import AttemptContext
-from wsplan.pipelines.run import PlanRun, plot_extras, record_trail  # noqa: F401 -- plot_extras: `wsplan plan --plot`
-from wsplan.pipelines.trails import Trails, fns_pools, through_passages, trail_solution
+from wsplan.core.motion_check import path_sweep
+from wsplan.pipelines.policy import BudgetPolicy
+from wsplan.pipelines.run import PlanRun, plot_extras  # noqa: F401 -- plot_extras: `wsplan plan --plot`
+from wsplan.pipelines.strategies import FindNextStateAttempts, Job, JointSpaceSearch, Strategy, build_job, run_list
+from wsplan.pipelines.trails import StraightThroughPassages, TrailLegs, Trails
 from wsplan.realize.coordination import CoordinationOptions
 from wsplan.realize.joint_shortcut import JointShortcutOptions, shortcut_path
 from wsplan.realize.local_bridge import SearchOptions
-from wsplan.realize.subdivision import Realizer, SubdivisionOptions
-from wsplan.states.find_next_state import FNSOptions, KeypointSpace
+from wsplan.realize.subdivision import Realized, Realizer, SubdivisionOptions
+from wsplan.states.find_next_state import FNSOptions
 from wsplan.states.reversal import ReversalOptions
 from wsplan.states.trail import TrailOptions
 
 # the decomposition modules are imported with the planner, as the baselines import ompl: not on
 # the first plan() call, inside the timed region (measured: 16 ms, cached bytecode)
 from wsplan.workspace import decomposition, disc_paths, regions, topology  # noqa: F401
-from wsplan.workspace.path_source import PathSource
 
 
 @dataclass
@@ -256,124 +256,80 @@ class PlannerOptions:
 
 # ----------------------------------------------------------------------------- plan
 
+def strategies(opts: PlannerOptions, job: Job, policy: BudgetPolicy, deadline: float) -> list[Strategy]:
+    """The default pipeline's list, in the order it is tried: the trails (a mobile base), the
+    FindNextState attempts, the trails straight through narrow passages (a mobile base) and the
+    joint-space search (see the module docstring); the trails' realizer stops at ``deadline``."""
+    trails = realizer = None
+    if job.pinned is None and opts.use_trails:
+        trails = Trails(job.scenario, job.world, job.source, opts.trail)
+        realizer = Realizer(job.world, job.tree.with_root(0), job.space, job.source.free_path, opts.coordination,
+                            opts.fns, opts.subdivision, None, job.timers, deadline)
+    out: list[Strategy] = []
+    if trails is not None:
+        out.append(TrailLegs(trails, realizer, opts.trail.corridors, policy.pool_share, opts.second_opinion_above))
+    out.append(FindNextStateAttempts("leading", joint_pool=opts.joint_pool, corridors_first=opts.corridors_first,
+                                     defer_enclosing=opts.defer_enclosing, drag_pools=opts.drag_pools,
+                                     polish_rounds=opts.trail.prune_rounds))
+    if trails is not None and opts.trail.axis_width > 0:
+        out.append(StraightThroughPassages(trails, realizer, policy.pool_share))
+    if opts.joint_search.restart_steps > 0:
+        out.append(JointSpaceSearch(opts.joint_search, opts.trail.prune_rounds))
+    return out
+
+
+def second_opinion_list(listed: list[Strategy]) -> list[Strategy]:
+    """What gives a second opinion on a trail path: the strategies after the trails, the attempts
+    reduced to the first direct one in its first corridor, and no last resort (an opinion, not a
+    search)."""
+    return [replace(s, first_only=True) if isinstance(s, FindNextStateAttempts) else s
+            for s in listed[1:] if not isinstance(s, JointSpaceSearch)]
+
+
+def second_opinion(job: Job, rival: Realized, listed: list[Strategy], policy: BudgetPolicy) -> Realized:
+    """The trail path ``rival`` or what :func:`second_opinion_list` finds under ``policy``, whichever
+    sweeps less (the trail path on a tie, or where the budget runs out)."""
+    kept_trace = dict(job.trace) if job.trace is not None else None
+    try:
+        result = run_list(job, listed, policy)[0].result
+    except BudgetExhausted:  # the budget ran out while the trail path was second-guessed: it stands
+        result = None
+    if result is None or path_sweep(job.world, rival.waypoints) <= path_sweep(job.world, result.waypoints):
+        result = rival
+        job.stats.solved_by = rival.how
+        if job.trace is not None:
+            job.trace.clear()
+            job.trace.update(kept_trace)
+    job.stats.second_opinion = job.stats.solved_by
+    return result
+
+
 def plan(scenario: Scenario, budget_s: float = 10.0, seed: int = 0, **options: Any) -> PlanResult:
-    """Plan a path for ``scenario`` with the paper's workspace pipeline (see the module docstring)."""
+    """Plan a path for ``scenario`` with the default pipeline (see the module docstring)."""
     run = PlanRun(PlannerOptions, options, seed, budget_s)
-    opts, t_start, deadline, budget, timers, stats, trace = (run.opts, run.t_start, run.deadline, run.budget,
-                                                             run.timers, run.stats, run.trace)
-    world = space = None
+    opts = run.opts
     result, reason = None, ""
     try:
-        world, P_start, P_goal, tree0, pinned = run.chain_problem(scenario)
-        robot = scenario.robot
-        r = robot.radius
-        fixed_base = pinned is not None
-        leader_step = opts.fns.leader_step_for(robot.links)
-
-        t0 = time.perf_counter()
-        source = PathSource(scenario, opts.paths, budget)
-        timers.add("decomposition", t0)
-        stats.path_source = source.mode
-        space = KeypointSpace(world, opts.fns.margin_frac * r, source.solid)
-
-        result = None
-        reason = "no topological path"
-        ctx = AttemptContext(world, space, source, opts, tree0, pinned, leader_step, timers)
-        trails = None
-        if not fixed_base and opts.use_trails:
-            trails = Trails(scenario, world, source, opts.trail)
-            realizer = Realizer(world, tree0.with_root(0), space, source.free_path, opts.coordination, opts.fns,
-                                opts.subdivision, None, timers, deadline)
-            res = None
-            for k in range(opts.trail.corridors):  # a corridor too tight for the chain: try the next one
-                trails.corridor = k
-                pools = (lambda: fns_pools(ctx, trails, P_start, P_goal, scenario)) if k == 0 else None
-                res = trail_solution(trails, scenario, P_start, P_goal, realizer, stats, timers, deadline, pools) or res
-                if (res is not None and res.ok) or time.perf_counter() > deadline:
-                    break
-            trails.book_search_time(timers)
-            stats.topological_paths_tried += len(trails.corridors)
-            if res is not None:
-                record_trail(res, stats, trace if opts.record_trace else None)
-                if res.ok:
-                    result = res
-                else:
-                    reason = f"{res.how}: {res.reason}"
-        attempts = []
-        rival = None  # a trail path the FindNextState pipeline is asked to beat
-        fns_deadline = deadline
-        try:
-            if result is not None and opts.second_opinion_above and time.perf_counter() < deadline:
-                est = trails.own_ways(P_start, P_goal)
-                stats.trail_sweep_ratio = float(trails.sweep(result.waypoints) / est) if est > 0 else math.inf
-                if stats.trail_sweep_ratio > opts.second_opinion_above:
-                    rival, result, rival_trace = result, None, dict(trace)
-                    # at most as long again as the trails took (at least 0.5 s): a second opinion, not a search
-                    now = time.perf_counter()
-                    fns_deadline = min(deadline, now + max(0.5, now - t_start))
-            if result is None:  # the FindNextState pipeline: fixed bases, and what the trails did not solve
-                t0 = time.perf_counter()
-                attempts = ctx.leading_attempts(P_start, P_goal)
-                timers.add("topological_search", t0)
-                if fixed_base and opts.joint_pool and attempts:  # times itself (its pools' states)
-                    attempts = ctx.with_joint_pool(attempts, scenario, opts.corridors_first, opts.defer_enclosing)
-                stats.attempts = [f"{kind}:{e}{':reversed' if rev else ''}" for kind, e, rev in attempts]
-                if rival is not None:
-                    # a second opinion, not a search: the first direct attempt, in its first corridor
-                    # only (measured on tuning seeds of nine families and the bundled suites: every
-                    # second opinion that won did so there; 15 of 15 on bugtrap_4r lost)
-                    attempts = [a for a in attempts if a[0] == "direct"][:1]
-                search = opts.joint_search.restart_steps > 0 and rival is None
-                attempts_deadline = (min(fns_deadline, t_start + opts.joint_search_after * (deadline - t_start))
-                                     if search else fns_deadline)
-
-                def polish(realizer, res):
-                    return realizer.shortcut(realizer.prune(res, opts.trail.prune_rounds))
-
-                result, why = ctx.realize(
-                    attempts, scenario, stats, attempts_deadline, trace if opts.record_trace else None,
-                    polish=polish, corridors_first=opts.corridors_first,
-                    max_corridors=1 if rival is not None else None,
-                    defer_enclosing=opts.defer_enclosing, drag_pools=fixed_base and opts.drag_pools)
-                now = time.perf_counter()
-                if result is None and trails is not None and opts.trail.axis_width > 0 and now < fns_deadline:
-                    # at most half the time left, so that the joint-space search keeps its chance
-                    res = through_passages(trails, scenario, P_start, P_goal, realizer, stats, timers,
-                                           now + 0.5 * (fns_deadline - now))
-                    if res is not None and res.ok:
-                        record_trail(res, stats, trace if opts.record_trace else None)
-                        result = res
-                    elif res is not None:
-                        why = f"{why}; then {res.how}: {res.reason}"
-                searched = result is None and search and time.perf_counter() < fns_deadline
-                if searched:
-                    primary = attempts[0][1] if attempts else int(tree0.ends()[-1])
-                    result, why_search = ctx.joint_search(scenario, primary, opts.joint_search, stats, fns_deadline,
-                                                          trace if opts.record_trace else None, polish)
-                    # the search's failure first: the budget ran out there (the attempts had their share)
-                    why = f"{why_search} (the attempts before it: {why})" if attempts else (
-                        f"{why_search} (no FindNextState attempt before it)")
-                reason = why if (attempts or searched) and result is None else reason
-        except BudgetExhausted:
-            if rival is None and result is None:
-                raise
-            # the budget ran out while the trail path was weighed or second-guessed: it stands
-        if rival is not None:
-            if result is None or trails.sweep(rival.waypoints) <= trails.sweep(result.waypoints):
-                result, trace = rival, rival_trace
-                stats.solved_by = rival.how
-            stats.second_opinion = stats.solved_by
-
+        job = build_job(run, scenario, opts.paths, opts.fns.leader_step_for(scenario.robot.links))
+        search = opts.joint_search.restart_steps > 0
+        policy = BudgetPolicy(run.t_start, run.deadline, opts.joint_search_after if search else None)
+        listed = strategies(opts, job, policy, run.deadline)
+        proposal, solver = run_list(job, listed, policy)
+        result, reason = proposal.result, proposal.reason
+        if solver is not None and isinstance(listed[solver], TrailLegs) and (
+                proposal.sweep_ratio or 0.0) > opts.second_opinion_above:
+            result = second_opinion(job, result, second_opinion_list(listed),
+                                    policy.second_opinion(time.perf_counter()))
     except BudgetExhausted as exc:
         result, reason = None, str(exc)
-        stats.budget_exhausted_in = exc.stage
-    if result is not None and opts.joint_shortcut.tries > 0 and time.perf_counter() < deadline:
+        run.stats.budget_exhausted_in = exc.stage
+    if result is not None and opts.joint_shortcut.tries > 0 and time.perf_counter() < run.deadline:
         t0 = time.perf_counter()
-        cut = shortcut_path(world, result.waypoints, opts.joint_shortcut, deadline)
-        timers.add("joint_shortcut", t0)
+        cut = shortcut_path(run.world, result.waypoints, opts.joint_shortcut, run.deadline)
+        run.timers.add("joint_shortcut", t0)
         result.waypoints = cut.waypoints
-        stats.joint_shortcut = cut.summary()
-    return run.finish(scenario, result, reason, world, space, opts.record_trace)
+        run.stats.joint_shortcut = cut.summary()
+    return run.finish(scenario, result, reason, opts.record_trace)
 
 
 # the one declaration of this planner: ``scenarios.check_options`` and ``wsplan plan --help-options`` read it

@@ -87,7 +87,6 @@ wsplan_paper is deterministic; ``seed`` is recorded only.
 
 from __future__ import annotations
 
-import time
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -95,14 +94,14 @@ import scenarios.kernel  # noqa: F401 -- compiles (or loads) the collision kerne
 from scenarios import PlanResult, Scenario, declare
 from scenarios.options import AT_LEAST_ONE, POSITIVE, build_options, option
 from wsplan.core.budget import BudgetExhausted, exhausted
-from wsplan.pipelines.attempts import AttemptContext
+from wsplan.pipelines.policy import BudgetPolicy
 from wsplan.pipelines.run import PlanRun, plot_extras  # noqa: F401 (plot_extras: the `wsplan plan --plot` hook)
+from wsplan.pipelines.strategies import FindNextStateAttempts, build_job, run_list
 from wsplan.realize.coordination import CoordinationOptions
 from wsplan.realize.local_bridge import BridgeOptions
 from wsplan.realize.subdivision import SubdivisionOptions
-from wsplan.states.find_next_state import FNSOptions, KeypointSpace
+from wsplan.states.find_next_state import FNSOptions
 from wsplan.states.reversal import ReversalOptions
-from wsplan.workspace.path_source import PathSource
 
 
 @dataclass
@@ -150,34 +149,22 @@ class PaperOptions:
 def plan(scenario: Scenario, budget_s: float = 10.0, seed: int = 0, **options: Any) -> PlanResult:
     """Plan with the paper's pipeline alone (module docstring); the judge has the last word."""
     run = PlanRun(PaperOptions, options, seed, budget_s)
-    opts, budget, timers, stats = run.opts, run.budget, run.timers, run.stats
-    world = space = result = None
-    reason = "no topological path"
+    opts = run.opts
+    result, reason = None, ""
     try:
-        world, P_start, P_goal, tree0, pinned = run.chain_problem(scenario)
-        robot = scenario.robot
-
-        t0 = time.perf_counter()  # 1. the decomposition
-        source = PathSource(scenario, "decomposition", budget)
-        timers.add("decomposition", t0)
-        stats.path_source = source.mode
-        space = KeypointSpace(world, opts.fns.margin_frac * robot.radius, source.solid)
         leader_step = (opts.fns.leader_step if opts.fns.leader_step is not None
-                       else opts.leader_step_radii * robot.radius)
-        ctx = AttemptContext(world, space, source, opts, tree0, pinned, leader_step, timers)
-        if opts.primary == "leading":  # the default wsplan's order, turns included (module docstring)
-            attempts = ctx.leading_attempts(P_start, P_goal)
-        else:
-            attempts = [("direct", k, False) for k in tree0.most_neighbour_points() if not (pinned and k in pinned)]
-        stats.attempts = [f"{kind}:{e}{':reversed' if rev else ''}" for kind, e, rev in attempts]
+                       else opts.leader_step_radii * scenario.robot.radius)
+        # 1. the decomposition
+        job = build_job(run, scenario, "decomposition", leader_step)
         # 2. topological paths cheapest first, 3.-4. disc paths and FindNextState, 8. the reversal,
         # 5.-7. coordination, collision-triggered subdivision and the self-collision unfolding
-        result, reason = ctx.realize(attempts, scenario, stats, run.deadline, run.trace if opts.record_trace else None,
-                                     drop_invalid=opts.invalid_states == "drop")
+        listed = [FindNextStateAttempts(opts.primary, drop_invalid=opts.invalid_states == "drop")]
+        proposal, _ = run_list(job, listed, BudgetPolicy(run.t_start, run.deadline))
+        result, reason = proposal.result, proposal.reason
     except BudgetExhausted as exc:
         result, reason = None, exhausted(exc.stage)
-        stats.budget_exhausted_in = exc.stage
-    return run.finish(scenario, result, reason, world, space, opts.record_trace)
+        run.stats.budget_exhausted_in = exc.stage
+    return run.finish(scenario, result, reason, opts.record_trace)
 
 
 declare(plan, "wsplan_paper", PaperOptions, optimizing=False, deterministic=True)

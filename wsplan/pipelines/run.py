@@ -80,7 +80,8 @@ class StageTimers(dict):
 class PlanRun:
     """What one ``plan()`` call starts with (shared by :func:`plan` and ``wsplan.pipelines.paper``):
     its clocks (``t_start`` wall, ``c_start`` CPU), options, ``deadline`` (perf_counter time) and
-    ``budget`` (:class:`~wsplan.core.budget.Deadline`), stage timers, stats and trace."""
+    ``budget`` (:class:`~wsplan.core.budget.Deadline`), stage timers, stats and trace, and the world and
+    key-point space once built (their collision checks are counted at the end)."""
 
     def __init__(self, options_cls: type, options: dict[str, Any], seed: int, budget_s: float):
         self.t_start, self.c_start = time.perf_counter(), time.process_time()
@@ -90,20 +91,22 @@ class PlanRun:
         self.timers = StageTimers()
         self.stats = PlanStats(int(seed), jsonable(asdict(self.opts)))
         self.trace: dict[str, Any] = {"disc_paths": [], "intermediate_states": [], "keypoint_paths": None}
+        self.world: World | None = None
+        self.space = None
 
     def chain_problem(self, scenario: Scenario):
         """(world, start key points, goal key points, key-point tree, pinned key points or None)."""
         # a big world takes long to load into the collision engine: bounded like the decomposition
         n_vertices = sum(len(p) for p in scenario.obstacles)
-        world = self.budget.bounded("decomposition", lambda: World(scenario), n_vertices)
+        world = self.world = self.budget.bounded("decomposition", lambda: World(scenario), n_vertices)
         P_start = world.chain.keypoints(scenario.start)[0]
         P_goal = world.chain.keypoints(scenario.goal)[0]
         pinned = {0: P_start[0].copy()} if scenario.robot.base == "fixed" else None
         return world, P_start, P_goal, KeypointTree.chain(scenario.robot), pinned
 
-    def finish(self, scenario: Scenario, result, reason: str, world, space, record_trace: bool) -> PlanResult:
-        """:func:`finish` with this call's stats, timers, trace and clocks."""
-        return finish(scenario, result, reason, self.stats, self.timers, world, space,
+    def finish(self, scenario: Scenario, result, reason: str, record_trace: bool) -> PlanResult:
+        """:func:`finish` with this call's stats, timers, world, space, trace and clocks."""
+        return finish(scenario, result, reason, self.stats, self.timers, self.world, self.space,
                       self.trace if record_trace else None, self.t_start, self.c_start)
 
 

@@ -6,6 +6,7 @@ candidate of each kind is realized (:func:`realize_best`)."""
 
 from __future__ import annotations
 
+import copy
 import math
 import time
 from dataclasses import dataclass
@@ -13,11 +14,14 @@ from dataclasses import dataclass
 import numpy as np
 
 from scenarios import Scenario, World
-from wsplan.core.motion_check import motion_sweeps
-from wsplan.core.polyline import arclength, clean_polyline, point_at, unit
+from wsplan.core.budget import BudgetExhausted
+from wsplan.core.motion_check import path_sweep
+from wsplan.core.polyline import arclength, clean_polyline, end_cosines, point_at, unit
 from wsplan.pipelines.attempts import AttemptContext
-from wsplan.realize.subdivision import Realizer, motion_gaps
-from wsplan.states.reversal import ReversalOptions, rotation_states, turn_spot
+from wsplan.pipelines.run import record_trail
+from wsplan.pipelines.strategies import Job, Proposal
+from wsplan.realize.subdivision import Realized, Realizer, motion_gaps
+from wsplan.states.reversal import turn_in_place, turn_spots
 from wsplan.states.trail import (
     TrailOptions,
     TrailRelaxer,
@@ -44,9 +48,25 @@ class Candidate:
     blocked: bool = False  # a gap whose bridge must sweep an obstacle (not realized)
 
 
+class _Shared:
+    """What every view of one problem's trails shares: the disc path cache, the corridors used,
+    the passages' walls, the legs built and the time of corridor and disc path queries."""
+
+    def __init__(self):
+        self.paths: dict[tuple, tuple[float, np.ndarray]] = {}
+        self.corridors: set = set()
+        self.walls = None
+        self.legs = 0
+        self.search_s = 0.0
+
+
 class Trails:
     """Trail-following legs (:mod:`wsplan.states.trail`) for a mobile-base chain: pools of states whose
-    motions are checked in one batch, tried leader by leader and clearance by clearance."""
+    motions are checked in one batch, tried leader by leader and clearance by clearance.
+
+    A view of the problem fixed at one topological corridor of every query (:attr:`corridor`, 0 =
+    the cheapest) and at plain or straight-through-passages legs (:attr:`axes`); :meth:`in_corridor`
+    and :meth:`through_passages` give the other views, which share every cache."""
 
     def __init__(self, scenario: Scenario, world: World, source: PathSource, opts: TrailOptions):
 
@@ -57,66 +77,100 @@ class Trails:
         self.step = opts.step_frac * scenario.robot.width
         obst = source.solid  # the union the decomposition made (thousands of overlapping polygons: seconds)
         self.relaxer = TrailRelaxer(world, obst, opts.clear_frac * self.r, self.step, opts.relax_rounds)
-        self.legs = 0
-        self._paths: dict[tuple, tuple[float, np.ndarray]] = {}
-        self.corridors: set = set()  # topological paths used
-        self.corridor = 0  # which topological path of each query the legs take (0 = the cheapest)
-        self.axes = False  # legs straight through narrow passages (TrailOptions.axis_width)
-        self._walls = None
-        self.search_s = 0.0  # time of corridor and disc path queries (the topological search stage)
+        self._shared = _Shared()
+        self._corridor = 0
+        self._axes = False
+
+    def _view(self, corridor: int, axes: bool) -> "Trails":
+        view = copy.copy(self)
+        view._corridor, view._axes = corridor, axes
+        return view
+
+    def in_corridor(self, k: int) -> "Trails":
+        """These trails with every leg in topological corridor number ``k`` of its query."""
+        return self._view(k, self._axes)
+
+    def through_passages(self) -> "Trails":
+        """These trails in the cheapest corridor, every leg straight through the narrow passages its
+        leader's path takes (:attr:`~wsplan.states.trail.TrailOptions.axis_width`)."""
+        return self._view(0, True)
+
+    @property
+    def corridor(self) -> int:
+        """Which topological path of each query the legs take (0 = the cheapest)."""
+        return self._corridor
+
+    @property
+    def axes(self) -> bool:
+        """Whether the legs go straight through narrow passages (:attr:`TrailOptions.axis_width`)."""
+        return self._axes
+
+    @property
+    def legs(self) -> int:
+        """Legs built so far, over every view."""
+        return self._shared.legs
+
+    @property
+    def corridors(self) -> set:
+        """The topological paths the legs used, over every view."""
+        return self._shared.corridors
+
+    @property
+    def search_s(self) -> float:
+        """Time of corridor and disc path queries, over every view (the topological search stage)."""
+        return self._shared.search_s
 
     def path(self, a: np.ndarray, b: np.ndarray, k: float) -> tuple[float, np.ndarray]:
         """The disc path a -> b with clearance k r in topological corridor number :attr:`corridor`
         of the query (cached); infinitely long when the query has no such corridor."""
-        key = (tuple(np.round(a, 12)), tuple(np.round(b, 12)), float(k), self.corridor, self.axes)
-        if key not in self._paths and self.axes:
-            self._paths[key] = self._through_passages(a, b, k)
-        elif key not in self._paths:
+        key = (tuple(np.round(a, 12)), tuple(np.round(b, 12)), float(k), self._corridor, self._axes)
+        paths = self._shared.paths
+        if key not in paths and self._axes:
+            paths[key] = self._through_passages(a, b, k)
+        elif key not in paths:
             t0 = time.perf_counter()
-            found, corridor = self._corridor(a, b)
+            found, corridor = self._corridor_of(a, b)
             if found:
-                self.corridors.add(tuple(corridor) if corridor is not None else None)
-                self._paths[key] = self.source.path(a, b, corridor, radius=k * self.r)
+                self._shared.corridors.add(tuple(corridor) if corridor is not None else None)
+                paths[key] = self.source.path(a, b, corridor, radius=k * self.r)
             else:
-                self._paths[key] = (math.inf, np.zeros((0, 2)))
-            self.search_s += time.perf_counter() - t0
-        return self._paths[key]
+                paths[key] = (math.inf, np.zeros((0, 2)))
+            self._shared.search_s += time.perf_counter() - t0
+        return paths[key]
 
     def book_search_time(self, timers, since: float = 0.0) -> None:
         """Move the time of corridor and disc path queries made since :attr:`search_s` was
         ``since`` from the stage timer ``intermediate_states`` (which the pipeline's calls time as a
         whole) to ``topological_search``."""
-        moved = self.search_s - since
+        moved = self._shared.search_s - since
         timers["topological_search"] = timers.get("topological_search", 0.0) + moved
         timers["intermediate_states"] = timers.get("intermediate_states", 0.0) - moved
 
     def _through_passages(self, a: np.ndarray, b: np.ndarray, k: float) -> tuple[float, np.ndarray]:
         """The disc path a -> b (clearance k r) via the straight leg through each narrow passage
         the plain one takes (:mod:`wsplan.workspace.passages`); the plain path where a leg has no way."""
-        self.axes = False
-        try:
-            length, path = self.path(a, b, k)
-            if not math.isfinite(length) or len(path) < 2:
+        plain = self._view(self._corridor, False)
+        length, path = plain.path(a, b, k)
+        if not math.isfinite(length) or len(path) < 2:
+            return length, path
+        if self._shared.walls is None:
+            self._shared.walls = build_walls(self.world.bounds, self.relaxer.solid)
+        walls = self._shared.walls
+        passages = narrow_passages(walls, path, self.opts.axis_width * 2 * self.r, self.r)
+        lead = self.opts.axis_lead * float(self.chain.lengths.max())
+        parts, here = [], np.asarray(a, dtype=float)
+        for passage in passages:
+            A, B = straight_through(walls, passage, k * self.r, lead)
+            to_A = plain.path(here, A, k)[1]
+            if len(to_A) < 2:
                 return length, path
-            if self._walls is None:
-                self._walls = build_walls(self.world.bounds, self.relaxer.solid)
-            passages = narrow_passages(self._walls, path, self.opts.axis_width * 2 * self.r, self.r)
-            lead = self.opts.axis_lead * float(self.chain.lengths.max())
-            parts, here = [], np.asarray(a, dtype=float)
-            for passage in passages:
-                A, B = straight_through(self._walls, passage, k * self.r, lead)
-                to_A = self.path(here, A, k)[1]
-                if len(to_A) < 2:
-                    return length, path
-                parts += [to_A, np.stack([A, B])]
-                here = B
-            rest = self.path(here, b, k)[1]
-            if not passages or len(rest) < 2:
-                return length, path
-            P = clean_polyline(np.concatenate(parts + [rest]))
-            return float(arclength(P)[-1]), P
-        finally:
-            self.axes = True
+            parts += [to_A, np.stack([A, B])]
+            here = B
+        rest = plain.path(here, b, k)[1]
+        if not passages or len(rest) < 2:
+            return length, path
+        P = clean_polyline(np.concatenate(parts + [rest]))
+        return float(arclength(P)[-1]), P
 
     def detour(self, P_start: np.ndarray, P_goal: np.ndarray) -> float:
         """The smaller ratio, over both chain ends e, of the first leg's disc path (end e to the
@@ -154,7 +208,7 @@ class Trails:
         else:
             return np.array([-2.0, -2.0]), True
         goal_dir = P_goal[tail + (1 if tail == 0 else -1)] - P_goal[tail]
-        cos = np.array([unit(P_start[e] - P_start[nb]) @ unit(p[1] - p[0]), unit(p[-1] - p[-2]) @ unit(goal_dir)])
+        cos = end_cosines(P_start[e] - P_start[nb], p, goal_dir)
         cusp = cos < self.opts.turn_below
         narrow = self.clearance(np.stack([P_start[e], P_goal[tail]])) < 3 * self.r
         return cos, bool((cusp & narrow).any())
@@ -175,7 +229,7 @@ class Trails:
             d = np.minimum(d, shapely.distance(self.relaxer.solid, shapely.points(pts)))
         return d
 
-    def _corridor(self, a: np.ndarray, b: np.ndarray) -> tuple[bool, list[int] | None]:
+    def _corridor_of(self, a: np.ndarray, b: np.ndarray) -> tuple[bool, list[int] | None]:
         """(whether it exists, corridor number :attr:`corridor` of the query a -> b)."""
         for i, corridor in enumerate(self.source.corridors(a, b)):
             if i == self.corridor:
@@ -197,7 +251,7 @@ class Trails:
             length, path = self.path(P_from[e], goal_pt, k)
             if not math.isfinite(length) or len(path) < 2:
                 continue
-            self.legs += 1
+            self._shared.legs += 1
             head = P_from[order[::-1]] if from_chain else path[:1]
             tail_pts = P_to[order[::-1]] if into_chain else np.zeros((0, 2))
             body = self.relaxer.relax(head, path, tail_pts, self.chain.lengths)
@@ -210,7 +264,7 @@ class Trails:
 
     def sweep(self, W: np.ndarray) -> float:
         """The paper's objective: summed key-point path length along the dense path."""
-        return float(motion_sweeps(self.world, [W])[0].sum())
+        return path_sweep(self.world, W)
 
     def candidate(self, pool: np.ndarray, q_first: np.ndarray, q_last: np.ndarray, how: str,
                   bodies: list) -> Candidate:
@@ -227,11 +281,13 @@ class Trails:
 
 
 def trail_solution(trails: Trails, scenario: Scenario, P_start: np.ndarray, P_goal: np.ndarray,
-                    realizer: Realizer, stats, timers, deadline: float,
-                    fns_pools=None):
+                   realizer: Realizer, stats, timers, deadline: float, pool_share: float,
+                   fns: AttemptContext | None = None):
     """The trail pipeline (module docstring, stage 3): legs led by either end, through the start
     and goal chains or leaving out their cusps, and the turn in place (Fig. env1) first when both
-    ends have a cusp in a narrow place, else when nothing else could be realized."""
+    ends have a cusp in a narrow place, else when nothing else could be realized.  ``fns``: where
+    given, FindNextState's states join the candidates as pools (:func:`fns_pools`);
+    ``pool_share``: of the time left, what one pool's subdivision may take (:func:`realize_best`)."""
     n = trails.n
     qs, qg = scenario.start, scenario.goal
 
@@ -260,30 +316,29 @@ def trail_solution(trails: Trails, scenario: Scenario, P_start: np.ndarray, P_go
                     cands.append(min(mine, key=lambda c: c.bad))
     # FindNextState's states compete (the paper's own placement) -- but not with a valid turn in
     # place tried first: its drag does not turn a chain round in a narrow place either
-    if fns_pools is not None and (not any(c.bad == 0 for c in cands) or (trails.opts.fns_always and not turn_first)):
-        cands += fns_pools()
+    if fns is not None and (not any(c.bad == 0 for c in cands) or (trails.opts.fns_always and not turn_first)):
+        cands += fns_pools(fns, trails, P_start, P_goal, scenario)
     timers.add("intermediate_states", t0)
-    res = realize_best(cands, realizer, stats, trails, deadline)
+    res = realize_best(cands, realizer, stats, trails, deadline, pool_share)
     if (res is None or not res.ok) and not turn_first and time.perf_counter() < deadline:
         t0 = time.perf_counter()
         turned = turn_pool(trails, P_start, P_goal, qs, qg, out_ends, deadline)
         timers.add("intermediate_states", t0)
-        res = realize_best(turned, realizer, stats, trails, deadline) or res
+        res = realize_best(turned, realizer, stats, trails, deadline, pool_share) or res
     return res
 
 
 def through_passages(trails: Trails, scenario: Scenario, P_start: np.ndarray, P_goal: np.ndarray,
-                     realizer: Realizer, stats, timers, deadline: float):
+                     realizer: Realizer, stats, timers, deadline: float, pool_share: float):
     """The trail pipeline once more, every leg straight through the narrow passages its leader's
-    path takes (:attr:`~wsplan.states.trail.TrailOptions.axis_width`, :mod:`wsplan.workspace.passages`), in the
-    cheapest corridor; the result's ``how`` ends in ``:axes``.  The planner's retry where neither
-    the trails nor the FindNextState attempts found a path."""
+    path takes (:attr:`~wsplan.states.trail.TrailOptions.axis_width`, :mod:`wsplan.workspace.passages`),
+    in the cheapest corridor (:meth:`Trails.through_passages`); the result's ``how`` ends in ``:axes``.
+    The planner's retry where neither the trails nor the FindNextState attempts found a path."""
     searched = trails.search_s
-    trails.corridor, trails.axes = 0, True
     try:
-        res = trail_solution(trails, scenario, P_start, P_goal, realizer, stats, timers, deadline)
+        res = trail_solution(trails.through_passages(), scenario, P_start, P_goal, realizer, stats, timers, deadline,
+                             pool_share)
     finally:
-        trails.axes = False
         trails.book_search_time(timers, searched)
     if res is not None:
         res.how += ":axes"
@@ -296,18 +351,19 @@ def fns_pools(ctx: "AttemptContext", trails: Trails, P_start: np.ndarray, P_goal
     of the same kind as the trails' (their linear motions checked, their sweep estimated)."""
     out = []
     for e in (0, trails.n):
-        ranked = (ctx.ranked_corridors if trails.opts.rank_corridors
-                  else lambda e, a, b: ctx.source.corridors(a[e], b[e]))
-        corridor = next(ranked(e, P_start, P_goal), StopIteration)
+        corridors = (ctx.ranked_corridors(e, P_start, P_goal) if trails.opts.rank_corridors
+                     else ctx.source.corridors(P_start[e], P_goal[e]))
+        corridor = next(corridors, StopIteration)
         if corridor is StopIteration:
             continue
-        states, _, disc = ctx.states("direct", e, P_start, P_goal, corridor)
+        states, _, disc, _ = ctx.states("direct", e, P_start, P_goal, corridor)
         if states is not None:
             out.append(trails.candidate(states, scenario.start, scenario.goal, f"fns:{e}", disc))
     return out
 
 
-def realize_best(cands: list[Candidate], realizer: Realizer, stats, trails: Trails, deadline: float):
+def realize_best(cands: list[Candidate], realizer: Realizer, stats, trails: Trails, deadline: float,
+                 pool_share: float):
     """Realize the cheapest candidate (by estimate) of each kind -- led by either end, with or
     without the chains' cusps, turned -- cheapest first, and keep the shortest valid result; stop
     once a result is shorter than the next candidate's pool as it stands, or after
@@ -329,10 +385,10 @@ def realize_best(cands: list[Candidate], realizer: Realizer, stats, trails: Trai
             break
         if i >= (trails.opts.realize if math.isfinite(best_len) else trails.opts.realize_unsolved):
             break
-        # the subdivision of one pool may take at most half the time left (the last one all of it),
-        # so that a pool it cannot realize leaves the next ones their chance
+        # the subdivision of one pool may take at most pool_share of the time left (the last one all
+        # of it), so that a pool it cannot realize leaves the next ones their chance
         now = time.perf_counter()
-        cap = deadline if i == len(todo) - 1 else now + 0.5 * max(deadline - now, 0.0)
+        cap = deadline if i == len(todo) - 1 else now + pool_share * max(deadline - now, 0.0)
         r = realize_candidate(cand, realizer, stats, trails, cap)
         length = trails.sweep(r.waypoints) if r.ok else math.inf
         if res is None or length < best_len:
@@ -349,13 +405,9 @@ def realize_candidate(c: Candidate, realizer: Realizer, stats, trails: Trails, c
     realizer's deadline), then prune and shorten it."""
     stats.trail = {"solved_by": c.how, "pool_states": int(len(c.pool)), "pool_bad_motions": c.bad,
                       "legs": trails.legs, "corridor": trails.corridor}
-    deadline = realizer.deadline
-    realizer.deadline = deadline if cap is None else min(cap, deadline)
-    try:
-        res = (realizer.run_pool(c.pool, c.Q, c.motion_ok) if trails.opts.realize_pools
-               else realizer.run(c.pool, c.Q[0], c.Q[-1]))
-    finally:
-        realizer.deadline = deadline
+    capped = realizer if cap is None else realizer.until(min(cap, realizer.deadline))
+    res = (capped.run_pool(c.pool, c.Q, c.motion_ok) if trails.opts.realize_pools
+           else capped.run(c.pool, c.Q[0], c.Q[-1]))
     if trails.opts.prune_rounds:
         res = realizer.prune(res, trails.opts.prune_rounds)
     res = realizer.shortcut(res)
@@ -368,11 +420,9 @@ def turn_pool(trails: Trails, P_start, P_goal, qs, qg, ends, deadline) -> list[C
     """Lead out with one end to a spot with room, turn the chain rigidly in place by pi, lead into
     the goal with the other end (the reversal of Fig. env1, done where there is room)."""
     world = trails.world
-    half = 0.5 * float(trails.chain.lengths.sum())
-    radius = half + 2 * world.r
     out: list[Candidate] = []
-    spots = [c for near in (P_goal.mean(axis=0), P_start.mean(axis=0))
-             for c in turn_spot(world, near, radius, max(2 * world.r, radius / 8), trails.relaxer.solid)[:2]]
+    spots, _ = turn_spots(world, float(trails.chain.lengths.sum()), [P_goal.mean(axis=0), P_start.mean(axis=0)], 2,
+                          trails.relaxer.solid)
     for e in ends:  # the end that leaves the start best first
         for c in spots:
             if time.perf_counter() > deadline:
@@ -380,7 +430,7 @@ def turn_pool(trails: Trails, P_start, P_goal, qs, qg, ends, deadline) -> list[C
             for pool1, body1 in trails.legs_for(P_start, e, None, target=c):
                 L = pool1[-1]
                 for total in turn_angles(trails, L, e, P_goal):
-                    rot = rotation_states(world, L, total, [L.mean(axis=0), c], ReversalOptions(step_angle=0.1))
+                    rot = turn_in_place(world, L, total, c, trails.opts.turn_step_angle)
                     if rot is None:
                         continue
                     for pool2, body2 in trails.legs_for(rot[-1], trails.n - e, P_goal):
@@ -410,3 +460,67 @@ def turn_angles(trails: Trails, L: np.ndarray, e: int, P_goal: np.ndarray) -> li
         if abs(theta) < np.pi - 0.3:
             out.insert(0, theta)
     return out
+
+
+@dataclass(frozen=True)
+class TrailLegs:
+    """The trail pipeline (:func:`wsplan.pipelines.trails.trail_solution`) in each of ``corridors``
+    topological corridors in turn, FindNextState's states among the candidates of the first; a path
+    found is weighed against the key points' own ways when ``weigh_above`` > 0."""
+
+    trails: Trails
+    realizer: Realizer
+    corridors: int
+    pool_share: float
+    weigh_above: float = 0.0
+    name: str = "trails"
+
+    def propose(self, job: Job, until: float, before: str) -> Proposal:
+        trails = self.trails
+        res = None
+        for k in range(self.corridors):  # a corridor too tight for the chain: try the next one
+            view = trails.in_corridor(k)
+            res = trail_solution(view, job.scenario, job.P_start, job.P_goal, self.realizer, job.stats,
+                                 job.timers, until, self.pool_share, job.ctx if k == 0 else None) or res
+            if (res is not None and res.ok) or time.perf_counter() > until:
+                break
+        trails.book_search_time(job.timers)
+        job.stats.topological_paths_tried += len(trails.corridors)
+        if res is None:
+            return Proposal(None, before)
+        record_trail(res, job.stats, job.trace)
+        if not res.ok:
+            return Proposal(None, f"{res.how}: {res.reason}")
+        return Proposal(res, "", self._sweep_ratio(view, job, res, until))
+
+    def _sweep_ratio(self, view: Trails, job: Job, res: Realized, until: float) -> float | None:
+        """The path's sweep over the key points' own ways in the corridor that found it (None: not
+        weighed, or the budget ran out weighing it; the path stands)."""
+        if not self.weigh_above or time.perf_counter() >= until:
+            return None
+        try:
+            est = view.own_ways(job.P_start, job.P_goal)
+        except BudgetExhausted:
+            return None
+        ratio = float(view.sweep(res.waypoints) / est) if est > 0 else math.inf
+        job.stats.trail_sweep_ratio = ratio
+        return ratio
+
+
+@dataclass(frozen=True)
+class StraightThroughPassages:
+    """The trail pipeline once more, straight through narrow passages
+    (:func:`wsplan.pipelines.trails.through_passages`)."""
+
+    trails: Trails
+    realizer: Realizer
+    pool_share: float
+    name: str = "passages"
+
+    def propose(self, job: Job, until: float, before: str) -> Proposal:
+        res = through_passages(self.trails, job.scenario, job.P_start, job.P_goal, self.realizer, job.stats,
+                               job.timers, until, self.pool_share)
+        if res is not None and res.ok:
+            record_trail(res, job.stats, job.trace)
+            return Proposal(res, "")
+        return Proposal(None, f"{before}; then {res.how}: {res.reason}" if res is not None else before)

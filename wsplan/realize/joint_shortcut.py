@@ -51,7 +51,7 @@ import numpy as np
 from scenarios import World, kernel
 from scenarios.options import UNIT_INTERVAL, Range, option
 from wsplan.core.compiled import at_import
-from wsplan.core.motion_check import check_paths, motion_sweeps
+from wsplan.core.motion_check import check_paths, path_sweep
 
 _CHUNK = 100  # tries per compiled call: the deadline is checked between calls (~1-5 ms each)
 _SEED = 12345
@@ -98,7 +98,7 @@ def shortcut_path(world: World, waypoints: np.ndarray, opts: JointShortcutOption
     """The path ``waypoints`` (valid by the judge's rule) shortened by random joint-space shortcuts
     (module docstring); stops at ``deadline`` (``time.perf_counter()`` time)."""
     W0 = np.ascontiguousarray(waypoints, dtype=float)
-    before = float(motion_sweeps(world, [W0])[0].sum()) if len(W0) > 1 else 0.0
+    before = path_sweep(world, W0) if len(W0) > 1 else 0.0
     unchanged = ShortcutResult(W0, 0, 0, before, before)
     if opts.tries <= 0 or len(W0) < 2:
         return unchanged
@@ -121,7 +121,7 @@ def shortcut_path(world: World, waypoints: np.ndarray, opts: JointShortcutOption
         if len(sweeps) > stall and sweeps[-1 - stall] - sweeps[-1] < opts.min_gain * sweeps[0]:
             break
     W = _rejoin(world, W, parent, checked) if accepted else None
-    after = float(motion_sweeps(world, [W])[0].sum()) if W is not None else before
+    after = path_sweep(world, W) if W is not None else before
     if not after < before:
         return ShortcutResult(W0, tries, accepted, before, before)
     return ShortcutResult(W, tries, accepted, before, after)
@@ -168,7 +168,7 @@ def _seed(seed):
 @nb.njit(cache=True)
 def _chords(W, F, I, out):
     """The key points' summed straight moves along each motion of W (a proxy for its sweep)."""
-    n = I[kernel.N_LINKS]
+    n = kernel.n_links(I)
     xs, ys = np.empty((2, n + 1)), np.empty((2, n + 1))
     kernel.keypoints_xy(W[0], F, I, xs[0], ys[0])
     for k in range(W.shape[0] - 1):
@@ -185,7 +185,6 @@ def _tries(W, chords, checked, F, I, floor, tries, full_share):
     """``tries`` random shortcuts on W in place (module docstring, step 2-3); ``chords`` (per
     motion) and ``checked`` (motions replaced) are kept up to date.  Returns how many stood."""
     n, dof = W.shape
-    wraps = I[kernel.O_WRAPS]
     X = np.empty_like(W)
     cx = np.empty(n - 1)
     ok = np.empty(n - 1, dtype=np.bool_)
@@ -209,7 +208,7 @@ def _tries(W, chords, checked, F, I, floor, tries, full_share):
             moved[np.random.randint(0, dof)] = True
         for c in range(dof):
             step = W[j, c] - W[i, c]
-            if c >= 2 and I[wraps + c - 2]:
+            if c >= 2 and kernel.wraps(I, c - 2):
                 step = kernel.wrap(step)
             for k in range(m + 1):
                 X[k, c] = W[i, c] + (k / m) * step if moved[c] and 0 < k < m else W[i + k, c]

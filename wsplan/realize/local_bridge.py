@@ -119,13 +119,12 @@ def _nearest_joint(Q, size, q, wq, I):
     """Index of the row of ``Q[:size]`` nearest to ``q`` in the weighted joint metric (OMPL's
     compound one: the base's Euclidean distance plus ``wq[k]`` times each angle's distance)."""
     n = Q.shape[1] - 2
-    ow = I[kernel.O_WRAPS]
     best, k = np.inf, 0
     for i in range(size):
         d = math.hypot(Q[i, 0] - q[0], Q[i, 1] - q[1])
         for j in range(n):
             e = Q[i, 2 + j] - q[2 + j]
-            if I[ow + j]:
+            if kernel.wraps(I, j):
                 e = kernel.wrap(e)
             d += wq[j] * abs(e)
             if d >= best:

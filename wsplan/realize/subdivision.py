@@ -36,6 +36,7 @@ longer spans), keeping a span only if it passes the judge's check and it sweeps 
 
 from __future__ import annotations
 
+import copy
 import time
 from dataclasses import dataclass, field, replace
 from typing import Callable
@@ -154,6 +155,12 @@ class Realizer:
         self.deadline = deadline
         self.chain = world.chain
         self._shortcut_coord = replace(coord, max_iter=min(coord.max_iter, sub.shortcut_max_iter))
+
+    def until(self, deadline: float) -> "Realizer":
+        """This realizer with another deadline (perf_counter time); the two share everything else."""
+        other = copy.copy(self)
+        other.deadline = deadline
+        return other
 
     def _timed(self, stage: str, t0: float) -> None:
         self.timers[stage] = self.timers.get(stage, 0.0) + time.perf_counter() - t0

@@ -111,3 +111,21 @@ def turn_spot(world: World, near: np.ndarray, radius: float, spacing: float, obs
         G = G[shapely.distance(obst, shapely.points(G)) >= radius]
     order = np.argsort(np.linalg.norm(G - near, axis=1))
     return [G[i] for i in order[:8]]
+
+
+def turn_spots(world: World, chain_length: float, nears: list[np.ndarray], per_near: int,
+               obstacles=None) -> tuple[list[np.ndarray], float]:
+    """Where a straight chain of total length ``chain_length`` can turn in place: up to ``per_near``
+    :func:`turn_spot` points nearest to each point of ``nears`` in turn, each with clearance
+    half the chain plus two key-point radii (on a grid of that clearance / 8, at least 2 r);
+    returns (spots, clearance)."""
+    radius = 0.5 * float(chain_length) + 2 * world.r
+    spacing = max(2 * world.r, radius / 8)
+    return [c for near in nears for c in turn_spot(world, near, radius, spacing, obstacles)[:per_near]], radius
+
+
+def turn_in_place(world: World, L: np.ndarray, total: float, spot: np.ndarray, step_angle: float) -> np.ndarray | None:
+    """The one turn in place of both pipelines: chain L rotated rigidly by ``total`` (or the other way
+    round) about its centroid, else about ``spot`` (:func:`rotation_states`, states every
+    ``step_angle`` rad, L excluded), or None where neither rotation is valid."""
+    return rotation_states(world, L, total, [L.mean(axis=0), spot], ReversalOptions(step_angle=step_angle))

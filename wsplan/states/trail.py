@@ -91,6 +91,9 @@ class TrailOptions:
     axis_lead: length of the straight leg before and after such a passage's middle, in longest
         link lengths (shorter where a disc of the leg's clearance would not stay free): a link
         crosses the passage on the straight, and the trail turns where there is room.
+    turn_step_angle: spacing (rad) of the states of the trails' turn in place
+        (:func:`wsplan.states.reversal.turn_in_place`); finer than FindNextState's reversal
+        (``ReversalOptions.step_angle``), as each motion of a trail pool is checked on its own.
     """
 
     radii: tuple[float, ...] = (2.0, 1.6, 1.3, 1.0)
@@ -107,6 +110,7 @@ class TrailOptions:
     realize_pools: bool = True
     axis_width: float = 3.0
     axis_lead: float = 1.5
+    turn_step_angle: float = 0.1
 
 
 def loop_encloses(obstacles, ring: np.ndarray, min_fraction: float = 0.5) -> bool:
