@@ -30,6 +30,7 @@ from wsplan.core.budget import BUDGET_EXHAUSTED, exhausted
 from wsplan.core.keypoints import KeypointTree, primary_candidates
 from wsplan.core.motion_check import check_paths
 from wsplan.core.polyline import arclength, end_cosines, point_at, unit
+from wsplan.pipelines.run import PathProgress
 from wsplan.realize.local_bridge import SearchOptions, search
 from wsplan.realize.subdivision import Realized, Realizer
 from wsplan.states.find_next_state import intermediate_states
@@ -137,9 +138,11 @@ class AttemptContext:
     (:meth:`realize`).  ``opts`` has the planner's ``fns``, ``reversal``, ``coordination``,
     ``subdivision``, ``primary``, ``max_primaries`` and ``max_topological_paths`` options."""
 
-    def __init__(self, world, space, source, opts, tree0, pinned, leader_step, timers):
+    def __init__(self, world, space, source, opts, tree0, pinned, leader_step, timers,
+                 progress: PathProgress | None = None):
         self.world, self.space, self.source, self.opts = world, space, source, opts
         self.tree0, self.pinned, self.leader_step, self.timers = tree0, pinned, leader_step, timers
+        self.progress = progress  # every realized path and its shortenings are offered to it
         self._leader_paths: dict[tuple, tuple[float, np.ndarray]] = {}
         self._states: dict[tuple, StateSequence] = {}  # states(), per query
         self._joint: tuple | None = None  # joint_pool()
@@ -245,8 +248,12 @@ class AttemptContext:
             res = realizer.run_pool(states, *pool)
         else:
             res = realizer.run(states, qs, qg)
+        self._offer(res, reverse)
         if polish_rounds is not None:
-            res = realizer.shortcut(realizer.prune(res, polish_rounds))
+            res = realizer.prune(res, polish_rounds)
+            self._offer(res, reverse)
+            res = realizer.shortcut(res)
+            self._offer(res, reverse)
         stats.intermediate_states = int(len(res.states))
         stats.record_realization(res)
         stats.unconverged_coordinations = (stats.unconverged_coordinations or 0) + res.unconverged
@@ -291,7 +298,12 @@ class AttemptContext:
         if not res.ok:  # the deadline came in the realization: the search's own path is valid
             P = chain.keypoints(W)
             res, stats.solved_by = Realized(True, W, P, P, how=how), how
+            self._offer(res, False)
         return res, ""
+
+    def _offer(self, res: Realized, reverse: bool) -> None:
+        if self.progress is not None:
+            self.progress.offer(self.world, res, reverse)
 
     def checked_pool(self, Q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """A pool for :meth:`realize_states`: configurations ``Q`` and whether each linear motion

@@ -262,7 +262,7 @@ def strategies(opts: PlannerOptions, job: Job, policy: BudgetPolicy, deadline: f
     joint-space search (see the module docstring); the trails' realizer stops at ``deadline``."""
     trails = realizer = None
     if job.pinned is None and opts.use_trails:
-        trails = Trails(job.scenario, job.world, job.source, opts.trail)
+        trails = Trails(job.scenario, job.world, job.source, opts.trail, job.progress)
         realizer = Realizer(job.world, job.tree.with_root(0), job.space, job.source.free_path, opts.coordination,
                             opts.fns, opts.subdivision, None, job.timers, deadline)
     out: list[Strategy] = []
@@ -329,6 +329,7 @@ def plan(scenario: Scenario, budget_s: float = 10.0, seed: int = 0, **options: A
         run.timers.add("joint_shortcut", t0)
         result.waypoints = cut.waypoints
         run.stats.joint_shortcut = cut.summary()
+        run.progress.offer(run.world, result)
     return run.finish(scenario, result, reason, opts.record_trace)
 
 

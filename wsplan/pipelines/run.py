@@ -1,9 +1,11 @@
 """The bookkeeping one ``plan()`` call of either pipeline shares: its clocks, options and budget
-(:class:`PlanRun`), stage timers, the stats it reports (:class:`PlanStats`), the judge's verdict at the
-end (:func:`finish`) and the ``wsplan plan --plot`` layers."""
+(:class:`PlanRun`), stage timers, the stats it reports (:class:`PlanStats`), its path snapshots
+(:class:`PathProgress`), the judge's verdict at the end (:func:`finish`) and the ``wsplan plan --plot``
+layers."""
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import asdict, dataclass, field, fields
 from typing import Any
@@ -13,6 +15,7 @@ import numpy as np
 from scenarios import PlanResult, Scenario, World, finalize, jsonable
 from wsplan.core.budget import BUDGET_EXHAUSTED, Deadline
 from wsplan.core.keypoints import KeypointTree
+from wsplan.core.motion_check import path_sweep
 
 STAGES = ("decomposition", "topological_search", "intermediate_states", "coordination", "checking", "joint_search",
           "joint_shortcut")
@@ -72,6 +75,38 @@ class PlanStats:
                 if getattr(self, f.name) is not None or f.name == "reversal"}
 
 
+class PathProgress:
+    """The anytime record of one ``plan()`` call (``PlanResult.progress``): a snapshot ``(t_s, waypoints)``
+    each time the pipeline holds a path it has certified (valid by the judge's rule) that sweeps
+    less, by the paper's objective (:func:`~wsplan.core.motion_check.path_sweep`), than every path
+    recorded before; ``t_s`` in seconds since ``t_start`` (perf_counter time).  The pipelines offer
+    each realized path and each shortening of it; :func:`finish` closes the record with the returned
+    path.  Snapshots are copies: the pipeline's own arrays are never shared or changed."""
+
+    def __init__(self, t_start: float):
+        self.t_start = t_start
+        self.snapshots: list[tuple[float, np.ndarray]] = []
+        self._best = math.inf
+
+    def offer(self, world: World, res, reverse: bool = False) -> None:
+        """Record the realized path ``res`` (a :class:`wsplan.realize.subdivision.Realized`; only when
+        ``res.ok``) if it sweeps less than every path recorded so far; ``reverse``: its waypoints run
+        from the goal to the start (a problem planned backwards), the snapshot from start to goal."""
+        if res is None or not res.ok or len(res.waypoints) < 2:
+            return
+        sweep = path_sweep(world, res.waypoints)
+        if sweep < self._best:
+            self._best = sweep
+            W = res.waypoints[::-1] if reverse else res.waypoints
+            self.snapshots.append((time.perf_counter() - self.t_start, np.array(W, dtype=float, copy=True)))
+
+    def closed(self, waypoints: np.ndarray | None, t_s: float) -> list[tuple[float, np.ndarray]]:
+        """The snapshots, with the returned path (None: unsolved, none) as the last one at ``t_s``."""
+        if waypoints is None:
+            return list(self.snapshots)
+        return self.snapshots + [(t_s, np.array(waypoints, dtype=float, copy=True))]
+
+
 class StageTimers(dict):
     def add(self, stage: str, t0: float) -> None:
         self[stage] = self.get(stage, 0.0) + time.perf_counter() - t0
@@ -80,8 +115,8 @@ class StageTimers(dict):
 class PlanRun:
     """What one ``plan()`` call starts with (shared by :func:`plan` and ``wsplan.pipelines.paper``):
     its clocks (``t_start`` wall, ``c_start`` CPU), options, ``deadline`` (perf_counter time) and
-    ``budget`` (:class:`~wsplan.core.budget.Deadline`), stage timers, stats and trace, and the world and
-    key-point space once built (their collision checks are counted at the end)."""
+    ``budget`` (:class:`~wsplan.core.budget.Deadline`), stage timers, stats, path snapshots and trace, and
+    the world and key-point space once built (their collision checks are counted at the end)."""
 
     def __init__(self, options_cls: type, options: dict[str, Any], seed: int, budget_s: float):
         self.t_start, self.c_start = time.perf_counter(), time.process_time()
@@ -90,6 +125,7 @@ class PlanRun:
         self.budget = Deadline(self.deadline)
         self.timers = StageTimers()
         self.stats = PlanStats(int(seed), jsonable(asdict(self.opts)))
+        self.progress = PathProgress(self.t_start)
         self.trace: dict[str, Any] = {"disc_paths": [], "intermediate_states": [], "keypoint_paths": None}
         self.world: World | None = None
         self.space = None
@@ -107,7 +143,7 @@ class PlanRun:
     def finish(self, scenario: Scenario, result, reason: str, record_trace: bool) -> PlanResult:
         """:func:`finish` with this call's stats, timers, world, space, trace and clocks."""
         return finish(scenario, result, reason, self.stats, self.timers, self.world, self.space,
-                      self.trace if record_trace else None, self.t_start, self.c_start)
+                      self.trace if record_trace else None, self.t_start, self.c_start, self.progress)
 
 
 def record_trail(res, stats: PlanStats, trace: dict[str, Any] | None) -> None:
@@ -126,11 +162,13 @@ def record_trail(res, stats: PlanStats, trace: dict[str, Any] | None) -> None:
 
 
 def finish(scenario: Scenario, result, reason: str, stats: PlanStats, timers: StageTimers, world, space,
-           trace: dict[str, Any] | None, t_start: float, c_start: float) -> PlanResult:
+           trace: dict[str, Any] | None, t_start: float, c_start: float,
+           progress: PathProgress | None = None) -> PlanResult:
     """The end of a plan: stage times, counters and the judge's verdict (``scenarios.finalize``).
 
     ``result``: the realized path (``.waypoints``) or None with ``reason``; ``trace``: what
-    ``record_trace`` kept (None when off).  Shared by :func:`plan` and ``wsplan.pipelines.paper``.
+    ``record_trace`` kept (None when off); ``progress``: the call's snapshots, closed here with the
+    returned path at the time of return.  Shared by :func:`plan` and ``wsplan.pipelines.paper``.
     """
     if result is None and BUDGET_EXHAUSTED in reason:  # a stage that stopped at the deadline without raising
         stats.budget_exhausted_in = stats.budget_exhausted_in or reason.split(BUDGET_EXHAUSTED, 1)[1].split()[0]
@@ -158,12 +196,14 @@ def finish(scenario: Scenario, result, reason: str, stats: PlanStats, timers: St
             stats.trace = trace
         # running out of budget is "no_solution", as for OMPL's planners; "timeout" is the
         # runner's word for a run it had to kill
-        return finalize(scenario, False, None, time_s, cpu_s, checks, stats.as_dict(), reason=reason)
+        return finalize(scenario, False, None, time_s, cpu_s, checks, stats.as_dict(), reason=reason,
+                        progress=progress.closed(None, time_s) if progress is not None else None)
     W = result.waypoints
     if trace is not None:
         stats.trace = trace
     stats.waypoints = int(len(W))
-    return finalize(scenario, True, W, time_s, cpu_s, checks, stats.as_dict())
+    return finalize(scenario, True, W, time_s, cpu_s, checks, stats.as_dict(),
+                    progress=progress.closed(W, time_s) if progress is not None else None)
 
 
 # ----------------------------------------------------------------------------- plot hooks of `wsplan plan --plot`

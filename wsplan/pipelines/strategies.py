@@ -20,7 +20,7 @@ import numpy as np
 from scenarios import Scenario, World
 from wsplan.core.keypoints import KeypointTree
 from wsplan.pipelines.attempts import Attempt, AttemptContext
-from wsplan.pipelines.run import PlanRun, PlanStats, StageTimers
+from wsplan.pipelines.run import PathProgress, PlanRun, PlanStats, StageTimers
 from wsplan.realize.local_bridge import SearchOptions
 from wsplan.realize.subdivision import Realized
 from wsplan.states.find_next_state import KeypointSpace
@@ -31,7 +31,7 @@ from wsplan.workspace.path_source import PathSource
 class Job:
     """One ``plan()`` call's problem and the machinery every strategy shares, built once.
 
-    ``trace`` is None unless the call records one.
+    ``trace`` is None unless the call records one; ``progress`` is the call's path snapshots.
     """
 
     scenario: Scenario
@@ -46,6 +46,7 @@ class Job:
     stats: PlanStats
     timers: StageTimers
     trace: dict[str, Any] | None
+    progress: PathProgress
     _attempts: list[Attempt] | None = field(default=None, repr=False)
 
     @property
@@ -73,9 +74,9 @@ def build_job(run: PlanRun, scenario: Scenario, paths: str, leader_step: float) 
     timers.add("decomposition", t0)
     run.stats.path_source = source.mode
     space = run.space = KeypointSpace(world, opts.fns.margin_frac * scenario.robot.radius, source.solid)
-    ctx = AttemptContext(world, space, source, opts, tree, pinned, leader_step, timers)
+    ctx = AttemptContext(world, space, source, opts, tree, pinned, leader_step, timers, run.progress)
     return Job(scenario, world, source, space, ctx, tree, pinned, P_start, P_goal, run.stats, timers,
-               run.trace if opts.record_trace else None)
+               run.trace if opts.record_trace else None, run.progress)
 
 
 @dataclass

@@ -18,7 +18,7 @@ from wsplan.core.budget import BudgetExhausted
 from wsplan.core.motion_check import path_sweep
 from wsplan.core.polyline import arclength, clean_polyline, end_cosines, point_at, unit
 from wsplan.pipelines.attempts import AttemptContext
-from wsplan.pipelines.run import record_trail
+from wsplan.pipelines.run import PathProgress, record_trail
 from wsplan.pipelines.strategies import Job, Proposal
 from wsplan.realize.subdivision import Realized, Realizer, motion_gaps
 from wsplan.states.reversal import turn_in_place, turn_spots
@@ -68,9 +68,11 @@ class Trails:
     the cheapest) and at plain or straight-through-passages legs (:attr:`axes`); :meth:`in_corridor`
     and :meth:`through_passages` give the other views, which share every cache."""
 
-    def __init__(self, scenario: Scenario, world: World, source: PathSource, opts: TrailOptions):
+    def __init__(self, scenario: Scenario, world: World, source: PathSource, opts: TrailOptions,
+                 progress: PathProgress | None = None):
 
         self.world, self.source, self.opts = world, source, opts
+        self.progress = progress  # every realized path and its shortenings are offered to it
         self.chain = world.chain
         self.r = world.r
         self.n = self.chain.n
@@ -262,6 +264,11 @@ class Trails:
                 pool = np.concatenate([pool, P_to[None]])
             yield pool, body
 
+    def offer(self, res: Realized) -> None:
+        """Offer a realized path to the call's snapshots (:class:`wsplan.pipelines.run.PathProgress`)."""
+        if self.progress is not None:
+            self.progress.offer(self.world, res)
+
     def sweep(self, W: np.ndarray) -> float:
         """The paper's objective: summed key-point path length along the dense path."""
         return path_sweep(self.world, W)
@@ -408,9 +415,12 @@ def realize_candidate(c: Candidate, realizer: Realizer, stats, trails: Trails, c
     capped = realizer if cap is None else realizer.until(min(cap, realizer.deadline))
     res = (capped.run_pool(c.pool, c.Q, c.motion_ok) if trails.opts.realize_pools
            else capped.run(c.pool, c.Q[0], c.Q[-1]))
+    trails.offer(res)
     if trails.opts.prune_rounds:
         res = realizer.prune(res, trails.opts.prune_rounds)
+        trails.offer(res)
     res = realizer.shortcut(res)
+    trails.offer(res)
     res.how = c.how
     res.disc_paths = [np.asarray(b).tolist() for b in c.bodies]
     return res
