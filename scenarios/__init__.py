@@ -38,7 +38,8 @@ _NAMES = {
     "planning": ("Planner", "PlannerDeclaration", "PlanResult", "check_options", "declaration_of",
                  "declare", "finalize", "get_planner", "planner_names", "register"),
     "robot": ("PlanarChain", "wrap_angle"),
-    "world": ("Contact", "World", "link_distances", "segment_distances"),
+    "world": ("Contact", "World"),
+    "capsules": ("link_distances", "segment_distances"),
     "generators": ("GENERATORS", "GeneratorError", "generate"),
     "suites": ("load_suite", "suite_names", "suite_paths"),
 }
