@@ -10,6 +10,9 @@ takes.  :meth:`Deadline.bounded` runs such a piece of work in a worker thread (G
 GIL) and returns at the deadline whether or not it has finished; the abandoned worker stops at
 its own next check (it shares the deadline), so what runs on after ``plan()`` has returned is at
 most the rest of one GEOS call.
+
+Paper: no step of it; the paper sets no time limit.  The budget is the benchmark's contract, the
+same hard limit for every planner.
 """
 
 from __future__ import annotations

@@ -4,6 +4,8 @@ Each module with compiled functions compiles them, or loads them from numba's on
 import, through :func:`at_import`, so that nothing compiles inside a timed ``plan()`` call (as
 :mod:`scenarios.kernel` does for the collision kernel).  :func:`compile_seconds` says what that
 cost per module in this process; the benchmark records it in ``environment.json``.
+
+Paper: no step of it (how the stages run, not what they do).
 """
 
 from __future__ import annotations

@@ -9,6 +9,9 @@ first invalid one (the cheap rejection: most colliding motions fail there, at a 
 per state), then the certificate of each motion whose samples all pass.  A motion that passes
 its samples but not its certificate grazes an obstacle, a wall or another link between two
 samples; its failing state is where the certificate gave up.
+
+Paper: the collision check of Sections 3 and 5 ("the paths are then checked for collisions").
+Departs in its rule: every motion is certified free between the samples too, as the judge requires.
 """
 
 from __future__ import annotations

@@ -1,6 +1,9 @@
 """Polyline helpers shared by the stages: arclength, points at arclength parameters, resampling,
 duplicate-vertex removal and the unit vector (compiled with numba where the trail relaxation calls them
-in its loops)."""
+in its loops).
+
+Paper: no step of it (helpers of Section 3's disc paths and of the trails along them).
+"""
 
 from __future__ import annotations
 

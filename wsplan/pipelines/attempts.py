@@ -330,11 +330,8 @@ class AttemptContext:
         """``attempts`` with the joint-space pool (kind ``joint``, led by the first attempt's
         primary) before them where its estimated sweep (:func:`wsplan.states.trail.pool_estimate`) is below
         that of the first attempt's states in its first corridor, or that attempt has none; else
-        right after that attempt: the cheaper pool first, as the trail candidates are ranked.
-        (Measured on tuning seeds, against the joint pool always first: chain16_fixed 0-319, the
-        same 275 of 320 solved, median 0.21-0.22 -> 0.18 s, quality 1.08-1.09 -> 1.07-1.08; rp_fixed_4r 0-99,
-        100 of 100 both, median 0.049 -> 0.024 s: a short arm's drag needs no subdivision where the
-        joint-space motion needs four to six.)"""
+        right after that attempt: the cheaper pool first, as the trail candidates are ranked (a
+        short arm's drag needs no subdivision where the joint-space motion needs several)."""
         joint = Attempt("joint", attempts[0].primary)
         chain = self.world.chain
         P_start, P_goal = chain.keypoints(scenario.start)[0], chain.keypoints(scenario.goal)[0]
@@ -359,11 +356,9 @@ class AttemptContext:
         a corridor is searched for only when its turn comes (time: ``topological_search``).
 
         Attempt after attempt, each through its corridors; or, ``corridors_first``, corridor
-        number 0 of every attempt, then number 1 of those that have one, and so on.  (Measured on
-        corridor_4r tuning seeds 6, 7, 46, 48, 54 and 56: the turns and the forward leads fail
-        in all four of their corridors, 0.1-0.8 s each, before the backward lead solves in its
-        first, in 0.03-0.05 s; FindNextState solved in a corridor beyond the first of its
-        attempt in 3 of 19 runs on tuning seeds of six families.)  At most ``max_corridors``
+        number 0 of every attempt, then number 1 of those that have one, and so on: on dead-end
+        corridors the turns and the forward leads fail in all their corridors before the backward
+        lead solves in its first.  At most ``max_corridors``
         (default ``max_topological_paths``) per attempt; ``defer_enclosing``: a fixed base's
         corridors in the order of :meth:`ranked_corridors`."""
         n_max = self.opts.max_topological_paths if max_corridors is None else max_corridors
@@ -410,14 +405,12 @@ class AttemptContext:
         length of the leader's path before it straightens into the goal chain (and leaves the
         start chain along the first): where the loop between the two encloses an obstacle -- the
         path comes round the wrong side of it -- the final stretch must cross it and subdivision
-        cannot help (measured on paper_rp_6r: corridors 0-2 fail after 6 nested subdivisions
-        each, 0.27 s; corridor 3, the first without such a loop, is solved in 0.04 s).
+        cannot help.
 
         A fixed base is not dragged along the path; its chain sweeps from the start chain to the
         goal chain while the leader follows its path, so the loop from the base along the start
         chain to the leader, along the leader's path and back along the goal chain must enclose
-        no obstacle (:meth:`_base_loop_blocked`; measured on chain16_fixed tuning seeds 0-119,
-        with ``fns.avoid_self``: median 0.63-0.71 s -> 0.35-0.43 s, 98 -> 99 of 120 solved)."""
+        no obstacle (:meth:`_base_loop_blocked`)."""
         blocked = self._end_loops_blocked if self.pinned is None else self._base_loop_blocked
         deferred = []
         for corridor in itertools.islice(self.source.corridors(Ps[e], Pg[e]), self.opts.max_topological_paths):

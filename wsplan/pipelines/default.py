@@ -57,86 +57,73 @@ returns at the deadline even inside a long GEOS call, and a plan that runs out o
 ``stats["budget_exhausted_in"]``.  ``plan()`` itself orchestrates: disc paths and corridors come
 from ``wsplan.workspace.path_source``, and it fills one :class:`PlanStats`.
 
-Departures from the paper, and why (measured with ``python -m bench.experiments.wsplan_targets``):
+Departures from the paper, and why (the measurements behind them: ``docs/tuning.md``):
 
 * The primary key point is the chain end that leads along the path, not the point "with most
   neighbors": dragging a chain by its middle folds both halves in a narrow passage.
 * Intermediate states follow the leader's trail (Algorithm 1's placement with the previous
   positions on the trail) instead of the drag towards the previous positions alone: the drag cuts
-  corners in corridors, and repairing that took 30-290 subdivisions and failed in most of them.
+  corners in corridors, and repairing that took many subdivisions and failed in most of them.
 * Topological paths are not always taken cheapest first: FindNextState's pool among the trail
   candidates takes the first corridor along which the dragged chain does not meet its goal (or
   leave its start) round the wrong side of an obstacle
   (:meth:`wsplan.pipelines.attempts.AttemptContext.ranked_corridors`), and a trail pool whose bridge would have to
   sweep an obstacle is not realized (``wsplan.states.trail.loop_encloses``): cheap polygon tests in place of failed
-  subdivisions
-  (paper_rp_6r: 1.1-1.3 s -> 0.3-0.45 s).  The test is a heuristic -- on paper_rp_4r_1 it flags a
+  subdivisions.  The test is a heuristic -- on paper_rp_4r_1 it flags a
   corridor FindNextState does solve -- so the FindNextState attempts themselves (second opinion
   and fallback) keep the cheapest-first order.
 * A fixed base's FindNextState attempts take first the corridors along which the chain can sweep
   from its start to its goal without crossing an obstacle: where the loop of the start chain,
   the leader's path and the goal chain encloses one, the leader's path goes round the wrong side
-  of it (``defer_enclosing``; chain16_fixed tuning seeds 0-119: median 0.63-0.71 -> 0.35-0.43 s).
+  of it (``defer_enclosing``).
 * A fixed base also tries the joint-space motion from start to goal as a pool of states
   (``joint_pool``, :func:`wsplan.pipelines.attempts.joint_motion`), realized like a trail pool: runs of
   valid motions coordinated, the gaps where it collides subdivided and, where the subdivision gives
   up, bridged; it goes before FindNextState's drag where its estimated sweep is the lower
   (:meth:`wsplan.pipelines.attempts.AttemptContext.with_joint_pool`).  Dragged by its tip (Algorithm 1),
   a long arm sweeps round its base along the tip's disc path and folds onto itself and the
-  obstacles that path skirts; the joint-space motion keeps each link's own turn (chain16_fixed
-  tuning seeds 0-319: 257 -> 275 of 320 solved, median 0.35-0.42 -> 0.18 s; rp_fixed_4r seeds
-  0-99: 100 of 100 both, median 0.023 -> 0.024 s).
+  obstacles that path skirts; the joint-space motion keeps each link's own turn.
 * A fixed base's FindNextState states are realized as a pool (``drag_pools``), as the trail pools
   are: the paper coordinates and subdivides every stretch between consecutive states, and where the
   subdivision of a long arm's coordinated stretch fails the attempt fails; as a pool, the drag's
   own valid linear motions stand where a coordinated stretch collides, and only the gaps between
-  them are subdivided (and bridged) (chain16_fixed tuning seeds 0-319: 275 -> 285 of 320 solved, none
-  lost, median 0.18-0.21 -> 0.18 s, median quality 1.07-1.08 both; rp_fixed_4r seeds 0-99: the
-  same 100, 0.022 s both).
+  them are subdivided (and bridged).
 * FindNextState keeps each placed link clear of the links placed before it, not only of the
   obstacles (``fns.avoid_self``, :mod:`wsplan.states.find_next_state`): a 16-link chain dragged by its tip
   folds onto itself, and the states that self-collide are dropped, leaving stretches of several
-  chain lengths that the subdivision cannot free (chain16_fixed tuning seeds 0-119: 92 -> 99 of
-  120 solved, median 0.27 -> 0.41 s; rp_10r seeds 100-119: quality 1.23 -> 1.20).
+  chain lengths that the subdivision cannot free.
 * The FindNextState attempts take every lead's cheapest corridor first (the paper: the next
   topological path of the same primary): on dead-end corridors the forward leads fail in all
-  their corridors, 0.1-0.8 s each, before the backward lead solves in its first (corridor_4r
-  tuning seeds 6, 7, 46, 48, 54, 56: 3.8-8.1 s -> 1.8-3.7 s CPU).
+  their corridors before the backward lead solves in its first.
 * The reversal of Fig. env1 is an in-place turn at a roomy spot on the way, not at the goal itself
   (the goal of a dead-end corridor has no room to turn).
 * The length objective also runs over long spans of the finished path (the shortening pass), not
-  only between consecutive states; it is what brings the quality within ~10 % of the lower bound.
+  only between consecutive states; it is what brings the quality close to the lower bound.
 * A gap of a trail pool (where the chain reconfigures instead of following its trail) that the
   paper's subdivision cannot free is bridged by a small joint-space RRT-Connect between the gap's
   states (:mod:`wsplan.realize.local_bridge`, at most 500 tree steps each; counted in ``stats["local_bridges"]``).
   It joins the gaps of pools only (the trail pools, a fixed base's joint-space and FindNextState
-  pools), never a stretch of the mobile FindNextState attempts (rooms_4r tuning seed 27 runs out of
-  a 5 s budget without it and is solved in 1.7 s with it).
+  pools), never a stretch of the mobile FindNextState attempts.
 * Where the trails and the FindNextState attempts fail, the trails are tried once more (with at
   most half the time left) straight along the axis of each narrow passage (narrowest chord under
   ``trail.axis_width`` robot widths) the leader's path takes, a link and a half before and after its
   middle (:mod:`wsplan.workspace.passages`): the shortest disc path reaches a door between a wall's end and the
   box edge on the diagonal and turns at its mouth, where the followers' links cut its corners.  Where
   a trail path gets a second opinion and the FindNextState attempt finds none, this retry is the
-  second opinion.  (Tuning seeds 0-299 of rooms_4r and 0-99 of seven more families: 981 of 990
-  plans unchanged; rooms_4r seed 178 solved, 289 -> 290 of 290; eight second opinions, e.g.
-  door_4r seed 54 quality 1.27 -> 1.07, seed 15 1.97 -> 1.64, bugtrap_4r seeds 26 and 66 0.005 worse.)
+  second opinion.
 * The last resort is a sampling-based search (``joint_search``): where the FindNextState attempts
   have found no path by half the budget, the same RRT-Connect searches from start to goal over the
   whole world with the rest of it, restarted afresh every 1000 steps, its trees' nearest neighbours
   by OMPL's joint metric (:func:`wsplan.realize.local_bridge.search`), and its path is realized as a pool
   and shortened (``stats["solved_by"]`` ``search:<primary>``).  It runs only where the leader has a disc path to
   its goal.  A 16-link fixed-base arm whose start and goal chains are curled defeats the drag, the
-  joint-space pool and their subdivision in every corridor (chain16_fixed tuning seeds 0-319: 283
-  of 320 solved without the search, 320 with it, median time 0.22 -> 0.24 s in the same session).
+  joint-space pool and their subdivision in every corridor.
   With it, wsplan is a workspace planner with a sampling-based fallback; the results say which
   paths came from where.
 * The finished path, whatever produced it, goes through random joint-space shortcuts
   (``joint_shortcut``, :mod:`wsplan.realize.joint_shortcut`; OMPL's ``partialShortcutPath`` by the judge's
   rule): the coordination moves all key points at once and leaves a joint that swings out and
-  back while the others are right; the baselines' paths get OMPL's simplifier.  Tuning seeds
-  0-19 of the twelve families: all 240 paths shorter, median quality door_4r 1.184 -> 1.148,
-  rp_6r 1.133 -> 1.082, rp_narrow_4r 1.259 -> 1.208, median time x1.07-1.28 (+3-47 ms).
+  back while the others are right; the baselines' paths get OMPL's simplifier.
 
 Each departure can be switched off for an ablation (``python -m bench.experiments.ablations``):
 ``use_trails=false``, ``second_opinion_above=0``, ``trail.rank_corridors=false``, ``trail.fns_always=false``,
@@ -176,7 +163,7 @@ from wsplan.states.reversal import ReversalOptions
 from wsplan.states.trail import TrailOptions
 
 # the decomposition modules are imported with the planner, as the baselines import ompl: not on
-# the first plan() call, inside the timed region (measured: 16 ms, cached bytecode)
+# the first plan() call, inside the timed region
 from wsplan.workspace import decomposition, disc_paths, regions, topology  # noqa: F401
 
 
@@ -218,9 +205,7 @@ class PlannerOptions:
         key-point moves (followers forced onto the leader's way, e.g. a chain that must move
         sideways) times the ends' detour, plus a half turn when the chain must turn round
         (:meth:`wsplan.pipelines.trails.Trails.must_turn`), the first direct FindNextState attempt runs too, for at most
-        as long as the trails took, and the shorter path wins; 0 = never.  (Measured:
-        paper_rp_4r_1 1.39 -> 1.06; without the half turn quick_rp_narrow_4r spent 0.25 s on
-        second opinions that all failed.)
+        as long as the trails took, and the shorter path wins; 0 = never.
     record_trace: keep disc paths, intermediate states and key-point paths in
         ``stats["trace"]`` (for :mod:`wsplan.figures.layers`; off by default, it is bulky).
     trail, fns, coordination, subdivision, reversal: the stage options (dataclasses; dicts accepted).

@@ -45,25 +45,24 @@ Not used (the default planner's departures): trails (:mod:`wsplan.states.trail`)
 corridor ranking and blocked-pool tests, pool realization (``Realizer.run_pool``), pruning and
 the shortening pass (``Realizer.prune``, ``Realizer.shortcut``), the decaying objective step.
 
-Where the paper is silent or its literal reading fails, what we chose (measured on the paper
-suite, budget 10 s, ``python -m bench.experiments.ablations``; each choice is an option):
+Where the paper is silent or its literal reading fails, what we chose (each choice is an option;
+the measurements behind them: ``docs/tuning.md``):
 
 * *Primary key point* (``primary``).  The paper's "most neighbors" is a tie on a chain (every
-  interior key point has two); trying the ties most central first (``most_neighbours``) solves
-  none of the six paper scenarios: dragged by its middle a chain folds both halves in a narrow
-  passage.  The default (``leading``) is the default wsplan's order: the chain end that leads
-  along its disc path, the other end, then the middle (:func:`wsplan.core.keypoints.primary_candidates`),
-  with the turn attempts of step 8 (5 of 6 with the other defaults).
+  interior key point has two); trying the ties most central first (``most_neighbours``) fails:
+  dragged by its middle a chain folds both halves in a narrow passage.  The default (``leading``)
+  is the default wsplan's order: the chain end that leads along its disc path, the other end,
+  then the middle (:func:`wsplan.core.keypoints.primary_candidates`), with the turn attempts of
+  step 8.
 * *A FindNextState state that stays in collision* (``invalid_states``).  The paper: "if a
   collision cannot be avoided, we will choose another topological path" (``next_path``); with
   it no scenario is solved, since some state of every corridor stays in collision.  The default
   (``drop``) leaves the state out and lets the subdivision bridge its neighbours.
 * *"Next point q on the shortest point path"*.  Jumping vertex to vertex (``fns.leader_step =
-  inf``) drags the chain straight along long jumps and cuts corners (3 of 6 solved, paper_door_4r
-  lost); the default wsplan's resampling at half the shortest link solves 4 (not the dead end of
-  paper_env1_4r); by default the path is resampled at one key-point radius
-  (``leader_step_radii``, vertices kept): the followers then trail closely enough behind the
-  leader to leave a corridor without cutting its mouth's corners (5 of 6).
+  inf``) drags the chain straight along long jumps and cuts corners; by default the path is
+  resampled at one key-point radius (``leader_step_radii``, vertices kept), finer than the
+  default wsplan's half the shortest link: the followers then trail closely enough behind the
+  leader to leave a corridor without cutting its mouth's corners.
 * *How a state is judged*: by the shared World (the whole robot, the judge's notion).
 * *Coordination parameters* (discretization, alpha's scale, the velocity bound, the tolerance)
   are those of :class:`wsplan.realize.coordination.CoordinationOptions`; the paper gives none.

@@ -1,7 +1,11 @@
 """The bookkeeping one ``plan()`` call of either pipeline shares: its clocks, options and budget
 (:class:`PlanRun`), stage timers, the stats it reports (:class:`PlanStats`), its path snapshots
 (:class:`PathProgress`), the judge's verdict at the end (:func:`finish`) and the ``wsplan plan --plot``
-layers."""
+layers.
+
+Paper: no step of it: the bookkeeping of the shared ``plan()`` interface; the path snapshots serve
+the benchmark's anytime measures, which the paper does not report.
+"""
 
 from __future__ import annotations
 

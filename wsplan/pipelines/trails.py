@@ -2,7 +2,12 @@
 pools of states along the leader's trail (:class:`Trails`), led by either chain end, with or
 without the start and goal chains' cusps, turned in place (Fig. env1) where both ends have a cusp
 in a narrow place, and FindNextState's own states as pools of the same kind; the cheapest
-candidate of each kind is realized (:func:`realize_best`)."""
+candidate of each kind is realized (:func:`realize_best`).
+
+Paper: Algorithm 1's placement (Section 3) along the leader's trail, and the reversal of Fig. env1.
+A departure in itself: the paper drags each follower towards its previous position (the
+departures in :mod:`wsplan.pipelines.default`).
+"""
 
 from __future__ import annotations
 
@@ -375,12 +380,11 @@ def realize_best(cands: list[Candidate], realizer: Realizer, stats, trails: Trai
     without the chains' cusps, turned -- cheapest first, and keep the shortest valid result; stop
     once a result is shorter than the next candidate's pool as it stands, or after
     :attr:`~wsplan.states.trail.TrailOptions.realize` candidates with a result
-    (:attr:`~wsplan.states.trail.TrailOptions.realize_unsolved` without one).  (Realizing shortens a
-    pool a lot, so that stop is greedy: realizing every kind was measured, paper_door_4r 1.24 ->
-    1.20, at 1.5-2x the time.)"""
+    (:attr:`~wsplan.states.trail.TrailOptions.realize_unsolved` without one).  Realizing shortens a
+    pool a lot, so that stop is greedy: realizing every kind gains little at much more time."""
     kinds: dict[str, Candidate] = {}
     for c in cands:
-        # measured on paper_rp_6r: such a bridge fails after 6 nested subdivisions (0.16 s)
+        # such a bridge fails after the subdivision's whole depth (docs/tuning.md)
         if c.blocked and trails.opts.rank_corridors:
             continue
         if c.how not in kinds or c.cost < kinds[c.how].cost:

@@ -22,11 +22,6 @@ sweep (:func:`wsplan.core.motion_check.motion_sweeps`, the judge's measure) is s
 in compiled chunks with the deadline checked between them; the random stream is seeded with a
 constant, so the pass is deterministic but for the budget.
 
-Measured with the planner on tuning seeds 0-19 of the twelve families, with and without the pass
-in the same run: all 240 paths shorter; median quality door_4r 1.184 -> 1.148, rp_6r 1.133 ->
-1.082, rp_narrow_4r 1.259 -> 1.208, rp_dense_4r 1.134 -> 1.099, the others 0.006-0.015 less;
-median time x1.07-1.28 (rp_fixed_4r 0.027 -> 0.031 s, door_4r 0.064 -> 0.086 s).
-
 Examples
 --------
 >>> import numpy as np

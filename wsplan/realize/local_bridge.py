@@ -24,16 +24,10 @@ one, and ``subdivision.bridge.max_steps=0`` switches them off for an ablation.
 random stream, the next step length) every thousand steps: the planner's last resort
 (``joint_search``), also a departure.  A bidirectional tree whose roots sit in cramped
 configurations grows by few of its long steps and stalls; its time to a path is heavy-tailed, and
-restarts cut the tail (measured on the 37 chain16_fixed tuning instances 0-319 the attempts miss,
-2.5 s each: one search of 5000 steps found 23 paths, restarts every 500 steps 34, and with the step
-alternating between one and one and a half chain lengths 37).  Its trees find the node nearest to a
-sample by OMPL's weighted joint metric, not by the key points (the bridges' metric): a node whose
-key points lie near a random state's is seldom one a short motion joins to it.  On the search alone
-from start to goal, chain16_fixed tuning seeds 320-419, 2.5 s each: 100 of 100 found either way, 90th
-percentile of the time 0.71 s by key points (restarts every 500 steps) and 0.073 s by the joint
-metric (every 1000).  The bridges keep the key-point metric: with the joint one, chain16_fixed
-tuning seeds 0-159 without the search gave 153 paths instead of 140, but longer ones (median
-quality 1.076 -> 1.099 on the 139 both solved).
+restarts cut the tail.  Its trees find the node nearest to a sample by OMPL's weighted joint
+metric, not by the key points (the bridges' metric): a node whose key points lie near a random
+state's is seldom one a short motion joins to it.  The bridges keep the key-point metric, which
+gives them shorter paths.
 """
 
 from __future__ import annotations
@@ -59,10 +53,7 @@ class BridgeOptions:
 
     max_steps: tree steps tried (each a motion checked, towards a random sample or in a connect)
         before giving up (0 = no bridges: the paper's subdivision alone).  The limit that binds,
-        so that the result does not depend on the machine's speed.  (Measured before the search was
-        compiled: on rooms_4r tuning seeds 0-99, 1000 steps solved 96 of 96 and 500 solved 95,
-        but 1000 made quick_rp_narrow_4r, whose failing pools try three bridges, 0.51 -> 0.8 s
-        against the 1 s budget of ``make bench``.)
+        so that the result does not depend on the machine's speed.
     max_seconds: wall time of one bridge (s), a safety cap; the planner's deadline also stops it.
     reach: the sampling region: base positions within ``reach`` chain lengths of the box around
         both states' key points (clipped to the world), every angle over its whole range.

@@ -80,11 +80,9 @@ class SubdivisionOptions:
     shortcut_max_turn: nor spans over which the chain turns by more than this (rad): straight
         initial paths through a turn pull the links through zero length and do not converge.
     shortcut_max_iter: optimizer iterations per shortening round; its configurations are rebuilt
-        from link directions and checked, so it needs no exact convergence (measured: spans that
-        are kept converge in 2-6 iterations; the turning ones made the pass 4x slower).
+        from link directions and checked, so it needs no exact convergence.
     shortcut_min_round_gain: no further round after one that shortened the path by less than
-        this fraction of its sweep (measured on quick and paper: rounds gain 0.2-4.5 %, a round
-        after one of < 0.25 % gained < 0.25 % again).
+        this fraction of its sweep (a round after a small gain gains little again).
     bridge: where the subdivision gives up on a pool's gap (:meth:`Realizer.run_pool`), the local
         joint-space search between the gap's states (:mod:`wsplan.realize.local_bridge`, a departure from
         the paper; ``max_steps=0``: off).
@@ -185,8 +183,7 @@ class Realizer:
         motions (valid by construction), so the result is never worse than the pool.  A gap
         between runs (a follower folding at a cusp of the trail) is bridged by a coordinated
         stretch with the paper's subdivision, from the last valid state before the gap to the
-        first one after it.  (Starting a failed bridge a chain length earlier was tried: it did not
-        rescue paper_rp_6r and cost time elsewhere.)
+        first one after it.
         """
         M = len(P)
         stretches, i = [], 0
@@ -368,8 +365,7 @@ class Realizer:
         """Stretches that fail by a self-crossing alone become the joint-space motion between their
         ends (one motion, the judge's own interpolation) where that is valid: moving in joint
         angles no link passes through zero length, which is what folds the coordinated key points
-        onto themselves (measured, chain16_fixed seeds 0 and 6: 2.5 and 2.2 s -> 0.2 and 0.4 s of
-        CPU).  Checked in one batch; the others are subdivided."""
+        onto themselves.  Checked in one batch; the others are subdivided."""
         t0 = time.perf_counter()
         crossing = [s for s in failing if crossing_pairs(self.chain.keypoints(s.bad_q), self.world.r)[0][0]
                     and not self._collides_obstacle(s.bad_q)]
@@ -414,7 +410,7 @@ class Realizer:
         """Look one step ahead: coordinate A -> M -> B for every candidate M at once and keep the one
         whose two stretches have the fewest invalid states (the first fully valid one wins).
         Without this, a candidate close to an end state makes no progress and the recursion
-        runs out of depth (measured on the corner test: 6 nested subdivisions, still colliding)."""
+        runs out of depth."""
         if len(C) == 1:
             return 0
         m = len(C)
@@ -518,7 +514,7 @@ class Realizer:
         """Drop intermediate states whose neighbours are joined by a valid and shorter coordinated
         stretch (the paper's objective, the sum of key-point path lengths); each round
         coordinates and checks every skip-one candidate in one batch and applies the best
-        non-overlapping ones (skipping two as well was measured: no shorter paths, more time).  Bridges and pool
+        non-overlapping ones (skipping two as well gives no shorter paths).  Bridges and pool
         motions leave detours that a longer stretch across them straightens."""
         if not res.ok:
             return res

@@ -24,14 +24,14 @@ Departures from the paper, and why:
   ``leader_step=inf`` is the paper's vertex-to-vertex rule.  Measured in bench/experiments/wsplan_targets.py.
 * With the previous positions on the leader's own trail the same placement rule slides every
   follower along that trail; :mod:`wsplan.states.trail` applies it exactly and is what the planner uses
-  for mobile bases (this module's drag lets followers cut the corners of narrow passages:
-  measured, 30-290 subdivisions and failures on the doors, corridors and zigzag).  This module
+  for mobile bases (this module's drag lets followers cut the corners of narrow passages, which
+  the subdivision repairs at great cost or not at all).  This module
   serves fixed bases, the planner's fallback and the subdivision's via states.
 * A placed link also keeps 2 r + margin from the links placed before it that share no key point
   with it (``avoid_self``): the paper adjusts key points to avoid obstacles only, and a long chain
-  dragged by its tip folds onto itself -- on chain16_fixed tuning seeds, 20-90 % of an attempt's
-  states self-collided and were dropped.  The rotation search turns the link away from the
-  chain as from an obstacle; pushing out does not try (it moves away from obstacles only).
+  dragged by its tip folds onto itself, and the states that self-collide are dropped.  The
+  rotation search turns the link away from the chain as from an obstacle; pushing out does not
+  try (it moves away from obstacles only).
 * A fixed base (key point 0 pinned) is handled FABRIK-style: after the breadth-first pass from
   the primary, a pass from the pinned base re-places the chain outwards (repeated ``fixed_passes``
   times, fewer once the leader ends within the clearance margin of ``q``), so the leader only

@@ -12,6 +12,9 @@ insert a rigid rotation in place — states every ``step_angle`` — about a piv
 state's centroid, the goal's centroid, their midpoint), in the aligning direction or the other
 way round, and keep the first candidate whose whole swept motion the World accepts.  Every
 stretch, reversal or not, then ends in a coordinated stretch into the exact goal.
+
+Departs: where the goal has no room (a dead-end corridor), the turn is made in place at a roomy
+spot on the way (:func:`turn_spots`, :func:`turn_in_place`), not at the goal.
 """
 
 from __future__ import annotations

@@ -60,8 +60,7 @@ Where we depart from the paper / the theorem:
 
 The descent is compiled (numba; :func:`_descend`), on the collision kernel's segment distances and
 motion check: a step of a 16-link chain evaluates E on 31 bent chains in a few tens of
-microseconds (measured: 240 unfoldings of random 3-16-link folds, 19.9 s in numpy -> 1.9 s, the
-same reasons and step counts in 239; the states differ by rounding, which a long descent amplifies).
+microseconds (the states differ from numpy's by rounding, which a long descent amplifies).
 
 The intermediate state for the subdivision (:func:`unfolded_state`) is the end of that unfolding,
 anchored at the base side or, for a mobile base, the tip side, whichever ends straighter.  The

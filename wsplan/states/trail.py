@@ -20,6 +20,9 @@ passage a few widths wide the larger clearance puts the trail near the middle.
 A follower is placed at the *largest* trail parameter before its predecessor's whose point is at
 chord distance l -- the point just behind, never an earlier loop of the trail.  Everything is
 vectorized over the states of a leg (a loop over the key points only: each needs its predecessor).
+
+A departure from the paper's drag, which moves each follower towards its previous position and
+so cuts the corners of narrow passages (the departures in :mod:`wsplan.pipelines.default`).
 """
 
 from __future__ import annotations
@@ -53,26 +56,17 @@ class TrailOptions:
         or end n, through the end chains or leaving out their cusps, FindNextState's, turned),
         cheapest first, once one of them has been realized; the shortest result wins.
     realize_unsolved: how many while none has been: the estimate does not tell which pool the
-        subdivision can realize (rooms_4r tuning seeds 0-99: 3 -> 6 solved 94 instead of 88 of
-        96).  Once one has, the greedy stop below mostly ends the round anyway: on quick and the
-        random-polygon tuning instances, 6 throughout realized the same 46 pools as 3.
+        subdivision can realize.  Once one has, the greedy stop below mostly ends the round anyway.
     fns_always: FindNextState's own states (led by either end through its first ranked corridor)
         join the candidates as pools always, unless the turn in place, tried first where both ends
         have a cusp in a narrow place, is valid; false = only when no trail pool is valid throughout.
-        (Measured on tuning seeds 0-29 of ten mobile families, one configuration after the other:
-        median quality rp_dense_4r 1.171 -> 1.095, rp_10r 1.183 -> 1.107, rp_6r 1.157 -> 1.113,
-        door_4r 1.241 -> 1.184, rp_narrow_4r 1.226 -> 1.197, rp_open_4r 1.163 -> 1.147; bugtrap,
-        rooms and zigzag the same paths; none solved less.  CPU time, paired median ratio: the
-        random-polygon families x1.0-1.4, door and bugtrap x0.96-0.98, corridor x0.78, rooms x1.06,
-        zigzag x1.35: FindNextState's states for both ends are built on every plan.  Not after a valid
-        turn in place: on paper_corridor_6r they took 0.066 -> 0.30 s for the same path; with the
-        exception, corridor_4r and zigzag_4r tuning seeds 0-29 keep their paths and times.)
+        FindNextState's states for both ends are then built on every plan: shorter paths on the
+        random-polygon families for some more time; after a valid turn in place they only cost time.
     prune_rounds: rounds of :meth:`wsplan.realize.subdivision.Realizer.prune` on each realized path.
     corridors: topological paths tried in turn (every leg in the k-th corridor of its query)
         before the planner falls back to FindNextState, where the cheapest corridor can be too
-        tight for the chain.  Default 1 (measured on paper_rp_6r: the trails fail in corridor 0
-        and solve corridors 1-3 at quality 1.30-1.70; FindNextState's pool in its first ranked
-        corridor solves it at quality 1.11 in the same candidate round).
+        tight for the chain.  Default 1: where the cheapest corridor fails, FindNextState's pool in
+        its first ranked corridor, in the same candidate round, gives the shorter path.
     rank_corridors: FindNextState's pool takes its first *ranked* corridor
         (:meth:`wsplan.pipelines.attempts.AttemptContext.ranked_corridors`) and pools whose bridge must
         sweep an obstacle are not realized (:func:`loop_encloses`); false = cheapest corridor
@@ -85,9 +79,7 @@ class TrailOptions:
         FindNextState second opinion found none), the legs are planned once more, straight along
         the axis of every passage narrower than this (in robot widths) that the leader's path
         takes (:mod:`wsplan.workspace.passages`), before the joint-space search; 0 = no such retry.
-        (Tuning seeds 0-39 with the straight legs on every plan instead: door_4r
-        median quality 1.127 -> 1.114, rp_narrow_4r 1.155 -> 1.171, rooms_4r 1.125 -> 1.128, at
-        1.3-2.4x the time.  As the retry: see the planner's departures.)
+        A retry rather than on every plan, where they cost time and help some families only.
     axis_lead: length of the straight leg before and after such a passage's middle, in longest
         link lengths (shorter where a disc of the leg's clearance would not stay free): a link
         crosses the passage on the straight, and the trail turns where there is room.
@@ -212,8 +204,7 @@ def leg_states(P_from: np.ndarray, leader: int, path: np.ndarray, P_to: np.ndarr
     the chain lying on the first chain length of the path, its leader that far along -- the
     caller bridges ``P_from`` to it.  (A straight line behind the leader along the path's first
     direction, the chain's place when the path is shorter than it, runs into the walls of a room
-    the chain starts in: on rooms_4r tuning seed 20, all 8 such pools began with 10 invalid
-    states.)  Returns ``(M, K, 2)`` in key-point order; the last state is ``P_to`` when ``into_chain``.
+    the chain starts in.)  Returns ``(M, K, 2)`` in key-point order; the last state is ``P_to`` when ``into_chain``.
     """
     K = len(P_from)
     order = np.arange(K) if leader == 0 else np.arange(K)[::-1]  # leader first

@@ -36,6 +36,9 @@ its deadline), when the offer pool is full (the caller grows it) or when a batch
 an end point inside the conservative margin (``loose``), whose exact test (distance to the true
 obstacles, :meth:`wsplan.workspace.disc_paths.DiscPathFinder._exact_clear`) stays in shapely; the caller
 writes the results into the pool and resumes.  Compilation happens at import (:func:`_compile`).
+
+Paper: Section 3's disc shortest paths, compiled: the same paths as the shapely reference, no
+departure.
 """
 
 from __future__ import annotations

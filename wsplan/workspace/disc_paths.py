@@ -33,10 +33,8 @@ true clearance >= r.
   reference (``shapely.covers`` and :func:`_lazy_astar`); the two agree on the lengths
   (``tests/test_disc_paths_kernel.py``), and may differ only where a vertex lies within that
   tolerance of a segment, which GEOS decides exactly (the lengths then differ by far less).
-  Measured (``bench/experiments/disc_path_speed.py``, 501 queries the planner makes on 16
-  rooms/zigzag/bugtrap/door 4R scenarios, interleaved): 1.48 -> 0.35 ms per query (median), the
-  queries' share of ``plan()`` 1.95 -> 0.33 s of 7.4 -> 5.9 s; the rest of a query is Python
-  (free-point tests, locating the end points, the corridor's cache).
+  The rest of a query is Python (free-point tests, locating the end points, the corridor's
+  cache); ``bench/experiments/disc_path_speed.py`` measures the two.
 * Departures.  The corridor is extended by the regions containing ``a`` and ``b``: the key points
   other than the one that chose the topological path may start or end in a neighbouring region.
   An end point that is truly free but lies inside the conservative grown obstacles (clearance in

@@ -12,8 +12,8 @@ the passage, where there is room.
 
 The planner uses these only in a retry of its trails, where the trails and the FindNextState
 attempts have found no path or the FindNextState second opinion has found none
-(``TrailOptions.axis_width``): on every plan, on tuning seeds, the straight legs cost time
-everywhere and shorten paths in some families, lengthen them in others.
+(``TrailOptions.axis_width``): on every plan, the straight legs cost time everywhere and
+shorten paths in some families, lengthen them in others.
 
 >>> import numpy as np, shapely
 >>> wall = shapely.box(4.0, 0.0, 4.2, 3.6)   # a wall from the floor, 0.4 short of the ceiling

@@ -1,6 +1,11 @@
 """Disc shortest paths and topological corridors for the planner: the decomposition modules
 (:mod:`wsplan.workspace.decomposition`, :mod:`wsplan.workspace.regions`, :mod:`wsplan.workspace.topology`,
-:mod:`wsplan.workspace.disc_paths`), or the conservative disc roadmap of ``scenarios``."""
+:mod:`wsplan.workspace.disc_paths`), or the conservative disc roadmap of ``scenarios``.
+
+Paper: Section 3 (topological paths and the disc paths inside them).  Departs with
+``paths="roadmap"`` (the shared conservative roadmap, one corridor) and where a corridor's disc
+space is cut at a third region's corner (the corridor is widened by its neighbours).
+"""
 
 from __future__ import annotations
 
@@ -15,7 +20,7 @@ from wsplan.core.budget import NO_DEADLINE, Deadline
 class PathSource:
     """Disc shortest paths and topological corridors for the planner.
 
-    Codes against the decomposition API of issue 4 (``decompose``, ``build_region_graph``,
+    Codes against the decomposition API (``decompose``, ``build_region_graph``,
     ``topological_paths``, ``DiscPathFinder``); falls back to ``scenarios.disc_roadmap(...,
     conservative=True)`` (clearance >= r) with one corridor (``None``) when those modules are
     missing or ``mode="roadmap"``.
@@ -42,8 +47,7 @@ class PathSource:
                 # paths without a corridor (the ends' unrestricted paths, the subdivision's via
                 # points) by the lazy search over every region: the same lengths without the
                 # global roadmap's O(V^2) build, which a fresh process paid on its first such
-                # query (measured, one fresh process per run: paper_rp_4r_1 0.31 -> 0.21 s,
-                # paper_rp_6r 0.42-0.57 -> 0.29-0.42 s, no scenario slower beyond noise)
+                # query (docs/tuning.md)
                 self._disc_options = DiscPathOptions(global_search="lazy")
 
                 def build():
@@ -96,8 +100,7 @@ class PathSource:
         length, path = finder.path(a, b, corridor)
         if corridor is not None and not np.isfinite(length):
             # the disc space of a region sequence can be cut where the way from one region to the
-            # next passes a corner of a third (measured: rooms_4r tuning seed 11, whose only
-            # corridor holds no disc path): the sequence with its neighbours, same way round
+            # next passes a corner of a third: the sequence with its neighbours, same way round
             wider = sorted(set(corridor).union(*(self.graph.neighbors(c) for c in corridor)))
             length, path = finder.path(a, b, wider)
         return length, path
