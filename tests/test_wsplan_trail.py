@@ -239,7 +239,7 @@ def test_loop_encloses_answers_as_the_area_of_the_repaired_loop_on_random_self_c
 
 
 def test_motion_gaps_merge_runs_of_invalid_motions():
-    from wsplan.realize.subdivision import motion_gaps
+    from wsplan.core.motion_check import motion_gaps
 
     ok = np.array([True, False, False, True, False, True, True, False])
     assert motion_gaps(ok) == [(1, 3), (4, 5), (7, 8)]

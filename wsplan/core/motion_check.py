@@ -113,3 +113,15 @@ def _compile() -> None:
 
 
 at_import(__name__, _compile)
+
+
+def motion_gaps(motion_ok: np.ndarray) -> list[tuple[int, int]]:
+    """The runs of invalid motions of a pool, as (first state, last state) pairs: motion i spans
+    states i..i+1, and runs that touch are merged (each is bridged as one stretch)."""
+    gaps: list[list[int]] = []
+    for i in np.flatnonzero(~np.asarray(motion_ok, dtype=bool)).tolist():
+        if gaps and i <= gaps[-1][1]:
+            gaps[-1][1] = i + 1
+        else:
+            gaps.append([i, i + 1])
+    return [(a, b) for a, b in gaps]

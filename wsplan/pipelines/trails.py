@@ -20,12 +20,12 @@ import numpy as np
 
 from scenarios import Scenario, World
 from wsplan.core.budget import BudgetExhausted
-from wsplan.core.motion_check import path_sweep
+from wsplan.core.motion_check import motion_gaps, path_sweep
 from wsplan.core.polyline import arclength, clean_polyline, end_cosines, point_at, unit
 from wsplan.pipelines.attempts import AttemptContext
 from wsplan.pipelines.run import PathProgress, record_trail
 from wsplan.pipelines.strategies import Job, Proposal
-from wsplan.realize.subdivision import Realized, Realizer, motion_gaps
+from wsplan.realize.subdivision import Realized, Realizer
 from wsplan.states.reversal import turn_in_place, turn_spots
 from wsplan.states.trail import (
     TrailOptions,

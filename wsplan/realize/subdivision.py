@@ -46,23 +46,11 @@ import numpy as np
 from scenarios import World
 from wsplan.core.budget import exhausted
 from wsplan.core.keypoints import KeypointTree
-from wsplan.core.motion_check import check_paths, motion_sweeps
+from wsplan.core.motion_check import check_paths, motion_gaps, motion_sweeps
 from wsplan.realize.coordination import CoordinationOptions, coordinate_stretches
 from wsplan.realize.local_bridge import BridgeOptions, bridge
 from wsplan.states.find_next_state import FNSOptions, KeypointSpace, find_next_state
 from wsplan.states.self_collision import crossing_pairs, free_unfoldings, unfolded_state
-
-
-def motion_gaps(motion_ok: np.ndarray) -> list[tuple[int, int]]:
-    """The runs of invalid motions of a pool, as (first state, last state) pairs: motion i spans
-    states i..i+1, and runs that touch are merged (each is bridged as one stretch)."""
-    gaps: list[list[int]] = []
-    for i in np.flatnonzero(~np.asarray(motion_ok, dtype=bool)).tolist():
-        if gaps and i <= gaps[-1][1]:
-            gaps[-1][1] = i + 1
-        else:
-            gaps.append([i, i + 1])
-    return [(a, b) for a, b in gaps]
 
 
 @dataclass
