@@ -174,7 +174,7 @@ class World:
 
     @property
     def checks(self) -> int:
-        """States checked so far (the kernel counts its own in ``I[COUNT]``)."""
+        """States checked so far (the kernel counts its own, :func:`scenarios.kernel.checks`)."""
         return self._checks + (self._kernel.checks(self._packed[1]) if self._packed is not None else 0)
 
     @checks.setter

@@ -18,6 +18,7 @@ import pytest
 from reference_geometry import random_polygons, robot_json, scenario_json, star_polygons
 
 from scenarios import World, from_json, kernel
+from scenarios.kernel import layout
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -180,8 +181,8 @@ def test_pack_takes_each_ring_as_its_edges_whatever_the_vertex_repeats():
 
     def edges(rings):
         F, I = kernel.pack(*args, rings, *rest)
-        o, n = int(F[kernel.O_EDGES]), int(I[kernel.N_EDGES])
-        starts = I[I[kernel.O_POLY_EDGE_START] : I[kernel.O_POLY_EDGE_START] + len(rings) + 1]
+        o, n = int(F[layout.O_EDGES]), int(I[layout.N_EDGES])
+        starts = I[I[layout.O_POLY_EDGE_START] : I[layout.O_POLY_EDGE_START] + len(rings) + 1]
         return F[o : o + 4 * n].reshape(-1, 4), starts
 
     E, starts = edges([square, tri])

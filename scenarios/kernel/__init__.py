@@ -33,8 +33,12 @@ across its functions by itself; this halves the cost of a valid state on an open
 compile-time cost).  ``_valid`` and the edge query are not: inlined at their seven call sites they
 would make a cold compile three to six times longer.
 
-Every state checked adds one to ``I[COUNT]``, which :attr:`World.checks` reads, so counting
-costs nothing on the Python side.
+Every state checked adds one to the packed world's count, which :attr:`World.checks` reads
+(:func:`checks`), so counting costs nothing on the Python side.
+
+The packing layout (:mod:`scenarios.kernel.layout`: the offsets into ``F`` and ``I``) stays inside
+this package; callers use :func:`pack` and the accessors :func:`checks`, :func:`reset_checks`,
+:func:`n_links` and :func:`wraps`, and compiled callers the kernels' own functions.
 
 Compilation happens at import, from numba's on-disk cache when it is there and fresh (numba
 recompiles a stale entry by itself; a corrupt one is deleted and recompiled);
@@ -70,49 +74,7 @@ from .certified import (  # noqa: E402
     motion_sweeps,
 )
 from .geometry import segment_distance2  # noqa: E402
-from .layout import (  # noqa: E402
-    COUNT,
-    DELTA,
-    F_HEADER,
-    GX0,
-    GY0,
-    HAS_LIMITS,
-    I_HEADER,
-    INV_C,
-    LIMIT_TOL,
-    N_EDGES,
-    N_LINKS,
-    N_PAIRS,
-    N_POLYS,
-    NX,
-    NY,
-    O_CELL_EDGE_START,
-    O_CELL_EDGES,
-    O_CELL_POLY_START,
-    O_CELL_POLYS,
-    O_EDGES,
-    O_HI,
-    O_LENGTHS,
-    O_LO,
-    O_PAIRS,
-    O_POLY_BOX,
-    O_POLY_EDGE_START,
-    O_SAT,
-    O_SCRATCH,
-    O_STAMP,
-    O_WRAPS,
-    QUERY,
-    XMAX,
-    XMIN,
-    YMAX,
-    YMIN,
-    R,
-    checks,
-    n_links,
-    pack,
-    reset_checks,
-    wraps,
-)
+from .layout import checks, n_links, pack, reset_checks, wraps  # noqa: E402 -- the packed layout's accessors
 from .services import (  # noqa: E402
     disc_contact,
     link_distances,
@@ -204,14 +166,10 @@ def compile_seconds() -> float:
 
 
 __all__ = [
-    "CERTIFIED", "CERT_STACK", "COLLIDES", "COUNT", "DELTA", "F_HEADER", "GX0", "GY0", "HAS_LIMITS",
-    "INVALID", "INV_C", "I_HEADER", "LIMITS", "LIMIT_TOL", "NOT_FINITE", "NX", "NY", "N_EDGES", "N_LINKS",
-    "N_PAIRS", "N_POLYS", "O_CELL_EDGES", "O_CELL_EDGE_START", "O_CELL_POLYS", "O_CELL_POLY_START", "O_EDGES",
-    "O_HI", "O_LENGTHS", "O_LO", "O_PAIRS", "O_POLY_BOX", "O_POLY_EDGE_START", "O_SAT", "O_SCRATCH",
-    "O_STAMP", "O_WRAPS", "QUERY", "R", "TOUCHES", "UNCHECKED", "VALID", "XMAX", "XMIN", "YMAX", "YMIN",
+    "CERTIFIED", "CERT_STACK", "COLLIDES", "INVALID", "LIMITS", "NOT_FINITE", "TOUCHES", "UNCHECKED", "VALID",
     "certify_motion", "certify_motions", "check_motion", "check_motion_certified", "check_paths", "checks",
     "clearance_batch", "disc_contact", "link_distances", "motion_steps", "motion_sweeps", "n_links",
-    "nearest_obstacle_points", "obstacle_nearest", "pack", "reset_checks", "segment_clear",
-    "segment_distance2", "segments_clear", "step_toward", "valid_batch", "valid_one", "wrap", "wraps",
-    "compile_seconds", "limits_ok", "keypoints_xy", "motion_sweep", "warm_up", "VALID_ONE_SIGNATURE",
+    "nearest_obstacle_points", "obstacle_nearest", "pack", "reset_checks", "segment_clear", "segment_distance2",
+    "segments_clear", "step_toward", "valid_batch", "valid_one", "wrap", "wraps", "compile_seconds",
+    "limits_ok", "keypoints_xy", "motion_sweep", "warm_up", "VALID_ONE_SIGNATURE",
 ]
