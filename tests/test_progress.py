@@ -14,7 +14,8 @@ import numpy as np
 import pytest
 
 from bench.cli import main
-from bench.progress import judged_progress, median_interval, median_ranks, quality_table, time_to_quality
+from bench.metrics import judged_progress
+from bench.progress import median_interval, median_ranks, quality_table, time_to_quality
 from scenarios import World, from_json, lower_bound, sweep_length
 from tests.test_bench_runner import OPEN
 
@@ -96,6 +97,31 @@ def test_judged_progress_drops_rejected_snapshots_and_never_beats_the_returned_p
     assert judged_progress(scenario, [(0.1, straight)], 0.5, None, lb, world)[0] == []  # unsolved: no points
 
 
+# ----------------------------------------------------------------------------- wsplan's own record
+
+
+@pytest.mark.parametrize("scene", ["quick_rp_4r_a", "quick_door_4r"])
+def test_wsplan_records_its_first_path_then_each_shortening(scene):
+    import scenarios as sc
+
+    scenario = sc.load(ROOT / "scenarios" / "suites" / "quick" / f"{scene}.json")
+    result = sc.get_planner("wsplan")(scenario, 5.0, 1)
+    assert result.solved
+    world, lb = World(scenario), lower_bound(scenario)
+    times = [t for t, _ in result.progress]
+    assert len(times) >= 2 and times == sorted(times) and 0 < times[0] and times[-1] <= result.time_s
+    final = sweep_length(scenario, result.waypoints, world) / lb
+    first = sweep_length(scenario, result.progress[0][1], world) / lb
+    last = sweep_length(scenario, result.progress[-1][1], world) / lb
+    # the shortcuts, then the path returned (the same motions, rejoined: the sweep to sampling accuracy)
+    assert first > final and last == pytest.approx(final, rel=1e-6)
+    points, info = judged_progress(scenario, result.progress, result.time_s, final, lb, world)
+    t, q = np.array(points).T
+    assert info["progress_rejected"] == 0  # every snapshot certified
+    assert np.all(np.diff(q) <= 0) and len(points) >= 3  # the first path, a shortening or more, the end
+    assert t[0] == pytest.approx(times[0]) and q[-1] == pytest.approx(final, rel=1e-12)
+
+
 # ----------------------------------------------------------------------------- real OMPL runs
 
 
@@ -120,6 +146,26 @@ def real_rows(tmp_path_factory):
             assert line, out.stderr[-2000:]
             rows.append(json.loads(line[3:]))
     return rows
+
+
+def test_aorrtc_is_copied_while_it_runs_and_is_never_resumed(tmp_path):
+    # ended and resumed, AORRTC crashed or outran its deadline on these development instances
+    from scenarios import save
+    from scenarios.family import build_instance, load_family
+
+    family = load_family(ROOT / "scenarios" / "suites" / "families" / "rp_fixed_4r.family.json")
+    code = ("import sys, scenarios\n"
+            "r = scenarios.get_planner('aorrtc')(scenarios.load(sys.argv[1]), 1.0, 1)\n"
+            "print('RESULT', r.status, len(r.progress), r.time_s)\n")
+    for seed in (1, 4):
+        instance = build_instance(family, seed)
+        scene = tmp_path / f"{seed}.json"
+        save(getattr(instance, "scenario", instance), scene)
+        out = subprocess.run([sys.executable, "-c", code, str(scene)], capture_output=True, text=True, timeout=60,
+                             cwd=ROOT)
+        assert out.returncode == 0, out.stderr[-2000:]
+        _, status, snapshots, time_s = next(ln for ln in out.stdout.splitlines() if ln.startswith("RESULT")).split()
+        assert status == "ok" and int(snapshots) >= 1 and float(time_s) < 1.0 + 0.2, out.stdout
 
 
 def test_real_runs_record_progress_ending_with_the_returned_path(real_rows):

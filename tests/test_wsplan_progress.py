@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 import scenarios as sc
-from bench.progress import judged_progress
+from bench.metrics import judged_progress
 from scenarios import World, lower_bound, sweep_length
 from scenarios.planning import get_planner
 from wsplan.pipelines.run import PathProgress

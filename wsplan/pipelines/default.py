@@ -312,6 +312,8 @@ def plan(scenario: Scenario, budget_s: float = 10.0, seed: int = 0, **options: A
         t0 = time.perf_counter()
         cut = shortcut_path(run.world, result.waypoints, opts.joint_shortcut, run.deadline)
         run.timers.add("joint_shortcut", t0)
+        for at, W in cut.snapshots:  # each chunk of tries that shortened the path, then the rejoined path
+            run.progress.offer_path(run.world, W, at)
         result.waypoints = cut.waypoints
         run.stats.joint_shortcut = cut.summary()
         run.progress.offer(run.world, result)

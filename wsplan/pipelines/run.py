@@ -96,13 +96,19 @@ class PathProgress:
         """Record the realized path ``res`` (a :class:`wsplan.realize.subdivision.Realized`; only when
         ``res.ok``) if it sweeps less than every path recorded so far; ``reverse``: its waypoints run
         from the goal to the start (a problem planned backwards), the snapshot from start to goal."""
-        if res is None or not res.ok or len(res.waypoints) < 2:
+        if res is not None and res.ok:
+            self.offer_path(world, res.waypoints[::-1] if reverse else res.waypoints)
+
+    def offer_path(self, world: World, waypoints: np.ndarray, at: float | None = None) -> None:
+        """Record ``waypoints``, a path from start to goal the pipeline has certified, held since
+        ``at`` (perf_counter time; None: now), if it sweeps less than every path recorded so far."""
+        if len(waypoints) < 2:
             return
-        sweep = path_sweep(world, res.waypoints)
+        sweep = path_sweep(world, waypoints)
         if sweep < self._best:
             self._best = sweep
-            W = res.waypoints[::-1] if reverse else res.waypoints
-            self.snapshots.append((time.perf_counter() - self.t_start, np.array(W, dtype=float, copy=True)))
+            at = time.perf_counter() if at is None else at
+            self.snapshots.append((at - self.t_start, np.array(waypoints, dtype=float, copy=True)))
 
     def closed(self, waypoints: np.ndarray | None, t_s: float) -> list[tuple[float, np.ndarray]]:
         """The snapshots, with the returned path (None: unsolved, none) as the last one at ``t_s``."""
