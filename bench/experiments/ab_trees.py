@@ -29,7 +29,7 @@ from scenarios.suites import suite_paths
 _CHILD = r"""
 import json, statistics, sys, time
 import scenarios as sc
-from wsplan.planner import plan
+from wsplan.pipelines.default import plan
 reps, out = int(sys.argv[1]), {}
 for path in sys.argv[2:]:
     s = sc.load(path)
@@ -65,8 +65,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--fresh", action="store_true", help="time the first plan() of a fresh process")
     args = ap.parse_args(argv)
     for tree in (args.old, args.new):
-        if not (tree / "wsplan" / "planner.py").is_file():
-            print(f"ab_trees: {tree}: not a checkout of this project (no wsplan/planner.py)", file=sys.stderr)
+        if not (tree / "wsplan" / "pipelines" / "default.py").is_file():
+            print(f"ab_trees: {tree}: not a checkout of this project (no wsplan/pipelines/default.py)", file=sys.stderr)
             return 2
     paths = [str(p.resolve()) for s in args.suites.split(",") for p in suite_paths(s)]
     runs: dict[str, list[dict]] = {"old": [], "new": []}

@@ -81,8 +81,8 @@ def stage_times(scenario_file: str) -> None:
     """Print, as JSON, the seconds of wsplan's decomposition and region graph of a scenario (run by
     :func:`decompose_row` in a watched subprocess), with the triangle and region counts."""
     import scenarios
-    from wsplan.decomposition import decompose
-    from wsplan.regions import build_region_graph
+    from wsplan.workspace.decomposition import decompose
+    from wsplan.workspace.regions import build_region_graph
 
     s = scenarios.load(scenario_file)
     decompose(scenarios.load(ROOT / "tests" / "door_4r.json"))  # warm-up: imports and compiled kernels
