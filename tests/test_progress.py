@@ -127,24 +127,24 @@ def test_wsplan_records_its_first_path_then_each_shortening(scene):
 
 @pytest.fixture(scope="module")
 def real_rows(tmp_path_factory):
-    """Rows of real runs of each planner of PLANNERS on a bundled scene, 0.4 s each, one fresh process
-    per run (OMPL seeds once per process), measured by bench.metrics as the runner's worker does."""
-    code = ("import json, sys, time, scenarios, resource\n"
+    """Rows of real runs of each planner of PLANNERS on a bundled scene, 0.4 s each, seeds 1 and 2,
+    measured by bench.metrics as the runner's worker does, all in one fresh process (OMPL seeds
+    only the first run of a process: these tests hold progress, not seeds)."""
+    code = ("import json, sys, time, scenarios\n"
             "from bench.metrics import measure\n"
-            "sc = scenarios.load(sys.argv[1]); planner = scenarios.get_planner(sys.argv[2])\n"
-            "t0, c0 = time.perf_counter(), time.process_time()\n"
-            "res = planner(sc, 0.4, int(sys.argv[3]))\n"
-            "row = measure(sc, sys.argv[2], int(sys.argv[3]), 0.4, res, time.perf_counter() - t0,\n"
-            "              time.process_time() - c0, 1.0)\n"
-            "print('ROW' + json.dumps(row, default=str))\n")
-    rows = []
-    for planner in PLANNERS:
-        for seed in (1, 2):
-            out = subprocess.run([sys.executable, "-c", code, str(SCENE), planner, str(seed)], capture_output=True,
-                                 text=True, timeout=120, cwd=ROOT)
-            line = next((ln for ln in out.stdout.splitlines() if ln.startswith("ROW")), None)
-            assert line, out.stderr[-2000:]
-            rows.append(json.loads(line[3:]))
+            "sc = scenarios.load(sys.argv[1])\n"
+            "for name in sys.argv[2].split(','):\n"
+            "    planner = scenarios.get_planner(name)\n"
+            "    for seed in (1, 2):\n"
+            "        t0, c0 = time.perf_counter(), time.process_time()\n"
+            "        res = planner(sc, 0.4, seed)\n"
+            "        row = measure(sc, name, seed, 0.4, res, time.perf_counter() - t0,\n"
+            "                      time.process_time() - c0, 1.0)\n"
+            "        print('ROW' + json.dumps(row, default=str))\n")
+    out = subprocess.run([sys.executable, "-c", code, str(SCENE), ",".join(PLANNERS)], capture_output=True, text=True,
+                         timeout=300, cwd=ROOT)
+    rows = [json.loads(ln[3:]) for ln in out.stdout.splitlines() if ln.startswith("ROW")]
+    assert len(rows) == 2 * len(PLANNERS), out.stderr[-2000:]
     return rows
 
 
