@@ -7,7 +7,7 @@ Each module is a script, run as ``python -m bench.experiments.NAME --help``:
 * ``ompl_checks_rate`` -- checks per second through OMPL, kernel and shapely in one run;
 * ``decomposition_scaling`` -- the workspace decomposition's time against the obstacle count;
 * ``disc_path_speed`` -- corridor disc paths, compiled against the shapely reference, interleaved;
-* ``wsplan_targets`` -- wsplan per scenario against issue 5's targets, in one process;
+* ``wsplan_targets`` -- wsplan per scenario against its per-scenario targets, in one process;
 * ``startup_times`` -- start-up time of the ``wsplan`` command, per code tree;
 * ``generation_time`` -- instance generation time of a suite's families;
 * ``rejudge`` -- a benchmark folder's saved paths re-judged with today's judge;

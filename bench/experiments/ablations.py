@@ -1,4 +1,4 @@
-"""Ablations of the default wsplan, and the paper's own pipeline (issue 16, part 3).
+"""Ablations of the default wsplan, and the paper's own pipeline.
 
 Runs the default ``wsplan``, each departure from the paper switched off one at a time, and
 ``wsplan_paper`` (:mod:`wsplan.pipelines.paper`) through the ordinary benchmark runner

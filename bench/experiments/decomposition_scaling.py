@@ -1,4 +1,4 @@
-"""Scaling of the workspace decomposition (issues 4, 14): decomposition, region graph and one disc
+"""Scaling of the workspace decomposition: decomposition, region graph and one disc
 path query on random worlds of non-overlapping convex obstacles (3-8 vertices), and on worlds of
 overlapping ones (rows ``5000ov``: 5,000 polygons dropped anywhere, most of them overlapping others;
 the decomposition unions them first).
@@ -12,8 +12,8 @@ includes building the corridor's free space).  "setup" is the per-radius part of
 ``DiscPathFinder`` (growing the obstacles).  The global visibility roadmap (``corridor=None``) is
 timed for comparison on the small worlds only (it is O(V^2)).  Times are medians over seeds of
 the best of several runs (the machine is shared), ms.  A query tries at most 10 topological paths.
-The targets: decompose + graph + setup + query <= 20 ms at 50 obstacles (issue 4); the
-decomposition <= 20 ms at 50 obstacles and <= 1 s at 1000 (issue 14).
+The targets: decompose + graph + setup + query <= 20 ms at 50 obstacles; the decomposition
+<= 20 ms at 50 obstacles and <= 1 s at 1000.
 """
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""wsplan against its targets (issue 5): per scenario success, median time, median quality and the
+"""wsplan against its targets: per scenario success, median time, median quality and the
 stage that dominates the time.
 
     .venv/bin/python -m bench.experiments.wsplan_targets quick            # a bundled suite, or a folder

@@ -57,13 +57,13 @@ class CoordinationOptions:
     min_steps: fewest steps per stretch.
     alpha: objective step size relative to the mean step length of each key point.
     alpha_decay: the step size is multiplied by this each iteration, so the objective cannot keep
-        fighting the constraint projection (without it, measured, 6R folds stall at 0.05 delta).
+        fighting the constraint projection (without it 6R folds stall; docs/tuning.md).
     v_factor: velocity limit relative to the largest straight-line step of the stretch.
     tol_frac: stopping tolerance on the largest violation, relative to delta.
     max_iter: iteration cap.
     push_keypoints: push key points out of obstacles after every projection (the planner passes
-        FindNextState's push-out); off by default: measured on the quick suite it costs more time
-        (per-point penetration queries) than the subdivisions it saves.
+        FindNextState's push-out); off by default: it costs more time (per-point penetration
+        queries) than the subdivisions it saves (docs/tuning.md).
     """
 
     step: float | None = None
@@ -212,8 +212,8 @@ def _link_step(P, w, ea, eb, lengths, rows):
     (row e: +u_e at key point a_e, -u_e at b_e, u_e the unit link vector), W the free/fixed
     weights.  For one link this is exactly the paper's ``p + (l - d)/2 * Delta p``; for a chain
     it solves all links jointly (a tridiagonal, positive-definite system), where applying the
-    single-link rule link by link only diffuses the error along the chain (measured: 4R with a
-    collinear, compressed middle state needs > 14 sweeps, the joint step 2-3).
+    single-link rule link by link only diffuses the error along the chain (a compressed, collinear
+    middle state takes many sweeps of it, and two or three joint steps).
     """
     E, K = len(ea), P.shape[1]
     u = np.empty((E, 2))

@@ -68,7 +68,7 @@ class FNSOptions:
     push_iters: push-out / re-projection rounds before falling back to the rotation search.
     rotation_samples: directions tried (each side) by the rotation search.
     max_rotation: how far (rad) the rotation search turns a link away from the wanted direction;
-        beyond ~2 pi / 3 it would fold the chain back onto itself (measured: such states make the
+        beyond ~2 pi / 3 it would fold the chain back onto itself (such states make the
         stretches around them self-collide), so the state is reported not clear instead.
     fixed_passes: FABRIK passes from a pinned base, at most (fixed-base robots only); they stop
         once the chain is clear and the leader within the clearance margin of its target.

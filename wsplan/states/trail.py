@@ -246,7 +246,7 @@ class TrailRelaxer:
     chord closer than ``clear`` moves the trail points it spans away from the obstacle (along the
     chord's outward normal) by the shortfall, averaged over the chords covering a point; trail
     points closer than ``clear`` are then pushed out, and the moved part is resampled.  It stops
-    when every chord is clear (or after ``iters`` rounds).  The effect, measured on the doors: the
+    when every chord is clear (or after ``iters`` rounds).  The effect at a door: the
     trail lines up with the passage's axis a link length before it enters.
 
     Nearest points come from the world's kernel (:meth:`scenarios.World.nearest_obstacle_points`,
