@@ -35,7 +35,7 @@ from typing import Any
 import numpy as np
 
 from scenarios import PlanResult, Scenario, World, lower_bound, path_metrics, sweep_length, validate_path
-from scenarios.io import jsonable  # a non-finite number is None (null), as in every file
+from scenarios.io import dumps_json, jsonable  # a non-finite number is None (null), as in every file
 from scenarios.status import NO_RESULT_STATUSES
 
 METRIC_COLUMNS: tuple[str, ...] = (
@@ -163,6 +163,20 @@ def judged_progress(scenario: Scenario, snapshots, end_s: float, final_quality: 
     return kept, info
 
 
+_LOWER_BOUNDS: dict[bytes, float] = {}  # by scenario content; a warm worker fills it before it forks a run
+
+
+def scenario_lower_bound(scenario: Scenario) -> float:
+    """:func:`scenarios.lower_bound`, remembered in this process per scenario (by its JSON's SHA-256):
+    a warm worker computes it once per scenario before forking, and its runs inherit it."""
+    import hashlib
+
+    key = hashlib.sha256(dumps_json(scenario.to_json()).encode("utf-8")).digest()
+    if key not in _LOWER_BOUNDS:
+        _LOWER_BOUNDS[key] = lower_bound(scenario)
+    return _LOWER_BOUNDS[key]
+
+
 def measure(scenario: Scenario, planner: str, seed: int, budget_s: float, result: PlanResult, call_wall_s: float,
             call_cpu_s: float, peak_rss_mb: float, rss_increase_mb: float | None = None) -> dict[str, Any]:
     """The metrics row of a run whose planner returned ``result`` (judged here, not trusted).
@@ -182,7 +196,7 @@ def measure(scenario: Scenario, planner: str, seed: int, budget_s: float, result
     judged = (time.perf_counter() - wall0, time.process_time() - cpu0) if verdict is not None else (0.0, 0.0)
     judge_s, judge_cpu_s = (min(_number(stats.get(key)) or 0.0, own)
                             for key, own in zip(("judge_s", "judge_cpu_s"), judged))
-    lb = lower_bound(scenario)
+    lb = scenario_lower_bound(scenario)
     row.update(time_s=max(0.0, call_wall_s - judge_s), cpu_s=max(0.0, call_cpu_s - judge_cpu_s),
                collision_checks=int(result.collision_checks),
                waypoints=int(len(W)) if W.ndim == 2 else 0, lower_bound=jsonable(lb),

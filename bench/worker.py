@@ -211,6 +211,36 @@ def warm(planners: list[str]) -> None:
                 pass
 
 
+def warm_judge() -> None:
+    """Judge one small path, so that the judge's compiled code (the collision kernel, the
+    certification, the lower bound) is loaded once in the warm worker instead of in every run
+    forked from it.  No planner runs: OMPL's RNG and the planners' own state stay untouched."""
+    import numpy as np
+
+    from scenarios import Robot, Scenario, World, lower_bound, sweep_length, validate_path
+
+    box = np.array([[1.8, 1.4], [2.2, 1.4], [2.2, 1.8], [1.8, 1.8]])
+    scenario = Scenario("warm-up", (0, 0, 4, 2), [box], Robot((0.5, 0.5), 0.2), np.r_[0.5, 0.6, 0, 0],
+                        np.r_[2.5, 0.6, 0, 0])
+    world = World(scenario)
+    path = np.array([scenario.start, scenario.goal])
+    validate_path(scenario, path, world)
+    sweep_length(scenario, path, world)
+    lower_bound(scenario)
+
+
+def prepare(job: dict[str, Any]) -> None:
+    """Compute the job's scenario's lower bound in the warm worker, once per scenario, for the
+    runs forked from it; a scenario that fails to load is left to the run, which records it."""
+    try:
+        import scenarios
+        from bench.metrics import scenario_lower_bound
+
+        scenario_lower_bound(scenarios.load(job["scenario_file"]))
+    except Exception:  # noqa: BLE001 - the run's own setup reports it
+        pass
+
+
 def serve(parent_pid: int, core: int | None, planners: list[str]) -> int:
     """The warm worker's loop: warm up, say ``ready``, then fork one child per job line until stdin ends."""
     die_with_parent(parent_pid)
@@ -225,12 +255,17 @@ def serve(parent_pid: int, core: int | None, planners: list[str]) -> int:
     import scenarios.kernel  # noqa: F401 - the judge's compiled kernel
 
     warm(planners)
+    try:
+        warm_judge()
+    except Exception:  # noqa: BLE001 - a warm-up only saves time; each run judges on its own
+        pass
     gc.collect()
     gc.freeze()
     os.write(proto, (READY + "\n").encode())
     for line in sys.stdin.buffer:
         msg = json.loads(line)
         warm([msg["job"]["planner"]])  # a planner the start-up list lacked (a cluster task's)
+        prepare(msg["job"])
         threads = thread_count()
         if threads != 1:
             print(f"bench.worker: {threads} threads alive, cannot fork a run safely (use --isolation spawn)",
