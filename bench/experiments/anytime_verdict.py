@@ -21,19 +21,15 @@ The last column applies the rule
 from __future__ import annotations
 
 import argparse
-import math
 import sys
 from pathlib import Path
 
 import pandas as pd
 
 from bench.report import md_table
+from bench.report.render import ttq_cells
 
 REFERENCE = "wsplan"
-
-
-def _fmt(x: float) -> str:
-    return "∞" if x == math.inf else ("–" if pd.isna(x) else f"{x:.2g}")
 
 
 def verdict(rows: pd.DataFrame, th: str, reference: str = REFERENCE) -> str:
@@ -56,13 +52,7 @@ def verdict_table(summary: pd.DataFrame, th: str, reference: str = REFERENCE) ->
     body = []
     for group, rows in summary.groupby(key):
         rows = rows.set_index("planner")
-        cells = []
-        for p in planners:
-            r = rows.loc[p]
-            interval = "" if pd.isna(r[f"ttq_{th}_lo_s"]) else (
-                f" [{_fmt(r[f'ttq_{th}_lo_s'])}–{_fmt(r[f'ttq_{th}_hi_s'])}]")
-            cells.append(f"{_fmt(r[f'ttq_{th}_median_s'])}{interval} · {100 * r[f'reach_{th}_rate']:.0f}% "
-                         f"[{100 * r[f'reach_{th}_lo']:.0f}–{100 * r[f'reach_{th}_hi']:.0f}]")
+        cells = [" · ".join(ttq_cells(rows.loc[p], th)) for p in planners]
         ref = [f"{rows.loc[reference, 'ref_quality']:.3g}"] if th == "ref" else []
         body.append([group] + ref + cells + [verdict(rows, th, reference)])
     return md_table(header, body)

@@ -340,6 +340,20 @@ def _threshold_labels(table: pd.DataFrame) -> list[str]:
     return [c[len("ttq_"):-len("_median_s")] for c in table.columns if c.startswith("ttq_") and c.endswith("_median_s")]
 
 
+def ttq_cells(r, label: str) -> list[str]:
+    """A summary row's two cells of one quality threshold: the median time to it [order-statistic
+    95% interval; none while the median is ∞] and the share of runs reaching it [Wilson 95%]."""
+    median = float(r[f"ttq_{label}_median_s"])
+    lo, hi = float(r[f"ttq_{label}_lo_s"]), float(r[f"ttq_{label}_hi_s"])
+    if math.isnan(median):
+        time_cell = "–"
+    elif median == math.inf:
+        time_cell = "∞"
+    else:
+        time_cell = _with_interval(median, lo, hi) if not math.isnan(lo) else fmt(median)
+    return [time_cell, _pct_interval(r[f"reach_{label}_rate"], r[f"reach_{label}_lo"], r[f"reach_{label}_hi"])]
+
+
 def quality_rows(table: pd.DataFrame, key: str, value: str) -> list[list[str]]:
     """One row per planner of ``table[key] == value``: per threshold, the median time to it
     [order-statistic 95% interval] and the share of runs reaching it [Wilson 95% interval]."""
@@ -347,15 +361,7 @@ def quality_rows(table: pd.DataFrame, key: str, value: str) -> list[list[str]]:
     for _, r in table[table[key] == value].iterrows():
         cells = [str(r["planner"])]
         for label in _threshold_labels(table):
-            median = float(r[f"ttq_{label}_median_s"])
-            lo, hi = float(r[f"ttq_{label}_lo_s"]), float(r[f"ttq_{label}_hi_s"])
-            if math.isnan(median):
-                cells.append("–")
-            elif median == math.inf:
-                cells.append("∞")
-            else:
-                cells.append(_with_interval(median, lo, hi) if not math.isnan(lo) else fmt(median))
-            cells.append(_pct_interval(r[f"reach_{label}_rate"], r[f"reach_{label}_lo"], r[f"reach_{label}_hi"]))
+            cells += ttq_cells(r, label)
         errors = int(r.get("progress_errors", 0) or 0)
         rejected = int(r.get("progress_rejected", 0) or 0)
         cells.append(", ".join(p for p in (f"{errors} unreadable" if errors else "",
